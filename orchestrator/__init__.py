@@ -1,0 +1,1 @@
+"""Orchestration of the rig: road inputs, performance measures, reference simulator, CLI."""

@@ -1,0 +1,103 @@
+"""Compiled clones of the model functions, for the reference simulator.
+
+The model modules (:mod:`plant_fmu.model`) are plain Python so that the FMUs need only
+numpy. For thousands of simulations the reference simulator compiles *the same function
+objects* with numba: each function is re-created from its code object over a copy of its
+module's globals in which the sibling model functions are replaced by their compiled
+clones, then wrapped in ``numba.njit``. No equation is written twice, and the FMU never
+imports numba.
+
+Without numba (``SUSPENSION_NO_JIT=1`` or numba missing) the plain functions are returned:
+results are identical, only slower.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import types
+from pathlib import Path
+from types import ModuleType, SimpleNamespace
+
+try:  # numba is a dependency of the project, but keep a pure-Python fallback.
+    import numba
+except ImportError:  # pragma: no cover - exercised only without numba
+    numba = None
+
+INLINE = "always"  # numba-level inlining of the small model functions into the kernels
+_cache: dict[tuple[str, bool], SimpleNamespace] = {}
+
+
+def _configure_cache_dir() -> None:
+    """Keep numba's on-disk cache in a folder keyed by the model and simulator sources.
+
+    numba checks only the time stamp of the file that holds a cached kernel, not of the
+    model functions compiled into it; keying the folder by a hash of every source file of
+    ``plant_fmu`` and ``orchestrator`` makes a changed equation compile anew.
+    """
+    if numba is None or os.environ.get("NUMBA_CACHE_DIR"):
+        return
+    digest = hashlib.sha256(numba.__version__.encode())
+    here = Path(__file__).resolve().parent
+    for folder in (here, here.parent / "plant_fmu"):
+        for src in sorted(folder.glob("*.py")):
+            digest.update(src.name.encode())
+            digest.update(src.read_bytes())
+    base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "adaptive-suspension"
+    numba.config.CACHE_DIR = str(base / f"numba-{digest.hexdigest()[:16]}")
+
+
+_configure_cache_dir()
+
+
+def jit_enabled() -> bool:
+    return numba is not None and os.environ.get("SUSPENSION_NO_JIT", "") in ("", "0")
+
+
+def compiled(module: ModuleType, parallel: bool = False) -> SimpleNamespace:
+    """Namespace of compiled clones of every public function defined in ``module``."""
+    key = (module.__name__, parallel)
+    if key in _cache:
+        return _cache[key]
+    funcs = {
+        name: obj for name, obj in vars(module).items()
+        if isinstance(obj, types.FunctionType) and obj.__module__ == module.__name__
+    }
+    if not jit_enabled():
+        ns = SimpleNamespace(**funcs)
+    else:
+        clone_globals = dict(vars(module))
+        clones = {}
+        for name, fn in funcs.items():
+            clone = types.FunctionType(fn.__code__, clone_globals, name, fn.__defaults__, fn.__closure__)
+            clones[name] = numba.njit(cache=True, parallel=parallel, error_model="numpy", inline=INLINE)(clone)
+        clone_globals.update(clones)  # siblings resolve to compiled clones at compile time
+        ns = SimpleNamespace(**clones)
+    _cache[key] = ns
+    return ns
+
+
+def njit(fn=None, **options):
+    """``numba.njit`` when compilation is enabled, else the function unchanged."""
+    def wrap(f):
+        if not jit_enabled():
+            return f
+        return numba.njit(error_model="numpy", **options)(f)
+    return wrap(fn) if fn is not None else wrap
+
+
+def renamed(fn: types.FunctionType, name: str) -> types.FunctionType:
+    """A copy of ``fn`` under another name (compiled variants need distinct cache entries)."""
+    clone = types.FunctionType(fn.__code__.replace(co_name=name, co_qualname=name), fn.__globals__, name,
+                               fn.__defaults__, fn.__closure__)
+    clone.__qualname__ = name
+    return clone
+
+
+def prange(*args):
+    """``numba.prange`` inside compiled kernels, ``range`` otherwise."""
+    return range(*args)
+
+
+if numba is not None:
+    prange = numba.prange  # noqa: F811 - numba recognises its own prange only

@@ -1,0 +1,241 @@
+"""Command line: ``suspension compare | simulate | roads | calibrate | convergence``.
+
+Thin: parses arguments, calls the library, prints. Errors in user input end with a
+one-line message naming the file or field and exit status 2, never a traceback.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from plant_fmu.errors import InputError
+from plant_fmu.parameters import QuarterCarParameters
+
+
+def _controllers(spec: str) -> dict[str, object]:
+    from controller_fmu.gains import PAPER_GAINS
+
+    from .reference import Passive, StateFeedback
+
+    out: dict[str, object] = {}
+    for name in [s.strip() for s in spec.split(",") if s.strip()]:
+        if name == "passive":
+            out[name] = Passive()
+        elif name in PAPER_GAINS:
+            out[name] = StateFeedback(PAPER_GAINS[name])
+        else:
+            known = ", ".join(["passive", *PAPER_GAINS])
+            raise InputError(f"--controllers: unknown controller {name!r}; known: {known}")
+    if not out:
+        raise InputError("--controllers: give at least one controller")
+    return out
+
+
+def _road(args: argparse.Namespace):
+    from .roads import csv_road, load_road
+
+    if getattr(args, "csv", None):
+        road = csv_road(args.csv, speed_kmh=args.speed)
+    else:
+        if args.speed is not None:
+            raise InputError("--speed applies to --csv profiles only")
+        road = load_road(args.road)
+    if args.scale != 1.0:
+        road = road.scaled(args.scale, name=f"{road.name}*{args.scale:g}")
+    return road
+
+
+def _plant(overrides: Sequence[str] | None) -> QuarterCarParameters:
+    """Plant parameters with ``NAME=VALUE`` overrides (``--param``), validated."""
+    names = [n for n in QuarterCarParameters.field_names() if n != "damper"]
+    changes: dict[str, object] = {}
+    for item in overrides or []:
+        name, sep, value = item.partition("=")
+        name = name.strip()
+        if not sep:
+            raise InputError(f"--param {item!r}: expected NAME=VALUE, e.g. m_c=100")
+        if name not in names:
+            raise InputError(f"--param {item!r}: unknown parameter {name!r}; known: {', '.join(names)}")
+        if name == "tire_lift_off":
+            flags = {"true": True, "on": True, "1": True, "false": False, "off": False, "0": False}
+            if value.strip().lower() not in flags:
+                raise InputError(f"--param {item!r}: tire_lift_off takes true or false")
+            changes[name] = flags[value.strip().lower()]
+        else:
+            try:
+                changes[name] = float(value)
+            except ValueError:
+                raise InputError(f"--param {item!r}: {value!r} is not a number") from None
+    return QuarterCarParameters(**changes)
+
+
+def _parse_gains(text: str) -> np.ndarray:
+    try:
+        k = np.array([float(v) for v in text.split(",")])
+    except ValueError:
+        raise InputError(f"--gains: {text!r} is not a comma-separated list of 4 numbers") from None
+    if k.size != 4 or not np.all(np.isfinite(k)):
+        raise InputError(f"--gains: need 4 finite gains (x_cw, ẋ_c, x_w-x_g, ẋ_w), got {text!r}")
+    return k
+
+
+def cmd_compare(args: argparse.Namespace) -> int:
+    from .performance import kpi_table
+    from .reference import simulate
+    from .report import format_comparison, plot_gains, plot_time_series
+
+    road = _road(args)
+    ctrls = _controllers(args.controllers)
+    if "passive" not in ctrls:
+        ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
+    plant = _plant(args.param)
+    out = Path(args.out)
+    runs, kpis = {}, {}
+    t0 = time.perf_counter()
+    for name, ctrl in ctrls.items():
+        res = simulate(road, ctrl, plant)
+        runs[name] = res.data
+        kpis[name] = res.kpis()
+        print(f"  {name:<10} {road.duration:.1f} s simulated in {res.wall_time:.3f} s", file=sys.stderr)
+    table = kpi_table(kpis, "passive", plant.F_stat)
+    table.insert(0, "road", road.name)
+    print(f"\nRoad {road.name} ({road.duration:g} s), fixed state feedback on the true states:\n")
+    print(format_comparison(table, plant.F_stat))
+    out.mkdir(parents=True, exist_ok=True)
+    stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
+    table.to_csv(out / f"{stem}_kpis.csv", index=False)
+    written = [out / f"{stem}_kpis.csv"]
+    if not args.no_plots:
+        written.append(plot_time_series(runs, out / f"{stem}_timeseries.png", f"Road {road.name}", plant.F_stat))
+        written.append(plot_gains(table, out / f"{stem}_gains.png", f"Gains (41) against passive, road {road.name}"))
+    print(f"\nwrote {', '.join(str(p) for p in written)} ({time.perf_counter() - t0:.1f} s)")
+    return 0
+
+
+def cmd_simulate(args: argparse.Namespace) -> int:
+    from .reference import Passive, StateFeedback, simulate
+    from .report import write_result
+
+    road = _road(args)
+    plant = _plant(args.param)
+    if args.gains:
+        ctrl, cname = StateFeedback(_parse_gains(args.gains)), f"gains {args.gains}"
+    else:
+        ctrl, cname = next(iter(_controllers(args.controller).values())), args.controller
+    res = simulate(road, ctrl if ctrl is not None else Passive(), plant, n_sub=args.n_sub, coupling=args.coupling)
+    kp = res.kpis()
+    meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
+            "parameter_overrides": args.param or [],
+            "wall_time_s": res.wall_time, "realtime_factor": res.realtime_factor, "kpis": kp}
+    csv_path, side = write_result(res.data, Path(args.out), meta)
+    for k, v in kp.items():
+        print(f"{k:<16}{v:.6g}")
+    print(f"wrote {csv_path} and {side} ({res.realtime_factor:.0f}x real time)")
+    return 0
+
+
+def cmd_roads(args: argparse.Namespace) -> int:
+    from .roads import road_names, road_spec
+
+    for name in road_names():
+        spec = road_spec(name)
+        extra = f"  G_d(n0) = {spec['gd_n0']:.4g} m³" if "gd_n0" in spec else ""
+        print(f"{name:<8} {spec.get('description', '')}{extra}")
+    return 0
+
+
+def cmd_calibrate(args: argparse.Namespace) -> int:
+    from .calibration import calibrate_all, write_calibrations
+
+    results = calibrate_all()
+    for c in results:
+        print(f"{c.road:<4} {c.kpi} = {c.achieved:.6g} (target {c.target:g}) at G_d(n0) = {c.gd_n0:.6e} m³ "
+              f"(stored {c.gd_n0_stored:.6e}, {100 * c.stored_error:.3g} % off)")
+    if args.write:
+        print(f"stored in {write_calibrations(results)}")
+    return 0
+
+
+def cmd_convergence(args: argparse.Namespace) -> int:
+    from .convergence import format_study, substep_study
+
+    try:
+        counts = [int(v) for v in args.substeps.split(",")]
+    except ValueError:
+        raise InputError(f"--substeps: {args.substeps!r} is not a comma-separated list of integers") from None
+    study = substep_study(args.road, counts, controllers=args.controllers.split(","))
+    print(format_study(study))
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+
+    def road_args(p: argparse.ArgumentParser, default: str = "bump") -> None:
+        p.add_argument("--road", default=default, help=f"named road (see 'suspension roads'), default {default}")
+        p.add_argument("--csv", help="measured profile: CSV with distance,elevation (m) or time,x_g (s, m)")
+        p.add_argument("--speed", type=float, help="speed in km/h for a distance,elevation CSV")
+        p.add_argument("--scale", type=float, default=1.0, help="road amplitude factor, default 1")
+        p.add_argument("--param", action="append", metavar="NAME=VALUE",
+                       help="plant parameter override (Table I names, e.g. m_c=100), repeatable")
+
+    p = sub.add_parser("compare", help="run several controllers on one road: KPI table, CSV and plots")
+    road_args(p)
+    p.add_argument("--controllers", default="passive,k_comf,k_safe,k_susp",
+                   help="comma-separated: passive, k_comf, k_safe, k_susp (paper gains (36)–(38))")
+    p.add_argument("--out", default="results", help="output folder, default ./results")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
+    p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("simulate", help="one run with the reference simulator: signals CSV + JSON sidecar")
+    road_args(p)
+    p.add_argument("--controller", default="passive", help="passive, k_comf, k_safe or k_susp")
+    p.add_argument("--gains", help="state-feedback gains k1,k2,k3,k4 instead of --controller")
+    p.add_argument("--n-sub", type=int, default=None, help="RK4 sub-steps per 1 ms step")
+    p.add_argument("--coupling", default="continuous", choices=("continuous", "held"))
+    p.add_argument("--out", default="results/run.csv", help="signals CSV, default results/run.csv")
+    p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("roads", help="list the named roads")
+    p.set_defaults(func=cmd_roads)
+
+    p = sub.add_parser("calibrate", help="recompute G_d(n0) of the P1/P2 surrogates on the passive rig")
+    p.add_argument("--write", action="store_true", help="store the values in the road data")
+    p.set_defaults(func=cmd_calibrate)
+
+    p = sub.add_parser("convergence", help="RK4 sub-step study against solve_ivp (slow: about 1 min a run)")
+    p.add_argument("--road", default="P1")
+    p.add_argument("--substeps", default="1,2,4,8")
+    p.add_argument("--controllers", default="passive,k_safe")
+    p.set_defaults(func=cmd_convergence)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "n_sub", 0) is None:
+        from .reference import DEFAULT_SUBSTEPS
+
+        args.n_sub = DEFAULT_SUBSTEPS
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"suspension: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"suspension: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("suspension: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

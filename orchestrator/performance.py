@@ -1,0 +1,171 @@
+"""Performance measures of Section II-C (SPEC "Performance measures").
+
+Every KPI is computed by :func:`compute_kpis` from sampled signals, vectorised over any
+leading axes (a batch), so single runs, batches and co-simulation results are judged by
+the same code. :func:`kpi_table` adds the gain (41) against a passive run and the bound
+checks, as a tidy pandas table.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass
+
+import numpy as np
+import pandas as pd
+from scipy import signal
+
+#: Signals the KPIs need (names of the recorded signals).
+KPI_SIGNALS = ("xdd_c", "F_dyn", "x_cw", "F", "v_act")
+
+#: Static wheel load of the default rig, (m_c + m_w) g in N; a run's own value can be given.
+F_STAT_DEFAULT = (94.38 + 23.92) * 9.81
+
+
+@dataclass(frozen=True)
+class KPI:
+    name: str
+    symbol: str
+    unit: str
+    description: str
+
+
+KPIS = (
+    KPI("xdd_c_comf_rms", "‖ẍ_c,comf‖_rms", "m/s2", "comfort-weighted chassis acceleration, rms (6)"),
+    KPI("xdd_c_max_abs", "max|ẍ_c|", "m/s2", "peak chassis acceleration"),
+    KPI("F_dyn_rms", "‖F_dyn‖_rms", "N", "dynamic wheel load, rms (7)"),
+    KPI("F_dyn_min", "min F_dyn", "N", "lowest dynamic wheel load"),
+    KPI("x_cw_std", "‖x_cw‖_std", "m", "suspension deflection, standard deviation"),
+    KPI("x_cw_min", "min x_cw", "m", "largest compression"),
+    KPI("x_cw_max_abs", "max|x_cw|", "m", "peak suspension deflection"),
+    KPI("F_rms", "‖F‖_rms", "N", "actuator force, rms"),
+    KPI("F_max_abs", "max|F|", "N", "peak actuator force"),
+    KPI("P_plus_rms", "‖P⁺‖_rms", "W", "positive actuator power F·v_act, rms (8)"),
+)
+KPI_NAMES = tuple(k.name for k in KPIS)
+
+
+def bounds(F_stat: float = F_STAT_DEFAULT) -> dict[str, tuple[str, float]]:
+    """The bounds of requirements 2–4: KPI name → (relation, limit)."""
+    return {
+        "F_dyn_rms": ("<=", F_stat / 3.0),
+        "F_dyn_min": (">", -F_stat),
+        "x_cw_max_abs": ("<=", 0.05),
+        "F_rms": ("<=", 800.0),
+        "F_max_abs": ("<=", 4000.0),
+    }
+
+
+# G_f,comf (6): 6.9e4 s² (s + 6.9) / ((s + 0.8)² (s + 12.6) (s + 94.3) (s + 628.3))
+COMFORT_ZEROS = (0.0, 0.0, -6.9)
+COMFORT_POLES = (-0.8, -0.8, -12.6, -94.3, -628.3)
+COMFORT_GAIN = 6.9e4
+
+
+def comfort_filter_sos(dt: float) -> np.ndarray:
+    """G_f,comf discretised for sample time ``dt`` as second-order sections.
+
+    Bilinear (Tustin) transform of the zero-pole-gain form, pre-warped at 6 Hz, the centre
+    of the 4–8 Hz band it weights; the fifth-order filter is kept in sections because its
+    poles span three decades. At 1 kHz the magnitude stays within 1 % of the continuous
+    filter from 0.5 to 50 Hz (tested: within 5 %).
+    """
+    fs = 1.0 / dt
+    w0 = 2 * np.pi * 6.0
+    fs_warped = w0 / (2.0 * np.tan(w0 / (2.0 * fs)))  # maps analog w0 exactly onto digital w0
+    zd, pd_, kd = signal.bilinear_zpk(COMFORT_ZEROS, COMFORT_POLES, COMFORT_GAIN, fs_warped)
+    return signal.zpk2sos(zd, pd_, kd)
+
+
+def comfort_filter(xdd_c: np.ndarray, dt: float) -> np.ndarray:
+    """ẍ_c,comf: ẍ_c filtered by G_f,comf along the last axis, zero initial state."""
+    return signal.sosfilt(comfort_filter_sos(dt), xdd_c, axis=-1)
+
+
+def _rms(x: np.ndarray) -> np.ndarray:
+    return np.sqrt(np.mean(np.square(x), axis=-1))
+
+
+def compute_kpis(signals: Mapping[str, np.ndarray], dt: float) -> dict[str, np.ndarray]:
+    """Every KPI of SPEC from sampled signals (time along the last axis).
+
+    ``signals`` holds :data:`KPI_SIGNALS`: ẍ_c (m/s²), F_dyn (N), x_cw (m), F (N) and
+    v_act (m/s). Returns KPI name → value (array over the leading axes). rms and std are
+    taken over all samples; ‖P⁺‖_rms uses P⁺ = max(F·v_act, 0) (8).
+    """
+    missing = [s for s in KPI_SIGNALS if s not in signals]
+    if missing:
+        raise KeyError(f"compute_kpis: missing signals {missing}")
+    xdd_c = np.asarray(signals["xdd_c"], dtype=float)
+    f_dyn = np.asarray(signals["F_dyn"], dtype=float)
+    x_cw = np.asarray(signals["x_cw"], dtype=float)
+    force = np.asarray(signals["F"], dtype=float)
+    power = np.maximum(force * np.asarray(signals["v_act"], dtype=float), 0.0)
+    return {
+        "xdd_c_comf_rms": _rms(comfort_filter(xdd_c, dt)),
+        "xdd_c_max_abs": np.max(np.abs(xdd_c), axis=-1),
+        "F_dyn_rms": _rms(f_dyn),
+        "F_dyn_min": np.min(f_dyn, axis=-1),
+        "x_cw_std": np.std(x_cw, axis=-1),
+        "x_cw_min": np.min(x_cw, axis=-1),
+        "x_cw_max_abs": np.max(np.abs(x_cw), axis=-1),
+        "F_rms": _rms(force),
+        "F_max_abs": np.max(np.abs(force), axis=-1),
+        "P_plus_rms": _rms(power),
+    }
+
+
+def performance_gain(controlled: float, passive: float) -> float:
+    """P_g = 1 - |obj_cont| / |obj_pass| (41); NaN where the passive value is 0.
+
+    Magnitudes are compared, so for min F_dyn and min x_cw a positive gain means a less
+    negative minimum.
+    """
+    if passive == 0 or not np.isfinite(passive):
+        return float("nan")
+    return 1.0 - abs(controlled) / abs(passive)
+
+
+def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "passive",
+              F_stat: float = F_STAT_DEFAULT) -> pd.DataFrame:
+    """Tidy table of KPIs: one row per (run, KPI).
+
+    Columns: ``run, kpi, symbol, unit, value, gain`` (41, against the run named
+    ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
+    (True/False, NA if no bound).
+    """
+    if passive is not None and passive not in runs:
+        raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
+    lim = bounds(F_stat)
+    rows = []
+    for run, values in runs.items():
+        for k in KPIS:
+            v = float(values[k.name])
+            ref = float(runs[passive][k.name]) if passive is not None else np.nan
+            rel, limit = lim.get(k.name, (None, np.nan))
+            if rel == "<=":
+                within = bool(v <= limit)
+            elif rel == ">":
+                within = bool(v > limit)
+            else:
+                within = pd.NA
+            rows.append({
+                "run": run, "kpi": k.name, "symbol": k.symbol, "unit": k.unit, "value": v,
+                "gain": performance_gain(v, ref) if passive is not None else np.nan,
+                "bound": limit, "within": within,
+            })
+    return pd.DataFrame(rows)
+
+
+def comparison_frame(table: pd.DataFrame) -> pd.DataFrame:
+    """Wide view of a tidy KPI table for printing: one row per KPI, value and gain per run."""
+    order = list(dict.fromkeys(table["run"]))
+    val = table.pivot(index="kpi", columns="run", values="value")[order]
+    gain = table.pivot(index="kpi", columns="run", values="gain")[order]
+    wide = pd.concat({"value": val, "gain": gain}, axis=1).reindex(KPI_NAMES)
+    return wide
+
+
+def violations(table: pd.DataFrame) -> pd.DataFrame:
+    """Rows of a tidy KPI table whose bound is violated."""
+    return table[table["within"].eq(False)]

@@ -1,0 +1,128 @@
+"""Plots and result files of runs: time series, KPI gains, CSV with a JSON sidecar."""
+
+from __future__ import annotations
+
+import json
+import platform
+from collections.abc import Mapping
+from importlib import metadata
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from .performance import KPIS, bounds, comfort_filter
+
+_PACKAGES = ("numpy", "scipy", "pandas", "control", "numba", "fmpy", "pythonfmu", "adaptive-suspension")
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": platform.python_version()}
+    for name in _PACKAGES:
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def write_result(data: pd.DataFrame, path: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+    """Write signals as CSV and ``<path>.json`` beside it (meta, versions)."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    data.to_csv(path, index=False, float_format="%.10g")
+    side = path.with_suffix(".json")
+    side.write_text(json.dumps({**meta, "versions": package_versions()}, indent=2, default=_json_default) + "\n")
+    return path, side
+
+
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return str(obj)
+
+
+def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float) -> Path:
+    """Road, comfort-weighted ẍ_c, F_dyn, x_cw and actuator force of several runs, stacked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    first = next(iter(runs.values()))
+    t = first["time"].to_numpy()
+    dt = float(t[1] - t[0])
+    fig, axes = plt.subplots(5, 1, figsize=(10, 11), sharex=True)
+    axes[0].plot(t, first["x_g"] * 100, color="0.3")
+    axes[0].set_ylabel("road x_g [cm]")
+    for name, df in runs.items():
+        axes[1].plot(t, comfort_filter(df["xdd_c"].to_numpy(), dt), label=name, lw=1)
+        axes[2].plot(t, df["F_dyn"], lw=1)
+        axes[3].plot(t, df["x_cw"] * 100, lw=1)
+        axes[4].plot(t, df["F"], lw=1)
+    axes[1].set_ylabel("ẍ_c,comf [m/s²]")
+    axes[2].set_ylabel("F_dyn [N]")
+    axes[2].axhline(-F_stat, color="r", ls="--", lw=0.8, label="-F_stat")
+    axes[3].set_ylabel("x_cw [cm]")
+    for lim in (-5, 5):
+        axes[3].axhline(lim, color="r", ls="--", lw=0.8)
+    axes[4].set_ylabel("F [N]")
+    axes[4].set_xlabel("time [s]")
+    axes[1].legend(loc="upper right", fontsize=8)
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.suptitle(title)
+    fig.tight_layout()
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def plot_gains(table: pd.DataFrame, path: Path, title: str) -> Path:
+    """Bar chart of the performance gains (41) of every run against passive."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    runs = [r for r in dict.fromkeys(table["run"]) if r != "passive"]
+    kpis = [k for k in KPIS if k.name not in ("F_rms", "F_max_abs", "P_plus_rms")]
+    fig, ax = plt.subplots(figsize=(10, 4.5))
+    width = 0.8 / max(1, len(runs))
+    x = np.arange(len(kpis))
+    for i, run in enumerate(runs):
+        sub = table[table["run"] == run].set_index("kpi")
+        ax.bar(x + i * width, [100 * sub.loc[k.name, "gain"] for k in kpis], width, label=run)
+    ax.set_xticks(x + 0.4 - width / 2, [k.symbol for k in kpis], rotation=20)
+    ax.axhline(0, color="k", lw=0.8)
+    ax.set_ylabel("gain P_g vs passive [%]")
+    ax.legend(fontsize=8)
+    ax.grid(axis="y", alpha=0.3)
+    ax.set_title(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path
+
+
+def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
+    """Text table: one row per KPI, value (gain %) per run, and bound violations."""
+    runs = list(dict.fromkeys(table["run"]))
+    lim = bounds(F_stat)
+    head = f"{'KPI':<16}{'unit':<6}" + "".join(f"{r:>20}" for r in runs) + f"{'bound':>12}"
+    lines = [head, "-" * len(head)]
+    for k in KPIS:
+        cells = []
+        for r in runs:
+            row = table[(table["run"] == r) & (table["kpi"] == k.name)].iloc[0]
+            flag = "!" if row["within"] is False else " "
+            g = "" if not np.isfinite(row["gain"]) else f" ({100 * row['gain']:+.1f}%)"
+            cells.append(f"{row['value']:.4g}{g}{flag}".rjust(20))
+        bound = f"{lim[k.name][0]} {lim[k.name][1]:.4g}" if k.name in lim else ""
+        lines.append(f"{k.symbol:<16}{k.unit:<6}" + "".join(cells) + f"{bound:>12}")
+    lines.append("(gain (41) against passive in brackets; ! = bound violated)")
+    return "\n".join(lines)

@@ -1,0 +1,319 @@
+"""Road inputs: the bump (5), ISO 8608 random roads, users' CSV profiles, named roads.
+
+A road is a :class:`RoadSignal`: the displacement ``x_g`` sampled at every tick
+``t_n = n dt`` (n = 0 … N) and the road velocity ``ẋ_g[n] = (x_g[n+1] - x_g[n]) / dt``
+held over step n. With that velocity held, the plant's integrated road position meets
+``x_g`` exactly at every tick (no drift between the position and velocity inputs).
+The named roads (bump, P1, P2, P1+25%) are data in ``orchestrator/data/roads.json``;
+P1 and P2 carry their calibrated G_d(n0) there (``suspension calibrate`` recomputes it).
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from plant_fmu.errors import InputError
+
+DT = 1e-3
+
+#: ISO 8608 class geometric means of G_d(n0) in m³ (SPEC: 1e-6 m³ × 16, 64, …).
+ISO_CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
+ISO_N0 = 0.1  # cycles/m
+ISO_BAND = (0.011, 2.83)  # cycles/m
+
+
+@dataclass(frozen=True)
+class RoadSignal:
+    """Road displacement sampled at 1 kHz, with the step-held velocity derived from it.
+
+    Attributes
+    ----------
+    name : str
+    x_g : (N+1,) array
+        Road displacement at the ticks, m.
+    dt : float
+        Tick length, s.
+    meta : dict
+        How the road was made (kind, parameters), for result sidecars.
+    """
+
+    name: str
+    x_g: np.ndarray
+    dt: float = DT
+    meta: dict = field(default_factory=dict)
+    xd_g: np.ndarray = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        x = np.array(self.x_g, dtype=float)
+        if x.ndim != 1 or x.size < 2:
+            raise InputError(f"road {self.name!r}: x_g must be a 1-D array of at least 2 samples, got shape {x.shape}")
+        bad = np.flatnonzero(~np.isfinite(x))
+        if bad.size:
+            raise InputError(f"road {self.name!r}: x_g[{bad[0]}] = {x[bad[0]]!r} is not finite")
+        if not (math.isfinite(self.dt) and self.dt > 0):
+            raise InputError(f"road {self.name!r}: dt = {self.dt!r} must be > 0")
+        v = np.empty_like(x)
+        v[:-1] = np.diff(x) / self.dt
+        v[-1] = v[-2]
+        x.setflags(write=False)
+        v.setflags(write=False)
+        object.__setattr__(self, "x_g", x)
+        object.__setattr__(self, "xd_g", v)
+
+    @property
+    def n_steps(self) -> int:
+        return self.x_g.size - 1
+
+    @property
+    def duration(self) -> float:
+        return self.n_steps * self.dt
+
+    @property
+    def time(self) -> np.ndarray:
+        return np.arange(self.x_g.size) * self.dt
+
+    def scaled(self, factor: float, name: str | None = None) -> RoadSignal:
+        """The same road with its amplitude multiplied by ``factor``."""
+        if not math.isfinite(factor):
+            raise InputError(f"road {self.name!r}: scale factor {factor!r} is not finite")
+        return RoadSignal(name or f"{self.name}*{factor:g}", self.x_g * factor, self.dt,
+                          {**self.meta, "scale": self.meta.get("scale", 1.0) * factor})
+
+
+def _ticks(duration: float, dt: float, what: str) -> int:
+    if not (math.isfinite(duration) and duration > 0):
+        raise InputError(f"{what}: duration {duration!r} s must be > 0")
+    n = round(duration / dt)
+    if abs(n * dt - duration) > 1e-9 * max(1.0, duration):
+        raise InputError(f"{what}: duration {duration!r} s is not a whole number of {dt} s steps")
+    return n
+
+
+def bump_profile(t: np.ndarray, height: float = 0.045, length: float = 0.5,
+                 speed_kmh: float = 8.0, t_start: float = 0.5) -> np.ndarray:
+    """Bump (5): ``x_g = h (1 - cos(2π v_b (t - t_start) / L))`` on the bump, else 0.
+
+    ``height`` is the peak ĥ = 2h (m), ``length`` L (m), ``speed_kmh`` v_b.
+    """
+    v = speed_kmh / 3.6
+    tau = np.asarray(t, dtype=float) - t_start
+    on = (tau >= 0.0) & (tau <= length / v)
+    return np.where(on, 0.5 * height * (1.0 - np.cos(2.0 * np.pi * v * tau / length)), 0.0)
+
+
+def bump_road(height: float = 0.045, length: float = 0.5, speed_kmh: float = 8.0,
+              t_start: float = 0.5, duration: float = 3.0, dt: float = DT,
+              name: str = "bump") -> RoadSignal:
+    """The singular event of the paper: 0.5 s flat, the bump (4.5 cm, 0.225 s), flat to 3 s."""
+    for fname, val in (("height", height), ("length", length), ("speed_kmh", speed_kmh)):
+        if not (math.isfinite(val) and val > 0):
+            raise InputError(f"bump road: {fname} = {val!r} must be > 0")
+    if not (math.isfinite(t_start) and t_start >= 0):
+        raise InputError(f"bump road: t_start = {t_start!r} must be >= 0")
+    n = _ticks(duration, dt, "bump road")
+    t = np.arange(n + 1) * dt
+    meta = {"kind": "bump", "height": height, "length": length, "speed_kmh": speed_kmh,
+            "t_start": t_start, "duration": duration}
+    return RoadSignal(name, bump_profile(t, height, length, speed_kmh, t_start), dt, meta)
+
+
+def iso8608_psd(n: np.ndarray, gd_n0: float, waviness: float = 2.0, n0: float = ISO_N0) -> np.ndarray:
+    """Displacement PSD ``G_d(n) = G_d(n0) (n / n0)^-w`` in m³ (one-sided, n in cycles/m)."""
+    return gd_n0 * (np.asarray(n, dtype=float) / n0) ** (-waviness)
+
+
+def iso8608_road(
+    *,
+    gd_n0: float | None = None,
+    road_class: str | None = None,
+    waviness: float = 2.0,
+    speed_kmh: float = 50.0,
+    duration: float = 60.0,
+    seed: int = 1,
+    band: tuple[float, float] = ISO_BAND,
+    fade_in: float = 0.5,
+    dt: float = DT,
+    name: str | None = None,
+) -> RoadSignal:
+    """ISO 8608 random road as a sum of cosines with seeded random phases.
+
+    The cosines sit on the frequencies ``k / duration`` that fall in ``band`` (cycles/m
+    times the speed), each with amplitude ``√(2 G_d(n_k) Δn)``, ``Δn = 1/(v T)``, and a
+    phase drawn from ``numpy.random.default_rng(seed)``; they are summed by an inverse
+    FFT. Give either ``gd_n0`` (m³) or ``road_class`` ("A" … "H"). A raised-cosine
+    ``fade_in`` (s) lets the rig start at rest on a flat road.
+    """
+    what = f"ISO 8608 road {name or ''}".rstrip()
+    if (gd_n0 is None) == (road_class is None):
+        raise InputError(f"{what}: give exactly one of gd_n0 or road_class")
+    if road_class is not None:
+        if str(road_class).upper() not in ISO_CLASSES:
+            raise InputError(f"{what}: road_class {road_class!r} is not one of {', '.join(ISO_CLASSES)}")
+        gd_n0 = ISO_CLASSES[str(road_class).upper()]
+    for fname, val in (("gd_n0", gd_n0), ("speed_kmh", speed_kmh)):
+        if not (isinstance(val, (int, float)) and math.isfinite(val) and val > 0):
+            raise InputError(f"{what}: {fname} = {val!r} must be a number > 0")
+    if not (math.isfinite(waviness) and 0 <= waviness <= 5):
+        raise InputError(f"{what}: waviness = {waviness!r} must lie in [0, 5]")
+    if not (0 < band[0] < band[1]):
+        raise InputError(f"{what}: band {band!r} must satisfy 0 < n_min < n_max (cycles/m)")
+    if not (math.isfinite(fade_in) and 0 <= fade_in < duration):
+        raise InputError(f"{what}: fade_in = {fade_in!r} s must lie in [0, duration)")
+    if not isinstance(seed, (int, np.integer)) or seed < 0:
+        raise InputError(f"{what}: seed = {seed!r} must be a non-negative integer")
+    n_steps = _ticks(duration, dt, what)
+    v = speed_kmh / 3.6
+    k = np.arange(n_steps // 2 + 1)
+    n_spatial = k / (n_steps * dt * v)  # cycles/m of each FFT bin
+    inband = (n_spatial >= band[0]) & (n_spatial <= band[1]) & (k > 0) & (2 * k < n_steps)
+    if not inband.any():
+        raise InputError(f"{what}: no frequency of a {duration} s record at {speed_kmh} km/h falls in the band {band}")
+    dn = 1.0 / (n_steps * dt * v)
+    amp = np.zeros(k.size)
+    amp[inband] = np.sqrt(2.0 * iso8608_psd(n_spatial[inband], gd_n0, waviness) * dn)
+    phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, k.size)
+    x = np.fft.irfft(0.5 * n_steps * amp * np.exp(1j * phase), n=n_steps)
+    x = np.append(x, x[0])  # the sum of cosines has period T: x(T) = x(0)
+    if fade_in > 0:
+        t = np.arange(n_steps + 1) * dt
+        ramp = t < fade_in
+        x[ramp] *= 0.5 * (1.0 - np.cos(np.pi * t[ramp] / fade_in))
+    meta = {"kind": "iso8608", "gd_n0": float(gd_n0), "waviness": waviness, "speed_kmh": speed_kmh,
+            "duration": duration, "seed": int(seed), "band": list(band), "fade_in": fade_in}
+    if road_class is not None:
+        meta["road_class"] = str(road_class).upper()
+    return RoadSignal(name or f"ISO-{meta.get('road_class', 'custom')}", x, dt, meta)
+
+
+def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
+             name: str | None = None) -> RoadSignal:
+    """A user's measured profile from CSV, resampled linearly to the ticks.
+
+    Two layouts are accepted (header row required, ``#`` comment lines skipped):
+
+    * ``distance,elevation`` in m, driven at ``speed_kmh``;
+    * ``time,x_g`` in s and m (``speed_kmh`` must then be omitted).
+
+    The first column must be strictly increasing; the road starts at its first row.
+    """
+    path = Path(path)
+    where = str(path)
+    if not path.is_file():
+        raise InputError(f"{where}: no such file")
+    try:
+        text = path.read_text(encoding="utf-8-sig")
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InputError(f"{where}: cannot read ({exc})") from None
+    lines = [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip() and not ln.lstrip().startswith("#")]
+    if not lines:
+        raise InputError(f"{where}: the file is empty")
+    header_line, header = lines[0]
+    cols = [c.strip().lower() for c in next(csv.reader([header]))]
+    layouts = {("distance", "elevation"): "distance", ("time", "x_g"): "time"}
+    layout = next((kind for need, kind in layouts.items() if all(c in cols for c in need)), None)
+    if layout is None:
+        raise InputError(
+            f"{where} line {header_line}: columns {cols} lack 'distance,elevation' (m, m) "
+            f"or 'time,x_g' (s, m)")
+    xcol, ycol = (("distance", "elevation") if layout == "distance" else ("time", "x_g"))
+    ix, iy = cols.index(xcol), cols.index(ycol)
+    xs, ys = [], []
+    for lineno, ln in lines[1:]:
+        fields_ = next(csv.reader([ln]))
+        vals = []
+        for col, i in ((xcol, ix), (ycol, iy)):
+            try:
+                val = float(fields_[i])
+            except IndexError:
+                raise InputError(f"{where} line {lineno}: no value in column '{col}'") from None
+            except ValueError:
+                raise InputError(f"{where} line {lineno}: column '{col}' has {fields_[i]!r}, not a number") from None
+            if not math.isfinite(val):
+                raise InputError(f"{where} line {lineno}: column '{col}' is {fields_[i]!r} (not finite)")
+            vals.append(val)
+        if xs and vals[0] <= xs[-1]:
+            raise InputError(f"{where} line {lineno}: {xcol} {vals[0]!r} is not greater than the previous {xs[-1]!r}"
+                             f" ({xcol} must be strictly increasing)")
+        xs.append(vals[0])
+        ys.append(vals[1])
+    if len(xs) < 2:
+        raise InputError(f"{where}: needs at least two data rows, found {len(xs)}")
+    xs_a, ys_a = np.array(xs), np.array(ys)
+    if layout == "distance":
+        if speed_kmh is None:
+            raise InputError(f"{where}: a distance,elevation profile needs a speed (speed_kmh / --speed)")
+        if not (math.isfinite(speed_kmh) and speed_kmh > 0):
+            raise InputError(f"{where}: speed_kmh = {speed_kmh!r} must be > 0")
+        t = (xs_a - xs_a[0]) / (speed_kmh / 3.6)
+    else:
+        if speed_kmh is not None:
+            raise InputError(f"{where}: a time,x_g profile takes no speed (got speed_kmh = {speed_kmh!r})")
+        t = xs_a - xs_a[0]
+    n = int(math.floor(t[-1] / dt + 1e-9))
+    if n < 1:
+        raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, shorter than one {dt} s step")
+    x = np.interp(np.arange(n + 1) * dt, t, ys_a)
+    meta = {"kind": "csv", "path": where, "layout": f"{xcol},{ycol}", "speed_kmh": speed_kmh, "rows": len(xs)}
+    return RoadSignal(name or path.stem, x, dt, meta)
+
+
+# --- Named roads (scenario data) -------------------------------------------------------
+
+def _road_data() -> tuple[dict[str, Any], str]:
+    ref = resources.files("orchestrator") / "data" / "roads.json"
+    return json.loads(ref.read_text(encoding="utf-8")), str(ref)
+
+
+def road_names() -> list[str]:
+    data, _ = _road_data()
+    return [k for k in data if not k.startswith("_")]
+
+
+def road_spec(name: str) -> dict[str, Any]:
+    data, where = _road_data()
+    if name not in data or name.startswith("_"):
+        raise InputError(f"road {name!r} is not defined in {where}; known roads: {', '.join(road_names())}")
+    return data[name]
+
+
+def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data") -> RoadSignal:
+    """Build a road from a data entry; errors name the file, the road and the field."""
+    spec = dict(spec)
+    spec.pop("description", None)
+    spec.pop("calibration", None)
+    kind = spec.pop("kind", None)
+    scale = spec.pop("scale", 1.0)
+    try:
+        if kind == "bump":
+            road = bump_road(name=name, **spec)
+        elif kind == "iso8608":
+            if "band" in spec:
+                spec["band"] = tuple(spec["band"])
+            road = iso8608_road(name=name, **spec)
+        elif kind == "scaled":
+            base = spec.pop("base")
+            if spec:
+                raise TypeError(f"unexpected field(s) {sorted(spec)}")
+            road = load_road(base)
+            road = RoadSignal(name, road.x_g, road.dt, {**road.meta, "base": base})
+        else:
+            raise InputError(f"{where}: road {name!r}: field 'kind' is {kind!r}; expected bump, iso8608 or scaled")
+    except TypeError as exc:
+        raise InputError(f"{where}: road {name!r}: {exc}") from None
+    except InputError as exc:
+        raise InputError(f"{where}: road {name!r}: {exc}") from None
+    return road.scaled(float(scale), name=name) if scale != 1.0 else road
+
+
+def load_road(name: str) -> RoadSignal:
+    """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%)."""
+    _, where = _road_data()
+    return road_from_spec(name, road_spec(name), where)

@@ -1,0 +1,20 @@
+"""Plant models of the quarter-car test rig: nonlinear quarter car and linear motor.
+
+Plain Python with numpy, no FMI imports: the FMU slaves, the reference simulator and the
+design tools all call these functions.
+"""
+
+from .damper import DamperTable
+from .errors import InputError, ParameterError
+from .linear import linear_matrices, natural_frequencies
+from .parameters import ActuatorParameters, QuarterCarParameters
+
+__all__ = [
+    "ActuatorParameters",
+    "DamperTable",
+    "InputError",
+    "ParameterError",
+    "QuarterCarParameters",
+    "linear_matrices",
+    "natural_frequencies",
+]

@@ -1,0 +1,57 @@
+"""Linear quarter-car model (3)–(4) and the quasi-linear design model (19).
+
+Derived from the same parameter object as the nonlinear model; friction is left out and
+the damper is linear with coefficient ``d_c`` (for the design model, d_c,min of the table).
+numpy only, so the FMUs and the design tools can both use it.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from .parameters import QuarterCarParameters
+
+
+def linear_matrices(params: QuarterCarParameters, d_c: float) -> tuple[np.ndarray, ...]:
+    """State-space matrices of (3)–(4) with a linear damper ``d_c`` (N s/m).
+
+    Returns ``A`` (4×4), ``B`` (4×2, columns: u = F, u_d = ẋ_g), ``C`` (3×4) and ``D`` (3×2)
+    for the state (1) ``[x_c - x_w, ẋ_c, x_w - x_g, ẋ_w]`` and the performance outputs
+    (2) ``[ẍ_c, F_dyn, x_c - x_w]``.
+    """
+    m_c, m_w, c_c, c_w, d_w = params.m_c, params.m_w, params.c_c, params.c_w, params.d_w
+    A = np.array([
+        [0.0, 1.0, 0.0, -1.0],
+        [-c_c / m_c, -d_c / m_c, 0.0, d_c / m_c],
+        [0.0, 0.0, 0.0, 1.0],
+        [c_c / m_w, d_c / m_w, -c_w / m_w, -(d_c + d_w) / m_w],
+    ])
+    B = np.array([
+        [0.0, 0.0],
+        [1.0 / m_c, 0.0],
+        [0.0, -1.0],
+        [-1.0 / m_w, d_w / m_w],
+    ])
+    C = np.array([
+        [-c_c / m_c, -d_c / m_c, 0.0, d_c / m_c],
+        [0.0, 0.0, -c_w, -d_w],
+        [1.0, 0.0, 0.0, 0.0],
+    ])
+    D = np.array([
+        [1.0 / m_c, 0.0],
+        [0.0, d_w],
+        [0.0, 0.0],
+    ])
+    return A, B, C, D
+
+
+def natural_frequencies(params: QuarterCarParameters) -> tuple[float, float]:
+    """Undamped natural frequencies (f_c, f_w) in Hz of the sprung and unsprung mass.
+
+    Read off the linearised model's stiffness terms: ``f_c = √(c_c/m_c)/2π`` (1.50 Hz) and
+    ``f_w = √(c_w/m_w)/2π`` (12.69 Hz), as in Table I.
+    """
+    A, *_ = linear_matrices(params, d_c=0.0)
+    return math.sqrt(-A[1, 0]) / (2 * math.pi), math.sqrt(-A[3, 2]) / (2 * math.pi)

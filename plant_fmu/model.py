@@ -1,0 +1,189 @@
+"""Equations of the rig: nonlinear quarter car, linear motor, and their integration.
+
+Every equation of the plant and the actuator is written here once. The functions are plain
+scalar Python over floats, tuples and flat parameter vectors (layouts ``P_*`` and ``A_*``
+in :mod:`plant_fmu.parameters`), with no import beyond :mod:`math`, so that
+
+* the FMU slaves call them as they are (run-time imports: numpy and this package only), and
+* the reference simulator compiles the very same functions with numba
+  (:mod:`orchestrator._jit`), vectorised over batches.
+
+State (12): ``x = [x_c - x_w, ẋ_c, x_w - x_g, ẋ_w, x_lm1, x_lm2]``. Conventions (SPEC):
+damper velocity ``v_d = ẋ_w - ẋ_c`` (compression positive); the damper pushes the
+chassis with ``+F_d(v_d)`` and the wheel with ``-F_d``; the actuator force ``F`` pushes the
+chassis with ``+F`` and the wheel with ``-F``;
+``F_dyn = c_w (x_g - x_w) + d_w (ẋ_g - ẋ_w)``, limited below by ``-F_stat`` when tire
+lift-off is on.
+
+Inputs over a communication step are held (zero-order hold): the road velocity ``ẋ_g``,
+the control voltage ``u_v`` and, when the actuator is a separate model, the force ``F``.
+"""
+
+from __future__ import annotations
+
+import math
+
+# Keep the layout constants local (plain ints) so compiled clones see constants.
+P_M_C, P_M_W, P_C_C, P_C_W, P_D_W, P_FF1, P_KF1, P_FF2, P_KF2, P_G, P_LIFT_OFF = range(11)
+A_A11, A_A12, A_A21, A_A22, A_B1, A_B2, A_C1, A_C2, A_KF, A_FMAX, A_DCGAIN = range(11)
+
+#: Number of plant outputs returned by :func:`plant_outputs`.
+N_PLANT_OUTPUTS = 10
+
+
+def damper_force(v_d, v_tab, f_tab):
+    """F_d(v_d) in N by linear interpolation in the table, extrapolated linearly.
+
+    ``v_tab`` (strictly increasing, m/s) and ``f_tab`` (N) are equal-length sequences.
+    """
+    lo = 0
+    hi = len(v_tab) - 2
+    while lo < hi:  # largest i <= n-2 with v_tab[i] <= v_d (0 if none)
+        mid = (lo + hi + 1) // 2
+        if v_tab[mid] <= v_d:
+            lo = mid
+        else:
+            hi = mid - 1
+    v0 = v_tab[lo]
+    f0 = f_tab[lo]
+    return f0 + (f_tab[lo + 1] - f0) * (v_d - v0) / (v_tab[lo + 1] - v0)
+
+
+def saturating_tanh(z):
+    """tanh(z), returning ±1 without the call where tanh(z) rounds to ±1 anyway (|z| > 20)."""
+    if z > 20.0:
+        return 1.0
+    if z < -20.0:
+        return -1.0
+    return math.tanh(z)
+
+
+def tire_force(x_wg, xd_w, xd_g, p):
+    """Tire force = dynamic wheel load F_dyn in N; ``x_wg = x_w - x_g``.
+
+    ``c_w (x_g - x_w) + d_w (ẋ_g - ẋ_w)``, not below ``-F_stat`` with lift-off on.
+    """
+    f = -p[P_C_W] * x_wg + p[P_D_W] * (xd_g - xd_w)
+    if p[P_LIFT_OFF] != 0.0:
+        f_min = -(p[P_M_C] + p[P_M_W]) * p[P_G]
+        if f < f_min:
+            f = f_min
+    return f
+
+
+def plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab):
+    """Chassis and wheel accelerations (ẍ_c, ẍ_w) in m/s² of the quarter car.
+
+    ``m_c ẍ_c = -c_c x_cw + F_d(v_d) + F - F̂_f1 tanh(k_f1 ẋ_c) - F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w))``
+    ``m_w ẍ_w = +c_c x_cw - F_d(v_d) - F + F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w)) + F_tire``
+    """
+    f_d = damper_force(xd_w - xd_c, v_tab, f_tab)
+    f_f1 = p[P_FF1] * saturating_tanh(p[P_KF1] * xd_c)
+    f_f2 = p[P_FF2] * saturating_tanh(p[P_KF2] * (xd_c - xd_w))
+    f_susp = -p[P_C_C] * x_cw + f_d + F - f_f2  # internal force on the chassis
+    xdd_c = (f_susp - f_f1) / p[P_M_C]
+    xdd_w = (-f_susp + tire_force(x_wg, xd_w, xd_g, p)) / p[P_M_W]
+    return xdd_c, xdd_w
+
+
+def actuator_force(x_lm1, x_lm2, a):
+    """Actuator force F = k_F · c_lmᵀ x_lm in N."""
+    return a[A_KF] * (a[A_C1] * x_lm1 + a[A_C2] * x_lm2)
+
+
+def actuator_current(x_lm1, x_lm2, a):
+    """Actuator current i_act = c_lmᵀ x_lm in A (11)."""
+    return a[A_C1] * x_lm1 + a[A_C2] * x_lm2
+
+
+def demand_to_voltage(f_des, a):
+    """Control voltage u_v (V) for a force demand (N), saturated at ±force_limit.
+
+    ``u_v = sat(F_des) / dc_gain`` with the actuator's static gain (317.815 N/V).
+    """
+    f_max = a[A_FMAX]
+    if f_des > f_max:
+        f_des = f_max
+    elif f_des < -f_max:
+        f_des = -f_max
+    return f_des / a[A_DCGAIN]
+
+
+#: Integration modes of :func:`rig_step`.
+COUPLED = 0  # plant and actuator together, the plant feels the actuator's own force
+HELD = 1  # both, the plant feels the held force f_held (plant and actuator as two slaves)
+PLANT_ONLY = 2  # the four plant states, held force; actuator states kept
+ACTUATOR_ONLY = 3  # the two actuator states; plant states kept
+
+
+def rig_derivatives(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab):
+    """Time derivative of the six states (12) in integration ``mode``.
+
+    ``COUPLED`` is the monolithic model. In the other modes the force crosses a
+    communication point, so the plant feels the held force ``f_held``; ``HELD`` integrates
+    both subsystems (bit for bit the same as ``PLANT_ONLY`` followed by ``ACTUATOR_ONLY``,
+    since they do not interact within the step).
+    """
+    x_cw, xd_c, x_wg, xd_w, z1, z2 = x[0], x[1], x[2], x[3], x[4], x[5]
+    d0 = d1 = d2 = d3 = d4 = d5 = 0.0
+    if mode != ACTUATOR_ONLY:
+        f = actuator_force(z1, z2, a) if mode == COUPLED else f_held
+        d1, d3 = plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, f, p, v_tab, f_tab)
+        d0 = xd_c - xd_w
+        d2 = xd_w - xd_g
+    if mode != PLANT_ONLY:
+        d4 = a[A_A11] * z1 + a[A_A12] * z2 + a[A_B1] * u_v
+        d5 = a[A_A21] * z1 + a[A_A22] * z2 + a[A_B2] * u_v
+    return (d0, d1, d2, d3, d4, d5)
+
+
+def rig_step(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab, h, n_sub):
+    """Advance the six states over one communication step ``h`` with held inputs.
+
+    Classical fourth-order Runge-Kutta with ``n_sub`` equal sub-steps (the count is chosen
+    by the convergence study documented in the README). Returns the new state tuple.
+    ``mode`` is one of ``COUPLED``, ``HELD``, ``PLANT_ONLY``, ``ACTUATOR_ONLY``.
+    """
+    dt = h / n_sub
+    s0, s1, s2, s3, s4, s5 = x[0], x[1], x[2], x[3], x[4], x[5]
+    for _ in range(n_sub):
+        k1 = rig_derivatives((s0, s1, s2, s3, s4, s5), xd_g, u_v, f_held, mode, p, a, v_tab, f_tab)
+        hd = 0.5 * dt
+        k2 = rig_derivatives((s0 + hd * k1[0], s1 + hd * k1[1], s2 + hd * k1[2],
+                              s3 + hd * k1[3], s4 + hd * k1[4], s5 + hd * k1[5]),
+                             xd_g, u_v, f_held, mode, p, a, v_tab, f_tab)
+        k3 = rig_derivatives((s0 + hd * k2[0], s1 + hd * k2[1], s2 + hd * k2[2],
+                              s3 + hd * k2[3], s4 + hd * k2[4], s5 + hd * k2[5]),
+                             xd_g, u_v, f_held, mode, p, a, v_tab, f_tab)
+        k4 = rig_derivatives((s0 + dt * k3[0], s1 + dt * k3[1], s2 + dt * k3[2],
+                              s3 + dt * k3[3], s4 + dt * k3[4], s5 + dt * k3[5]),
+                             xd_g, u_v, f_held, mode, p, a, v_tab, f_tab)
+        w = dt / 6.0
+        s0 += w * (k1[0] + 2.0 * k2[0] + 2.0 * k3[0] + k4[0])
+        s1 += w * (k1[1] + 2.0 * k2[1] + 2.0 * k3[1] + k4[1])
+        s2 += w * (k1[2] + 2.0 * k2[2] + 2.0 * k3[2] + k4[2])
+        s3 += w * (k1[3] + 2.0 * k2[3] + 2.0 * k3[3] + k4[3])
+        s4 += w * (k1[4] + 2.0 * k2[4] + 2.0 * k3[4] + k4[4])
+        s5 += w * (k1[5] + 2.0 * k2[5] + 2.0 * k3[5] + k4[5])
+    return (s0, s1, s2, s3, s4, s5)
+
+
+def plant_outputs(x_cw, xd_c, x_wg, xd_w, x_g, xd_g, F, p, v_tab, f_tab):
+    """Plant outputs at a communication point, from the state and the inputs in force.
+
+    Returns ``(ẍ_c, ẍ_w, x_cw, F_dyn, v_d, F_d, v_act, x_c, x_w, x_g)``: the measured
+    signals (ẍ_c, ẍ_w, x_cw; m/s², m), the dynamic wheel load F_dyn (N), damper velocity
+    and force (m/s, N), actuator velocity ``v_act = ẋ_c - ẋ_w`` (m/s) and the absolute
+    positions (m) from static equilibrium.
+    """
+    xdd_c, xdd_w = plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab)
+    v_d = xd_w - xd_c
+    x_w = x_wg + x_g
+    return (xdd_c, xdd_w, x_cw, tire_force(x_wg, xd_w, xd_g, p), v_d,
+            damper_force(v_d, v_tab, f_tab), -v_d, x_cw + x_w, x_w, x_g)
+
+
+def mechanical_energy(x_cw, xd_c, x_wg, xd_w, p):
+    """Kinetic plus elastic energy (J) of the quarter car about static equilibrium."""
+    return 0.5 * (p[P_M_C] * xd_c * xd_c + p[P_M_W] * xd_w * xd_w
+                  + p[P_C_C] * x_cw * x_cw + p[P_C_W] * x_wg * x_wg)

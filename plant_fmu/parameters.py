@@ -1,0 +1,194 @@
+"""Parameter objects of the rig models, with the SPEC defaults (Table I, (10)–(11)).
+
+These are the only place the default values live: the model functions, the reference
+simulator, the design tools and the FMU start values all take them from here. Each object
+is validated on construction and raises :class:`~plant_fmu.errors.ParameterError` naming
+the field.
+
+The model functions in :mod:`plant_fmu.model` take the parameters as flat float vectors
+(``to_vector()``) so that the same code runs as plain Python and compiled.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, fields, replace
+from typing import Any
+
+import numpy as np
+
+from .damper import DamperTable
+from .errors import ParameterError
+
+# Layout of the quarter-car parameter vector used by plant_fmu.model.
+P_M_C, P_M_W, P_C_C, P_C_W, P_D_W, P_FF1, P_KF1, P_FF2, P_KF2, P_G, P_LIFT_OFF = range(11)
+N_PLANT_PARAMS = 11
+
+# Layout of the actuator parameter vector used by plant_fmu.model.
+A_A11, A_A12, A_A21, A_A22, A_B1, A_B2, A_C1, A_C2, A_KF, A_FMAX, A_DCGAIN = range(11)
+N_ACTUATOR_PARAMS = 11
+
+
+def _check(owner: str, name: str, value: Any, *, lower: float | None = None,
+           strict: bool = True, unit: str = "") -> float:
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ParameterError(owner, name, f"{value!r} is not a number") from None
+    if not math.isfinite(x):
+        raise ParameterError(owner, name, f"{value!r} is not finite")
+    if lower is not None and (x <= lower if strict else x < lower):
+        rel = ">" if strict else ">="
+        raise ParameterError(owner, name, f"{value!r} {unit}: must be {rel} {lower:g}".replace("  ", " "))
+    return x
+
+
+@dataclass(frozen=True)
+class QuarterCarParameters:
+    """Nonlinear quarter-car test rig (SPEC "Plant", Table I).
+
+    Attributes
+    ----------
+    m_c, m_w : float
+        Sprung and unsprung mass, kg.
+    c_c : float
+        Primary spring stiffness in quarter-car coordinates, N/m.
+    c_w, d_w : float
+        Linearised tire stiffness (N/m) and tire damping (N s/m).
+    friction_chassis_force, friction_chassis_scaling : float
+        F̂_f1 (N) and k_f1 (s/m) of the friction acting on the chassis velocity ẋ_c.
+    friction_relative_force, friction_relative_scaling : float
+        F̂_f2 (N) and k_f2 (s/m) of the friction acting on the relative velocity ẋ_c - ẋ_w.
+    g : float
+        Gravitational acceleration, m/s².
+    damper : DamperTable
+        Damper characteristic F_d(v_d).
+    tire_lift_off : bool
+        If true the tire force cannot fall below -F_stat (the wheel leaves the road).
+    """
+
+    m_c: float = 94.38
+    m_w: float = 23.92
+    c_c: float = 8400.0
+    c_w: float = 152186.0
+    d_w: float = 50.0
+    friction_chassis_force: float = 115.0
+    friction_chassis_scaling: float = 125.0
+    friction_relative_force: float = 20.0
+    friction_relative_scaling: float = 125.0
+    g: float = 9.81
+    damper: DamperTable = field(default_factory=DamperTable)
+    tire_lift_off: bool = True
+
+    _POSITIVE = ("m_c", "m_w", "c_c", "c_w", "g")
+    _NON_NEGATIVE = ("d_w", "friction_chassis_force", "friction_chassis_scaling",
+                     "friction_relative_force", "friction_relative_scaling")
+    _UNITS = {"m_c": "kg", "m_w": "kg", "c_c": "N/m", "c_w": "N/m", "d_w": "N s/m",
+              "friction_chassis_force": "N", "friction_chassis_scaling": "s/m",
+              "friction_relative_force": "N", "friction_relative_scaling": "s/m",
+              "g": "m/s²"}
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name in self._POSITIVE:
+            object.__setattr__(self, name, _check(owner, name, getattr(self, name),
+                                                  lower=0.0, unit=self._UNITS[name]))
+        for name in self._NON_NEGATIVE:
+            object.__setattr__(self, name, _check(owner, name, getattr(self, name),
+                                                  lower=0.0, strict=False, unit=self._UNITS[name]))
+        if not isinstance(self.damper, DamperTable):
+            raise ParameterError(owner, "damper", f"must be a DamperTable, got {type(self.damper).__name__}")
+        if not isinstance(self.tire_lift_off, (bool, np.bool_)):
+            raise ParameterError(owner, "tire_lift_off", f"must be true or false, got {self.tire_lift_off!r}")
+        object.__setattr__(self, "tire_lift_off", bool(self.tire_lift_off))
+
+    @property
+    def F_stat(self) -> float:
+        """Static wheel load (m_c + m_w) g, N."""
+        return (self.m_c + self.m_w) * self.g
+
+    def replace(self, **changes: Any) -> QuarterCarParameters:
+        """A copy with some fields changed (validated again)."""
+        return replace(self, **changes)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        return tuple(f.name for f in fields(cls))
+
+    def to_vector(self) -> np.ndarray:
+        """Flat float vector in the layout ``P_*`` of this module."""
+        v = np.empty(N_PLANT_PARAMS)
+        v[P_M_C], v[P_M_W], v[P_C_C], v[P_C_W], v[P_D_W] = self.m_c, self.m_w, self.c_c, self.c_w, self.d_w
+        v[P_FF1], v[P_KF1] = self.friction_chassis_force, self.friction_chassis_scaling
+        v[P_FF2], v[P_KF2] = self.friction_relative_force, self.friction_relative_scaling
+        v[P_G] = self.g
+        v[P_LIFT_OFF] = 1.0 if self.tire_lift_off else 0.0
+        return v
+
+
+def _matrix(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(owner, name, f"{value!r} is not numeric") from None
+    if arr.shape != shape:
+        raise ParameterError(owner, name, f"must have shape {shape}, got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ParameterError(owner, name, "contains a value that is not finite")
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class ActuatorParameters:
+    """Electric linear motor (10)–(11): current dynamics and force constant.
+
+    Attributes
+    ----------
+    A_lm : (2, 2) array
+        State matrix, 1/s (first-order low pass and first-order Padé delay).
+    b_lm : (2,) array
+        Input vector for the control voltage u_v, per V.
+    c_lm : (2,) array
+        Output vector giving the current i_act in A.
+    force_per_current : float
+        Force constant, N/A (1 A ~ 0.1 kN).
+    force_limit : float
+        Peak force |F| ≤ force_limit in N; a force demand is saturated there.
+    """
+
+    A_lm: np.ndarray = field(default_factory=lambda: np.array([[-320.4019, 0.0], [250.0, -250.0]]))
+    b_lm: np.ndarray = field(default_factory=lambda: np.array([1.2131, 0.0]))
+    c_lm: np.ndarray = field(default_factory=lambda: np.array([0.0, 839.4076]))
+    force_per_current: float = 100.0
+    force_limit: float = 4000.0
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        object.__setattr__(self, "A_lm", _matrix(owner, "A_lm", self.A_lm, (2, 2)))
+        object.__setattr__(self, "b_lm", _matrix(owner, "b_lm", self.b_lm, (2,)))
+        object.__setattr__(self, "c_lm", _matrix(owner, "c_lm", self.c_lm, (2,)))
+        object.__setattr__(self, "force_per_current",
+                           _check(owner, "force_per_current", self.force_per_current, lower=0.0, unit="N/A"))
+        object.__setattr__(self, "force_limit",
+                           _check(owner, "force_limit", self.force_limit, lower=0.0, unit="N"))
+        if np.max(np.linalg.eigvals(self.A_lm).real) >= 0:
+            raise ParameterError(owner, "A_lm", "must be Hurwitz (all eigenvalues in the left half plane)")
+        if abs(self.dc_gain) < 1e-12:
+            raise ParameterError(owner, "b_lm", "the actuator has zero DC gain: force demand cannot be converted")
+
+    @property
+    def dc_gain(self) -> float:
+        """Static force per control voltage, N/V (317.815 for the defaults)."""
+        return float(-self.force_per_current * self.c_lm @ np.linalg.solve(self.A_lm, self.b_lm))
+
+    def to_vector(self) -> np.ndarray:
+        """Flat float vector in the layout ``A_*`` of this module."""
+        v = np.empty(N_ACTUATOR_PARAMS)
+        v[A_A11], v[A_A12], v[A_A21], v[A_A22] = self.A_lm.ravel()
+        v[A_B1], v[A_B2] = self.b_lm
+        v[A_C1], v[A_C2] = self.c_lm
+        v[A_KF] = self.force_per_current
+        v[A_FMAX] = self.force_limit
+        v[A_DCGAIN] = self.dc_gain
+        return v
