@@ -24,8 +24,11 @@ try:  # numba is a dependency of the project, but keep a pure-Python fallback.
 except ImportError:  # pragma: no cover - exercised only without numba
     numba = None
 
-INLINE = "always"  # numba-level inlining of the small model functions into the kernels
-_cache: dict[tuple[str, bool], SimpleNamespace] = {}
+# numba-level inlining of the model functions into the kernels: compiling takes about
+# 30 s instead of 8 s (once per source version: the result is cached on disk), and the
+# compiled simulator runs 60 s of P1 in 0.09 s instead of 0.13 s.
+INLINE = "always"
+_cache: dict[str, SimpleNamespace] = {}
 
 
 def _configure_cache_dir() -> None:
@@ -54,9 +57,9 @@ def jit_enabled() -> bool:
     return numba is not None and os.environ.get("SUSPENSION_NO_JIT", "") in ("", "0")
 
 
-def compiled(module: ModuleType, parallel: bool = False) -> SimpleNamespace:
-    """Namespace of compiled clones of every public function defined in ``module``."""
-    key = (module.__name__, parallel)
+def compiled(module: ModuleType) -> SimpleNamespace:
+    """Namespace of compiled clones of every function defined in ``module``."""
+    key = module.__name__
     if key in _cache:
         return _cache[key]
     funcs = {
@@ -70,7 +73,7 @@ def compiled(module: ModuleType, parallel: bool = False) -> SimpleNamespace:
         clones = {}
         for name, fn in funcs.items():
             clone = types.FunctionType(fn.__code__, clone_globals, name, fn.__defaults__, fn.__closure__)
-            clones[name] = numba.njit(cache=True, parallel=parallel, error_model="numpy", inline=INLINE)(clone)
+            clones[name] = numba.njit(cache=True, error_model="numpy", inline=INLINE)(clone)
         clone_globals.update(clones)  # siblings resolve to compiled clones at compile time
         ns = SimpleNamespace(**clones)
     _cache[key] = ns
@@ -84,14 +87,6 @@ def njit(fn=None, **options):
             return f
         return numba.njit(error_model="numpy", **options)(f)
     return wrap(fn) if fn is not None else wrap
-
-
-def renamed(fn: types.FunctionType, name: str) -> types.FunctionType:
-    """A copy of ``fn`` under another name (compiled variants need distinct cache entries)."""
-    clone = types.FunctionType(fn.__code__.replace(co_name=name, co_qualname=name), fn.__globals__, name,
-                               fn.__defaults__, fn.__closure__)
-    clone.__qualname__ = name
-    return clone
 
 
 def prange(*args):

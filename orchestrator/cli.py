@@ -102,7 +102,8 @@ def cmd_compare(args: argparse.Namespace) -> int:
         res = simulate(road, ctrl, plant)
         runs[name] = res.data
         kpis[name] = res.kpis()
-        print(f"  {name:<10} {road.duration:.1f} s simulated in {res.wall_time:.3f} s", file=sys.stderr)
+        note = " (includes compiling the simulator, once per machine)" if res.wall_time > 3 else ""
+        print(f"  {name:<10} {road.duration:.1f} s simulated in {res.wall_time:.3f} s{note}", file=sys.stderr)
     table = kpi_table(kpis, "passive", plant.F_stat)
     table.insert(0, "road", road.name)
     print(f"\nRoad {road.name} ({road.duration:g} s), fixed state feedback on the true states:\n")

@@ -1,0 +1,82 @@
+"""The command line: the main job's output files, and clear errors without tracebacks."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+
+import pandas as pd
+import pytest
+
+from orchestrator.cli import main
+
+
+def test_compare_on_the_bump_writes_table_and_plots(tmp_path, capsys):
+    assert main(["compare", "--out", str(tmp_path)]) == 0
+    printed = capsys.readouterr().out
+    assert "‖ẍ_c,comf‖_rms" in printed and "k_comf" in printed
+    table = pd.read_csv(tmp_path / "bump_kpis.csv")
+    assert set(table["run"]) == {"passive", "k_comf", "k_safe", "k_susp"}
+    comfort = table[(table.kpi == "xdd_c_comf_rms")].set_index("run")
+    assert comfort.loc["passive", "gain"] == 0.0
+    # k_comf is the comfort controller: it beats the passive rig on the bump
+    assert comfort.loc["k_comf", "gain"] > 0.3
+    for png in ("bump_timeseries.png", "bump_gains.png"):
+        assert (tmp_path / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_simulate_writes_csv_and_sidecar(tmp_path, capsys):
+    out = tmp_path / "run.csv"
+    assert main(["simulate", "--controller", "k_safe", "--param", "m_c=100", "--out", str(out)]) == 0
+    data = pd.read_csv(out)
+    assert len(data) == 3001 and {"time", "x_cw", "F_dyn", "F"} <= set(data.columns)
+    meta = json.loads(out.with_suffix(".json").read_text())
+    assert meta["controller"] == "k_safe" and meta["parameter_overrides"] == ["m_c=100"]
+    assert meta["kpis"]["F_dyn_rms"] == pytest.approx(
+        (data["F_dyn"] ** 2).mean() ** 0.5, rel=1e-6)
+    assert "numpy" in meta["versions"]
+
+
+def test_simulate_a_csv_road(tmp_path):
+    road = tmp_path / "my_road.csv"
+    road.write_text("distance,elevation\n0,0\n5,0.01\n10,0\n20,0\n")
+    assert main(["simulate", "--csv", str(road), "--speed", "36", "--out", str(tmp_path / "r.csv")]) == 0
+    assert len(pd.read_csv(tmp_path / "r.csv")) == 2001
+
+
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["simulate", "--param", "m_c=-1"], "QuarterCarParameters.m_c: -1.0 kg: must be > 0"),
+        (["simulate", "--param", "c_c=nan"], "QuarterCarParameters.c_c: nan is not finite"),
+        (["simulate", "--param", "mass=1"], "unknown parameter 'mass'"),
+        (["simulate", "--road", "P9"], "road 'P9' is not defined"),
+        (["simulate", "--gains", "1,2,3"], "--gains: need 4 finite gains"),
+        (["compare", "--controllers", "k_best"], "unknown controller 'k_best'"),
+        (["simulate", "--csv", "/nonexistent.csv", "--speed", "30"], "/nonexistent.csv: no such file"),
+    ],
+)
+def test_bad_input_gives_a_one_line_error(argv, words, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert words in err
+    assert "Traceback" not in err
+
+
+def test_bad_csv_from_the_shell_has_no_traceback(tmp_path):
+    road = tmp_path / "road.csv"
+    road.write_text("distance,elevation\n0,0\n3,0\n2,0\n")
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "simulate", "--csv", str(road), "--speed", "20",
+                           "--out", str(tmp_path / "x.csv")], capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 2
+    assert "line 4: distance 2.0 is not greater than the previous 3.0" in proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_roads_lists_the_named_roads(capsys):
+    assert main(["roads"]) == 0
+    out = capsys.readouterr().out
+    for name in ("bump", "P1", "P2", "P1+25%"):
+        assert name in out

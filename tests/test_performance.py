@@ -1,0 +1,103 @@
+"""Performance measures: comfort filter, KPIs on signals with closed-form values, gain (41)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy import signal
+
+from orchestrator.performance import (
+    COMFORT_GAIN,
+    COMFORT_POLES,
+    COMFORT_ZEROS,
+    KPI_NAMES,
+    comfort_filter,
+    comfort_filter_sos,
+    compute_kpis,
+    kpi_table,
+    performance_gain,
+    violations,
+)
+
+DT = 1e-3
+
+
+def test_discrete_comfort_filter_matches_continuous_within_5_percent():
+    f = np.geomspace(0.5, 50.0, 400)
+    _, h_c = signal.freqs_zpk(COMFORT_ZEROS, COMFORT_POLES, COMFORT_GAIN, 2 * np.pi * f)
+    _, h_d = signal.sosfreqz(comfort_filter_sos(DT), worN=f, fs=1 / DT)
+    rel = np.abs(np.abs(h_d) / np.abs(h_c) - 1)
+    assert rel.max() < 0.05
+    assert rel.max() < 0.01  # what the pre-warped bilinear transform achieves
+
+
+def test_comfort_filter_has_unit_gain_in_the_comfort_band():
+    # |G_f,comf| ≈ 1 at 4–8 Hz (SPEC): a 6 Hz sine passes with its amplitude
+    t = np.arange(20000) * DT
+    y = comfort_filter(np.sin(2 * np.pi * 6 * t), DT)
+    assert np.max(np.abs(y[10000:])) == pytest.approx(1.04, abs=0.01)
+
+
+def _sine(amp, f, n=10000, phase=0.0):
+    t = np.arange(n) * DT
+    return amp * np.sin(2 * np.pi * f * t + phase)
+
+
+def test_kpis_of_signals_with_closed_form_values():
+    n = 10000  # 10 s, whole periods of 1 Hz
+    sig = {
+        "xdd_c": np.zeros(n),
+        "F_dyn": _sine(300.0, 1.0, n) - 50.0,
+        "x_cw": 0.002 + _sine(0.01, 1.0, n),
+        "F": _sine(400.0, 1.0, n),
+        "v_act": _sine(0.5, 1.0, n),  # in phase with F: P = 200 sin², positive everywhere
+    }
+    k = compute_kpis(sig, DT)
+    assert set(k) == set(KPI_NAMES)
+    assert k["F_dyn_rms"] == pytest.approx(np.sqrt(300**2 / 2 + 50**2), rel=1e-9)
+    assert k["F_dyn_min"] == pytest.approx(-350.0, rel=1e-6)
+    assert k["x_cw_std"] == pytest.approx(0.01 / np.sqrt(2), rel=1e-9)
+    assert k["x_cw_min"] == pytest.approx(-0.008, rel=1e-5)
+    assert k["x_cw_max_abs"] == pytest.approx(0.012, rel=1e-5)
+    assert k["F_rms"] == pytest.approx(400 / np.sqrt(2), rel=1e-9)
+    assert k["F_max_abs"] == pytest.approx(400.0, rel=1e-6)
+    # rms of 200 sin² = 200 √(3/8)
+    assert k["P_plus_rms"] == pytest.approx(200 * np.sqrt(3 / 8), rel=1e-9)
+    assert k["xdd_c_comf_rms"] == 0.0
+
+
+def test_positive_power_counts_only_the_positive_half():
+    n = 10000
+    sig = {"xdd_c": np.zeros(n), "F_dyn": np.zeros(n), "x_cw": np.zeros(n),
+           "F": _sine(400.0, 1.0, n), "v_act": -_sine(0.5, 1.0, n)}  # always absorbing
+    assert compute_kpis(sig, DT)["P_plus_rms"] == 0.0
+
+
+def test_kpis_vectorise_over_a_batch():
+    rng = np.random.default_rng(1)
+    batch = {s: rng.normal(size=(3, 5000)) for s in ("xdd_c", "F_dyn", "x_cw", "F", "v_act")}
+    k = compute_kpis(batch, DT)
+    for i in range(3):
+        one = compute_kpis({s: v[i] for s, v in batch.items()}, DT)
+        for name in KPI_NAMES:
+            assert k[name][i] == pytest.approx(one[name], rel=1e-12)
+
+
+def test_gain_41():
+    assert performance_gain(0.65, 1.0) == pytest.approx(0.35)
+    assert performance_gain(-600.0, -800.0) == pytest.approx(0.25)  # less negative minimum
+    assert np.isnan(performance_gain(5.0, 0.0))
+
+
+def test_kpi_table_marks_bound_violations():
+    base = {**{k: 1.0 for k in KPI_NAMES}, "x_cw_max_abs": 0.03}
+    runs = {"passive": {**base, "F_dyn_rms": 300.0, "F_dyn_min": -900.0},
+            "bad": {**base, "F_dyn_rms": 400.0, "F_dyn_min": -1200.0, "x_cw_max_abs": 0.06}}
+    t = kpi_table(runs)
+    assert len(t) == 2 * len(KPI_NAMES)
+    v = violations(t)
+    assert set(v["run"]) == {"bad"}
+    assert set(v["kpi"]) == {"F_dyn_rms", "F_dyn_min", "x_cw_max_abs"}
+    row = t[(t.run == "bad") & (t.kpi == "F_dyn_rms")].iloc[0]
+    assert row["gain"] == pytest.approx(1 - 400 / 300)
+    assert row["bound"] == pytest.approx(1160.5 / 3, abs=0.02)
