@@ -33,8 +33,9 @@ def plain_python_seconds(road, seconds: float) -> float:
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
     plant = QuarterCarParameters()
-    p, a = tuple(plant.to_vector()), tuple(ActuatorParameters().to_vector())
-    v, f = tuple(plant.damper.velocity), tuple(plant.damper.force)
+    # Python floats, as an FMU slave would hold them (numpy scalars are several times slower)
+    p, a = tuple(plant.to_vector().tolist()), tuple(ActuatorParameters().to_vector().tolist())
+    v, f = tuple(plant.damper.velocity.tolist()), tuple(plant.damper.force.tolist())
     xdg = [float(x) for x in road.xd_g]
     n = int(seconds / road.dt)
     t0 = time.perf_counter()

@@ -34,7 +34,7 @@ class Calibration:
     @property
     def stored_error(self) -> float:
         """Relative miss of the target with the value stored now."""
-        return self.gd_n0_stored and abs(self.gd_n0 / self.gd_n0_stored - 1.0)
+        return abs(self.gd_n0 / self.gd_n0_stored - 1.0)
 
 
 def _kpi_at_scale(road, kpi: str, scales: np.ndarray) -> np.ndarray:

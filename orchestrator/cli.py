@@ -120,7 +120,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
-    from .reference import Passive, StateFeedback, simulate
+    from .reference import StateFeedback, simulate
     from .report import write_result
 
     road = _road(args)
@@ -129,7 +129,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ctrl, cname = StateFeedback(_parse_gains(args.gains)), f"gains {args.gains}"
     else:
         ctrl, cname = next(iter(_controllers(args.controller).values())), args.controller
-    res = simulate(road, ctrl if ctrl is not None else Passive(), plant, n_sub=args.n_sub, coupling=args.coupling)
+    res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
     kp = res.kpis()
     meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
             "parameter_overrides": args.param or [],

@@ -263,6 +263,8 @@ def simulate(
     actuator = actuator or ActuatorParameters()
     mode = _check_setup(road, n_sub, coupling)
     controller = controller if controller is not None else Passive()
+    if not (isinstance(controller, StateFeedback) or callable(controller)):
+        raise InputError(f"controller: expected a StateFeedback, a callable or None, got {type(controller).__name__}")
     if integrator not in ("rk4", "solve_ivp"):
         raise InputError(f"integrator: {integrator!r} is not one of rk4, solve_ivp")
     t0 = _time.perf_counter()
@@ -277,10 +279,8 @@ def simulate(
             raise InputError("simulate: one gain set expected; use simulate_batch for several")
         rec = _run_batch(road, K, [plant], actuator, np.ones(1), n_sub, mode, x0,
                          np.arange(_N_SIG))[0]
-    elif callable(controller):
-        rec = _run_callback(road, controller, plant, actuator, n_sub, mode, x0, _advance)
     else:
-        raise InputError(f"controller: expected a StateFeedback, a callable or None, got {type(controller).__name__}")
+        rec = _run_callback(road, controller, plant, actuator, n_sub, mode, x0, _advance)
     wall = _time.perf_counter() - t0
     data = pd.DataFrame(rec.T, columns=SIGNALS)
     data.insert(0, "time", np.arange(rec.shape[1]) * road.dt)

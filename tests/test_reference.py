@@ -122,6 +122,8 @@ def test_bad_controller_output_and_setup_are_refused(bump):
         simulate(RoadSignal("coarse", np.zeros(10), dt=0.002))
     with pytest.raises(InputError, match="equal lengths"):
         simulate_batch(bump, np.zeros((3, 4)), road_scale=[1.0, 2.0])
+    with pytest.raises(InputError, match="expected a StateFeedback, a callable or None, got int"):
+        simulate(bump, 42)
     with pytest.raises(KeyError, match="unknown signal 'x_q'"):
         simulate(bump, lambda t, s: s["x_q"])
 
