@@ -284,8 +284,8 @@ def road_spec(name: str) -> dict[str, Any]:
     return data[name]
 
 
-def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data") -> RoadSignal:
-    """Build a road from a data entry; errors name the file, the road and the field."""
+def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data", dt: float = DT) -> RoadSignal:
+    """Build a road from a data entry, sampled at ``dt``; errors name the file, road and field."""
     spec = dict(spec)
     spec.pop("description", None)
     spec.pop("calibration", None)
@@ -293,16 +293,16 @@ def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data") ->
     scale = spec.pop("scale", 1.0)
     try:
         if kind == "bump":
-            road = bump_road(name=name, **spec)
+            road = bump_road(name=name, dt=dt, **spec)
         elif kind == "iso8608":
             if "band" in spec:
                 spec["band"] = tuple(spec["band"])
-            road = iso8608_road(name=name, **spec)
+            road = iso8608_road(name=name, dt=dt, **spec)
         elif kind == "scaled":
             base = spec.pop("base")
             if spec:
                 raise TypeError(f"unexpected field(s) {sorted(spec)}")
-            road = load_road(base)
+            road = load_road(base, dt)
             road = RoadSignal(name, road.x_g, road.dt, {**road.meta, "base": base})
         else:
             raise InputError(f"{where}: road {name!r}: field 'kind' is {kind!r}; expected bump, iso8608 or scaled")
@@ -313,7 +313,7 @@ def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data") ->
     return road.scaled(float(scale), name=name) if scale != 1.0 else road
 
 
-def load_road(name: str) -> RoadSignal:
-    """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%)."""
+def load_road(name: str, dt: float = DT) -> RoadSignal:
+    """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%), sampled at ``dt``."""
     _, where = _road_data()
-    return road_from_spec(name, road_spec(name), where)
+    return road_from_spec(name, road_spec(name), where, dt)

@@ -1,0 +1,477 @@
+"""Co-simulation master on fmpy: a system description as data, checked at load time, run
+with Gauss-Seidel (in a stated order) or Jacobi at integer ticks of a fixed step.
+
+Semantics of one macro step n → n+1 (README "Timing"): every slave's outputs at ``t_n``
+are what its last ``doStep`` (or initialisation) left. *Jacobi*: all inputs are set from
+the outputs at ``t_n``, then every slave steps. *Gauss-Seidel*: slaves step one after the
+other in ``order``; before its step a slave's inputs are set from the newest outputs, which
+are already at ``t_{n+1}`` for the slaves earlier in the order. With the order
+``controller, plant, actuator, road`` this is exactly the reference simulator's ``held``
+coupling: the controller's demand acts over the step in which it was computed, the plant
+feels the actuator force and the road sampled at ``t_n``.
+
+Observers record; manipulators drive inputs (time functions); the algorithm does neither.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import shutil
+import tempfile
+import time as _time
+from collections.abc import Callable, Mapping, Sequence
+from ctypes import byref, c_double, c_uint
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from plant_fmu.errors import InputError
+
+FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
+
+
+class CoSimulationError(RuntimeError):
+    """A slave refused a call (Discard, Error, Fatal): the run stopped at ``time``.
+
+    ``result`` holds the signals recorded up to the last completed tick.
+    """
+
+    def __init__(self, message: str, time: float, result: pd.DataFrame | None):
+        super().__init__(message)
+        self.time = time
+        self.result = result
+
+
+@dataclass(frozen=True)
+class Connection:
+    source: tuple[str, str]  # (instance, output)
+    target: tuple[str, str]  # (instance, input)
+
+    def __str__(self) -> str:
+        return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
+
+
+@dataclass
+class InstanceSpec:
+    name: str
+    fmu: Path
+    parameters: dict[str, Any] = field(default_factory=dict)
+
+
+@dataclass
+class System:
+    """Which FMUs, which instances, which connections, which fixed inputs; how to step."""
+
+    name: str
+    instances: dict[str, InstanceSpec]
+    connections: list[Connection]
+    inputs: dict[tuple[str, str], Any] = field(default_factory=dict)  # fixed values or time functions
+    algorithm: str = "gauss-seidel"
+    order: list[str] = field(default_factory=list)
+    step: float = 1e-3
+    source: str = "<system>"
+
+
+def _split(ref: str, where: str) -> tuple[str, str]:
+    inst, sep, var = str(ref).partition(".")
+    if not sep or not inst or not var:
+        raise InputError(f"{where}: {ref!r} is not of the form instance.variable")
+    return inst, var
+
+
+def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Path | None = None) -> System:
+    """Build a :class:`System` from its JSON form; every problem is reported at once."""
+    problems: list[str] = []
+
+    def need(key, kind):
+        if key not in data:
+            problems.append(f"{source}: missing field '{key}'")
+            return kind()
+        if not isinstance(data[key], kind):
+            problems.append(f"{source}: field '{key}' must be a {kind.__name__}")
+            return kind()
+        return data[key]
+
+    base = base or FMU_DIR
+    instances = {}
+    for name, spec in need("instances", dict).items():
+        if not isinstance(spec, dict) or "fmu" not in spec:
+            problems.append(f"{source}: instances.{name}: needs a field 'fmu'")
+            continue
+        fmu = Path(spec["fmu"])
+        if not fmu.is_absolute():
+            fmu = (base / fmu) if (base / fmu).exists() else (FMU_DIR / fmu)
+        instances[name] = InstanceSpec(name, fmu, dict(spec.get("parameters", {})))
+    connections = []
+    for i, item in enumerate(need("connections", list)):
+        where = f"{source}: connections[{i}]"
+        try:
+            if not (isinstance(item, list) and len(item) == 2):
+                raise InputError(f"{where}: expected [\"instance.output\", \"instance.input\"], got {item!r}")
+            connections.append(Connection(_split(item[0], where), _split(item[1], where)))
+        except InputError as exc:
+            problems.append(str(exc))
+    inputs = {}
+    for ref, value in data.get("inputs", {}).items():
+        try:
+            inputs[_split(ref, f"{source}: inputs")] = value
+        except InputError as exc:
+            problems.append(str(exc))
+    algorithm = data.get("algorithm", "gauss-seidel")
+    if algorithm not in ("gauss-seidel", "jacobi"):
+        problems.append(f"{source}: algorithm {algorithm!r} is not gauss-seidel or jacobi")
+    order = list(data.get("order", list(instances)))
+    step = data.get("step", 1e-3)
+    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+        problems.append(f"{source}: step {step!r} must be a positive number of seconds")
+    if problems:
+        raise InputError("\n".join(problems))
+    system = System(str(data.get("name", Path(source).stem)), instances, connections, inputs, algorithm, order,
+                    float(step), source)
+    return system
+
+
+def load_system(path: str | Path) -> System:
+    path = Path(path)
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    return system_from_dict(data, str(path), path.parent)
+
+
+# --- time functions (manipulators of inputs) ------------------------------------------
+
+def time_function(spec: Any, where: str) -> Callable[[float], float] | None:
+    """A fixed value (None returned, set once) or a time function for an input.
+
+    Forms: a number; ``{"kind": "step", "value": v, "time": t0}``;
+    ``{"kind": "sine", "amplitude": a, "frequency": f, "start": t0, "offset": c}``.
+    """
+    if isinstance(spec, (int, float, bool, str)):
+        return None
+    if not isinstance(spec, dict) or spec.get("kind") not in ("step", "sine"):
+        raise InputError(f"{where}: expected a number or {{\"kind\": \"step\"|\"sine\", ...}}, got {spec!r}")
+    try:
+        if spec["kind"] == "step":
+            v, t0, before = float(spec["value"]), float(spec.get("time", 0.0)), float(spec.get("before", 0.0))
+            return lambda t: v if t >= t0 - 1e-12 else before
+        a, f = float(spec["amplitude"]), float(spec["frequency"])
+        t0, c = float(spec.get("start", 0.0)), float(spec.get("offset", 0.0))
+        return lambda t: c + (a * math.sin(2 * math.pi * f * (t - t0)) if t >= t0 else 0.0)
+    except KeyError as exc:
+        raise InputError(f"{where}: time function {spec['kind']!r} needs field {exc.args[0]!r}") from None
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: time function fields must be numbers, got {spec!r}") from None
+
+
+# --- the slaves -------------------------------------------------------------------------
+
+class _Slave:
+    """One instantiated FMU with preallocated value-reference arrays (raw fmi2 calls)."""
+
+    def __init__(self, spec: InstanceSpec, md, unzip_dir: str, callbacks):
+        from fmpy.fmi2 import FMU2Slave
+
+        self.name = spec.name
+        self.md = md
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
+        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        self.in_vr = self.in_val = self.out_vr = self.out_val = None
+
+    def prepare(self, inputs: Sequence[str], outputs: Sequence[str]) -> None:
+        self.inputs, self.outputs = list(inputs), list(outputs)
+        self.in_vr = (c_uint * len(inputs))(*[self.vars[n].valueReference for n in inputs])
+        self.in_val = (c_double * len(inputs))()
+        self.out_vr = (c_uint * len(outputs))(*[self.vars[n].valueReference for n in outputs])
+        self.out_val = (c_double * len(outputs))()
+
+    def set_parameter(self, name: str, value: Any) -> None:
+        var = self.vars[name]
+        vr = [var.valueReference]
+        if var.type == "Real":
+            self.fmu.setReal(vr, [float(value)])
+        elif var.type == "Integer":
+            self.fmu.setInteger(vr, [int(value)])
+        elif var.type == "Boolean":
+            self.fmu.setBoolean(vr, [bool(value)])
+        else:
+            self.fmu.setString(vr, [str(value)])
+
+    def push(self) -> None:
+        if len(self.inputs):
+            self.fmu.fmi2SetReal(self.fmu.component, self.in_vr, len(self.inputs), self.in_val)
+
+    def pull(self) -> None:
+        if len(self.outputs):
+            self.fmu.fmi2GetReal(self.fmu.component, self.out_vr, len(self.outputs), self.out_val)
+
+
+def check_system(system: System) -> tuple[list[str], dict]:
+    """Every problem of a system (load-time checks), and the model descriptions read."""
+    from fmpy import read_model_description
+
+    problems: list[str] = []
+    mds = {}
+    src = system.source
+    for name, inst in system.instances.items():
+        if not inst.fmu.is_file():
+            problems.append(f"{src}: instances.{name}: FMU file {inst.fmu} not found")
+            continue
+        try:
+            mds[name] = read_model_description(str(inst.fmu))
+        except Exception as exc:  # fmpy raises several kinds on a broken file
+            problems.append(f"{src}: instances.{name}: {inst.fmu} is not a readable FMU ({exc})")
+            continue
+        if mds[name].coSimulation is None:
+            problems.append(f"{src}: instances.{name}: {inst.fmu.name} has no co-simulation interface")
+        vars_ = {v.name: v for v in mds[name].modelVariables}
+        for pname in inst.parameters:
+            v = vars_.get(pname)
+            if v is None:
+                problems.append(f"{src}: instances.{name}.parameters: {inst.fmu.name} has no variable {pname!r}")
+            elif v.causality != "parameter":
+                problems.append(f"{src}: instances.{name}.parameters: {pname} is a {v.causality}, not a parameter")
+    if problems:
+        return problems, mds
+
+    def var(ref: tuple[str, str], where: str):
+        inst, name = ref
+        if inst not in mds:
+            problems.append(f"{src}: {where}: no instance {inst!r} (instances: {', '.join(mds)})")
+            return None
+        v = next((x for x in mds[inst].modelVariables if x.name == name), None)
+        if v is None:
+            problems.append(f"{src}: {where}: {system.instances[inst].fmu.name} has no variable {name!r}")
+        return v
+
+    fed: dict[tuple[str, str], str] = {}
+    for c in system.connections:
+        s, t = var(c.source, f"connection {c}"), var(c.target, f"connection {c}")
+        if s is None or t is None:
+            continue
+        if s.causality != "output":
+            problems.append(f"{src}: connection {c}: source {'.'.join(c.source)} is a {s.causality}, not an output")
+        if t.causality != "input":
+            problems.append(f"{src}: connection {c}: target {'.'.join(c.target)} is a {t.causality}, not an input")
+        if s.type != t.type or s.type != "Real":
+            problems.append(f"{src}: connection {c}: types {s.type} -> {t.type} (only Real to Real is coupled)")
+        if (s.unit or "") != (t.unit or ""):
+            problems.append(f"{src}: connection {c}: units differ, {s.unit or 'none'} -> {t.unit or 'none'}")
+        if c.target in fed:
+            problems.append(f"{src}: connection {c}: input {'.'.join(c.target)} is already fed by {fed[c.target]}")
+        fed[c.target] = str(c)
+    for ref in system.inputs:
+        v = var(ref, f"inputs.{'.'.join(ref)}")
+        if v is not None and v.causality != "input":
+            problems.append(f"{src}: inputs.{'.'.join(ref)}: is a {v.causality}, not an input")
+        if ref in fed:
+            problems.append(f"{src}: inputs.{'.'.join(ref)}: is connected already ({fed[ref]})")
+    for name, md in mds.items():
+        for v in md.modelVariables:
+            if v.causality == "input" and (name, v.name) not in fed and (name, v.name) not in system.inputs:
+                problems.append(f"{src}: input {name}.{v.name} is neither connected nor given a value")
+    if sorted(system.order) != sorted(system.instances):
+        problems.append(f"{src}: order {system.order} must list every instance exactly once "
+                        f"({', '.join(system.instances)})")
+    return problems, mds
+
+
+@dataclass
+class RunResult:
+    data: pd.DataFrame
+    meta: dict
+
+
+class Execution:
+    """Slaves, one algorithm, observers: ``Execution(system).run(stop_time)``."""
+
+    def __init__(self, system: System, record: Sequence[str] | None = None,
+                 progress: Callable[[float, float], None] | None = None):
+        problems, self._mds = check_system(system)
+        if problems:
+            raise InputError("\n".join(problems))
+        self.system = system
+        self.record = record
+        self.progress = progress
+        self.log: list[tuple[str, int, str]] = []
+
+    # fmpy calls this with (env, instanceName, status, category, message)
+    def _logger(self, env, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append((instance.decode("utf-8", "replace") if instance else "?", int(status), text))
+
+    def run(self, stop_time: float) -> RunResult:
+        from fmpy import calloc, extract, free
+        from fmpy.fmi1 import FMICallException
+        from fmpy.fmi2 import (
+            fmi2CallbackAllocateMemoryTYPE,
+            fmi2CallbackFreeMemoryTYPE,
+            fmi2CallbackFunctions,
+            fmi2CallbackLoggerTYPE,
+        )
+        from fmpy.logging import addLoggerProxy
+
+        system, h = self.system, self.system.step
+        n_steps = round(stop_time / h)
+        if not (math.isfinite(stop_time) and stop_time > 0) or abs(n_steps * h - stop_time) > 1e-9 * stop_time:
+            raise InputError(f"stop time {stop_time!r} s is not a positive whole number of {h} s steps")
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        addLoggerProxy(byref(callbacks))
+        self._callbacks = callbacks  # keep alive while the slaves live
+
+        tmp = Path(tempfile.mkdtemp(prefix="suspension-cosim-"))
+        slaves: dict[str, _Slave] = {}
+        t_wall = _time.perf_counter()
+        rows = None
+        n_done = -1
+        try:
+            unzipped: dict[Path, str] = {}
+            for name, spec in system.instances.items():
+                if spec.fmu not in unzipped:
+                    unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(tmp / f"{len(unzipped)}"))
+                slaves[name] = _Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
+            # inputs fed per slave, and which outputs are needed (connected or recorded)
+            feeds: dict[str, list[tuple[str, Connection]]] = {n: [] for n in slaves}
+            for c in system.connections:
+                feeds[c.target[0]].append((c.target[1], c))
+            manip: dict[str, list[tuple[str, Callable[[float], float]]]] = {n: [] for n in slaves}
+            fixed: dict[str, list[tuple[str, Any]]] = {n: [] for n in slaves}
+            for (inst, var), value in system.inputs.items():
+                fn = time_function(value, f"{system.source}: inputs.{inst}.{var}")
+                (manip[inst].append((var, fn)) if fn else fixed[inst].append((var, value)))
+            columns = self._columns(slaves)
+            for name, s in slaves.items():
+                ins = [v for v, _ in feeds[name]] + [v for v, _ in manip[name]]
+                outs = [c[1] for c in columns if c[0] == name]
+                outs += [c.source[1] for c in system.connections if c.source[0] == name and c.source[1] not in outs]
+                s.prepare(ins, outs)
+            # where each fed input reads from: (source slave, index in its output buffer)
+            routes = {
+                name: [(slaves[c.source[0]], slaves[c.source[0]].outputs.index(c.source[1])) for _, c in feeds[name]]
+                for name in slaves
+            }
+            n_manip = {name: len(feeds[name]) for name in slaves}
+            rows = np.full((n_steps + 1, len(columns)), np.nan)
+            col_src = [(slaves[i], slaves[i].outputs.index(v)) for i, v in columns]
+
+            def set_inputs(name: str, t: float) -> None:
+                s = slaves[name]
+                for k, (src, j) in enumerate(routes[name]):
+                    s.in_val[k] = src.out_val[j]
+                for k, (_, fn) in enumerate(manip[name]):
+                    s.in_val[n_manip[name] + k] = fn(t)
+                s.push()
+
+            # initialisation: parameters, fixed inputs, then exit in dependency order
+            for name, s in slaves.items():
+                s.fmu.setupExperiment(startTime=0.0)
+                s.fmu.enterInitializationMode()
+                for pname, value in system.instances[name].parameters.items():
+                    s.set_parameter(pname, value)
+                for var, value in fixed[name]:
+                    s.set_parameter(var, value)
+            for name in self._init_order(feeds):
+                set_inputs(name, 0.0)
+                slaves[name].fmu.exitInitializationMode()
+                slaves[name].pull()
+            for name in slaves:  # inputs at t_0 as every slave sees them
+                set_inputs(name, 0.0)
+
+            def record(n: int) -> None:
+                row = rows[n]
+                for k, (s, j) in enumerate(col_src):
+                    row[k] = s.out_val[j]
+
+            record(0)
+            n_done = 0
+            order = [slaves[n] for n in system.order]
+            jacobi = system.algorithm == "jacobi"
+            step_fns = [(s, s.fmu.fmi2DoStep, s.fmu.component) for s in order]
+            report_every = max(1, n_steps // 100)
+            for n in range(n_steps):
+                t = n * h
+                if jacobi:
+                    for s in order:
+                        set_inputs(s.name, t)
+                    for s, do_step, comp in step_fns:
+                        status = do_step(comp, t, h, 1)
+                        if status > 1:
+                            raise FMICallException(f"{s.name}: fmi2DoStep", status)
+                    for s in order:
+                        s.pull()
+                else:
+                    for s, do_step, comp in step_fns:
+                        set_inputs(s.name, t)
+                        status = do_step(comp, t, h, 1)
+                        if status > 1:
+                            raise FMICallException(f"{s.name}: fmi2DoStep", status)
+                        s.pull()
+                record(n + 1)
+                n_done = n + 1
+                if self.progress is not None and (n + 1) % report_every == 0:
+                    self.progress((n + 1) * h, stop_time)
+        except FMICallException as exc:
+            t_fail = (n_done if n_done >= 0 else 0) * h
+            msgs = "; ".join(f"{i}: {m}" for i, st, m in self.log if st >= 2) or "no message from the slave"
+            partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
+            raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
+                                    partial) from None
+        finally:
+            for s in slaves.values():
+                try:
+                    s.fmu.terminate()
+                except Exception:  # noqa: BLE001 - freeing must go on for every slave
+                    pass
+                try:
+                    s.fmu.freeInstance()
+                except Exception:  # noqa: BLE001
+                    pass
+            shutil.rmtree(tmp, ignore_errors=True)
+        wall = _time.perf_counter() - t_wall
+        data = self._frame(rows, h, self._columns(slaves))
+        meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": h,
+                "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
+                "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
+                "log": [list(x) for x in self.log]}
+        return RunResult(data, meta)
+
+    def _columns(self, slaves: Mapping[str, _Slave]) -> list[tuple[str, str]]:
+        if self.record is not None:
+            return [_split(r, "record") for r in self.record]
+        return [(name, v.name) for name, s in slaves.items() for v in s.md.modelVariables
+                if v.causality == "output" and v.type == "Real"]
+
+    @staticmethod
+    def _frame(rows: np.ndarray, h: float, columns: list[tuple[str, str]]) -> pd.DataFrame:
+        df = pd.DataFrame(rows, columns=[f"{i}.{v}" for i, v in columns])
+        df.insert(0, "time", np.arange(len(df)) * h)
+        return df
+
+    def _init_order(self, feeds: Mapping[str, list]) -> list[str]:
+        """Sources first; a cycle is broken in the order the instances are listed."""
+        deps = {n: {c.source[0] for _, c in f} - {n} for n, f in feeds.items()}
+        done: list[str] = []
+        remaining = list(self.system.instances)
+        while remaining:
+            ready = [n for n in remaining if deps[n] <= set(done)] or remaining[:1]
+            done.append(ready[0])
+            remaining.remove(ready[0])
+        return done
+
+
+def _sha256(path: Path) -> str:
+    import hashlib
+
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

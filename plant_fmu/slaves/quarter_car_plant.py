@@ -1,0 +1,124 @@
+"""QuarterCarPlant FMU: the nonlinear quarter car (SPEC "Plant"), a thin adapter.
+
+Inputs are held over each communication step; outputs at a communication point come from
+the state there and the inputs of the step just taken (README "Timing").
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from plant_fmu import model
+from plant_fmu.damper import DamperTable
+from plant_fmu.errors import InputError
+from plant_fmu.parameters import QuarterCarParameters
+from plant_fmu.slaves._glue import RigSlave, Var
+
+_P = QuarterCarParameters()
+_PARAMS = (
+    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c),
+    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w),
+    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c),
+    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w),
+    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w),
+    Var("friction_chassis_force", "parameter", "friction force on the chassis velocity, F_f1", "N",
+        _P.friction_chassis_force),
+    Var("friction_chassis_scaling", "parameter", "tanh scaling of the chassis friction, k_f1", "s/m",
+        _P.friction_chassis_scaling),
+    Var("friction_relative_force", "parameter", "friction force on the relative velocity, F_f2", "N",
+        _P.friction_relative_force),
+    Var("friction_relative_scaling", "parameter", "tanh scaling of the relative friction, k_f2", "s/m",
+        _P.friction_relative_scaling),
+    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g),
+    Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
+    Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
+        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
+    Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
+        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
+    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer"),
+    Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
+    Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer"),
+    Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02),
+    Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2),
+    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5),
+)
+_INPUTS = (
+    Var("x_g", "input", "road displacement", "m", 0.0),
+    Var("xd_g", "input", "road velocity, held over the step", "m/s", 0.0),
+    Var("F", "input", "actuator force on the chassis (minus on the wheel), held over the step", "N", 0.0),
+)
+_OUTPUTS = (
+    Var("xdd_c_meas", "output", "measured chassis acceleration", "m/s2", 0.0),
+    Var("xdd_w_meas", "output", "measured wheel acceleration", "m/s2", 0.0),
+    Var("x_cw_meas", "output", "measured suspension deflection x_c - x_w", "m", 0.0),
+    Var("x_cw", "output", "state 1: suspension deflection x_c - x_w", "m", 0.0),
+    Var("xd_c", "output", "state 2: chassis velocity", "m/s", 0.0),
+    Var("x_wg", "output", "state 3: tire deflection x_w - x_g", "m", 0.0),
+    Var("xd_w", "output", "state 4: wheel velocity", "m/s", 0.0),
+    Var("xdd_c", "output", "chassis acceleration (true)", "m/s2", 0.0),
+    Var("xdd_w", "output", "wheel acceleration (true)", "m/s2", 0.0),
+    Var("F_dyn", "output", "dynamic wheel load c_w (x_g - x_w) + d_w (xd_g - xd_w)", "N", 0.0),
+    Var("v_d", "output", "damper velocity xd_w - xd_c (compression positive)", "m/s", 0.0),
+    Var("F_d", "output", "damper force", "N", 0.0),
+    Var("v_act", "output", "actuator velocity xd_c - xd_w", "m/s", 0.0),
+    Var("x_c", "output", "chassis position from static equilibrium", "m", 0.0),
+    Var("x_w", "output", "wheel position from static equilibrium", "m", 0.0),
+)
+_NO_ACTUATOR = (0.0,) * 11  # the actuator is a separate FMU: PLANT_ONLY mode never reads it
+
+
+class QuarterCarPlant(RigSlave):
+    """Nonlinear quarter car with degressive damper, friction and tire lift-off."""
+
+    description = "Nonlinear quarter-car test rig (Koch & Kloiber, Table I) with tabulated damper"
+    variables = _PARAMS + _INPUTS + _OUTPUTS
+    _state_names = ("_x",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._x = (0.0,) * 6
+        self._p = self._v = self._f = None
+        self._rng = None
+
+    def exit_initialization_mode(self):
+        try:
+            damper = DamperTable(_floats(self.damper_velocity, "damper_velocity"),
+                                 _floats(self.damper_force, "damper_force"))
+            plant = QuarterCarParameters(**{v.name: getattr(self, v.name) for v in _PARAMS[:11]}, damper=damper)
+            if int(self.n_sub) < 1:
+                raise InputError(f"n_sub = {self.n_sub}: must be >= 1")
+        except InputError as exc:
+            self.invalid(f"invalid parameter: {exc}")
+            return
+        self._p = tuple(plant.to_vector().tolist())
+        self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
+        self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
+        self._update_outputs()
+
+    def do_step(self, current_time, step_size):
+        if not self.check_step(current_time, step_size):
+            return False
+        self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
+                                 self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
+        self._update_outputs()
+        return True
+
+    def _update_outputs(self):
+        x = self._x
+        (self.xdd_c, self.xdd_w, self.x_cw, self.F_dyn, self.v_d, self.F_d, self.v_act, self.x_c,
+         self.x_w, _) = model.plant_outputs(x[0], x[1], x[2], x[3], float(self.x_g), float(self.xd_g),
+                                            float(self.F), self._p, self._v, self._f)
+        self.xd_c, self.x_wg, self.xd_w = x[1], x[2], x[3]
+        self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas = self.xdd_c, self.xdd_w, self.x_cw
+        if self._rng is not None:
+            e = self._rng.standard_normal(3)
+            self.xdd_c_meas += self.sigma_xdd_c * e[0]
+            self.xdd_w_meas += self.sigma_xdd_w * e[1]
+            self.x_cw_meas += self.sigma_x_cw * e[2]
+
+
+def _floats(text: str, name: str) -> list[float]:
+    try:
+        return [float(t) for t in str(text).replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"{name}: {text!r} is not a list of numbers") from None

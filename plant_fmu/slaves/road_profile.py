@@ -1,0 +1,83 @@
+"""RoadProfile FMU: a road source (bump, ISO 8608 surrogate, CSV profile), a thin adapter.
+
+The road is built once at the end of initialisation by :mod:`orchestrator.roads` and
+played back tick by tick: at a communication point ``t_n`` the outputs are ``x_g[n]`` and
+the velocity held over the next step, ``(x_g[n+1] - x_g[n]) / dt``. Past the end of the
+road it stays flat at its last height.
+"""
+
+from __future__ import annotations
+
+from orchestrator import roads
+from plant_fmu.errors import InputError
+from plant_fmu.slaves._glue import RigSlave, Var
+
+_PARAMS = (
+    Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", "bump", "string"),
+    Var("scale", "parameter", "amplitude factor", "", 1.0),
+    Var("dt", "parameter", "sample time of the road; the communication step must equal it", "s", 1e-3),
+    Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0),
+    Var("road_class", "parameter", "iso8608: ISO class A-H when gd_n0 is 0", "", "B", "string"),
+    Var("waviness", "parameter", "iso8608: waviness w", "", 2.0),
+    Var("speed_kmh", "parameter", "iso8608 and csv distance profiles: speed (csv: 0 for a time,x_g file)", "km/h",
+        50.0),
+    Var("duration", "parameter", "iso8608: duration of the road", "s", 60.0),
+    Var("seed", "parameter", "iso8608: seed of the random phases", "", 1, "integer"),
+    Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5),
+    Var("csv_path", "parameter", "csv: path of the profile (distance,elevation or time,x_g)", "", "", "string"),
+)
+_OUTPUTS = (
+    Var("x_g", "output", "road displacement at the communication point", "m", 0.0),
+    Var("xd_g", "output", "road velocity held over the next step", "m/s", 0.0),
+)
+
+
+class RoadProfile(RigSlave):
+    """Road displacement and velocity, sampled at the communication points."""
+
+    description = "Road excitation of the quarter-car rig: bump (5), ISO 8608 roads, measured CSV profiles"
+    variables = _PARAMS + _OUTPUTS
+    _state_names = ("_n",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._n = 0
+        self._x = self._v = None
+
+    def exit_initialization_mode(self):
+        try:
+            road = self._build()
+        except (InputError, OSError) as exc:
+            self.invalid(f"invalid road: {exc}")
+            return
+        self._x, self._v = road.x_g.tolist(), road.xd_g.tolist()
+        self._v[-1] = 0.0  # flat after the end
+        self._update_outputs()
+
+    def _build(self) -> roads.RoadSignal:
+        profile, dt = str(self.profile), float(self.dt)
+        if profile == "iso8608":
+            gd = float(self.gd_n0)
+            road = roads.iso8608_road(gd_n0=gd if gd > 0 else None, road_class=None if gd > 0 else self.road_class,
+                                      waviness=float(self.waviness), speed_kmh=float(self.speed_kmh),
+                                      duration=float(self.duration), seed=int(self.seed),
+                                      fade_in=float(self.fade_in), dt=dt)
+        elif profile == "csv":
+            speed = float(self.speed_kmh)
+            road = roads.csv_road(str(self.csv_path), speed_kmh=speed if speed > 0 else None, dt=dt)
+        else:
+            road = roads.load_road(profile, dt)
+        return road.scaled(float(self.scale)) if float(self.scale) != 1.0 else road
+
+    def do_step(self, current_time, step_size):
+        if not self.check_step(current_time, step_size):
+            return False
+        if abs(step_size - float(self.dt)) > 1e-12 * float(self.dt):
+            return self.refuse(f"communication step {step_size} s differs from the road's dt = {self.dt} s")
+        self._n += 1
+        self._update_outputs()
+        return True
+
+    def _update_outputs(self):
+        n = min(self._n, len(self._x) - 1)
+        self.x_g, self.xd_g = self._x[n], self._v[n]
