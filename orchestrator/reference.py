@@ -1,6 +1,7 @@
 """Monolithic reference simulator: road + plant + actuator + controller at 1 kHz.
 
-Time is an integer tick count ``n`` with ``t_n = n h``, ``h = 1 ms``. One tick:
+Time is an integer tick count ``n`` with ``t_n = n h``; ``h`` is the road's sample time
+(1 ms, the rig's real-time board, unless a road is made at another rate). One tick:
 
 1. **Sample** at ``t_n``: the recorded signals are computed from the state ``x(t_n)``
    and the inputs in force just before ``t_n`` (the inputs of step n-1; at n = 0 the
@@ -11,7 +12,8 @@ Time is an integer tick count ``n`` with ``t_n = n h``, ``h = 1 ms``. One tick:
    are held; RK4 with ``n_sub`` sub-steps. With ``coupling="continuous"`` the plant feels
    the actuator's own force at every sub-step (monolithic); with ``coupling="held"`` it
    feels the actuator force sampled at ``t_n``, held over the step, as a co-simulation
-   master does when the force crosses a communication point.
+   master does when the force crosses a communication point; the actuator then advances
+   by its exact discretisation, as its FMU does.
 
 Controllers are either built in and compiled (:class:`StateFeedback`, :class:`Passive`;
 batchable over thousands of gain sets) or any Python callable ``controller(t, sample)``
@@ -31,6 +33,7 @@ import pandas as pd
 
 from plant_fmu import model
 from plant_fmu.errors import InputError
+from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
 from . import _jit
@@ -65,7 +68,7 @@ SIGNAL_UNITS = {
 }
 _IDX = {name: i for i, name in enumerate(SIGNALS)}
 _N_SIG = len(SIGNALS)
-_COUPLING = {"continuous": model.COUPLED, "held": model.HELD}
+_COUPLING = {"continuous": model.COUPLED, "held": model.PLANT_ONLY}
 
 # Compiled clones of the model functions (the same code the FMUs run).
 _M = _jit.compiled(model)
@@ -74,6 +77,7 @@ _actuator_force = _M.actuator_force
 _actuator_current = _M.actuator_current
 _demand_to_voltage = _M.demand_to_voltage
 _rig_step = _M.rig_step
+_actuator_step = _M.actuator_step
 _COUPLED = model.COUPLED
 
 
@@ -98,20 +102,29 @@ def _sample(y, x, x_g, xd_g_next, xd_g_in, f_in, p, a, v_tab, f_tab):
 
 
 @_jit.njit(inline="always", cache=True)
-def _advance(x, xd_g, u_v, mode, p, a, v_tab, f_tab, h, n_sub):
-    """Integrate one step in place; returns the force felt by the plant at its end."""
+def _advance(x, xd_g, u_v, mode, p, a, phi, v_tab, f_tab, h, n_sub):
+    """Integrate one step in place; returns the force felt by the plant at its end.
+
+    ``continuous``: RK4 over all six states. ``held``: the plant by RK4 with the actuator
+    force of ``t_n`` held, the actuator by its exact discretisation ``phi`` (the FMUs' split).
+    """
     f_start = _actuator_force(x[4], x[5], a)
     s = _rig_step((x[0], x[1], x[2], x[3], x[4], x[5]), xd_g, u_v, f_start, mode,
                   p, a, v_tab, f_tab, h, n_sub)
-    for i in range(6):
+    for i in range(4):
         x[i] = s[i]
     if mode == _COUPLED:
+        x[4] = s[4]
+        x[5] = s[5]
         return _actuator_force(x[4], x[5], a)
+    z = _actuator_step(x[4], x[5], u_v, phi)
+    x[4] = z[0]
+    x[5] = z[1]
     return f_start
 
 
 @_jit.njit(parallel=True, cache=True)
-def _kernel(x0, xg, xdg, scale, P, A, v_tab, f_tab, K, rec_idx, h, n_sub, mode, out):
+def _kernel(x0, xg, xdg, scale, P, A, phi, v_tab, f_tab, K, rec_idx, h, n_sub, mode, out):
     """Simulate every batch member with state feedback ``F_des = -K[b] · x[:4]``."""
     n_batch = P.shape[0]
     n_ticks = xg.shape[0]
@@ -133,7 +146,7 @@ def _kernel(x0, xg, xdg, scale, P, A, v_tab, f_tab, K, rec_idx, h, n_sub, mode, 
             for j in range(rec_idx.shape[0]):
                 out[b, n, j] = y[rec_idx[j]]
             if n + 1 < n_ticks:
-                f_in = _advance(x, xdg_n, u_v, mode, p, a, v_tab, f_tab, h, n_sub)
+                f_in = _advance(x, xdg_n, u_v, mode, p, a, phi, v_tab, f_tab, h, n_sub)
                 xdg_in = xdg_n
 
 
@@ -209,11 +222,9 @@ class SimulationResult:
         return self.road.duration / self.wall_time if self.wall_time > 0 else math.inf
 
 
-def _check_setup(road: RoadSignal, n_sub: int, coupling: str, dt_expected: float = STEP) -> int:
+def _check_setup(road: RoadSignal, n_sub: int, coupling: str) -> int:
     if not isinstance(road, RoadSignal):
         raise InputError(f"road: expected a RoadSignal, got {type(road).__name__}")
-    if abs(road.dt - dt_expected) > 1e-15:
-        raise InputError(f"road {road.name!r}: sampled at {road.dt} s, the simulator runs at {dt_expected} s")
     if not (isinstance(n_sub, (int, np.integer)) and n_sub >= 1):
         raise InputError(f"n_sub: must be an integer >= 1, got {n_sub!r}")
     if coupling not in _COUPLING:
@@ -305,7 +316,7 @@ def _ivp_advance(rtol: float):
     rhs = _M.rig_derivatives
     atol = 1e-12 * np.ones(6)
 
-    def advance(x, xd_g, u_v, mode, p, a, v_tab, f_tab, h, n_sub):
+    def advance(x, xd_g, u_v, mode, p, a, phi, v_tab, f_tab, h, n_sub):
         f_start = float(_actuator_force(x[4], x[5], a))
 
         def f(_t, s):
@@ -315,13 +326,17 @@ def _ivp_advance(rtol: float):
         if not sol.success:
             raise RuntimeError(f"solve_ivp failed: {sol.message}")
         x[:] = sol.y[:, -1]
-        return float(_actuator_force(x[4], x[5], a)) if mode == _COUPLED else f_start
+        if mode == _COUPLED:
+            return float(_actuator_force(x[4], x[5], a))
+        x[4], x[5] = _actuator_step(x[4], x[5], u_v, phi)  # linear: exact
+        return f_start
 
     return advance
 
 
 def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -> np.ndarray:
     p, a = plant.to_vector(), actuator.to_vector()
+    phi = np.array(actuator_zoh(actuator, road.dt))
     v_tab, f_tab = np.asarray(plant.damper.velocity), np.asarray(plant.damper.force)
     xg, xdg, h = road.x_g, road.xd_g, road.dt
     n_ticks = xg.size
@@ -347,7 +362,7 @@ def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -
         y[18], y[19] = f_des, u_v
         rec[:, n] = y
         if n + 1 < n_ticks:
-            f_in = advance(x, xdg[n], u_v, mode, p, a, v_tab, f_tab, h, n_sub)
+            f_in = advance(x, xdg[n], u_v, mode, p, a, phi, v_tab, f_tab, h, n_sub)
             xdg_in = xdg[n]
     return rec
 
@@ -363,9 +378,11 @@ def _run_batch(road, K, plants, actuator, scale, n_sub, mode, x0, rec_idx) -> np
     out = np.empty((n, road.x_g.size, len(rec_idx)))
     # Members run on the cores; numba's parallel build also runs a single member about
     # twice as fast as its serial build (measured: 0.08 s against 0.15 s for 60 s of P1).
+    phi = np.array(actuator_zoh(actuator, road.dt))
+    v_tab, f_tab = np.asarray(plants[0].damper.velocity), np.asarray(plants[0].damper.force)
     _kernel(_initial_state(x0, n), road.x_g, road.xd_g, np.ascontiguousarray(scale, dtype=float),
-                  P, A, np.asarray(plants[0].damper.velocity), np.asarray(plants[0].damper.force),
-                  np.ascontiguousarray(K), np.asarray(rec_idx, dtype=np.int64), road.dt, int(n_sub), mode, out)
+            P, A, phi, v_tab, f_tab, np.ascontiguousarray(K), np.asarray(rec_idx, dtype=np.int64),
+            road.dt, int(n_sub), mode, out)
     return out.transpose(0, 2, 1)
 
 

@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from .parameters import QuarterCarParameters
+from .parameters import ActuatorParameters, QuarterCarParameters
 
 
 def linear_matrices(params: QuarterCarParameters, d_c: float) -> tuple[np.ndarray, ...]:
@@ -55,3 +55,35 @@ def natural_frequencies(params: QuarterCarParameters) -> tuple[float, float]:
     """
     A, *_ = linear_matrices(params, d_c=0.0)
     return math.sqrt(-A[1, 0]) / (2 * math.pi), math.sqrt(-A[3, 2]) / (2 * math.pi)
+
+
+def expm(M: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring of a Taylor series (numpy only).
+
+    For the small matrices of the rig; agrees with ``scipy.linalg.expm`` to rounding.
+    """
+    M = np.asarray(M, dtype=float)
+    norm = float(np.linalg.norm(M, 1))
+    squarings = max(0, int(math.ceil(math.log2(norm))) + 1) if norm > 0 else 0
+    A = M / 2.0**squarings
+    result = np.eye(M.shape[0])
+    term = np.eye(M.shape[0])
+    for k in range(1, 25):  # ||A|| <= 1/2: the remainder is below 1e-30
+        term = term @ A / k
+        result = result + term
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
+def actuator_zoh(actuator: ActuatorParameters, h: float) -> tuple[float, ...]:
+    """Zero-order-hold discretisation of the actuator (10) for step ``h`` (s).
+
+    Returns ``(Φ11, Φ12, Φ21, Φ22, Γ1, Γ2)`` with ``Φ = e^{A h}`` and
+    ``Γ = ∫₀ʰ e^{A s} ds b``, from the exponential of the augmented matrix ``[[A, b], [0, 0]]``.
+    """
+    aug = np.zeros((3, 3))
+    aug[:2, :2] = actuator.A_lm
+    aug[:2, 2] = actuator.b_lm
+    E = expm(aug * h)
+    return (float(E[0, 0]), float(E[0, 1]), float(E[1, 0]), float(E[1, 1]), float(E[0, 2]), float(E[1, 2]))

@@ -110,31 +110,35 @@ def demand_to_voltage(f_des, a):
 
 
 #: Integration modes of :func:`rig_step`.
-COUPLED = 0  # plant and actuator together, the plant feels the actuator's own force
-HELD = 1  # both, the plant feels the held force f_held (plant and actuator as two slaves)
-PLANT_ONLY = 2  # the four plant states, held force; actuator states kept
-ACTUATOR_ONLY = 3  # the two actuator states; plant states kept
+COUPLED = 0  # plant and actuator together: the plant feels the actuator's own force
+PLANT_ONLY = 1  # the four plant states with the held force f_held; actuator states kept
 
 
 def rig_derivatives(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab):
     """Time derivative of the six states (12) in integration ``mode``.
 
-    ``COUPLED`` is the monolithic model. In the other modes the force crosses a
-    communication point, so the plant feels the held force ``f_held``; ``HELD`` integrates
-    both subsystems (bit for bit the same as ``PLANT_ONLY`` followed by ``ACTUATOR_ONLY``,
-    since they do not interact within the step).
+    ``COUPLED`` is the monolithic model. In ``PLANT_ONLY`` the force crosses a
+    communication point: the plant feels the held force ``f_held`` and the actuator, a
+    model of its own, is advanced by :func:`actuator_step`.
     """
     x_cw, xd_c, x_wg, xd_w, z1, z2 = x[0], x[1], x[2], x[3], x[4], x[5]
-    d0 = d1 = d2 = d3 = d4 = d5 = 0.0
-    if mode != ACTUATOR_ONLY:
-        f = actuator_force(z1, z2, a) if mode == COUPLED else f_held
-        d1, d3 = plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, f, p, v_tab, f_tab)
-        d0 = xd_c - xd_w
-        d2 = xd_w - xd_g
-    if mode != PLANT_ONLY:
+    if mode == COUPLED:
+        f = actuator_force(z1, z2, a)
         d4 = a[A_A11] * z1 + a[A_A12] * z2 + a[A_B1] * u_v
         d5 = a[A_A21] * z1 + a[A_A22] * z2 + a[A_B2] * u_v
-    return (d0, d1, d2, d3, d4, d5)
+    else:
+        f = f_held
+        d4 = d5 = 0.0
+    xdd_c, xdd_w = plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, f, p, v_tab, f_tab)
+    return (xd_c - xd_w, xdd_c, xd_w - xd_g, xdd_w, d4, d5)
+
+
+def actuator_step(z1, z2, u_v, phi):
+    """Exact step of the linear actuator (10) with the voltage held: ``z⁺ = Φ z + Γ u_v``.
+
+    ``phi = (Φ11, Φ12, Φ21, Φ22, Γ1, Γ2)`` from :func:`plant_fmu.linear.actuator_zoh`.
+    """
+    return (phi[0] * z1 + phi[1] * z2 + phi[4] * u_v, phi[2] * z1 + phi[3] * z2 + phi[5] * u_v)
 
 
 def rig_step(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab, h, n_sub):
@@ -142,7 +146,7 @@ def rig_step(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab, h, n_sub):
 
     Classical fourth-order Runge-Kutta with ``n_sub`` equal sub-steps (the count is chosen
     by the convergence study documented in the README). Returns the new state tuple.
-    ``mode`` is one of ``COUPLED``, ``HELD``, ``PLANT_ONLY``, ``ACTUATOR_ONLY``.
+    ``mode`` is ``COUPLED`` or ``PLANT_ONLY``.
     """
     dt = h / n_sub
     s0, s1, s2, s3, s4, s5 = x[0], x[1], x[2], x[3], x[4], x[5]

@@ -155,16 +155,33 @@ def test_saturating_tanh_is_exact():
     assert all(model.saturating_tanh(x) == math.tanh(x) for x in z)
 
 
-def test_integration_modes_are_consistent():
-    """HELD equals PLANT_ONLY followed by ACTUATOR_ONLY bit for bit (the co-simulation split)."""
+def test_exact_actuator_step_matches_scipy_and_fine_rk4():
+    from scipy.linalg import expm as scipy_expm
+
+    from plant_fmu.linear import actuator_zoh, expm
+
+    act = ActuatorParameters()
+    aug = np.zeros((3, 3))
+    aug[:2, :2], aug[:2, 2] = act.A_lm, act.b_lm
+    np.testing.assert_allclose(expm(aug * 1e-3), scipy_expm(aug * 1e-3), rtol=1e-14, atol=1e-16)
+    phi = actuator_zoh(act, 1e-3)
+    a = act.to_vector()
     p = QuarterCarParameters().to_vector()
-    a = ActuatorParameters().to_vector()
     d = DamperTable()
-    v, f = tuple(d.velocity), tuple(d.force)
+    z = model.actuator_step(0.002, 0.001, 1.5, phi)
+    fine = model.rig_step((0, 0, 0, 0, 0.002, 0.001), 0.0, 1.5, 0.0, model.COUPLED, p, a,
+                          tuple(d.velocity), tuple(d.force), 1e-3, 200)
+    assert z == pytest.approx(fine[4:], rel=1e-12)
+    # a held voltage drives the force to the static gain: F = 317.815 N/V · u_v
+    z = (0.0, 0.0)
+    for _ in range(200):
+        z = model.actuator_step(*z, 1.0, phi)
+    assert model.actuator_force(*z, a) == pytest.approx(act.dc_gain, rel=1e-9)
+
+
+def test_plant_only_mode_keeps_the_actuator_states():
+    p, a = QuarterCarParameters().to_vector(), ActuatorParameters().to_vector()
+    d = DamperTable()
     x = (0.01, 0.2, -0.001, -0.3, 0.002, 0.001)
-    f_held = model.actuator_force(x[4], x[5], a)
-    both = model.rig_step(x, 0.05, 1.5, f_held, model.HELD, p, a, v, f, 1e-3, 3)
-    plant = model.rig_step(x, 0.05, 1.5, f_held, model.PLANT_ONLY, p, a, v, f, 1e-3, 3)
-    act = model.rig_step(x, 0.05, 1.5, f_held, model.ACTUATOR_ONLY, p, a, v, f, 1e-3, 3)
-    assert both == plant[:4] + act[4:]
-    assert plant[4:] == x[4:] and act[:4] == x[:4]
+    s = model.rig_step(x, 0.05, 1.5, 120.0, model.PLANT_ONLY, p, a, tuple(d.velocity), tuple(d.force), 1e-3, 3)
+    assert s[4:] == x[4:] and s[:4] != x[:4]

@@ -8,7 +8,7 @@ import pytest
 from controller_fmu.gains import PAPER_GAINS
 from orchestrator.performance import KPI_NAMES
 from orchestrator.reference import DEFAULT_SUBSTEPS, SIGNALS, StateFeedback, simulate, simulate_batch
-from orchestrator.roads import RoadSignal, bump_road, load_road
+from orchestrator.roads import bump_road, load_road
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
@@ -36,15 +36,19 @@ def test_compiled_simulator_runs_the_plain_model_functions(bump):
     p, a = QuarterCarParameters().to_vector(), ActuatorParameters().to_vector()
     d = QuarterCarParameters().damper
     v, f = tuple(d.velocity), tuple(d.force)
+    from plant_fmu.linear import actuator_zoh
+
     k = PAPER_GAINS["k_safe"]
+    phi = actuator_zoh(ActuatorParameters(), 1e-3)
     ref = simulate(bump, StateFeedback(k), coupling="held").data
     x = (0.0,) * 6
     states = ["x_cw", "xd_c", "x_wg", "xd_w", "x_lm1", "x_lm2"]
     for n in range(800):  # over the bump (0.5 s to 0.725 s)
         assert x == pytest.approx(tuple(ref.loc[n, states]), rel=1e-12, abs=1e-15)
         u_v = model.demand_to_voltage(-float(k @ np.array(x[:4])), a)
-        x = model.rig_step(x, bump.xd_g[n], u_v, model.actuator_force(x[4], x[5], a), model.HELD,
-                           p, a, v, f, 1e-3, DEFAULT_SUBSTEPS)
+        plant = model.rig_step(x, bump.xd_g[n], u_v, model.actuator_force(x[4], x[5], a), model.PLANT_ONLY,
+                               p, a, v, f, 1e-3, DEFAULT_SUBSTEPS)
+        x = plant[:4] + model.actuator_step(x[4], x[5], u_v, phi)
 
 
 def test_batch_equals_one_by_one(bump):
@@ -118,8 +122,6 @@ def test_bad_controller_output_and_setup_are_refused(bump):
         simulate(bump, coupling="jacobi")
     with pytest.raises(InputError, match="n_sub"):
         simulate(bump, n_sub=0)
-    with pytest.raises(InputError, match="sampled at 0.002 s"):
-        simulate(RoadSignal("coarse", np.zeros(10), dt=0.002))
     with pytest.raises(InputError, match="equal lengths"):
         simulate_batch(bump, np.zeros((3, 4)), road_scale=[1.0, 2.0])
     with pytest.raises(InputError, match="expected a StateFeedback, a callable or None, got int"):

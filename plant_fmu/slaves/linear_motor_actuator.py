@@ -6,6 +6,7 @@ import numpy as np
 
 from plant_fmu import model
 from plant_fmu.errors import InputError
+from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters
 from plant_fmu.slaves._glue import RigSlave, Var
 
@@ -20,7 +21,6 @@ _PARAMS = (
     Var("c1", "parameter", "c_lm[0]: current output gain", "", float(_A.c_lm[0])),
     Var("c2", "parameter", "c_lm[1]", "", float(_A.c_lm[1])),
     Var("force_per_current", "parameter", "force constant (1 A ~ 0.1 kN)", "N/A", _A.force_per_current),
-    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer"),
     Var("sensor_noise", "parameter", "add white noise to the measured current", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 2, "integer"),
     Var("sigma_i_act", "parameter", "noise standard deviation of the measured current", "A", 0.01),
@@ -36,27 +36,26 @@ _OUTPUTS = (
 
 
 class LinearMotorActuator(RigSlave):
-    """Second-order current dynamics with Padé delay; F = 100 N/A · i_act."""
+    """Second-order current dynamics with Padé delay, stepped exactly; F = 100 N/A · i_act."""
 
     description = "Electric linear motor of the active suspension (Koch & Kloiber, (10)-(11))"
     variables = _PARAMS + _INPUTS + _OUTPUTS
-    _state_names = ("_x",)
+    _state_names = ("_z", "_phi")
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
-        self._x = (0.0,) * 6
-        self._a = None
+        self._z = (0.0, 0.0)
+        self._a = self._act = self._phi = None
         self._rng = None
 
     def exit_initialization_mode(self):
         try:
             act = ActuatorParameters(A_lm=[[self.a11, self.a12], [self.a21, self.a22]], b_lm=[self.b1, self.b2],
                                      c_lm=[self.c1, self.c2], force_per_current=self.force_per_current)
-            if int(self.n_sub) < 1:
-                raise InputError(f"n_sub = {self.n_sub}: must be >= 1")
         except InputError as exc:
             self.invalid(f"invalid parameter: {exc}")
             return
+        self._act = act
         self._a = tuple(act.to_vector().tolist())
         self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
         self._update_outputs()
@@ -64,13 +63,14 @@ class LinearMotorActuator(RigSlave):
     def do_step(self, current_time, step_size):
         if not self.check_step(current_time, step_size):
             return False
-        self._x = model.rig_step(self._x, 0.0, float(self.u_v), 0.0, model.ACTUATOR_ONLY,
-                                 None, self._a, None, None, step_size, int(self.n_sub))
+        if self._phi is None:  # exact discretisation for the (constant) communication step
+            self._phi = actuator_zoh(self._act, step_size)
+        self._z = model.actuator_step(self._z[0], self._z[1], float(self.u_v), self._phi)
         self._update_outputs()
         return True
 
     def _update_outputs(self):
-        z1, z2 = self._x[4], self._x[5]
+        z1, z2 = self._z
         self.x_lm1, self.x_lm2 = z1, z2
         self.i_act = model.actuator_current(z1, z2, self._a)
         self.F = model.actuator_force(z1, z2, self._a)
