@@ -175,6 +175,76 @@ def cmd_convergence(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_run(args: argparse.Namespace) -> int:
+    from .master import CoSimulationError
+    from .performance import compute_kpis
+    from .report import write_result
+    from .scenarios import load_scenario, run_scenario
+
+    sc = load_scenario(args.scenario)
+    if args.algorithm:
+        sc.system.algorithm = args.algorithm
+    if args.stop_time:
+        sc.stop_time = args.stop_time
+    out = Path(args.out) / f"{sc.name}.csv"
+
+    def progress(t: float, stop: float) -> None:
+        print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
+
+    try:
+        res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None)
+    except CoSimulationError as exc:
+        print(file=sys.stderr)
+        if exc.result is not None:
+            write_result(exc.result, out, {"scenario": sc.name, "error": str(exc)})
+            print(f"suspension: kept {len(exc.result)} recorded ticks in {out}", file=sys.stderr)
+        raise InputError(str(exc)) from None
+    print(file=sys.stderr)
+    d = res.data
+    if {"plant.xdd_c", "plant.F_dyn", "plant.x_cw", "actuator.F", "plant.v_act"} <= set(d.columns):
+        kp = compute_kpis({"xdd_c": d["plant.xdd_c"], "F_dyn": d["plant.F_dyn"], "x_cw": d["plant.x_cw"],
+                           "F": d["actuator.F"], "v_act": d["plant.v_act"]}, sc.system.step)
+        res.meta["kpis"] = {k: float(v) for k, v in kp.items()}
+        for k, v in res.meta["kpis"].items():
+            print(f"{k:<16}{v:.6g}")
+    csv_path, side = write_result(d, out, res.meta)
+    print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
+          f"{sc.system.algorithm})")
+    return 0
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from .scenarios import load_scenario, scenario_names
+
+    for name in scenario_names():
+        sc = load_scenario(name)
+        print(f"{name:<22} {sc.stop_time:6.1f} s  {sc.description}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from .report import plot_columns
+
+    path = Path(args.result)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    data = pd.read_csv(path)
+    cols = args.columns.split(",") if args.columns else None
+    png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
+    print(f"wrote {png}")
+    return 0
+
+
+def cmd_build_fmus(args: argparse.Namespace) -> int:
+    from .fmu_build import build_all
+
+    for p in build_all(Path(args.dest) if args.dest else None):
+        print(f"built {p}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -203,6 +273,25 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--coupling", default="continuous", choices=("continuous", "held"))
     p.add_argument("--out", default="results/run.csv", help="signals CSV, default results/run.csv")
     p.set_defaults(func=cmd_simulate)
+
+    p = sub.add_parser("run", help="co-simulate a scenario with the FMUs: signals CSV + JSON sidecar")
+    p.add_argument("scenario", help="scenario name (see 'suspension scenarios') or a scenario JSON file")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the system's algorithm")
+    p.add_argument("--stop-time", type=float, help="override the stop time (s)")
+    p.add_argument("--out", default="results", help="output folder, default ./results")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("scenarios", help="list the co-simulation scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("plot", help="plot a result CSV (time series) to PNG beside it")
+    p.add_argument("result", help="result CSV written by 'run' or 'simulate'")
+    p.add_argument("--columns", help="comma-separated columns (default: a few key signals)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
+    p.add_argument("--dest", help="output folder, default fmus/ of the project")
+    p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("roads", help="list the named roads")
     p.set_defaults(func=cmd_roads)

@@ -34,6 +34,11 @@ from plant_fmu.errors import InputError
 FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
 
 
+class _StepRefused(Exception):
+    def __init__(self, instance: str, call: str, status: int = 3):
+        super().__init__(f"{instance}: {call} returned {['ok', 'warning', 'discard', 'error', 'fatal'][min(status, 4)]}")
+
+
 class CoSimulationError(RuntimeError):
     """A slave refused a call (Discard, Error, Fatal): the run stopped at ``time``.
 
@@ -186,6 +191,9 @@ class _Slave:
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
         self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
         self.in_vr = self.in_val = self.out_vr = self.out_val = None
+        # fmpy wraps every call in Python for logging; the loop calls the library directly
+        dll = self.fmu.dll
+        self.raw_set, self.raw_get, self.raw_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
 
     def prepare(self, inputs: Sequence[str], outputs: Sequence[str]) -> None:
         self.inputs, self.outputs = list(inputs), list(outputs)
@@ -193,6 +201,7 @@ class _Slave:
         self.in_val = (c_double * len(inputs))()
         self.out_vr = (c_uint * len(outputs))(*[self.vars[n].valueReference for n in outputs])
         self.out_val = (c_double * len(outputs))()
+        self.n_in, self.n_out = len(inputs), len(outputs)
 
     def set_parameter(self, name: str, value: Any) -> None:
         var = self.vars[name]
@@ -207,12 +216,17 @@ class _Slave:
             self.fmu.setString(vr, [str(value)])
 
     def push(self) -> None:
-        if len(self.inputs):
-            self.fmu.fmi2SetReal(self.fmu.component, self.in_vr, len(self.inputs), self.in_val)
+        if self.n_in and self.raw_set(self.fmu.component, self.in_vr, self.n_in, self.in_val) > 1:
+            raise _StepRefused(self.name, "fmi2SetReal")
 
     def pull(self) -> None:
-        if len(self.outputs):
-            self.fmu.fmi2GetReal(self.fmu.component, self.out_vr, len(self.outputs), self.out_val)
+        if self.n_out and self.raw_get(self.fmu.component, self.out_vr, self.n_out, self.out_val) > 1:
+            raise _StepRefused(self.name, "fmi2GetReal")
+
+    def step(self, t: float, h: float) -> None:
+        status = self.raw_step(self.fmu.component, t, h, 1)
+        if status > 1:
+            raise _StepRefused(self.name, "fmi2DoStep", status)
 
 
 def check_system(system: System) -> tuple[list[str], dict]:
@@ -398,31 +412,26 @@ class Execution:
             n_done = 0
             order = [slaves[n] for n in system.order]
             jacobi = system.algorithm == "jacobi"
-            step_fns = [(s, s.fmu.fmi2DoStep, s.fmu.component) for s in order]
             report_every = max(1, n_steps // 100)
             for n in range(n_steps):
                 t = n * h
                 if jacobi:
                     for s in order:
                         set_inputs(s.name, t)
-                    for s, do_step, comp in step_fns:
-                        status = do_step(comp, t, h, 1)
-                        if status > 1:
-                            raise FMICallException(f"{s.name}: fmi2DoStep", status)
+                    for s in order:
+                        s.step(t, h)
                     for s in order:
                         s.pull()
                 else:
-                    for s, do_step, comp in step_fns:
+                    for s in order:
                         set_inputs(s.name, t)
-                        status = do_step(comp, t, h, 1)
-                        if status > 1:
-                            raise FMICallException(f"{s.name}: fmi2DoStep", status)
+                        s.step(t, h)
                         s.pull()
                 record(n + 1)
                 n_done = n + 1
                 if self.progress is not None and (n + 1) % report_every == 0:
                     self.progress((n + 1) * h, stop_time)
-        except FMICallException as exc:
+        except (FMICallException, _StepRefused) as exc:
             t_fail = (n_done if n_done >= 0 else 0) * h
             msgs = "; ".join(f"{i}: {m}" for i, st, m in self.log if st >= 2) or "no message from the slave"
             partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None

@@ -126,3 +126,34 @@ def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
         lines.append(f"{k.symbol:<16}{k.unit:<6}" + "".join(cells) + f"{bound:>12}")
     lines.append("(gain (41) against passive in brackets; ! = bound violated)")
     return "\n".join(lines)
+
+
+_KEY_SIGNALS = ("x_g", "xdd_c", "F_dyn", "x_cw", "F")
+
+
+def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, title: str) -> Path:
+    """Stacked time series of ``columns`` of a result table (default: key rig signals)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if columns is None:
+        columns = [c for c in data.columns if c != "time" and c.split(".")[-1] in _KEY_SIGNALS] or \
+            [c for c in data.columns if c != "time"][:5]
+    missing = [c for c in columns if c not in data.columns]
+    if missing:
+        from plant_fmu.errors import InputError
+
+        raise InputError(f"{path.with_suffix('.csv')}: no column(s) {missing}; columns: {list(data.columns)}")
+    fig, axes = plt.subplots(len(columns), 1, figsize=(10, 2.0 * len(columns) + 1), sharex=True, squeeze=False)
+    for ax, col in zip(axes[:, 0], columns):
+        ax.plot(data["time"], data[col], lw=1)
+        ax.set_ylabel(col, fontsize=8)
+        ax.grid(alpha=0.3)
+    axes[-1, 0].set_xlabel("time [s]")
+    fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+    return path

@@ -1,0 +1,144 @@
+"""Scenarios: a system, a road, a stop time, parameter and input overrides, as data.
+
+A scenario file (``orchestrator/scenarios/*.json``, or any path) holds::
+
+    {"description": "...", "system": "passive_rig.json", "road": "P1",
+     "stop_time": 60.0, "algorithm": "jacobi",
+     "parameters": {"plant.m_c": 100.0}, "inputs": {"actuator.u_v": {"kind": "sine", ...}}}
+
+``road`` is a named road (``suspension roads``) and sets the road instance's ``profile``;
+``stop_time`` defaults to the road's length. :func:`reference_run` simulates the same
+scenario with the monolithic reference simulator under the master's semantics.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from importlib import resources
+from pathlib import Path
+from typing import Any
+
+from plant_fmu.errors import InputError
+
+from .master import Execution, RunResult, System, load_system, time_function
+from .roads import load_road, road_names
+
+SCENARIO_DIR = Path(str(resources.files("orchestrator") / "scenarios"))
+SYSTEM_DIR = Path(str(resources.files("orchestrator") / "systems"))
+
+
+@dataclass
+class Scenario:
+    name: str
+    description: str
+    system: System
+    road: str | None
+    stop_time: float
+    parameters: dict[tuple[str, str], Any] = field(default_factory=dict)
+    inputs: dict[tuple[str, str], Any] = field(default_factory=dict)
+    source: str = ""
+
+
+def scenario_names() -> list[str]:
+    return sorted(p.stem for p in SCENARIO_DIR.glob("*.json"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """A scenario by name (``suspension scenarios``) or by file path; errors name file and field."""
+    path = Path(name_or_path)
+    if not path.suffix:
+        path = SCENARIO_DIR / f"{name_or_path}.json"
+        if not path.is_file():
+            raise InputError(f"scenario {str(name_or_path)!r} not found; known: {', '.join(scenario_names())}")
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except OSError as exc:
+        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    except json.JSONDecodeError as exc:
+        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    where = str(path)
+    known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs"}
+    unknown = sorted(set(data) - known)
+    if unknown:
+        raise InputError(f"{where}: unknown field(s) {unknown}; known: {sorted(known)}")
+    if "system" not in data:
+        raise InputError(f"{where}: missing field 'system'")
+    sys_path = Path(data["system"])
+    if not sys_path.is_absolute():
+        sys_path = (path.parent / sys_path) if (path.parent / sys_path).is_file() else SYSTEM_DIR / sys_path
+    system = load_system(sys_path)
+    if "algorithm" in data:
+        if data["algorithm"] not in ("gauss-seidel", "jacobi"):
+            raise InputError(f"{where}: algorithm {data['algorithm']!r} is not gauss-seidel or jacobi")
+        system.algorithm = data["algorithm"]
+    road = data.get("road")
+    if road is not None:
+        if road not in road_names():
+            raise InputError(f"{where}: road {road!r} is not a named road ({', '.join(road_names())})")
+        if "road" not in system.instances:
+            raise InputError(f"{where}: field 'road' needs an instance named 'road' in {system.source}")
+        system.instances["road"].parameters["profile"] = road
+    params = {}
+    for ref, value in data.get("parameters", {}).items():
+        inst, _, var = str(ref).partition(".")
+        if inst not in system.instances or not var:
+            raise InputError(f"{where}: parameters: {ref!r} is not instance.parameter of {system.source}")
+        params[(inst, var)] = value
+        system.instances[inst].parameters[var] = value
+    inputs = {}
+    for ref, value in data.get("inputs", {}).items():
+        inst, _, var = str(ref).partition(".")
+        if inst not in system.instances or not var:
+            raise InputError(f"{where}: inputs: {ref!r} is not instance.input of {system.source}")
+        time_function(value, f"{where}: inputs.{ref}")  # check the form now
+        inputs[(inst, var)] = value
+        system.inputs[(inst, var)] = value
+    stop = data.get("stop_time")
+    if stop is None:
+        if road is None:
+            raise InputError(f"{where}: give 'stop_time' (no named road to take it from)")
+        stop = load_road(road, system.step).duration
+    if not (isinstance(stop, (int, float)) and stop > 0):
+        raise InputError(f"{where}: stop_time {stop!r} must be a positive number of seconds")
+    return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where)
+
+
+def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None) -> RunResult:
+    res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time)
+    res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
+                     "description": scenario.description})
+    return res
+
+
+def reference_run(scenario: Scenario, coupling: str = "held"):
+    """The scenario in the reference simulator with the master's semantics (README "Timing").
+
+    Supports the plant/actuator/road systems: plant parameters from the scenario, the
+    actuator voltage as a time function or 0 (passive).
+    """
+    from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+
+    from .reference import simulate
+
+    system = scenario.system
+    plant_params = {k: v for k, v in system.instances["plant"].parameters.items()
+                    if k in QuarterCarParameters.field_names()}
+    plant = QuarterCarParameters(**plant_params)
+    actuator = ActuatorParameters()
+    road = load_road(system.instances["road"].parameters.get("profile", "bump"), system.step)
+    scale = float(system.instances["road"].parameters.get("scale", 1.0))
+    if scale != 1.0:
+        road = road.scaled(scale)
+    n = round(scenario.stop_time / system.step)
+    if n < road.n_steps:
+        road = type(road)(road.name, road.x_g[: n + 1], road.dt, road.meta)
+    u = system.inputs.get(("actuator", "u_v"), 0.0)
+    fn = time_function(u, "actuator.u_v")
+    gain = actuator.dc_gain
+    if fn is None:
+        value = float(u) * gain
+        controller = (lambda t, s: value)  # noqa: E731
+    else:
+        controller = (lambda t, s: fn(t) * gain)  # noqa: E731
+    return simulate(road, controller, plant, actuator, coupling=coupling)

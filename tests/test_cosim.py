@@ -1,0 +1,154 @@
+"""The fmpy master against the reference simulator; load-time checks; failures."""
+
+from __future__ import annotations
+
+import copy
+import json
+
+import numpy as np
+import pytest
+
+from orchestrator.master import CoSimulationError, Execution, load_system, system_from_dict
+from orchestrator.performance import KPI_NAMES, compute_kpis
+from orchestrator.scenarios import SYSTEM_DIR, load_scenario, reference_run, run_scenario
+from plant_fmu.errors import InputError
+
+pytestmark = pytest.mark.fmu
+
+
+def _cosim_kpis(data, h=1e-3):
+    return compute_kpis({"xdd_c": data["plant.xdd_c"], "F_dyn": data["plant.F_dyn"], "x_cw": data["plant.x_cw"],
+                         "F": data["actuator.F"], "v_act": data["plant.v_act"]}, h)
+
+
+def _assert_equal_to_reference(name: str):
+    sc = load_scenario(name)
+    co = run_scenario(sc).data
+    ref = reference_run(sc)
+    got, want = _cosim_kpis(co), ref.kpis()
+    for k in KPI_NAMES:
+        if want[k] == 0:
+            assert got[k] == 0, k
+        else:
+            assert got[k] == pytest.approx(want[k], rel=1e-9), k
+    for col in ("x_cw", "xd_c", "x_wg", "xd_w", "F_dyn", "xdd_c"):
+        np.testing.assert_allclose(co[f"plant.{col}"], ref.data[col], rtol=1e-9, atol=1e-12 * np.abs(ref.data[col]).max())
+    return co, ref
+
+
+@pytest.mark.parametrize("name", ["passive-bump", "actuator-open-loop"])
+def test_cosimulation_equals_reference(name):
+    co, _ = _assert_equal_to_reference(name)
+    assert np.array_equal(co["time"], np.arange(len(co)) * 1e-3)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("name", ["passive-P1", "passive-P2"])
+def test_cosimulation_equals_reference_on_random_roads(name):
+    _assert_equal_to_reference(name)
+
+
+def test_jacobi_equals_gauss_seidel_without_feedback():
+    sc = load_scenario("actuator-open-loop")
+    gs = run_scenario(sc).data
+    sc.system.algorithm = "jacobi"
+    ja = run_scenario(sc).data
+    # the plant reads the actuator force of t_n in both: the same numbers
+    np.testing.assert_array_equal(gs["plant.F_dyn"], ja["plant.F_dyn"])
+
+
+def test_open_loop_force_reaches_the_static_gain():
+    sc = load_scenario("actuator-open-loop")
+    sc.system.inputs[("actuator", "u_v")] = {"kind": "step", "value": 1.0, "time": 1.0}
+    d = run_scenario(sc).data
+    assert d["actuator.F"].iloc[-1] == pytest.approx(317.815, rel=1e-5)
+
+
+def _passive_dict():
+    return json.loads((SYSTEM_DIR / "passive_rig.json").read_text())
+
+
+@pytest.mark.parametrize(
+    ("change", "words"),
+    [
+        (lambda d: d["connections"].append(["road.x_g", "plant.nothing"]), "has no variable 'nothing'"),
+        (lambda d: d["connections"].__setitem__(0, ["plant.x_cw", "road.profile"]), "is a parameter, not an input"),
+        (lambda d: d["connections"].__setitem__(0, ["road.xd_g", "plant.x_g"]), "units differ, m/s -> m"),
+        (lambda d: d["connections"].pop(2), "input plant.F is neither connected nor given a value"),
+        (lambda d: d["instances"]["plant"].__setitem__("fmu", "Nope.fmu"), "FMU file"),
+        (lambda d: d["instances"]["plant"].__setitem__("parameters", {"mass": 1}), "has no variable 'mass'"),
+        (lambda d: d.__setitem__("order", ["plant", "road"]), "must list every instance exactly once"),
+        (lambda d: d["connections"].append(["road.x_g"]), r"connections\[3\]: expected"),
+    ],
+)
+def test_load_time_checks_name_file_and_connection(change, words):
+    data = _passive_dict()
+    change(data)
+    with pytest.raises(InputError, match=words) as info:
+        Execution(system_from_dict(copy.deepcopy(data), "my_system.json", SYSTEM_DIR))
+    assert "my_system.json" in str(info.value)
+
+
+def test_all_problems_are_reported_at_once():
+    data = _passive_dict()
+    data["connections"] = [["road.x_g", "plant.nope"], ["road.xd_g", "plant.xd_g"]]
+    with pytest.raises(InputError) as info:
+        Execution(system_from_dict(data, "s.json", SYSTEM_DIR))
+    msg = str(info.value)
+    assert "no variable 'nope'" in msg and "plant.F is neither connected" in msg and "plant.x_g is neither" in msg
+
+
+def test_nan_input_stops_the_run_keeping_results_and_freeing_instances():
+    sc = load_scenario("passive-bump")
+    sc.system.inputs[("actuator", "u_v")] = {"kind": "step", "value": float("nan"), "time": 0.5}
+    with pytest.raises(CoSimulationError, match="input u_v = nan is not finite") as info:
+        run_scenario(sc)
+    err = info.value
+    assert err.time == pytest.approx(0.5)
+    assert len(err.result) == 501 and np.isfinite(err.result["plant.x_cw"]).all()
+    # a second run in the same process works: the failed instances were freed cleanly
+    assert len(run_scenario(load_scenario("passive-bump")).data) == 3001
+
+
+def test_out_of_range_parameter_stops_with_its_name():
+    sc = load_scenario("passive-bump")
+    sc.system.instances["plant"].parameters["m_c"] = -1.0
+    with pytest.raises(CoSimulationError, match="QuarterCarParameters.m_c: -1.0 kg: must be > 0"):
+        run_scenario(sc)
+
+
+def test_result_sidecar_records_fmu_checksums(tmp_path):
+    from orchestrator.cli import main
+
+    assert main(["run", "passive-bump", "--out", str(tmp_path)]) == 0
+    meta = json.loads((tmp_path / "passive-bump.json").read_text())
+    assert set(meta["fmus"]) == {"road", "plant", "actuator"}
+    assert all(len(v["sha256"]) == 64 for v in meta["fmus"].values())
+    assert meta["realtime_factor"] > 0 and meta["scenario"] == "passive-bump"
+    assert "fmpy" in meta["versions"]
+
+
+def test_cli_run_failure_is_one_line_and_keeps_the_partial_result(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    bad = tmp_path / "bad.json"
+    bad.write_text(json.dumps({"system": str(SYSTEM_DIR / "passive_rig.json"), "road": "bump",
+                               "parameters": {"plant.c_c": -3}}))
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "QuarterCarParameters.c_c" in err and "Traceback" not in err
+    assert (tmp_path / "bad.csv").is_file()
+
+
+def test_unknown_scenario_lists_the_known_ones(capsys):
+    from orchestrator.cli import main
+
+    assert main(["run", "passive-moon"]) == 2
+    assert "known: actuator-open-loop" in capsys.readouterr().err
+
+
+def test_system_file_errors_name_the_file(tmp_path):
+    f = tmp_path / "sys.json"
+    f.write_text("{ not json")
+    with pytest.raises(InputError, match="sys.json: not valid JSON"):
+        load_system(f)

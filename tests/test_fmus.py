@@ -1,0 +1,208 @@
+"""The FMUs: slave classes called directly, then the built FMUs (model description, state)."""
+
+from __future__ import annotations
+
+import math
+import zipfile
+from xml.etree import ElementTree
+
+import numpy as np
+import pytest
+
+from orchestrator.fmu_build import SLAVES, fmu_path, stale_files
+from plant_fmu import model
+from plant_fmu.parameters import QuarterCarParameters
+
+pytestmark = pytest.mark.fmu
+
+
+# --- slave classes without building ---------------------------------------------------
+
+def _plant_slave(**params):
+    from plant_fmu.slaves.quarter_car_plant import QuarterCarPlant
+
+    s = QuarterCarPlant(instance_name="plant")
+    for k, v in params.items():
+        setattr(s, k, v)
+    s.exit_initialization_mode()
+    return s
+
+
+def _messages(slave) -> str:
+    return " | ".join(m.msg for m in slave.log_queue)
+
+
+def test_plant_slave_steps_the_model_functions():
+    s = _plant_slave()
+    p = QuarterCarParameters()
+    pv, v, f = p.to_vector(), tuple(p.damper.velocity), tuple(p.damper.force)
+    x = (0.0,) * 6
+    for n in range(200):
+        s.xd_g, s.F = 0.1 * math.sin(0.01 * n), 50.0
+        assert s.do_step(n * 1e-3, 1e-3)
+        x = model.rig_step(x, s.xd_g, 0.0, 50.0, model.PLANT_ONLY, pv, None, v, f, 1e-3, 3)
+    assert (s.x_cw, s.xd_c, s.x_wg, s.xd_w) == pytest.approx(x[:4], rel=1e-15)
+    assert s.F_dyn == pytest.approx(model.tire_force(x[2], x[3], s.xd_g, pv), rel=1e-15)
+
+
+def test_nan_input_is_refused_naming_the_variable():
+    s = _plant_slave()
+    s.F = float("nan")
+    assert s.do_step(0.0, 1e-3) is False
+    assert "input F = nan is not finite" in _messages(s)
+    s.F = 0.0
+    assert s.do_step(0.0, 1e-3) is True  # the instance stays usable
+
+
+def test_invalid_parameter_is_reported_at_the_first_step():
+    s = _plant_slave(m_c=-5.0)
+    assert "QuarterCarParameters.m_c: -5.0 kg: must be > 0" in _messages(s)
+    assert s.do_step(0.0, 1e-3) is False
+
+
+def test_invalid_damper_table_string_is_reported():
+    s = _plant_slave(damper_force="0 1 x")
+    assert "damper_force" in _messages(s)
+
+
+def test_changed_step_size_is_refused():
+    s = _plant_slave()
+    assert s.do_step(0.0, 1e-3)
+    assert s.do_step(1e-3, 2e-3) is False
+    assert "communication step changed from 0.001 s to 0.002 s" in _messages(s)
+
+
+def test_road_slave_plays_back_the_road():
+    from orchestrator.roads import load_road
+    from plant_fmu.slaves.road_profile import RoadProfile
+
+    s = RoadProfile(instance_name="road")
+    s.profile = "P2"
+    s.exit_initialization_mode()
+    road = load_road("P2")
+    for n in range(1, 500):
+        assert s.do_step((n - 1) * 1e-3, 1e-3)
+        assert (s.x_g, s.xd_g) == (road.x_g[n], road.xd_g[n])
+
+
+def test_road_slave_reports_a_bad_csv(tmp_path):
+    from plant_fmu.slaves.road_profile import RoadProfile
+
+    bad = tmp_path / "r.csv"
+    bad.write_text("distance,height\n0,0\n")
+    s = RoadProfile(instance_name="road")
+    s.profile, s.csv_path, s.speed_kmh = "csv", str(bad), 30.0
+    s.exit_initialization_mode()
+    assert "lack 'distance,elevation'" in _messages(s)
+    assert s.do_step(0.0, 1e-3) is False
+
+
+# --- the built FMUs -------------------------------------------------------------------
+
+@pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
+def test_committed_fmu_is_fresh(slave):
+    fmu = fmu_path(slave.model)
+    assert fmu.is_file(), f"{fmu} missing: run 'suspension build-fmus'"
+    assert stale_files(fmu) == [], "stale FMU: run 'suspension build-fmus' and commit fmus/"
+
+
+@pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
+def test_fmpy_validates_the_fmu(slave):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(fmu_path(slave.model))) == []
+
+
+@pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
+def test_model_description_carries_units_and_capabilities(slave):
+    with zipfile.ZipFile(fmu_path(slave.model)) as z:
+        root = ElementTree.fromstring(z.read("modelDescription.xml"))
+    cs = root.find("CoSimulation").attrib
+    assert cs["canGetAndSetFMUstate"] == "true" and cs["canSerializeFMUstate"] == "true"
+    assert cs["canHandleVariableCommunicationStepSize"] == "false"
+    assert float(root.find("DefaultExperiment").get("stepSize")) == 1e-3
+    defined = {u.get("name") for u in root.iter("Unit")}
+    physical = 0
+    for sv in root.iter("ScalarVariable"):
+        assert sv.get("description"), f"{sv.get('name')} has no description"
+        assert sv.get("variability"), f"{sv.get('name')} has no explicit variability"
+        if sv.get("causality") in ("output", "parameter"):
+            assert sv.get("initial") == "exact"
+        real = sv.find("Real")
+        if real is not None and real.get("unit"):
+            physical += 1
+            assert real.get("unit") in defined
+    assert physical >= 2
+    if slave.model == "QuarterCarPlant":
+        units = {sv.get("name"): sv.find("Real").get("unit") for sv in root.iter("ScalarVariable")
+                 if sv.find("Real") is not None}
+        assert units["F_dyn"] == "N" and units["xdd_c"] == "m/s2" and units["c_w"] == "N/m"
+
+
+def _open(model_name: str, name: str):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    path = str(fmu_path(model_name))
+    md = read_model_description(path)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=extract(path), modelIdentifier=model_name, instanceName=name)
+    fmu.instantiate()
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    return fmu, vr
+
+
+def _drive(fmu, vr, n0: int, n1: int, force: float) -> np.ndarray:
+    out = []
+    for n in range(n0, n1):
+        fmu.setReal([vr["xd_g"], vr["F"]], [0.2 * math.sin(0.02 * n), force])
+        fmu.doStep(n * 1e-3, 1e-3)
+        out.append(fmu.getReal([vr["x_cw"], vr["F_dyn"], vr["xdd_c_meas"]]))
+    return np.array(out)
+
+
+def test_two_instances_in_one_process_stay_independent():
+    a, vra = _open("QuarterCarPlant", "a")
+    b, vrb = _open("QuarterCarPlant", "b")
+    try:
+        for fmu, vr, m in ((a, vra, 94.38), (b, vrb, 150.0)):
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.setReal([vr["m_c"]], [m])
+            fmu.exitInitializationMode()
+        out_a, out_b = [], []
+        for n in range(300):  # interleaved
+            out_a.append(_drive(a, vra, n, n + 1, 100.0)[0])
+            out_b.append(_drive(b, vrb, n, n + 1, -100.0)[0])
+    finally:
+        a.terminate(); a.freeInstance()  # noqa: E702
+        b.terminate(); b.freeInstance()  # noqa: E702
+    ref_a = _plant_slave()
+    ref_b = _plant_slave(m_c=150.0)
+    for ref, out, force in ((ref_a, out_a, 100.0), (ref_b, out_b, -100.0)):
+        for n in range(300):
+            ref.xd_g, ref.F = 0.2 * math.sin(0.02 * n), force
+            ref.do_step(n * 1e-3, 1e-3)
+            assert out[n][0] == ref.x_cw and out[n][1] == ref.F_dyn
+
+
+def test_fmu_state_restores_the_whole_run_including_noise():
+    fmu, vr = _open("QuarterCarPlant", "p")
+    try:
+        fmu.setupExperiment(startTime=0.0)
+        fmu.enterInitializationMode()
+        fmu.setBoolean([vr["sensor_noise"]], [True])
+        fmu.exitInitializationMode()
+        _drive(fmu, vr, 0, 500, 80.0)
+        state = fmu.getFMUstate()
+        first = _drive(fmu, vr, 500, 1000, 80.0)
+        fmu.setFMUstate(state)
+        again = _drive(fmu, vr, 500, 1000, 80.0)
+        serial = fmu.serializeFMUstate(state)
+        fmu.setFMUstate(fmu.deSerializeFMUstate(serial))
+        third = _drive(fmu, vr, 500, 1000, 80.0)
+        fmu.freeFMUstate(state)
+    finally:
+        fmu.terminate()
+        fmu.freeInstance()
+    assert np.array_equal(first, again) and np.array_equal(first, third)
+    assert np.std(first[:, 2]) > 0  # the noisy channel really is noisy
