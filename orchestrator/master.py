@@ -36,7 +36,8 @@ FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
 
 class _StepRefused(Exception):
     def __init__(self, instance: str, call: str, status: int = 3):
-        super().__init__(f"{instance}: {call} returned {['ok', 'warning', 'discard', 'error', 'fatal'][min(status, 4)]}")
+        label = ["ok", "warning", "discard", "error", "fatal"][min(status, 4)]
+        super().__init__(f"{instance}: {call} returned {label}")
 
 
 class CoSimulationError(RuntimeError):

@@ -32,7 +32,8 @@ def _assert_equal_to_reference(name: str):
         else:
             assert got[k] == pytest.approx(want[k], rel=1e-9), k
     for col in ("x_cw", "xd_c", "x_wg", "xd_w", "F_dyn", "xdd_c"):
-        np.testing.assert_allclose(co[f"plant.{col}"], ref.data[col], rtol=1e-9, atol=1e-12 * np.abs(ref.data[col]).max())
+        scale = np.abs(ref.data[col]).max()
+        np.testing.assert_allclose(co[f"plant.{col}"], ref.data[col], rtol=1e-9, atol=1e-12 * scale)
     return co, ref
 
 
