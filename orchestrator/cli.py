@@ -245,6 +245,27 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_export(args: argparse.Namespace) -> int:
+    from .export import write_osp_structure
+    from .scenarios import load_scenario
+
+    sc = load_scenario(args.scenario)
+    path = write_osp_structure(sc.system, Path(args.dest))
+    print(f"wrote {path} and the FMUs beside it (run {sc.stop_time:g} s; libcosim steps as Jacobi)")
+    return 0
+
+
+def cmd_coupling(args: argparse.Namespace) -> int:
+    from .coupling import coupling_study, format_coupling
+
+    try:
+        steps = [float(v) * 1e-3 for v in args.steps.split(",")]
+    except ValueError:
+        raise InputError(f"--steps: {args.steps!r} is not a comma-separated list of milliseconds") from None
+    print(format_coupling(coupling_study(args.scenario, steps)))
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -292,6 +313,16 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
     p.add_argument("--dest", help="output folder, default fmus/ of the project")
     p.set_defaults(func=cmd_build_fmus)
+
+    p = sub.add_parser("export", help="write an OSP system structure and the FMUs for another master")
+    p.add_argument("scenario", help="scenario name or file (its time functions cannot be exported)")
+    p.add_argument("--dest", default="results/osp", help="output folder, default results/osp")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("coupling-study", help="co-simulation vs monolithic rig at several steps")
+    p.add_argument("--scenario", default="actuator-open-loop")
+    p.add_argument("--steps", default="1,0.5,0.1", help="communication steps in ms, default 1,0.5,0.1")
+    p.set_defaults(func=cmd_coupling)
 
     p = sub.add_parser("roads", help="list the named roads")
     p.set_defaults(func=cmd_roads)

@@ -310,13 +310,14 @@ class Execution:
     """Slaves, one algorithm, observers: ``Execution(system).run(stop_time)``."""
 
     def __init__(self, system: System, record: Sequence[str] | None = None,
-                 progress: Callable[[float, float], None] | None = None):
+                 progress: Callable[[float, float], None] | None = None, timing: bool = False):
         problems, self._mds = check_system(system)
         if problems:
             raise InputError("\n".join(problems))
         self.system = system
         self.record = record
         self.progress = progress
+        self.timing = timing  # accumulate wall time inside each slave's FMI calls (benchmarks)
         self.log: list[tuple[str, int, str]] = []
 
     # fmpy calls this with (env, instanceName, status, category, message)
@@ -412,6 +413,10 @@ class Execution:
             record(0)
             n_done = 0
             order = [slaves[n] for n in system.order]
+            if self.timing:
+                for s in order:
+                    s.time_in_fmu = 0.0
+                    s.push, s.step, s.pull = (_timed(s, s.push), _timed(s, s.step), _timed(s, s.pull))
             jacobi = system.algorithm == "jacobi"
             report_every = max(1, n_steps // 100)
             for n in range(n_steps):
@@ -455,6 +460,8 @@ class Execution:
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
                 "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
                 "log": [list(x) for x in self.log]}
+        if self.timing:
+            meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
         return RunResult(data, meta)
 
     def _columns(self, slaves: Mapping[str, _Slave]) -> list[tuple[str, str]]:
@@ -479,6 +486,19 @@ class Execution:
             done.append(ready[0])
             remaining.remove(ready[0])
         return done
+
+
+def _timed(slave: _Slave, fn: Callable) -> Callable:
+    clock = _time.perf_counter
+
+    def call(*args):
+        t0 = clock()
+        try:
+            return fn(*args)
+        finally:
+            slave.time_in_fmu += clock() - t0
+
+    return call
 
 
 def _sha256(path: Path) -> str:
