@@ -206,3 +206,44 @@ def test_fmu_state_restores_the_whole_run_including_noise():
         fmu.freeInstance()
     assert np.array_equal(first, again) and np.array_equal(first, third)
     assert np.std(first[:, 2]) > 0  # the noisy channel really is noisy
+
+
+def test_two_actuators_and_two_roads_stay_independent():
+    from orchestrator.roads import load_road
+    from plant_fmu.linear import actuator_zoh
+    from plant_fmu.parameters import ActuatorParameters
+
+    acts = [_open("LinearMotorActuator", n) for n in ("act_a", "act_b")]
+    roads_ = [_open("RoadProfile", n) for n in ("road_a", "road_b")]
+    try:
+        for (fmu, vr), profile in zip(roads_, ("bump", "P2")):
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.setString([vr["profile"]], [profile])
+            fmu.exitInitializationMode()
+        for fmu, _ in acts:
+            fmu.setupExperiment(startTime=0.0)
+            fmu.enterInitializationMode()
+            fmu.exitInitializationMode()
+        got = {k: [] for k in ("act_a", "act_b", "road_a", "road_b")}
+        for n in range(1000):
+            for (fmu, vr), name, u in zip(acts, ("act_a", "act_b"), (1.0, -0.5)):
+                fmu.setReal([vr["u_v"]], [u])
+                fmu.doStep(n * 1e-3, 1e-3)
+                got[name].append(fmu.getReal([vr["F"]])[0])
+            for (fmu, vr), name in zip(roads_, ("road_a", "road_b")):
+                fmu.doStep(n * 1e-3, 1e-3)
+                got[name].append(fmu.getReal([vr["x_g"]])[0])
+    finally:
+        for fmu, _ in acts + roads_:
+            fmu.terminate()
+            fmu.freeInstance()
+    act = ActuatorParameters()
+    phi, a = actuator_zoh(act, 1e-3), act.to_vector()
+    for name, u in (("act_a", 1.0), ("act_b", -0.5)):
+        z = (0.0, 0.0)
+        for n in range(1000):
+            z = model.actuator_step(*z, u, phi)
+            assert got[name][n] == pytest.approx(model.actuator_force(*z, a), rel=1e-14, abs=1e-12)
+    assert got["road_a"] == list(load_road("bump").x_g[1:1001])
+    assert got["road_b"] == list(load_road("P2").x_g[1:1001])
