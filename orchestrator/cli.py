@@ -17,20 +17,32 @@ import numpy as np
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
 
+DEFAULT_CONTROLLERS = "passive,skyhook,sa-skyhook,sa-adaptive,k_comf,k_safe,k_susp,adaptive-lqr"
 
-def _controllers(spec: str) -> dict[str, object]:
+
+def _controllers(spec: str, plant: QuarterCarParameters | None = None,
+                 friction_compensation: bool = False) -> dict[str, object]:
+    """Controllers by name: a law of controller_fmu (ideal estimator) or a paper gain (fixed LQR)."""
+    from controller_fmu.controller import LAWS, ControllerParameters, IdealEstimatorController
     from controller_fmu.gains import PAPER_GAINS
 
-    from .reference import Passive, StateFeedback
+    from .reference import Passive
 
+    plant = plant or QuarterCarParameters()
     out: dict[str, object] = {}
-    for name in [s.strip() for s in spec.split(",") if s.strip()]:
+    names = [s.strip() for s in spec.split(",") if s.strip()]
+    for name in names:
         if name == "passive":
             out[name] = Passive()
         elif name in PAPER_GAINS:
-            out[name] = StateFeedback(PAPER_GAINS[name])
+            params = ControllerParameters(law="lqr", k_lqr=PAPER_GAINS[name], plant=plant,
+                                          friction_compensation=friction_compensation)
+            out[name] = IdealEstimatorController(params)
+        elif name in LAWS:
+            params = ControllerParameters(law=name, plant=plant, friction_compensation=friction_compensation)
+            out[name] = IdealEstimatorController(params)
         else:
-            known = ", ".join(["passive", *PAPER_GAINS])
+            known = ", ".join(["passive", *PAPER_GAINS, *LAWS[1:]])
             raise InputError(f"--controllers: unknown controller {name!r}; known: {known}")
     if not out:
         raise InputError("--controllers: give at least one controller")
@@ -86,35 +98,47 @@ def _parse_gains(text: str) -> np.ndarray:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    import pandas as pd
+
     from .performance import kpi_table
     from .reference import simulate
     from .report import format_comparison, plot_gains, plot_time_series
 
-    road = _road(args)
-    ctrls = _controllers(args.controllers)
+    plant = _plant(args.param)
+    ctrls = _controllers(args.controllers, plant, args.friction_compensation)
     if "passive" not in ctrls:
         ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
-    plant = _plant(args.param)
     out = Path(args.out)
-    runs, kpis = {}, {}
-    t0 = time.perf_counter()
-    for name, ctrl in ctrls.items():
-        res = simulate(road, ctrl, plant)
-        runs[name] = res.data
-        kpis[name] = res.kpis()
-        note = " (includes compiling the simulator, once per machine)" if res.wall_time > 3 else ""
-        print(f"  {name:<10} {road.duration:.1f} s simulated in {res.wall_time:.3f} s{note}", file=sys.stderr)
-    table = kpi_table(kpis, "passive", plant.F_stat)
-    table.insert(0, "road", road.name)
-    print(f"\nRoad {road.name} ({road.duration:g} s), fixed state feedback on the true states:\n")
-    print(format_comparison(table, plant.F_stat))
     out.mkdir(parents=True, exist_ok=True)
-    stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
-    table.to_csv(out / f"{stem}_kpis.csv", index=False)
-    written = [out / f"{stem}_kpis.csv"]
-    if not args.no_plots:
-        written.append(plot_time_series(runs, out / f"{stem}_timeseries.png", f"Road {road.name}", plant.F_stat))
-        written.append(plot_gains(table, out / f"{stem}_gains.png", f"Gains (41) against passive, road {road.name}"))
+    roads = [r.strip() for r in args.road.split(",")] if not args.csv else [None]
+    tables, written = [], []
+    t0 = time.perf_counter()
+    for road_name in roads:
+        if road_name is not None:
+            args.road = road_name
+        road = _road(args)
+        runs, kpis = {}, {}
+        for name, ctrl in ctrls.items():
+            res = simulate(road, ctrl, plant)
+            runs[name] = res.data
+            kpis[name] = res.kpis()
+            note = " (includes compiling the simulator, once per machine)" if res.wall_time > 3 else ""
+            print(f"  {road.name:<8} {name:<12} {road.duration:5.1f} s simulated in {res.wall_time:.3f} s{note}",
+                  file=sys.stderr)
+        table = kpi_table(kpis, "passive", plant.F_stat)
+        table.insert(0, "road", road.name)
+        tables.append(table)
+        print(f"\nRoad {road.name} ({road.duration:g} s), true states fed to the controllers (ideal estimator):\n")
+        print(format_comparison(table, plant.F_stat))
+        stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
+        if not args.no_plots:
+            written.append(plot_time_series(runs, out / f"{stem}_timeseries.png", f"Road {road.name}",
+                                            plant.F_stat))
+            written.append(plot_gains(table, out / f"{stem}_gains.png",
+                                      f"Gains (41) against passive, road {road.name}"))
+    combined = pd.concat(tables, ignore_index=True)
+    combined.to_csv(out / "comparison.csv", index=False)
+    written.insert(0, out / "comparison.csv")
     print(f"\nwrote {', '.join(str(p) for p in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
 
@@ -128,7 +152,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if args.gains:
         ctrl, cname = StateFeedback(_parse_gains(args.gains)), f"gains {args.gains}"
     else:
-        ctrl, cname = next(iter(_controllers(args.controller).values())), args.controller
+        ctrl, cname = next(iter(_controllers(args.controller, plant).values())), args.controller
     res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
     kp = res.kpis()
     meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
@@ -271,24 +295,28 @@ def build_parser() -> argparse.ArgumentParser:
     sub = ap.add_subparsers(dest="command", required=True)
 
     def road_args(p: argparse.ArgumentParser, default: str = "bump") -> None:
-        p.add_argument("--road", default=default, help=f"named road (see 'suspension roads'), default {default}")
+        p.add_argument("--road", default=default,
+                       help=f"named road(s), comma-separated (see 'suspension roads'), default {default}")
         p.add_argument("--csv", help="measured profile: CSV with distance,elevation (m) or time,x_g (s, m)")
         p.add_argument("--speed", type=float, help="speed in km/h for a distance,elevation CSV")
         p.add_argument("--scale", type=float, default=1.0, help="road amplitude factor, default 1")
         p.add_argument("--param", action="append", metavar="NAME=VALUE",
                        help="plant parameter override (Table I names, e.g. m_c=100), repeatable")
 
-    p = sub.add_parser("compare", help="run several controllers on one road: KPI table, CSV and plots")
+    p = sub.add_parser("compare", help="run several controllers on roads: KPI tables, CSV and plots")
     road_args(p)
-    p.add_argument("--controllers", default="passive,k_comf,k_safe,k_susp",
-                   help="comma-separated: passive, k_comf, k_safe, k_susp (paper gains (36)–(38))")
+    p.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
+                   help="comma-separated: passive, skyhook, sa-skyhook, sa-adaptive, adaptive-lqr, lqr, "
+                        f"or a paper gain k_comf, k_safe, k_susp as fixed LQR (default {DEFAULT_CONTROLLERS})")
+    p.add_argument("--friction-compensation", action="store_true",
+                   help="controllers add the estimated friction forces to their demand")
     p.add_argument("--out", default="results", help="output folder, default ./results")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("simulate", help="one run with the reference simulator: signals CSV + JSON sidecar")
     road_args(p)
-    p.add_argument("--controller", default="passive", help="passive, k_comf, k_safe or k_susp")
+    p.add_argument("--controller", default="passive", help="a law (adaptive-lqr, skyhook, …) or k_comf, k_safe, k_susp")
     p.add_argument("--gains", help="state-feedback gains k1,k2,k3,k4 instead of --controller")
     p.add_argument("--n-sub", type=int, default=None, help="RK4 sub-steps per 1 ms step")
     p.add_argument("--coupling", default="continuous", choices=("continuous", "held"))

@@ -1,7 +1,7 @@
 """Build every FMU of the bundle into ``fmus/`` with pythonfmu (``suspension build-fmus``).
 
 Each FMU carries the same bundled packages (``BUNDLE``) in its ``resources/``: the model
-package and the road module, so an FMU runs wherever Python with numpy is, without this
+packages and the road module, so an FMU runs wherever Python with numpy is, without this
 project installed. :func:`stale_files` compares the bundled copies with the sources: a
 test fails when a committed FMU is out of date.
 """
@@ -27,12 +27,15 @@ SLAVES = (
     SlaveScript("plant_fmu/slaves/quarter_car_plant.py", "QuarterCarPlant"),
     SlaveScript("plant_fmu/slaves/linear_motor_actuator.py", "LinearMotorActuator"),
     SlaveScript("plant_fmu/slaves/road_profile.py", "RoadProfile"),
+    SlaveScript("controller_fmu/slaves/adaptive_suspension_controller.py", "AdaptiveSuspensionController"),
 )
 
 #: Files bundled into every FMU (identical across FMUs: they share one interpreter).
 BUNDLE = (
     "plant_fmu/*.py",
     "plant_fmu/slaves/*.py",
+    "controller_fmu/*.py",
+    "controller_fmu/slaves/*.py",
     "orchestrator/__init__.py",
     "orchestrator/roads.py",
     "orchestrator/data/roads.json",
@@ -88,6 +91,6 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
         expected = {r.as_posix() for r in bundled_sources(root)}
         for name in sorted(names):
             top = name.split("/")[0]
-            if top in ("plant_fmu", "orchestrator") and name not in expected:
+            if top in ("plant_fmu", "controller_fmu", "orchestrator") and name not in expected:
                 problems.append(f"{name}: bundled but no longer a source")
     return problems

@@ -114,8 +114,9 @@ def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=N
 def reference_run(scenario: Scenario, coupling: str = "held"):
     """The scenario in the reference simulator with the master's semantics (README "Timing").
 
-    Supports the plant/actuator/road systems: plant parameters from the scenario, the
-    actuator voltage as a time function or 0 (passive).
+    Supports the systems of ``orchestrator/systems``: plant parameters from the scenario;
+    either the controller (its ``law``, fed by the true states) or the actuator voltage as a
+    time function or a constant.
     """
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
@@ -133,6 +134,17 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
     n = round(scenario.stop_time / system.step)
     if n < road.n_steps:
         road = type(road)(road.name, road.x_g[: n + 1], road.dt, road.meta)
+    if "controller" in system.instances:
+        from controller_fmu.controller import ControllerParameters, IdealEstimatorController
+
+        cparams = dict(system.instances["controller"].parameters)
+        law = cparams.pop("law", "adaptive-lqr")
+        if cparams:
+            raise InputError(f"{scenario.source}: reference_run takes the controller's 'law' only, "
+                             f"not {sorted(cparams)}")
+        controller = IdealEstimatorController(ControllerParameters(law=law, plant=plant, actuator=actuator),
+                                              system.step)
+        return simulate(road, controller, plant, actuator, coupling=coupling)
     u = system.inputs.get(("actuator", "u_v"), 0.0)
     fn = time_function(u, "actuator.u_v")
     gain = actuator.dc_gain

@@ -71,6 +71,13 @@ def tire_force(x_wg, xd_w, xd_g, p):
     return f
 
 
+def friction_forces(xd_c, xd_w, p):
+    """Friction forces (N): ``F̂_f1 tanh(k_f1 ẋ_c)`` on the chassis velocity and
+    ``F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w))`` on the relative velocity; both oppose the motion."""
+    return (p[P_FF1] * saturating_tanh(p[P_KF1] * xd_c),
+            p[P_FF2] * saturating_tanh(p[P_KF2] * (xd_c - xd_w)))
+
+
 def plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab):
     """Chassis and wheel accelerations (ẍ_c, ẍ_w) in m/s² of the quarter car.
 
@@ -78,8 +85,7 @@ def plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab):
     ``m_w ẍ_w = +c_c x_cw - F_d(v_d) - F + F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w)) + F_tire``
     """
     f_d = damper_force(xd_w - xd_c, v_tab, f_tab)
-    f_f1 = p[P_FF1] * saturating_tanh(p[P_KF1] * xd_c)
-    f_f2 = p[P_FF2] * saturating_tanh(p[P_KF2] * (xd_c - xd_w))
+    f_f1, f_f2 = friction_forces(xd_c, xd_w, p)
     f_susp = -p[P_C_C] * x_cw + f_d + F - f_f2  # internal force on the chassis
     xdd_c = (f_susp - f_f1) / p[P_M_C]
     xdd_w = (-f_susp + tire_force(x_wg, xd_w, xd_g, p)) / p[P_M_W]

@@ -16,8 +16,9 @@ def test_compare_on_the_bump_writes_table_and_plots(tmp_path, capsys):
     assert main(["compare", "--out", str(tmp_path)]) == 0
     printed = capsys.readouterr().out
     assert "‖ẍ_c,comf‖_rms" in printed and "k_comf" in printed
-    table = pd.read_csv(tmp_path / "bump_kpis.csv")
-    assert set(table["run"]) == {"passive", "k_comf", "k_safe", "k_susp"}
+    table = pd.read_csv(tmp_path / "comparison.csv")
+    assert set(table["run"]) == {"passive", "skyhook", "sa-skyhook", "sa-adaptive", "k_comf", "k_safe", "k_susp",
+                                 "adaptive-lqr"}
     comfort = table[(table.kpi == "xdd_c_comf_rms")].set_index("run")
     assert comfort.loc["passive", "gain"] == 0.0
     # k_comf is the comfort controller: it beats the passive rig on the bump

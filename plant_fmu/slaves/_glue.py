@@ -174,6 +174,16 @@ class RigSlave(Fmi2Slave):
             rng.bit_generator.state = _restore(state["_rng_state"])
 
 
+def parse_floats(text: str, name: str) -> list[float]:
+    """Numbers from a String parameter (space or comma separated); errors name the parameter."""
+    from plant_fmu.errors import InputError
+
+    try:
+        return [float(t) for t in str(text).replace(",", " ").split()]
+    except ValueError:
+        raise InputError(f"{name}: {text!r} is not a list of numbers") from None
+
+
 def _plain(value: Any) -> Any:
     """JSON-safe copy of state values (tuples and arrays as lists, tagged)."""
     if isinstance(value, tuple):

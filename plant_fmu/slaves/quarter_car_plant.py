@@ -12,7 +12,7 @@ from plant_fmu import model
 from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
-from plant_fmu.slaves._glue import RigSlave, Var
+from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
 
 _P = QuarterCarParameters()
 _PARAMS = (
@@ -82,8 +82,8 @@ class QuarterCarPlant(RigSlave):
 
     def exit_initialization_mode(self):
         try:
-            damper = DamperTable(_floats(self.damper_velocity, "damper_velocity"),
-                                 _floats(self.damper_force, "damper_force"))
+            damper = DamperTable(parse_floats(self.damper_velocity, "damper_velocity"),
+                                 parse_floats(self.damper_force, "damper_force"))
             plant = QuarterCarParameters(**{v.name: getattr(self, v.name) for v in _PARAMS[:11]}, damper=damper)
             if int(self.n_sub) < 1:
                 raise InputError(f"n_sub = {self.n_sub}: must be >= 1")
@@ -116,9 +116,3 @@ class QuarterCarPlant(RigSlave):
             self.xdd_w_meas += self.sigma_xdd_w * e[1]
             self.x_cw_meas += self.sigma_x_cw * e[2]
 
-
-def _floats(text: str, name: str) -> list[float]:
-    try:
-        return [float(t) for t in str(text).replace(",", " ").split()]
-    except ValueError:
-        raise InputError(f"{name}: {text!r} is not a list of numbers") from None

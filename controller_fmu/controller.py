@@ -1,0 +1,187 @@
+"""Control laws of the rig: the adaptive LQR (16)–(17) and the benchmarks of Section V-A.
+
+:class:`SuspensionController` is the one controller implementation: the controller FMU
+and the reference simulator's callback both step it. Inputs per sample are the state
+estimate x̂ = [x_cw, ẋ_c, x_w - x_g, ẋ_w], F̂_dyn, the damper velocity v̂_d and the measured
+deflection x_cw; the output is the force demand, saturated at ±force_limit, and the
+actuator voltage ``u_v = F_des / 317.815 N/V``.
+
+Laws (``law``):
+
+* ``passive``: F = 0.
+* ``skyhook``: the suspension's total force becomes ``F̃_d = -d_cp (ẋ_c - ẋ_w) - d_sky ẋ_c``; the
+  actuator supplies ``F = F̃_d - F_d(v̂_d)``.
+* ``sa-skyhook``: the same with ``F̃_d = 0`` wherever ``F̃_d (ẋ_c - ẋ_w) > 0`` (passivity).
+* ``sa-adaptive``: sa-skyhook with ``d_sky`` scheduled from 2000 to 0 N s/m by
+  ``q = max(q_fdyn, q_susp)``.
+* ``lqr``: ``F = -kᵀ x̂`` with any gain vector ``k_lqr``.
+* ``adaptive-lqr``: ``F = -k_adpᵀ x̂``,
+  ``k_adp = (1 - q_susp)((1 - q_fdyn) k_comf + q_fdyn k_safe) + q_susp k_susp`` (17).
+
+With ``friction_compensation`` the estimated friction forces are added to the demand.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from plant_fmu import model
+from plant_fmu.errors import InputError, ParameterError
+from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+
+from .adaptation import BRANCH_REST, BranchParameters, branch_step, deflection_branch, wheel_load_branch
+from .gains import PAPER_GAINS
+
+LAWS = ("passive", "skyhook", "sa-skyhook", "sa-adaptive", "lqr", "adaptive-lqr")
+
+
+def _gain(owner: str, name: str, value: Any) -> np.ndarray:
+    try:
+        k = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ParameterError(owner, name, f"{value!r} is not a vector of numbers") from None
+    if k.shape != (4,):
+        raise ParameterError(owner, name, f"needs 4 gains (x_cw, ẋ_c, x_w - x_g, ẋ_w), got shape {k.shape}")
+    if not np.all(np.isfinite(k)):
+        raise ParameterError(owner, name, f"{k.tolist()} contains a value that is not finite")
+    k.setflags(write=False)
+    return k
+
+
+@dataclass(frozen=True)
+class ControllerParameters:
+    """Everything the controller needs; validated on construction (errors name the field)."""
+
+    law: str = "adaptive-lqr"
+    k_comf: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_comf"])
+    k_safe: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_safe"])
+    k_susp: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_susp"])
+    k_lqr: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_comf"])
+    d_cp: float = 500.0
+    d_sky: float = 2000.0
+    friction_compensation: bool = False
+    plant: QuarterCarParameters = field(default_factory=QuarterCarParameters)
+    actuator: ActuatorParameters = field(default_factory=ActuatorParameters)
+    wheel_load: BranchParameters | None = None
+    deflection: BranchParameters | None = None
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        if self.law not in LAWS:
+            raise ParameterError(owner, "law", f"{self.law!r} is not one of {', '.join(LAWS)}")
+        for name in ("k_comf", "k_safe", "k_susp", "k_lqr"):
+            object.__setattr__(self, name, _gain(owner, name, getattr(self, name)))
+        for name in ("d_cp", "d_sky"):
+            v = getattr(self, name)
+            if not (isinstance(v, (int, float)) and math.isfinite(v) and v >= 0):
+                raise ParameterError(owner, name, f"{v!r}: must be a finite number >= 0 N s/m")
+        if self.wheel_load is None:
+            object.__setattr__(self, "wheel_load", wheel_load_branch(self.plant))
+        if self.deflection is None:
+            object.__setattr__(self, "deflection", deflection_branch(self.plant))
+
+    def replace(self, **changes: Any) -> ControllerParameters:
+        return replace(self, **changes)
+
+
+@dataclass
+class ControllerOutput:
+    F_des: float
+    u_v: float
+    q_fdyn: float
+    q_susp: float
+    q_f_fdyn: float
+    q_s_fdyn: float
+    e_s_fdyn: float
+    q_f_susp: float
+    q_s_susp: float
+    e_s_susp: float
+
+
+class SuspensionController:
+    """Stateful controller sampled every ``h`` seconds; ``step`` once per sample."""
+
+    def __init__(self, params: ControllerParameters | None = None, h: float = 1e-3):
+        self.params = params or ControllerParameters()
+        if not (math.isfinite(h) and h > 0):
+            raise InputError(f"SuspensionController: sample time {h!r} s must be > 0")
+        self.h = h
+        p = self.params
+        self._law = LAWS.index(p.law)
+        self._kc, self._ks, self._kd, self._kl = (tuple(k.tolist()) for k in (p.k_comf, p.k_safe, p.k_susp, p.k_lqr))
+        self._pv = tuple(p.plant.to_vector().tolist())
+        self._av = tuple(p.actuator.to_vector().tolist())
+        self._vt, self._ft = tuple(p.plant.damper.velocity.tolist()), tuple(p.plant.damper.force.tolist())
+        self._dw = p.wheel_load.discretised(h)
+        self._dd = p.deflection.discretised(h)
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = (BRANCH_REST, BRANCH_REST)
+
+    def step(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> ControllerOutput:
+        """One sample: update the scheduling, apply the law, saturate, convert to voltage."""
+        for name, v in (("x_hat", x_hat[0] + x_hat[1] + x_hat[2] + x_hat[3]), ("F_dyn_hat", F_dyn_hat),
+                        ("v_d_hat", v_d_hat), ("x_cw_meas", x_cw_meas)):
+            if not math.isfinite(v):
+                raise InputError(f"controller input {name} is not finite ({v!r})")
+        wl, q_fdyn, e_s_f = branch_step(self.state[0], F_dyn_hat, self._dw)
+        df, q_susp, e_s_d = branch_step(self.state[1], x_cw_meas, self._dd)
+        self.state = (wl, df)
+        f = self._law_force(x_hat, v_d_hat, q_fdyn, q_susp)
+        if self.params.friction_compensation and self._law != 0:
+            f1, f2 = model.friction_forces(x_hat[1], x_hat[3], self._pv)
+            f += f1 + f2
+        f_max = self._av[model.A_FMAX]
+        f_sat = f_max if f > f_max else (-f_max if f < -f_max else f)
+        return ControllerOutput(f_sat, model.demand_to_voltage(f_sat, self._av), q_fdyn, q_susp,
+                                wl[0], wl[2], e_s_f, df[0], df[2], e_s_d)
+
+    def _law_force(self, x, v_d, q_fdyn, q_susp) -> float:
+        law = self._law
+        if law == 0:
+            return 0.0
+        if law in (1, 2, 3):
+            d_sky = self.params.d_sky
+            if law == 3:
+                d_sky *= 1.0 - max(q_fdyn, q_susp)
+            v_rel = x[1] - x[3]
+            f_total = -self.params.d_cp * v_rel - d_sky * x[1]
+            if law >= 2 and f_total * v_rel > 0.0:
+                f_total = 0.0
+            return f_total - model.damper_force(v_d, self._vt, self._ft)
+        if law == 4:
+            k = self._kl
+        else:
+            a, b = 1.0 - q_susp, 1.0 - q_fdyn
+            kc, ks, kd = self._kc, self._ks, self._kd
+            k = tuple(a * (b * kc[i] + q_fdyn * ks[i]) + q_susp * kd[i] for i in range(4))
+        return -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
+
+
+class IdealEstimatorController:
+    """Reference-simulator callback: the controller fed from the plant's true states.
+
+    ``simulate(road, IdealEstimatorController(params))`` records nothing extra; use
+    ``history`` (list of :class:`ControllerOutput`) for the scheduling signals.
+    """
+
+    def __init__(self, params: ControllerParameters | None = None, h: float = 1e-3, keep_history: bool = False):
+        self.controller = SuspensionController(params, h)
+        self.history: list[ControllerOutput] | None = [] if keep_history else None
+
+    def reset(self) -> None:
+        self.controller.reset()
+        if self.history is not None:
+            self.history.clear()
+
+    def __call__(self, t: float, sample) -> float:
+        x = (sample["x_cw"], sample["xd_c"], sample["x_wg"], sample["xd_w"])
+        out = self.controller.step(x, sample["F_dyn"], sample["v_d"], x[0])
+        if self.history is not None:
+            self.history.append(out)
+        return out.F_des

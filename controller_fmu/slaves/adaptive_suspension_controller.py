@@ -1,0 +1,138 @@
+"""AdaptiveSuspensionController FMU: every control law of controller_fmu.controller.
+
+At each step from ``t_n`` the controller reads its inputs (sampled at ``t_n``), updates
+the scheduling and publishes the force demand and voltage for the step ``[t_n, t_{n+1})``;
+stepped first in a Gauss-Seidel order, the actuator applies that voltage in the same step.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+from controller_fmu.adaptation import deflection_branch, wheel_load_branch
+from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
+from controller_fmu.gains import PAPER_GAINS
+from plant_fmu.damper import DamperTable
+from plant_fmu.errors import InputError
+from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
+
+_C = ControllerParameters()
+_P = QuarterCarParameters()
+_STATE = ("x_cw", "xd_c", "x_wg", "xd_w")
+
+
+def _gain_vars(name: str, k) -> tuple[Var, ...]:
+    units = ("N/m", "N.s/m", "N/m", "N.s/m")
+    return tuple(Var(f"{name}_{i + 1}", "parameter", f"{name}: gain on {_STATE[i]}", units[i], float(k[i]))
+                 for i in range(4))
+
+
+_PARAMS = (
+    Var("law", "parameter", f"control law: {', '.join(LAWS)}", "", _C.law, "string"),
+    *_gain_vars("k_comf", PAPER_GAINS["k_comf"]),
+    *_gain_vars("k_safe", PAPER_GAINS["k_safe"]),
+    *_gain_vars("k_susp", PAPER_GAINS["k_susp"]),
+    *_gain_vars("k_lqr", _C.k_lqr),
+    Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp),
+    Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky),
+    Var("friction_compensation", "parameter", "add the estimated friction forces to the demand", "", False,
+        "boolean"),
+    Var("force_limit", "parameter", "force demand saturation", "N", 4000.0),
+    Var("wheel_dead_zone", "parameter", "wheel-load scheduling: dead zone of w", "", 0.8),
+    Var("wheel_gain_slow", "parameter", "wheel-load scheduling: slow integrator gain g_s", "1/s", 1.0),
+    Var("deflection_dead_zone", "parameter", "deflection scheduling: dead zone of g", "", 0.6),
+    Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5),
+    Var("x_bar", "parameter", "deflection scheduling: deflection limit x_cw_bar", "m", 0.05),
+    Var("m_c", "parameter", "plant: sprung mass (time constants, F_stat)", "kg", _P.m_c),
+    Var("m_w", "parameter", "plant: unsprung mass", "kg", _P.m_w),
+    Var("c_c", "parameter", "plant: primary spring stiffness", "N/m", _P.c_c),
+    Var("c_w", "parameter", "plant: tire stiffness", "N/m", _P.c_w),
+    Var("g", "parameter", "plant: gravitational acceleration", "m/s2", _P.g),
+    Var("friction_chassis_force", "parameter", "plant: friction on the chassis velocity (compensation)", "N",
+        _P.friction_chassis_force),
+    Var("friction_chassis_scaling", "parameter", "plant: its tanh scaling", "s/m", _P.friction_chassis_scaling),
+    Var("friction_relative_force", "parameter", "plant: friction on the relative velocity (compensation)", "N",
+        _P.friction_relative_force),
+    Var("friction_relative_scaling", "parameter", "plant: its tanh scaling", "s/m", _P.friction_relative_scaling),
+    Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
+        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
+    Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
+        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
+)
+_INPUTS = (
+    Var("x_cw_hat", "input", "estimated suspension deflection x_c - x_w", "m", 0.0),
+    Var("xd_c_hat", "input", "estimated chassis velocity", "m/s", 0.0),
+    Var("x_wg_hat", "input", "estimated tire deflection x_w - x_g", "m", 0.0),
+    Var("xd_w_hat", "input", "estimated wheel velocity", "m/s", 0.0),
+    Var("F_dyn_hat", "input", "estimated dynamic wheel load", "N", 0.0),
+    Var("v_d_hat", "input", "estimated damper velocity", "m/s", 0.0),
+    Var("x_cw_meas", "input", "measured suspension deflection", "m", 0.0),
+)
+_OUTPUTS = (
+    Var("u_v", "output", "actuator voltage for the step", "V", 0.0),
+    Var("F_des", "output", "force demand, saturated", "N", 0.0),
+    Var("q_fdyn", "output", "wheel-load scheduling parameter", "", 0.0),
+    Var("q_susp", "output", "deflection scheduling parameter", "", 0.0),
+    Var("q_f_fdyn", "output", "wheel load: fast branch q_f", "", 0.0),
+    Var("q_s_fdyn", "output", "wheel load: slow branch q_s", "", 0.0),
+    Var("e_s_fdyn", "output", "wheel load: slow branch error e_s", "", 0.0),
+    Var("q_f_susp", "output", "deflection: fast branch q_f", "", 0.0),
+    Var("q_s_susp", "output", "deflection: slow branch q_s", "", 0.0),
+    Var("e_s_susp", "output", "deflection: slow branch error e_s", "", 0.0),
+)
+_PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
+                 "friction_relative_force", "friction_relative_scaling")
+
+
+class AdaptiveSuspensionController(RigSlave):
+    """Driving-state adaptive LQR and the benchmark controllers, selected by ``law``."""
+
+    description = "Adaptive suspension controller (Koch & Kloiber, (16)-(17), Fig. 7) and benchmark laws"
+    variables = _PARAMS + _INPUTS + _OUTPUTS
+    _state_names = ("_branches",)
+
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        self._ctrl = None
+        self._branches = None
+
+    def exit_initialization_mode(self):
+        try:
+            damper = DamperTable(parse_floats(self.damper_velocity, "damper_velocity"),
+                                 parse_floats(self.damper_force, "damper_force"))
+            plant = QuarterCarParameters(**{n: getattr(self, n) for n in _PLANT_FIELDS}, damper=damper)
+            wheel = replace(wheel_load_branch(plant), dead_zone=self.wheel_dead_zone, gain_slow=self.wheel_gain_slow)
+            defl = replace(deflection_branch(plant, self.x_bar), dead_zone=self.deflection_dead_zone,
+                           gain_slow=self.deflection_gain_slow)
+            gains = {n: [getattr(self, f"{n}_{i}") for i in range(1, 5)] for n in ("k_comf", "k_safe", "k_susp",
+                                                                                  "k_lqr")}
+            params = ControllerParameters(law=str(self.law), d_cp=self.d_cp, d_sky=self.d_sky,
+                                          friction_compensation=bool(self.friction_compensation), plant=plant,
+                                          actuator=ActuatorParameters(force_limit=self.force_limit),
+                                          wheel_load=wheel, deflection=defl, **gains)
+        except InputError as exc:
+            self.invalid(f"invalid parameter: {exc}")
+            return
+        self._params = params
+
+    def do_step(self, current_time, step_size):
+        if not self.check_step(current_time, step_size):
+            return False
+        if self._ctrl is None:  # the sample time is the (constant) communication step
+            self._ctrl = SuspensionController(self._params, step_size)
+            if self._branches is not None:  # restored from an FMU state
+                self._ctrl.state = self._branches
+        out = self._ctrl.step((self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat), self.F_dyn_hat,
+                              self.v_d_hat, self.x_cw_meas)
+        self._branches = self._ctrl.state
+        for name in ("u_v", "F_des", "q_fdyn", "q_susp", "q_f_fdyn", "q_s_fdyn", "e_s_fdyn", "q_f_susp",
+                     "q_s_susp", "e_s_susp"):
+            setattr(self, name, getattr(out, name))
+        return True
+
+    def _set_fmu_state(self, state):
+        super()._set_fmu_state(state)
+        if self._ctrl is not None and self._branches is not None:
+            self._ctrl.state = self._branches
+
