@@ -206,6 +206,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from .scenarios import load_scenario, run_scenario
 
     sc = load_scenario(args.scenario)
+    for item in args.set or []:
+        ref, sep, value = item.partition("=")
+        inst, _, var = ref.partition(".")
+        if not sep or inst not in sc.system.instances or not var:
+            raise InputError(f"--set {item!r}: expected instance.parameter=value with an instance of "
+                             f"{', '.join(sc.system.instances)}")
+        sc.system.instances[inst].parameters[var] = _value(value)
     if args.algorithm:
         sc.system.algorithm = args.algorithm
     if args.stop_time:
@@ -235,6 +242,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0
+
+
+def _value(text: str):
+    """A --set value: number, true/false, or text."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(text) if text.strip().lstrip("-").isdigit() else float(text)
+    except ValueError:
+        return text
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -326,6 +344,8 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="co-simulate a scenario with the FMUs: signals CSV + JSON sidecar")
     p.add_argument("scenario", help="scenario name (see 'suspension scenarios') or a scenario JSON file")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the system's algorithm")
+    p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE",
+                   help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
     p.add_argument("--stop-time", type=float, help="override the stop time (s)")
     p.add_argument("--out", default="results", help="output folder, default ./results")
     p.set_defaults(func=cmd_run)

@@ -153,3 +153,50 @@ def test_system_file_errors_name_the_file(tmp_path):
     f.write_text("{ not json")
     with pytest.raises(InputError, match="sys.json: not valid JSON"):
         load_system(f)
+
+
+@pytest.mark.parametrize("law", ["passive", "skyhook", "sa-skyhook", "sa-adaptive", "lqr", "adaptive-lqr"])
+def test_controller_fmu_cosimulation_equals_reference(law):
+    sc = load_scenario("ideal-bump")
+    sc.system.instances["controller"].parameters["law"] = law
+    co = run_scenario(sc).data
+    ref = reference_run(sc)
+    got, want = _cosim_kpis(co), ref.kpis()
+    for k in KPI_NAMES:
+        assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12), k
+    # the scheduling outputs of the FMU are the reference controller's, one tick later (doStep semantics)
+    if law == "adaptive-lqr":
+        assert co["controller.q_susp"].max() > 0.5
+
+
+def test_controller_fmu_refuses_an_unknown_law():
+    sc = load_scenario("ideal-bump")
+    sc.system.instances["controller"].parameters["law"] = "fuzzy"
+    with pytest.raises(CoSimulationError, match="law: 'fuzzy' is not one of passive"):
+        run_scenario(sc)
+
+
+def test_controller_slave_refuses_nan_estimates_and_bad_gains():
+    from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
+
+    s = AdaptiveSuspensionController(instance_name="ctrl")
+    s.exit_initialization_mode()
+    s.F_dyn_hat = float("nan")
+    assert s.do_step(0.0, 1e-3) is False
+    assert "input F_dyn_hat = nan is not finite" in " ".join(m.msg for m in s.log_queue)
+    s.F_dyn_hat = 0.0
+    assert s.do_step(0.0, 1e-3) is True
+    bad = AdaptiveSuspensionController(instance_name="ctrl2")
+    bad.k_safe_2 = float("inf")
+    bad.exit_initialization_mode()
+    assert "k_safe" in " ".join(m.msg for m in bad.log_queue)
+    assert bad.do_step(0.0, 1e-3) is False
+
+
+@pytest.mark.slow
+def test_controller_fmu_on_p1_plus_25_equals_reference():
+    sc = load_scenario("ideal-P1-plus25")
+    co = run_scenario(sc).data
+    got, want = _cosim_kpis(co), reference_run(sc).kpis()
+    for k in KPI_NAMES:
+        assert got[k] == pytest.approx(want[k], rel=1e-9), k
