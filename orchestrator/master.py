@@ -141,15 +141,19 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
     return system
 
 
-def load_system(path: str | Path) -> System:
-    path = Path(path)
+def read_json(path: Path) -> Any:
+    """A JSON data file; errors name the file (and the line of a syntax error)."""
     try:
-        data = json.loads(path.read_text(encoding="utf-8"))
+        return json.loads(Path(path).read_text(encoding="utf-8"))
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
-    return system_from_dict(data, str(path), path.parent)
+
+
+def load_system(path: str | Path) -> System:
+    path = Path(path)
+    return system_from_dict(read_json(path), str(path), path.parent)
 
 
 # --- time functions (manipulators of inputs) ------------------------------------------

@@ -13,7 +13,6 @@ scenario with the monolithic reference simulator under the master's semantics.
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -21,7 +20,7 @@ from typing import Any
 
 from plant_fmu.errors import InputError
 
-from .master import Execution, RunResult, System, load_system, time_function
+from .master import Execution, RunResult, System, load_system, read_json, time_function
 from .roads import load_road, road_names
 
 SCENARIO_DIR = Path(str(resources.files("orchestrator") / "scenarios"))
@@ -51,12 +50,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         path = SCENARIO_DIR / f"{name_or_path}.json"
         if not path.is_file():
             raise InputError(f"scenario {str(name_or_path)!r} not found; known: {', '.join(scenario_names())}")
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise InputError(f"{path}: cannot read ({exc.strerror})") from None
-    except json.JSONDecodeError as exc:
-        raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    data = read_json(path)
     where = str(path)
     known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs"}
     unknown = sorted(set(data) - known)

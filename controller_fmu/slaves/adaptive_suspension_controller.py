@@ -16,9 +16,12 @@ from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
+from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS
 
 _C = ControllerParameters()
-_P = QuarterCarParameters()
+# plant data the controller needs: time constants and F_stat, friction (compensation), damper table
+_PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
+                 "friction_relative_force", "friction_relative_scaling")
 _STATE = ("x_cw", "xd_c", "x_wg", "xd_w")
 
 
@@ -44,21 +47,7 @@ _PARAMS = (
     Var("deflection_dead_zone", "parameter", "deflection scheduling: dead zone of g", "", 0.6),
     Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5),
     Var("x_bar", "parameter", "deflection scheduling: deflection limit x_cw_bar", "m", 0.05),
-    Var("m_c", "parameter", "plant: sprung mass (time constants, F_stat)", "kg", _P.m_c),
-    Var("m_w", "parameter", "plant: unsprung mass", "kg", _P.m_w),
-    Var("c_c", "parameter", "plant: primary spring stiffness", "N/m", _P.c_c),
-    Var("c_w", "parameter", "plant: tire stiffness", "N/m", _P.c_w),
-    Var("g", "parameter", "plant: gravitational acceleration", "m/s2", _P.g),
-    Var("friction_chassis_force", "parameter", "plant: friction on the chassis velocity (compensation)", "N",
-        _P.friction_chassis_force),
-    Var("friction_chassis_scaling", "parameter", "plant: its tanh scaling", "s/m", _P.friction_chassis_scaling),
-    Var("friction_relative_force", "parameter", "plant: friction on the relative velocity (compensation)", "N",
-        _P.friction_relative_force),
-    Var("friction_relative_scaling", "parameter", "plant: its tanh scaling", "s/m", _P.friction_relative_scaling),
-    Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
-        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
-    Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
-        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
+    *(v for v in PLANT_PARAMETERS if v.name in _PLANT_FIELDS + ("damper_velocity", "damper_force")),
 )
 _INPUTS = (
     Var("x_cw_hat", "input", "estimated suspension deflection x_c - x_w", "m", 0.0),
@@ -81,8 +70,6 @@ _OUTPUTS = (
     Var("q_s_susp", "output", "deflection: slow branch q_s", "", 0.0),
     Var("e_s_susp", "output", "deflection: slow branch error e_s", "", 0.0),
 )
-_PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
-                 "friction_relative_force", "friction_relative_scaling")
 
 
 class AdaptiveSuspensionController(RigSlave):

@@ -15,7 +15,8 @@ from plant_fmu.parameters import QuarterCarParameters
 from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
 
 _P = QuarterCarParameters()
-_PARAMS = (
+#: Plant parameters as FMU variables (the controller FMU reuses the ones it needs).
+PLANT_PARAMETERS = _PARAMS = (
     Var("m_c", "parameter", "sprung mass", "kg", _P.m_c),
     Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w),
     Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c),
