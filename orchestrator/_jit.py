@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import hashlib
 import os
+import sys
 import types
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
@@ -28,6 +29,8 @@ except ImportError:  # pragma: no cover - exercised only without numba
 # 30 s instead of 8 s (once per source version: the result is cached on disk), and the
 # compiled simulator runs 60 s of P1 in 0.09 s instead of 0.13 s.
 INLINE = "always"
+#: Modules whose plain functions may be compiled (scalar model code).
+COMPILABLE = ("plant_fmu.model", "controller_fmu.estimator", "controller_fmu.adaptation")
 _cache: dict[str, SimpleNamespace] = {}
 
 
@@ -42,7 +45,7 @@ def _configure_cache_dir() -> None:
         return
     digest = hashlib.sha256(numba.__version__.encode())
     here = Path(__file__).resolve().parent
-    for folder in (here, here.parent / "plant_fmu"):
+    for folder in (here, here.parent / "plant_fmu", here.parent / "controller_fmu"):
         for src in sorted(folder.glob("*.py")):
             digest.update(src.name.encode())
             digest.update(src.read_bytes())
@@ -70,6 +73,11 @@ def compiled(module: ModuleType) -> SimpleNamespace:
         ns = SimpleNamespace(**funcs)
     else:
         clone_globals = dict(vars(module))
+        # functions imported from other model modules resolve to their compiled clones too
+        for name, obj in vars(module).items():
+            if (isinstance(obj, types.FunctionType) and obj.__module__ != module.__name__
+                    and obj.__module__ in COMPILABLE):
+                clone_globals[name] = getattr(compiled(sys.modules[obj.__module__]), obj.__name__)
         clones = {}
         for name, fn in funcs.items():
             clone = types.FunctionType(fn.__code__, clone_globals, name, fn.__defaults__, fn.__closure__)

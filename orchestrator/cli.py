@@ -20,30 +20,48 @@ from plant_fmu.parameters import QuarterCarParameters
 DEFAULT_CONTROLLERS = "passive,skyhook,sa-skyhook,sa-adaptive,k_comf,k_safe,k_susp,adaptive-lqr"
 
 
-def _controllers(spec: str, plant: QuarterCarParameters | None = None,
-                 friction_compensation: bool = False) -> dict[str, object]:
-    """Controllers by name: a law of controller_fmu (ideal estimator) or a paper gain (fixed LQR)."""
-    from controller_fmu.controller import LAWS, ControllerParameters, IdealEstimatorController
+def _controllers(spec: str, plant: QuarterCarParameters | None = None, friction_compensation: bool = False,
+                 estimator: str = "ideal") -> dict[str, object]:
+    """Controllers by name: a law of controller_fmu or a paper gain (fixed LQR).
+
+    ``estimator``: ``ideal`` (true states), ``two-filter`` or ``single`` (sensor noise on, the
+    estimator in the loop; runs named ``law/est``), or ``both`` (each law twice).
+    """
+    from controller_fmu.controller import (
+        LAWS,
+        ControllerParameters,
+        EstimatedController,
+        IdealEstimatorController,
+        SensorNoise,
+    )
+    from controller_fmu.estimator import EstimatorParameters
     from controller_fmu.gains import PAPER_GAINS
 
     from .reference import Passive
 
+    if estimator not in ("ideal", "two-filter", "single", "both"):
+        raise InputError(f"--estimator: {estimator!r} is not ideal, two-filter, single or both")
     plant = plant or QuarterCarParameters()
     out: dict[str, object] = {}
     names = [s.strip() for s in spec.split(",") if s.strip()]
     for name in names:
         if name == "passive":
             out[name] = Passive()
-        elif name in PAPER_GAINS:
+            continue
+        if name in PAPER_GAINS:
             params = ControllerParameters(law="lqr", k_lqr=PAPER_GAINS[name], plant=plant,
                                           friction_compensation=friction_compensation)
-            out[name] = IdealEstimatorController(params)
         elif name in LAWS:
             params = ControllerParameters(law=name, plant=plant, friction_compensation=friction_compensation)
-            out[name] = IdealEstimatorController(params)
         else:
             known = ", ".join(["passive", *PAPER_GAINS, *LAWS[1:]])
             raise InputError(f"--controllers: unknown controller {name!r}; known: {known}")
+        if estimator in ("ideal", "both"):
+            out[name] = IdealEstimatorController(params)
+        if estimator != "ideal":
+            kind = "two-filter" if estimator == "both" else estimator
+            out[f"{name}/est"] = EstimatedController(params, EstimatorParameters(kind=kind, plant=plant),
+                                                     noise=SensorNoise())
     if not out:
         raise InputError("--controllers: give at least one controller")
     return out
@@ -105,7 +123,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .report import format_comparison, plot_gains, plot_time_series
 
     plant = _plant(args.param)
-    ctrls = _controllers(args.controllers, plant, args.friction_compensation)
+    ctrls = _controllers(args.controllers, plant, args.friction_compensation, args.estimator)
     if "passive" not in ctrls:
         ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
     out = Path(args.out)
@@ -128,7 +146,10 @@ def cmd_compare(args: argparse.Namespace) -> int:
         table = kpi_table(kpis, "passive", plant.F_stat)
         table.insert(0, "road", road.name)
         tables.append(table)
-        print(f"\nRoad {road.name} ({road.duration:g} s), true states fed to the controllers (ideal estimator):\n")
+        feed = {"ideal": "true states fed to the controllers (ideal estimator)",
+                "both": "ideal estimator, and '/est': sensor noise and the two-filter estimator",
+                }.get(args.estimator, f"sensor noise and the {args.estimator} estimator ('/est')")
+        print(f"\nRoad {road.name} ({road.duration:g} s), {feed}:\n")
         print(format_comparison(table, plant.F_stat))
         stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
         if not args.no_plots:
@@ -308,6 +329,15 @@ def cmd_coupling(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune_estimator(args: argparse.Namespace) -> int:
+    from .tune_estimator import TUNING_FILE
+    from .tune_estimator import main as tune_main
+
+    tune_main(maxiter=args.maxiter, popsize=args.popsize, path=Path(args.out) if args.out else TUNING_FILE)
+    print("rebuild the FMUs ('suspension build-fmus') so that the estimator FMU carries the new defaults")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -326,6 +356,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
                    help="comma-separated: passive, skyhook, sa-skyhook, sa-adaptive, adaptive-lqr, lqr, "
                         f"or a paper gain k_comf, k_safe, k_susp as fixed LQR (default {DEFAULT_CONTROLLERS})")
+    p.add_argument("--estimator", default="ideal", choices=("ideal", "two-filter", "single", "both"),
+                   help="what the controllers see: true states (ideal, default), an estimator with sensor "
+                        "noise, or both side by side")
     p.add_argument("--friction-compensation", action="store_true",
                    help="controllers add the estimated friction forces to their demand")
     p.add_argument("--out", default="results", help="output folder, default ./results")
@@ -371,6 +404,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--scenario", default="actuator-open-loop")
     p.add_argument("--steps", default="1,0.5,0.1", help="communication steps in ms, default 1,0.5,0.1")
     p.set_defaults(func=cmd_coupling)
+
+    p = sub.add_parser("tune-estimator", help="tune the Kalman filters' covariances by differential evolution "
+                                              "(about 4 min)")
+    p.add_argument("--maxiter", type=int, default=60)
+    p.add_argument("--popsize", type=int, default=15)
+    p.add_argument("--out", help="output JSON (default: the estimator's defaults, controller_fmu/data/)")
+    p.set_defaults(func=cmd_tune_estimator)
 
     p = sub.add_parser("roads", help="list the named roads")
     p.set_defaults(func=cmd_roads)

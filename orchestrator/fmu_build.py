@@ -28,6 +28,7 @@ SLAVES = (
     SlaveScript("plant_fmu/slaves/linear_motor_actuator.py", "LinearMotorActuator"),
     SlaveScript("plant_fmu/slaves/road_profile.py", "RoadProfile"),
     SlaveScript("controller_fmu/slaves/adaptive_suspension_controller.py", "AdaptiveSuspensionController"),
+    SlaveScript("controller_fmu/slaves/suspension_estimator.py", "SuspensionEstimator"),
 )
 
 #: Files bundled into every FMU (identical across FMUs: they share one interpreter).
@@ -36,6 +37,7 @@ BUNDLE = (
     "plant_fmu/slaves/*.py",
     "controller_fmu/*.py",
     "controller_fmu/slaves/*.py",
+    "controller_fmu/data/*.json",
     "orchestrator/__init__.py",
     "orchestrator/roads.py",
     "orchestrator/data/roads.json",

@@ -118,7 +118,7 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
 
     system = scenario.system
     plant_params = {k: v for k, v in system.instances["plant"].parameters.items()
-                    if k in QuarterCarParameters.field_names()}
+                    if k in QuarterCarParameters.field_names()}  # noise settings are read below
     plant = QuarterCarParameters(**plant_params)
     actuator = ActuatorParameters()
     road = load_road(system.instances["road"].parameters.get("profile", "bump"), system.step)
@@ -129,15 +129,32 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
     if n < road.n_steps:
         road = type(road)(road.name, road.x_g[: n + 1], road.dt, road.meta)
     if "controller" in system.instances:
-        from controller_fmu.controller import ControllerParameters, IdealEstimatorController
+        from controller_fmu.controller import (
+            ControllerParameters,
+            EstimatedController,
+            IdealEstimatorController,
+            SensorNoise,
+        )
+        from controller_fmu.estimator import EstimatorParameters
 
         cparams = dict(system.instances["controller"].parameters)
         law = cparams.pop("law", "adaptive-lqr")
         if cparams:
             raise InputError(f"{scenario.source}: reference_run takes the controller's 'law' only, "
                              f"not {sorted(cparams)}")
-        controller = IdealEstimatorController(ControllerParameters(law=law, plant=plant, actuator=actuator),
-                                              system.step)
+        params = ControllerParameters(law=law, plant=plant, actuator=actuator)
+        if "estimator" not in system.instances:
+            controller = IdealEstimatorController(params, system.step)
+        else:
+            kind = system.instances["estimator"].parameters.get("kind", "two-filter")
+            pp, ap = system.instances["plant"].parameters, system.instances["actuator"].parameters
+            if bool(pp.get("sensor_noise", False)) != bool(ap.get("sensor_noise", False)):
+                raise InputError(f"{scenario.source}: reference_run needs sensor noise on both plant and actuator, "
+                                 "or on neither")
+            noise = (SensorNoise(plant_seed=int(pp.get("noise_seed", 1)), actuator_seed=int(ap.get("noise_seed", 2)))
+                     if pp.get("sensor_noise", False) else None)
+            controller = EstimatedController(params, EstimatorParameters(kind=kind, plant=plant), system.step,
+                                             noise)
         return simulate(road, controller, plant, actuator, coupling=coupling)
     u = system.inputs.get(("actuator", "u_v"), 0.0)
     fn = time_function(u, "actuator.u_v")

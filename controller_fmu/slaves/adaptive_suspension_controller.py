@@ -12,11 +12,10 @@ from dataclasses import replace
 from controller_fmu.adaptation import deflection_branch, wheel_load_branch
 from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
 from controller_fmu.gains import PAPER_GAINS
-from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
-from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
-from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS
+from plant_fmu.parameters import ActuatorParameters
+from plant_fmu.slaves._glue import RigSlave, Var
+from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
 
 _C = ControllerParameters()
 # plant data the controller needs: time constants and F_stat, friction (compensation), damper table
@@ -86,9 +85,7 @@ class AdaptiveSuspensionController(RigSlave):
 
     def exit_initialization_mode(self):
         try:
-            damper = DamperTable(parse_floats(self.damper_velocity, "damper_velocity"),
-                                 parse_floats(self.damper_force, "damper_force"))
-            plant = QuarterCarParameters(**{n: getattr(self, n) for n in _PLANT_FIELDS}, damper=damper)
+            plant = plant_parameters_of(self, _PLANT_FIELDS)
             wheel = replace(wheel_load_branch(plant), dead_zone=self.wheel_dead_zone, gain_slow=self.wheel_gain_slow)
             defl = replace(deflection_branch(plant, self.x_bar), dead_zone=self.deflection_dead_zone,
                            gain_slow=self.deflection_gain_slow)

@@ -47,6 +47,9 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "1/s": {"s": -1},
     "A/V": {"kg": -1, "m": -2, "s": 3, "A": 2},
     "km/h": {"m": 1, "s": -1},  # factor 1/3.6
+    "m2": {"m": 2},
+    "m2/s2": {"m": 2, "s": -2},
+    "m2/s4": {"m": 2, "s": -4},
     "1": {},
 }
 _UNIT_FACTOR = {"km/h": 1 / 3.6}

@@ -65,6 +65,16 @@ _OUTPUTS = (
     Var("x_c", "output", "chassis position from static equilibrium", "m", 0.0),
     Var("x_w", "output", "wheel position from static equilibrium", "m", 0.0),
 )
+def plant_parameters_of(slave, names: tuple[str, ...]) -> QuarterCarParameters:
+    """The plant parameter object from a slave's variables ``names`` and its damper table strings.
+
+    Raises the model's :class:`~plant_fmu.errors.InputError` naming the field.
+    """
+    damper = DamperTable(parse_floats(slave.damper_velocity, "damper_velocity"),
+                         parse_floats(slave.damper_force, "damper_force"))
+    return QuarterCarParameters(**{n: getattr(slave, n) for n in names}, damper=damper)
+
+
 _NO_ACTUATOR = (0.0,) * 11  # the actuator is a separate FMU: PLANT_ONLY mode never reads it
 
 
@@ -83,9 +93,8 @@ class QuarterCarPlant(RigSlave):
 
     def exit_initialization_mode(self):
         try:
-            damper = DamperTable(parse_floats(self.damper_velocity, "damper_velocity"),
-                                 parse_floats(self.damper_force, "damper_force"))
-            plant = QuarterCarParameters(**{v.name: getattr(self, v.name) for v in _PARAMS[:11]}, damper=damper)
+            plant = plant_parameters_of(self, tuple(v.name for v in _PARAMS[:11]))
+            damper = plant.damper
             if int(self.n_sub) < 1:
                 raise InputError(f"n_sub = {self.n_sub}: must be >= 1")
         except InputError as exc:

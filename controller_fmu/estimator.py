@@ -1,0 +1,249 @@
+"""State estimator of Section IV ([43]): two parallel Kalman filters with the damper force
+taken out of the model and fed in as a known input.
+
+Each filter runs at the sample time h on the linear quarter car with no damper in A,
+``ẋ = A₀ x + b (F_d(v̂_d) + F - F_f2) - b_c F_f1 + b_w ẋ_g``: the known inputs are the damper
+force from the filter's own estimate of the damper velocity, the measured actuator force
+``100 N/A · i_act``, and the friction forces of the plant model from the estimated
+velocities (our addition: Coulomb friction of 115 N is the largest force the linear model
+would otherwise miss); the road velocity ẋ_g is process noise. Measurements: ẍ_c, ẍ_w, x_cw.
+The *chassis* filter supplies x_cw and ẋ_c, the *wheel* filter x_w - x_g, ẋ_w and F̂_dyn.
+
+The baseline is one Kalman filter on the model linearised at rest (damper slope at the
+origin in A, the actuator force the only input).
+
+Both use the steady-state gain (Riccati iteration in numpy). One sample, ``step``:
+predict with the inputs of the previous sample, then correct with the new measurements.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from plant_fmu.errors import InputError, ParameterError
+from plant_fmu.linear import expm, linear_matrices
+from plant_fmu.model import P_C_W, P_D_W, damper_force, friction_forces
+from plant_fmu.parameters import QuarterCarParameters
+
+STATES = ("x_cw", "xd_c", "x_wg", "xd_w")
+MEASUREMENTS = ("xdd_c", "xdd_w", "x_cw")
+
+
+@dataclass(frozen=True)
+class KalmanTuning:
+    """Noise covariances of one filter (diagonal): per-step variances.
+
+    Attributes
+    ----------
+    road_velocity : float
+        Variance of the road velocity ẋ_g entering as process noise, (m/s)².
+    states : 4 floats
+        Extra process-noise variances on the four states (model error).
+    measurements : 3 floats
+        Measurement-noise variances of ẍ_c, ẍ_w (m²/s⁴) and x_cw (m²).
+    """
+
+    road_velocity: float
+    states: tuple[float, float, float, float]
+    measurements: tuple[float, float, float]
+
+    def __post_init__(self) -> None:
+        owner = type(self).__name__
+        for name, values in (("road_velocity", (self.road_velocity,)), ("states", self.states),
+                             ("measurements", self.measurements)):
+            for v in values:
+                if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+                    raise ParameterError(owner, name, f"{list(values)}: variances must be finite and > 0 "
+                                                      "(the covariance must be positive definite)")
+        if len(self.states) != 4 or len(self.measurements) != 3:
+            raise ParameterError(owner, "states", "needs 4 state and 3 measurement variances")
+
+    def as_vector(self) -> np.ndarray:
+        return np.array([self.road_velocity, *self.states, *self.measurements])
+
+    @classmethod
+    def from_vector(cls, v) -> KalmanTuning:
+        v = [float(x) for x in v]
+        return cls(v[0], tuple(v[1:5]), tuple(v[5:8]))
+
+
+@dataclass(frozen=True)
+class FilterModel:
+    """Discrete model and steady-state gain of one filter (all plain tuples, row-major)."""
+
+    phi: tuple  # 4x4
+    gamma: tuple  # 4, internal force input u = F_d + F - F_f2 (+ chassis, - wheel); F for the baseline
+    gamma_c: tuple  # 4, chassis-only force input -F_f1 (friction of the chassis guides)
+    C: tuple  # 3x4
+    D: tuple  # 3, for u
+    D_c: tuple  # 3, for the chassis-only input
+    K: tuple  # 4x3
+    damper_input: bool
+
+
+def solve_riccati(phi: np.ndarray, C: np.ndarray, Q: np.ndarray, R: np.ndarray, max_iter: int = 60,
+                  rtol: float = 1e-14) -> np.ndarray:
+    """Steady-state prediction covariance of the Kalman filter, by the doubling algorithm.
+
+    Solves ``P = Φ P Φᵀ - Φ P Cᵀ (C P Cᵀ + R)⁻¹ C P Φᵀ + Q`` (numpy only, quadratic
+    convergence: each iteration doubles the horizon of the Riccati recursion).
+    """
+    n = phi.shape[0]
+    A, G, H = phi.T.copy(), C.T @ np.linalg.solve(R, C), Q.copy()
+    eye = np.eye(n)
+    for _ in range(max_iter):
+        W = np.linalg.solve(eye + G @ H, np.eye(n))
+        A_next = A @ W @ A
+        G = G + A @ W @ G @ A.T
+        H_next = H + A.T @ H @ W @ A
+        done = np.max(np.abs(H_next - H)) <= rtol * np.max(np.abs(H_next))
+        A, H = A_next, 0.5 * (H_next + H_next.T)
+        if done:
+            return H
+    raise InputError(f"Kalman filter design: the Riccati equation did not converge in {max_iter} doublings")
+
+
+def design_filter(plant: QuarterCarParameters, tuning: KalmanTuning, h: float, damper_input: bool = True,
+                  max_iter: int = 60, rtol: float = 1e-14) -> FilterModel:
+    """Discretise the filter model (zero-order hold) and solve the Riccati equation for the gain."""
+    d_c = 0.0 if damper_input else plant.damper.slope_at_origin
+    A, B, C, D = linear_matrices(plant, d_c)
+    # measurements: ẍ_c (row 0 of C), ẍ_w, x_cw
+    Cw = np.array([plant.c_c, d_c, -plant.c_w, -(d_c + plant.d_w)]) / plant.m_w  # ẍ_w without its ẋ_g term
+    Cm = np.vstack([C[0], Cw, C[2]])
+    Dm = np.array([D[0, 0], -1.0 / plant.m_w, 0.0])
+    Dc = np.array([1.0 / plant.m_c, 0.0, 0.0])
+    b_c = np.array([0.0, 1.0 / plant.m_c, 0.0, 0.0])
+    aug = np.zeros((7, 7))
+    aug[:4, :4] = A * h
+    aug[:4, 4] = B[:, 0] * h
+    aug[:4, 5] = B[:, 1] * h
+    aug[:4, 6] = b_c * h
+    E = expm(aug)
+    phi, gamma, gamma_w, gamma_c = E[:4, :4], E[:4, 4], E[:4, 5], E[:4, 6]
+    Q = tuning.road_velocity * np.outer(gamma_w, gamma_w) + np.diag(tuning.states)
+    R = np.diag(tuning.measurements)
+    P = solve_riccati(phi, Cm, Q, R, max_iter, rtol)
+    K = P @ Cm.T @ np.linalg.inv(Cm @ P @ Cm.T + R)
+    if not damper_input:  # the baseline knows only the actuator force
+        gamma_c, Dc = np.zeros(4), np.zeros(3)
+    return FilterModel(tuple(phi.ravel().tolist()), tuple(gamma.tolist()), tuple(gamma_c.tolist()),
+                       tuple(Cm.ravel().tolist()), tuple(Dm.tolist()), tuple(Dc.tolist()), tuple(K.ravel().tolist()),
+                       damper_input)
+
+
+def known_forces(x, f_meas, use_model, p, v_tab, f_tab):
+    """Known inputs from an estimate: (internal force, chassis-only force) in N.
+
+    With ``use_model`` the damper force ``F_d(v̂_d)`` and the friction forces (tanh model of
+    the plant) are added to the measured actuator force; the baseline uses the latter only.
+    """
+    if not use_model:
+        return f_meas, 0.0
+    f_f1, f_f2 = friction_forces(x[1], x[3], p)
+    return f_meas + damper_force(x[3] - x[1], v_tab, f_tab) - f_f2, -f_f1
+
+
+def filter_step(x, u_prev, y0, y1, y2, f_meas, phi, gam, gamc, C, D, Dc, K, use_model, p, v_tab, f_tab):
+    """One sample of one filter. Returns (x̂, u, innovations).
+
+    ``x`` is the previous estimate, ``u_prev`` the known inputs (internal, chassis-only)
+    applied since the previous sample.
+    """
+    ua, ub = u_prev[0], u_prev[1]
+    x0 = phi[0] * x[0] + phi[1] * x[1] + phi[2] * x[2] + phi[3] * x[3] + gam[0] * ua + gamc[0] * ub
+    x1 = phi[4] * x[0] + phi[5] * x[1] + phi[6] * x[2] + phi[7] * x[3] + gam[1] * ua + gamc[1] * ub
+    x2 = phi[8] * x[0] + phi[9] * x[1] + phi[10] * x[2] + phi[11] * x[3] + gam[2] * ua + gamc[2] * ub
+    x3 = phi[12] * x[0] + phi[13] * x[1] + phi[14] * x[2] + phi[15] * x[3] + gam[3] * ua + gamc[3] * ub
+    ua, ub = known_forces((x0, x1, x2, x3), f_meas, use_model, p, v_tab, f_tab)
+    e0 = y0 - (C[0] * x0 + C[1] * x1 + C[2] * x2 + C[3] * x3 + D[0] * ua + Dc[0] * ub)
+    e1 = y1 - (C[4] * x0 + C[5] * x1 + C[6] * x2 + C[7] * x3 + D[1] * ua + Dc[1] * ub)
+    e2 = y2 - (C[8] * x0 + C[9] * x1 + C[10] * x2 + C[11] * x3 + D[2] * ua + Dc[2] * ub)
+    x0 += K[0] * e0 + K[1] * e1 + K[2] * e2
+    x1 += K[3] * e0 + K[4] * e1 + K[5] * e2
+    x2 += K[6] * e0 + K[7] * e1 + K[8] * e2
+    x3 += K[9] * e0 + K[10] * e1 + K[11] * e2
+    xn = (x0, x1, x2, x3)
+    return xn, known_forces(xn, f_meas, use_model, p, v_tab, f_tab), (e0, e1, e2)
+
+
+def _load_defaults() -> dict[str, KalmanTuning]:
+    """The tuned covariances of ``data/estimator_tuning.json`` (``suspension tune-estimator``)."""
+    path = Path(__file__).resolve().parent / "data" / "estimator_tuning.json"
+    fallback = KalmanTuning(1e-4, (1e-9, 1e-6, 1e-9, 1e-4), (1e-2, 1e-1, 1e-8))
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return {"chassis": fallback, "wheel": fallback, "single": fallback}
+    return {r: KalmanTuning(data[r]["road_velocity"], tuple(data[r]["states"]), tuple(data[r]["measurements"]))
+            for r in ("chassis", "wheel", "single")}
+
+
+_DEFAULTS = _load_defaults()
+DEFAULT_CHASSIS, DEFAULT_WHEEL, DEFAULT_SINGLE = _DEFAULTS["chassis"], _DEFAULTS["wheel"], _DEFAULTS["single"]
+
+
+@dataclass(frozen=True)
+class EstimatorParameters:
+    """The estimator: ``kind`` is ``two-filter`` (the paper's) or ``single`` (baseline)."""
+
+    kind: str = "two-filter"
+    chassis: KalmanTuning = DEFAULT_CHASSIS
+    wheel: KalmanTuning = DEFAULT_WHEEL
+    single: KalmanTuning = DEFAULT_SINGLE
+    plant: QuarterCarParameters = field(default_factory=QuarterCarParameters)
+    force_per_current: float = 100.0
+
+    def __post_init__(self) -> None:
+        if self.kind not in ("two-filter", "single"):
+            raise ParameterError(type(self).__name__, "kind", f"{self.kind!r} is not two-filter or single")
+
+
+@dataclass
+class Estimate:
+    x: tuple  # x̂ (4)
+    F_dyn: float
+    v_d: float
+    innovations: tuple  # ẍ_c, ẍ_w, x_cw
+
+
+class SuspensionEstimator:
+    """Stateful estimator sampled every ``h``: ``step(ẍ_c, ẍ_w, x_cw, i_act)`` per sample."""
+
+    def __init__(self, params: EstimatorParameters | None = None, h: float = 1e-3,
+                 x0: tuple = (0.0, 0.0, 0.0, 0.0)):
+        self.params = p = params or EstimatorParameters()
+        plant = p.plant
+        self._pv = tuple(plant.to_vector().tolist())
+        self._vt, self._ft = tuple(plant.damper.velocity.tolist()), tuple(plant.damper.force.tolist())
+        if p.kind == "two-filter":
+            self._filters = (design_filter(plant, p.chassis, h), design_filter(plant, p.wheel, h))
+        else:
+            self._filters = (design_filter(plant, p.single, h, damper_input=False),)
+        self._x0 = tuple(float(v) for v in x0)
+        self.reset()
+
+    def reset(self) -> None:
+        self.state = tuple((self._x0, (0.0, 0.0)) for _ in self._filters)
+
+    def step(self, xdd_c: float, xdd_w: float, x_cw: float, i_act: float) -> Estimate:
+        for name, v in (("xdd_c", xdd_c), ("xdd_w", xdd_w), ("x_cw", x_cw), ("i_act", i_act)):
+            if not math.isfinite(v):
+                raise InputError(f"estimator measurement {name} is not finite ({v!r})")
+        f_meas = self.params.force_per_current * i_act
+        new, outs = [], []
+        for (x, u), f in zip(self.state, self._filters):
+            xn, un, e = filter_step(x, u, xdd_c, xdd_w, x_cw, f_meas, f.phi, f.gamma, f.gamma_c, f.C, f.D, f.D_c,
+                                    f.K, f.damper_input, self._pv, self._vt, self._ft)
+            new.append((xn, un))
+            outs.append((xn, e))
+        self.state = tuple(new)
+        (xc, ec), (xw, ew) = outs[0], outs[-1]
+        x = (xc[0], xc[1], xw[2], xw[3])
+        f_dyn = -self._pv[P_C_W] * x[2] - self._pv[P_D_W] * x[3]  # ẋ_g unknown: taken as 0
+        return Estimate(x, f_dyn, x[3] - x[1], (ec[0], ew[1], ec[2]))
