@@ -222,9 +222,8 @@ def cmd_convergence(args: argparse.Namespace) -> int:
 
 def cmd_run(args: argparse.Namespace) -> int:
     from .master import CoSimulationError
-    from .performance import compute_kpis
     from .report import write_result
-    from .scenarios import load_scenario, run_scenario
+    from .scenarios import load_scenario, result_kpis, run_scenario
 
     sc = load_scenario(args.scenario)
     for item in args.set or []:
@@ -253,11 +252,10 @@ def cmd_run(args: argparse.Namespace) -> int:
         raise InputError(str(exc)) from None
     print(file=sys.stderr)
     d = res.data
-    if {"plant.xdd_c", "plant.F_dyn", "plant.x_cw", "actuator.F", "plant.v_act"} <= set(d.columns):
-        kp = compute_kpis({"xdd_c": d["plant.xdd_c"], "F_dyn": d["plant.F_dyn"], "x_cw": d["plant.x_cw"],
-                           "F": d["actuator.F"], "v_act": d["plant.v_act"]}, sc.system.step)
-        res.meta["kpis"] = {k: float(v) for k, v in kp.items()}
-        for k, v in res.meta["kpis"].items():
+    kp = result_kpis(d, sc.system.step)
+    if kp is not None:
+        res.meta["kpis"] = kp
+        for k, v in kp.items():
             print(f"{k:<16}{v:.6g}")
     csv_path, side = write_result(d, out, res.meta)
     print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "

@@ -12,8 +12,8 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from .performance import KPI_NAMES, compute_kpis
-from .scenarios import load_scenario, reference_run, run_scenario
+from .performance import KPI_NAMES
+from .scenarios import load_scenario, reference_run, result_kpis, run_scenario
 
 
 def coupling_study(scenario: str = "actuator-open-loop", steps: Sequence[float] = (1e-3, 5e-4, 1e-4)) -> pd.DataFrame:
@@ -24,8 +24,7 @@ def coupling_study(scenario: str = "actuator-open-loop", steps: Sequence[float] 
         sc.system.step = h
         sc.system.instances["road"].parameters["dt"] = h
         data = run_scenario(sc).data
-        got = compute_kpis({"xdd_c": data["plant.xdd_c"], "F_dyn": data["plant.F_dyn"], "x_cw": data["plant.x_cw"],
-                            "F": data["actuator.F"], "v_act": data["plant.v_act"]}, h)
+        got = result_kpis(data, h)
         want = reference_run(sc, coupling="continuous").kpis()
         for k in KPI_NAMES:
             if want[k] != 0:

@@ -98,6 +98,20 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where)
 
 
+#: Where the KPI signals live in a co-simulation result (instance.variable columns).
+KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_cw", "F": "actuator.F",
+               "v_act": "plant.v_act"}
+
+
+def result_kpis(data, h: float) -> dict[str, float] | None:
+    """Every KPI of a co-simulation result table, or None if it lacks the plant/actuator columns."""
+    from .performance import compute_kpis
+
+    if not set(KPI_COLUMNS.values()) <= set(data.columns):
+        return None
+    return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
+
+
 def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None) -> RunResult:
     res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time)
     res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,

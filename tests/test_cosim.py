@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 
 from orchestrator.master import CoSimulationError, Execution, load_system, system_from_dict
-from orchestrator.performance import KPI_NAMES, compute_kpis
-from orchestrator.scenarios import SYSTEM_DIR, load_scenario, reference_run, run_scenario
+from orchestrator.performance import KPI_NAMES
+from orchestrator.scenarios import SYSTEM_DIR, load_scenario, reference_run, result_kpis, run_scenario
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu
 
 
 def _cosim_kpis(data, h=1e-3):
-    return compute_kpis({"xdd_c": data["plant.xdd_c"], "F_dyn": data["plant.F_dyn"], "x_cw": data["plant.x_cw"],
-                         "F": data["actuator.F"], "v_act": data["plant.v_act"]}, h)
+    return result_kpis(data, h)
 
 
 def _assert_equal_to_reference(name: str):

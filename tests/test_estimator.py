@@ -125,13 +125,11 @@ def test_adaptive_control_with_the_estimator_keeps_the_bounds_of_the_ideal_run(r
 
 @pytest.mark.fmu
 def test_estimator_fmu_cosimulation_equals_the_reference():
-    from orchestrator.performance import KPI_NAMES, compute_kpis
-    from orchestrator.scenarios import load_scenario, reference_run, run_scenario
+    from orchestrator.performance import KPI_NAMES
+    from orchestrator.scenarios import load_scenario, reference_run, result_kpis, run_scenario
 
     sc = load_scenario("est-bump")
-    co = run_scenario(sc).data
-    got = compute_kpis({"xdd_c": co["plant.xdd_c"], "F_dyn": co["plant.F_dyn"], "x_cw": co["plant.x_cw"],
-                        "F": co["actuator.F"], "v_act": co["plant.v_act"]}, 1e-3)
+    got = result_kpis(run_scenario(sc).data, 1e-3)
     want = reference_run(sc).kpis()
     for k in KPI_NAMES:
         assert got[k] == pytest.approx(want[k], rel=1e-9), k
