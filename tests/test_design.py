@@ -1,0 +1,74 @@
+"""Design tools: LQR with output weights and cross terms, circle criterion (23)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.linalg import solve_continuous_lyapunov
+
+from controller_fmu.design import circle_criterion, design_model, lqr_gain, output_lqr
+from controller_fmu.gains import PAPER_GAINS
+from plant_fmu.errors import InputError
+
+
+@pytest.mark.parametrize(("q", "r"), [(1.0, 1.0), (4.0, 0.25), (1e4, 3.0)])
+def test_scalar_integrator_has_the_closed_form_solution(q, r):
+    # ẋ = u, J = ∫ q x² + r u²: S = √(q r), k = √(q / r)
+    K, S, E = output_lqr([[0.0]], [[1.0]], [[1.0]], [[0.0]], [[q]], [[r]])
+    assert S[0, 0] == pytest.approx(np.sqrt(q * r), rel=1e-10)
+    assert K[0, 0] == pytest.approx(np.sqrt(q / r), rel=1e-10)
+
+
+def test_feedthrough_cross_term_is_accounted_for():
+    # y = x + u on ẋ = u with Q_y = 1, R = 1: J = ∫ x² + 2xu + 2u²; Riccati: S² + 2S - 1 = 0
+    K, S, _ = output_lqr([[0.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]], [[1.0]])
+    assert S[0, 0] == pytest.approx(np.sqrt(2) - 1, rel=1e-10)
+    assert K[0, 0] == pytest.approx((S[0, 0] + 1) / 2, rel=1e-10)
+
+
+def _cost(k, eta, x0, R=1.0):
+    A, b, C, D = design_model()
+    Qy = np.diag(eta)
+    Acl = A - np.outer(b, k)
+    Ccl = C - np.outer(D, k)
+    Qk = Ccl.T @ Qy @ Ccl + R * np.outer(k, k)  # yᵀ Q_y y + R u² with u = -kᵀ x
+    P = solve_continuous_lyapunov(Acl.T, -Qk)
+    return float(x0 @ P @ x0)
+
+
+def test_lqr_gain_minimises_the_cost():
+    eta = [1.0, 1e-4, 1e5]
+    k, S, E = lqr_gain(eta)
+    assert np.all(E.real < 0)
+    x0 = np.array([0.01, 0.1, 0.002, -0.2])
+    best = _cost(k, eta, x0)
+    assert best == pytest.approx(float(x0 @ S @ x0), rel=1e-6)
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        assert _cost(k * (1 + 0.05 * rng.standard_normal(4)), eta, x0) > best
+
+
+@pytest.mark.parametrize("name", list(PAPER_GAINS))
+def test_paper_gains_pass_the_circle_criterion(name):
+    res = circle_criterion(PAPER_GAINS[name])
+    assert res.passed and res.hurwitz and res.margin > 0
+    assert res.sector == pytest.approx((365.0, 900.0))
+
+
+def test_a_destabilising_gain_fails():
+    res = circle_criterion([0.0, 0.0, 0.0, 2000.0])  # pushes the wheel along its own velocity
+    assert not res.passed
+
+
+@pytest.mark.parametrize(
+    ("call", "words"),
+    [
+        (lambda: lqr_gain([1.0, 0.0, 1.0]), "must be finite and > 0"),
+        (lambda: lqr_gain([1.0, 1.0]), "need 3 weights"),
+        (lambda: circle_criterion(PAPER_GAINS["k_comf"], sector=(900.0, 365.0)), "d_c,min < d_c,max"),
+        (lambda: circle_criterion([1.0, 2.0, 3.0]), "need 4 finite gains"),
+    ],
+)
+def test_bad_design_input_is_refused(call, words):
+    with pytest.raises(InputError, match=words):
+        call()
