@@ -34,7 +34,7 @@ from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
 from .adaptation import BRANCH_REST, BranchParameters, branch_step, deflection_branch, wheel_load_branch
-from .gains import PAPER_GAINS
+from .gains import PAPER_GAINS, gain_set
 
 LAWS = ("passive", "skyhook", "sa-skyhook", "sa-adaptive", "lqr", "adaptive-lqr")
 
@@ -52,6 +52,12 @@ def _gain(owner: str, name: str, value: Any) -> np.ndarray:
     return k
 
 
+def adaptive_gain(k_comf, k_safe, k_susp, q_fdyn: float, q_susp: float) -> tuple[float, ...]:
+    """The interpolated gain (17): ``(1 - q_susp)((1 - q_fdyn) k_comf + q_fdyn k_safe) + q_susp k_susp``."""
+    a, b = 1.0 - q_susp, 1.0 - q_fdyn
+    return tuple(a * (b * k_comf[i] + q_fdyn * k_safe[i]) + q_susp * k_susp[i] for i in range(4))
+
+
 @dataclass(frozen=True)
 class ControllerParameters:
     """Everything the controller needs; validated on construction (errors name the field)."""
@@ -60,7 +66,7 @@ class ControllerParameters:
     k_comf: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_comf"])
     k_safe: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_safe"])
     k_susp: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_susp"])
-    k_lqr: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_comf"])
+    k_lqr: np.ndarray = field(default_factory=lambda: gain_set("paper")["k_lqr"])
     d_cp: float = 500.0
     d_sky: float = 2000.0
     friction_compensation: bool = False
@@ -86,6 +92,11 @@ class ControllerParameters:
 
     def replace(self, **changes: Any) -> ControllerParameters:
         return replace(self, **changes)
+
+    @classmethod
+    def from_gain_set(cls, name: str = "paper", **kwargs: Any) -> ControllerParameters:
+        """Parameters with the gains of a shipped set (``paper`` or ``redesigned``)."""
+        return cls(**gain_set(name), **kwargs)
 
 
 @dataclass
@@ -157,9 +168,7 @@ class SuspensionController:
         if law == 4:
             k = self._kl
         else:
-            a, b = 1.0 - q_susp, 1.0 - q_fdyn
-            kc, ks, kd = self._kc, self._ks, self._kd
-            k = tuple(a * (b * kc[i] + q_fdyn * ks[i]) + q_susp * kd[i] for i in range(4))
+            k = adaptive_gain(self._kc, self._ks, self._kd, q_fdyn, q_susp)
         return -(k[0] * x[0] + k[1] * x[1] + k[2] * x[2] + k[3] * x[3])
 
 

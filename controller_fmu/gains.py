@@ -1,11 +1,29 @@
 """State-feedback gain sets k (sign convention of (16): u = -kᵀ x̂), units N/m, N s/m, N/m, N s/m.
 
 State order (1): ``[x_c - x_w, ẋ_c, x_w - x_g, ẋ_w]``.
+
+Two sets ship, selectable by name (:func:`gain_set`, the controller FMU's ``gain_set``
+parameter, a scenario's ``controller.gain_set``):
+
+* ``paper``: the gains (36)–(38), tuned on the real rig;
+* ``redesigned``: the paper's procedure re-run on this model (``suspension design``:
+  NSGA-II front on P1, CQLF, k_susp by raising q_xcw), stored in
+  ``data/redesigned_gains.json`` with its front, weights and Lyapunov matrix.
+
+Each set also names its classical LQR ``k_lqr`` (Section V-A: ‖F_dyn‖_rms midway between
+passive and k_comf on P1). The paper gives no numbers for its classical LQR, so both sets
+use the one chosen on this model's front.
 """
 
 from __future__ import annotations
 
+import json
+from functools import lru_cache
+from pathlib import Path
+
 import numpy as np
+
+from plant_fmu.errors import InputError
 
 #: Gains (36)–(38) of the paper, tuned on the real rig.
 PAPER_GAINS: dict[str, np.ndarray] = {
@@ -15,3 +33,29 @@ PAPER_GAINS: dict[str, np.ndarray] = {
 }
 for _k in PAPER_GAINS.values():
     _k.setflags(write=False)
+
+GAIN_NAMES = ("k_comf", "k_safe", "k_susp", "k_lqr")
+GAIN_SET_NAMES = ("paper", "redesigned")
+REDESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesigned_gains.json"
+
+
+@lru_cache(maxsize=4)
+def _redesign(path: str) -> dict:
+    p = Path(path)
+    if not p.exists():
+        raise InputError(f"gain set 'redesigned': {p} is missing; 'suspension design --write' creates it")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+        return {n: np.array(data["gains"][n]["k"], dtype=float) for n in GAIN_NAMES}
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"gain set 'redesigned': {p}: not a design result ({exc})") from None
+
+
+def gain_set(name: str = "paper") -> dict[str, np.ndarray]:
+    """The gains ``k_comf, k_safe, k_susp, k_lqr`` of a shipped set (copies)."""
+    if name not in GAIN_SET_NAMES:
+        raise InputError(f"gain set {name!r}: unknown; known: {', '.join(GAIN_SET_NAMES)}")
+    redesigned = _redesign(str(REDESIGN_FILE))
+    if name == "redesigned":
+        return {n: k.copy() for n, k in redesigned.items()}
+    return {**{n: k.copy() for n, k in PAPER_GAINS.items()}, "k_lqr": redesigned["k_lqr"].copy()}

@@ -123,7 +123,8 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
     """The scenario in the reference simulator with the master's semantics (README "Timing").
 
     Supports the systems of ``orchestrator/systems``: plant parameters from the scenario;
-    either the controller (its ``law``, fed by the true states) or the actuator voltage as a
+    either the controller (its ``law`` and ``gain_set``, with the ideal or the Kalman
+    estimator) or the actuator voltage as a
     time function or a constant.
     """
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
@@ -153,10 +154,11 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
 
         cparams = dict(system.instances["controller"].parameters)
         law = cparams.pop("law", "adaptive-lqr")
+        gains = cparams.pop("gain_set", "paper")
         if cparams:
-            raise InputError(f"{scenario.source}: reference_run takes the controller's 'law' only, "
+            raise InputError(f"{scenario.source}: reference_run takes the controller's 'law' and 'gain_set' only, "
                              f"not {sorted(cparams)}")
-        params = ControllerParameters(law=law, plant=plant, actuator=actuator)
+        params = ControllerParameters.from_gain_set(gains, law=law, plant=plant, actuator=actuator)
         if "estimator" not in system.instances:
             controller = IdealEstimatorController(params, system.step)
         else:

@@ -186,10 +186,42 @@ def test_controller_slave_refuses_nan_estimates_and_bad_gains():
     s.F_dyn_hat = 0.0
     assert s.do_step(0.0, 1e-3) is True
     bad = AdaptiveSuspensionController(instance_name="ctrl2")
+    bad.gain_set = "custom"
     bad.k_safe_2 = float("inf")
     bad.exit_initialization_mode()
     assert "k_safe" in " ".join(m.msg for m in bad.log_queue)
     assert bad.do_step(0.0, 1e-3) is False
+
+
+def test_controller_slave_gains_beside_a_named_set_are_refused():
+    from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
+
+    s = AdaptiveSuspensionController(instance_name="ctrl")
+    s.gain_set = "redesigned"
+    s.k_comf_1 = -7000.0
+    s.exit_initialization_mode()
+    assert "k_comf_1 set while gain_set = 'redesigned'" in " ".join(m.msg for m in s.log_queue)
+    assert s.do_step(0.0, 1e-3) is False
+    u = AdaptiveSuspensionController(instance_name="ctrl2")
+    u.gain_set = "best"
+    u.exit_initialization_mode()
+    assert "gain_set = 'best': known: paper, redesigned, custom" in " ".join(m.msg for m in u.log_queue)
+
+
+def test_controller_fmu_with_the_redesigned_set_equals_reference():
+    from controller_fmu.gains import gain_set
+
+    sc = load_scenario("ideal-bump")
+    sc.system.instances["controller"].parameters["gain_set"] = "redesigned"
+    co = run_scenario(sc).data
+    ref = reference_run(sc)
+    got, want = _cosim_kpis(co), ref.kpis()
+    for k in KPI_NAMES:
+        assert got[k] == pytest.approx(want[k], rel=1e-9), k
+    # and the set differs from the paper's, so the parameter did take effect
+    assert not np.allclose(gain_set("redesigned")["k_comf"], gain_set("paper")["k_comf"])
+    sc.system.instances["controller"].parameters["gain_set"] = "paper"
+    assert _cosim_kpis(run_scenario(sc).data)["xdd_c_comf_rms"] != pytest.approx(got["xdd_c_comf_rms"], rel=1e-6)
 
 
 @pytest.mark.slow

@@ -6,7 +6,16 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
-from controller_fmu.design import circle_criterion, design_model, lqr_gain, output_lqr
+from controller_fmu.design import (
+    PAPER_P,
+    check_lyapunov,
+    circle_criterion,
+    design_model,
+    find_cqlf,
+    lqr_gain,
+    output_lqr,
+    vertices,
+)
 from controller_fmu.gains import PAPER_GAINS
 from plant_fmu.errors import InputError
 
@@ -70,5 +79,64 @@ def test_a_destabilising_gain_fails():
     ],
 )
 def test_bad_design_input_is_refused(call, words):
+    with pytest.raises(InputError, match=words):
+        call()
+
+
+# --- common quadratic Lyapunov function ---------------------------------------------------
+
+def test_the_paper_gains_have_a_cqlf_close_to_the_papers_P():
+    res = find_cqlf(PAPER_GAINS)
+    assert res.feasible and res.status == "optimal"
+    assert res.check.passed and res.check.min_eig_P > 0 and res.check.margin >= 0
+    # minimum-trace P on our model against (39): within 1 % (Frobenius), same sign pattern
+    assert np.linalg.norm(res.P - PAPER_P) / np.linalg.norm(PAPER_P) < 0.01
+    assert np.array_equal(np.sign(res.P), np.sign(PAPER_P))
+
+
+def test_the_papers_P_satisfies_24_up_to_its_rounding():
+    chk = check_lyapunov(PAPER_P, PAPER_GAINS, epsilon=0.99)  # (39) is rounded to 1e-4
+    assert chk.passed and chk.min_eig_P > 0
+    assert max(chk.worst.values()) < -0.99
+
+
+def test_vertices_are_the_six_matrices_25_to_27():
+    v = vertices(PAPER_GAINS)
+    assert list(v) == [f"{n}@{d}" for n in PAPER_GAINS for d in ("d_min", "d_max")]
+    A_min, b, _, _ = design_model(d_c=365.0)
+    A_max, _, _, _ = design_model(d_c=900.0)
+    k = PAPER_GAINS["k_safe"]
+    np.testing.assert_allclose(v["k_safe@d_min"], A_min - np.outer(b, k), rtol=0, atol=0)
+    np.testing.assert_allclose(v["k_safe@d_max"], A_max - np.outer(b, k), rtol=0, atol=0)
+
+
+def test_a_destabilising_gain_set_is_reported_infeasible():
+    bad = {**PAPER_GAINS, "k_bad": np.array([0.0, 0.0, 0.0, 2000.0])}
+    assert max(np.linalg.eigvals(vertices(bad)["k_bad@d_min"]).real) > 0  # not even Hurwitz
+    res = find_cqlf(bad)
+    assert not res.feasible and res.status == "infeasible" and res.P is None
+
+
+def test_a_found_P_is_checked_independently():
+    res = find_cqlf({"k_comf": PAPER_GAINS["k_comf"]})
+    assert res.feasible
+    # the same P does not certify a different, slower gain: the check sees it
+    other = check_lyapunov(res.P, {"k": PAPER_GAINS["k_comf"] * 0.2})
+    assert not other.passed or other.margin < res.check.margin
+
+
+@pytest.mark.parametrize(
+    ("call", "words"),
+    [
+        (lambda: check_lyapunov(np.eye(3), PAPER_GAINS), "4×4"),
+        (lambda: check_lyapunov(np.triu(np.ones((4, 4))), PAPER_GAINS), "symmetric"),
+        (lambda: check_lyapunov(PAPER_P, PAPER_GAINS, epsilon=0.0), "epsilon"),
+        (lambda: vertices(PAPER_GAINS, sector=(500.0, 500.0)), "d_c,min < d_c,max"),
+        (lambda: find_cqlf({"k": [1.0, 2.0]}), "need 4 finite gains"),
+        (lambda: find_cqlf(PAPER_GAINS, solver="NOSUCH"), "not installed"),
+        (lambda: find_cqlf({}), "at least one"),
+    ],
+)
+def test_bad_lyapunov_input_is_refused(call, words):
     with pytest.raises(InputError, match=words):
         call()

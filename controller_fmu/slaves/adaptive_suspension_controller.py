@@ -11,13 +11,14 @@ from dataclasses import replace
 
 from controller_fmu.adaptation import deflection_branch, wheel_load_branch
 from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
-from controller_fmu.gains import PAPER_GAINS
+from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import ActuatorParameters
 from plant_fmu.slaves._glue import RigSlave, Var
 from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
 
 _C = ControllerParameters()
+_PAPER = gain_set("paper")
 # plant data the controller needs: time constants and F_stat, friction (compensation), damper table
 _PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
                  "friction_relative_force", "friction_relative_scaling")
@@ -32,10 +33,9 @@ def _gain_vars(name: str, k) -> tuple[Var, ...]:
 
 _PARAMS = (
     Var("law", "parameter", f"control law: {', '.join(LAWS)}", "", _C.law, "string"),
-    *_gain_vars("k_comf", PAPER_GAINS["k_comf"]),
-    *_gain_vars("k_safe", PAPER_GAINS["k_safe"]),
-    *_gain_vars("k_susp", PAPER_GAINS["k_susp"]),
-    *_gain_vars("k_lqr", _C.k_lqr),
+    Var("gain_set", "parameter", f"gains: a shipped set ({', '.join(GAIN_SET_NAMES)}) or 'custom' for the "
+        "k_* parameters", "", "paper", "string"),
+    *(v for n in GAIN_NAMES for v in _gain_vars(n, _PAPER[n])),
     Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp),
     Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky),
     Var("friction_compensation", "parameter", "add the estimated friction forces to the demand", "", False,
@@ -89,8 +89,7 @@ class AdaptiveSuspensionController(RigSlave):
             wheel = replace(wheel_load_branch(plant), dead_zone=self.wheel_dead_zone, gain_slow=self.wheel_gain_slow)
             defl = replace(deflection_branch(plant, self.x_bar), dead_zone=self.deflection_dead_zone,
                            gain_slow=self.deflection_gain_slow)
-            gains = {n: [getattr(self, f"{n}_{i}") for i in range(1, 5)] for n in ("k_comf", "k_safe", "k_susp",
-                                                                                  "k_lqr")}
+            gains = self._gains()
             params = ControllerParameters(law=str(self.law), d_cp=self.d_cp, d_sky=self.d_sky,
                                           friction_compensation=bool(self.friction_compensation), plant=plant,
                                           actuator=ActuatorParameters(force_limit=self.force_limit),
@@ -99,6 +98,21 @@ class AdaptiveSuspensionController(RigSlave):
             self.invalid(f"invalid parameter: {exc}")
             return
         self._params = params
+
+    def _gains(self) -> dict[str, list[float]]:
+        """The k_* parameters with ``gain_set = 'custom'``, else the named set; k_* values set
+        beside a named set would be silently ignored, so they are refused."""
+        given = {n: [float(getattr(self, f"{n}_{i}")) for i in range(1, 5)] for n in GAIN_NAMES}
+        name = str(self.gain_set)
+        if name == "custom":
+            return given
+        if name not in GAIN_SET_NAMES:
+            raise InputError(f"gain_set = {name!r}: known: {', '.join(GAIN_SET_NAMES)}, custom")
+        changed = [f"{n}_{i + 1}" for n in GAIN_NAMES for i in range(4) if given[n][i] != float(_PAPER[n][i])]
+        if changed:
+            raise InputError(f"{', '.join(changed)} set while gain_set = {name!r}; set gain_set = 'custom' "
+                             "to use your own gains")
+        return {n: k.tolist() for n, k in gain_set(name).items()}
 
     def do_step(self, current_time, step_size):
         if not self.check_step(current_time, step_size):

@@ -1,0 +1,64 @@
+"""Interpolation performance (Section IV-D, Fig. 11): the gains (17) for quantised scheduling
+parameters, each simulated as a fixed state feedback on one road, with the bound checks.
+
+The grid covers ``q_fdyn, q_susp ∈ [0, 1]``; the paper's carpet plots are its three edges
+``k_comf ↔ k_safe`` (q_susp = 0), ``k_comf ↔ k_susp`` (q_fdyn = 0) and
+``k_safe ↔ k_susp`` (q_fdyn = 1). The whole grid is simulated too, to check that the edges
+bound the interior, as the paper states.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+
+from plant_fmu.errors import InputError
+
+from .controller import adaptive_gain
+
+#: The paper's bounds for Fig. 11: KPI → (relation, limit); F_stat-dependent ones are filled in.
+X_CW_STD_LIMIT = 0.05 / 3.0
+
+
+def interpolation_bounds(F_stat: float) -> dict[str, tuple[str, float]]:
+    return {"F_dyn_rms": ("<=", F_stat / 3.0), "F_dyn_min": (">", -F_stat),
+            "x_cw_std": ("<=", X_CW_STD_LIMIT), "x_cw_max_abs": ("<=", 0.05)}
+
+
+def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=None,
+                        progress=None) -> pd.DataFrame:
+    """KPIs of ``k_adp(q_fdyn, q_susp)`` on a ``levels × levels`` grid; one row per grid point.
+
+    Columns: ``q_fdyn, q_susp, edge`` (``comf-safe``, ``comf-susp``, ``safe-susp`` or empty for
+    the interior), the four gains ``k1..k4``, every KPI and ``within_bounds``.
+    """
+    from orchestrator.reference import simulate_batch
+    from orchestrator.roads import load_road
+    from plant_fmu.parameters import QuarterCarParameters
+
+    if not isinstance(levels, int) or isinstance(levels, bool) or levels < 2:
+        raise InputError(f"interpolation levels: {levels!r} must be an integer >= 2")
+    missing = [n for n in ("k_comf", "k_safe", "k_susp") if n not in gains]
+    if missing:
+        raise InputError(f"interpolation: gain set lacks {', '.join(missing)}")
+    plant = plant or QuarterCarParameters()
+    q = np.linspace(0.0, 1.0, levels)
+    rows = []
+    for qf in q:
+        for qs in q:
+            edge = ("comf-safe" if qs == 0.0 else "comf-susp" if qf == 0.0 else
+                    "safe-susp" if qf == 1.0 else "")
+            rows.append({"q_fdyn": qf, "q_susp": qs, "edge": edge,
+                         "k": adaptive_gain(gains["k_comf"], gains["k_safe"], gains["k_susp"], qf, qs)})
+    K = np.array([r.pop("k") for r in rows])
+    kpis = simulate_batch(load_road(road), K, plants=plant, progress=progress)
+    out = pd.DataFrame(rows)
+    for i in range(4):
+        out[f"k{i + 1}"] = K[:, i]
+    out = pd.concat([out, kpis.reset_index(drop=True)], axis=1)
+    ok = np.ones(len(out), dtype=bool)
+    for name, (rel, limit) in interpolation_bounds((plant.m_c + plant.m_w) * plant.g).items():
+        out[f"ok_{name}"] = (out[name] <= limit) if rel == "<=" else (out[name] > limit)
+        ok &= out[f"ok_{name}"]
+    out["within_bounds"] = ok
+    return out
