@@ -481,6 +481,28 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
     return 0 if bad.empty else 1
 
 
+def cmd_report(args: argparse.Namespace) -> int:
+    from .paper_report import CONTROLLERS, ROADS, parse_names, run_all, write_report
+
+    roads = parse_names(args.roads, list(ROADS), "--roads")
+    ctrls = parse_names(args.controllers, list(CONTROLLERS), "--controllers")
+    if "passive" not in ctrls:
+        ctrls.insert(0, "passive")  # the gains (41) are against passive
+    out = Path(args.out)
+    print(f"{len(roads) * len(ctrls)} co-simulations ({', '.join(roads)} x {len(ctrls)} controllers), "
+          f"{args.jobs or 'all'} worker(s)", flush=True)
+    t0 = time.perf_counter()
+    results = run_all(roads, ctrls, args.jobs, progress=lambda m: print(m, flush=True))
+    files = write_report(results, out, time.perf_counter() - t0)
+    from .paper_report import findings, kpi_frame
+
+    for f in findings(kpi_frame(results)):
+        print(f"  [{'agrees' if f.agrees else 'differs'}] {f.topic}: {f.paper} -- ours: {f.ours}")
+    print(f"wrote {files['report']} with {sum(1 for k in files if k not in ('report', 'kpis', 'bump_signals'))} "
+          f"figures, {files['kpis']} ({time.perf_counter() - t0:.0f} s)")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -493,6 +515,16 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--scale", type=float, default=1.0, help="road amplitude factor, default 1")
         p.add_argument("--param", action="append", metavar="NAME=VALUE",
                        help="plant parameter override (Table I names, e.g. m_c=100), repeatable")
+
+    p = sub.add_parser("report", help="Section V: every controller on the roads through the full co-simulation, "
+                                      "a Markdown report with figures (bump: about 1 min; --roads all: several)")
+    p.add_argument("--roads", default="bump", help="comma-separated: bump, P1, P2, P1+25%%, or all (default bump)")
+    p.add_argument("--controllers", default="all",
+                   help="comma-separated: passive, act-skyhook, sa-skyhook, sa-adaptive, lqr, adaptive/paper, "
+                        "adaptive/redesigned, or all (default)")
+    p.add_argument("--jobs", type=int, default=None, help="worker processes, default: one per core")
+    p.add_argument("--out", default="results/report", help="output folder, default results/report")
+    p.set_defaults(func=cmd_report)
 
     p = sub.add_parser("compare", help="run several controllers on roads: KPI tables, CSV and plots")
     road_args(p)

@@ -8,15 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-
-def _plt():
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    return plt
-
+from .report import pyplot, save_figure
 
 _MARK = {"k_comf": ("tab:green", "o"), "k_safe": ("tab:red", "s"), "k_susp": ("tab:purple", "D"),
          "k_lqr": ("tab:orange", "^")}
@@ -25,7 +17,7 @@ _MARK = {"k_comf": ("tab:green", "o"), "k_safe": ("tab:red", "s"), "k_susp": ("t
 def plot_pareto(design: dict, path: Path, title: str = "Pareto front of the LQR weights") -> Path:
     """Front in (‖F_dyn‖_rms, ‖ẍ_c,comf‖_rms) with the chosen gains, the passive rig and F_stat/3
     (Fig. 10); with a ``check_road`` result, a second panel shows the same gains on that road."""
-    plt = _plt()
+    plt = pyplot()
     front = pd.DataFrame(design["front"])
     check = design.get("check_road")
     fig, axes = plt.subplots(1, 2 if check else 1, figsize=(14 if check else 7.5, 5.5), squeeze=False)
@@ -56,10 +48,7 @@ def plot_pareto(design: dict, path: Path, title: str = "Pareto front of the LQR 
         a.grid(alpha=0.3)
         a.legend(fontsize=8)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 _EDGES = {"comf-safe": "tab:green", "comf-susp": "tab:purple", "safe-susp": "tab:red"}
@@ -69,7 +58,7 @@ def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_s
                        title: str = "Interpolated gains (17) on P1") -> Path:
     """The three conflict diagrams of Fig. 11 with the grid's edges (carpet lines), the
     interior points, the front and the passive rig, and the bounds."""
-    plt = _plt()
+    plt = pyplot()
     pairs = (("F_dyn_rms", "xdd_c_comf_rms"), ("x_cw_std", "xdd_c_comf_rms"), ("x_cw_std", "F_dyn_rms"))
     labels = {"F_dyn_rms": "‖F_dyn‖_rms [N]", "xdd_c_comf_rms": "‖ẍ_c,comf‖_rms [m/s²]",
               "x_cw_std": "‖x_cw‖_std [cm]"}
@@ -97,17 +86,14 @@ def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_s
     axes[0].legend(fontsize=7)
     fig.suptitle(title)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criterion (23)") -> Path:
     """Nyquist curves G(jω) of every gain and the line Re = -1/(d_c,max - d_c,min)."""
     from controller_fmu.design import circle_criterion, circle_response
 
-    plt = _plt()
+    plt = pyplot()
     fig, (ax, axr) = plt.subplots(1, 2, figsize=(13, 5))
     res = None
     for name, k in gains.items():
@@ -131,7 +117,4 @@ def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criter
     axr.grid(alpha=0.3, which="both")
     fig.suptitle(title)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

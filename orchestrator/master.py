@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import tempfile
 import time as _time
@@ -31,7 +32,16 @@ import pandas as pd
 
 from plant_fmu.errors import InputError
 
-FMU_DIR = Path(__file__).resolve().parent.parent / "fmus"
+
+def fmu_dirs() -> list[Path]:
+    """Where systems look for their FMUs, in order: ``$SUSPENSION_FMU_DIR``, the project's
+    ``fmus/`` beside the package (a checkout or an editable install), ``./fmus``."""
+    env = os.environ.get("SUSPENSION_FMU_DIR")
+    dirs = [Path(env)] if env else []
+    return [*dirs, Path(__file__).resolve().parent.parent / "fmus", Path.cwd() / "fmus"]
+
+
+FMU_DIR = fmu_dirs()[-2]
 
 
 class _StepRefused(Exception):
@@ -110,7 +120,8 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
             continue
         fmu = Path(spec["fmu"])
         if not fmu.is_absolute():
-            fmu = (base / fmu) if (base / fmu).exists() else (FMU_DIR / fmu)
+            found = [d / fmu for d in (base, *fmu_dirs()) if (d / fmu).exists()]
+            fmu = found[0] if found else base / fmu
         instances[name] = InstanceSpec(name, fmu, dict(spec.get("parameters", {})))
     connections = []
     for i, item in enumerate(need("connections", list)):
@@ -243,7 +254,9 @@ def check_system(system: System) -> tuple[list[str], dict]:
     src = system.source
     for name, inst in system.instances.items():
         if not inst.fmu.is_file():
-            problems.append(f"{src}: instances.{name}: FMU file {inst.fmu} not found")
+            problems.append(f"{src}: instances.{name}: FMU file {inst.fmu} not found (also looked in "
+                            f"{', '.join(str(d) for d in fmu_dirs())}; run from the project folder, set "
+                            "SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
             continue
         try:
             mds[name] = read_model_description(str(inst.fmu))

@@ -17,6 +17,25 @@ from .performance import KPIS, bounds, comfort_filter
 _PACKAGES = ("numpy", "scipy", "pandas", "control", "numba", "fmpy", "pythonfmu", "adaptive-suspension")
 
 
+def pyplot():
+    """matplotlib's pyplot on the file-only Agg backend (no display needed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def save_figure(fig, path: Path, dpi: int = 110) -> Path:
+    """Save ``fig`` as PNG (creating the folder), close it, return the path."""
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(path, dpi=dpi)
+    pyplot().close(fig)
+    return path
+
+
 def package_versions() -> dict[str, str]:
     out = {"python": platform.python_version()}
     for name in _PACKAGES:
@@ -47,10 +66,7 @@ def _json_default(obj: Any) -> Any:
 
 def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float) -> Path:
     """Road, comfort-weighted ẍ_c, F_dyn, x_cw and actuator force of several runs, stacked."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     first = next(iter(runs.values()))
     t = first["time"].to_numpy()
@@ -76,18 +92,12 @@ def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def plot_gains(table: pd.DataFrame, path: Path, title: str) -> Path:
     """Bar chart of the performance gains (41) of every run against passive."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     runs = [r for r in dict.fromkeys(table["run"]) if r != "passive"]
     kpis = [k for k in KPIS if k.name not in ("F_rms", "F_max_abs", "P_plus_rms")]
@@ -104,9 +114,7 @@ def plot_gains(table: pd.DataFrame, path: Path, title: str) -> Path:
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)
 
 
 def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
@@ -133,10 +141,7 @@ _KEY_SIGNALS = ("x_g", "xdd_c", "F_dyn", "x_cw", "F")
 
 def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, title: str) -> Path:
     """Stacked time series of ``columns`` of a result table (default: key rig signals)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = pyplot()
 
     if columns is None:
         columns = [c for c in data.columns if c != "time" and c.split(".")[-1] in _KEY_SIGNALS] or \
@@ -154,6 +159,4 @@ def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, titl
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
-    return path
+    return save_figure(fig, path)

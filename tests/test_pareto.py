@@ -13,6 +13,8 @@ from controller_fmu.gains import REDESIGN_FILE, gain_set
 from controller_fmu.interpolation import X_CW_STD_LIMIT, interpolation_study
 from controller_fmu.pareto import ParetoSettings, front_on_road, non_dominated, pareto_search
 from orchestrator.cli import DESIGN_FILE, main
+from orchestrator.design_plots import plot_interpolation, plot_pareto
+from orchestrator.paper_figures import count_ink
 from orchestrator.performance import F_STAT_DEFAULT
 from orchestrator.reference import Passive, simulate, simulate_batch
 from orchestrator.roads import load_road
@@ -122,7 +124,7 @@ def test_the_shipped_gain_file_matches_the_design(design):
 
 
 @pytest.mark.slow
-def test_interpolated_gains_keep_the_bounds_on_p1(design):
+def test_interpolated_gains_keep_the_bounds_on_p1(design, tmp_path):
     study = interpolation_study(gain_set("redesigned"), levels=5)
     assert len(study) == 25
     assert (study["F_dyn_rms"] <= BOUND).all()
@@ -137,6 +139,12 @@ def test_interpolated_gains_keep_the_bounds_on_p1(design):
     # the deflection controller lowers ‖x_cw‖_std (Fig. 11b)
     edge = study[study["edge"] == "comf-susp"].sort_values("q_susp")
     assert edge["x_cw_std"].is_monotonic_decreasing
+    png = plot_interpolation(study, design, tmp_path / "fig11.png", F_STAT_DEFAULT)
+    assert count_ink(png) > 0.02
+
+
+def test_pareto_figure_is_drawn(design, tmp_path):
+    assert count_ink(plot_pareto(design, tmp_path / "fig10.png")) > 0.02
 
 
 @pytest.mark.slow

@@ -1,0 +1,336 @@
+"""The comparison of Section V as one report (``suspension report``).
+
+Every controller on every road runs through the full co-simulation: the five FMUs with
+sensor noise and the estimator in the loop (scenarios ``est-<road>``). Runs go to worker
+processes in parallel. The report (Markdown with PNG figures) has the bump signals (Fig. 12),
+spider charts of the gains (41) per road (Fig. 13), the KPI table with gains and bound
+violations, the paper's reported findings beside ours (agrees / differs, with the numbers),
+and the comfort filter and damping–isolation figures (Fig. 2). The KPIs (CSV) and the bump
+signals (CSV) are kept beside it, so every figure can be redrawn.
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+
+from plant_fmu.errors import InputError
+
+from .performance import F_STAT_DEFAULT, KPIS, kpi_table
+
+#: Report road → co-simulation scenario (estimator and sensor noise in the loop).
+ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
+
+
+@dataclass(frozen=True)
+class ReportController:
+    label: str  # the paper's name
+    law: str
+    gain_set: str = "paper"
+
+
+#: Report name → controller. The classical LQR ``k_lqr`` is the same in both gain sets
+#: (chosen on this model's front; the paper gives no numbers), so it runs once.
+CONTROLLERS = {
+    "passive": ReportController("Passive", "passive"),
+    "act-skyhook": ReportController("Act.-Skyhook", "skyhook"),
+    "sa-skyhook": ReportController("SA-Skyhook", "sa-skyhook"),
+    "sa-adaptive": ReportController("SA-Ad.", "sa-adaptive"),
+    "lqr": ReportController("classical LQR", "lqr", "redesigned"),
+    "adaptive/paper": ReportController("adaptive, gains (36)-(38)", "adaptive-lqr", "paper"),
+    "adaptive/redesigned": ReportController("adaptive, redesigned gains", "adaptive-lqr", "redesigned"),
+}
+BENCHMARKS = ("act-skyhook", "sa-skyhook", "sa-adaptive", "lqr")
+ADAPTIVE = ("adaptive/paper", "adaptive/redesigned")
+#: Signals kept for the bump figure (co-simulation columns → short names).
+BUMP_SIGNALS = {"road.x_g": "x_g", "plant.xdd_c": "xdd_c", "plant.F_dyn": "F_dyn", "plant.x_cw": "x_cw",
+                "actuator.F": "F", "controller.q_fdyn": "q_fdyn", "controller.q_susp": "q_susp"}
+#: The axes of the spider charts (Fig. 13).
+SPIDER_KPIS = ("xdd_c_comf_rms", "xdd_c_max_abs", "F_dyn_rms", "F_dyn_min", "x_cw_std", "x_cw_min")
+
+
+def parse_names(spec: str | Sequence[str], known: Sequence[str], what: str) -> list[str]:
+    """Names from a comma-separated list (``all`` = every known one); unknown names are refused with the list."""
+    names = [s.strip() for s in spec.split(",")] if isinstance(spec, str) else list(spec)
+    names = [n for n in names if n]
+    if names == ["all"]:
+        return list(known)
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise InputError(f"{what}: unknown {', '.join(map(repr, bad)) or 'empty list'}; known: {', '.join(known)}, all")
+    return list(dict.fromkeys(names))
+
+
+def scenario_for(road: str, controller: str):
+    """The co-simulation scenario of one report run."""
+    from .scenarios import load_scenario
+
+    sc = load_scenario(ROADS[road])
+    c = CONTROLLERS[controller]
+    sc.system.instances["controller"].parameters.update({"law": c.law, "gain_set": c.gain_set})
+    return sc
+
+
+def run_one(road: str, controller: str) -> dict:
+    """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
+    from .scenarios import result_kpis, run_scenario
+
+    sc = scenario_for(road, controller)
+    t0 = time.perf_counter()
+    res = run_scenario(sc)
+    wall = time.perf_counter() - t0
+    out = {"road": road, "controller": controller, "wall_time_s": wall,
+           "kpis": result_kpis(res.data, sc.system.step)}
+    if road == "bump":
+        cols = {c: n for c, n in BUMP_SIGNALS.items() if c in res.data.columns}
+        out["signals"] = res.data[["time", *cols]].rename(columns=cols)
+    return out
+
+
+def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None = None,
+            progress: Callable[[str], None] | None = None) -> list[dict]:
+    """Every (road, controller) run, ``jobs`` worker processes at a time (default: the cores)."""
+    tasks = [(r, c) for r in roads for c in controllers]
+    jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
+    say = progress or (lambda _m: None)
+    results = []
+    t0 = time.perf_counter()
+
+    def done(res: dict) -> None:
+        results.append(res)
+        say(f"[{len(results):>2}/{len(tasks)}] {res['road']:<7} {res['controller']:<20} "
+            f"{res['wall_time_s']:6.1f} s  (elapsed {time.perf_counter() - t0:.0f} s)")
+
+    if jobs == 1:
+        for t in tasks:
+            done(run_one(*t))
+    else:
+        # spawned workers: fresh interpreters, each loading its own FMU instances
+        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+            futures = [pool.submit(run_one, *t) for t in tasks]
+            for f in futures:
+                done(f.result())
+    order = {t: i for i, t in enumerate(tasks)}
+    return sorted(results, key=lambda r: order[(r["road"], r["controller"])])
+
+
+def kpi_frame(results: Sequence[dict], F_stat: float = F_STAT_DEFAULT) -> pd.DataFrame:
+    """Tidy KPIs of every run: road, run, kpi, symbol, unit, value, gain (41), bound, within."""
+    tables = []
+    for road in dict.fromkeys(r["road"] for r in results):
+        runs = {r["controller"]: r["kpis"] for r in results if r["road"] == road}
+        t = kpi_table(runs, "passive" if "passive" in runs else None, F_stat)
+        t.insert(0, "road", road)
+        tables.append(t)
+    return pd.concat(tables, ignore_index=True)
+
+
+# --- the paper's findings against ours ------------------------------------------------------
+
+@dataclass(frozen=True)
+class Finding:
+    topic: str
+    paper: str
+    ours: str
+    agrees: bool | None  # None: not checkable with the roads/controllers run
+    reason: str = ""
+
+
+def _v(t: pd.DataFrame, road: str, run: str, kpi: str) -> float:
+    row = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == kpi)]
+    return float(row["value"].iloc[0]) if len(row) else float("nan")
+
+
+def _g(t: pd.DataFrame, road: str, run: str, kpi: str = "xdd_c_comf_rms") -> float:
+    row = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == kpi)]
+    return float(row["gain"].iloc[0]) if len(row) else float("nan")
+
+
+def _broken(t: pd.DataFrame, road: str, run: str) -> list[str]:
+    rows = t[(t["road"] == road) & (t["run"] == run) & t["within"].eq(False)]
+    return [f"{r.symbol} = {r.value:.4g} {r.unit}" for r in rows.itertuples()]
+
+
+def _has(t: pd.DataFrame, road: str, *runs: str) -> bool:
+    sub = t[t["road"] == road]
+    return all((sub["run"] == r).any() for r in runs)
+
+
+LIFT_OFF = ("the P1/P2 surrogates are ISO 8608 roads calibrated on rms values; their peaks lift the tire "
+            "even on the passive rig (min F_dyn = −F_stat), so the min F_dyn bound fails for every controller")
+FRONT = ("on this model no LQR of the Pareto front keeps ‖F_dyn‖_rms ≤ F_stat/3 on P1+25 % with better comfort "
+         "than passive (README, Design tools), so the adaptive controller cannot either")
+
+
+def findings(t: pd.DataFrame) -> list[Finding]:
+    """The paper's reported results (SPEC, last section) checked against the table ``t``."""
+    out: list[Finding] = []
+    pct = (lambda g: f"{100 * g:+.1f} %")  # noqa: E731
+
+    def adaptive(road: str) -> list[str]:
+        return [r for r in ADAPTIVE if _has(t, road, r)] if _has(t, road, "passive") else []
+
+    if adaptive("bump"):
+        for run in adaptive("bump"):
+            g, broken = _g(t, "bump", run), _broken(t, "bump", run)
+            ok = g >= 0.25 and not broken  # "about 35 %": as much or more
+            out.append(Finding("bump", "adaptive: ‖ẍ_c,comf‖_rms about 35 % better than passive, F_dyn and x_cw "
+                               "within the limits", f"{run}: {pct(g)}" + (f"; violates {', '.join(broken)}"
+                                                                         if broken else ", all bounds kept"),
+                               ok, "" if ok else ("gain below 25 %" if not broken else "bound violated")))
+    if _has(t, "P1", *BENCHMARKS):
+        comfort = {b: _v(t, "P1", b, "xdd_c_comf_rms") for b in BENCHMARKS}
+        best = min(comfort, key=comfort.get)
+        f_sky = _v(t, "P1", "act-skyhook", "F_dyn_rms")
+        ok = best == "act-skyhook" and f_sky > F_STAT_DEFAULT / 3
+        out.append(Finding("P1", "Act.-Skyhook: best comfort of the benchmarks, but violates the ‖F_dyn‖_rms bound",
+                           f"best benchmark comfort: {best}; Act.-Skyhook ‖F_dyn‖_rms = {f_sky:.1f} N "
+                           f"(bound {F_STAT_DEFAULT / 3:.1f} N)", ok,
+                           "" if ok else (f"{best} is more comfortable" if best != "act-skyhook"
+                                          else "Act.-Skyhook keeps the rms bound")))
+        power = {r: _v(t, "P1", r, "P_plus_rms") for r in (*BENCHMARKS, *ADAPTIVE) if _has(t, "P1", r)}
+        most = max(power, key=power.get)
+        out.append(Finding("P1", "‖P⁺‖_rms: Act.-Skyhook 46.9 W (the most), LQR 17 W, adaptive 24.8 W",
+                           ", ".join(f"{r} {p:.1f} W" for r, p in power.items()), most == "act-skyhook",
+                           "" if most == "act-skyhook" else f"{most} uses the most power"))
+    for road in ("bump", "P1", "P2", "P1+25%"):
+        runs = set(t.loc[t["road"] == road, "run"])
+        if not adaptive(road) or not runs - set(ADAPTIVE):
+            continue
+        comfort = {r: _v(t, road, r, "xdd_c_comf_rms") for r in runs}
+        for run in adaptive(road):
+            others = {r: c for r, c in comfort.items() if r not in ADAPTIVE}
+            best_other = min(others, key=others.get)
+            broken = _broken(t, road, run)
+            best = comfort[run] < others[best_other]
+            reason = []
+            if not best:
+                reason.append(f"{best_other} is more comfortable ({others[best_other]:.3f} against "
+                              f"{comfort[run]:.3f} m/s²)")
+            if broken:
+                reason.append(f"violates {', '.join(broken)}")
+                if any("min F_dyn" in b for b in broken) and road != "bump":
+                    reason.append(LIFT_OFF)
+            out.append(Finding(road, "adaptive: by far the best comfort, within all limits",
+                               f"{run}: ‖ẍ_c,comf‖_rms {comfort[run]:.3f} m/s² ({pct(_g(t, road, run))}), best other "
+                               f"{best_other} {others[best_other]:.3f}", best and not broken, "; ".join(reason)))
+    if _has(t, "P1+25%", "passive"):
+        for run in adaptive("P1+25%"):
+            g, broken = _g(t, "P1+25%", run), _broken(t, "P1+25%", run)
+            ok = g > 0.2 and not broken
+            reason = [] if ok else ([f"comfort {pct(g)}"] if g <= 0.2 else []) + (
+                [f"violates {', '.join(broken)}"] if broken else [])
+            if not ok and any("F_dyn‖_rms" in b for b in broken):
+                reason.append(FRONT)
+            out.append(Finding("P1+25%", "adaptive: comfort +31.41 %, all limits kept", f"{run}: {pct(g)}", ok,
+                               "; ".join(reason)))
+        bench = [r for r in ("passive", *BENCHMARKS) if _has(t, "P1+25%", r)]
+        viol = {r: [b for b in _broken(t, "P1+25%", r) if "F_dyn‖_rms" in b or "x_cw" in b] for r in bench}
+        ok = all(viol.values())
+        out.append(Finding("P1+25%", "every benchmark, passive included, violates the F_dyn and/or deflection limits",
+                           "; ".join(f"{r}: {', '.join(v) if v else 'keeps them'}" for r, v in viol.items()), ok,
+                           "" if ok else "some benchmarks keep the F_dyn rms and deflection limits"))
+    if _has(t, "P2", "passive"):
+        std, mn = _v(t, "P2", "passive", "x_cw_std"), _v(t, "P2", "passive", "x_cw_min")
+        out.append(Finding("P2", "passive: ‖x_cw‖_std = 0.25 cm, min x_cw = −1.1 cm",
+                           f"‖x_cw‖_std = {100 * std:.3f} cm, min x_cw = {100 * mn:.2f} cm",
+                           abs(std - 0.0025) < 0.0001 and abs(mn + 0.011) < 0.003,
+                           "" if abs(mn + 0.011) < 0.003 else
+                           "the surrogate P2 is calibrated on ‖x_cw‖_std only; its peaks differ from the "
+                           "measured road"))
+        sky = [r for r in ("act-skyhook", "sa-skyhook", "sa-adaptive") if _has(t, "P2", r)]
+        if sky:
+            gains = {r: _g(t, "P2", r) for r in sky}
+            ok = all(abs(g) < 0.15 for g in gains.values())
+            out.append(Finding("P2", "skyhook variants gain little",
+                               ", ".join(f"{r} {pct(g)}" for r, g in gains.items()), ok,
+                               "" if ok else "a skyhook variant changes comfort by 15 % or more"))
+    order = list(ROADS)
+    return sorted(out, key=lambda f: order.index(f.topic))  # stable: the paper's order within a road
+
+
+# --- the report -----------------------------------------------------------------------------
+
+def _md_table(frame: pd.DataFrame) -> str:
+    def cell(v) -> str:
+        return str(v).replace("|", "\\|")  # a KPI symbol such as max|x_cw| must not split the cell
+
+    cols = list(frame.columns)
+    lines = ["| " + " | ".join(map(cell, cols)) + " |", "|" + "---|" * len(cols)]
+    for row in frame.itertuples(index=False):
+        lines.append("| " + " | ".join(cell(v) for v in row) + " |")
+    return "\n".join(lines)
+
+
+def comparison_markdown(t: pd.DataFrame, road: str) -> str:
+    """One road's KPI table: a row per KPI, value (gain) per controller, ⚠ where a bound is violated."""
+    sub = t[t["road"] == road]
+    runs = list(dict.fromkeys(sub["run"]))
+    rows = []
+    for k in KPIS:
+        cells = {"KPI": f"{k.symbol} [{k.unit}]"}
+        for r in runs:
+            x = sub[(sub["run"] == r) & (sub["kpi"] == k.name)].iloc[0]
+            g = "" if not np.isfinite(x["gain"]) or r == "passive" else f" ({100 * x['gain']:+.1f} %)"
+            cells[r] = f"{x['value']:.4g}{g}{' ⚠' if x['within'] is False else ''}"
+        b = sub[sub["kpi"] == k.name].iloc[0]
+        rel = "≤" if k.name != "F_dyn_min" else ">"
+        cells["bound"] = "" if not np.isfinite(b["bound"]) else f"{rel} {b['bound']:.4g}"
+        rows.append(cells)
+    return _md_table(pd.DataFrame(rows))
+
+
+def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: float = F_STAT_DEFAULT) -> dict:
+    """Write ``report.md``, the figures, ``kpis.csv`` and ``bump_signals.csv`` into ``out``."""
+    from .paper_figures import plot_bump_signals, plot_comfort_filter_bode, plot_damping_conflict, plot_spider
+
+    out = Path(out)
+    fig = out / "figures"
+    fig.mkdir(parents=True, exist_ok=True)
+    t = kpi_frame(results, F_stat)
+    t.to_csv(out / "kpis.csv", index=False, float_format="%.10g")
+    files = {"kpis": out / "kpis.csv"}
+    roads = list(dict.fromkeys(t["road"]))
+    lines = ["# Section V reproduced: every controller through the full co-simulation", "",
+             "Five FMUs per run (road, plant and actuator with sensor noise, two-filter estimator, controller) at "
+             f"1 ms, Gauss-Seidel. {len(results)} runs in {wall_time:.0f} s. Gains (41) against passive in "
+             "brackets; ⚠ marks a violated bound. KPIs: `kpis.csv`; bump signals: `bump_signals.csv`.", "",
+             "Controllers: " + "; ".join(f"`{n}` = {c.label} (law `{c.law}`, gain set `{c.gain_set}`)"
+                                         for n, c in CONTROLLERS.items()
+                                         if n in set(t["run"])) + ".", ""]
+    bump = {r["controller"]: r["signals"] for r in results if r["road"] == "bump" and "signals" in r}
+    if bump:
+        long = pd.concat([df.assign(run=name) for name, df in bump.items()], ignore_index=True)
+        long.to_csv(out / "bump_signals.csv", index=False, float_format="%.8g")
+        files["bump_signals"] = out / "bump_signals.csv"
+        show = {n: bump[n] for n in ("passive", *ADAPTIVE) if n in bump} or bump
+        files["bump_figure"] = plot_bump_signals(show, fig / "bump_signals.png", F_stat,
+                                                 title="Bump: passive against adaptive (Fig. 12)")
+        lines += ["## Bump signals (Fig. 12)", "", "![bump](figures/bump_signals.png)", ""]
+    lines += ["## The paper's findings and ours", "",
+              _md_table(pd.DataFrame([{"road": f.topic, "paper": f.paper, "ours": f.ours,
+                                       "": "agrees" if f.agrees else "differs", "why it differs": f.reason}
+                                      for f in findings(t)])), ""]
+    for road in roads:
+        stem = road.replace("+", "plus").replace("%", "pct")
+        sub = t[(t["road"] == road) & t["kpi"].isin(SPIDER_KPIS)]
+        lines += [f"## Road {road}", "", comparison_markdown(t, road), ""]
+        if (sub["run"] != "passive").any() and sub["gain"].notna().any():
+            files[f"spider_{stem}"] = plot_spider(sub, fig / f"spider_{stem}.png",
+                                                  title=f"Gains (41) against passive, {road} (Fig. 13)")
+            lines += [f"![spider {road}](figures/spider_{stem}.png)", ""]
+    files["bode"] = plot_comfort_filter_bode(fig / "comfort_filter_bode.png")
+    files["conflict"] = plot_damping_conflict(fig / "damping_conflict.png")
+    lines += ["## The linear model (Fig. 2)", "", "![comfort filter](figures/comfort_filter_bode.png)", "",
+              "![damping-isolation conflict](figures/damping_conflict.png)", ""]
+    (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    files["report"] = out / "report.md"
+    return files

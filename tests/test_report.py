@@ -1,0 +1,97 @@
+"""The Section V report: runs through the co-simulation, table, paper findings, figures."""
+
+from __future__ import annotations
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.paper_figures import count_ink
+from orchestrator.paper_report import (
+    CONTROLLERS,
+    findings,
+    kpi_frame,
+    parse_names,
+    run_all,
+    scenario_for,
+    write_report,
+)
+from orchestrator.performance import F_STAT_DEFAULT, KPI_NAMES
+from orchestrator.scenarios import result_kpis, run_scenario
+from plant_fmu.errors import InputError
+
+pytestmark = pytest.mark.fmu
+
+
+def test_unknown_names_list_the_valid_ones():
+    with pytest.raises(InputError, match=r"--roads: unknown 'P3'; known: bump, P1, P2, P1\+25%, all"):
+        parse_names("bump,P3", ["bump", "P1", "P2", "P1+25%"], "--roads")
+    with pytest.raises(InputError, match="known: passive, act-skyhook"):
+        parse_names("fuzzy", list(CONTROLLERS), "--controllers")
+    assert parse_names("all", ["a", "b"], "x") == ["a", "b"]
+    assert parse_names("b, a,b", ["a", "b"], "x") == ["b", "a"]
+
+
+def test_report_cli_refuses_an_unknown_controller(capsys):
+    assert main(["report", "--controllers", "passive,fuzzy"]) == 2
+    err = capsys.readouterr().err
+    assert "unknown 'fuzzy'" in err and "adaptive/redesigned" in err
+
+
+def _table(values: dict[tuple[str, str], dict[str, float]]) -> pd.DataFrame:
+    """Synthetic runs: unspecified KPIs take harmless values within every bound."""
+    base = {k: 1.0 for k in KPI_NAMES} | {"F_dyn_min": -100.0, "x_cw_min": -0.01, "x_cw_max_abs": 0.02}
+    results = [{"road": r, "controller": c, "kpis": base | v} for (r, c), v in values.items()]
+    return kpi_frame(results)
+
+
+def test_findings_say_agrees_or_differs_with_the_reason():
+    runs = ("passive", "act-skyhook", "sa-skyhook", "sa-adaptive", "lqr")
+    vals = {("P1", r): {"xdd_c_comf_rms": 1.0 - 0.1 * i, "F_dyn_rms": 300.0, "P_plus_rms": 10.0 + i}
+            for i, r in enumerate(runs)}
+    vals[("P1", "act-skyhook")] = {"xdd_c_comf_rms": 0.5, "F_dyn_rms": 400.0, "P_plus_rms": 50.0}
+    f = {x.paper: x for x in findings(_table(vals)) if x.topic == "P1"}
+    sky = f["Act.-Skyhook: best comfort of the benchmarks, but violates the ‖F_dyn‖_rms bound"]
+    assert sky.agrees and "400.0 N" in sky.ours
+    assert f["‖P⁺‖_rms: Act.-Skyhook 46.9 W (the most), LQR 17 W, adaptive 24.8 W"].agrees
+    # the same with the skyhook keeping the bound: differs, and says why
+    vals[("P1", "act-skyhook")]["F_dyn_rms"] = 350.0
+    sky = next(x for x in findings(_table(vals)) if x.paper.startswith("Act.-Skyhook"))
+    assert not sky.agrees and sky.reason == "Act.-Skyhook keeps the rms bound"
+
+
+def test_adaptive_finding_names_the_violated_bound():
+    vals = {("P1+25%", "passive"): {"xdd_c_comf_rms": 1.0, "F_dyn_rms": 406.0},
+            ("P1+25%", "adaptive/paper"): {"xdd_c_comf_rms": 0.6, "F_dyn_rms": 300.0},
+            ("P1+25%", "adaptive/redesigned"): {"xdd_c_comf_rms": 0.9, "F_dyn_rms": 420.0}}
+    f = [x for x in findings(_table(vals)) if x.paper.startswith("adaptive: comfort +31.41")]
+    assert [x.agrees for x in f] == [True, False]
+    assert "‖F_dyn‖_rms = 420" in f[1].reason and "Pareto front" in f[1].reason
+
+
+@pytest.mark.slow
+def test_bump_report_equals_the_scenarios_run_one_by_one(tmp_path):
+    ctrls = ["passive", "act-skyhook", "adaptive/redesigned"]
+    results = run_all(["bump"], ctrls, jobs=2)
+    files = write_report(results, tmp_path, wall_time=1.0)
+    table = pd.read_csv(files["kpis"])
+    for c in ctrls:
+        sc = scenario_for("bump", c)
+        want = result_kpis(run_scenario(sc).data, sc.system.step)
+        got = table[table["run"] == c].set_index("kpi")["value"]
+        for k in KPI_NAMES:
+            assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12), (c, k)
+    # the controller parameters did take effect: the adaptive run differs from passive
+    assert table.query("run == 'adaptive/redesigned' and kpi == 'xdd_c_comf_rms'")["gain"].iloc[0] > 0.2
+    for key in ("bump_figure", "spider_bump", "bode", "conflict"):
+        assert count_ink(files[key]) > 0.02, key
+    text = files["report"].read_text(encoding="utf-8")
+    assert "![spider bump](figures/spider_bump.png)" in text and "agrees" in text
+    signals = pd.read_csv(files["bump_signals"])
+    assert set(signals["run"]) == set(ctrls)
+    assert {"time", "xdd_c", "F_dyn", "x_cw", "F", "q_fdyn", "q_susp"} <= set(signals.columns)
+    # the table in the report is the CSV's numbers
+    row = table.query("run == 'act-skyhook' and kpi == 'F_dyn_rms'").iloc[0]
+    assert f"{row['value']:.4g}" in text
+    assert np.isclose(F_STAT_DEFAULT / 3, 386.8, atol=0.05)
