@@ -286,6 +286,12 @@ def choose_gains(search: dict, plant=None, step: float = 0.05, max_decades: floa
             "comfort_relevant": len(part)}
 
 
+def progress_line(d: dict) -> str:
+    """One line for a generation of :func:`pareto_search`."""
+    return (f"generation {d['generation']:>3}/{d['generations']}: {d['evaluations']} simulations, "
+            f"best comfort {d['best_comfort']:.4f} m/s², best F_dyn {d['best_F_dyn']:.1f} N, {d['elapsed']:.0f} s")
+
+
 def design_gain_set(settings: ParetoSettings | None = None, search: dict | None = None, plant=None,
                     progress: Callable[[str], None] | None = None) -> dict:
     """The whole procedure: the front (or a previous ``search``), the chosen gains and P.
@@ -297,11 +303,7 @@ def design_gain_set(settings: ParetoSettings | None = None, search: dict | None 
     plant = plant or QuarterCarParameters()
     say = progress or (lambda _msg: None)
     if search is None:
-        def gen(d):
-            say(f"generation {d['generation']:>3}/{d['generations']}: {d['evaluations']} simulations, "
-                f"{d['front']} feasible non-dominated, best comfort {d['best_comfort']:.4f} m/s², "
-                f"best F_dyn {d['best_F_dyn']:.1f} N, {d['elapsed']:.0f} s")
-        search = pareto_search(settings, plant, progress=gen)
+        search = pareto_search(settings, plant, progress=lambda d: say(progress_line(d)))
     chosen = choose_gains(search, plant, progress=say)
     keep = ("settings", "wall_time_s", "evaluations", "simulations_per_s", "passive")
     return {"_about": "Redesigned gain set: the paper's procedure (Section IV-C) on this model. "

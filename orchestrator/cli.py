@@ -356,7 +356,14 @@ def cmd_design(args: argparse.Namespace) -> int:
     import pandas as pd
 
     from controller_fmu.gains import REDESIGN_FILE
-    from controller_fmu.pareto import ParetoSettings, design_gain_set, front_on_road, pareto_search, shipped_gains
+    from controller_fmu.pareto import (
+        ParetoSettings,
+        design_gain_set,
+        front_on_road,
+        pareto_search,
+        progress_line,
+        shipped_gains,
+    )
 
     from .design_plots import plot_circle, plot_pareto
     from .master import read_json
@@ -374,9 +381,7 @@ def cmd_design(args: argparse.Namespace) -> int:
         settings = ParetoSettings(road=args.road, pop_size=args.pop, generations=args.generations, seed=args.seed,
                                   resolution=args.resolution)
         print(f"NSGA-II: {settings.pop_size} individuals x {settings.generations} generations on {settings.road}")
-        search = pareto_search(settings, progress=lambda d: say(
-            f"generation {d['generation']:>3}/{d['generations']}: {d['evaluations']} simulations, "
-            f"best comfort {d['best_comfort']:.4f} m/s², best F_dyn {d['best_F_dyn']:.1f} N, {d['elapsed']:.0f} s"))
+        search = pareto_search(settings, progress=lambda d: say(progress_line(d)))
         _write_json(out / "search.json", search, indent=None)
         print(f"search: {search['evaluations']} simulations in {search['wall_time_s']:.1f} s "
               f"({search['simulations_per_s']:.1f}/s), {len(search['front'])} points on the front; "

@@ -89,8 +89,8 @@ def test_the_paper_gains_have_a_cqlf_close_to_the_papers_P():
     res = find_cqlf(PAPER_GAINS)
     assert res.feasible and res.status == "optimal"
     assert res.check.passed and res.check.min_eig_P > 0 and res.check.margin >= 0
-    # minimum-trace P on our model against (39): within 1 % (Frobenius), same sign pattern
-    assert np.linalg.norm(res.P - PAPER_P) / np.linalg.norm(PAPER_P) < 0.01
+    # minimum-trace P on our model against (39): within 0.1 % (Frobenius; measured 0.014 %), same signs
+    assert np.linalg.norm(res.P - PAPER_P) / np.linalg.norm(PAPER_P) < 1e-3
     assert np.array_equal(np.sign(res.P), np.sign(PAPER_P))
 
 
