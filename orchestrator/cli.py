@@ -24,8 +24,8 @@ DEFAULT_CONTROLLERS = "passive,skyhook,sa-skyhook,sa-adaptive,k_comf,k_safe,k_su
 
 
 def _controllers(spec: str, plant: QuarterCarParameters | None = None, friction_compensation: bool = False,
-                 estimator: str = "ideal") -> dict[str, object]:
-    """Controllers by name: a law of controller_fmu or a paper gain (fixed LQR).
+                 estimator: str = "ideal", gains: str = "paper") -> dict[str, object]:
+    """Controllers by name: a law of controller_fmu or a gain of the set ``gains`` (fixed LQR).
 
     ``estimator``: ``ideal`` (true states), ``two-filter`` or ``single`` (sensor noise on, the
     estimator in the loop; runs named ``law/est``), or ``both`` (each law twice).
@@ -38,26 +38,29 @@ def _controllers(spec: str, plant: QuarterCarParameters | None = None, friction_
         SensorNoise,
     )
     from controller_fmu.estimator import EstimatorParameters
-    from controller_fmu.gains import PAPER_GAINS
+    from controller_fmu.gains import GAIN_NAMES, gain_set
 
     from .reference import Passive
 
     if estimator not in ("ideal", "two-filter", "single", "both"):
         raise InputError(f"--estimator: {estimator!r} is not ideal, two-filter, single or both")
     plant = plant or QuarterCarParameters()
+    ks = gain_set(gains)
     out: dict[str, object] = {}
     names = [s.strip() for s in spec.split(",") if s.strip()]
     for name in names:
         if name == "passive":
             out[name] = Passive()
             continue
-        if name in PAPER_GAINS:
-            params = ControllerParameters(law="lqr", k_lqr=PAPER_GAINS[name], plant=plant,
-                                          friction_compensation=friction_compensation)
+        if name in GAIN_NAMES:
+            params = ControllerParameters.from_gain_set(gains, law="lqr", plant=plant,
+                                                        friction_compensation=friction_compensation)
+            params = params.replace(k_lqr=ks[name])
         elif name in LAWS:
-            params = ControllerParameters(law=name, plant=plant, friction_compensation=friction_compensation)
+            params = ControllerParameters.from_gain_set(gains, law=name, plant=plant,
+                                                        friction_compensation=friction_compensation)
         else:
-            known = ", ".join(["passive", *PAPER_GAINS, *LAWS[1:]])
+            known = ", ".join(["passive", *GAIN_NAMES, *LAWS[1:]])
             raise InputError(f"--controllers: unknown controller {name!r}; known: {known}")
         if estimator in ("ideal", "both"):
             out[name] = IdealEstimatorController(params)
@@ -126,7 +129,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     from .report import format_comparison, plot_gains, plot_time_series
 
     plant = _plant(args.param)
-    ctrls = _controllers(args.controllers, plant, args.friction_compensation, args.estimator)
+    ctrls = _controllers(args.controllers, plant, args.friction_compensation, args.estimator, args.gain_set)
     if "passive" not in ctrls:
         ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
     out = Path(args.out)
@@ -152,7 +155,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         feed = {"ideal": "true states fed to the controllers (ideal estimator)",
                 "both": "ideal estimator, and '/est': sensor noise and the two-filter estimator",
                 }.get(args.estimator, f"sensor noise and the {args.estimator} estimator ('/est')")
-        print(f"\nRoad {road.name} ({road.duration:g} s), {feed}:\n")
+        print(f"\nRoad {road.name} ({road.duration:g} s), {feed}, gain set {args.gain_set}:\n")
         print(format_comparison(table, plant.F_stat))
         stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
         if not args.no_plots:
@@ -535,12 +538,14 @@ def build_parser() -> argparse.ArgumentParser:
     road_args(p)
     p.add_argument("--controllers", default=DEFAULT_CONTROLLERS,
                    help="comma-separated: passive, skyhook, sa-skyhook, sa-adaptive, adaptive-lqr, lqr, "
-                        f"or a paper gain k_comf, k_safe, k_susp as fixed LQR (default {DEFAULT_CONTROLLERS})")
+                        f"or a gain k_comf, k_safe, k_susp, k_lqr as fixed LQR (default {DEFAULT_CONTROLLERS})")
     p.add_argument("--estimator", default="ideal", choices=("ideal", "two-filter", "single", "both"),
                    help="what the controllers see: true states (ideal, default), an estimator with sensor "
                         "noise, or both side by side")
     p.add_argument("--friction-compensation", action="store_true",
                    help="controllers add the estimated friction forces to their demand")
+    p.add_argument("--gain-set", default="paper", choices=("paper", "redesigned"),
+                   help="gains of adaptive-lqr, lqr and the named gains k_comf, …, k_lqr (default paper)")
     p.add_argument("--out", default="results", help="output folder, default ./results")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG plots")
     p.set_defaults(func=cmd_compare)

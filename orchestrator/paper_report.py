@@ -12,6 +12,7 @@ signals (CSV) are kept beside it, so every figure can be redrawn.
 from __future__ import annotations
 
 import os
+import sys
 import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -113,11 +114,20 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
         for t in tasks:
             done(run_one(*t))
     else:
-        # spawned workers: fresh interpreters, each loading its own FMU instances
-        with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-            futures = [pool.submit(run_one, *t) for t in tasks]
-            for f in futures:
-                done(f.result())
+        # spawned workers: fresh interpreters, each loading its own FMU instances. They inherit
+        # sys.path, where an FMU loaded in this process may have put its bundled copy of the
+        # packages (without the scenarios): this project's root goes first while they start.
+        root = str(Path(__file__).resolve().parent.parent)
+        saved = list(sys.path)
+        sys.path[:] = [root, *(p for p in saved if p != root)]
+        try:
+            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+                futures = [pool.submit(run_one, *t) for t in tasks]
+                sys.path[:] = saved
+                for f in futures:
+                    done(f.result())
+        finally:
+            sys.path[:] = saved
     order = {t: i for i, t in enumerate(tasks)}
     return sorted(results, key=lambda r: order[(r["road"], r["controller"])])
 

@@ -184,3 +184,14 @@ def test_stability_cli_certifies_the_paper_gains(tmp_path, capsys):
 def test_interpolation_cli_refuses_bad_levels(tmp_path, capsys):
     assert main(["interpolation", "--levels", "1", "--out", str(tmp_path)]) == 2
     assert "levels: 1 must be an integer >= 2" in capsys.readouterr().err
+
+
+def test_compare_takes_the_chosen_gain_set():
+    from orchestrator.cli import _controllers
+
+    red = gain_set("redesigned")
+    c = _controllers("k_comf,adaptive-lqr", gains="redesigned")
+    np.testing.assert_array_equal(c["k_comf"].controller.params.k_lqr, red["k_comf"])
+    np.testing.assert_array_equal(c["adaptive-lqr"].controller.params.k_safe, red["k_safe"])
+    p = _controllers("k_comf")["k_comf"].controller.params
+    np.testing.assert_array_equal(p.k_lqr, gain_set("paper")["k_comf"])
