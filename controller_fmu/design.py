@@ -87,7 +87,7 @@ def lqr_gain(eta, plant: QuarterCarParameters | None = None, R: float = 1.0,
 class CircleResult:
     passed: bool
     margin: float  # min over ω of Re G(jω) + 1/(d_max - d_min), in m/(N·s); > 0 passes
-    frequency_hz: float  # where the margin is smallest
+    frequency_hz: float  # where the margin is smallest (inf: as ω → ∞)
     hurwitz: bool  # A_reg asymptotically stable
     sector: tuple[float, float]
 
@@ -118,7 +118,9 @@ def circle_criterion(k, plant: QuarterCarParameters | None = None,
     w, G = circle_response(k, plant, d_min)
     i = int(np.argmin(G.real))
     margin = float(G.real[i] + 1.0 / (d_max - d_min))
-    return CircleResult(hurwitz and margin > 0, margin, float(w[i] / (2 * np.pi)), hurwitz, (d_min, d_max))
+    # smallest at the top of the grid: Re G stays >= its limit 0 and the infimum is at ω → ∞
+    f = math.inf if i == len(w) - 1 else float(w[i] / (2 * np.pi))
+    return CircleResult(hurwitz and margin > 0, margin, f, hurwitz, (d_min, d_max))
 
 
 # --- common quadratic Lyapunov function (Proposition 1, (24)–(27)) ---------------------------

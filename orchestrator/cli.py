@@ -435,8 +435,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
     gains = _gain_set_arg(args.gain_set)
     for name, k in gains.items():
         r = circle_criterion(k)
+        where = "as ω → ∞" if np.isinf(r.frequency_hz) else f"at {r.frequency_hz:.2f} Hz"
         print(f"circle criterion {name:<7}: {'passed' if r.passed else 'FAILED'}, margin {r.margin:.3e} m/(N s) "
-              f"at {r.frequency_hz:.2f} Hz, sector [{r.sector[0]:.0f}, {r.sector[1]:.0f}] N s/m")
+              f"{where}, sector [{r.sector[0]:.0f}, {r.sector[1]:.0f}] N s/m")
     trio = {n: gains[n] for n in ("k_comf", "k_safe", "k_susp")}
     res = find_cqlf(trio, solver=args.solver)
     print(f"CQLF (24)-(27), eps = 1, {res.solver}: {'found' if res.feasible else 'none'} (status {res.status})")
@@ -492,6 +493,8 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
 def cmd_report(args: argparse.Namespace) -> int:
     from .paper_report import CONTROLLERS, ROADS, parse_names, run_all, write_report
 
+    if args.jobs is not None and args.jobs < 1:
+        raise InputError(f"--jobs: {args.jobs} must be at least 1")
     roads = parse_names(args.roads, list(ROADS), "--roads")
     ctrls = parse_names(args.controllers, list(CONTROLLERS), "--controllers")
     if "passive" not in ctrls:

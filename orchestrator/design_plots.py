@@ -100,7 +100,8 @@ def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criter
         res = circle_criterion(k, plant)
         w, G = circle_response(k, plant, res.sector[0])
         c = _MARK.get(name, ("tab:blue", "o"))[0]
-        ax.plot(G.real, G.imag, color=c, lw=1.2, label=f"{name} (margin {res.margin:.2e} at {res.frequency_hz:.1f} Hz)")
+        ax.plot(G.real, G.imag, color=c, lw=1.2, label=f"{name} (margin {res.margin:.2e} "
+                f"{'as ω → ∞' if np.isinf(res.frequency_hz) else f'at {res.frequency_hz:.1f} Hz'})")
         ax.plot(G.real, -G.imag, color=c, lw=0.6, ls=":")
         axr.semilogx(w / (2 * np.pi), G.real, color=c, lw=1.2, label=name)
     if res is not None:

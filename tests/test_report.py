@@ -37,6 +37,8 @@ def test_report_cli_refuses_an_unknown_controller(capsys):
     assert main(["report", "--controllers", "passive,fuzzy"]) == 2
     err = capsys.readouterr().err
     assert "unknown 'fuzzy'" in err and "adaptive/redesigned" in err
+    assert main(["report", "--jobs", "0"]) == 2
+    assert "--jobs: 0 must be at least 1" in capsys.readouterr().err
 
 
 def _table(values: dict[tuple[str, str], dict[str, float]]) -> pd.DataFrame:
