@@ -491,6 +491,7 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from .master import CoSimulationError
     from .paper_report import CONTROLLERS, ROADS, parse_names, run_all, write_report
 
     if args.jobs is not None and args.jobs < 1:
@@ -503,7 +504,11 @@ def cmd_report(args: argparse.Namespace) -> int:
     print(f"{len(roads) * len(ctrls)} co-simulations ({', '.join(roads)} x {len(ctrls)} controllers), "
           f"{args.jobs or 'all'} worker(s)", flush=True)
     t0 = time.perf_counter()
-    results = run_all(roads, ctrls, args.jobs, progress=lambda m: print(m, flush=True))
+    try:
+        results = run_all(roads, ctrls, args.jobs, progress=lambda m: print(m, flush=True))
+    except CoSimulationError as exc:
+        print(f"suspension: error: {exc}", file=sys.stderr)
+        return 1
     files = write_report(results, out, time.perf_counter() - t0)
     from .paper_report import findings, kpi_frame
 

@@ -205,7 +205,10 @@ class _Slave:
         self.vars = {v.name: v for v in md.modelVariables}
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
-        self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        try:
+            self.fmu.instantiate(callbacks=callbacks, loggingOn=True)
+        except Exception:  # fmpy raises a bare Exception; the slave's log says why
+            raise _StepRefused(self.name, "fmi2Instantiate") from None
         self.in_vr = self.in_val = self.out_vr = self.out_val = None
         # fmpy wraps every call in Python for logging; the loop calls the library directly
         dll = self.fmu.dll
