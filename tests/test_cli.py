@@ -81,3 +81,24 @@ def test_roads_lists_the_named_roads(capsys):
     out = capsys.readouterr().out
     for name in ("bump", "P1", "P2", "P1+25%"):
         assert name in out
+
+
+def test_every_package_and_data_file_is_installed():
+    """A non-editable install must carry the slaves subpackages and the data the code reads."""
+    tomllib = pytest.importorskip("tomllib")
+    from pathlib import Path
+
+    from setuptools import find_packages
+
+    root = Path(__file__).resolve().parent.parent
+    cfg = tomllib.loads((root / "pyproject.toml").read_text(encoding="utf-8"))["tool"]["setuptools"]
+    found = set(find_packages(where=str(root), include=cfg["packages"]["find"]["include"]))
+    want = {".".join(p.relative_to(root).parts[:-1]) for top in ("plant_fmu", "controller_fmu", "orchestrator")
+            for p in (root / top).rglob("__init__.py")}
+    assert want <= found
+    data = {(pkg, f) for pkg, pats in cfg["package-data"].items() for pat in pats for f in
+            (p.relative_to(root / pkg).as_posix() for p in (root / pkg).glob(pat))}
+    needed = {("orchestrator", "data/redesign.json"), ("orchestrator", "data/roads.json"),
+              ("controller_fmu", "data/redesigned_gains.json"), ("controller_fmu", "data/estimator_tuning.json"),
+              ("orchestrator", "scenarios/est-bump.json"), ("orchestrator", "systems/controlled_rig_estimated.json")}
+    assert needed <= data
