@@ -17,9 +17,6 @@ import numpy as np
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
 
-#: The full result of the shipped redesign (front, passive point, settings); the gains
-#: themselves are in controller_fmu/data/redesigned_gains.json, which the FMUs carry.
-DESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesign.json"
 DEFAULT_CONTROLLERS = "passive,skyhook,sa-skyhook,sa-adaptive,k_comf,k_safe,k_susp,adaptive-lqr"
 
 
@@ -370,6 +367,7 @@ def cmd_design(args: argparse.Namespace) -> int:
 
     from .design_plots import plot_circle, plot_pareto
     from .master import read_json
+    from .paper_report import DESIGN_FILE
 
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -460,6 +458,7 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
 
     from .design_plots import plot_interpolation
     from .master import read_json
+    from .paper_report import DESIGN_FILE
 
     gains = _gain_set_arg(args.gain_set)
     design = read_json(DESIGN_FILE) if DESIGN_FILE.exists() else None

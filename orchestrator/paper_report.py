@@ -27,6 +27,8 @@ from plant_fmu.errors import InputError
 
 from .performance import F_STAT_DEFAULT, KPIS, kpi_table
 
+#: The shipped redesign (front, chosen gains); its figure goes into the report.
+DESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesign.json"
 #: Report road → co-simulation scenario (estimator and sensor noise in the loop).
 ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
 
@@ -325,10 +327,13 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
         files["bump_figure"] = plot_bump_signals(show, fig / "bump_signals.png", F_stat,
                                                  title="Bump: passive against adaptive (Fig. 12)")
         lines += ["## Bump signals (Fig. 12)", "", "![bump](figures/bump_signals.png)", ""]
+    found = findings(t)
+    n_ok = sum(1 for f in found if f.agrees)
     lines += ["## The paper's findings and ours", "",
+              f"{n_ok} of {len(found)} checks agree with the paper's trends; the others say why they differ.", "",
               _md_table(pd.DataFrame([{"road": f.topic, "paper": f.paper, "ours": f.ours,
                                        "": "agrees" if f.agrees else "differs", "why it differs": f.reason}
-                                      for f in findings(t)])), ""]
+                                      for f in found])), ""]
     for road in roads:
         stem = road.replace("+", "plus").replace("%", "pct")
         sub = t[(t["road"] == road) & t["kpi"].isin(SPIDER_KPIS)]
@@ -341,6 +346,15 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     files["conflict"] = plot_damping_conflict(fig / "damping_conflict.png")
     lines += ["## The linear model (Fig. 2)", "", "![comfort filter](figures/comfort_filter_bode.png)", "",
               "![damping-isolation conflict](figures/damping_conflict.png)", ""]
+    if DESIGN_FILE.exists():  # the redesign behind the 'redesigned' gains, and why P1+25 % is out of reach
+        from .design_plots import plot_pareto
+        from .master import read_json
+
+        files["pareto"] = plot_pareto(read_json(DESIGN_FILE), fig / "pareto.png")
+        lines += ["## The redesigned gains (Fig. 10)", "",
+                  "The Pareto front of the LQR weights on P1 with the chosen gains (left), and the same gains "
+                  "on P1+25 % (right): none of them keeps ‖F_dyn‖_rms ≤ F_stat/3 there with better comfort "
+                  "than passive.", "", "![Pareto front](figures/pareto.png)", ""]
     (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
     files["report"] = out / "report.md"
     return files

@@ -12,9 +12,10 @@ from controller_fmu.design import check_lyapunov, circle_criterion, find_cqlf, l
 from controller_fmu.gains import REDESIGN_FILE, gain_set
 from controller_fmu.interpolation import X_CW_STD_LIMIT, interpolation_study
 from controller_fmu.pareto import ParetoSettings, front_on_road, non_dominated, pareto_search
-from orchestrator.cli import DESIGN_FILE, main
+from orchestrator.cli import main
 from orchestrator.design_plots import plot_interpolation, plot_pareto
 from orchestrator.paper_figures import count_ink
+from orchestrator.paper_report import DESIGN_FILE
 from orchestrator.performance import F_STAT_DEFAULT
 from orchestrator.reference import Passive, simulate, simulate_batch
 from orchestrator.roads import load_road

@@ -86,10 +86,11 @@ def test_bump_report_equals_the_scenarios_run_one_by_one(tmp_path):
             assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12), (c, k)
     # the controller parameters did take effect: the adaptive run differs from passive
     assert table.query("run == 'adaptive/redesigned' and kpi == 'xdd_c_comf_rms'")["gain"].iloc[0] > 0.2
-    for key in ("bump_figure", "spider_bump", "bode", "conflict"):
+    for key in ("bump_figure", "spider_bump", "bode", "conflict", "pareto"):
         assert count_ink(files[key]) > 0.02, key
     text = files["report"].read_text(encoding="utf-8")
     assert "![spider bump](figures/spider_bump.png)" in text and "agrees" in text
+    assert "checks agree with the paper's trends" in text and "![Pareto front](figures/pareto.png)" in text
     signals = pd.read_csv(files["bump_signals"])
     assert set(signals["run"]) == set(ctrls)
     assert {"time", "xdd_c", "F_dyn", "x_cw", "F", "q_fdyn", "q_susp"} <= set(signals.columns)
