@@ -57,7 +57,7 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
         out[f"k{i + 1}"] = K[:, i]
     out = pd.concat([out, kpis.reset_index(drop=True)], axis=1)
     ok = np.ones(len(out), dtype=bool)
-    for name, (rel, limit) in interpolation_bounds((plant.m_c + plant.m_w) * plant.g).items():
+    for name, (rel, limit) in interpolation_bounds(plant.F_stat).items():
         out[f"ok_{name}"] = (out[name] <= limit) if rel == "<=" else (out[name] > limit)
         ok &= out[f"ok_{name}"]
     out["within_bounds"] = ok

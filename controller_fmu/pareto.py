@@ -221,14 +221,13 @@ def comfort_relevant(front: list[dict], passive: dict, F_stat: float) -> list[di
 def choose_gains(search: dict, plant=None, step: float = 0.05, max_decades: float = 4.0,
                  progress: Callable[[str], None] | None = None) -> dict:
     """k_comf, k_safe, k_susp, the classical LQR and the CQLF P from a :func:`pareto_search` result."""
-    from orchestrator.performance import F_STAT_DEFAULT
     from orchestrator.reference import simulate_batch
     from orchestrator.roads import load_road
     from plant_fmu.parameters import QuarterCarParameters
 
     plant = plant or QuarterCarParameters()
     say = progress or (lambda _msg: None)
-    F_stat = (plant.m_c + plant.m_w) * plant.g if plant is not None else F_STAT_DEFAULT
+    F_stat = plant.F_stat
     part = comfort_relevant(search["front"], search["passive"], F_stat)
     if len(part) < 2:
         raise InputError(f"the front has {len(part)} point(s) with better comfort than passive and "
@@ -309,7 +308,7 @@ def design_gain_set(settings: ParetoSettings | None = None, search: dict | None 
     return {"_about": "Redesigned gain set: the paper's procedure (Section IV-C) on this model. "
                       "'suspension design --write' recomputes it; gains use the sign convention of (16).",
             **{k: search[k] for k in keep}, "front": front_columns(search["front"]),
-            "F_stat": (plant.m_c + plant.m_w) * plant.g, **chosen}
+            "F_stat": plant.F_stat, **chosen}
 
 
 def front_columns(front: list[dict], digits: int = 7) -> dict[str, list[float]]:
@@ -347,7 +346,7 @@ def front_on_road(front: dict[str, list[float]], road: str, plant=None, max_poin
     from plant_fmu.parameters import QuarterCarParameters
 
     plant = plant or QuarterCarParameters()
-    F_stat = (plant.m_c + plant.m_w) * plant.g
+    F_stat = plant.F_stat
     K = np.column_stack([front[f"k{i + 1}"] for i in range(4)])
     order = np.argsort(front["F_dyn_rms"])
     pick = order[np.unique(np.linspace(0, len(order) - 1, min(max_points, len(order))).round().astype(int))]

@@ -469,13 +469,13 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
     study.to_csv(csv, index=False, float_format="%.8g")
     plant = QuarterCarParameters()
     png = plot_interpolation(study, design, out / f"interpolation_{args.gain_set}.png",
-                             (plant.m_c + plant.m_w) * plant.g,
+                             plant.F_stat,
                              title=f"Interpolated gains (17), set {args.gain_set}, road {args.road}")
     from controller_fmu.interpolation import interpolation_bounds
 
     print(f"{len(study)} interpolated gains (17) on {args.road}, as fixed state feedback:")
     passive = design["passive"] if design else None
-    for name, (rel, limit) in interpolation_bounds((plant.m_c + plant.m_w) * plant.g).items():
+    for name, (rel, limit) in interpolation_bounds(plant.F_stat).items():
         n_ok = int(study[f"ok_{name}"].sum())
         col = study[name]
         extra = ""
