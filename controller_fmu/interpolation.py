@@ -16,13 +16,16 @@ from plant_fmu.errors import InputError
 
 from .controller import adaptive_gain
 
-#: The paper's bounds for Fig. 11: KPI → (relation, limit); F_stat-dependent ones are filled in.
+#: ‖x_cw‖_std bound of Fig. 11 (1.67 cm: the 5 cm deflection limit as 3σ).
 X_CW_STD_LIMIT = 0.05 / 3.0
 
 
 def interpolation_bounds(F_stat: float) -> dict[str, tuple[str, float]]:
-    return {"F_dyn_rms": ("<=", F_stat / 3.0), "F_dyn_min": (">", -F_stat),
-            "x_cw_std": ("<=", X_CW_STD_LIMIT), "x_cw_max_abs": ("<=", 0.05)}
+    """The requirement bounds on the wheel load and the deflection, plus ‖x_cw‖_std ≤ x̄/3 of Fig. 11."""
+    from orchestrator.performance import bounds
+
+    keep = ("F_dyn_rms", "F_dyn_min", "x_cw_max_abs")
+    return {**{k: v for k, v in bounds(F_stat).items() if k in keep}, "x_cw_std": ("<=", X_CW_STD_LIMIT)}
 
 
 def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=None,

@@ -419,18 +419,13 @@ def cmd_design(args: argparse.Namespace) -> int:
     return 0
 
 
-def _gain_set_arg(name: str) -> dict:
-    from controller_fmu.gains import gain_set
-
-    return gain_set(name)
-
-
 def cmd_stability(args: argparse.Namespace) -> int:
     from controller_fmu.design import check_lyapunov, circle_criterion, find_cqlf
+    from controller_fmu.gains import gain_set
 
     from .design_plots import plot_circle
 
-    gains = _gain_set_arg(args.gain_set)
+    gains = gain_set(args.gain_set)
     for name, k in gains.items():
         r = circle_criterion(k)
         where = "as ω → ∞" if np.isinf(r.frequency_hz) else f"at {r.frequency_hz:.2f} Hz"
@@ -454,13 +449,14 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 def cmd_interpolation(args: argparse.Namespace) -> int:
+    from controller_fmu.gains import gain_set
     from controller_fmu.interpolation import interpolation_study
 
     from .design_plots import plot_interpolation
     from .master import read_json
     from .paper_report import DESIGN_FILE
 
-    gains = _gain_set_arg(args.gain_set)
+    gains = gain_set(args.gain_set)
     design = read_json(DESIGN_FILE) if DESIGN_FILE.exists() else None
     study = interpolation_study(gains, road=args.road, levels=args.levels)
     out = Path(args.out)

@@ -156,14 +156,17 @@ class Finding:
     reason: str = ""
 
 
-def _v(t: pd.DataFrame, road: str, run: str, kpi: str) -> float:
+def _pick(t: pd.DataFrame, road: str, run: str, kpi: str, column: str) -> float:
     row = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == kpi)]
-    return float(row["value"].iloc[0]) if len(row) else float("nan")
+    return float(row[column].iloc[0]) if len(row) else float("nan")
+
+
+def _v(t: pd.DataFrame, road: str, run: str, kpi: str) -> float:
+    return _pick(t, road, run, kpi, "value")
 
 
 def _g(t: pd.DataFrame, road: str, run: str, kpi: str = "xdd_c_comf_rms") -> float:
-    row = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == kpi)]
-    return float(row["gain"].iloc[0]) if len(row) else float("nan")
+    return _pick(t, road, run, kpi, "gain")
 
 
 def _broken(t: pd.DataFrame, road: str, run: str) -> list[str]:
