@@ -18,8 +18,8 @@ def main() -> None:
     ap.add_argument("--stop-time", type=float, default=60.0)
     args = ap.parse_args()
 
-    from orchestrator.master import Execution
-    from orchestrator.scenarios import load_scenario, reference_run
+    from orchestrator.cosim.master import Execution
+    from orchestrator.cosim.scenarios import load_scenario, reference_run
 
     sc = load_scenario("passive-P1")
     sc.stop_time = args.stop_time
@@ -38,8 +38,8 @@ def main() -> None:
     t0 = time.perf_counter()
     reference_run(sc)
     ref_cb = time.perf_counter() - t0
-    from orchestrator.reference import simulate
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import load_road
 
     road = load_road("P1")
     simulate(road, coupling="held")

@@ -28,11 +28,12 @@ def main() -> None:
     ap.add_argument("--full", action="store_true", help="also run the full 200 x 35 search")
     args = ap.parse_args()
 
-    from controller_fmu.design import find_cqlf, lqr_gain
     from controller_fmu.gains import gain_set
-    from controller_fmu.pareto import ParetoSettings, pareto_search
-    from orchestrator.reference import StateFeedback, simulate, simulate_batch
-    from orchestrator.roads import load_road
+    from orchestrator.design.lqr import lqr_gain
+    from orchestrator.design.pareto import ParetoSettings, pareto_search
+    from orchestrator.design.stability import find_cqlf
+    from orchestrator.reference.simulator import StateFeedback, simulate, simulate_batch
+    from plant_fmu.roads import load_road
 
     print(f"cores: {os.cpu_count()}")
     s = ParetoSettings()

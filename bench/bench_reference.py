@@ -28,7 +28,7 @@ def best_of(fn, repeat: int) -> float:
 
 def plain_python_seconds(road, seconds: float) -> float:
     """Wall time of the uncompiled model functions over ``seconds`` of ``road``."""
-    from orchestrator.reference import DEFAULT_SUBSTEPS
+    from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
     from plant_fmu import model
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
@@ -54,8 +54,8 @@ def main() -> None:
 
     t0 = time.perf_counter()
     from controller_fmu.gains import PAPER_GAINS
-    from orchestrator.reference import DEFAULT_SUBSTEPS, simulate, simulate_batch
-    from orchestrator.roads import RoadSignal, load_road
+    from orchestrator.reference.simulator import DEFAULT_SUBSTEPS, simulate, simulate_batch
+    from plant_fmu.roads import RoadSignal, load_road
 
     p1 = load_road("P1")
     simulate(p1)

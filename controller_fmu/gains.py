@@ -18,7 +18,6 @@ use the one chosen on this model's front.
 from __future__ import annotations
 
 import json
-from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
@@ -39,8 +38,7 @@ GAIN_SET_NAMES = ("paper", "redesigned")
 REDESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesigned_gains.json"
 
 
-@lru_cache(maxsize=4)
-def _redesign(path: str) -> dict:
+def _read_redesign(path: str) -> dict:
     p = Path(path)
     if not p.exists():
         raise InputError(f"gain set 'redesigned': {p} is missing; 'suspension design --write' creates it")
@@ -49,6 +47,26 @@ def _redesign(path: str) -> dict:
         return {n: np.array(data["gains"][n]["k"], dtype=float) for n in GAIN_NAMES}
     except (ValueError, KeyError, TypeError) as exc:
         raise InputError(f"gain set 'redesigned': {p}: not a design result ({exc})") from None
+
+
+_REDESIGN_CACHE: dict[str, dict | InputError] = {}
+
+
+def _redesign(path: str) -> dict:
+    if path not in _REDESIGN_CACHE:
+        try:
+            _REDESIGN_CACHE[path] = _read_redesign(path)
+        except InputError as exc:
+            _REDESIGN_CACHE[path] = exc
+    got = _REDESIGN_CACHE[path]
+    if isinstance(got, InputError):
+        raise got
+    return got
+
+
+# Read once, at import: inside an FMU the module may outlive the folder it was loaded from
+# (hosts delete an FMU's extraction folder when its last instance is freed).
+_redesign(str(REDESIGN_FILE))
 
 
 def gain_set(name: str = "paper") -> dict[str, np.ndarray]:

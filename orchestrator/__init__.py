@@ -1,1 +1,47 @@
-"""Orchestration of the rig: road inputs, performance measures, reference simulator, CLI."""
+"""Everything around the FMUs, in subpackages by job.
+
+* :mod:`orchestrator.cosim`: the co-simulation master on fmpy, systems and scenarios as
+  data, SSP and OSP export, the FMU build;
+* :mod:`orchestrator.reference`: the monolithic reference simulator (compiled with numba);
+* :mod:`orchestrator.analysis`: performance measures (KPIs) and studies (convergence,
+  coupling, calibration, estimation);
+* :mod:`orchestrator.design`: the offline design toolchain (LQR, circle criterion, CQLF,
+  NSGA-II, interpolation, estimator tuning);
+* :mod:`orchestrator.report`: figures and the Section V report;
+* :mod:`orchestrator.cli`: the ``suspension`` command.
+
+The main entry points are importable from here; each is loaded on first use, so that
+``import orchestrator`` stays light.
+"""
+
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_API = {
+    "run_scenario": "orchestrator.cosim.scenarios",
+    "load_scenario": "orchestrator.cosim.scenarios",
+    "Execution": "orchestrator.cosim.master",
+    "load_system": "orchestrator.cosim.master",
+    "CoSimulationError": "orchestrator.cosim.master",
+    "simulate": "orchestrator.reference.simulator",
+    "simulate_batch": "orchestrator.reference.simulator",
+    "compute_kpis": "orchestrator.analysis.kpis",
+    "kpi_table": "orchestrator.analysis.kpis",
+    "load_road": "plant_fmu.roads",
+    "gain_set": "controller_fmu.gains",
+    "PAPER_GAINS": "controller_fmu.gains",
+}
+
+__all__ = sorted(_API)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _API:
+        return getattr(importlib.import_module(_API[name]), name)
+    raise AttributeError(f"module 'orchestrator' has no attribute {name!r}")
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_API))

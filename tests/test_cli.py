@@ -98,7 +98,8 @@ def test_every_package_and_data_file_is_installed():
     assert want <= found
     data = {(pkg, f) for pkg, pats in cfg["package-data"].items() for pat in pats for f in
             (p.relative_to(root / pkg).as_posix() for p in (root / pkg).glob(pat))}
-    needed = {("orchestrator", "data/redesign.json"), ("orchestrator", "data/roads.json"),
+    needed = {("orchestrator", "data/redesign.json"), ("plant_fmu", "data/roads.json"),
               ("controller_fmu", "data/redesigned_gains.json"), ("controller_fmu", "data/estimator_tuning.json"),
-              ("orchestrator", "scenarios/est-bump.json"), ("orchestrator", "systems/controlled_rig_estimated.json")}
+              ("orchestrator", "data/scenarios/est-bump.json"),
+              ("orchestrator", "data/systems/controlled_rig_estimated.json")}
     assert needed <= data

@@ -15,8 +15,9 @@ from controller_fmu.adaptation import (
     scaling,
     wheel_load_branch,
 )
-from controller_fmu.controller import ControllerParameters, IdealEstimatorController, SuspensionController
+from controller_fmu.controller import ControllerParameters, SuspensionController
 from controller_fmu.gains import PAPER_GAINS
+from orchestrator.reference.controllers import IdealEstimatorController
 from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.linear import linear_matrices
@@ -170,8 +171,8 @@ def test_nan_estimate_at_run_time_is_refused():
 # --- closed loop with true states (ideal estimator) -----------------------------------
 
 def _run_law(road_name: str, law: str = "adaptive-lqr", **kw):
-    from orchestrator.reference import simulate
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import load_road
 
     ctrl = IdealEstimatorController(ControllerParameters(law=law, **kw), keep_history=True)
     return simulate(load_road(road_name), ctrl).kpis(), ctrl.history

@@ -8,9 +8,9 @@ import json
 import numpy as np
 import pytest
 
-from orchestrator.master import CoSimulationError, Execution, load_system, system_from_dict
-from orchestrator.performance import KPI_NAMES
-from orchestrator.scenarios import SYSTEM_DIR, load_scenario, reference_run, result_kpis, run_scenario
+from orchestrator.analysis.kpis import KPI_NAMES
+from orchestrator.cosim.master import CoSimulationError, Execution, load_system, system_from_dict
+from orchestrator.cosim.scenarios import SYSTEM_DIR, load_scenario, reference_run, result_kpis, run_scenario
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu

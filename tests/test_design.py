@@ -6,17 +6,9 @@ import numpy as np
 import pytest
 from scipy.linalg import solve_continuous_lyapunov
 
-from controller_fmu.design import (
-    PAPER_P,
-    check_lyapunov,
-    circle_criterion,
-    design_model,
-    find_cqlf,
-    lqr_gain,
-    output_lqr,
-    vertices,
-)
 from controller_fmu.gains import PAPER_GAINS
+from orchestrator.design.lqr import design_model, lqr_gain, output_lqr
+from orchestrator.design.stability import PAPER_P, check_lyapunov, circle_criterion, find_cqlf, vertices
 from plant_fmu.errors import InputError
 
 

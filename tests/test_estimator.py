@@ -14,9 +14,9 @@ from plant_fmu.parameters import QuarterCarParameters
 
 
 def test_estimate_converges_from_a_wrong_initial_state_on_the_linear_noise_free_plant():
-    from orchestrator.estimation import damper_slopes, observer_time_constant
-    from orchestrator.reference import simulate
-    from orchestrator.roads import RoadSignal
+    from orchestrator.analysis.estimation import damper_slopes, observer_time_constant
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import RoadSignal
 
     plant = QuarterCarParameters(damper=DamperTable.linear(850.0), friction_chassis_force=0.0,
                                  friction_relative_force=0.0, tire_lift_off=False)
@@ -65,15 +65,15 @@ def test_filter_gain_is_the_steady_state_kalman_gain():
 
 
 def _validation():
-    from orchestrator.tune_estimator import TUNING_FILE
+    from orchestrator.design.estimator_tuning import TUNING_FILE
 
     return json.loads(TUNING_FILE.read_text())["validation"]
 
 
 def test_tuned_estimator_meets_the_targets_on_p1():
     """Stored by `suspension tune-estimator`; recomputed here from the stored covariances."""
-    from orchestrator.estimation import evaluate, make_data
-    from orchestrator.roads import load_road
+    from orchestrator.analysis.estimation import evaluate, make_data
+    from plant_fmu.roads import load_road
 
     got = evaluate(EstimatorParameters(), make_data(load_road("P1"), seed=6))
     assert got == pytest.approx(_validation()["P1"]["two-filter"], rel=1e-6)  # the stored numbers are real
@@ -89,14 +89,10 @@ def test_two_filter_estimator_beats_the_single_filter_on_f_dyn_and_chassis_veloc
 # --- in the loop ------------------------------------------------------------------------
 
 def _closed_loop(road_name: str, estimated: bool):
-    from controller_fmu.controller import (
-        ControllerParameters,
-        EstimatedController,
-        IdealEstimatorController,
-        SensorNoise,
-    )
-    from orchestrator.reference import simulate
-    from orchestrator.roads import load_road
+    from controller_fmu.controller import ControllerParameters
+    from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import load_road
 
     params = ControllerParameters(law="adaptive-lqr")
     ctrl = (EstimatedController(params, EstimatorParameters(), noise=SensorNoise()) if estimated
@@ -106,9 +102,9 @@ def _closed_loop(road_name: str, estimated: bool):
 
 @pytest.mark.parametrize("road", ["bump", pytest.param("P1+25%", marks=pytest.mark.slow)])
 def test_adaptive_control_with_the_estimator_keeps_the_bounds_of_the_ideal_run(road):
-    from orchestrator.performance import bounds
-    from orchestrator.reference import simulate
-    from orchestrator.roads import load_road
+    from orchestrator.analysis.kpis import bounds
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import load_road
 
     p = simulate(load_road(road)).kpis()
     ideal, est = _closed_loop(road, False), _closed_loop(road, True)
@@ -125,8 +121,8 @@ def test_adaptive_control_with_the_estimator_keeps_the_bounds_of_the_ideal_run(r
 
 @pytest.mark.fmu
 def test_estimator_fmu_cosimulation_equals_the_reference():
-    from orchestrator.performance import KPI_NAMES
-    from orchestrator.scenarios import load_scenario, reference_run, result_kpis, run_scenario
+    from orchestrator.analysis.kpis import KPI_NAMES
+    from orchestrator.cosim.scenarios import load_scenario, reference_run, result_kpis, run_scenario
 
     sc = load_scenario("est-bump")
     got = result_kpis(run_scenario(sc).data, 1e-3)

@@ -5,8 +5,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.export import write_osp_structure
-from orchestrator.scenarios import load_scenario, run_scenario
+from orchestrator.cosim.export import write_osp_structure
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu
@@ -47,7 +47,7 @@ def test_time_functions_cannot_be_exported(tmp_path):
 
 @pytest.mark.slow
 def test_coupling_error_shrinks_with_the_step():
-    from orchestrator.coupling import coupling_study
+    from orchestrator.analysis.coupling import coupling_study
 
     s = coupling_study(steps=(1e-3, 5e-4, 1e-4))
     for kpi in ("xdd_c_comf_rms", "F_dyn_rms", "x_cw_std", "P_plus_rms"):

@@ -9,7 +9,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from orchestrator.fmu_build import SLAVES, fmu_path, stale_files
+from orchestrator.cosim.build import ROOT, SLAVES, fmu_path, foreign_imports, stale_files
 from plant_fmu import model
 from plant_fmu.parameters import QuarterCarParameters
 
@@ -73,7 +73,7 @@ def test_changed_step_size_is_refused():
 
 
 def test_road_slave_plays_back_the_road():
-    from orchestrator.roads import load_road
+    from plant_fmu.roads import load_road
     from plant_fmu.slaves.road_profile import RoadProfile
 
     s = RoadProfile(instance_name="road")
@@ -104,6 +104,51 @@ def test_committed_fmu_is_fresh(slave):
     fmu = fmu_path(slave.model)
     assert fmu.is_file(), f"{fmu} missing: run 'suspension build-fmus'"
     assert stale_files(fmu) == [], "stale FMU: run 'suspension build-fmus' and commit fmus/"
+
+
+@pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
+def test_fmu_bundles_only_numpy_and_standard_library_code(slave):
+    fmu = fmu_path(slave.model)
+    assert foreign_imports(fmu) == []
+    with zipfile.ZipFile(fmu) as z:
+        names = [n for n in z.namelist() if n.startswith("resources/") and not n.startswith("resources/pythonfmu/")]
+    assert not any("orchestrator" in n for n in names)
+    if slave.model != "RoadProfile":  # the road module is the road FMU's alone
+        assert not any(n.endswith("/roads.py") for n in names)
+    if slave.model not in ("SuspensionEstimator",):
+        assert not any(n.endswith("/estimator.py") for n in names)
+
+
+def test_bundle_follows_the_slave_imports(tmp_path):
+    """A module the slave script stops importing leaves the bundle; one it starts importing joins it."""
+    import shutil
+
+    from orchestrator.cosim.build import SlaveScript, bundle_modules, plan
+
+    for pkg in ("plant_fmu", "controller_fmu"):
+        shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
+    script = tmp_path / "plant_fmu" / "slaves" / "quarter_car_plant.py"
+    base = {p.relative_to(tmp_path).as_posix() for p in bundle_modules(script, tmp_path)}
+    assert "plant_fmu/model.py" in base and "controller_fmu/gains.py" not in base
+    script.write_text(script.read_text() + "\n\ndef _extra():\n    from controller_fmu import gains  # noqa: F401\n")
+    grown = {p.relative_to(tmp_path).as_posix() for p in bundle_modules(script, tmp_path)}
+    assert grown - base == {"controller_fmu/__init__.py", "controller_fmu/gains.py"}
+    bundle = plan(SlaveScript("plant_fmu/slaves/quarter_car_plant.py", "QuarterCarPlant"), tmp_path)
+    assert any(k.endswith("controller_fmu/data/redesigned_gains.json") for k in bundle.files)
+    # every bundled import is renamed to the build's private package
+    text = bundle.files[f"{bundle.module}.py"].decode()
+    assert f"from {bundle.private}.controller_fmu import gains" in text
+    assert "\nfrom plant_fmu" not in text
+
+
+def test_fmu_side_packages_never_import_the_orchestrator():
+    import ast
+
+    for path in [*(ROOT / "plant_fmu").rglob("*.py"), *(ROOT / "controller_fmu").rglob("*.py")]:
+        for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
+            mods = ([a.name for a in node.names] if isinstance(node, ast.Import) else
+                    [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])
+            assert not any(m.split(".")[0] == "orchestrator" for m in mods), f"{path} imports {mods}"
 
 
 @pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
@@ -209,9 +254,9 @@ def test_fmu_state_restores_the_whole_run_including_noise():
 
 
 def test_two_actuators_and_two_roads_stay_independent():
-    from orchestrator.roads import load_road
     from plant_fmu.linear import actuator_zoh
     from plant_fmu.parameters import ActuatorParameters
+    from plant_fmu.roads import load_road
 
     acts = [_open("LinearMotorActuator", n) for n in ("act_a", "act_b")]
     roads_ = [_open("RoadProfile", n) for n in ("road_a", "road_b")]

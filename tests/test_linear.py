@@ -7,11 +7,11 @@ import numpy as np
 import pytest
 
 from controller_fmu.gains import PAPER_GAINS
-from orchestrator.reference import STEP, simulate
-from orchestrator.roads import bump_road
+from orchestrator.reference.simulator import STEP, simulate
 from plant_fmu.damper import DamperTable
 from plant_fmu.linear import linear_matrices
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+from plant_fmu.roads import bump_road
 
 D_C = 850.0  # N s/m, mean slope of the SPEC table at the origin
 

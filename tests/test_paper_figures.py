@@ -9,8 +9,8 @@ import pandas as pd
 import pytest
 from matplotlib import image
 
-from orchestrator import paper_figures as pf
-from orchestrator.performance import F_STAT_DEFAULT
+from orchestrator.analysis.kpis import F_STAT_DEFAULT
+from orchestrator.report import paper_figures as pf
 from plant_fmu.linear import linear_matrices, natural_frequencies
 from plant_fmu.parameters import QuarterCarParameters
 

@@ -7,19 +7,21 @@ import json
 import numpy as np
 import pytest
 
-from controller_fmu.controller import ControllerParameters, IdealEstimatorController
-from controller_fmu.design import check_lyapunov, circle_criterion, find_cqlf, lqr_gain
+from controller_fmu.controller import ControllerParameters
 from controller_fmu.gains import REDESIGN_FILE, gain_set
-from controller_fmu.interpolation import X_CW_STD_LIMIT, interpolation_study
-from controller_fmu.pareto import ParetoSettings, front_on_road, non_dominated, pareto_search
+from orchestrator.analysis.kpis import F_STAT_DEFAULT
 from orchestrator.cli import main
-from orchestrator.design_plots import plot_interpolation, plot_pareto
-from orchestrator.paper_figures import count_ink
-from orchestrator.paper_report import DESIGN_FILE
-from orchestrator.performance import F_STAT_DEFAULT
-from orchestrator.reference import Passive, simulate, simulate_batch
-from orchestrator.roads import load_road
+from orchestrator.design.interpolation import X_CW_STD_LIMIT, interpolation_study
+from orchestrator.design.lqr import lqr_gain
+from orchestrator.design.pareto import ParetoSettings, front_on_road, non_dominated, pareto_search
+from orchestrator.design.plots import plot_interpolation, plot_pareto
+from orchestrator.design.stability import check_lyapunov, circle_criterion, find_cqlf
+from orchestrator.reference.controllers import IdealEstimatorController
+from orchestrator.reference.simulator import Passive, simulate, simulate_batch
+from orchestrator.report.paper_figures import count_ink
+from orchestrator.report.section5 import DESIGN_FILE
 from plant_fmu.errors import InputError
+from plant_fmu.roads import load_road
 
 BOUND = F_STAT_DEFAULT / 3.0
 
@@ -188,7 +190,7 @@ def test_interpolation_cli_refuses_bad_levels(tmp_path, capsys):
 
 
 def test_compare_takes_the_chosen_gain_set():
-    from orchestrator.cli import _controllers
+    from orchestrator.cli.reference import _controllers
 
     red = gain_set("redesigned")
     c = _controllers("k_comf,adaptive-lqr", gains="redesigned")

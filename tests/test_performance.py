@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from orchestrator.performance import (
+from orchestrator.analysis.kpis import (
     COMFORT_GAIN,
     COMFORT_POLES,
     COMFORT_ZEROS,

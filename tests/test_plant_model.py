@@ -102,8 +102,8 @@ def test_invalid_actuator_parameters_name_the_field():
 
 
 def test_zero_road_and_zero_force_stay_at_rest():
-    from orchestrator.reference import simulate
-    from orchestrator.roads import RoadSignal
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import RoadSignal
 
     res = simulate(RoadSignal("flat", np.zeros(2001)))
     assert np.all(res.data.drop(columns="time").to_numpy() == 0.0)
@@ -111,8 +111,8 @@ def test_zero_road_and_zero_force_stay_at_rest():
 
 @pytest.mark.parametrize("friction", [True, False])
 def test_free_response_with_the_damper_dissipates_energy(friction):
-    from orchestrator.reference import simulate
-    from orchestrator.roads import RoadSignal
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import RoadSignal
 
     p = QuarterCarParameters() if friction else QuarterCarParameters(
         friction_chassis_force=0.0, friction_relative_force=0.0)

@@ -6,12 +6,12 @@ import numpy as np
 import pytest
 
 from controller_fmu.gains import PAPER_GAINS
-from orchestrator.performance import KPI_NAMES
-from orchestrator.reference import DEFAULT_SUBSTEPS, SIGNALS, StateFeedback, simulate, simulate_batch
-from orchestrator.roads import bump_road, load_road
+from orchestrator.analysis.kpis import KPI_NAMES
+from orchestrator.reference.simulator import DEFAULT_SUBSTEPS, SIGNALS, StateFeedback, simulate, simulate_batch
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+from plant_fmu.roads import bump_road, load_road
 
 
 @pytest.fixture(scope="module")
@@ -104,7 +104,7 @@ def test_passive_rig_exceeds_the_wheel_load_bound_on_p1_plus_25_percent():
 
 
 def test_calibration_finds_the_stored_value():
-    from orchestrator.calibration import calibrate
+    from orchestrator.analysis.calibration import calibrate
 
     cal = calibrate("P2")
     assert cal.achieved == pytest.approx(0.0025, rel=1e-6)

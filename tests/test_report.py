@@ -6,9 +6,11 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPI_NAMES
 from orchestrator.cli import main
-from orchestrator.paper_figures import count_ink
-from orchestrator.paper_report import (
+from orchestrator.cosim.scenarios import result_kpis, run_scenario
+from orchestrator.report.paper_figures import count_ink
+from orchestrator.report.section5 import (
     CONTROLLERS,
     findings,
     kpi_frame,
@@ -17,8 +19,6 @@ from orchestrator.paper_report import (
     scenario_for,
     write_report,
 )
-from orchestrator.performance import F_STAT_DEFAULT, KPI_NAMES
-from orchestrator.scenarios import result_kpis, run_scenario
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu

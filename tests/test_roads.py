@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from orchestrator.roads import (
+from plant_fmu.errors import InputError
+from plant_fmu.roads import (
     ISO_CLASSES,
     RoadSignal,
     bump_profile,
@@ -17,7 +18,6 @@ from orchestrator.roads import (
     load_road,
     road_names,
 )
-from plant_fmu.errors import InputError
 
 
 def test_bump_peak_and_length():

@@ -8,7 +8,7 @@ road it stays flat at its last height.
 
 from __future__ import annotations
 
-from orchestrator import roads
+from plant_fmu import roads
 from plant_fmu.errors import InputError
 from plant_fmu.slaves._glue import RigSlave, Var
 

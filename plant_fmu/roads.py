@@ -14,7 +14,6 @@ import csv
 import json
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
@@ -267,9 +266,23 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
 
 # --- Named roads (scenario data) -------------------------------------------------------
 
+ROAD_FILE = Path(__file__).resolve().parent / "data" / "roads.json"
+_ROAD_DATA: dict[str, Any] = {}
+
+
+def reload_road_data() -> None:
+    """Read ``data/roads.json`` again (after ``suspension calibrate --write``)."""
+    _ROAD_DATA.clear()
+    _ROAD_DATA.update(json.loads(ROAD_FILE.read_text(encoding="utf-8")))
+
+
 def _road_data() -> tuple[dict[str, Any], str]:
-    ref = resources.files("orchestrator") / "data" / "roads.json"
-    return json.loads(ref.read_text(encoding="utf-8")), str(ref)
+    return _ROAD_DATA, str(ROAD_FILE)
+
+
+# Read once, at import: inside an FMU the module may outlive the folder it was loaded from
+# (hosts delete an FMU's extraction folder when its last instance is freed).
+reload_road_data()
 
 
 def road_names() -> list[str]:

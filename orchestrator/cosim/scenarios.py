@@ -18,13 +18,12 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from orchestrator.cosim.master import Execution, RunResult, System, load_system, read_json, time_function
 from plant_fmu.errors import InputError
+from plant_fmu.roads import load_road, road_names
 
-from .master import Execution, RunResult, System, load_system, read_json, time_function
-from .roads import load_road, road_names
-
-SCENARIO_DIR = Path(str(resources.files("orchestrator") / "scenarios"))
-SYSTEM_DIR = Path(str(resources.files("orchestrator") / "systems"))
+SCENARIO_DIR = Path(str(resources.files("orchestrator") / "data" / "scenarios"))
+SYSTEM_DIR = Path(str(resources.files("orchestrator") / "data" / "systems"))
 
 
 @dataclass
@@ -105,7 +104,7 @@ KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_
 
 def result_kpis(data, h: float) -> dict[str, float] | None:
     """Every KPI of a co-simulation result table, or None if it lacks the plant/actuator columns."""
-    from .performance import compute_kpis
+    from orchestrator.analysis.kpis import compute_kpis
 
     if not set(KPI_COLUMNS.values()) <= set(data.columns):
         return None
@@ -127,9 +126,8 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
     estimator) or the actuator voltage as a
     time function or a constant.
     """
+    from orchestrator.reference.simulator import simulate
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
-
-    from .reference import simulate
 
     system = scenario.system
     plant_params = {k: v for k, v in system.instances["plant"].parameters.items()
@@ -144,13 +142,9 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
     if n < road.n_steps:
         road = type(road)(road.name, road.x_g[: n + 1], road.dt, road.meta)
     if "controller" in system.instances:
-        from controller_fmu.controller import (
-            ControllerParameters,
-            EstimatedController,
-            IdealEstimatorController,
-            SensorNoise,
-        )
+        from controller_fmu.controller import ControllerParameters
         from controller_fmu.estimator import EstimatorParameters
+        from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
 
         cparams = dict(system.instances["controller"].parameters)
         law = cparams.pop("law", "adaptive-lqr")

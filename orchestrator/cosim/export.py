@@ -13,9 +13,8 @@ from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
+from orchestrator.cosim.master import System, check_system
 from plant_fmu.errors import InputError
-
-from .master import System, check_system
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
 

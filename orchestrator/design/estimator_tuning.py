@@ -17,12 +17,11 @@ from dataclasses import replace
 from pathlib import Path
 
 from controller_fmu import estimator as est
+from orchestrator.analysis.estimation import damper_slopes, evaluate, make_data, observer_time_constant, tune
 from plant_fmu.parameters import QuarterCarParameters
+from plant_fmu.roads import bump_road, iso8608_road, load_road
 
-from .estimation import damper_slopes, evaluate, make_data, observer_time_constant, tune
-from .roads import bump_road, iso8608_road, load_road
-
-TUNING_FILE = Path(__file__).resolve().parent.parent / "controller_fmu" / "data" / "estimator_tuning.json"
+TUNING_FILE = Path(__file__).resolve().parents[2] / "controller_fmu" / "data" / "estimator_tuning.json"
 
 
 def training_data():

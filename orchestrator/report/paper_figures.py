@@ -24,11 +24,10 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
+from orchestrator.analysis.kpis import COMFORT_GAIN, COMFORT_POLES, COMFORT_ZEROS, comfort_filter_sos
+from orchestrator.report.figures import pyplot, save_figure
 from plant_fmu.linear import linear_matrices, natural_frequencies
 from plant_fmu.parameters import QuarterCarParameters
-
-from .performance import COMFORT_GAIN, COMFORT_POLES, COMFORT_ZEROS, comfort_filter_sos
-from .report import pyplot, save_figure
 
 COMFORT_BAND_HZ = (4.0, 8.0)
 

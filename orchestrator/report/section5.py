@@ -23,12 +23,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, kpi_table
 from plant_fmu.errors import InputError
 
-from .performance import F_STAT_DEFAULT, KPIS, kpi_table
-
 #: The shipped redesign (front, chosen gains); its figure goes into the report.
-DESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesign.json"
+DESIGN_FILE = Path(__file__).resolve().parents[1] / "data" / "redesign.json"
 #: Report road → co-simulation scenario (estimator and sensor noise in the loop).
 ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
 
@@ -74,7 +73,7 @@ def parse_names(spec: str | Sequence[str], known: Sequence[str], what: str) -> l
 
 def scenario_for(road: str, controller: str):
     """The co-simulation scenario of one report run."""
-    from .scenarios import load_scenario
+    from orchestrator.cosim.scenarios import load_scenario
 
     sc = load_scenario(ROADS[road])
     c = CONTROLLERS[controller]
@@ -84,7 +83,7 @@ def scenario_for(road: str, controller: str):
 
 def run_one(road: str, controller: str) -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
-    from .scenarios import result_kpis, run_scenario
+    from orchestrator.cosim.scenarios import result_kpis, run_scenario
 
     sc = scenario_for(road, controller)
     t0 = time.perf_counter()
@@ -119,7 +118,7 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
         # spawned workers: fresh interpreters, each loading its own FMU instances. They inherit
         # sys.path, where an FMU loaded in this process may have put its bundled copy of the
         # packages (without the scenarios): this project's root goes first while they start.
-        root = str(Path(__file__).resolve().parent.parent)
+        root = str(Path(__file__).resolve().parents[2])
         saved = list(sys.path)
         sys.path[:] = [root, *(p for p in saved if p != root)]
         try:
@@ -305,7 +304,12 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
 
 def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: float = F_STAT_DEFAULT) -> dict:
     """Write ``report.md``, the figures, ``kpis.csv`` and ``bump_signals.csv`` into ``out``."""
-    from .paper_figures import plot_bump_signals, plot_comfort_filter_bode, plot_damping_conflict, plot_spider
+    from orchestrator.report.paper_figures import (
+        plot_bump_signals,
+        plot_comfort_filter_bode,
+        plot_damping_conflict,
+        plot_spider,
+    )
 
     out = Path(out)
     fig = out / "figures"
@@ -350,8 +354,8 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     lines += ["## The linear model (Fig. 2)", "", "![comfort filter](figures/comfort_filter_bode.png)", "",
               "![damping-isolation conflict](figures/damping_conflict.png)", ""]
     if DESIGN_FILE.exists():  # the redesign behind the 'redesigned' gains, and why P1+25 % is out of reach
-        from .design_plots import plot_pareto
-        from .master import read_json
+        from orchestrator.cosim.master import read_json
+        from orchestrator.design.plots import plot_pareto
 
         files["pareto"] = plot_pareto(read_json(DESIGN_FILE), fig / "pareto.png")
         lines += ["## The redesigned gains (Fig. 10)", "",

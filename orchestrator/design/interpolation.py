@@ -12,9 +12,8 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 
+from controller_fmu.controller import adaptive_gain
 from plant_fmu.errors import InputError
-
-from .controller import adaptive_gain
 
 #: ‖x_cw‖_std bound of Fig. 11 (1.67 cm: the 5 cm deflection limit as 3σ).
 X_CW_STD_LIMIT = 0.05 / 3.0
@@ -22,7 +21,7 @@ X_CW_STD_LIMIT = 0.05 / 3.0
 
 def interpolation_bounds(F_stat: float) -> dict[str, tuple[str, float]]:
     """The requirement bounds on the wheel load and the deflection, plus ‖x_cw‖_std ≤ x̄/3 of Fig. 11."""
-    from orchestrator.performance import bounds
+    from orchestrator.analysis.kpis import bounds
 
     keep = ("F_dyn_rms", "F_dyn_min", "x_cw_max_abs")
     return {**{k: v for k, v in bounds(F_stat).items() if k in keep}, "x_cw_std": ("<=", X_CW_STD_LIMIT)}
@@ -35,9 +34,9 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
     Columns: ``q_fdyn, q_susp, edge`` (``comf-safe``, ``comf-susp``, ``safe-susp`` or empty for
     the interior), the four gains ``k1..k4``, every KPI and ``within_bounds``.
     """
-    from orchestrator.reference import simulate_batch
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
+    from plant_fmu.roads import load_road
 
     if not isinstance(levels, int) or isinstance(levels, bool) or levels < 2:
         raise InputError(f"interpolation levels: {levels!r} must be an integer >= 2")

@@ -25,9 +25,9 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from orchestrator.design.lqr import lqr_gain
+from orchestrator.design.stability import check_lyapunov, circle_criterion, find_cqlf
 from plant_fmu.errors import InputError
-
-from .design import check_lyapunov, circle_criterion, find_cqlf, lqr_gain
 
 OBJECTIVES = ("xdd_c_comf_rms", "F_dyn_rms")
 WEIGHTS = ("q_xdd_c", "q_F_dyn", "q_x_cw")
@@ -72,7 +72,7 @@ class ParetoSettings:
 
 def evaluate_weights(log10_eta: np.ndarray, road, plant=None, chunk: int = 32) -> dict[str, np.ndarray]:
     """LQR gains and KPIs on ``road`` for each row of ``log10_eta``; NaN KPIs where no design exists."""
-    from orchestrator.reference import simulate_batch
+    from orchestrator.reference.simulator import simulate_batch
 
     log10_eta = np.atleast_2d(np.asarray(log10_eta, dtype=float))
     n = len(log10_eta)
@@ -131,8 +131,8 @@ def pareto_search(settings: ParetoSettings | None = None, plant=None,
     from pymoo.operators.sampling.rnd import IntegerRandomSampling
     from pymoo.optimize import minimize
 
-    from orchestrator.reference import simulate_batch
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate_batch
+    from plant_fmu.roads import load_road
 
     s = settings or ParetoSettings()
     road = load_road(s.road)
@@ -221,9 +221,9 @@ def comfort_relevant(front: list[dict], passive: dict, F_stat: float) -> list[di
 def choose_gains(search: dict, plant=None, step: float = 0.05, max_decades: float = 4.0,
                  progress: Callable[[str], None] | None = None) -> dict:
     """k_comf, k_safe, k_susp, the classical LQR and the CQLF P from a :func:`pareto_search` result."""
-    from orchestrator.reference import simulate_batch
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
+    from plant_fmu.roads import load_road
 
     plant = plant or QuarterCarParameters()
     say = progress or (lambda _msg: None)
@@ -341,9 +341,9 @@ def front_on_road(front: dict[str, list[float]], road: str, plant=None, max_poin
     Answers whether any LQR of the front keeps ‖F_dyn‖_rms ≤ F_stat/3 on ``road`` with better
     comfort than passive (``best_within_bound`` is None if none keeps the bound).
     """
-    from orchestrator.reference import simulate_batch
-    from orchestrator.roads import load_road
+    from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
+    from plant_fmu.roads import load_road
 
     plant = plant or QuarterCarParameters()
     F_stat = plant.F_stat

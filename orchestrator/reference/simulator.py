@@ -31,14 +31,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from orchestrator.analysis.kpis import KPI_SIGNALS, compute_kpis
+from orchestrator.reference import _jit
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
-
-from . import _jit
-from .performance import KPI_SIGNALS, compute_kpis
-from .roads import RoadSignal
+from plant_fmu.roads import RoadSignal
 
 #: Communication step of the rig (the real-time board's 1 kHz).
 STEP = 1e-3

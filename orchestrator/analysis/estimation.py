@@ -14,12 +14,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from controller_fmu import estimator as est
-from controller_fmu.controller import ControllerParameters, IdealEstimatorController
+from controller_fmu.controller import ControllerParameters
+from orchestrator.reference import _jit
+from orchestrator.reference.controllers import IdealEstimatorController
+from orchestrator.reference.simulator import simulate
 from plant_fmu.parameters import QuarterCarParameters
-
-from . import _jit
-from .reference import simulate
-from .roads import RoadSignal
+from plant_fmu.roads import RoadSignal
 
 #: SPEC's default sensor noise: ẍ_c (m/s²), ẍ_w (m/s²), x_cw (m), i_act (A).
 SENSOR_SIGMA = (0.02, 0.2, 5e-5, 0.01)

@@ -38,7 +38,7 @@ def fmu_dirs() -> list[Path]:
     ``fmus/`` beside the package (a checkout or an editable install), ``./fmus``."""
     env = os.environ.get("SUSPENSION_FMU_DIR")
     dirs = [Path(env)] if env else []
-    return [*dirs, Path(__file__).resolve().parent.parent / "fmus", Path.cwd() / "fmus"]
+    return [*dirs, Path(__file__).resolve().parents[2] / "fmus", Path.cwd() / "fmus"]
 
 
 FMU_DIR = fmu_dirs()[-2]

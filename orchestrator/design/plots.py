@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .report import pyplot, save_figure
+from orchestrator.report.figures import pyplot, save_figure
 
 _MARK = {"k_comf": ("tab:green", "o"), "k_safe": ("tab:red", "s"), "k_susp": ("tab:purple", "D"),
          "k_lqr": ("tab:orange", "^")}
@@ -91,7 +91,7 @@ def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_s
 
 def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criterion (23)") -> Path:
     """Nyquist curves G(jω) of every gain and the line Re = -1/(d_c,max - d_c,min)."""
-    from controller_fmu.design import circle_criterion, circle_response
+    from orchestrator.design.stability import circle_criterion, circle_response
 
     plt = pyplot()
     fig, (ax, axr) = plt.subplots(1, 2, figsize=(13, 5))

@@ -11,11 +11,10 @@ from collections.abc import Sequence
 import pandas as pd
 
 from controller_fmu.gains import PAPER_GAINS
+from orchestrator.analysis.kpis import KPI_NAMES
+from orchestrator.reference.simulator import Passive, StateFeedback, simulate
 from plant_fmu.errors import InputError
-
-from .performance import KPI_NAMES
-from .reference import Passive, StateFeedback, simulate
-from .roads import load_road
+from plant_fmu.roads import load_road
 
 
 def _controller(name: str):

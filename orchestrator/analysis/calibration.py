@@ -10,16 +10,14 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass
-from importlib import resources
 from pathlib import Path
 
 import numpy as np
 from scipy.optimize import brentq
 
+from orchestrator.reference.simulator import simulate_batch
 from plant_fmu.errors import InputError
-
-from .reference import simulate_batch
-from .roads import load_road, road_names, road_spec
+from plant_fmu.roads import ROAD_FILE, load_road, reload_road_data, road_names, road_spec
 
 
 @dataclass(frozen=True)
@@ -67,7 +65,7 @@ def calibrate_all() -> list[Calibration]:
 
 
 def roads_file() -> Path:
-    return Path(str(resources.files("orchestrator") / "data" / "roads.json"))
+    return ROAD_FILE
 
 
 def write_calibrations(results: list[Calibration], path: Path | None = None) -> Path:
@@ -80,4 +78,6 @@ def write_calibrations(results: list[Calibration], path: Path | None = None) -> 
         path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
     except OSError as exc:
         raise InputError(f"{path}: cannot write the calibrated values ({exc})") from None
+    if path == ROAD_FILE:
+        reload_road_data()
     return path

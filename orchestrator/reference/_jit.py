@@ -39,15 +39,16 @@ def _configure_cache_dir() -> None:
 
     numba checks only the time stamp of the file that holds a cached kernel, not of the
     model functions compiled into it; keying the folder by a hash of every source file of
-    ``plant_fmu`` and ``orchestrator`` makes a changed equation compile anew.
+    ``plant_fmu``, ``controller_fmu`` and the reference simulator makes a changed equation compile anew.
     """
     if numba is None or os.environ.get("NUMBA_CACHE_DIR"):
         return
     digest = hashlib.sha256(numba.__version__.encode())
     here = Path(__file__).resolve().parent
-    for folder in (here, here.parent / "plant_fmu", here.parent / "controller_fmu"):
-        for src in sorted(folder.glob("*.py")):
-            digest.update(src.name.encode())
+    root = here.parents[1]
+    for folder in (here, root / "plant_fmu", root / "controller_fmu"):
+        for src in sorted(folder.rglob("*.py")):
+            digest.update(src.relative_to(root).as_posix().encode())
             digest.update(src.read_bytes())
     base = Path(os.environ.get("XDG_CACHE_HOME") or Path.home() / ".cache") / "adaptive-suspension"
     numba.config.CACHE_DIR = str(base / f"numba-{digest.hexdigest()[:16]}")

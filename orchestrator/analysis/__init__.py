@@ -1,0 +1,2 @@
+"""Performance measures (KPIs) and studies: integration convergence, coupling error,
+road calibration, estimator accuracy."""

@@ -1,0 +1,47 @@
+"""Command line: ``suspension <command>``; ``suspension -h`` lists the commands.
+
+Thin: parses arguments, calls the library, prints. Errors in user input end with a
+one-line message naming the file or field and exit status 2, never a traceback.
+One module per command group: :mod:`.reference`, :mod:`.cosim`, :mod:`.design`, :mod:`.report`.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from plant_fmu.errors import InputError
+
+from . import cosim, design, reference, report
+
+
+def build_parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    for group in (report, reference, cosim, design):
+        group.add_commands(sub)
+    return ap
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "n_sub", 0) is None:
+        from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
+
+        args.n_sub = DEFAULT_SUBSTEPS
+    try:
+        return args.func(args)
+    except InputError as exc:
+        print(f"suspension: error: {exc}", file=sys.stderr)
+        return 2
+    except OSError as exc:
+        print(f"suspension: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("suspension: interrupted", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,149 @@
+"""Commands on the co-simulation: run, scenarios, plot, build-fmus, export, coupling-study."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from plant_fmu.errors import InputError
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.master import CoSimulationError
+    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+    from orchestrator.results import write_result
+
+    sc = load_scenario(args.scenario)
+    for item in args.set or []:
+        ref, sep, value = item.partition("=")
+        inst, _, var = ref.partition(".")
+        if not sep or inst not in sc.system.instances or not var:
+            raise InputError(f"--set {item!r}: expected instance.parameter=value with an instance of "
+                             f"{', '.join(sc.system.instances)}")
+        sc.system.instances[inst].parameters[var] = _value(value)
+    if args.algorithm:
+        sc.system.algorithm = args.algorithm
+    if args.stop_time:
+        sc.stop_time = args.stop_time
+    out = Path(args.out) / f"{sc.name}.csv"
+
+    def progress(t: float, stop: float) -> None:
+        print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
+
+    try:
+        res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None)
+    except CoSimulationError as exc:
+        print(file=sys.stderr)
+        if exc.result is not None:
+            write_result(exc.result, out, {"scenario": sc.name, "error": str(exc)})
+            print(f"suspension: kept {len(exc.result)} recorded ticks in {out}", file=sys.stderr)
+        raise InputError(str(exc)) from None
+    print(file=sys.stderr)
+    d = res.data
+    kp = result_kpis(d, sc.system.step)
+    if kp is not None:
+        res.meta["kpis"] = kp
+        for k, v in kp.items():
+            print(f"{k:<16}{v:.6g}")
+    csv_path, side = write_result(d, out, res.meta)
+    print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
+          f"{sc.system.algorithm})")
+    return 0
+
+
+def _value(text: str):
+    """A --set value: number, true/false, or text."""
+    low = text.strip().lower()
+    if low in ("true", "false"):
+        return low == "true"
+    try:
+        return int(text) if text.strip().lstrip("-").isdigit() else float(text)
+    except ValueError:
+        return text
+
+
+def cmd_scenarios(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.scenarios import load_scenario, scenario_names
+
+    for name in scenario_names():
+        sc = load_scenario(name)
+        print(f"{name:<22} {sc.stop_time:6.1f} s  {sc.description}")
+    return 0
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from orchestrator.report.figures import plot_columns
+
+    path = Path(args.result)
+    if not path.is_file():
+        raise InputError(f"{path}: no such file")
+    data = pd.read_csv(path)
+    cols = args.columns.split(",") if args.columns else None
+    png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
+    print(f"wrote {png}")
+    return 0
+
+
+def cmd_build_fmus(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.build import build_all
+
+    for p in build_all(Path(args.dest) if args.dest else None):
+        print(f"built {p}")
+    return 0
+
+
+def cmd_export(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.export import write_osp_structure
+    from orchestrator.cosim.scenarios import load_scenario
+
+    sc = load_scenario(args.scenario)
+    path = write_osp_structure(sc.system, Path(args.dest))
+    print(f"wrote {path} and the FMUs beside it (run {sc.stop_time:g} s; libcosim steps as Jacobi)")
+    return 0
+
+
+def cmd_coupling(args: argparse.Namespace) -> int:
+    from orchestrator.analysis.coupling import coupling_study, format_coupling
+
+    try:
+        steps = [float(v) * 1e-3 for v in args.steps.split(",")]
+    except ValueError:
+        raise InputError(f"--steps: {args.steps!r} is not a comma-separated list of milliseconds") from None
+    print(format_coupling(coupling_study(args.scenario, steps)))
+    return 0
+
+
+def add_commands(sub) -> None:
+    p = sub.add_parser("run", help="co-simulate a scenario with the FMUs: signals CSV + JSON sidecar")
+    p.add_argument("scenario", help="scenario name (see 'suspension scenarios') or a scenario JSON file")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the system's algorithm")
+    p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE",
+                   help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
+    p.add_argument("--stop-time", type=float, help="override the stop time (s)")
+    p.add_argument("--out", default="results", help="output folder, default ./results")
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("scenarios", help="list the co-simulation scenarios")
+    p.set_defaults(func=cmd_scenarios)
+
+    p = sub.add_parser("plot", help="plot a result CSV (time series) to PNG beside it")
+    p.add_argument("result", help="result CSV written by 'run' or 'simulate'")
+    p.add_argument("--columns", help="comma-separated columns (default: a few key signals)")
+    p.set_defaults(func=cmd_plot)
+
+    p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
+    p.add_argument("--dest", help="output folder, default fmus/ of the project")
+    p.set_defaults(func=cmd_build_fmus)
+
+    p = sub.add_parser("export", help="write an OSP system structure and the FMUs for another master")
+    p.add_argument("scenario", help="scenario name or file (its time functions cannot be exported)")
+    p.add_argument("--dest", default="results/osp", help="output folder, default results/osp")
+    p.set_defaults(func=cmd_export)
+
+    p = sub.add_parser("coupling-study", help="co-simulation vs monolithic rig at several steps")
+    p.add_argument("--scenario", default="actuator-open-loop")
+    p.add_argument("--steps", default="1,0.5,0.1", help="communication steps in ms, default 1,0.5,0.1")
+    p.set_defaults(func=cmd_coupling)

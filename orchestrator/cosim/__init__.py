@@ -1,0 +1,1 @@
+"""Co-simulation: the fmpy master, systems and scenarios as data, export, FMU build."""
