@@ -113,7 +113,7 @@ def test_nan_input_stops_the_run_keeping_results_and_freeing_instances():
 def test_out_of_range_parameter_stops_with_its_name():
     sc = load_scenario("passive-bump")
     sc.system.instances["plant"].parameters["m_c"] = -1.0
-    with pytest.raises(CoSimulationError, match="QuarterCarParameters.m_c: -1.0 kg: must be > 0"):
+    with pytest.raises(CoSimulationError, match="m_c = -1.0 kg: must be > 0"):
         run_scenario(sc)
 
 
@@ -136,7 +136,7 @@ def test_cli_run_failure_is_one_line_and_keeps_the_partial_result(tmp_path, caps
                                "parameters": {"plant.c_c": -3}}))
     assert main(["run", str(bad), "--out", str(tmp_path)]) == 2
     err = capsys.readouterr().err
-    assert "QuarterCarParameters.c_c" in err and "Traceback" not in err
+    assert "c_c = -3.0 N/m" in err and "Traceback" not in err
     assert (tmp_path / "bad.csv").is_file()
 
 
@@ -179,6 +179,7 @@ def test_controller_slave_refuses_nan_estimates_and_bad_gains():
     from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
 
     s = AdaptiveSuspensionController(instance_name="ctrl")
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     s.F_dyn_hat = float("nan")
     assert s.do_step(0.0, 1e-3) is False
@@ -188,6 +189,7 @@ def test_controller_slave_refuses_nan_estimates_and_bad_gains():
     bad = AdaptiveSuspensionController(instance_name="ctrl2")
     bad.gain_set = "custom"
     bad.k_safe_2 = float("inf")
+    bad.enter_initialization_mode()
     bad.exit_initialization_mode()
     assert "k_safe" in " ".join(m.msg for m in bad.log_queue)
     assert bad.do_step(0.0, 1e-3) is False
@@ -199,11 +201,13 @@ def test_controller_slave_gains_beside_a_named_set_are_refused():
     s = AdaptiveSuspensionController(instance_name="ctrl")
     s.gain_set = "redesigned"
     s.k_comf_1 = -7000.0
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     assert "k_comf_1 set while gain_set = 'redesigned'" in " ".join(m.msg for m in s.log_queue)
     assert s.do_step(0.0, 1e-3) is False
     u = AdaptiveSuspensionController(instance_name="ctrl2")
     u.gain_set = "best"
+    u.enter_initialization_mode()
     u.exit_initialization_mode()
     assert "gain_set = 'best': known: paper, redesigned, custom" in " ".join(m.msg for m in u.log_queue)
 

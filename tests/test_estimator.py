@@ -136,12 +136,14 @@ def test_estimator_slave_discards_nan_measurements_and_bad_covariances():
     from controller_fmu.slaves.suspension_estimator import SuspensionEstimator as Slave
 
     s = Slave(instance_name="est")
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     s.x_cw_meas = float("inf")
     assert s.do_step(0.0, 1e-3) is False
     assert "input x_cw_meas = inf is not finite" in " ".join(m.msg for m in s.log_queue)
     bad = Slave(instance_name="est2")
     bad.wheel_r_xdd_w = -1.0
+    bad.enter_initialization_mode()
     bad.exit_initialization_mode()
-    assert "positive definite" in " ".join(m.msg for m in bad.log_queue)
+    assert "wheel_r_xdd_w = -1.0 m2/s4: must be > 0" in " ".join(m.msg for m in bad.log_queue)
     assert bad.do_step(0.0, 1e-3) is False

@@ -24,6 +24,7 @@ def _plant_slave(**params):
     s = QuarterCarPlant(instance_name="plant")
     for k, v in params.items():
         setattr(s, k, v)
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     return s
 
@@ -56,7 +57,7 @@ def test_nan_input_is_refused_naming_the_variable():
 
 def test_invalid_parameter_is_reported_at_the_first_step():
     s = _plant_slave(m_c=-5.0)
-    assert "QuarterCarParameters.m_c: -5.0 kg: must be > 0" in _messages(s)
+    assert "invalid parameter: m_c = -5.0 kg: must be > 0" in _messages(s)
     assert s.do_step(0.0, 1e-3) is False
 
 
@@ -78,6 +79,7 @@ def test_road_slave_plays_back_the_road():
 
     s = RoadProfile(instance_name="road")
     s.profile = "P2"
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     road = load_road("P2")
     for n in range(1, 500):
@@ -92,6 +94,7 @@ def test_road_slave_reports_a_bad_csv(tmp_path):
     bad.write_text("distance,height\n0,0\n")
     s = RoadProfile(instance_name="road")
     s.profile, s.csv_path, s.speed_kmh = "csv", str(bad), 30.0
+    s.enter_initialization_mode()
     s.exit_initialization_mode()
     assert "lack 'distance,elevation'" in _messages(s)
     assert s.do_step(0.0, 1e-3) is False
@@ -171,8 +174,11 @@ def test_model_description_carries_units_and_capabilities(slave):
     for sv in root.iter("ScalarVariable"):
         assert sv.get("description"), f"{sv.get('name')} has no description"
         assert sv.get("variability"), f"{sv.get('name')} has no explicit variability"
-        if sv.get("causality") in ("output", "parameter"):
+        if sv.get("causality") == "parameter":
             assert sv.get("initial") == "exact"
+        if sv.get("causality") == "output":
+            assert sv.get("initial") in ("exact", "calculated")
+            assert (sv.get("initial") == "calculated") == (sv.find("Real").get("start") is None)
         real = sv.find("Real")
         if real is not None and real.get("unit"):
             physical += 1

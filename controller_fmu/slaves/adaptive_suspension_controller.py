@@ -36,16 +36,17 @@ _PARAMS = (
     Var("gain_set", "parameter", f"gains: a shipped set ({', '.join(GAIN_SET_NAMES)}) or 'custom' for the "
         "k_* parameters", "", "paper", "string"),
     *(v for n in GAIN_NAMES for v in _gain_vars(n, _PAPER[n])),
-    Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp),
-    Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky),
+    Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp, min=0.0),
+    Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky, min=0.0),
     Var("friction_compensation", "parameter", "add the estimated friction forces to the demand", "", False,
         "boolean"),
-    Var("force_limit", "parameter", "force demand saturation", "N", 4000.0),
-    Var("wheel_dead_zone", "parameter", "wheel-load scheduling: dead zone of w", "", 0.8),
-    Var("wheel_gain_slow", "parameter", "wheel-load scheduling: slow integrator gain g_s", "1/s", 1.0),
-    Var("deflection_dead_zone", "parameter", "deflection scheduling: dead zone of g", "", 0.6),
-    Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5),
-    Var("x_bar", "parameter", "deflection scheduling: deflection limit x_cw_bar", "m", 0.05),
+    Var("force_limit", "parameter", "force demand saturation", "N", 4000.0, min=0.0, min_exclusive=True),
+    Var("wheel_dead_zone", "parameter", "wheel-load scheduling: dead zone of w", "", 0.8, min=0.0, max=1.0),
+    Var("wheel_gain_slow", "parameter", "wheel-load scheduling: slow integrator gain g_s", "1/s", 1.0, min=0.0),
+    Var("deflection_dead_zone", "parameter", "deflection scheduling: dead zone of g", "", 0.6, min=0.0, max=1.0),
+    Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5, min=0.0),
+    Var("x_bar", "parameter", "deflection scheduling: deflection limit x_cw_bar", "m", 0.05, min=0.0,
+        min_exclusive=True),
     *(v for v in PLANT_PARAMETERS if v.name in _PLANT_FIELDS + ("damper_velocity", "damper_force")),
 )
 _INPUTS = (
@@ -77,13 +78,14 @@ class AdaptiveSuspensionController(RigSlave):
     description = "Adaptive suspension controller (Koch & Kloiber, (16)-(17), Fig. 7) and benchmark laws"
     variables = _PARAMS + _INPUTS + _OUTPUTS
     _state_names = ("_branches",)
+    calculated_outputs = ()  # the outputs keep their start values until the first step
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._ctrl = None
         self._branches = None
 
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
             plant = plant_parameters_of(self, _PLANT_FIELDS)
             wheel = replace(wheel_load_branch(plant), dead_zone=self.wheel_dead_zone, gain_slow=self.wheel_gain_slow)
@@ -114,9 +116,7 @@ class AdaptiveSuspensionController(RigSlave):
                              "to use your own gains")
         return {n: k.tolist() for n, k in gain_set(name).items()}
 
-    def do_step(self, current_time, step_size):
-        if not self.check_step(current_time, step_size):
-            return False
+    def step(self, current_time, step_size):
         if self._ctrl is None:  # the sample time is the (constant) communication step
             self._ctrl = SuspensionController(self._params, step_size)
             if self._branches is not None:  # restored from an FMU state
@@ -129,8 +129,7 @@ class AdaptiveSuspensionController(RigSlave):
             setattr(self, name, getattr(out, name))
         return True
 
-    def _set_fmu_state(self, state):
-        super()._set_fmu_state(state)
+    def restored(self):
         if self._ctrl is not None and self._branches is not None:
             self._ctrl.state = self._branches
 

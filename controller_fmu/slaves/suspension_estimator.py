@@ -21,7 +21,7 @@ _TUNING_TEXT = ("variance of the road velocity (process noise)", "process noise 
 
 
 def _tuning_vars(role: str, tuning: KalmanTuning) -> tuple[Var, ...]:
-    return tuple(Var(f"{role}_{n}", "parameter", f"{role} filter: {t}", u, float(v))
+    return tuple(Var(f"{role}_{n}", "parameter", f"{role} filter: {t}", u, float(v), min=0.0, min_exclusive=True)
                  for n, u, t, v in zip(_TUNING_NAMES, _TUNING_UNITS, _TUNING_TEXT, tuning.as_vector()))
 
 
@@ -32,7 +32,8 @@ _PARAMS = (
     *_tuning_vars("chassis", DEFAULT_CHASSIS),
     *_tuning_vars("wheel", DEFAULT_WHEEL),
     *_tuning_vars("single", DEFAULT_SINGLE),
-    Var("force_per_current", "parameter", "actuator force constant: F = force_per_current * i_act", "N/A", 100.0),
+    Var("force_per_current", "parameter", "actuator force constant: F = force_per_current * i_act", "N/A", 100.0,
+        min=0.0, min_exclusive=True),
     Var("x0_x_cw", "parameter", "initial estimate of x_cw", "m", 0.0),
     Var("x0_xd_c", "parameter", "initial estimate of xd_c", "m/s", 0.0),
     Var("x0_x_wg", "parameter", "initial estimate of x_w - x_g", "m", 0.0),
@@ -64,13 +65,14 @@ class SuspensionEstimator(RigSlave):
     description = "Two parallel Kalman filters with the damper force as known input (Koch & Kloiber, [43])"
     variables = _PARAMS + _INPUTS + _OUTPUTS
     _state_names = ("_filters_state",)
+    calculated_outputs = ("x_cw_hat", "xd_c_hat", "x_wg_hat", "xd_w_hat")  # the initial estimate
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._est = None
         self._filters_state = None
 
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
             plant = plant_parameters_of(self, _PLANT_FIELDS)
             tunings = {role: KalmanTuning.from_vector([getattr(self, f"{role}_{n}") for n in _TUNING_NAMES])
@@ -83,9 +85,7 @@ class SuspensionEstimator(RigSlave):
             return
         self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat = self._x0
 
-    def do_step(self, current_time, step_size):
-        if not self.check_step(current_time, step_size):
-            return False
+    def step(self, current_time, step_size):
         if self._est is None:  # the filters are designed for the (constant) communication step
             try:
                 self._est = EstimatorCore(self._params, step_size, self._x0)
@@ -100,8 +100,7 @@ class SuspensionEstimator(RigSlave):
         self.innov_xdd_c, self.innov_xdd_w, self.innov_x_cw = e.innovations
         return True
 
-    def _set_fmu_state(self, state):
-        super()._set_fmu_state(state)
+    def restored(self):
         if self._est is not None and self._filters_state is not None:
             self._est.state = self._filters_state
 

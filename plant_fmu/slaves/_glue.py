@@ -1,28 +1,41 @@
 """FMI glue written once for every slave of the bundle (pythonfmu 0.7).
 
 A slave declares its variables as data (:class:`Var`: name, causality, unit, description,
-start). This base class then
+start, physical range). This base class then
 
-* registers them with pythonfmu with explicit variability and initial, so that
-  ``fmpy validate`` is content, and writes ``unit`` attributes and ``UnitDefinitions``
-  into the model description pythonfmu generates (it cannot write them itself);
-* fixes the communication step at the first ``doStep`` and refuses another one;
-* refuses NaN or infinite inputs with a message naming the variable (``doStep`` returns
-  Discard; an escaping exception would be fmi2Fatal and break the instance);
-* turns invalid parameters, found at the end of initialisation, into an error message and
-  Discard at the first step, never an exception;
-* saves and restores the *whole* internal state (``_state_names``) for get/set FMU state.
+* registers them with pythonfmu with explicit variability and initial, and writes what
+  pythonfmu cannot: ``unit``, ``min``/``max`` and ``UnitDefinitions``, ``initial="calculated"``
+  for the outputs a slave computes at initialisation, and ``ModelStructure`` dependencies
+  (none: an output changes only in ``doStep`` and ``exitInitializationMode``, never when an
+  input is set, so no output depends directly on an input);
+* guards every FMI entry point. No Python exception ever leaves a slave method (pythonfmu
+  turns one into fmi2Fatal and the instance, and after a few the process, breaks). pythonfmu
+  can answer only OK, Discard (``doStep`` returning False) or Fatal, so a refused call other
+  than ``doStep`` logs an fmi2Error message naming the call, changes nothing, and the next
+  ``doStep`` answers Discard with the same message;
+* escapes ``%`` in every logged message: pythonfmu hands the text to the host's logger as a
+  printf format;
+* checks the lifecycle (doStep before initialisation, setters after terminate, a fixed
+  parameter set after initialisation), every parameter against its declared range (finite,
+  within ``min``/``max``), every input against NaN, infinity and a plausibility bound per
+  unit (:data:`INPUT_LIMITS`), and every Real output after each step (a diverged state
+  stops the run with the time it happened);
+* accepts a communication step equal to the first one within a relative 1e-9 (hosts pass
+  ``next_time - time``, which drifts by about 1e-12) and integrates with the first one;
+* saves and restores the *whole* internal state (``_state_names``) for get/set FMU state,
+  as a versioned blob that is checked (model, version, fields, finite values) before use.
 
-Slaves stay thin: they build the model's parameter object from their parameters and call
-the model functions in ``do_step``.
+Slaves stay thin: they build the model's parameter object from their parameters in
+``initialize()`` and call the model functions in ``step(t, h)``.
 """
 
 from __future__ import annotations
 
+import json
 import math
 from dataclasses import dataclass
 from typing import Any, ClassVar
-from xml.etree.ElementTree import Element
+from xml.etree.ElementTree import Element, SubElement
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu import String as FmiString
@@ -55,9 +68,26 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
 _UNIT_FACTOR = {"km/h": 1 / 3.6}
 
 
+#: Plausibility bound on the magnitude of an input, by unit: orders of magnitude beyond anything a
+#: quarter-car rig produces (a 100 m road step, 10 000 g, 10 MN), so that only garbage (1e300, a
+#: unit mix-up by 1e6) is refused. Inputs of other units: 1e9.
+INPUT_LIMITS: dict[str, float] = {"m": 100.0, "m/s": 1e3, "m/s2": 1e5, "N": 1e7, "V": 1e5, "A": 1e5}
+DEFAULT_INPUT_LIMIT = 1e9
+#: Relative tolerance on a constant communication step.
+STEP_RTOL = 1e-9
+#: Version of the FMU state blob; a blob of another version is refused.
+STATE_VERSION = 2
+#: Largest serialised state accepted (bytes).
+MAX_STATE_BYTES = 64 * 2**20
+
+
 @dataclass(frozen=True)
 class Var:
-    """One FMI variable of a slave: ``kind`` is ``real``, ``integer``, ``boolean`` or ``string``."""
+    """One FMI variable of a slave: ``kind`` is ``real``, ``integer``, ``boolean`` or ``string``.
+
+    ``min``/``max`` are the physical range (written to the model description and checked at
+    initialisation for parameters); ``min_exclusive`` refuses the bound itself (a mass of 0).
+    """
 
     name: str
     causality: str  # parameter, input, output
@@ -66,18 +96,28 @@ class Var:
     start: Any = None
     kind: str = "real"
     variability: str | None = None  # default: fixed parameters, continuous reals, discrete others
+    min: float | None = None
+    max: float | None = None
+    min_exclusive: bool = False
 
 
 _KINDS = {"real": Real, "integer": Integer, "boolean": Boolean, "string": FmiString}
+_CALLS = {"real": "fmi2SetReal", "integer": "fmi2SetInteger", "boolean": "fmi2SetBoolean", "string": "fmi2SetString"}
+
+
+def _escape(text: str) -> str:
+    return str(text).replace("%", "%%")
 
 
 class RigSlave(Fmi2Slave):
-    """Base of the bundle's slaves: declarative variables, units, checks, full state."""
+    """Base of the bundle's slaves: declarative variables, units, guarded FMI calls, full state."""
 
     #: Variables of the slave, in value-reference order.
     variables: ClassVar[tuple[Var, ...]] = ()
     #: Names of the attributes that make up the internal state (beyond the variables).
     _state_names: ClassVar[tuple[str, ...]] = ()
+    #: Outputs that ``initialize`` computes (``initial="calculated"``); None: every output.
+    calculated_outputs: ClassVar[tuple[str, ...] | None] = None
     author = "adaptive-suspension"
     license = "MIT"
 
@@ -85,14 +125,23 @@ class RigSlave(Fmi2Slave):
         super().__init__(**kwargs)
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1e-3)
         self._step_size = None
-        self._problem = None  # message of an invalid set-up, reported at the first step
-        self._inputs = tuple(v.name for v in self.variables if v.causality == "input")
+        self._problem = None  # message of an invalid set-up or refused call, reported at the next step
+        self._phase = "instantiated"  # -> initialization -> stepping -> terminated
+        self._by_vr: dict[int, Var] = {}
         for var in self.variables:
             setattr(self, var.name, var.start)
-            self.register_variable(self._make(var))
+            sv = self._make(var)
+            self.register_variable(sv)
+            self._by_vr[sv.value_reference] = var
+        self._inputs = tuple((v.name, INPUT_LIMITS.get(v.unit, DEFAULT_INPUT_LIMIT)) for v in self.variables
+                             if v.causality == "input" and v.kind == "real")
+        self._real_outputs = tuple(v.name for v in self.variables if v.causality == "output" and v.kind == "real")
 
-    @staticmethod
-    def _make(var: Var):
+    @classmethod
+    def _is_calculated(cls, var: Var) -> bool:
+        return var.causality == "output" and (cls.calculated_outputs is None or var.name in cls.calculated_outputs)
+
+    def _make(self, var: Var):
         causality = getattr(Fmi2Causality, var.causality)
         if var.variability is not None:
             variability = getattr(Fmi2Variability, var.variability)
@@ -102,22 +151,35 @@ class RigSlave(Fmi2Slave):
             variability = Fmi2Variability.continuous
         else:
             variability = Fmi2Variability.discrete
-        initial = Fmi2Initial.exact if var.causality in ("parameter", "output") else None
+        if var.causality == "parameter":
+            initial = Fmi2Initial.exact
+        elif var.causality == "output":
+            initial = Fmi2Initial.calculated if self._is_calculated(var) else Fmi2Initial.exact
+        else:
+            initial = None
         return _KINDS[var.kind](var.name, causality=causality, description=var.description,
                                 variability=variability, initial=initial)
 
     # --- model description -------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 - pythonfmu's signature
         root = super().to_xml(model_options)
-        units = {v.name: v.unit for v in self.variables if v.unit}
+        spec = {v.name: v for v in self.variables}
         used = []
-        for sv in root.iter("ScalarVariable"):
-            unit = units.get(sv.get("name"))
-            real = sv.find("Real")
-            if unit and real is not None:
-                real.set("unit", unit)
-                if unit not in used:
-                    used.append(unit)
+        index = {}
+        for i, sv in enumerate(root.iter("ScalarVariable"), start=1):
+            var = spec[sv.get("name")]
+            index[var.name] = i
+            typed = sv.find(var.kind.capitalize()) if var.kind != "real" else sv.find("Real")
+            if typed is None:
+                continue
+            if var.unit and var.kind == "real":
+                typed.set("unit", var.unit)
+                if var.unit not in used:
+                    used.append(var.unit)
+            for bound in ("min", "max"):
+                value = getattr(var, bound)
+                if value is not None and var.kind in ("real", "integer"):
+                    typed.set(bound, repr(float(value)) if var.kind == "real" else str(int(value)))
         if used:
             defs = Element("UnitDefinitions")
             for unit in used:
@@ -130,14 +192,95 @@ class RigSlave(Fmi2Slave):
             # FMI 2 order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
             pos = [i for i, child in enumerate(root) if child.tag == "CoSimulation"][0] + 1
             root.insert(pos, defs)
+        structure = root.find("ModelStructure")
+        for child in list(structure):
+            structure.remove(child)
+        outputs = [v for v in self.variables if v.causality == "output"]
+        if outputs:
+            node = SubElement(structure, "Outputs")
+            for v in outputs:  # no direct feedthrough: outputs change only when the FMU steps
+                SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": ""})
+        calculated = [v for v in outputs if self._is_calculated(v)]
+        if calculated:
+            node = SubElement(structure, "InitialUnknowns")
+            for v in calculated:  # computed at initialisation from the parameters and inputs
+                SubElement(node, "Unknown", {"index": str(index[v.name])})
         return root
 
-    # --- checks ------------------------------------------------------------------------
+    # --- logging -----------------------------------------------------------------------
+    def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None, debug=None):
+        super().log(_escape(msg), status, category)
+
     def refuse(self, message: str) -> bool:
         """Log ``message`` as an error and return False (doStep answers Discard)."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
         return False
 
+    def invalid(self, message: str) -> None:
+        """Record an invalid set-up or a refused call (logged now, Discard at the next doStep)."""
+        if self._problem is None:
+            self._problem = message
+        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+
+    # --- hooks for the slaves ----------------------------------------------------------
+    def initialize(self) -> None:
+        """Build the model from the parameters (at the end of initialisation)."""
+
+    def step(self, current_time: float, step_size: float) -> bool | None:
+        """Advance by one communication step; False refuses it (Discard)."""
+        raise NotImplementedError
+
+    # --- lifecycle (guarded) -----------------------------------------------------------
+    def setup_experiment(self, start_time, stop_time=None, tolerance=None):
+        if self._phase != "instantiated":
+            self.invalid(f"fmi2SetupExperiment: called in the {self._phase} phase (only after instantiation)")
+
+    def enter_initialization_mode(self):
+        if self._phase != "instantiated":
+            self.invalid(f"fmi2EnterInitializationMode: called in the {self._phase} phase")
+            return
+        self._phase = "initialization"
+
+    def exit_initialization_mode(self):
+        if self._phase != "initialization":
+            self.invalid(f"fmi2ExitInitializationMode: called in the {self._phase} phase "
+                         "(needs fmi2EnterInitializationMode first)")
+            return
+        self._phase = "stepping"
+        try:
+            problem = self._check_parameters()
+            if problem is not None:
+                self.invalid(f"invalid parameter: {problem}")
+                return
+            self.initialize()
+        except BaseException as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
+            self.invalid(f"fmi2ExitInitializationMode: {_describe(exc)}")
+
+    def terminate(self):
+        self._phase = "terminated"
+
+    def do_step(self, current_time, step_size):
+        try:
+            if self._phase != "stepping":
+                return self.refuse(f"fmi2DoStep at t = {current_time!r} s: called in the {self._phase} phase "
+                                   "(needs fmi2ExitInitializationMode first)" if self._phase != "terminated" else
+                                   f"fmi2DoStep at t = {current_time!r} s: called after fmi2Terminate")
+            if not self.check_step(current_time, step_size):
+                return False
+            if self.step(current_time, self._step_size) is False:
+                return False
+            for name in self._real_outputs:
+                value = getattr(self, name)
+                if not math.isfinite(value):
+                    return self.refuse(f"output {name} = {value!r} at t = {current_time + step_size:.6g} s: the "
+                                       "model diverged (state no longer finite)")
+            return True
+        except KeyboardInterrupt:
+            return self.refuse(f"interrupted (KeyboardInterrupt) in fmi2DoStep at t = {current_time:.6g} s")
+        except BaseException as exc:  # noqa: BLE001
+            return self.refuse(f"fmi2DoStep at t = {current_time:.6g} s failed: {_describe(exc)}")
+
+    # --- checks ------------------------------------------------------------------------
     def check_step(self, current_time: float, step_size: float) -> bool:
         if self._problem is not None:
             return self.refuse(self._problem)
@@ -145,36 +288,200 @@ class RigSlave(Fmi2Slave):
             if not (math.isfinite(step_size) and step_size > 0):
                 return self.refuse(f"communication step {step_size!r} s is not a positive number")
             self._step_size = step_size
-        elif abs(step_size - self._step_size) > 1e-12 * self._step_size:
-            return self.refuse(f"communication step changed from {self._step_size} s to {step_size} s: "
-                               f"this model needs a constant step")
-        for name in self._inputs:
+        elif not abs(step_size - self._step_size) <= STEP_RTOL * self._step_size:
+            return self.refuse(f"communication step changed from {self._step_size!r} s to {step_size!r} s at "
+                               f"t = {current_time:.6g} s: this model needs a constant step (relative tolerance "
+                               f"{STEP_RTOL:g})")
+        for name, limit in self._inputs:
             value = getattr(self, name)
-            if isinstance(value, float) and not math.isfinite(value):
+            if not math.isfinite(value):
                 return self.refuse(f"input {name} = {value!r} is not finite (at t = {current_time:.6g} s)")
+            if abs(value) > limit:
+                return self.refuse(f"input {name} = {value!r} is beyond the plausible |value| <= {limit:g} "
+                                   f"(at t = {current_time:.6g} s)")
         return True
 
-    def invalid(self, message: str) -> None:
-        """Record an invalid set-up found during initialisation (reported, never raised)."""
-        self._problem = message
-        self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
+    def _check_parameters(self) -> str | None:
+        """The first parameter outside its declared type or range, as a message, or None."""
+        for v in self.variables:
+            if v.causality != "parameter":
+                continue
+            value = getattr(self, v.name)
+            if v.kind == "real":
+                if not isinstance(value, (int, float)) or isinstance(value, bool) or not math.isfinite(value):
+                    return f"{v.name} = {value!r} is not a finite number"
+            elif v.kind == "integer":
+                if not isinstance(value, int) or isinstance(value, bool):
+                    return f"{v.name} = {value!r} is not an integer"
+            else:
+                continue
+            shown = f"{v.name} = {value!r} {v.unit}".rstrip()
+            if v.min is not None and (value < v.min or (v.min_exclusive and value == v.min)):
+                return f"{shown}: must be {'>' if v.min_exclusive else '>='} {v.min:g}"
+            if v.max is not None and value > v.max:
+                return f"{shown}: must be <= {v.max:g}"
+        return None
+
+    # --- getters and setters (guarded) -------------------------------------------------
+    def _setter(self, kind: str, vrs, values) -> None:
+        call = _CALLS[kind]
+        try:
+            for vr, value in zip(vrs, values):
+                var = self._by_vr.get(vr)
+                if var is None:
+                    self.invalid(f"{call}: no variable with value reference {vr}")
+                elif var.kind != kind:
+                    self.invalid(f"{call}: {var.name} is a {var.kind.capitalize()}, not a {kind.capitalize()}")
+                elif self._phase == "terminated":
+                    self.invalid(f"{call}: {var.name} set after fmi2Terminate")
+                elif var.causality == "output":
+                    self.invalid(f"{call}: {var.name} is an output and cannot be set")
+                elif (var.causality == "parameter" and self._phase == "stepping"
+                      and (var.variability or "fixed") == "fixed"):
+                    self.invalid(f"{call}: {var.name} is a fixed parameter and cannot change after "
+                                 f"initialisation (value {value!r} ignored)")
+                else:
+                    setattr(self, var.name, value)
+        except BaseException as exc:  # noqa: BLE001
+            self.invalid(f"{call}: {_describe(exc)}")
+
+    def set_real(self, vrs, values):
+        self._setter("real", vrs, values)
+
+    def set_integer(self, vrs, values):
+        self._setter("integer", vrs, values)
+
+    def set_boolean(self, vrs, values):
+        self._setter("boolean", vrs, values)
+
+    def set_string(self, vrs, values):
+        self._setter("string", vrs, values)
+
+    def _getter(self, kind: str, vrs, convert, missing):
+        out = []
+        for vr in vrs:
+            var = self._by_vr.get(vr)
+            try:
+                if var is None or var.kind != kind:
+                    raise LookupError(f"no {kind.capitalize()} variable with value reference {vr}")
+                out.append(convert(getattr(self, var.name)))
+            except BaseException as exc:  # noqa: BLE001
+                self.invalid(f"fmi2Get{kind.capitalize()}: {_describe(exc)}")
+                out.append(missing)
+        return out
+
+    def get_real(self, vrs):
+        return self._getter("real", vrs, float, math.nan)
+
+    def get_integer(self, vrs):
+        return self._getter("integer", vrs, int, 0)
+
+    def get_boolean(self, vrs):
+        return self._getter("boolean", vrs, bool, False)
+
+    def get_string(self, vrs):
+        return self._getter("string", vrs, str, "")
 
     # --- FMU state -----------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
-        state = {v.name: getattr(self, v.name) for v in self.variables}
-        for name in ("_step_size", "_problem", *self._state_names):
-            state[name] = _plain(getattr(self, name))
-        rng = getattr(self, "_rng", None)  # a slave's numpy Generator of measurement noise
-        state["_rng_state"] = _plain(rng.bit_generator.state) if rng is not None else None
-        return state
+        try:
+            state = {"__model__": type(self).__name__, "__version__": STATE_VERSION}
+            state.update({v.name: getattr(self, v.name) for v in self.variables})
+            for name in ("_step_size", "_problem", "_phase", *self._state_names):
+                state[name] = _plain(getattr(self, name))
+            rng = getattr(self, "_rng", None)  # a slave's numpy Generator of measurement noise
+            state["_rng_state"] = _plain(rng.bit_generator.state) if rng is not None else None
+            return state
+        except BaseException as exc:  # noqa: BLE001
+            self.invalid(f"fmi2GetFMUstate: {_describe(exc)}")
+            return {"__invalid__": f"fmi2GetFMUstate failed: {_describe(exc)}"}
+
+    def _state_problem(self, state: Any) -> str | None:
+        if not isinstance(state, dict):
+            return f"not a state of this FMU (a {type(state).__name__})"
+        if "__invalid__" in state:
+            return str(state["__invalid__"])
+        if state.get("__model__") != type(self).__name__:
+            return f"a state of {state.get('__model__')!r}, not of {type(self).__name__}"
+        if state.get("__version__") != STATE_VERSION:
+            return f"state version {state.get('__version__')!r}, this FMU reads version {STATE_VERSION}"
+        expected = {"__model__", "__version__", "_step_size", "_problem", "_phase", "_rng_state",
+                    *self._state_names, *(v.name for v in self.variables)}
+        if set(state) != expected:
+            missing, extra = sorted(expected - set(state)), sorted(set(state) - expected)
+            return f"fields differ (missing {missing}, unknown {extra})"
+        for v in self.variables:
+            value = state[v.name]
+            ok = {"real": lambda x: isinstance(x, (int, float)) and not isinstance(x, bool),
+                  "integer": lambda x: isinstance(x, int) and not isinstance(x, bool),
+                  "boolean": lambda x: isinstance(x, (bool, int)), "string": lambda x: isinstance(x, str)}[v.kind]
+            if not ok(value):
+                return f"{v.name} = {value!r} is not a {v.kind}"
+            if v.kind == "real" and not math.isfinite(value):
+                return f"{v.name} = {value!r} is not finite"
+        for name in self._state_names:
+            if not _all_finite(state[name]):
+                return f"internal state {name} holds values that are not finite"
+        if state["_phase"] not in ("instantiated", "initialization", "stepping", "terminated"):
+            return f"phase {state['_phase']!r} unknown"
+        return None
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
-        for name, value in state.items():
-            if name != "_rng_state":
-                setattr(self, name, _restore(value))
-        rng = getattr(self, "_rng", None)
-        if rng is not None and state.get("_rng_state") is not None:
-            rng.bit_generator.state = _restore(state["_rng_state"])
+        try:
+            problem = self._state_problem(state)
+            if problem is not None:
+                self.invalid(f"fmi2SetFMUstate: refused, {problem}; the instance is unchanged")
+                return
+            for name, value in state.items():
+                if name not in ("_rng_state", "__model__", "__version__"):
+                    setattr(self, name, _restore(value))
+            rng = getattr(self, "_rng", None)
+            if rng is not None and state.get("_rng_state") is not None:
+                rng.bit_generator.state = _restore(state["_rng_state"])
+            self.restored()
+        except BaseException as exc:  # noqa: BLE001
+            self.invalid(f"fmi2SetFMUstate: {_describe(exc)}")
+
+    def restored(self) -> None:
+        """Hook: push restored internal state into the model objects."""
+
+    @staticmethod
+    def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
+        try:
+            return json.dumps(state, allow_nan=False).encode("utf-8")
+        except (TypeError, ValueError) as exc:
+            return json.dumps({"__invalid__": f"fmi2SerializeFMUstate failed: {exc}"}).encode("utf-8")
+
+    @staticmethod
+    def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
+        try:
+            if len(data) > MAX_STATE_BYTES:
+                return {"__invalid__": f"serialised state of {len(data)} bytes exceeds {MAX_STATE_BYTES}"}
+            state = json.loads(bytes(data).decode("utf-8"))
+            return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
+        except BaseException as exc:  # noqa: BLE001
+            return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+
+
+def _describe(exc: BaseException) -> str:
+    text = str(exc)
+    return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
+
+
+def _all_finite(value: Any) -> bool:
+    if isinstance(value, bool) or value is None or isinstance(value, str):
+        return True
+    if isinstance(value, (int, float)):
+        return math.isfinite(value)
+    if isinstance(value, dict):
+        if "__array__" in value:
+            return _all_finite(value["__array__"])
+        if "__tuple__" in value:
+            return _all_finite(value["__tuple__"])
+        return all(_all_finite(v) for v in value.values())
+    if isinstance(value, (list, tuple)):
+        return all(_all_finite(v) for v in value)
+    return True
 
 
 def parse_floats(text: str, name: str) -> list[float]:

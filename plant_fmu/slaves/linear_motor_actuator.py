@@ -20,10 +20,11 @@ _PARAMS = (
     Var("b2", "parameter", "b_lm[1]", "", float(_A.b_lm[1])),
     Var("c1", "parameter", "c_lm[0]: current output gain", "", float(_A.c_lm[0])),
     Var("c2", "parameter", "c_lm[1]", "", float(_A.c_lm[1])),
-    Var("force_per_current", "parameter", "force constant (1 A ~ 0.1 kN)", "N/A", _A.force_per_current),
+    Var("force_per_current", "parameter", "force constant (1 A ~ 0.1 kN)", "N/A", _A.force_per_current, min=0.0,
+        min_exclusive=True),
     Var("sensor_noise", "parameter", "add white noise to the measured current", "", False, "boolean"),
-    Var("noise_seed", "parameter", "seed of the measurement noise", "", 2, "integer"),
-    Var("sigma_i_act", "parameter", "noise standard deviation of the measured current", "A", 0.01),
+    Var("noise_seed", "parameter", "seed of the measurement noise", "", 2, "integer", min=0),
+    Var("sigma_i_act", "parameter", "noise standard deviation of the measured current", "A", 0.01, min=0.0),
 )
 _INPUTS = (Var("u_v", "input", "control voltage, held over the step", "V", 0.0),)
 _OUTPUTS = (
@@ -48,7 +49,7 @@ class LinearMotorActuator(RigSlave):
         self._a = self._act = self._phi = None
         self._rng = None
 
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
             act = ActuatorParameters(A_lm=[[self.a11, self.a12], [self.a21, self.a22]], b_lm=[self.b1, self.b2],
                                      c_lm=[self.c1, self.c2], force_per_current=self.force_per_current)
@@ -60,9 +61,7 @@ class LinearMotorActuator(RigSlave):
         self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
         self._update_outputs()
 
-    def do_step(self, current_time, step_size):
-        if not self.check_step(current_time, step_size):
-            return False
+    def step(self, current_time, step_size):
         if self._phi is None:  # exact discretisation for the (constant) communication step
             self._phi = actuator_zoh(self._act, step_size)
         self._z = model.actuator_step(self._z[0], self._z[1], float(self.u_v), self._phi)

@@ -17,31 +17,33 @@ from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
 _P = QuarterCarParameters()
 #: Plant parameters as FMU variables (the controller FMU reuses the ones it needs).
 PLANT_PARAMETERS = _PARAMS = (
-    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c),
-    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w),
-    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c),
-    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w),
-    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w),
+    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c, min=0.0, min_exclusive=True),
+    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w, min=0.0, min_exclusive=True),
+    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c, min=0.0),
+    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w, min=0.0, min_exclusive=True),
+    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w, min=0.0),
     Var("friction_chassis_force", "parameter", "friction force on the chassis velocity, F_f1", "N",
-        _P.friction_chassis_force),
+        _P.friction_chassis_force, min=0.0),
     Var("friction_chassis_scaling", "parameter", "tanh scaling of the chassis friction, k_f1", "s/m",
-        _P.friction_chassis_scaling),
+        _P.friction_chassis_scaling, min=0.0),
     Var("friction_relative_force", "parameter", "friction force on the relative velocity, F_f2", "N",
-        _P.friction_relative_force),
+        _P.friction_relative_force, min=0.0),
     Var("friction_relative_scaling", "parameter", "tanh scaling of the relative friction, k_f2", "s/m",
-        _P.friction_relative_scaling),
-    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g),
+        _P.friction_relative_scaling, min=0.0),
+    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0),
     Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
     Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
         " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
     Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
         " ".join(repr(float(f)) for f in _P.damper.force), "string"),
-    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer"),
+    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer", min=1),
     Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
-    Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer"),
-    Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02),
-    Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2),
-    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5),
+    Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
+    Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
+        min=0.0),
+    Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2,
+        min=0.0),
+    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
 )
 _INPUTS = (
     Var("x_g", "input", "road displacement", "m", 0.0),
@@ -91,7 +93,7 @@ class QuarterCarPlant(RigSlave):
         self._p = self._v = self._f = None
         self._rng = None
 
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
             plant = plant_parameters_of(self, tuple(v.name for v in _PARAMS[:11]))
             damper = plant.damper
@@ -105,9 +107,7 @@ class QuarterCarPlant(RigSlave):
         self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
         self._update_outputs()
 
-    def do_step(self, current_time, step_size):
-        if not self.check_step(current_time, step_size):
-            return False
+    def step(self, current_time, step_size):
         self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
                                  self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
         self._update_outputs()

@@ -10,20 +10,21 @@ from __future__ import annotations
 
 from plant_fmu import roads
 from plant_fmu.errors import InputError
-from plant_fmu.slaves._glue import RigSlave, Var
+from plant_fmu.slaves._glue import STEP_RTOL, RigSlave, Var
 
 _PARAMS = (
     Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", "bump", "string"),
     Var("scale", "parameter", "amplitude factor", "", 1.0),
-    Var("dt", "parameter", "sample time of the road; the communication step must equal it", "s", 1e-3),
-    Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0),
+    Var("dt", "parameter", "sample time of the road; the communication step must equal it", "s", 1e-3, min=0.0,
+        min_exclusive=True),
+    Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0, min=0.0),
     Var("road_class", "parameter", "iso8608: ISO class A-H when gd_n0 is 0", "", "B", "string"),
-    Var("waviness", "parameter", "iso8608: waviness w", "", 2.0),
+    Var("waviness", "parameter", "iso8608: waviness w", "", 2.0, min=0.0),
     Var("speed_kmh", "parameter", "iso8608 and csv distance profiles: speed (csv: 0 for a time,x_g file)", "km/h",
-        50.0),
-    Var("duration", "parameter", "iso8608: duration of the road", "s", 60.0),
-    Var("seed", "parameter", "iso8608: seed of the random phases", "", 1, "integer"),
-    Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5),
+        50.0, min=0.0),
+    Var("duration", "parameter", "iso8608: duration of the road", "s", 60.0, min=0.0, min_exclusive=True),
+    Var("seed", "parameter", "iso8608: seed of the random phases", "", 1, "integer", min=0),
+    Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5, min=0.0),
     Var("csv_path", "parameter", "csv: path of the profile (distance,elevation or time,x_g)", "", "", "string"),
 )
 _OUTPUTS = (
@@ -44,7 +45,7 @@ class RoadProfile(RigSlave):
         self._n = 0
         self._x = self._v = None
 
-    def exit_initialization_mode(self):
+    def initialize(self):
         try:
             road = self._build()
         except (InputError, OSError) as exc:
@@ -69,10 +70,8 @@ class RoadProfile(RigSlave):
             road = roads.load_road(profile, dt)
         return road.scaled(float(self.scale)) if float(self.scale) != 1.0 else road
 
-    def do_step(self, current_time, step_size):
-        if not self.check_step(current_time, step_size):
-            return False
-        if abs(step_size - float(self.dt)) > 1e-12 * float(self.dt):
+    def step(self, current_time, step_size):
+        if not abs(step_size - float(self.dt)) <= STEP_RTOL * float(self.dt):
             return self.refuse(f"communication step {step_size} s differs from the road's dt = {self.dt} s")
         self._n += 1
         self._update_outputs()
