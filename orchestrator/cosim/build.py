@@ -21,7 +21,10 @@ from __future__ import annotations
 
 import ast
 import hashlib
+import json
 import re
+import shutil
+import subprocess
 import sys
 import tempfile
 import zipfile
@@ -209,23 +212,37 @@ def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
 
 
 def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT) -> Path:
-    from pythonfmu.builder import FmuBuilder
+    """Build ``slave`` from the sources under ``root`` into ``dest`` (default ``fmus/``).
 
-    dest = dest or root / "fmus"
+    pythonfmu runs in a fresh interpreter: it imports the script it packs, and in a process
+    that has loaded FMUs the name ``pythonfmu`` may resolve to an FMU's embedded copy, which
+    lacks the binaries.
+    """
+    dest = Path(dest or root / "fmus")
     dest.mkdir(parents=True, exist_ok=True)
     bundle = plan(slave, root)
+    target = dest / f"{slave.model}.fmu"
     with tempfile.TemporaryDirectory(prefix="suspension-bundle-") as tmp:
-        stage = Path(tmp)
+        stage = Path(tmp) / "stage"
         for rel, data in bundle.files.items():
             (stage / rel).parent.mkdir(parents=True, exist_ok=True)
             (stage / rel).write_bytes(data)
-        saved = list(sys.path)
-        try:  # pythonfmu imports the script (and so the private packages) from the stage
-            out = FmuBuilder.build_FMU(stage / f"{bundle.module}.py", dest=dest / f"{slave.model}.fmu",
-                                       project_files=[stage / bundle.private], **OPTIONS)
-        finally:
-            sys.path[:] = saved
-    return Path(out)
+        partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
+        proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),
+                               str(stage / bundle.private), str(partial), json.dumps(OPTIONS)],
+                              capture_output=True, text=True, cwd=tmp)
+        if proc.returncode != 0 or not partial.is_file():
+            raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")
+        shutil.move(str(partial), str(target))
+    return target
+
+
+_BUILD = """
+import json, sys
+from pythonfmu.builder import FmuBuilder
+script, package, out, options = sys.argv[1:5]
+FmuBuilder.build_FMU(script, dest=out, project_files=[package], **json.loads(options))
+"""
 
 
 # --- checks of built FMUs ----------------------------------------------------------------

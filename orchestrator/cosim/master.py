@@ -19,6 +19,7 @@ import json
 import math
 import os
 import shutil
+import sys
 import tempfile
 import time as _time
 from collections.abc import Callable, Mapping, Sequence
@@ -222,17 +223,12 @@ class _Slave:
         self.out_val = (c_double * len(outputs))()
         self.n_in, self.n_out = len(inputs), len(outputs)
 
-    def set_parameter(self, name: str, value: Any) -> None:
+    def set_parameter(self, name: str, value: Any, where: str) -> None:
         var = self.vars[name]
         vr = [var.valueReference]
-        if var.type == "Real":
-            self.fmu.setReal(vr, [float(value)])
-        elif var.type == "Integer":
-            self.fmu.setInteger(vr, [int(value)])
-        elif var.type == "Boolean":
-            self.fmu.setBoolean(vr, [bool(value)])
-        else:
-            self.fmu.setString(vr, [str(value)])
+        converted = fmi_value(var.type, value, f"{where}: {self.name}.{name}")
+        {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
+         "String": self.fmu.setString}[var.type](vr, [converted])
 
     def push(self) -> None:
         if self.n_in and self.raw_set(self.fmu.component, self.in_vr, self.n_in, self.in_val) > 1:
@@ -246,6 +242,92 @@ class _Slave:
         status = self.raw_step(self.fmu.component, t, h, 1)
         if status > 1:
             raise _StepRefused(self.name, "fmi2DoStep", status)
+
+
+def fmi_value(fmi_type: str, value: Any, where: str) -> Any:
+    """``value`` as the FMI type of a variable; refuses what would be silently changed
+    (2.7 for an Integer, "off" for a Boolean, a string for a Real)."""
+    if fmi_type == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where} = {value!r}: needs a number")
+        return float(value)
+    if fmi_type == "Integer":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
+            raise InputError(f"{where} = {value!r}: needs a whole number")
+        if not -2**31 <= value < 2**31:
+            raise InputError(f"{where} = {value!r}: outside the 32-bit integer range")
+        return int(value)
+    if fmi_type == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, int) and value in (0, 1):
+            return bool(value)
+        raise InputError(f"{where} = {value!r}: needs true or false")
+    if fmi_type == "String":
+        if not isinstance(value, str):
+            raise InputError(f"{where} = {value!r}: needs a string")
+        return value
+    raise InputError(f"{where}: variables of type {fmi_type} cannot be set")
+
+
+def _base_unit(md, unit: str):
+    """(exponents, factor, offset) of ``unit`` from ``md``'s UnitDefinitions, or None."""
+    for u in getattr(md, "unitDefinitions", None) or []:
+        if u.name == unit and u.baseUnit is not None:
+            b = u.baseUnit
+            return (b.kg, b.m, b.s, b.A, b.K, b.mol, b.cd, b.rad), float(b.factor), float(b.offset)
+    return None
+
+
+def unit_conversion(src_md, src_var, dst_md, dst_var) -> tuple[float, float] | str:
+    """How a value crosses a connection: ``(a, b)`` with ``v_target = a * v_source + b``, or a
+    warning (one side has no unit: passed unchanged). Raises InputError for units that do not
+    convert (different base units, or a unit without a definition)."""
+    su, tu = src_var.unit or "", dst_var.unit or ""
+    if su == tu:
+        return 1.0, 0.0
+    if not su or not tu:
+        side = "source" if not su else "target"
+        return f"{side} has no unit ({su or 'none'} -> {tu or 'none'}): value passed unchanged"
+    s, t = _base_unit(src_md, su), _base_unit(dst_md, tu)
+    if s is None or t is None:
+        raise InputError(f"units {su} -> {tu} differ and {su if s is None else tu} has no definition in its FMU's "
+                         "UnitDefinitions, so they cannot be converted")
+    if s[0] != t[0]:
+        raise InputError(f"units {su} -> {tu} are incompatible (different base units)")
+    (_, fs, os_), (_, ft, ot) = s, t
+    return fs / ft, (os_ - ot) / ft
+
+
+def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[str], dict[Connection, tuple]]:
+    """Per connection the unit conversion (identity ones left out), the warnings (units on one
+    side only, inputs left to their start values) and the problems (incompatible units)."""
+    problems: list[str] = []
+    warnings: list[str] = []
+    conversions: dict[Connection, tuple[float, float]] = {}
+    src = system.source
+    fed = {c.target for c in system.connections}
+    for c in system.connections:
+        (si, sv), (ti, tv) = c.source, c.target
+        svar = next(v for v in mds[si].modelVariables if v.name == sv)
+        tvar = next(v for v in mds[ti].modelVariables if v.name == tv)
+        try:
+            conv = unit_conversion(mds[si], svar, mds[ti], tvar)
+        except InputError as exc:
+            problems.append(f"{src}: connection {c}: {exc}")
+            continue
+        if isinstance(conv, str):
+            warnings.append(f"{src}: connection {c}: {conv}")
+        elif conv != (1.0, 0.0):
+            conversions[c] = conv
+            warnings.append(f"{src}: connection {c}: converted {svar.unit} -> {tvar.unit} "
+                            f"(x {conv[0]:.10g}{f' + {conv[1]:.10g}' if conv[1] else ''})")
+    for name, md in mds.items():
+        for v in md.modelVariables:
+            if v.causality == "input" and (name, v.name) not in fed and (name, v.name) not in system.inputs:
+                warnings.append(f"{src}: input {name}.{v.name} is neither connected nor given a value: it keeps its "
+                                f"start value {v.start if v.start is not None else 'of the FMU'}")
+    return problems, warnings, conversions
 
 
 def check_system(system: System) -> tuple[list[str], dict]:
@@ -299,8 +381,6 @@ def check_system(system: System) -> tuple[list[str], dict]:
             problems.append(f"{src}: connection {c}: target {'.'.join(c.target)} is a {t.causality}, not an input")
         if s.type != t.type or s.type != "Real":
             problems.append(f"{src}: connection {c}: types {s.type} -> {t.type} (only Real to Real is coupled)")
-        if (s.unit or "") != (t.unit or ""):
-            problems.append(f"{src}: connection {c}: units differ, {s.unit or 'none'} -> {t.unit or 'none'}")
         if c.target in fed:
             problems.append(f"{src}: connection {c}: input {'.'.join(c.target)} is already fed by {fed[c.target]}")
         fed[c.target] = str(c)
@@ -310,10 +390,8 @@ def check_system(system: System) -> tuple[list[str], dict]:
             problems.append(f"{src}: inputs.{'.'.join(ref)}: is a {v.causality}, not an input")
         if ref in fed:
             problems.append(f"{src}: inputs.{'.'.join(ref)}: is connected already ({fed[ref]})")
-    for name, md in mds.items():
-        for v in md.modelVariables:
-            if v.causality == "input" and (name, v.name) not in fed and (name, v.name) not in system.inputs:
-                problems.append(f"{src}: input {name}.{v.name} is neither connected nor given a value")
+    if not problems:
+        problems.extend(coupling(system, mds)[0])
     if sorted(system.order) != sorted(system.instances):
         problems.append(f"{src}: order {system.order} must list every instance exactly once "
                         f"({', '.join(system.instances)})")
@@ -334,6 +412,7 @@ class Execution:
         problems, self._mds = check_system(system)
         if problems:
             raise InputError("\n".join(problems))
+        _, self.warnings, self._conversions = coupling(system, self._mds)
         self.system = system
         self.record = record
         self.progress = progress
@@ -374,9 +453,11 @@ class Execution:
         n_done = -1
         try:
             unzipped: dict[Path, str] = {}
+            self.log.extend(("master", 1, w) for w in self.warnings)
             for name, spec in system.instances.items():
                 if spec.fmu not in unzipped:
                     unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(tmp / f"{len(unzipped)}"))
+                    _forget_stale_modules(Path(unzipped[spec.fmu]))
                 slaves[name] = _Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
             # inputs fed per slave, and which outputs are needed (connected or recorded)
             feeds: dict[str, list[tuple[str, Connection]]] = {n: [] for n in slaves}
@@ -394,18 +475,28 @@ class Execution:
                 outs += [c.source[1] for c in system.connections if c.source[0] == name and c.source[1] not in outs]
                 s.prepare(ins, outs)
             # where each fed input reads from: (source slave, index in its output buffer)
-            routes = {
-                name: [(slaves[c.source[0]], slaves[c.source[0]].outputs.index(c.source[1])) for _, c in feeds[name]]
-                for name in slaves
-            }
+            # where each fed input reads from: (input slot, source slave, index in its output buffer),
+            # and for connections whose units convert also (a, b) of v_in = a * v_out + b
+            routes: dict[str, list] = {name: [] for name in slaves}
+            converted: dict[str, list] = {name: [] for name in slaves}
+            for name in slaves:
+                for k, (_, c) in enumerate(feeds[name]):
+                    src = slaves[c.source[0]]
+                    hop = (k, src, src.outputs.index(c.source[1]))
+                    if c in self._conversions:
+                        converted[name].append((*hop, *self._conversions[c]))
+                    else:
+                        routes[name].append(hop)
             n_manip = {name: len(feeds[name]) for name in slaves}
             rows = np.full((n_steps + 1, len(columns)), np.nan)
             col_src = [(slaves[i], slaves[i].outputs.index(v)) for i, v in columns]
 
             def set_inputs(name: str, t: float) -> None:
                 s = slaves[name]
-                for k, (src, j) in enumerate(routes[name]):
+                for k, src, j in routes[name]:
                     s.in_val[k] = src.out_val[j]
+                for k, src, j, a, b in converted[name]:
+                    s.in_val[k] = a * src.out_val[j] + b
                 for k, (_, fn) in enumerate(manip[name]):
                     s.in_val[n_manip[name] + k] = fn(t)
                 s.push()
@@ -415,9 +506,9 @@ class Execution:
                 s.fmu.setupExperiment(startTime=0.0)
                 s.fmu.enterInitializationMode()
                 for pname, value in system.instances[name].parameters.items():
-                    s.set_parameter(pname, value)
+                    s.set_parameter(pname, value, f"{system.source}: parameters")
                 for var, value in fixed[name]:
-                    s.set_parameter(var, value)
+                    s.set_parameter(var, value, f"{system.source}: inputs")
             for name in self._init_order(feeds):
                 set_inputs(name, 0.0)
                 slaves[name].fmu.exitInitializationMode()
@@ -479,7 +570,7 @@ class Execution:
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": h,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
                 "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
-                "log": [list(x) for x in self.log]}
+                "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
         return RunResult(data, meta)
@@ -506,6 +597,39 @@ class Execution:
             done.append(ready[0])
             remaining.remove(ready[0])
         return done
+
+
+#: Fingerprints of the bundled code this process loaded last, per private module name.
+_LOADED: dict[str, str] = {}
+
+
+def _forget_stale_modules(unzip_dir: Path) -> None:
+    """Make an FMU of the bundle import the code it carries.
+
+    Its slave module and private packages (README "Architecture") have names unique to a
+    build, but a hand-edited copy keeps the name: if this process holds modules of that name
+    loaded from other code, drop them from ``sys.modules`` so that the FMU imports its own.
+    """
+    import hashlib
+
+    res = unzip_dir / "resources"
+    note = res / "slavemodule.txt"
+    if not note.is_file():
+        return  # not a pythonfmu FMU
+    module = note.read_text(encoding="utf-8").strip()
+    names = [module, *(d.name for d in res.iterdir() if d.is_dir() and d.name.startswith("_")
+                       and (d / "__init__.py").is_file())]
+    digest = hashlib.sha256()
+    for f in sorted(p for n in names for p in ([res / f"{n}.py"] if n == module else (res / n).rglob("*"))
+                    if p.is_file() and p.suffix in (".py", ".json")):
+        digest.update(f.relative_to(res).as_posix().encode() + b"\0" + f.read_bytes())
+    fingerprint = digest.hexdigest()
+    if _LOADED.get(module) == fingerprint:
+        return
+    for key in list(sys.modules):
+        if key.split(".")[0] in names:
+            del sys.modules[key]
+    _LOADED[module] = fingerprint
 
 
 def _timed(slave: _Slave, fn: Callable) -> Callable:
