@@ -192,6 +192,12 @@ def iso8608_road(
     return RoadSignal(name or f"ISO-{meta.get('road_class', 'custom')}", x, dt, meta)
 
 
+#: Limits of a user's road: the file, and the samples it becomes (1 h at 1 kHz; the road FMU
+#: holds it in memory as Python floats, about 50 bytes a sample).
+MAX_CSV_BYTES = 512 * 2**20
+MAX_ROAD_SAMPLES = 3_600_000
+
+
 def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
              name: str | None = None) -> RoadSignal:
     """A user's measured profile from CSV, resampled linearly to the ticks.
@@ -207,6 +213,10 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
     where = str(path)
     if not path.is_file():
         raise InputError(f"{where}: no such file")
+    if path.stat().st_size > MAX_CSV_BYTES:
+        size, limit = path.stat().st_size / 2**20, MAX_CSV_BYTES / 2**20
+        raise InputError(f"{where}: {size:.0f} MiB is larger than the {limit:.0f} MiB a road profile may have; "
+                         "split it or thin it out")
     try:
         text = path.read_text(encoding="utf-8-sig")
     except (OSError, UnicodeDecodeError) as exc:
@@ -257,6 +267,9 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
             raise InputError(f"{where}: a time,x_g profile takes no speed (got speed_kmh = {speed_kmh!r})")
         t = xs_a - xs_a[0]
     n = int(math.floor(t[-1] / dt + 1e-9))
+    if n > MAX_ROAD_SAMPLES:
+        raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, {n} samples at {dt:g} s; a run takes at most "
+                         f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * dt:g} s): split the road")
     if n < 1:
         raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, shorter than one {dt} s step")
     x = np.interp(np.arange(n + 1) * dt, t, ys_a)

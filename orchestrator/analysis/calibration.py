@@ -16,6 +16,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 from orchestrator.reference.simulator import simulate_batch
+from orchestrator.results import write_text
 from plant_fmu.errors import InputError
 from plant_fmu.roads import ROAD_FILE, load_road, reload_road_data, road_names, road_spec
 
@@ -75,7 +76,7 @@ def write_calibrations(results: list[Calibration], path: Path | None = None) -> 
     for c in results:
         data[c.road]["gd_n0"] = float(f"{c.gd_n0:.6e}")
     try:
-        path.write_text(json.dumps(data, indent=2, ensure_ascii=False) + "\n", encoding="utf-8")
+        write_text(path, json.dumps(data, indent=2, ensure_ascii=False) + "\n")
     except OSError as exc:
         raise InputError(f"{path}: cannot write the calibrated values ({exc})") from None
     if path == ROAD_FILE:

@@ -15,6 +15,8 @@ import numpy as np
 import pandas as pd
 from scipy import signal
 
+from plant_fmu.errors import InputError
+
 #: Signals the KPIs need (names of the recorded signals).
 KPI_SIGNALS = ("xdd_c", "F_dyn", "x_cw", "F", "v_act")
 
@@ -62,6 +64,10 @@ COMFORT_POLES = (-0.8, -0.8, -12.6, -94.3, -628.3)
 COMFORT_GAIN = 6.9e4
 
 
+#: Longest sample time the discretised comfort filter is valid for (Nyquist 100 Hz).
+MAX_COMFORT_DT = 5e-3
+
+
 def comfort_filter_sos(dt: float) -> np.ndarray:
     """G_f,comf discretised for sample time ``dt`` as second-order sections.
 
@@ -70,6 +76,9 @@ def comfort_filter_sos(dt: float) -> np.ndarray:
     poles span three decades. At 1 kHz the magnitude stays within 1 % of the continuous
     filter from 0.5 to 50 Hz (tested: within 5 %).
     """
+    if not (np.isfinite(dt) and 0 < dt <= MAX_COMFORT_DT):
+        raise InputError(f"sample time {dt!r} s: the comfort filter (6) weights 0.5-80 Hz and needs samples at least "
+                         f"every {MAX_COMFORT_DT * 1e3:g} ms")
     fs = 1.0 / dt
     w0 = 2 * np.pi * 6.0
     fs_warped = w0 / (2.0 * np.tan(w0 / (2.0 * fs)))  # maps analog w0 exactly onto digital w0

@@ -8,6 +8,7 @@ One module per command group: :mod:`.reference`, :mod:`.cosim`, :mod:`.design`, 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -41,6 +42,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("suspension: interrupted", file=sys.stderr)
         return 130
+    except MemoryError:
+        print("suspension: error: out of memory (a road, a stop time or a sweep too large for this machine)",
+              file=sys.stderr)
+        return 2
+    except Exception as exc:  # noqa: BLE001 - a user sees one line; SUSPENSION_DEBUG=1 shows the traceback
+        if os.environ.get("SUSPENSION_DEBUG"):
+            raise
+        print(f"suspension: internal error: {type(exc).__name__}: {exc} (SUSPENSION_DEBUG=1 shows where)",
+              file=sys.stderr)
+        return 70
 
 
 if __name__ == "__main__":

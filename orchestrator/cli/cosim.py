@@ -10,57 +10,73 @@ from plant_fmu.errors import InputError
 
 
 def cmd_run(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.master import CoSimulationError
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
-    from orchestrator.results import write_result
+    import math
 
-    sc = load_scenario(args.scenario)
+    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted, parse_setting, variable_type
+    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+    from orchestrator.results import check_output, claim, partial_path, write_result
+
+    sc = load_scenario(args.scenario, stop_time=args.stop_time)
+    overrides: dict[str, object] = {}
     for item in args.set or []:
-        ref, sep, value = item.partition("=")
-        inst, _, var = ref.partition(".")
-        if not sep or inst not in sc.system.instances or not var:
-            raise InputError(f"--set {item!r}: expected instance.parameter=value with an instance of "
-                             f"{', '.join(sc.system.instances)}")
-        sc.system.instances[inst].parameters[var] = _value(value)
+        ref, sep, text = item.partition("=")
+        inst, _, var = ref.strip().partition(".")
+        if not sep or not inst or not var:
+            raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
+        where = f"--set {inst}.{var}"
+        value = parse_setting(text, variable_type(sc.system, inst, var, where), where)
+        sc.system.instances[inst].parameters[var] = value
+        overrides[f"{inst}.{var}"] = value
     if args.algorithm:
         sc.system.algorithm = args.algorithm
-    if args.stop_time:
+    if args.stop_time is not None:
+        if not (math.isfinite(args.stop_time) and args.stop_time > 0):
+            raise InputError(f"--stop-time {args.stop_time!r}: needs a positive number of seconds")
         sc.stop_time = args.stop_time
     out = Path(args.out) / f"{sc.name}.csv"
+    inputs = [sc.source, sc.system.source, *(str(i.fmu) for i in sc.system.instances.values()),
+              *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path")]
+    check_output(out, inputs)
+    reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
+                 "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
 
     def progress(t: float, stop: float) -> None:
         print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
 
-    try:
-        res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None)
-    except CoSimulationError as exc:
+    with claim(out):
+        try:
+            res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None)
+        except CoSimulationError as exc:
+            print(file=sys.stderr)
+            kept = ""
+            if exc.result is not None and len(exc.result):
+                part = partial_path(out)
+                write_result(exc.result, part, {**reproduce, "error": str(exc), "failed_at_s": exc.time,
+                                                "partial": True})
+                kept = f"; kept the {len(exc.result)} ticks recorded until then in {part}"
+            print(f"suspension: {exc}{kept}", file=sys.stderr)
+            return 130 if isinstance(exc, CoSimulationInterrupted) else 1
         print(file=sys.stderr)
-        if exc.result is not None:
-            write_result(exc.result, out, {"scenario": sc.name, "error": str(exc)})
-            print(f"suspension: kept {len(exc.result)} recorded ticks in {out}", file=sys.stderr)
-        raise InputError(str(exc)) from None
-    print(file=sys.stderr)
-    d = res.data
-    kp = result_kpis(d, sc.system.step)
-    if kp is not None:
-        res.meta["kpis"] = kp
-        for k, v in kp.items():
-            print(f"{k:<16}{v:.6g}")
-    csv_path, side = write_result(d, out, res.meta)
+        d = res.data
+        kp = result_kpis(d, sc.system.step)
+        res.meta.update(reproduce)
+        for w in res.meta.get("warnings", []):
+            print(f"suspension: warning: {w}", file=sys.stderr)
+        if kp is not None:
+            bad = [k for k, v in kp.items() if not math.isfinite(v)]
+            if bad:
+                part = partial_path(out)
+                write_result(d, part, {**res.meta, "error": f"non-finite KPIs {bad}", "partial": True})
+                print(f"suspension: the run diverged: KPIs {', '.join(bad)} are not finite; kept the signals in {part}",
+                      file=sys.stderr)
+                return 1
+            res.meta["kpis"] = kp
+            for k, v in kp.items():
+                print(f"{k:<16}{v:.6g}")
+        csv_path, side = write_result(d, out, res.meta)
     print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0
-
-
-def _value(text: str):
-    """A --set value: number, true/false, or text."""
-    low = text.strip().lower()
-    if low in ("true", "false"):
-        return low == "true"
-    try:
-        return int(text) if text.strip().lstrip("-").isdigit() else float(text)
-    except ValueError:
-        return text
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -96,12 +112,31 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.export import write_osp_structure
     from orchestrator.cosim.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
-    path = write_osp_structure(sc.system, Path(args.dest))
-    print(f"wrote {path} and the FMUs beside it (run {sc.stop_time:g} s; libcosim steps as Jacobi)")
+    for item in args.set or []:
+        from orchestrator.cosim.master import parse_setting, variable_type
+
+        ref, sep, text = item.partition("=")
+        inst, _, var = ref.strip().partition(".")
+        if not sep or not inst or not var:
+            raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
+        where = f"--set {inst}.{var}"
+        sc.system.instances[inst].parameters[var] = parse_setting(text, variable_type(sc.system, inst, var, where),
+                                                                  where)
+    out = Path(args.out or args.dest or f"results/{args.format}")
+    if args.format == "ssp":
+        from orchestrator.cosim.ssp import write_ssp
+
+        path = write_ssp(sc.system, out, name=sc.name, stop_time=sc.stop_time)
+        print(f"wrote {path} (SystemStructure.ssd, the FMUs, the parameter set; {sc.stop_time:g} s; "
+              "libcosim: CosimExecution.from_ssp_file)")
+    else:
+        from orchestrator.cosim.export import write_osp_structure
+
+        path = write_osp_structure(sc.system, out)
+        print(f"wrote {path} and the FMUs beside it (run {sc.stop_time:g} s; libcosim steps as Jacobi)")
     return 0
 
 
@@ -138,9 +173,13 @@ def add_commands(sub) -> None:
     p.add_argument("--dest", help="output folder, default fmus/ of the project")
     p.set_defaults(func=cmd_build_fmus)
 
-    p = sub.add_parser("export", help="write an OSP system structure and the FMUs for another master")
+    p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp) or an OSP "
+                                      "system structure, with the FMUs")
     p.add_argument("scenario", help="scenario name or file (its time functions cannot be exported)")
-    p.add_argument("--dest", default="results/osp", help="output folder, default results/osp")
+    p.add_argument("--format", choices=("ssp", "osp"), default="ssp", help="ssp (default) or osp")
+    p.add_argument("--out", help="output folder, default results/<format>")
+    p.add_argument("--dest", help=argparse.SUPPRESS)  # the former name of --out
+    p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="parameter override (repeatable)")
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("coupling-study", help="co-simulation vs monolithic rig at several steps")

@@ -7,21 +7,15 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.results import write_csv
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
 
 
 def _write_json(path: Path, data: dict, indent: int | None = 1) -> Path:
-    import json
+    from orchestrator.results import write_json
 
-    from orchestrator.results import _json_default
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = path.with_suffix(path.suffix + ".tmp")  # never leave a half-written result behind
-    tmp.write_text(json.dumps(data, indent=indent, default=_json_default) + "\n",
-                   encoding="utf-8")
-    tmp.replace(path)
-    return path
+    return write_json(path, data, indent)
 
 
 def cmd_design(args: argparse.Namespace) -> int:
@@ -71,7 +65,7 @@ def cmd_design(args: argparse.Namespace) -> int:
     arch = pd.DataFrame(search["archive"])
     arch[["log10_q_xdd_c", "log10_q_F_dyn", "log10_q_x_cw"]] = pd.DataFrame(arch.pop("log10_eta").tolist())
     arch[["k1", "k2", "k3", "k4"]] = pd.DataFrame(arch.pop("k").tolist())
-    arch.to_csv(out / "archive.csv", index=False, float_format="%.8g")
+    write_csv(out / "archive.csv", arch, "%.8g")
     written = [_write_json(out / "design.json", design), out / "archive.csv",
                plot_pareto(design, out / "pareto.png"),
                plot_circle({n: g["k"] for n, g in design["gains"].items()}, out / "circle.png")]
@@ -131,7 +125,7 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     csv = out / f"interpolation_{args.gain_set}.csv"
-    study.to_csv(csv, index=False, float_format="%.8g")
+    write_csv(csv, study, "%.8g")
     plant = QuarterCarParameters()
     png = plot_interpolation(study, design, out / f"interpolation_{args.gain_set}.png",
                              plant.F_stat,

@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from orchestrator.results import write_csv
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
 
@@ -151,7 +152,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
             written.append(plot_gains(table, out / f"{stem}_gains.png",
                                       f"Gains (41) against passive, road {road.name}"))
     combined = pd.concat(tables, ignore_index=True)
-    combined.to_csv(out / "comparison.csv", index=False)
+    write_csv(out / "comparison.csv", combined, "%.10g")
     written.insert(0, out / "comparison.csv")
     print(f"\nwrote {', '.join(str(p) for p in written)} ({time.perf_counter() - t0:.1f} s)")
     return 0
@@ -159,20 +160,37 @@ def cmd_compare(args: argparse.Namespace) -> int:
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from orchestrator.reference.simulator import StateFeedback, simulate
-    from orchestrator.results import write_result
+    from orchestrator.results import check_output, claim, partial_path, write_result
 
+    out = Path(args.out)
+    check_output(out, [args.csv] if getattr(args, "csv", None) else [])
+    if args.n_sub < 1:
+        raise InputError(f"--n-sub {args.n_sub}: needs at least 1 sub-step")
     road = _road(args)
     plant = _plant(args.param)
     if args.gains:
         ctrl, cname = StateFeedback(_parse_gains(args.gains)), f"gains {args.gains}"
     else:
         ctrl, cname = next(iter(_controllers(args.controller, plant).values())), args.controller
-    res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
-    kp = res.kpis()
-    meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
-            "parameter_overrides": args.param or [],
-            "wall_time_s": res.wall_time, "realtime_factor": res.realtime_factor, "kpis": kp}
-    csv_path, side = write_result(res.data, Path(args.out), meta)
+    with claim(out):
+        res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
+        kp = res.kpis()
+        meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
+                "parameter_overrides": args.param or [], "n_sub": args.n_sub, "coupling": args.coupling,
+                "scale": args.scale, "command": ["suspension", *sys.argv[1:]],
+                "wall_time_s": res.wall_time, "realtime_factor": res.realtime_factor, "kpis": kp}
+        values = res.data.drop(columns="time").to_numpy()
+        finite = np.isfinite(values).all(axis=1)
+        if not finite.all() or not all(np.isfinite(v) for v in kp.values()):
+            first = int(np.argmin(finite)) if not finite.all() else len(finite)
+            part = partial_path(out)
+            t_bad = float(res.data["time"].iloc[first]) if first < len(finite) else float(res.data["time"].iloc[-1])
+            write_result(res.data.iloc[:first], part,
+                         {**meta, "error": f"diverged at t = {t_bad:g} s", "partial": True})
+            print(f"suspension: the simulation diverged at t = {t_bad:.6g} s (states no longer finite); kept the "
+                  f"{first} finite ticks in {part}", file=sys.stderr)
+            return 1
+        csv_path, side = write_result(res.data, out, meta)
     for k, v in kp.items():
         print(f"{k:<16}{v:.6g}")
     print(f"wrote {csv_path} and {side} ({res.realtime_factor:.0f}x real time)")

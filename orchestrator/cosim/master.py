@@ -51,6 +51,10 @@ class _StepRefused(Exception):
         super().__init__(f"{instance}: {call} returned {label}")
 
 
+#: Largest table of recorded signals a run may allocate (bytes); longer runs are refused up front.
+MAX_RESULT_BYTES = int(float(os.environ.get("SUSPENSION_MAX_RESULT_GB", "4")) * 2**30)
+
+
 class CoSimulationError(RuntimeError):
     """A slave refused a call (Discard, Error, Fatal): the run stopped at ``time``.
 
@@ -61,6 +65,10 @@ class CoSimulationError(RuntimeError):
         super().__init__(message)
         self.time = time
         self.result = result
+
+
+class CoSimulationInterrupted(CoSimulationError):
+    """Ctrl-C during a run: ``result`` holds the ticks completed so far."""
 
 
 @dataclass(frozen=True)
@@ -102,6 +110,8 @@ def _split(ref: str, where: str) -> tuple[str, str]:
 
 def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Path | None = None) -> System:
     """Build a :class:`System` from its JSON form; every problem is reported at once."""
+    if not isinstance(data, Mapping):
+        raise InputError(f"{source}: a system is a JSON object, not a {type(data).__name__}")
     problems: list[str] = []
 
     def need(key, kind):
@@ -119,6 +129,14 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
         if not isinstance(spec, dict) or "fmu" not in spec:
             problems.append(f"{source}: instances.{name}: needs a field 'fmu'")
             continue
+        if not isinstance(spec["fmu"], str) or not spec["fmu"]:
+            problems.append(f"{source}: instances.{name}.fmu: {spec['fmu']!r} is not a file name")
+            continue
+        if not isinstance(spec.get("parameters", {}), dict):
+            problems.append(f"{source}: instances.{name}.parameters: must be an object of name: value")
+            continue
+        if "." in name or not name:
+            problems.append(f"{source}: instances: {name!r} is not a valid instance name (no dots)")
         fmu = Path(spec["fmu"])
         if not fmu.is_absolute():
             found = [d / fmu for d in (base, *fmu_dirs()) if (d / fmu).exists()]
@@ -128,12 +146,15 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
     for i, item in enumerate(need("connections", list)):
         where = f"{source}: connections[{i}]"
         try:
-            if not (isinstance(item, list) and len(item) == 2):
+            if not (isinstance(item, list) and len(item) == 2 and all(isinstance(x, str) for x in item)):
                 raise InputError(f"{where}: expected [\"instance.output\", \"instance.input\"], got {item!r}")
             connections.append(Connection(_split(item[0], where), _split(item[1], where)))
         except InputError as exc:
             problems.append(str(exc))
     inputs = {}
+    if not isinstance(data.get("inputs", {}), dict):
+        problems.append(f"{source}: field 'inputs' must be an object of instance.input: value")
+        data = {**data, "inputs": {}}
     for ref, value in data.get("inputs", {}).items():
         try:
             inputs[_split(ref, f"{source}: inputs")] = value
@@ -142,9 +163,12 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
     algorithm = data.get("algorithm", "gauss-seidel")
     if algorithm not in ("gauss-seidel", "jacobi"):
         problems.append(f"{source}: algorithm {algorithm!r} is not gauss-seidel or jacobi")
-    order = list(data.get("order", list(instances)))
+    order = data.get("order", list(instances))
+    if not (isinstance(order, list) and all(isinstance(o, str) for o in order)):
+        problems.append(f"{source}: field 'order' must be a list of instance names")
+        order = list(instances)
     step = data.get("step", 1e-3)
-    if not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
+    if isinstance(step, bool) or not (isinstance(step, (int, float)) and math.isfinite(step) and step > 0):
         problems.append(f"{source}: step {step!r} must be a positive number of seconds")
     if problems:
         raise InputError("\n".join(problems))
@@ -153,18 +177,38 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
     return system
 
 
+#: Largest JSON data file read (bytes): systems, scenarios and designs are small.
+MAX_JSON_BYTES = 256 * 2**20
+
+
 def read_json(path: Path) -> Any:
-    """A JSON data file; errors name the file (and the line of a syntax error)."""
+    """A JSON data file (UTF-8, or UTF-16/32 with a byte-order mark); errors name the file
+    (and the line of a syntax error, or the offending byte of a wrong encoding)."""
+    path = Path(path)
     try:
-        return json.loads(Path(path).read_text(encoding="utf-8"))
+        if path.stat().st_size > MAX_JSON_BYTES:
+            raise InputError(f"{path}: {path.stat().st_size} bytes is too large for a data file")
+        data = path.read_bytes()
     except OSError as exc:
         raise InputError(f"{path}: cannot read ({exc.strerror})") from None
+    try:
+        return json.loads(data)
+    except UnicodeDecodeError as exc:
+        raise InputError(f"{path}: not UTF-8 text (byte 0x{data[exc.start]:02x} at offset {exc.start}); "
+                         "save it as UTF-8") from None
     except json.JSONDecodeError as exc:
         raise InputError(f"{path}: not valid JSON ({exc.msg} at line {exc.lineno})") from None
+    except RecursionError:
+        raise InputError(f"{path}: nested too deeply") from None
 
 
 def load_system(path: str | Path) -> System:
+    """A system from its JSON file, or from an SSP file (``.ssp``, ``.ssd``) made by any tool."""
     path = Path(path)
+    if path.suffix.lower() in (".ssp", ".ssd"):
+        from orchestrator.cosim.ssp import load_ssp
+
+        return load_ssp(path)
     return system_from_dict(read_json(path), str(path), path.parent)
 
 
@@ -244,6 +288,56 @@ class _Slave:
             raise _StepRefused(self.name, "fmi2DoStep", status)
 
 
+BOOLEAN_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False, "on": True,
+                 "off": False}
+
+
+def parse_setting(text: str, fmi_type: str, where: str) -> Any:
+    """A value typed on the command line (``--set instance.name=TEXT``) as the variable's FMI type."""
+    t = text.strip()
+    if fmi_type == "Real":
+        try:
+            value = float(t)
+        except ValueError:
+            raise InputError(f"{where} = {text!r}: needs a number") from None
+        if not math.isfinite(value):
+            raise InputError(f"{where} = {text!r}: needs a finite number")
+        return value
+    if fmi_type == "Integer":
+        try:
+            value = float(t)
+        except ValueError:
+            raise InputError(f"{where} = {text!r}: needs a whole number") from None
+        return fmi_value("Integer", value, where)
+    if fmi_type == "Boolean":
+        return fmi_value("Boolean", t, where)
+    return fmi_value(fmi_type, text, where)
+
+
+def variable_type(system: System, instance: str, name: str, where: str) -> str:
+    """The FMI type of ``instance.name`` in ``system`` (a parameter or an input), read from its FMU."""
+    from fmpy import read_model_description
+
+    if instance not in system.instances:
+        raise InputError(f"{where}: no instance {instance!r} (instances: {', '.join(system.instances)})")
+    fmu = system.instances[instance].fmu
+    try:
+        md = read_model_description(str(fmu))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
+        raise InputError(f"{where}: cannot read {fmu} ({exc})") from None
+    v = next((x for x in md.modelVariables if x.name == name), None)
+    if v is None:
+        import difflib
+
+        close = difflib.get_close_matches(name, [x.name for x in md.modelVariables
+                                                 if x.causality in ("parameter", "input")], n=5, cutoff=0.6)
+        hint = f"; did you mean {', '.join(close[:5])}?" if close else ""
+        raise InputError(f"{where}: {fmu.name} has no variable {name!r}{hint}")
+    if v.causality not in ("parameter", "input"):
+        raise InputError(f"{where}: {instance}.{name} is an {v.causality}, not a parameter")
+    return v.type
+
+
 def fmi_value(fmi_type: str, value: Any, where: str) -> Any:
     """``value`` as the FMI type of a variable; refuses what would be silently changed
     (2.7 for an Integer, "off" for a Boolean, a string for a Real)."""
@@ -262,7 +356,9 @@ def fmi_value(fmi_type: str, value: Any, where: str) -> Any:
             return value
         if isinstance(value, int) and value in (0, 1):
             return bool(value)
-        raise InputError(f"{where} = {value!r}: needs true or false")
+        if isinstance(value, str) and value.strip().lower() in BOOLEAN_WORDS:
+            return BOOLEAN_WORDS[value.strip().lower()]
+        raise InputError(f"{where} = {value!r}: needs true or false ({'/'.join(BOOLEAN_WORDS)})")
     if fmi_type == "String":
         if not isinstance(value, str):
             raise InputError(f"{where} = {value!r}: needs a string")
@@ -436,9 +532,17 @@ class Execution:
         from fmpy.logging import addLoggerProxy
 
         system, h = self.system, self.system.step
+        if isinstance(stop_time, bool) or not isinstance(stop_time, (int, float)) or not math.isfinite(stop_time):
+            raise InputError(f"stop time {stop_time!r} s is not a finite number")
         n_steps = round(stop_time / h)
-        if not (math.isfinite(stop_time) and stop_time > 0) or abs(n_steps * h - stop_time) > 1e-9 * stop_time:
+        if not stop_time > 0 or abs(n_steps * h - stop_time) > 1e-9 * stop_time or n_steps < 1:
             raise InputError(f"stop time {stop_time!r} s is not a positive whole number of {h} s steps")
+        n_cols = len(self._columns_of_mds())
+        need = (n_steps + 1) * max(n_cols, 1) * 8
+        if need > MAX_RESULT_BYTES:
+            raise InputError(f"stop time {stop_time:g} s: {n_steps + 1} ticks x {n_cols} recorded signals need "
+                             f"{need / 2**30:.1f} GiB, more than the {MAX_RESULT_BYTES / 2**30:.1f} GiB allowed "
+                             "(SUSPENSION_MAX_RESULT_GB); record fewer signals or run shorter")
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -548,10 +652,17 @@ class Execution:
                 n_done = n + 1
                 if self.progress is not None and (n + 1) % report_every == 0:
                     self.progress((n + 1) * h, stop_time)
+        except KeyboardInterrupt:
+            t_fail = max(n_done, 0) * h
+            partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
+            raise CoSimulationInterrupted(f"interrupted at t = {t_fail:.6g} s", t_fail, partial) from None
         except (FMICallException, _StepRefused) as exc:
             t_fail = (n_done if n_done >= 0 else 0) * h
-            msgs = "; ".join(f"{i}: {m}" for i, st, m in self.log if st >= 2) or "no message from the slave"
+            msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
+            msgs = msgs or "no message from the slave"
             partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
+            if "interrupted (KeyboardInterrupt)" in msgs:
+                raise CoSimulationInterrupted(f"interrupted at t = {t_fail:.6g} s", t_fail, partial) from None
             raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
                                     partial) from None
         finally:
@@ -574,6 +685,12 @@ class Execution:
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
         return RunResult(data, meta)
+
+    def _columns_of_mds(self) -> list[tuple[str, str]]:
+        if self.record is not None:
+            return [_split(r, "record") for r in self.record]
+        return [(name, v.name) for name, md in self._mds.items() for v in md.modelVariables
+                if v.causality == "output" and v.type == "Real"]
 
     def _columns(self, slaves: Mapping[str, _Slave]) -> list[tuple[str, str]]:
         if self.record is not None:

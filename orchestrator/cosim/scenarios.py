@@ -13,6 +13,7 @@ scenario with the monolithic reference simulator under the master's semantics.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
@@ -42,15 +43,33 @@ def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.json"))
 
 
-def load_scenario(name_or_path: str | Path) -> Scenario:
-    """A scenario by name (``suspension scenarios``) or by file path; errors name file and field."""
+def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> Scenario:
+    """A scenario by name (``suspension scenarios``) or by file path; errors name file and field.
+
+    An SSP file (``.ssp``, ``.ssd``) is a scenario too: its system, run until its
+    DefaultExperiment's ``stopTime`` (or ``stop_time``, which a scenario file ignores)."""
     path = Path(name_or_path)
+    if path.suffix.lower() in (".ssp", ".ssd"):
+        from orchestrator.cosim.ssp import ssp_stop_time
+
+        system = load_system(path)
+        stop = stop_time if stop_time is not None else ssp_stop_time(path)
+        if stop is None:
+            raise InputError(f"{path}: no stopTime in its DefaultExperiment; give --stop-time")
+        return Scenario(path.stem, f"system {system.name} from {path.name}", system, None, float(stop), {}, {},
+                        str(path))
     if not path.suffix:
         path = SCENARIO_DIR / f"{name_or_path}.json"
         if not path.is_file():
             raise InputError(f"scenario {str(name_or_path)!r} not found; known: {', '.join(scenario_names())}")
     data = read_json(path)
     where = str(path)
+    if not isinstance(data, dict):
+        raise InputError(f"{where}: a scenario is a JSON object, not a {type(data).__name__}")
+    kinds = {"description": str, "system": str, "road": str, "parameters": dict, "inputs": dict, "algorithm": str}
+    wrong = [f"'{k}' must be a {t.__name__}" for k, t in kinds.items() if k in data and not isinstance(data[k], t)]
+    if wrong:
+        raise InputError(f"{where}: field {', '.join(wrong)}")
     known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs"}
     unknown = sorted(set(data) - known)
     if unknown:
@@ -92,7 +111,7 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         if road is None:
             raise InputError(f"{where}: give 'stop_time' (no named road to take it from)")
         stop = load_road(road, system.step).duration
-    if not (isinstance(stop, (int, float)) and stop > 0):
+    if isinstance(stop, bool) or not (isinstance(stop, (int, float)) and math.isfinite(stop) and stop > 0):
         raise InputError(f"{where}: stop_time {stop!r} must be a positive number of seconds")
     return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where)
 

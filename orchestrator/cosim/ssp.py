@@ -11,8 +11,10 @@ What libcosim (the OSP master behind ``libcosimpy``) needs, from its SSP parser
 * the XML prefixes spelled ``ssd:``, ``ssc:``, ``ssv:`` and ``osp:`` (it reads element names
   with boost property_tree, not namespaces), with every namespace declared on the root;
 * the step as ``DefaultExperiment/ssd:Annotations/ssc:Annotation[@type="com.opensimulationplatform"]/
-  osp:Algorithm/osp:FixedStepAlgorithm/@baseStepSize`` in seconds; without it the execution
-  has no algorithm;
+  osp:Algorithm/osp:FixedStepAlgorithm/@baseStepSize`` in seconds (osp =
+  ``http://opensimulationplatform.com/SSP/OSPAnnotations``); without it the execution has no
+  algorithm and libcosimpy 0.0.6 crashes (segmentation fault) on the first step; an attribute
+  on ``osp:Algorithm`` (even ``xmlns``) makes it refuse the file ("unknown algorithm");
 * parameter values bound on each Component, with the bare variable names: a ParameterBinding
   on the System, and the ``prefix`` attribute, are ignored (no error, the values just never
   reach the FMUs); inline ``ssd:ParameterValues`` and ``.ssv`` files both work.
@@ -22,7 +24,10 @@ with the hierarchical names ``instance.variable`` (the form SSP tools read), and
 Component binds its own values inline (the form libcosim reads). Where both give a value,
 SSP's precedence rule (the higher level wins) picks the system's; they are the same.
 Fixed input values travel as parameter values of those inputs, as SSP allows; time
-functions cannot be expressed and are refused.
+functions cannot be expressed and are refused. A connection whose units the master converts
+(``v_in = a v_out + b``) carries ``suppressUnitConversion="true"`` and an
+``ssc:LinearTransformation`` with that factor and offset: libcosim converts no units, but
+applies the transformation, and other tools then do not convert twice.
 """
 
 from __future__ import annotations
@@ -41,7 +46,7 @@ from typing import Any
 from urllib.parse import quote, unquote, urlsplit
 from xml.etree import ElementTree as ET
 
-from orchestrator.cosim.master import Connection, InstanceSpec, System, check_system
+from orchestrator.cosim.master import Connection, InstanceSpec, System, check_system, coupling, fmi_value
 from plant_fmu.errors import InputError
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"
@@ -106,13 +111,12 @@ def write_ssp(system: System, dest_dir: Path, name: str | None = None, stop_time
     problems += _export_problems(system, mds, name, stop_time) if len(mds) == len(system.instances) else []
     if problems:
         raise InputError("\n".join(problems))
-    fmu_files = _fmu_files(system)
     values = _values(system)
     types = {inst: {v.name: v.type for v in md.modelVariables} for inst, md in mds.items()}
-    ssd = _ssd(system, mds, name, stop_time, fmu_files, values)
+    ssd = _ssd(system, mds, name, stop_time, values)
     ssv = _parameter_set(name, {f"{i}.{var}": (types[i][var], v) for i, vs in values.items() for var, v in vs.items()})
     members: dict[str, bytes | Path] = {SSD_FILE: _xml_bytes(ssd), f"resources/{name}.ssv": _xml_bytes(ssv)}
-    members.update({f"resources/{arc}": path for path, arc in fmu_files.items()})
+    members.update({f"resources/{inst.fmu.name}": inst.fmu for inst in system.instances.values()})  # names checked
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     return _write_zip(dest_dir / f"{name}.ssp", members)
@@ -133,9 +137,9 @@ def _export_problems(system: System, mds: Mapping[str, Any], name: str, stop_tim
             if var not in types:
                 continue  # check_system reported it
             try:
-                _value_text(types[var], value)
-            except ValueError as exc:
-                problems.append(f"{src}: {inst}.{var}: {exc}")
+                _value_text(types[var], value, f"{src}: {inst}.{var}")
+            except InputError as exc:
+                problems.append(str(exc))
     problems += _unit_table(system, mds)[1]
     by_name: dict[str, Path] = {}
     for inst in system.instances.values():
@@ -167,32 +171,14 @@ def _values(system: System) -> dict[str, dict[str, Any]]:
     return values
 
 
-def _fmu_files(system: System) -> dict[Path, str]:
-    """Each FMU file used, and its name inside ``resources/`` (checked distinct beforehand)."""
-    files: dict[Path, str] = {}
-    for inst in system.instances.values():
-        if inst.fmu.name not in files.values():
-            files[inst.fmu] = inst.fmu.name
-    return files
-
-
-def _value_text(fmi_type: str, value: Any) -> str:
-    """``value`` as the text of an SSV ``value`` attribute of ``fmi_type``; ValueError if it does not fit."""
+def _value_text(fmi_type: str, value: Any, where: str = "value") -> str:
+    """``value`` as the text of an SSV ``value`` attribute; InputError where the master would refuse it."""
+    converted = fmi_value(fmi_type, value, where)
     if fmi_type == "Real":
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
-            raise ValueError(f"a Real needs a number, got {value!r}")
-        return _xs_double(float(value))
-    if fmi_type == "Integer":
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
-            raise ValueError(f"an Integer needs a whole number, got {value!r}")
-        return str(int(value))
+        return _xs_double(converted)
     if fmi_type == "Boolean":
-        if value not in (True, False):  # also 0 and 1
-            raise ValueError(f"a Boolean needs true or false, got {value!r}")
-        return "true" if value else "false"
-    if fmi_type == "String":
-        return str(value)
-    raise ValueError(f"type {fmi_type} cannot be exported")
+        return "true" if converted else "false"
+    return str(converted)
 
 
 def _xs_double(x: float) -> str:
@@ -243,7 +229,7 @@ def _connector_variables(inst: InstanceSpec, md: Any) -> list[Any]:
 
 
 def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | None,
-         fmu_files: Mapping[Path, str], values: Mapping[str, Mapping[str, Any]]) -> ET.Element:
+         values: Mapping[str, Mapping[str, Any]]) -> ET.Element:
     """The ``ssd:SystemStructureDescription`` element (schema order of children kept)."""
     root = ET.Element(_q(SSD, "SystemStructureDescription"),
                       {"name": name, "version": "1.0", "generationTool": "adaptive-suspension orchestrator.cosim.ssp"})
@@ -252,12 +238,19 @@ def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | N
     ET.SubElement(bindings, _q(SSD, "ParameterBinding"), {"source": f"resources/{name}.ssv"})
     elements = ET.SubElement(sys_el, _q(SSD, "Elements"))
     for inst, spec in system.instances.items():
-        elements.append(_component(spec, mds[inst], fmu_files[spec.fmu], name, values[inst]))
+        elements.append(_component(spec, mds[inst], name, values[inst]))
     if system.connections:
         conns = ET.SubElement(sys_el, _q(SSD, "Connections"))
+        conversions = coupling(system, mds)[2]
         for c in system.connections:
-            ET.SubElement(conns, _q(SSD, "Connection"), {"startElement": c.source[0], "startConnector": c.source[1],
-                                                         "endElement": c.target[0], "endConnector": c.target[1]})
+            conn = ET.SubElement(conns, _q(SSD, "Connection"), {"startElement": c.source[0],
+                                                                "startConnector": c.source[1],
+                                                                "endElement": c.target[0], "endConnector": c.target[1]})
+            if c in conversions:  # the master's unit conversion, spelled out (libcosim converts no units)
+                factor, offset = conversions[c]
+                conn.set("suppressUnitConversion", "true")
+                ET.SubElement(conn, _q(SSC, "LinearTransformation"),
+                              {"factor": _xs_double(factor), "offset": _xs_double(offset)})
     units = _unit_table(system, mds)[0]
     if units:
         units_el = ET.SubElement(root, _q(SSD, "Units"))
@@ -268,9 +261,9 @@ def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | N
     return root
 
 
-def _component(spec: InstanceSpec, md: Any, fmu_file: str, set_name: str, values: Mapping[str, Any]) -> ET.Element:
+def _component(spec: InstanceSpec, md: Any, set_name: str, values: Mapping[str, Any]) -> ET.Element:
     """One ``ssd:Component``: connectors, and its values bound inline with bare names (for libcosim)."""
-    comp = ET.Element(_q(SSD, "Component"), {"name": spec.name, "source": "resources/" + quote(fmu_file),
+    comp = ET.Element(_q(SSD, "Component"), {"name": spec.name, "source": "resources/" + quote(spec.fmu.name),
                                              "type": FMU_TYPE, "implementation": "CoSimulation"})
     connectors = ET.SubElement(comp, _q(SSD, "Connectors"))
     for v in _connector_variables(spec, md):
@@ -359,11 +352,28 @@ class _Source:
 
 
 @dataclass
+class _Value:
+    name: str  # as bound, with the binding's prefix
+    value: Any
+    where: str  # "file: ... Parameter 'x'" for messages
+
+
+@dataclass
+class _Connector:
+    kind: str
+    unit: str | None
+
+
+@dataclass
 class _Component:
     name: str
     fmu: Path | None
-    connectors: dict[str, str]  # connector name -> kind
-    values: dict[str, Any]  # bound on the component (bare names)
+    connectors: dict[str, _Connector]
+    values: list[_Value]  # bound on the component (bare names)
+
+
+#: A unit of ``ssd:Units``: base-unit exponents (kg, m, s, A, K, mol, cd, rad), factor, offset.
+_Unit = tuple[tuple[int, ...], float, float]
 
 
 def load_ssp(path: str | Path) -> System:
@@ -396,6 +406,14 @@ def load_ssp(path: str | Path) -> System:
     if src.problems:
         raise InputError("\n".join(src.problems))
     return system
+
+
+def ssp_stop_time(path: str | Path) -> float | None:
+    """The ``stopTime`` of an SSP file's DefaultExperiment, or None (or a malformed file)."""
+    src = _open(Path(path))
+    root = None if src.problems else _parse_xml(src.ssd, src.label, src.problems)
+    exp = None if root is None else root.find(_q(SSD, "DefaultExperiment"))
+    return None if exp is None else _float_or_none(exp.get("stopTime"))
 
 
 def _open(path: Path) -> _Source:
@@ -476,16 +494,16 @@ def _read_system(root: ET.Element, src: _Source, path: Path) -> System:
     units = _read_units(root.find(_q(SSD, "Units")), where, problems)
     components = _read_elements(sys_el, src, units)
     system_values = _read_bindings(sys_el, f"{where}: System", src, units)
-    connections = _read_connections(sys_el, f"{where}: Connection", components, problems)
+    connections = _read_connections(sys_el, f"{where}: Connection", components, units, problems)
     step = _read_step(root.find(_q(SSD, "DefaultExperiment")), where, problems)
     instances, inputs = _assemble(components, system_values, src)
     name = sys_el.get("name") or root.get("name") or path.stem
     return System(name, instances, connections, inputs, "jacobi", list(instances), step, str(path))
 
 
-def _read_units(units_el: ET.Element | None, where: str, problems: list[str]) -> set[str]:
-    """The names of the units defined in an ``ssd:Units``/``ssv:Units`` (checked)."""
-    names: set[str] = set()
+def _read_units(units_el: ET.Element | None, where: str, problems: list[str]) -> dict[str, _Unit | None]:
+    """The units defined in an ``ssd:Units``/``ssv:Units`` (None where the definition is broken)."""
+    units: dict[str, _Unit | None] = {}
     for i, unit in enumerate(units_el if units_el is not None else [], 1):
         if unit.tag != _q(SSC, "Unit"):
             problems.append(f"{where}: Units: unknown element <{_local(unit.tag)}> (expected ssc:Unit)")
@@ -500,30 +518,33 @@ def _read_units(units_el: ET.Element | None, where: str, problems: list[str]) ->
         base = unit.find(_q(SSC, "BaseUnit"))
         if base is None:
             problems.append(f"{label}: no ssc:BaseUnit")
-        else:
-            _check_base_unit(base, label, problems)
-        names.add(name or "")
-    return names
+        units[name or ""] = None if base is None else _base_unit(base, label, problems)
+    return units
 
 
-def _check_base_unit(base: ET.Element, label: str, problems: list[str]) -> None:
-    for attr, text in base.attrib.items():
-        if attr in BASE_UNITS:
-            try:
-                int(text)
-            except ValueError:
-                problems.append(f"{label}: ssc:BaseUnit {attr}={text!r} is not a whole number")
-        elif attr in ("factor", "offset"):
-            try:
-                float(text)
-            except ValueError:
-                problems.append(f"{label}: ssc:BaseUnit {attr}={text!r} is not a number")
-        else:
+def _base_unit(base: ET.Element, label: str, problems: list[str]) -> _Unit | None:
+    """An ``ssc:BaseUnit`` as (exponents, factor, offset); None (and problems) if broken."""
+    n = len(problems)
+    for attr in base.attrib:
+        if attr not in (*BASE_UNITS, "factor", "offset"):
             problems.append(f"{label}: ssc:BaseUnit has an unknown attribute {attr!r} "
                             f"(known: {', '.join(BASE_UNITS)}, factor, offset)")
+    exponents = []
+    for attr in BASE_UNITS:
+        try:
+            exponents.append(int(base.get(attr, "0")))
+        except ValueError:
+            problems.append(f"{label}: ssc:BaseUnit {attr}={base.get(attr)!r} is not a whole number")
+    scale = [_float_or_none(base.get(attr, default)) for attr, default in (("factor", "1"), ("offset", "0"))]
+    for attr, value in zip(("factor", "offset"), scale):
+        if value is None:
+            problems.append(f"{label}: ssc:BaseUnit {attr}={base.get(attr)!r} is not a number")
+    if len(problems) > n:
+        return None
+    return tuple(exponents), scale[0], scale[1]
 
 
-def _read_elements(sys_el: ET.Element, src: _Source, units: set[str]) -> dict[str, _Component]:
+def _read_elements(sys_el: ET.Element, src: _Source, units: Mapping[str, Any]) -> dict[str, _Component]:
     components: dict[str, _Component] = {}
     elements = sys_el.find(_q(SSD, "Elements"))
     if elements is None or len(elements) == 0:
@@ -541,7 +562,7 @@ def _read_elements(sys_el: ET.Element, src: _Source, units: set[str]) -> dict[st
     return components
 
 
-def _read_component(el: ET.Element, index: int, src: _Source, units: set[str]) -> _Component:
+def _read_component(el: ET.Element, index: int, src: _Source, units: Mapping[str, Any]) -> _Component:
     name = el.get("name", "")
     label = f"{src.label}: Component '{name}'" if name else f"{src.label}: Component {index}"
     if not name:
@@ -577,8 +598,9 @@ def _resolve(source: str, src: _Source, label: str) -> Path | None:
     return file
 
 
-def _read_connectors(conns: ET.Element | None, label: str, units: set[str], problems: list[str]) -> dict[str, str]:
-    connectors: dict[str, str] = {}
+def _read_connectors(conns: ET.Element | None, label: str, units: Mapping[str, Any],
+                     problems: list[str]) -> dict[str, _Connector]:
+    connectors: dict[str, _Connector] = {}
     for i, conn in enumerate(conns if conns is not None else [], 1):
         if conn.tag != _q(SSD, "Connector"):
             problems.append(f"{label}: Connectors: unknown element <{_local(conn.tag)}>")
@@ -598,18 +620,11 @@ def _read_connectors(conns: ET.Element | None, label: str, units: set[str], prob
             problems.append(f"{clabel}: unit {types[0].get('unit')!r} is not defined in ssd:Units")
         if name in connectors:
             problems.append(f"{clabel}: a second connector of that name")
-        connectors[name] = kind
+        connectors[name] = _Connector(kind, types[0].get("unit") if types else None)
     return connectors
 
 
-@dataclass
-class _Value:
-    name: str  # as bound, with the binding's prefix
-    value: Any
-    where: str  # "file: ... Parameter 'x'" for messages
-
-
-def _read_bindings(el: ET.Element, label: str, src: _Source, units: set[str]) -> list[_Value]:
+def _read_bindings(el: ET.Element, label: str, src: _Source, units: Mapping[str, Any]) -> list[_Value]:
     """The values of an element's ``ssd:ParameterBindings``, later bindings after earlier ones."""
     values: list[_Value] = []
     bindings = el.find(_q(SSD, "ParameterBindings"))
@@ -649,7 +664,7 @@ def _binding_parameter_set(pb: ET.Element, blabel: str, src: _Source) -> tuple[E
     return pset, f"{blabel}: ParameterValues"
 
 
-def _read_parameter_set(pset: ET.Element, where: str, src: _Source, units: set[str]) -> list[_Value]:
+def _read_parameter_set(pset: ET.Element, where: str, src: _Source, units: Mapping[str, Any]) -> list[_Value]:
     if pset.tag != _q(SSV, "ParameterSet"):
         src.problems.append(f"{where}: root element is <{_local(pset.tag)}>, not ssv:ParameterSet (namespace {SSV})")
         return []
@@ -657,7 +672,7 @@ def _read_parameter_set(pset: ET.Element, where: str, src: _Source, units: set[s
     if params is None:
         src.problems.append(f"{where}: ssv:ParameterSet has no ssv:Parameters")
         return []
-    units = units | _read_units(pset.find(_q(SSV, "Units")), where, src.problems)
+    units = {**units, **_read_units(pset.find(_q(SSV, "Units")), where, src.problems)}
     values = []
     for i, param in enumerate(params, 1):
         name = param.get("name", "")
@@ -678,7 +693,7 @@ def _read_parameter_set(pset: ET.Element, where: str, src: _Source, units: set[s
     return values
 
 
-def _parse_value(el: ET.Element, plabel: str, units: set[str], problems: list[str]) -> Any:
+def _parse_value(el: ET.Element, plabel: str, units: Mapping[str, Any], problems: list[str]) -> Any:
     """The Python value of an ``ssv:Real``/``Integer``/``Boolean``/``String``; None (and a problem) if bad."""
     kind = el.tag.rpartition("}")[2]
     text = el.get("value")
@@ -705,7 +720,7 @@ def _parse_value(el: ET.Element, plabel: str, units: set[str], problems: list[st
 
 
 def _read_connections(sys_el: ET.Element, where: str, components: Mapping[str, _Component],
-                      problems: list[str]) -> list[Connection]:
+                      units: Mapping[str, _Unit | None], problems: list[str]) -> list[Connection]:
     """Connections, oriented from the output connector to the input one (SSP's start/end do not say)."""
     connections = []
     conns = sys_el.find(_q(SSD, "Connections"))
@@ -715,17 +730,17 @@ def _read_connections(sys_el: ET.Element, where: str, components: Mapping[str, _
         if conn.tag != _q(SSD, "Connection"):
             problems.append(f"{where}s: unknown element <{_local(conn.tag)}>")
             continue
-        kinds = [_end_kind(e, c, label, components, problems) for e, c in ends]
-        if any(c.tag.rpartition("}")[2].endswith("Transformation") for c in conn):
-            problems.append(f"{label}: transformations are not supported (the master couples values as they are)")
-        if None in kinds:
+        found = [_end(e, c, label, components, problems) for e, c in ends]
+        if None in found:
             continue
-        if kinds == ["output", "input"]:
-            connections.append(Connection(ends[0], ends[1]))
-        elif kinds == ["input", "output"]:
-            connections.append(Connection(ends[1], ends[0]))
-        else:
+        kinds = [f.kind for f in found]
+        if kinds == ["input", "output"]:
+            ends, found = ends[::-1], found[::-1]
+        elif kinds != ["output", "input"]:
             problems.append(f"{label}: connects a {kinds[0]} to a {kinds[1]} (needs an output and an input)")
+            continue
+        _check_transformation(conn, found[0], found[1], units, label, problems)
+        connections.append(Connection(ends[0], ends[1]))
     return connections
 
 
@@ -733,9 +748,9 @@ def _dotted(element: str | None, connector: str | None) -> str:
     return f"{element or '?'}.{connector or '?'}"
 
 
-def _end_kind(element: str | None, connector: str | None, label: str, components: Mapping[str, _Component],
-              problems: list[str]) -> str | None:
-    """The kind of one end's connector, or None (and a problem) if the end names nothing known."""
+def _end(element: str | None, connector: str | None, label: str, components: Mapping[str, _Component],
+         problems: list[str]) -> _Connector | None:
+    """One end's connector, or None (and a problem) if the end names nothing known."""
     if not element:
         problems.append(f"{label}: connections to the system's own connectors are not supported "
                         "(give startElement and endElement)")
@@ -747,6 +762,55 @@ def _end_kind(element: str | None, connector: str | None, label: str, components
         problems.append(f"{label}: component {element!r} has no connector {connector!r}")
         return None
     return components[element].connectors[connector]
+
+
+def _check_transformation(conn: ET.Element, out: _Connector, into: _Connector, units: Mapping[str, _Unit | None],
+                          label: str, problems: list[str]) -> None:
+    """A connection may carry only what the master does itself: the conversion between its units.
+
+    The master converts ``v_in = a v_out + b`` by the FMUs' units (identity where a side has
+    none); the SSD must mean the same: no transformation (automatic conversion), or one equal
+    to that conversion with ``suppressUnitConversion="true"`` (or between equal units).
+    """
+    others = [c for c in conn if c.tag.endswith("Transformation") and c.tag != _q(SSC, "LinearTransformation")]
+    if others:
+        problems.append(f"{label}: <{_local(others[0].tag)}> is not supported (only ssc:LinearTransformation)")
+        return
+    expected = _conversion(out.unit, into.unit, units)
+    if expected is None:
+        if units.get(out.unit) is not None and units.get(into.unit) is not None:  # both defined and sound
+            problems.append(f"{label}: units {out.unit} -> {into.unit} are incompatible (different base units)")
+        return  # an undefined or broken unit is reported with its connector or its definition
+    linear = conn.find(_q(SSC, "LinearTransformation"))
+    suppress = conn.get("suppressUnitConversion", "false").strip() in ("true", "1")
+    if linear is None:
+        given = (1.0, 0.0) if suppress else expected
+    else:
+        given = tuple(_float_or_none(linear.get(attr, default)) for attr, default in (("factor", "1"),
+                                                                                     ("offset", "0")))
+        if None in given:
+            problems.append(f"{label}: ssc:LinearTransformation factor/offset "
+                            f"{linear.get('factor')!r}/{linear.get('offset')!r} are not numbers")
+            return
+        if not suppress and expected != (1.0, 0.0):
+            problems.append(f"{label}: an ssc:LinearTransformation on top of the automatic conversion "
+                            f"{out.unit} -> {into.unit}: give suppressUnitConversion=\"true\" and the whole "
+                            "conversion as the transformation")
+            return
+    if not all(math.isclose(g, e, rel_tol=1e-12, abs_tol=1e-15) for g, e in zip(given, expected)):
+        problems.append(f"{label}: transforms x {given[0]:.10g} + {given[1]:.10g}, but the master converts "
+                        f"{out.unit or 'none'} -> {into.unit or 'none'} by x {expected[0]:.10g} + "
+                        f"{expected[1]:.10g} and can do nothing else")
+
+
+def _conversion(out: str | None, into: str | None, units: Mapping[str, _Unit | None]) -> tuple[float, float] | None:
+    """``(a, b)`` of ``v_in = a v_out + b`` between two units as the master converts; None if it cannot."""
+    if not out or not into or out == into:
+        return 1.0, 0.0
+    s, t = units.get(out), units.get(into)
+    if s is None or t is None or s[0] != t[0]:
+        return None
+    return s[1] / t[1], (s[2] - t[2]) / t[1]
 
 
 def _read_step(exp: ET.Element | None, where: str, problems: list[str]) -> float:
@@ -815,7 +879,7 @@ def _assemble(components: Mapping[str, _Component], system_values: list[_Value],
 
 def _kinds(comp: _Component, values: Mapping[str, Any]) -> dict[str, str]:
     """Input or not, for every bound name: the connector's kind, else the FMU variable's causality."""
-    kinds = dict(comp.connectors)
+    kinds = {name: c.kind for name, c in comp.connectors.items()}
     if comp.fmu is not None and any(name not in kinds for name in values):
         from fmpy import read_model_description
 

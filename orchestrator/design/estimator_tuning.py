@@ -18,6 +18,7 @@ from pathlib import Path
 
 from controller_fmu import estimator as est
 from orchestrator.analysis.estimation import damper_slopes, evaluate, make_data, observer_time_constant, tune
+from orchestrator.results import write_text
 from plant_fmu.parameters import QuarterCarParameters
 from plant_fmu.roads import bump_road, iso8608_road, load_road
 
@@ -58,7 +59,7 @@ def main(maxiter: int = 60, popsize: int = 15, path: Path = TUNING_FILE) -> dict
             "single": evaluate(replace(params, kind="single"), d),
         }
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(result, indent=2) + "\n")
+    write_text(path, json.dumps(result, indent=2) + "\n")
     print(f"wrote {path} ({time.perf_counter() - t0:.0f} s)")
     return result
 

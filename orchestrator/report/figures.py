@@ -22,12 +22,13 @@ def pyplot():
 
 
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
-    """Save ``fig`` as PNG (creating the folder), close it, return the path."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(path, dpi=dpi)
-    pyplot().close(fig)
-    return path
+    """Save ``fig`` as PNG (whole or not at all; creating the folder), close it, return the path."""
+    from orchestrator.results import atomic_write
+
+    try:
+        return atomic_write(Path(path), lambda p: fig.savefig(p, dpi=dpi, format="png"))
+    finally:
+        pyplot().close(fig)
 
 
 def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float) -> Path:

@@ -24,6 +24,7 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, kpi_table
+from orchestrator.results import write_csv, write_text
 from plant_fmu.errors import InputError
 
 #: The shipped redesign (front, chosen gains); its figure goes into the report.
@@ -315,7 +316,7 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     fig = out / "figures"
     fig.mkdir(parents=True, exist_ok=True)
     t = kpi_frame(results, F_stat)
-    t.to_csv(out / "kpis.csv", index=False, float_format="%.10g")
+    write_csv(out / "kpis.csv", t, "%.10g")
     files = {"kpis": out / "kpis.csv"}
     roads = list(dict.fromkeys(t["road"]))
     lines = ["# Section V reproduced: every controller through the full co-simulation", "",
@@ -328,7 +329,7 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     bump = {r["controller"]: r["signals"] for r in results if r["road"] == "bump" and "signals" in r}
     if bump:
         long = pd.concat([df.assign(run=name) for name, df in bump.items()], ignore_index=True)
-        long.to_csv(out / "bump_signals.csv", index=False, float_format="%.8g")
+        write_csv(out / "bump_signals.csv", long, "%.8g")
         files["bump_signals"] = out / "bump_signals.csv"
         show = {n: bump[n] for n in ("passive", *ADAPTIVE) if n in bump} or bump
         files["bump_figure"] = plot_bump_signals(show, fig / "bump_signals.png", F_stat,
@@ -362,6 +363,6 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
                   "The Pareto front of the LQR weights on P1 with the chosen gains (left), and the same gains "
                   "on P1+25 % (right): none of them keeps ‖F_dyn‖_rms ≤ F_stat/3 there with better comfort "
                   "than passive.", "", "![Pareto front](figures/pareto.png)", ""]
-    (out / "report.md").write_text("\n".join(lines), encoding="utf-8")
+    write_text(out / "report.md", "\n".join(lines))
     files["report"] = out / "report.md"
     return files

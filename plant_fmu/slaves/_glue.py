@@ -68,7 +68,7 @@ UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
 _UNIT_FACTOR = {"km/h": 1 / 3.6}
 
 
-#: Plausibility bound on the magnitude of an input, by unit: orders of magnitude beyond anything a
+#: Plausibility bound on the magnitude of an input or output, by unit: orders of magnitude beyond anything a
 #: quarter-car rig produces (a 100 m road step, 10 000 g, 10 MN), so that only garbage (1e300, a
 #: unit mix-up by 1e6) is refused. Inputs of other units: 1e9.
 INPUT_LIMITS: dict[str, float] = {"m": 100.0, "m/s": 1e3, "m/s2": 1e5, "N": 1e7, "V": 1e5, "A": 1e5}
@@ -135,7 +135,8 @@ class RigSlave(Fmi2Slave):
             self._by_vr[sv.value_reference] = var
         self._inputs = tuple((v.name, INPUT_LIMITS.get(v.unit, DEFAULT_INPUT_LIMIT)) for v in self.variables
                              if v.causality == "input" and v.kind == "real")
-        self._real_outputs = tuple(v.name for v in self.variables if v.causality == "output" and v.kind == "real")
+        self._real_outputs = tuple((v.name, INPUT_LIMITS.get(v.unit, DEFAULT_INPUT_LIMIT)) for v in self.variables
+                                   if v.causality == "output" and v.kind == "real")
 
     @classmethod
     def _is_calculated(cls, var: Var) -> bool:
@@ -269,11 +270,14 @@ class RigSlave(Fmi2Slave):
                 return False
             if self.step(current_time, self._step_size) is False:
                 return False
-            for name in self._real_outputs:
+            for name, limit in self._real_outputs:
                 value = getattr(self, name)
-                if not math.isfinite(value):
+                if not abs(value) <= limit:  # NaN fails too
+                    how = ("no longer finite" if not math.isfinite(value) else
+                           f"beyond the plausible |value| <= {limit:g}")
                     return self.refuse(f"output {name} = {value!r} at t = {current_time + step_size:.6g} s: the "
-                                       "model diverged (state no longer finite)")
+                                       f"model diverged (state {how}); a smaller communication step or more sub-steps "
+                                       "may help")
             return True
         except KeyboardInterrupt:
             return self.refuse(f"interrupted (KeyboardInterrupt) in fmi2DoStep at t = {current_time:.6g} s")

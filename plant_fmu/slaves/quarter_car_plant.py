@@ -6,6 +6,8 @@ the state there and the inputs of the step just taken (README "Timing").
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from plant_fmu import model
@@ -77,6 +79,8 @@ def plant_parameters_of(slave, names: tuple[str, ...]) -> QuarterCarParameters:
     return QuarterCarParameters(**{n: getattr(slave, n) for n in names}, damper=damper)
 
 
+#: Largest RK4 sub-step times the fastest rate: 1 ms / 3 gives 0.05; RK4 is unstable beyond 2.8.
+MAX_RK4_STEP = 1.0
 _NO_ACTUATOR = (0.0,) * 11  # the actuator is a separate FMU: PLANT_ONLY mode never reads it
 
 
@@ -91,6 +95,7 @@ class QuarterCarPlant(RigSlave):
         super().__init__(**kwargs)
         self._x = (0.0,) * 6
         self._p = self._v = self._f = None
+        self._omega = None
         self._rng = None
 
     def initialize(self):
@@ -102,16 +107,31 @@ class QuarterCarPlant(RigSlave):
         except InputError as exc:
             self.invalid(f"invalid parameter: {exc}")
             return
+        self._plant = plant
         self._p = tuple(plant.to_vector().tolist())
         self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
         self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
         self._update_outputs()
 
     def step(self, current_time, step_size):
+        if self._omega is None:
+            self._omega = self._fastest_rate()
+            h_sub = step_size / int(self.n_sub)
+            if h_sub * self._omega > MAX_RK4_STEP:  # RK4 loses accuracy, then stability (2.8)
+                need = math.ceil(step_size * self._omega / MAX_RK4_STEP)
+                return self.refuse(f"communication step {step_size:g} s with n_sub = {self.n_sub} is too coarse for "
+                                   f"the wheel mode ({self._omega:.0f} 1/s): use n_sub >= {need} or a smaller step")
         self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
                                  self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
         self._update_outputs()
         return True
+
+    def _fastest_rate(self) -> float:
+        """Upper bound of the plant's fastest rate (1/s): the wheel on tire and spring, plus the
+        largest damping rate of the tire and the damper table's steepest segment."""
+        p = self._plant
+        slopes = [abs((f1 - f0) / (v1 - v0)) for v0, v1, f0, f1 in zip(self._v, self._v[1:], self._f, self._f[1:])]
+        return math.sqrt((p.c_c + p.c_w) / p.m_w) + (p.d_w + max(slopes)) / p.m_w
 
     def _update_outputs(self):
         x = self._x
