@@ -90,7 +90,12 @@ class RoadSignal:
 def _ticks(duration: float, dt: float, what: str) -> int:
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"{what}: duration {duration!r} s must be > 0")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"{what}: sample time dt = {dt!r} s must be > 0")
     n = round(duration / dt)
+    if n > MAX_ROAD_SAMPLES:
+        raise InputError(f"{what}: {duration!r} s at dt = {dt!r} s is {n} samples; a run takes at most "
+                         f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * 1e-3:g} s at 1 ms)")
     if abs(n * dt - duration) > 1e-9 * max(1.0, duration):
         raise InputError(f"{what}: duration {duration!r} s is not a whole number of {dt} s steps")
     return n

@@ -38,7 +38,7 @@ PLANT_PARAMETERS = _PARAMS = (
         " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
     Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
         " ".join(repr(float(f)) for f in _P.damper.force), "string"),
-    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer", min=1),
+    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer", min=1, max=1000),
     Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
     Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
