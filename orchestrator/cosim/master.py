@@ -552,6 +552,8 @@ class Execution:
 
         tmp = Path(tempfile.mkdtemp(prefix="suspension-cosim-"))
         slaves: dict[str, _Slave] = {}
+        stop_requested: list[bool] = []
+        restore_sigint = _sigint_as_flag(stop_requested)
         t_wall = _time.perf_counter()
         rows = None
         n_done = -1
@@ -650,6 +652,8 @@ class Execution:
                         s.pull()
                 record(n + 1)
                 n_done = n + 1
+                if stop_requested:  # Ctrl-C, taken between ticks (see _sigint_as_flag)
+                    raise KeyboardInterrupt
                 if self.progress is not None and (n + 1) % report_every == 0:
                     self.progress((n + 1) * h, stop_time)
         except KeyboardInterrupt:
@@ -666,6 +670,7 @@ class Execution:
             raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
                                     partial) from None
         finally:
+            restore_sigint()
             for s in slaves.values():
                 try:
                     s.fmu.terminate()
@@ -714,6 +719,33 @@ class Execution:
             done.append(ready[0])
             remaining.remove(ready[0])
         return done
+
+
+def _sigint_as_flag(flag: list) -> Callable[[], None]:
+    """While a run lasts, Ctrl-C sets ``flag`` and the loop stops after the current tick.
+
+    A KeyboardInterrupt raised inside an FMU's Python code (wherever the signal happens to
+    land) would otherwise turn an FMI call into fmi2Fatal. A second Ctrl-C interrupts at once.
+    Returns the function that restores the previous handler (a no-op off the main thread).
+    """
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        return lambda: None
+    previous = signal.getsignal(signal.SIGINT)
+
+    def handler(signum, frame):
+        if flag:
+            signal.signal(signal.SIGINT, previous if callable(previous) else signal.default_int_handler)
+            raise KeyboardInterrupt
+        flag.append(True)
+
+    try:
+        signal.signal(signal.SIGINT, handler)
+    except ValueError:  # not the main interpreter
+        return lambda: None
+    return lambda: signal.signal(signal.SIGINT, previous)
 
 
 #: Fingerprints of the bundled code this process loaded last, per private module name.
