@@ -317,3 +317,39 @@ def test_a_refused_step_in_a_swapped_system_names_the_slave(foreign):
     rig["instances"]["plant"]["parameters"] = {"m_c": -1.0}
     with pytest.raises(CoSimulationError, match="plant: fmi2DoStep returned discard.*m_c = -1.0 kg: must be > 0"):
         Execution(system_from_dict(rig, "bad.json")).run(0.01)
+
+
+LOGGER_SCRIPT = """
+import gc, math, tempfile
+from fmpy import extract, read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+for _ in range(3):
+    sc = load_scenario("passive-bump"); sc.stop_time = 0.05; run_scenario(sc)
+gc.collect()
+fmu = "%s"
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+for i in range(10):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu, tempfile.mkdtemp()), modelIdentifier="RoadProfile",
+                  instanceName="x")
+    s.instantiate(loggingOn=True); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
+    s.setReal([vr["gd_n0"]], [math.nan]); s.exitInitializationMode()
+    try:
+        s.doStep(0.0, 1e-3)
+    except FMICallException:
+        pass
+    s.terminate(); s.freeInstance()
+print("done")
+"""
+
+
+def test_fmus_logging_with_fmpy_defaults_after_our_runs_do_not_crash(tmp_path):
+    """Our runs used to leave fmpy's process-wide logger proxy pointing at a freed logger: the
+    next message of an FMU on fmpy's default callbacks was a segfault."""
+    proc = subprocess.run([sys.executable, "-c", LOGGER_SCRIPT % (FMUS / "RoadProfile.fmu")], capture_output=True,
+                          text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip().endswith("done")
+    assert "gd_n0 = nan" in proc.stdout  # fmpy's own printer got the FMU's message

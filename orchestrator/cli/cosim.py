@@ -9,24 +9,32 @@ from pathlib import Path
 from plant_fmu.errors import InputError
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    import math
+def apply_settings(system, items: list[str] | None) -> dict[str, object]:
+    """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``."""
+    from orchestrator.cosim.master import parse_setting, variable_type
 
-    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted, parse_setting, variable_type
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
-    from orchestrator.results import check_output, claim, partial_path, write_result
-
-    sc = load_scenario(args.scenario, stop_time=args.stop_time)
-    overrides: dict[str, object] = {}
-    for item in args.set or []:
+    done: dict[str, object] = {}
+    for item in items or []:
         ref, sep, text = item.partition("=")
         inst, _, var = ref.strip().partition(".")
         if not sep or not inst or not var:
             raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
         where = f"--set {inst}.{var}"
-        value = parse_setting(text, variable_type(sc.system, inst, var, where), where)
-        sc.system.instances[inst].parameters[var] = value
-        overrides[f"{inst}.{var}"] = value
+        value = parse_setting(text, variable_type(system, inst, var, where), where)
+        system.instances[inst].parameters[var] = value
+        done[f"{inst}.{var}"] = value
+    return done
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    import math
+
+    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
+    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+    from orchestrator.results import check_output, claim, partial_path, write_result
+
+    sc = load_scenario(args.scenario, stop_time=args.stop_time)
+    overrides = apply_settings(sc.system, args.set)
     if args.algorithm:
         sc.system.algorithm = args.algorithm
     if args.stop_time is not None:
@@ -115,16 +123,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.cosim.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
-    for item in args.set or []:
-        from orchestrator.cosim.master import parse_setting, variable_type
-
-        ref, sep, text = item.partition("=")
-        inst, _, var = ref.strip().partition(".")
-        if not sep or not inst or not var:
-            raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
-        where = f"--set {inst}.{var}"
-        sc.system.instances[inst].parameters[var] = parse_setting(text, variable_type(sc.system, inst, var, where),
-                                                                  where)
+    apply_settings(sc.system, args.set)
     out = Path(args.out or args.dest or f"results/{args.format}")
     if args.format == "ssp":
         from orchestrator.cosim.ssp import write_ssp

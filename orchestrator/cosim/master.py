@@ -15,6 +15,7 @@ Observers record; manipulators drive inputs (time functions); the algorithm does
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 import os
@@ -515,8 +516,8 @@ class Execution:
         self.timing = timing  # accumulate wall time inside each slave's FMI calls (benchmarks)
         self.log: list[tuple[str, int, str]] = []
 
-    # fmpy calls this with (env, instanceName, status, category, message)
-    def _logger(self, env, instance, status, category, message):
+    # the process-wide logger hands this the messages of this run's FMUs
+    def _logger(self, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         self.log.append((instance.decode("utf-8", "replace") if instance else "?", int(status), text))
 
@@ -527,7 +528,6 @@ class Execution:
             fmi2CallbackAllocateMemoryTYPE,
             fmi2CallbackFreeMemoryTYPE,
             fmi2CallbackFunctions,
-            fmi2CallbackLoggerTYPE,
         )
         from fmpy.logging import addLoggerProxy
 
@@ -544,9 +544,12 @@ class Execution:
                              f"{need / 2**30:.1f} GiB, more than the {MAX_RESULT_BYTES / 2**30:.1f} GiB allowed "
                              "(SUSPENSION_MAX_RESULT_GB); record fewer signals or run shorter")
         callbacks = fmi2CallbackFunctions()
-        callbacks.logger = fmi2CallbackLoggerTYPE(self._logger)
+        callbacks.logger = process_logger()
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
         callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        key = next(_RUN_KEYS)
+        callbacks.componentEnvironment = key  # routes this run's messages to self._logger
+        _LOG_SINKS[key] = self._logger
         addLoggerProxy(byref(callbacks))
         self._callbacks = callbacks  # keep alive while the slaves live
 
@@ -671,6 +674,7 @@ class Execution:
                                     partial) from None
         finally:
             restore_sigint()
+            _LOG_SINKS.pop(key, None)
             for s in slaves.values():
                 try:
                     s.fmu.terminate()
@@ -719,6 +723,50 @@ class Execution:
             done.append(ready[0])
             remaining.remove(ready[0])
         return done
+
+
+# fmpy formats FMU messages in a native proxy that keeps ONE process-wide pointer to the
+# Python logger of the last callbacks it was given (fmpy/logging: s_logger). A logger that dies
+# with its run leaves that pointer dangling, and the next message of any FMU instantiated with
+# fmpy's default callbacks (or simulate_fmu) crashes the process. So there is one logger for the
+# process, never freed; it hands each run's messages to that run (by componentEnvironment) and
+# every other message to fmpy's own printer.
+_LOG_SINKS: dict[int, Callable] = {}
+_RUN_KEYS = itertools.count(1)
+_PROCESS_LOGGER: list = []
+
+
+def _dispatch(env, instance, status, category, message) -> None:
+    sink = _LOG_SINKS.get(env or 0)
+    if sink is not None:
+        sink(instance, status, category, message)
+        return
+    from fmpy.fmi2 import printLogMessage
+
+    printLogMessage(env, instance, status, category, message)
+
+
+def process_logger():
+    """The process-wide FMI logger callback of this module (created once, never freed)."""
+    if not _PROCESS_LOGGER:
+        from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+        _PROCESS_LOGGER.append(fmi2CallbackLoggerTYPE(_dispatch))
+    return _PROCESS_LOGGER[0]
+
+
+def heal_fmpy_logger() -> None:
+    """Point fmpy's native logger proxy at :func:`process_logger` (it outlives everything).
+
+    Call after ``fmpy.simulate_fmu`` in a process that goes on instantiating FMUs with fmpy's
+    default callbacks: simulate_fmu leaves the proxy pointing at its own logger, freed when it
+    returns."""
+    from fmpy.fmi2 import fmi2CallbackFunctions
+    from fmpy.logging import addLoggerProxy
+
+    holder = fmi2CallbackFunctions()
+    holder.logger = process_logger()
+    addLoggerProxy(byref(holder))
 
 
 def _sigint_as_flag(flag: list) -> Callable[[], None]:
