@@ -1,53 +1,167 @@
-"""Speed of the three-FMU passive co-simulation (road, plant, actuator) on 60 s of P1.
+"""Speed of the co-simulation against the floor of any pythonfmu loop, measured in one run.
 
-    python bench/bench_cosim.py [--stop-time 60]
+    python bench/bench_cosim.py [--stop-time 20] [--no-libcosim]
 
-Prints the real-time factor, the time per macro step split into time inside the FMUs
-(their FMI calls: doStep, setReal, getReal) and master overhead, and the same run in the
-reference simulator as a ratio, all measured in this run. Target (issue): >= 40x real time.
+* **floor**: trivial pythonfmu FMUs (3 inputs, 3 outputs, an empty ``do_step``), built on the
+  fly, stepped through raw ctypes (``fmi2SetReal`` + ``fmi2DoStep`` + ``fmi2GetReal``): the
+  cost of one FMU per macro step that no model code can go below;
+* **est-P1**, the five-FMU closed loop (road, plant and actuator with sensor noise, estimator,
+  controller), and **passive-P1** (road, plant, actuator), run as users run them: through
+  ``suspension run`` with every output recorded, the wall time as its sidecar reports it;
+  then once more with the time inside each FMU's calls measured, for the split;
+* **libcosim** on the same system exported as SSP (Jacobi), as a ratio.
+
+Prints µs per macro step and the ratios; asserts nothing (these machines are noisy: compare
+numbers measured in the same run).
 """
 
 from __future__ import annotations
 
 import argparse
+import ctypes
+import json
+import tempfile
 import time
+from pathlib import Path
+
+TRIVIAL = '''
+from pythonfmu import Fmi2Causality, Fmi2Slave, Real
+
+
+class BenchTrivial{k}(Fmi2Slave):
+    def __init__(self, **kwargs):
+        super().__init__(**kwargs)
+        for name in ("u1", "u2", "u3"):
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.input))
+        for name in ("y1", "y2", "y3"):
+            setattr(self, name, 0.0)
+            self.register_variable(Real(name, causality=Fmi2Causality.output))
+
+    def do_step(self, current_time, step_size):
+        return True
+'''
+
+
+def floor_us(n_fmus: int, steps: int, work: Path) -> float:
+    """µs per macro step of ``n_fmus`` trivial pythonfmu FMUs through raw ctypes calls."""
+    import subprocess
+    import sys
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    slaves = []
+    work.mkdir(parents=True, exist_ok=True)
+    for k in range(n_fmus):
+        script = work / f"bench_trivial_{k}.py"
+        script.write_text(TRIVIAL.format(k=k))
+        subprocess.run([sys.executable, "-I", "-c", "from pythonfmu.builder import FmuBuilder; import sys; "
+                        "FmuBuilder.build_FMU(sys.argv[1], dest=sys.argv[2])", str(script), str(work)], check=True,
+                       capture_output=True)
+        fmu = work / f"BenchTrivial{k}.fmu"
+        md = read_model_description(str(fmu))
+        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(work / f"x{k}")),
+                      modelIdentifier=md.coSimulation.modelIdentifier, instanceName=f"t{k}")
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        slaves.append(s)
+    vr_in = (ctypes.c_uint * 3)(0, 1, 2)
+    vr_out = (ctypes.c_uint * 3)(3, 4, 5)
+    val_in, val_out = (ctypes.c_double * 3)(), (ctypes.c_double * 3)()
+    calls = [(s.dll.fmi2SetReal, s.dll.fmi2DoStep, s.dll.fmi2GetReal, s.component) for s in slaves]
+    h = 1e-3
+    t0 = time.perf_counter()
+    for n in range(steps):
+        t = n * h
+        for set_real, do_step, get_real, c in calls:
+            set_real(c, vr_in, 3, val_in)
+            do_step(c, t, h, 1)
+            get_real(c, vr_out, 3, val_out)
+    wall = time.perf_counter() - t0
+    for s in slaves:
+        s.terminate()
+        s.freeInstance()
+    return 1e6 * wall / steps
+
+
+def through_cli(scenario: str, stop: float, out: Path) -> dict:
+    """``suspension run`` as a user runs it; returns its sidecar."""
+    from orchestrator.cli import main
+
+    assert main(["run", scenario, "--stop-time", repr(stop), "--out", str(out)]) == 0
+    return json.loads((out / f"{scenario}.json").read_text())
+
+
+def split(scenario: str, stop: float) -> tuple[float, dict[str, float]]:
+    """µs per step in total and inside each FMU's calls (a second run, with timing on)."""
+    from orchestrator.cosim.master import Execution
+    from orchestrator.cosim.scenarios import load_scenario
+
+    sc = load_scenario(scenario)
+    steps = round(stop / sc.system.step)
+    t0 = time.perf_counter()
+    res = Execution(sc.system, timing=True).run(stop)
+    wall = time.perf_counter() - t0
+    return 1e6 * wall / steps, {n: 1e6 * v / steps for n, v in res.meta["time_in_fmus_s"].items()}
+
+
+def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
+    try:
+        from libcosimpy.CosimExecution import CosimExecution
+        from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    except ImportError:
+        return None
+    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.cosim.ssp import write_ssp
+
+    sc = load_scenario(scenario)
+    path = write_ssp(sc.system, work / "ssp", stop_time=stop)
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_ssp_file(str(path))
+    t0 = time.perf_counter()
+    ex.simulate_until(int(round(stop * 1e9)))
+    return 1e6 * (time.perf_counter() - t0) / round(stop / sc.system.step)
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--stop-time", type=float, default=60.0)
+    ap.add_argument("--stop-time", type=float, default=20.0)
+    ap.add_argument("--no-libcosim", action="store_true")
     args = ap.parse_args()
+    stop = args.stop_time
+    with tempfile.TemporaryDirectory(prefix="bench-cosim-") as tmp:
+        work = Path(tmp)
+        t0 = time.perf_counter()
+        from orchestrator.cosim.master import Execution
+        from orchestrator.cosim.scenarios import load_scenario
 
-    from orchestrator.cosim.master import Execution
-    from orchestrator.cosim.scenarios import load_scenario, reference_run
-
-    sc = load_scenario("passive-P1")
-    sc.stop_time = args.stop_time
-    t0 = time.perf_counter()
-    res = Execution(sc.system, record=["plant.x_cw", "plant.F_dyn", "plant.xdd_c"], timing=True).run(sc.stop_time)
-    wall = time.perf_counter() - t0
-    steps = round(sc.stop_time / sc.system.step)
-    inside = res.meta["time_in_fmus_s"]
-    total_in = sum(inside.values())
-    print(f"co-simulation, {sc.stop_time:g} s of P1, 3 FMUs, {sc.system.algorithm}: {wall:.2f} s wall, "
-          f"{sc.stop_time / wall:.1f}x real time (target >= 40x)")
-    print(f"per macro step: {1e6 * wall / steps:.1f} us = inside FMUs {1e6 * total_in / steps:.1f} us "
-          f"({', '.join(f'{n} {1e6 * v / steps:.1f}' for n, v in inside.items())}) "
-          f"+ master {1e6 * (wall - total_in) / steps:.1f} us (incl. instantiation)")
-    reference_run(sc)  # compile / load the cached callback path
-    t0 = time.perf_counter()
-    reference_run(sc)
-    ref_cb = time.perf_counter() - t0
-    from orchestrator.reference.simulator import simulate
-    from plant_fmu.roads import load_road
-
-    road = load_road("P1")
-    simulate(road, coupling="held")
-    t0 = time.perf_counter()
-    simulate(road, coupling="held")
-    ref = time.perf_counter() - t0
-    print(f"reference simulator, same run: compiled {ref:.3f} s ({wall / ref:.0f}x faster than the co-simulation), "
-          f"with a Python controller callback {ref_cb:.2f} s ({wall / ref_cb:.1f}x)")
+        sc = load_scenario("est-P1")
+        Execution(sc.system).run(0.001)  # imports, first instantiation
+        t_inst = time.perf_counter()
+        Execution(sc.system).run(0.001)
+        inst = time.perf_counter() - t_inst
+        print(f"five FMUs: instantiate, initialise, one step, free: {inst:.3f} s (first time in the process "
+              f"{t_inst - t0:.2f} s)")
+        floors = {n: floor_us(n, max(2000, int(stop * 1000) // 4), work / f"floor{n}") for n in (3, 5)}
+        for n, f in floors.items():
+            print(f"floor, {n} trivial pythonfmu FMUs through raw ctypes: {f:.1f} us per macro step "
+                  f"({f / n:.1f} us per FMU)")
+        for scenario, n in (("est-P1", 5), ("passive-P1", 3)):
+            side = through_cli(scenario, stop, work / scenario)
+            us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
+            total, inside = split(scenario, stop)
+            in_fmus = sum(inside.values())
+            print(f"{scenario}, {n} FMUs, suspension run (every output recorded): {us:.1f} us per step, "
+                  f"{side['realtime_factor']:.1f}x real time, {us / floors[n]:.2f}x the floor")
+            print(f"    split (timed run, {total:.1f} us/step): " + ", ".join(f"{k} {v:.1f}" for k, v in inside.items())
+                  + f", master {total - in_fmus:.1f} us ({100 * (total - in_fmus) / total:.0f} %)")
+            if not args.no_libcosim:
+                lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
+                if lc is not None:
+                    print(f"    libcosim, same system from SSP: {lc:.1f} us per step, {lc / us:.1f}x ours")
 
 
 if __name__ == "__main__":

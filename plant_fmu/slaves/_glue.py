@@ -34,6 +34,7 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass
+from operator import attrgetter, mul
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
 
@@ -137,6 +138,11 @@ class RigSlave(Fmi2Slave):
                              if v.causality == "input" and v.kind == "real")
         self._real_outputs = tuple((v.name, INPUT_LIMITS.get(v.unit, DEFAULT_INPUT_LIMIT)) for v in self.variables
                                    if v.causality == "output" and v.kind == "real")
+        # fast paths: sum(|v| / limit) <= 1 proves every value finite and within its limit at once
+        self._in_values, self._in_scale = _values_of(self._inputs)
+        self._out_values, self._out_scale = _values_of(self._real_outputs)
+        self._get_cache: dict[tuple, Any] = {}
+        self._set_cache: dict[tuple, tuple[str, ...] | None] = {}
 
     @classmethod
     def _is_calculated(cls, var: Var) -> bool:
@@ -270,6 +276,8 @@ class RigSlave(Fmi2Slave):
                 return False
             if self.step(current_time, self._step_size) is False:
                 return False
+            if self._real_outputs and math.fsum(map(mul, map(abs, self._out_values(self)), self._out_scale)) <= 1.0:
+                return True
             for name, limit in self._real_outputs:
                 value = getattr(self, name)
                 if not abs(value) <= limit:  # NaN fails too
@@ -296,6 +304,8 @@ class RigSlave(Fmi2Slave):
             return self.refuse(f"communication step changed from {self._step_size!r} s to {step_size!r} s at "
                                f"t = {current_time:.6g} s: this model needs a constant step (relative tolerance "
                                f"{STEP_RTOL:g})")
+        if self._inputs and math.fsum(map(mul, map(abs, self._in_values(self)), self._in_scale)) <= 1.0:
+            return True
         for name, limit in self._inputs:
             value = getattr(self, name)
             if not math.isfinite(value):
@@ -350,6 +360,18 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"{call}: {_describe(exc)}")
 
     def set_real(self, vrs, values):
+        key = tuple(vrs)
+        names = self._set_cache.get(key, False)
+        if names is False:  # first call with these value references: may they take the fast path?
+            vs = [self._by_vr.get(vr) for vr in key]
+            ok = all(v is not None and v.kind == "real" and v.causality == "input" for v in vs)
+            names = self._set_cache[key] = tuple(v.name for v in vs) if ok and len(set(key)) == len(key) else None
+        if names is not None and self._phase != "terminated":
+            try:
+                self.__dict__.update(zip(names, values))
+                return
+            except BaseException:  # noqa: BLE001 - the guarded path reports it
+                pass
         self._setter("real", vrs, values)
 
     def set_integer(self, vrs, values):
@@ -375,6 +397,17 @@ class RigSlave(Fmi2Slave):
         return out
 
     def get_real(self, vrs):
+        key = tuple(vrs)
+        getter = self._get_cache.get(key, False)
+        if getter is False:
+            vs = [self._by_vr.get(vr) for vr in key]
+            ok = bool(vs) and all(v is not None and v.kind == "real" for v in vs)
+            getter = self._get_cache[key] = _values_of([(v.name, 1.0) for v in vs])[0] if ok else None
+        if getter is not None:
+            try:
+                return list(map(float, getter(self)))
+            except BaseException:  # noqa: BLE001 - the guarded path reports it
+                pass
         return self._getter("real", vrs, float, math.nan)
 
     def get_integer(self, vrs):
@@ -465,6 +498,21 @@ class RigSlave(Fmi2Slave):
             return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
         except BaseException as exc:  # noqa: BLE001
             return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+
+
+def _values_of(named_limits) -> tuple[Any, tuple[float, ...]]:
+    """A function returning the values of the named attributes as a tuple, and 1/limit per name."""
+    names = tuple(n for n, _ in named_limits)
+    if len(names) == 1:
+        name = names[0]
+
+        def one(obj):
+            return (getattr(obj, name),)
+
+        getter = one
+    else:
+        getter = attrgetter(*names) if names else (lambda obj: ())
+    return getter, tuple(1.0 / limit for _, limit in named_limits)
 
 
 def _describe(exc: BaseException) -> str:
