@@ -1,4 +1,10 @@
-"""The fmpy master against the reference simulator; load-time checks; failures."""
+"""The fmpy master against the reference simulator; load-time checks; failures.
+
+The runs that must succeed use the plugin's ``cosim`` fixture (orchestrator/checks): a
+refused step fails the test with the FMU's message. The checks of refusals call
+``run_scenario`` inside ``pytest.raises``; the requirement bounds and the golden reference
+of the bump are data in tests/scenarios/*.scenario.json.
+"""
 
 from __future__ import annotations
 
@@ -10,21 +16,17 @@ import pytest
 
 from orchestrator.analysis.kpis import KPI_NAMES
 from orchestrator.cosim.master import CoSimulationError, Execution, load_system, system_from_dict
-from orchestrator.cosim.scenarios import SYSTEM_DIR, load_scenario, reference_run, result_kpis, run_scenario
+from orchestrator.cosim.scenarios import SYSTEM_DIR, load_scenario, reference_run, run_scenario
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu
 
 
-def _cosim_kpis(data, h=1e-3):
-    return result_kpis(data, h)
-
-
-def _assert_equal_to_reference(name: str):
-    sc = load_scenario(name)
-    co = run_scenario(sc).data
-    ref = reference_run(sc)
-    got, want = _cosim_kpis(co), ref.kpis()
+def _assert_equal_to_reference(cosim, name: str):
+    res = cosim.run(name)
+    co = res.data
+    ref = reference_run(res.scenario)
+    got, want = res.kpis, ref.kpis()
     for k in KPI_NAMES:
         if want[k] == 0:
             assert got[k] == 0, k
@@ -37,30 +39,26 @@ def _assert_equal_to_reference(name: str):
 
 
 @pytest.mark.parametrize("name", ["passive-bump", "actuator-open-loop"])
-def test_cosimulation_equals_reference(name):
-    co, _ = _assert_equal_to_reference(name)
+def test_cosimulation_equals_reference(cosim, name):
+    co, _ = _assert_equal_to_reference(cosim, name)
     assert np.array_equal(co["time"], np.arange(len(co)) * 1e-3)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["passive-P1", "passive-P2"])
-def test_cosimulation_equals_reference_on_random_roads(name):
-    _assert_equal_to_reference(name)
+def test_cosimulation_equals_reference_on_random_roads(cosim, name):
+    _assert_equal_to_reference(cosim, name)
 
 
-def test_jacobi_equals_gauss_seidel_without_feedback():
-    sc = load_scenario("actuator-open-loop")
-    gs = run_scenario(sc).data
-    sc.system.algorithm = "jacobi"
-    ja = run_scenario(sc).data
+def test_jacobi_equals_gauss_seidel_without_feedback(cosim):
+    gs = cosim.run("actuator-open-loop").data
+    ja = cosim.run("actuator-open-loop", algorithm="jacobi").data
     # the plant reads the actuator force of t_n in both: the same numbers
     np.testing.assert_array_equal(gs["plant.F_dyn"], ja["plant.F_dyn"])
 
 
-def test_open_loop_force_reaches_the_static_gain():
-    sc = load_scenario("actuator-open-loop")
-    sc.system.inputs[("actuator", "u_v")] = {"kind": "step", "value": 1.0, "time": 1.0}
-    d = run_scenario(sc).data
+def test_open_loop_force_reaches_the_static_gain(cosim):
+    d = cosim.run("actuator-open-loop", set={"actuator.u_v": {"kind": "step", "value": 1.0, "time": 1.0}}).data
     assert d["actuator.F"].iloc[-1] == pytest.approx(317.815, rel=1e-5)
 
 
@@ -172,12 +170,11 @@ def test_system_file_errors_name_the_file(tmp_path):
 
 
 @pytest.mark.parametrize("law", ["passive", "skyhook", "sa-skyhook", "sa-adaptive", "lqr", "adaptive-lqr"])
-def test_controller_fmu_cosimulation_equals_reference(law):
-    sc = load_scenario("ideal-bump")
-    sc.system.instances["controller"].parameters["law"] = law
-    co = run_scenario(sc).data
-    ref = reference_run(sc)
-    got, want = _cosim_kpis(co), ref.kpis()
+def test_controller_fmu_cosimulation_equals_reference(cosim, law):
+    res = cosim.run("ideal-bump", set={"controller.law": law})
+    co = res.data
+    ref = reference_run(res.scenario)
+    got, want = res.kpis, ref.kpis()
     for k in KPI_NAMES:
         assert got[k] == pytest.approx(want[k], rel=1e-9, abs=1e-12), k
     # the scheduling outputs of the FMU are the reference controller's, one tick later (doStep semantics)
@@ -229,26 +226,23 @@ def test_controller_slave_gains_beside_a_named_set_are_refused():
     assert "gain_set = 'best': known: paper, redesigned, custom" in " ".join(m.msg for m in u.log_queue)
 
 
-def test_controller_fmu_with_the_redesigned_set_equals_reference():
+def test_controller_fmu_with_the_redesigned_set_equals_reference(cosim):
     from controller_fmu.gains import gain_set
 
-    sc = load_scenario("ideal-bump")
-    sc.system.instances["controller"].parameters["gain_set"] = "redesigned"
-    co = run_scenario(sc).data
-    ref = reference_run(sc)
-    got, want = _cosim_kpis(co), ref.kpis()
+    res = cosim.run("ideal-bump", set={"controller.gain_set": "redesigned"})
+    ref = reference_run(res.scenario)
+    got, want = res.kpis, ref.kpis()
     for k in KPI_NAMES:
         assert got[k] == pytest.approx(want[k], rel=1e-9), k
     # and the set differs from the paper's, so the parameter did take effect
     assert not np.allclose(gain_set("redesigned")["k_comf"], gain_set("paper")["k_comf"])
-    sc.system.instances["controller"].parameters["gain_set"] = "paper"
-    assert _cosim_kpis(run_scenario(sc).data)["xdd_c_comf_rms"] != pytest.approx(got["xdd_c_comf_rms"], rel=1e-6)
+    paper = cosim.run("ideal-bump", set={"controller.gain_set": "paper"})
+    assert paper.kpis["xdd_c_comf_rms"] != pytest.approx(got["xdd_c_comf_rms"], rel=1e-6)
 
 
 @pytest.mark.slow
-def test_controller_fmu_on_p1_plus_25_equals_reference():
-    sc = load_scenario("ideal-P1-plus25")
-    co = run_scenario(sc).data
-    got, want = _cosim_kpis(co), reference_run(sc).kpis()
+def test_controller_fmu_on_p1_plus_25_equals_reference(cosim):
+    res = cosim.run("ideal-P1-plus25")
+    got, want = res.kpis, reference_run(res.scenario).kpis()
     for k in KPI_NAMES:
         assert got[k] == pytest.approx(want[k], rel=1e-9), k

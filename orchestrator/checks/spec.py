@@ -21,7 +21,8 @@ A scenario file for the plugin is an ordinary scenario file (``system``, ``road`
     ``F_dyn_min`` and ``x_cw_min``, which are negative, it is the one nearer zero (less
     wheel-load drop, less compression). ``margin`` 0.3 means at least 30 % better. ``other``
     is a scenario file relative to this one, a ``<other>.scenario.json`` beside it, or a
-    scenario of the bundle (``suspension scenarios``). Each bound is one test.
+    scenario of the bundle (``suspension scenarios``), and must run as long as this one
+    (KPIs over different spans do not compare). Each bound is one test.
 ``reference``
     A golden result: the run's ``signals`` are compared tick by tick with the committed CSV
     ``file`` (relative to the scenario file): ``|run - ref| <= atol + rtol * |ref|``
@@ -40,6 +41,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -228,6 +230,7 @@ class ScenarioSpec:
 
     @property
     def has_checks(self) -> bool:
+        """Whether the file asks for any test (bounds or a reference)."""
         return bool(self.bounds) or self.reference is not None
 
 
@@ -245,7 +248,7 @@ def read_scenario_file(path: Path) -> dict[str, Any]:
 
 
 def parse_spec(path: Path, data: dict[str, Any] | None = None,
-               resolve_other=None) -> ScenarioSpec:
+               resolve_other: Callable[[str, Path], str | Path] | None = None) -> ScenarioSpec:
     """Split and check the plugin's fields of the scenario file ``path``.
 
     Parameters
@@ -286,7 +289,8 @@ def _unknown(where: str, field_: str, key: str, known: tuple[str, ...] | list[st
     return ScenarioFileError(f"{where}: {field_}: unknown {what} {key!r}{hint} (known: {', '.join(known)})")
 
 
-def _parse_expect(block: Any, where: str, base: Path, resolve_other) -> tuple[Bound, ...]:
+def _parse_expect(block: Any, where: str, base: Path,
+                  resolve_other: Callable[[str, Path], str | Path]) -> tuple[Bound, ...]:
     units = kpi_units()
     if not isinstance(block, dict) or not block:
         raise ScenarioFileError(f"{where}: expect: must be an object of KPI: {{\"min\"|\"max\"|\"better_than\": ...}}, "

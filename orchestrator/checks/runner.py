@@ -1,0 +1,317 @@
+"""Load, prepare and run the scenarios of the checks: plugin fields stripped, FMUs built, settings typed.
+
+Nothing here knows pytest; :mod:`orchestrator.checks.plugin` turns the errors into test
+failures and collection errors.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import math
+import os
+import subprocess
+import sys
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from orchestrator.checks.spec import (
+    PLUGIN_FIELDS,
+    SUFFIX,
+    BuildSpec,
+    ScenarioSpec,
+    parse_spec,
+    read_scenario_file,
+    scenario_name,
+)
+from orchestrator.checks.workspace import Workspace
+from orchestrator.cosim.master import fmi_value, parse_setting, time_function, variable_type
+from orchestrator.cosim.scenarios import (
+    SCENARIO_DIR,
+    Scenario,
+    load_scenario,
+    result_kpis,
+    run_scenario,
+    scenario_names,
+)
+from plant_fmu.errors import InputError
+
+
+class BuildError(InputError):
+    """pythonfmu could not build a slave script; the message carries its output."""
+
+
+@dataclass
+class CosimResult:
+    """One co-simulation run of a check.
+
+    Attributes
+    ----------
+    kpis : dict
+        KPI name -> value (:func:`~orchestrator.cosim.scenarios.result_kpis`), empty if the
+        system lacks the plant and actuator signals the KPIs need.
+    data : pandas.DataFrame
+        ``time`` and one ``instance.variable`` column per recorded output, one row per tick.
+    meta : dict
+        The master's run metadata (system, algorithm, step, FMU checksums, warnings, log, ...).
+    scenario : Scenario
+        The scenario as run, with every override applied (e.g. for
+        :func:`~orchestrator.cosim.scenarios.reference_run`).
+    """
+
+    kpis: dict[str, float]
+    data: pd.DataFrame = field(repr=False)
+    meta: dict[str, Any] = field(repr=False)
+    scenario: Scenario = field(repr=False)
+
+
+def resolve_scenario(ref: str | Path, base_dir: Path) -> str | Path:
+    """Where the scenario ``ref`` is: a file (relative to ``base_dir`` first) or a bundle scenario name.
+
+    In order: ``base_dir / ref`` if that is a file; for a bare name also
+    ``base_dir / "<ref>.scenario.json"``; then a scenario of the bundle (``ref`` or
+    ``<ref>.json`` in its scenario folder). An absolute path is taken as it is.
+
+    Raises
+    ------
+    InputError
+        Naming where it looked and the bundle's scenarios.
+    """
+    path = Path(ref)
+    if path.is_absolute():
+        if not path.is_file():
+            raise InputError(f"scenario file {path} not found")
+        return path
+    looked = [base_dir / path]
+    if (base_dir / path).is_file():
+        return (base_dir / path).resolve()
+    if not path.suffix and len(path.parts) == 1:
+        local = base_dir / f"{ref}{SUFFIX}"
+        looked.append(local)
+        if local.is_file():
+            return local.resolve()
+        if (SCENARIO_DIR / f"{ref}.json").is_file():
+            return str(ref)
+    elif len(path.parts) == 1 and (SCENARIO_DIR / path.name).is_file():
+        return str(path.stem)
+    raise InputError(f"scenario {str(ref)!r} not found: looked for {', '.join(str(p) for p in looked)} and among the "
+                     f"bundle's scenarios ({', '.join(scenario_names())})")
+
+
+def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
+                        stop_time: float | None = None) -> tuple[Scenario, ScenarioSpec | None]:
+    """The scenario ``ref`` (resolved already) and, for a file, its plugin fields.
+
+    A file with plugin fields (``expect``, ``reference``, ``build``) is loaded from a copy
+    without them; its ``system`` still resolves beside the original file first, then among
+    the bundle's systems, and every error names the original file.
+
+    Parameters
+    ----------
+    ref : str or Path
+        A bundle scenario name or a scenario file (see :func:`resolve_scenario`).
+    workspace : Workspace, optional
+        Where the stripped copy goes (default: a system temporary folder).
+    stop_time : float, optional
+        Passed to :func:`load_scenario` (used by SSP files only).
+    """
+    if isinstance(ref, str) and not Path(ref).suffix and (SCENARIO_DIR / f"{ref}.json").is_file():
+        return load_scenario(ref, stop_time=stop_time), None
+    path = Path(ref)
+    if path.suffix.lower() != ".json":
+        return load_scenario(path, stop_time=stop_time), None
+    data = read_scenario_file(path)
+    spec = parse_spec(path, data)
+    try:
+        if any(k in data for k in PLUGIN_FIELDS):
+            sc = _load_stripped(path, spec.scenario, workspace)
+        else:
+            sc = load_scenario(path, stop_time=stop_time)  # no plugin fields: the file as it is
+    except InputError as exc:
+        raise InputError(_explain_unknown(str(exc), data)) from None
+    sc.name, sc.source = spec.name, str(path)
+    return sc, spec
+
+
+def _explain_unknown(text: str, data: dict[str, Any]) -> str:
+    """A load_scenario error about unknown fields, told the plugin's fields (and a near miss) too."""
+    if "unknown field" not in text:
+        return text
+    import difflib
+
+    known = ["algorithm", "description", "inputs", "parameters", "road", "stop_time", "system", *PLUGIN_FIELDS]
+    hints = [f"{k!r}: did you mean {m[0]!r}?" for k in data if k not in known
+             for m in [difflib.get_close_matches(k, known, n=1, cutoff=0.6)] if m]
+    return text + f" (and the plugin's: {', '.join(PLUGIN_FIELDS)})" + (f"; {'; '.join(hints)}" if hints else "")
+
+
+def _load_stripped(path: Path, data: dict[str, Any], workspace: Workspace | None) -> Scenario:
+    data = dict(data)
+    system = data.get("system")
+    if isinstance(system, str) and not Path(system).is_absolute() and (path.parent / system).is_file():
+        data["system"] = str((path.parent / system).resolve())  # beside the original first, as load_scenario does
+    parent = workspace.folder("scenarios") if workspace is not None else None
+    with tempfile.TemporaryDirectory(prefix="scenario-", dir=parent) as tmp:
+        copy = Path(tmp) / f"{scenario_name(path)}.json"
+        copy.write_text(json.dumps(data), encoding="utf-8")
+        try:
+            return load_scenario(copy)
+        except InputError as exc:
+            raise InputError(str(exc).replace(str(copy), str(path))) from None
+
+
+# --- FMUs built from slave scripts ----------------------------------------------------------
+
+_BUILD = """
+import json, sys
+from pythonfmu.builder import FmuBuilder
+script, dest, files = sys.argv[1], sys.argv[2], json.loads(sys.argv[3])
+FmuBuilder.build_FMU(script, dest=dest, project_files=files)
+"""
+
+
+def _digest(spec: BuildSpec) -> str:
+    h = hashlib.sha256()
+    for root in (spec.script, *spec.project_files):
+        files = sorted(p for p in root.rglob("*") if p.is_file() and "__pycache__" not in p.parts) \
+            if root.is_dir() else [root]
+        for f in files:
+            h.update(str(f).encode() + b"\0" + f.read_bytes() + b"\0")
+    return h.hexdigest()
+
+
+def build_fmu(spec: BuildSpec, workspace: Workspace) -> Path:
+    """Build the slave script of ``spec`` with pythonfmu into the workspace; the FMU's path.
+
+    Built once per session and content: a changed script (or project file) is built again.
+    pythonfmu runs in a fresh interpreter (``-B``: no ``.pyc`` beside the script), as
+    :func:`orchestrator.cosim.build.build_one` does: in a process that has loaded FMUs the
+    name ``pythonfmu`` may resolve to an FMU's embedded copy, which lacks the binaries.
+
+    Raises
+    ------
+    BuildError
+        With pythonfmu's output.
+    """
+    digest = _digest(spec)
+    key = (str(spec.script), digest)
+    if key in workspace.builds and workspace.builds[key].is_file():
+        return workspace.builds[key]
+    dest = workspace.folder("fmus") / digest[:16]
+    dest.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryDirectory(prefix="build-", dir=workspace.root) as tmp:
+        proc = subprocess.run([sys.executable, "-B", "-c", _BUILD, str(spec.script), tmp,
+                               json.dumps([str(f) for f in spec.project_files])],
+                              capture_output=True, text=True, cwd=tmp)
+        built = sorted(Path(tmp).glob("*.fmu"))
+        if proc.returncode != 0 or len(built) != 1:
+            out = (proc.stderr or proc.stdout).strip().splitlines()
+            raise BuildError(f"pythonfmu could not build {spec.script}:\n" + "\n".join(out[-15:]))
+        target = dest / built[0].name
+        os.replace(built[0], target)
+    workspace.builds[key] = target
+    return target
+
+
+def apply_builds(sc: Scenario, spec: ScenarioSpec, workspace: Workspace) -> dict[str, Path]:
+    """Build the ``build`` scripts of ``spec`` and point the instances using them at the FMUs.
+
+    Returns
+    -------
+    dict
+        FMU file name -> built FMU.
+    """
+    built: dict[str, Path] = {}
+    for i, b in enumerate(spec.builds):
+        fmu = build_fmu(b, workspace)
+        users = [inst for inst in sc.system.instances.values() if inst.fmu.name == fmu.name]
+        if not users:
+            used = ", ".join(f"{n}: {inst.fmu.name}" for n, inst in sc.system.instances.items())
+            raise InputError(f"{spec.path}: build[{i}]: {b.script.name} builds {fmu.name}, but no instance of "
+                             f"{sc.system.source} uses an FMU of that name ({used})")
+        for inst in users:
+            inst.fmu = fmu
+        built[fmu.name] = fmu
+    return built
+
+
+# --- settings ---------------------------------------------------------------------------------
+
+def _causality(sc: Scenario, inst: str, var: str) -> str:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(sc.system.instances[inst].fmu))
+    return next(v.causality for v in md.modelVariables if v.name == var)
+
+
+def apply_settings(sc: Scenario, settings: Mapping[str, Any], where: str = "set") -> dict[str, Any]:
+    """Apply ``{"instance.variable": value}`` to ``sc``, typed with the FMU variable's type.
+
+    A string is read as the command line reads ``--set`` values (``"100"`` for a Real,
+    ``"true"`` for a Boolean); any other value must already be of the type (an int for an
+    Integer, not 2.5). A parameter becomes a start value of its instance; an input a fixed
+    value or, given as ``{"kind": "step"|"sine", ...}``, a time function.
+
+    Returns
+    -------
+    dict
+        ``"instance.variable"`` -> the typed value.
+
+    Raises
+    ------
+    InputError
+        Naming the setting: an unknown instance or variable, an output, a value of the wrong type.
+    """
+    if not isinstance(settings, Mapping):
+        raise InputError(f"{where}: must be a dict of \"instance.variable\": value, got {type(settings).__name__}")
+    applied: dict[str, Any] = {}
+    for ref, value in settings.items():
+        inst, sep, var = str(ref).partition(".")
+        if not (sep and inst and var):
+            raise InputError(f"{where}: {ref!r} is not instance.variable, e.g. plant.m_c")
+        w = f"{where} {inst}.{var}"
+        fmi_type = variable_type(sc.system, inst, var, w)
+        if hasattr(value, "item") and not isinstance(value, (str, bytes, Mapping)):
+            value = value.item()  # a numpy scalar
+        is_input = _causality(sc, inst, var) == "input"
+        if is_input and isinstance(value, Mapping):
+            time_function(dict(value), w)
+            typed: Any = dict(value)
+        elif isinstance(value, str):
+            typed = parse_setting(value, fmi_type, w)
+        else:
+            typed = fmi_value(fmi_type, value, w)
+        if is_input:
+            sc.system.inputs[(inst, var)] = typed
+        else:
+            sc.system.instances[inst].parameters[var] = typed
+        applied[f"{inst}.{var}"] = typed
+    return applied
+
+
+def apply_overrides(sc: Scenario, settings: Mapping[str, Any] | None = None, stop_time: float | None = None,
+                    algorithm: str | None = None) -> dict[str, Any]:
+    """``set``, ``stop_time`` and ``algorithm`` of :meth:`Cosim.run` applied to ``sc``; the typed settings."""
+    applied = apply_settings(sc, settings) if settings else {}
+    if algorithm is not None:
+        if algorithm not in ("gauss-seidel", "jacobi"):
+            raise InputError(f"algorithm={algorithm!r}: is not gauss-seidel or jacobi")
+        sc.system.algorithm = algorithm
+    if stop_time is not None:
+        if isinstance(stop_time, bool) or not isinstance(stop_time, (int, float)) or not math.isfinite(stop_time) \
+                or stop_time <= 0:
+            raise InputError(f"stop_time={stop_time!r}: needs a positive number of seconds")
+        sc.stop_time = float(stop_time)
+    return applied
+
+
+def run(sc: Scenario) -> CosimResult:
+    """Co-simulate ``sc``; raises :class:`~orchestrator.cosim.master.CoSimulationError` if a slave refuses."""
+    res = run_scenario(sc)
+    kpis = result_kpis(res.data, sc.system.step) or {}
+    return CosimResult(kpis, res.data, res.meta, sc)
