@@ -515,6 +515,7 @@ class Execution:
         self.progress = progress
         self.timing = timing  # accumulate wall time inside each slave's FMI calls (benchmarks)
         self.log: list[tuple[str, int, str]] = []
+        self._n_done = -1
 
     # the process-wide logger hands this the messages of this run's FMUs
     def _logger(self, instance, status, category, message):
@@ -559,7 +560,7 @@ class Execution:
         restore_sigint = _sigint_as_flag(stop_requested)
         t_wall = _time.perf_counter()
         rows = None
-        n_done = -1
+        n_done = self._n_done = -1
         try:
             unzipped: dict[Path, str] = {}
             self.log.extend(("master", 1, w) for w in self.warnings)
@@ -631,7 +632,7 @@ class Execution:
                     row[k] = s.out_val[j]
 
             record(0)
-            n_done = 0
+            n_done = self._n_done = 0
             order = [slaves[n] for n in system.order]
             if self.timing:
                 for s in order:
@@ -639,7 +640,14 @@ class Execution:
                     s.push, s.step, s.pull = (_timed(s, s.push), _timed(s, s.step), _timed(s, s.pull))
             jacobi = system.algorithm == "jacobi"
             report_every = max(1, n_steps // 100)
-            for n in range(n_steps):
+            if not self.timing:  # the same loop with every lookup resolved beforehand (same calls, same order)
+                plan = [(s.raw_set, s.fmu.component, s.in_vr, s.n_in, s.in_val, routes[s.name], converted[s.name],
+                         [(n_manip[s.name] + k, fn) for k, (_, fn) in enumerate(manip[s.name])], s.raw_step,
+                         s.raw_get, s.out_vr, s.n_out, s.out_val, s.name) for s in order]
+                blocks = self._record_blocks(slaves, columns, rows)
+                n_done = self._loop(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
+                                    stop_time)
+            for n in range(n_steps if self.timing else 0):
                 t = n * h
                 if jacobi:
                     for s in order:
@@ -660,10 +668,12 @@ class Execution:
                 if self.progress is not None and (n + 1) % report_every == 0:
                     self.progress((n + 1) * h, stop_time)
         except KeyboardInterrupt:
+            n_done = max(n_done, self._n_done)
             t_fail = max(n_done, 0) * h
             partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
             raise CoSimulationInterrupted(f"interrupted at t = {t_fail:.6g} s", t_fail, partial) from None
         except (FMICallException, _StepRefused) as exc:
+            n_done = max(n_done, self._n_done)
             t_fail = (n_done if n_done >= 0 else 0) * h
             msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
             msgs = msgs or "no message from the slave"
@@ -694,6 +704,68 @@ class Execution:
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
         return RunResult(data, meta)
+
+    @staticmethod
+    def _record_blocks(slaves: Mapping[str, _Slave], columns: list[tuple[str, str]], rows: np.ndarray):
+        """(column offset, source array, bytes) per slave when each slave's recorded columns are
+        its first outputs in buffer order (every output recorded), else None (copy one by one)."""
+        blocks, k = [], 0
+        for name, s in slaves.items():
+            mine = [v for i, v in columns if i == name]
+            if not mine:
+                continue
+            if columns[k:k + len(mine)] != [(name, v) for v in mine] or s.outputs[:len(mine)] != mine:
+                return None
+            blocks.append((8 * k, s.out_val, 8 * len(mine)))
+            k += len(mine)
+        return blocks if k == len(columns) and rows.flags.c_contiguous else None
+
+    def _loop(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every, stop_time) -> int:
+        """The macro steps 1 … n_steps (README "Timing"); returns the last tick completed."""
+        from ctypes import memmove
+
+        base, stride = rows.ctypes.data, rows.strides[0]
+        progress = self.progress
+        for n in range(n_steps):
+            t = n * h
+            for (set_fn, comp, in_vr, n_in, in_val, copies, conv, manips, step_fn, get_fn, out_vr, n_out, out_val,
+                 name) in plan:
+                for k, src, j in copies:
+                    in_val[k] = src.out_val[j]
+                for k, src, j, a, b in conv:
+                    in_val[k] = a * src.out_val[j] + b
+                for k, fn in manips:
+                    in_val[k] = fn(t)
+                if n_in and set_fn(comp, in_vr, n_in, in_val) > 1:
+                    raise _StepRefused(name, "fmi2SetReal")
+                if not jacobi:
+                    status = step_fn(comp, t, h, 1)
+                    if status > 1:
+                        raise _StepRefused(name, "fmi2DoStep", status)
+                    if n_out and get_fn(comp, out_vr, n_out, out_val) > 1:
+                        raise _StepRefused(name, "fmi2GetReal")
+            if jacobi:
+                for (_, comp, _, _, _, _, _, _, step_fn, _, _, _, _, name) in plan:
+                    status = step_fn(comp, t, h, 1)
+                    if status > 1:
+                        raise _StepRefused(name, "fmi2DoStep", status)
+                for (_, comp, _, _, _, _, _, _, _, get_fn, out_vr, n_out, out_val, name) in plan:
+                    if n_out and get_fn(comp, out_vr, n_out, out_val) > 1:
+                        raise _StepRefused(name, "fmi2GetReal")
+            if blocks is not None:
+                row = base + (n + 1) * stride
+                for offset, src, size in blocks:
+                    memmove(row + offset, src, size)
+            else:
+                r = rows[n + 1]
+                for k, (s, j) in enumerate(col_src):
+                    r[k] = s.out_val[j]
+            self._n_done = n + 1
+            if stop_requested:  # Ctrl-C, taken between ticks (see _sigint_as_flag)
+                raise KeyboardInterrupt
+            if progress is not None and (n + 1) % report_every == 0:
+                progress((n + 1) * h, stop_time)
+        return n_steps
 
     def _columns_of_mds(self) -> list[tuple[str, str]]:
         if self.record is not None:

@@ -15,7 +15,8 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -123,11 +124,23 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
         saved = list(sys.path)
         sys.path[:] = [root, *(p for p in saved if p != root)]
         try:
-            with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-                futures = [pool.submit(run_one, *t) for t in tasks]
-                sys.path[:] = saved
-                for f in futures:
-                    done(f.result())
+            left = list(tasks)
+            for attempt in range(3):  # a worker process that dies takes its pool down: go on in a new one
+                finished: set[tuple[str, str]] = set()
+                try:
+                    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+                        futures = {pool.submit(run_one, *t): t for t in left}
+                        sys.path[:] = saved
+                        for f in as_completed(futures):
+                            done(f.result())
+                            finished.add(futures[f])
+                    break
+                except BrokenProcessPool:
+                    left = [t for t in left if t not in finished]
+                    if attempt == 2:
+                        raise
+                    say(f"a worker process died; running the {len(left)} remaining run(s) in new workers")
+                    sys.path[:] = [root, *(p for p in saved if p != root)]
         finally:
             sys.path[:] = saved
     order = {t: i for i, t in enumerate(tasks)}
