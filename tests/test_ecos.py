@@ -70,6 +70,9 @@ for k in range(n):
 sim.terminate()
 np.save(out, rows)
 sim.free()
+sys.stdout.flush()
+import os
+os._exit(0)  # skip interpreter shutdown, where pythonfmu's binary can corrupt the heap (README "Known limits")
 """
 
 

@@ -205,7 +205,8 @@ def test_a_refused_step_fails_the_test_with_the_fmus_message_and_time(pytester):
         "finite*",
         "E *Failed: cosim.run('passive-bump', set={'plant.n_sub': 2.5}): set plant.n_sub = 2.5: needs a whole number",
     ])
-    assert out.count("negative-mass: co-simulation stopped at t = 0 s: ") == 2 and "m_c = -1.0 kg: must be > 0" in out
+    # each of the two items says it (the short summary may repeat it, as it does with CI=true)
+    assert out.count("negative-mass: co-simulation stopped at t = 0 s: ") >= 2 and "m_c = -1.0 kg: must be > 0" in out
     assert "CoSimulationError" not in out and "During handling" not in out and "master.py" not in out
 
 

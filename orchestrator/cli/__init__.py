@@ -54,5 +54,12 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 70
 
 
+def console() -> None:
+    """The ``suspension`` command: :func:`main`, then an exit that pythonfmu cannot spoil."""
+    from orchestrator.cosim.master import exit_process
+
+    exit_process(main())
+
+
 if __name__ == "__main__":
-    sys.exit(main())
+    console()

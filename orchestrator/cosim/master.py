@@ -568,6 +568,7 @@ class Execution:
                 if spec.fmu not in unzipped:
                     unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(tmp / f"{len(unzipped)}"))
                     _forget_stale_modules(Path(unzipped[spec.fmu]))
+                _FMU_LIBRARIES_LOADED[:] = [True]
                 slaves[name] = _Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
             # inputs fed per slave, and which outputs are needed (connected or recorded)
             feeds: dict[str, list[tuple[str, Connection]]] = {n: [] for n in slaves}
@@ -839,6 +840,31 @@ def heal_fmpy_logger() -> None:
     holder = fmi2CallbackFunctions()
     holder.logger = process_logger()
     addLoggerProxy(byref(holder))
+
+
+#: Set once this process has loaded a pythonfmu FMU through the master.
+_FMU_LIBRARIES_LOADED: list[bool] = []
+
+
+def exit_process(code: int, fmus_loaded: bool = False) -> None:
+    """End the process with ``code``, skipping interpreter shutdown once FMUs were loaded.
+
+    In a few per cent of processes that loaded pythonfmu 0.7 FMUs, the FMU library's teardown
+    at interpreter exit corrupts the heap and the process aborts ("corrupted double-linked
+    list"): after the results were written, but with exit status 134 instead of ours. So once
+    FMUs were loaded, flush and leave with ``os._exit``; our files are closed by then.
+    """
+    import logging
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:  # noqa: BLE001 - a closed pipe must not change the exit status
+            pass
+    if not (_FMU_LIBRARIES_LOADED or fmus_loaded):
+        sys.exit(code)
+    logging.shutdown()
+    os._exit(code if isinstance(code, int) else 1)
 
 
 def _sigint_as_flag(flag: list) -> Callable[[], None]:
