@@ -348,4 +348,6 @@ def main(argv: list[str]) -> int:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
-    sys.exit(main(sys.argv[1:]))
+    from orchestrator.cosim.master import exit_process
+
+    exit_process(main(sys.argv[1:]), fmus_loaded=True)  # past pythonfmu's teardown (README "Known limits")

@@ -107,7 +107,9 @@ for name in sys.argv[1:]:
     r = simulate_fmu(name, stop_time=2.0, step_size=1e-3, output_interval=1e-3,
                      start_values={"F": 500.0} if name.endswith("QuarterCarPlant.fmu") else {})
     out.append((len(r), float(r[r.dtype.names[1]][-1])))
-print(out)
+print(out, flush=True)
+import os
+os._exit(0)  # past pythonfmu's teardown (README "Known limits")
 """
 
 
@@ -341,7 +343,9 @@ for i in range(10):
     except FMICallException:
         pass
     s.terminate(); s.freeInstance()
-print("done")
+print("done", flush=True)
+import os
+os._exit(0)  # past pythonfmu's teardown (README "Known limits")
 """
 
 

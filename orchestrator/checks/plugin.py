@@ -29,6 +29,7 @@ and each item runs on one worker. Nothing uses pytest's cache: ``-p no:cacheprov
 from __future__ import annotations
 
 import copy
+import sys
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -61,13 +62,32 @@ def pytest_configure(config: pytest.Config) -> None:
     """Register the ``suspension`` marker (``--strict-markers`` knows it) and this process's workspace."""
     config.addinivalue_line("markers", "suspension: a co-simulation check collected from a *.scenario.json file")
     config.stash[_WORKSPACE] = Workspace(worker_id(config))
+    _OPEN_CONFIGS[0] += 1
 
 
+_SESSION_STATUS: list[int] = []
+_OPEN_CONFIGS: list[int] = [0]  # sessions configured in this process (pytester nests them)
+
+
+def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
+    _SESSION_STATUS[:] = [int(exitstatus)]
+
+
+@pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config: pytest.Config) -> None:
-    """Remove this process's workspace."""
+    """Remove this process's workspace; then, when this session ran FMUs, leave with its status
+    before interpreter shutdown: in a few per cent of processes that loaded pythonfmu FMUs the FMU
+    library's teardown aborts the process (README "Known limits") after every check passed. Only
+    for the outermost session of the process, and not on xdist workers."""
     ws = config.stash.get(_WORKSPACE, None)
     if ws is not None:
         ws.cleanup()
+    _OPEN_CONFIGS[0] -= 1
+    master = sys.modules.get("orchestrator.cosim.master")
+    if (_OPEN_CONFIGS[0] > 0 or master is None or not master._FMU_LIBRARIES_LOADED or not _SESSION_STATUS
+            or hasattr(config, "workerinput")):
+        return
+    master.exit_process(_SESSION_STATUS[-1])
 
 
 def _workspace(config: pytest.Config) -> Workspace:
