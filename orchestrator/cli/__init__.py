@@ -2,7 +2,8 @@
 
 Thin: parses arguments, calls the library, prints. Errors in user input end with a
 one-line message naming the file or field and exit status 2, never a traceback.
-One module per command group: :mod:`.reference`, :mod:`.cosim`, :mod:`.design`, :mod:`.report`.
+One module per command group: :mod:`.reference`, :mod:`.cosim`, :mod:`.design`, :mod:`.report`,
+:mod:`.sweep`.
 """
 
 from __future__ import annotations
@@ -14,13 +15,13 @@ from collections.abc import Sequence
 
 from plant_fmu.errors import InputError
 
-from . import cosim, design, reference, report
+from . import cosim, design, reference, report, sweep
 
 
 def build_parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
     sub = ap.add_subparsers(dest="command", required=True)
-    for group in (report, reference, cosim, design):
+    for group in (report, reference, cosim, design, sweep):
         group.add_commands(sub)
     return ap
 

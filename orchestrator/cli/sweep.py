@@ -1,0 +1,79 @@
+"""Command on parameter sweeps: sweep (Dask, one Parquet row per run, resumable)."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from plant_fmu.errors import InputError
+
+
+def cmd_sweep(args: argparse.Namespace) -> int:
+    """``suspension sweep SPEC.json --out DIR``: run every point not yet done, then (``--report``) the study report."""
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import load_spec
+
+    if args.workers is not None and args.workers < 1:
+        raise InputError(f"--workers {args.workers}: needs at least 1")
+    if args.stop_after is not None and args.stop_after < 1:
+        raise InputError(f"--stop-after {args.stop_after}: needs at least 1")
+    spec = load_spec(args.spec)
+    if args.report and spec.study is None:
+        raise InputError(f"{args.spec}: --report needs the spec's field 'study' (operating-map or passive-front)")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; give a folder")
+    n = len(spec.points())
+    where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 2} local worker(s)"
+    print(f"{spec.source}: {n} point(s), engine {spec.engine}, scenario {spec.scenario}, {spec.stop_time:g} s each; "
+          f"{where}; into {out}", flush=True)
+    try:
+        res = run_sweep(spec, out, workers=args.workers or 2, scheduler=args.scheduler,
+                        upload=True if args.upload else None, retry_failed=args.retry_failed,
+                        stop_after=args.stop_after, progress=not args.quiet,
+                        command=["suspension", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"] else None)
+    except KeyboardInterrupt:
+        print(f"suspension: sweep interrupted; the finished points are kept in {out}/parts and "
+              f"{out}/results.parquet: run the same command again to resume", file=sys.stderr)
+        return 130
+    failed = res.results["error"].notna() if "error" in res.results else []
+    print(f"{res.ran} run(s) now, {res.done_before} done before; {len(res.results)}/{res.points} points done, "
+          f"{int(sum(failed))} failed, {res.left} left; {res.wall_time_s:.1f} s")
+    if int(sum(failed)):
+        for row in res.results[failed].head(5).itertuples():
+            print(f"  failed {row.point_id}: {row.error}", file=sys.stderr)
+    print(f"wrote {out / 'results.parquet'} and {out / 'sweep.json'}")
+    if res.stopped:
+        print("stopped early (--stop-after); run the same command again to resume")
+        return 0
+    if args.report:
+        from orchestrator.report.studies import write_study_report
+
+        files = write_study_report(spec, res.results, out)
+        print(f"wrote {files['report']}")
+    return 0
+
+
+def add_commands(sub) -> None:
+    """Register ``sweep`` on the ``suspension`` subcommand parser ``sub``."""
+    p = sub.add_parser("sweep", help="run a grid of scenario settings on Dask: one Parquet row per run, resumable",
+                       description="Run every point of a sweep spec (a scenario or the reference engine, a grid of "
+                                   "instance.parameter values) on Dask workers; rows go to DIR/parts/*.parquet as "
+                                   "points finish and DIR/results.parquet at the end. Running the same command "
+                                   "again skips the points DIR holds.")
+    p.add_argument("spec", help="sweep spec (JSON), e.g. orchestrator/data/sweeps/operating_map.json")
+    p.add_argument("--out", required=True, help="sweep folder (created; what it holds is kept and resumed)")
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (uploads the FMUs)")
+    p.add_argument("--upload", action="store_true",
+                   help="send the scenario, its system and the FMU files to the workers (default: only with "
+                        "--scheduler; without it the workers read the bundle's fmus/)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the points whose row has an error")
+    p.add_argument("--report", action="store_true",
+                   help="then write the study's report (figures, report.md) into DIR; the spec names its 'study'")
+    p.add_argument("--quiet", action="store_true", help="no progress display")
+    p.add_argument("--stop-after", type=int, default=None, help=argparse.SUPPRESS)  # test hook: resume
+    p.set_defaults(func=cmd_sweep)

@@ -1,0 +1,474 @@
+"""Reports of the sweep studies: figures and Markdown from a sweep's rows (``suspension sweep SPEC --report``).
+
+* ``operating-map`` (study 1, ``orchestrator/data/sweeps/operating_map.json``): ISO 8608
+  classes A–E × speeds × chassis mass, every controller on the true states. Heat maps of
+  (a) the comfort gain of the adaptive controller over the most comfortable fixed controller
+  that keeps every bound, and (b) who keeps the bounds at all.
+* ``passive-front`` (study 2, ``passive_front.json``): what puts passive on the LQR front,
+  one rig variant at a time; the table of the issue reproduced and a tornado chart.
+* ``sag`` (study 2, ``sag.json``): the sag mechanism, mean deflection and q_susp against the
+  gain set and the damper asymmetry; with, as a labelled extension beyond the paper, a remedy
+  (integral action on the static deflection) measured against it.
+
+"Keeps every bound" on the random roads follows SPEC: ‖F_dyn‖_rms ≤ F_stat/3 (the plant's own
+F_stat), max|x_cw| ≤ 5 cm, ‖F‖_rms ≤ 800 N, max|F| ≤ 4 kN, and, for min F_dyn > -F_stat, no more
+lift-off than the passive rig on the same road (the Gaussian roads lift the tire even there).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from orchestrator.report.figures import pyplot, save_figure
+from orchestrator.results import write_csv, write_text
+
+#: Controllers of the operating map that adapt; every other one is "fixed".
+ADAPTIVE = ("adaptive/paper", "adaptive/redesigned")
+#: Hard bounds checked directly; the lift-off bound is checked against passive.
+HARD_BOUNDS = ("within_F_dyn_rms", "within_x_cw_max_abs", "within_F_rms", "within_F_max_abs")
+
+#: The exploratory run of the issue (gap on P1, and best LQR within 386.8 N on ×1.25 vs passive), in %; the
+#: issue writes pairs of variants as "A / B  gap_A / gap_B, check_A / check_B".
+ISSUE_TABLE: dict[str, tuple[float, float]] = {
+    "default": (3.4, -5.9),
+    "ideal actuator": (4.4, -6.4),
+    "no 4 ms delay": (4.0, -6.4),
+    "linear damper 500 N s/m (gains redesigned)": (8.6, -1.7),
+    "linear damper 825 N s/m (gains redesigned)": (6.9, -2.6),
+    "unfiltered comfort": (2.4, -6.2),
+    "d_w = 0": (3.0, -5.5),
+    "no lift-off": (3.4, -6.0),
+    "waviness 2.5": (11.0, -0.2),  # the issue: "waviness 2.5 / 1.5 +11.0 / −1.8, −0.2 / −10.9"
+    "waviness 1.5": (-1.8, -10.9),
+    "linear 500 + waviness 2.5": (22.0, 9.2),
+    "linear 500 + waviness 2.5 + ideal actuator": (23.0, 12.7),
+}
+
+
+def _md_table(frame: pd.DataFrame) -> str:
+    def cell(v: Any) -> str:
+        if isinstance(v, float):
+            return "" if math.isnan(v) else f"{v:.4g}"
+        return str(v).replace("|", "\\|")
+
+    lines = ["| " + " | ".join(map(cell, frame.columns)) + " |", "|" + "---|" * len(frame.columns)]
+    lines += ["| " + " | ".join(cell(v) for v in row) + " |" for row in frame.itertuples(index=False)]
+    return "\n".join(lines)
+
+
+def _pct(x: float, digits: int = 1) -> str:
+    return "n/a" if not np.isfinite(x) else f"{100 * x:+.{digits}f} %"
+
+
+# --- study 1: the operating map ---------------------------------------------------------------
+
+def keeps_bounds(rows: pd.DataFrame, keys: list[str], controller: str = "controller") -> pd.Series:
+    """Per row: every hard bound kept and no more lift-off than passive on the same road (``keys``)."""
+    passive = rows[rows[controller] == "passive"].set_index(keys)["lift_off_share"]
+    ref = pd.Series(rows.set_index(keys).index.map(passive), index=rows.index)
+    hard = rows[list(HARD_BOUNDS)].fillna(False).astype(bool).all(axis=1)
+    return hard & (rows["lift_off_share"] <= ref + 1e-12) & rows["error"].isna()
+
+
+def operating_map_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per (operating point, controller): comfort (mean over seeds), bounds kept on every seed."""
+    where = ["road.road_class", "road.speed_kmh", "plant.m_c"]
+    keys = where + (["seed"] if "seed" in rows else [])
+    rows = rows.assign(keeps=keeps_bounds(rows, keys))
+    agg = rows.groupby(where + ["controller"], sort=False).agg(
+        comfort=("xdd_c_comf_rms", "mean"), keeps=("keeps", "all"), keeps_share=("keeps", "mean"),
+        F_dyn_rms=("F_dyn_rms", "mean"), x_cw_max_abs=("x_cw_max_abs", "max"), x_cw_mean=("x_cw_mean", "mean"),
+        q_susp_mean=("q_susp_mean", "mean")).reset_index()
+    return agg
+
+
+def adaptive_gain_table(agg: pd.DataFrame) -> pd.DataFrame:
+    """Per operating point and adaptive set: the best fixed controller keeping every bound and the gain over it."""
+    where = ["road.road_class", "road.speed_kmh", "plant.m_c"]
+    out = []
+    for key, g in agg.groupby(where, sort=False):
+        fixed = g[~g["controller"].isin(ADAPTIVE) & g["keeps"]]
+        best = fixed.loc[fixed["comfort"].idxmin()] if len(fixed) else None
+        for a in ADAPTIVE:
+            r = g[g["controller"] == a]
+            if r.empty:
+                continue
+            r = r.iloc[0]
+            out.append({**dict(zip(where, key)), "adaptive": a, "best_fixed": best["controller"] if best is not None
+                        else None, "best_fixed_comfort": best["comfort"] if best is not None else math.nan,
+                        "adaptive_comfort": r["comfort"], "adaptive_keeps": bool(r["keeps"]),
+                        "gain": 1.0 - r["comfort"] / best["comfort"] if best is not None else math.nan})
+    return pd.DataFrame(out)
+
+
+def _axis_values(frame: pd.DataFrame, col: str) -> list:
+    return sorted(frame[col].unique())
+
+
+def plot_adaptive_gain(gains: pd.DataFrame, path: Path) -> Path:
+    """Heat maps (a): class × speed per mass (columns) and adaptive gain set (rows)."""
+    plt = pyplot()
+    classes, speeds, masses = (_axis_values(gains, c) for c in ("road.road_class", "road.speed_kmh", "plant.m_c"))
+    fig, axes = plt.subplots(len(ADAPTIVE), len(masses), figsize=(4.4 * len(masses) + 1.5, 3.8 * len(ADAPTIVE)),
+                             squeeze=False, layout="constrained")
+    cmap = plt.get_cmap("RdBu").with_extremes(bad="0.85")
+    lim = max(5.0, float(np.nanmax(np.abs(gains["gain"].to_numpy(dtype=float)))) * 100 if gains["gain"].notna().any()
+              else 5.0)
+    im = None
+    for i, a in enumerate(ADAPTIVE):
+        for j, m in enumerate(masses):
+            ax = axes[i, j]
+            sub = gains[(gains["adaptive"] == a) & (gains["plant.m_c"] == m)]
+            grid = np.full((len(classes), len(speeds)), np.nan)
+            for r in sub.to_dict("records"):
+                grid[classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])] = 100 * r["gain"]
+            im = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-lim, vmax=lim, aspect="auto")
+            for r in sub.to_dict("records"):
+                y, x = classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])
+                if not np.isfinite(r["gain"]):
+                    ax.text(x, y, "none\nkeeps", ha="center", va="center", fontsize=7, color="0.4")
+                else:
+                    mark = "" if r["adaptive_keeps"] else "\n✗ bounds"
+                    ax.text(x, y, f"{100 * r['gain']:+.0f}%{mark}", ha="center", va="center", fontsize=7)
+            ax.set_xticks(range(len(speeds)), [f"{s:g}" for s in speeds])
+            ax.set_yticks(range(len(classes)), classes)
+            ax.set_xlabel("speed [km/h]")
+            ax.set_ylabel("ISO 8608 class")
+            ax.set_title(f"{a}, m_c = {m:g} kg", fontsize=9)
+    fig.colorbar(im, ax=axes, shrink=0.8, label="comfort gain over the best fixed controller keeping every bound [%]")
+    fig.suptitle("(a) Adaptive against the best fixed controller that keeps every bound (grey: none keeps them)")
+    return save_figure(fig, path)
+
+
+def plot_who_keeps(agg: pd.DataFrame, path: Path) -> Path:
+    """Heat maps (b): share of seeds on which each controller keeps every bound, per mass (rows)."""
+    plt = pyplot()
+    classes, speeds, masses = (_axis_values(agg, c) for c in ("road.road_class", "road.speed_kmh", "plant.m_c"))
+    ctrls = list(dict.fromkeys(agg["controller"]))
+    fig, axes = plt.subplots(len(masses), len(ctrls), figsize=(1.6 * len(ctrls), 2.0 * len(masses)), squeeze=False,
+                             sharex=True, sharey=True, layout="constrained")
+    for i, m in enumerate(masses):
+        for j, c in enumerate(ctrls):
+            ax = axes[i, j]
+            sub = agg[(agg["plant.m_c"] == m) & (agg["controller"] == c)]
+            grid = np.full((len(classes), len(speeds)), np.nan)
+            for r in sub.to_dict("records"):
+                grid[classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])] = r["keeps_share"]
+            ax.imshow(grid, cmap="Greens", vmin=0, vmax=1, aspect="auto")
+            ax.set_xticks(range(len(speeds)), [f"{s:g}" for s in speeds], fontsize=6)
+            ax.set_yticks(range(len(classes)), classes, fontsize=6)
+            if i == 0:
+                ax.set_title(c, fontsize=7)
+            if j == 0:
+                ax.set_ylabel(f"m_c {m:g} kg\nclass", fontsize=7)
+            if i == len(masses) - 1:
+                ax.set_xlabel("km/h", fontsize=6)
+    fig.suptitle("(b) Who keeps every bound (green: on every seed; pale: on some; white: on none)", fontsize=10)
+    return save_figure(fig, path)
+
+
+def operating_map_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
+    """Figures (a), (b), tables and ``operating_map.md`` in ``out``."""
+    out = Path(out)
+    fig = out / "figures"
+    agg = operating_map_table(rows)
+    gains = adaptive_gain_table(agg)
+    files = {"table": write_csv(out / "operating_map_table.csv", agg), "gains": write_csv(out / "adaptive_gain.csv",
+                                                                                          gains)}
+    files["gain_map"] = plot_adaptive_gain(gains, fig / "adaptive_gain.png")
+    files["keeps_map"] = plot_who_keeps(agg, fig / "who_keeps.png")
+    n_points = len(agg.groupby(["road.road_class", "road.speed_kmh", "plant.m_c"]))
+    share = agg.groupby("controller", sort=False)["keeps"].mean()
+    share_tbl = pd.DataFrame({"controller": share.index,
+                              "keeps every bound (share of points)": [f"{100 * v:.0f} %" for v in share]})
+    lines = ["# Study 1: the operating map", "",
+             f"{spec.description}", "",
+             f"{len(rows)} runs ({n_points} operating points × {agg['controller'].nunique()} controllers"
+             f"{' × ' + str(rows['seed'].nunique()) + ' seeds' if 'seed' in rows else ''}), engine `{spec.engine}`, "
+             f"{spec.stop_time:g} s per road" + (f", sweep wall time {wall:.0f} s" if wall else "") + ".", "",
+             "Bounds on these random roads (SPEC): ‖F_dyn‖_rms ≤ F_stat/3 with the plant's own F_stat, "
+             "max|x_cw| ≤ 5 cm, ‖F‖_rms ≤ 800 N, max|F| ≤ 4 kN, and no more lift-off than the passive rig on the "
+             "same road and seed; a controller keeps the bounds at a point if it keeps them on every seed. "
+             "Comfort is ‖ẍ_c,comf‖_rms averaged over the seeds.", "",
+             "## (a) Adaptive against the best fixed controller that keeps every bound", "",
+             "![adaptive gain](figures/adaptive_gain.png)", ""]
+    for a in ADAPTIVE:
+        g = gains[gains["adaptive"] == a]
+        defined = g[g["gain"].notna()]
+        ok = defined[defined["adaptive_keeps"]]
+        better = ok[ok["gain"] > 0]
+        lines.append(f"- `{a}`: a fixed controller keeps every bound at {len(defined)} of {len(g)} points; there "
+                     f"the adaptive controller keeps them too at {len(ok)}, and is more comfortable than the best such "
+                     f"fixed controller at {len(better)} (median gain {_pct(float(ok['gain'].median()))}, range "
+                     f"{_pct(float(ok['gain'].min()))} … {_pct(float(ok['gain'].max()))})." if len(ok) else
+                     f"- `{a}`: keeps every bound where a fixed controller does at no point.")
+    best_counts = gains[gains["adaptive"] == ADAPTIVE[0]]["best_fixed"].value_counts()
+    if len(best_counts):
+        lines += ["", "Most comfortable fixed controller within the bounds, by number of points: " +
+                  ", ".join(f"`{k}` {v}" for k, v in best_counts.items()) + "."]
+    lines += ["", "## (b) Who keeps the bounds at all", "", "![who keeps](figures/who_keeps.png)", "",
+              _md_table(share_tbl), ""]
+    by_class = agg.groupby("road.road_class")["keeps"].mean()
+    lines += ["Share of (point, controller) pairs within every bound by road class: " +
+              ", ".join(f"{c} {100 * v:.0f} %" for c, v in by_class.items()) + ".", "",
+              "Tables: `operating_map_table.csv` (per point and controller), `adaptive_gain.csv` (panel a)."]
+    files["report"] = write_text(out / "operating_map.md", "\n".join(lines) + "\n")
+    return files
+
+
+# --- study 2: what puts passive on the front --------------------------------------------------
+
+def front_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """The variants' gaps in %, beside the issue's exploratory measurements."""
+    t = rows[["variant", "gap", "gap_check", "road_scale", "passive_comfort", "lqr_comfort", "lqr_F_dyn_rms",
+              "passive_F_dyn_rms_check", "n_gains", "error"]].copy()
+    t["gap_pct"] = 100 * t["gap"]
+    t["gap_check_pct"] = 100 * t["gap_check"]
+    t["issue_gap_pct"] = [ISSUE_TABLE.get(v, (math.nan, math.nan))[0] for v in t["variant"]]
+    t["issue_gap_check_pct"] = [ISSUE_TABLE.get(v, (math.nan, math.nan))[1] for v in t["variant"]]
+    return t
+
+
+def plot_tornado(t: pd.DataFrame, path: Path) -> Path:
+    """Tornado chart: each variant's change of both gaps against the default rig, in percentage points."""
+    plt = pyplot()
+    base = t[t["variant"] == "default"].iloc[0]
+    v = t[t["variant"] != "default"].copy()
+    v["d1"] = v["gap_pct"] - base["gap_pct"]
+    v["d2"] = v["gap_check_pct"] - base["gap_check_pct"]
+    v = v.reindex(v["d1"].abs().sort_values().index)
+    fig, axes = plt.subplots(1, 2, figsize=(12, 0.45 * len(v) + 1.8), sharey=True)
+    panels = ((axes[0], "d1", "gap on P1 (best LQR at passive's ‖F_dyn‖_rms)", base["gap_pct"]),
+              (axes[1], "d2", "P1 ×1.25: best LQR within F_stat/3 vs passive", base["gap_check_pct"]))
+    for ax, col, title, ref in panels:
+        vals = v[col].to_numpy(dtype=float)
+        ax.barh(range(len(v)), vals, color=["tab:green" if x > 0 else "tab:red" for x in vals])
+        for i, x in enumerate(vals):
+            if np.isfinite(x):
+                ax.text(x, i, f" {x:+.1f}", va="center", ha="left" if x >= 0 else "right", fontsize=7)
+        ax.axvline(0, color="k", lw=0.8)
+        ax.margins(x=0.12)
+        ax.set_title(f"{title}\nchange against the default ({ref:+.1f} %), percentage points", fontsize=9)
+        ax.grid(axis="x", alpha=0.3)
+    axes[0].set_yticks(range(len(v)), v["variant"], fontsize=8)
+    fig.suptitle("What puts passive on the front: one rig variant at a time (P1 recalibrated to 320 N passive)")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def passive_front_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
+    """The table of the issue reproduced, the tornado chart and ``passive_front.md``."""
+    out = Path(out)
+    t = front_table(rows)
+    files = {"table": write_csv(out / "passive_front_table.csv", t)}
+    files["tornado"] = plot_tornado(t, out / "figures" / "tornado.png")
+    stride = spec.fixed.get("front.stride", 4)
+    show = pd.DataFrame({
+        "variant": t["variant"],
+        "gap P1 [%]": t["gap_pct"].round(1), "issue [%]": t["issue_gap_pct"],
+        "×1.25: best LQR within 386.8 N vs passive [%]": t["gap_check_pct"].round(1),
+        "issue [%] ": t["issue_gap_check_pct"],
+        "P1 scale for 320 N": t["road_scale"].round(4),
+        "passive ‖F_dyn‖_rms ×1.25 [N]": t["passive_F_dyn_rms_check"].round(1),
+    })
+    base = t[t["variant"] == "default"]
+    base_gap = float(base["gap_pct"].iloc[0]) if len(base) else math.nan
+    base_chk = float(base["gap_check_pct"].iloc[0]) if len(base) else math.nan
+    ranked = t[t["variant"] != "default"].assign(d=lambda f: f["gap_pct"] - base_gap).sort_values("d", ascending=False)
+    top = ", ".join(f"{r.variant} ({r.d:+.1f} pp)" for r in ranked.head(3).itertuples())
+    small = ranked[ranked["d"].abs() < 1.0]["variant"].tolist()
+    positive_check = t[t["gap_check_pct"] > 0]["variant"].tolist()
+    dev = (t["gap_pct"] - t["issue_gap_pct"]).abs()
+    dev_chk = (t["gap_check_pct"] - t["issue_gap_check_pct"]).abs()
+    lines = ["# Study 2: what puts passive on the front", "", spec.description, "",
+             f"Every {stride}-th gain of the shipped front ({int(t['n_gains'].max())} gains per variant), each "
+             "variant's P1 recalibrated so that its passive rig gives ‖F_dyn‖_rms = 320 N; the gap is "
+             "1 − (comfort of the best LQR with ‖F_dyn‖_rms ≤ passive's) / passive comfort, and on P1 ×1.25 the "
+             "best LQR within F_stat/3 = 386.8 N against passive. Positive: an LQR beats passive." +
+             (f" Sweep wall time {wall:.0f} s." if wall else ""), "",
+             _md_table(show), "",
+             "![tornado](figures/tornado.png)", "",
+             "## What the data show", "",
+             f"On the default rig the best LQR that does not load the wheel more than passive is only "
+             f"{base_gap:+.1f} % more comfortable than passive on P1, and on P1 ×1.25 the best LQR that keeps the "
+             f"wheel-load bound is {base_chk:+.1f} % against passive (which itself breaks the bound there): passive "
+             f"sits on the front. The variants that move the gap most are {top}. "
+             + (f"Barely moving it (under 1 pp): {', '.join(small)}. " if small else "")
+             + ("Only " + ", ".join(positive_check) + " bring an LQR within the bound on ×1.25 that beats passive. "
+                if positive_check else "No single variant brings an LQR within the bound on ×1.25 that beats "
+                                        "passive. ")
+             + f"Against the issue's exploratory numbers the largest difference is {dev.max():.1f} pp on P1 and "
+               f"{dev_chk.max():.1f} pp on ×1.25 (the issue used all 1733 gains; here every {stride}-th, which "
+               "can only make the best LQR slightly worse).", ""]
+    files["report"] = write_text(out / "passive_front.md", "\n".join(lines) + "\n")
+    return files
+
+
+# --- study 2: the sag mechanism and a remedy --------------------------------------------------
+
+class IntegralSagRemedy:
+    """EXTENSION beyond the paper: the controller FMU's law plus integral action on the deflection.
+
+    ``F = F_law - k_i ∫ x_cw dt``: the integral removes the static (mean) deflection that a
+    low net static stiffness (c_c + k_1 of the gain) and the damper's asymmetry leave. A
+    reference-simulator callback (no FMU code is changed); ``k_i = 0`` is the law alone.
+    """
+
+    def __init__(self, inner, k_i: float, h: float, plant_dc_gain: float, force_limit: float = 4000.0):
+        self.inner, self.k_i, self.h, self.dc, self.f_max = inner, float(k_i), h, plant_dc_gain, force_limit
+        self.integral = 0.0
+
+    def reset(self) -> None:
+        self.inner.reset()
+        self.integral = 0.0
+
+    def __call__(self, t: float, sample) -> float:
+        f = self.inner(t, sample) - self.k_i * self.integral
+        self.integral += sample["x_cw"] * self.h
+        return float(np.clip(f, -self.f_max, self.f_max))
+
+
+def sag_remedy_runs(gain_sets=("paper", "redesigned"), k_i_values=(0.0, 2000.0, 5000.0),
+                    scales=(1.0, 1.25), road: str = "P1") -> pd.DataFrame:
+    """The adaptive controller with and without the integral remedy on ``road`` (true states, held coupling)."""
+    from orchestrator.analysis.kpis import bounds, compute_kpis
+    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.reference.simulator import simulate
+    from orchestrator.sweep.engines import TrueStateController, reference_setup
+
+    out = []
+    for gs in gain_sets:
+        for scale in scales:
+            for k_i in k_i_values:
+                sc = load_scenario(f"ideal-{road}")
+                sc.system.instances["controller"].parameters.update({"law": "adaptive-lqr", "gain_set": gs})
+                sc.system.instances["road"].parameters["scale"] = scale
+                rd, ctrl, plant, act, n_sub = reference_setup(sc.system, sc.stop_time)
+                assert isinstance(ctrl, TrueStateController)
+                cb = IntegralSagRemedy(ctrl, k_i, sc.system.step, act.dc_gain)
+                res = simulate(rd, cb, plant, act, n_sub=n_sub, coupling="held")
+                d = res.data
+                kp = {k: float(v) for k, v in compute_kpis({s: d[s].to_numpy() for s in
+                                                           ("xdd_c", "F_dyn", "x_cw", "F", "v_act")}, rd.dt).items()}
+                lim = bounds(plant.F_stat)
+                out.append({"gain_set": gs, "road.scale": scale, "k_i": k_i, **kp,
+                            "x_cw_mean": float(d["x_cw"].mean()), "q_susp_mean": float(np.mean(ctrl.q_susp)),
+                            "q_fdyn_mean": float(np.mean(ctrl.q_fdyn)),
+                            "within_F_dyn_rms": kp["F_dyn_rms"] <= lim["F_dyn_rms"][1],
+                            "within_x_cw_max_abs": kp["x_cw_max_abs"] <= lim["x_cw_max_abs"][1]})
+    return pd.DataFrame(out)
+
+
+def plot_sag(rows: pd.DataFrame, path: Path) -> Path:
+    """Mean x_cw and mean q_susp per controller, one bar per damper table, per road scale."""
+    plt = pyplot()
+    scales = sorted(rows["road.scale"].unique())
+    ctrls = list(dict.fromkeys(rows["controller"]))
+    dampers = list(dict.fromkeys(rows["damper"]))
+    fig, axes = plt.subplots(2, len(scales), figsize=(7 * len(scales), 7.5), squeeze=False, sharex=True)
+    w = 0.8 / len(dampers)
+    for j, s in enumerate(scales):
+        for i, (col, label, f) in enumerate((("x_cw_mean", "mean x_cw [mm]", 1e3), ("q_susp_mean", "mean q_susp", 1))):
+            ax = axes[i, j]
+            for k, dmp in enumerate(dampers):
+                sub = rows[(rows["road.scale"] == s) & (rows["damper"] == dmp)].set_index("controller")
+                vals = [f * float(sub.loc[c, col]) if c in sub.index else np.nan for c in ctrls]
+                ax.bar(np.arange(len(ctrls)) + (k - (len(dampers) - 1) / 2) * w, vals, w, label=dmp)
+            ax.axhline(0, color="k", lw=0.6)
+            ax.set_ylabel(label)
+            ax.set_title(f"P1 × {s:g}", fontsize=9)
+            ax.grid(axis="y", alpha=0.3)
+            ax.set_xticks(range(len(ctrls)), ctrls, rotation=45, ha="right", fontsize=7)
+    axes[0, 0].legend(fontsize=7, title="damper table", title_fontsize=7)
+    fig.suptitle("The sag: mean deflection and mean q_susp against the gain set and the damper asymmetry")
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def sag_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None,
+               remedy: pd.DataFrame | None = None) -> dict[str, Path]:
+    """The sag figure and tables, the remedy (extension) measured, ``sag.md``."""
+    from controller_fmu.gains import gain_set
+
+    out = Path(out)
+    files = {"figure": plot_sag(rows, out / "figures" / "sag.png")}
+    cols = ["road.scale", "damper", "controller", "x_cw_mean", "q_susp_mean", "q_fdyn_mean", "xdd_c_comf_rms",
+            "F_dyn_rms", "x_cw_max_abs", "within_F_dyn_rms", "within_x_cw_max_abs"]
+    files["table"] = write_csv(out / "sag_table.csv", rows[cols])
+    remedy = sag_remedy_runs() if remedy is None else remedy
+    files["remedy"] = write_csv(out / "sag_remedy.csv", remedy)
+    stiff = {f"{k}/{gs}": 8400.0 + float(gain_set(gs)[k][0]) for gs in ("paper", "redesigned")
+             for k in ("k_comf", "k_safe", "k_susp")}
+    stiff["lqr"] = 8400.0 + float(gain_set("redesigned")["k_lqr"][0])
+    nominal = rows[(rows["road.scale"] == 1.0)]
+    piv = nominal.pivot_table(index="controller", columns="damper", values="x_cw_mean", sort=False) * 1e3
+    piv_q = nominal.pivot_table(index="controller", columns="damper", values="q_susp_mean", sort=False)
+    show = pd.DataFrame({"controller": piv.index,
+                         "net static stiffness c_c + k_1 [N/m]": [stiff.get(c, math.nan) if c != "passive" else 8400.0
+                                                                  for c in piv.index]})
+    for d in piv.columns:
+        show[f"mean x_cw [mm], {d}"] = piv[d].round(2).to_numpy()
+    for d in piv_q.columns:
+        show[f"mean q_susp, {d}"] = piv_q[d].round(3).to_numpy()
+    rem = remedy.copy()
+    from orchestrator.cosim.master import read_json
+    from orchestrator.sweep.front import DESIGN_FILE
+
+    front = read_json(DESIGN_FILE)["front"]
+    f_dyn, comf = np.asarray(front["F_dyn_rms"]), np.asarray(front["xdd_c_comf_rms"])
+    rem["front_best"] = [float(comf[f_dyn <= f].min()) if s == 1.0 and (f_dyn <= f).any() else math.nan
+                         for f, s in zip(rem["F_dyn_rms"], rem["road.scale"])]
+    rem_show = pd.DataFrame({"gain set": rem["gain_set"], "P1 ×": rem["road.scale"], "k_i [N/(m s)]": rem["k_i"],
+                             "mean x_cw [mm]": (1e3 * rem["x_cw_mean"]).round(2),
+                             "mean q_susp": rem["q_susp_mean"].round(3),
+                             "‖ẍ_c,comf‖_rms": rem["xdd_c_comf_rms"].round(4),
+                             "‖F_dyn‖_rms [N]": rem["F_dyn_rms"].round(1),
+                             "best fixed LQR of the front at that ‖F_dyn‖_rms (P1)": rem["front_best"].round(4),
+                             "max|x_cw| [mm]": (1e3 * rem["x_cw_max_abs"]).round(1)})
+    adp = nominal[nominal["controller"].str.startswith("adaptive")]
+    asym = adp[adp["damper"] == adp["damper"].iloc[0]] if len(adp) else adp
+    lines = ["# Study 2: the sag mechanism", "", spec.description, "",
+             f"{len(rows)} runs" + (f", sweep wall time {wall:.0f} s" if wall else "") + ". "
+             "Mean deflection x_cw (negative: the chassis sits lower, the spring compressed) and mean q_susp on P1.",
+             "", _md_table(show), "", "![sag](figures/sag.png)", "",
+             "Reading: the damper's asymmetry (rebound stronger than compression) turns the road's vibration into "
+             "a mean force; the rig's net static stiffness turns it into a mean deflection. A gain whose x_cw term "
+             "k_1 nearly cancels the spring (net c_c + k_1 of a few hundred N/m) multiplies the sag, the deflection "
+             "scheduling reads the offset as a large |x_cw| and raises q_susp, and the adaptive controller leaves "
+             "its comfort gain for k_susp. "
+             + ("Adaptive controllers on P1 with the SPEC damper: " +
+                ", ".join(f"{r.controller} {1e3 * r.x_cw_mean:.1f} mm, q_susp {r.q_susp_mean:.2f}"
+                          for r in asym.itertuples()) + "." if len(asym) else ""),
+             "", "## A remedy (EXTENSION beyond the paper): integral action on the static deflection", "",
+             "`F = F_law − k_i ∫ x_cw dt` added to the adaptive controller in the reference simulator (true states, "
+             "held coupling; `orchestrator.report.studies.IntegralSagRemedy`, no FMU code changed). k_i = 0 is the "
+             "paper's controller.", "", _md_table(rem_show), ""]
+    files["report"] = write_text(out / "sag.md", "\n".join(lines) + "\n")
+    return files
+
+
+REPORTS = {"operating-map": operating_map_report, "passive-front": passive_front_report, "sag": sag_report}
+
+
+def write_study_report(spec, rows: pd.DataFrame, out: Path, sidecar: Mapping[str, Any] | None = None
+                       ) -> dict[str, Path]:
+    """The report of ``spec.study`` from the sweep's rows into ``out``; returns the files (key ``report``)."""
+    import json
+
+    from plant_fmu.errors import InputError
+
+    if spec.study not in REPORTS:
+        raise InputError(f"{spec.source}: no report for study {spec.study!r}; known: {', '.join(REPORTS)}")
+    if sidecar is None:
+        try:
+            sidecar = json.loads((Path(out) / "sweep.json").read_text(encoding="utf-8"))
+        except (OSError, ValueError):
+            sidecar = {}
+    wall = sidecar.get("wall_time_total_s")
+    return REPORTS[spec.study](spec, rows, Path(out), wall)

@@ -1,0 +1,346 @@
+"""Sweeps on Dask (``suspension sweep``): rows equal single runs, killed workers, resume, bad specs, failed points."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from orchestrator.analysis.kpis import KPI_NAMES
+from plant_fmu.errors import InputError
+
+pytestmark = pytest.mark.fmu
+
+distributed = pytest.importorskip("distributed")
+pytest.importorskip("pyarrow")
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _write(path: Path, spec: dict) -> Path:
+    path.write_text(json.dumps(spec), encoding="utf-8")
+    return path
+
+
+def _cli(argv: list[str]) -> int:
+    from orchestrator.cli import sweep
+
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers()
+    sweep.add_commands(sub)
+    args = ap.parse_args(["sweep", *argv])
+    return args.func(args)
+
+
+def _single_run(scenario: str, settings: dict, stop_time: float) -> dict[str, float]:
+    """What ``suspension run SCENARIO --set ... --stop-time`` computes, in this process."""
+    from orchestrator.cli.cosim import apply_settings
+    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+
+    sc = load_scenario(scenario)
+    apply_settings(sc.system, [f"{k}={v}" for k, v in settings.items()])
+    sc.stop_time = stop_time
+    return result_kpis(run_scenario(sc).data, sc.system.step)
+
+
+@pytest.fixture(scope="module")
+def client():
+    """One LocalCluster of two worker processes for the tests that do not kill workers."""
+    from orchestrator.sweep.runner import dask_client
+
+    with dask_client(2) as c:
+        yield c
+
+
+def test_grid_of_2x2_gives_4_rows_equal_to_single_runs(tmp_path):
+    spec = _write(tmp_path / "grid.json", {
+        "scenario": "ideal-bump", "stop_time": 1.5,
+        "grid": {"controller.law": ["passive", "skyhook"], "road.scale": [1.0, 1.25]}})
+    out = tmp_path / "out"
+    assert _cli([str(spec), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    rows = pd.read_parquet(out / "results.parquet")
+    assert len(rows) == 4 and rows["point_id"].is_unique and rows["error"].isna().all()
+    assert {"controller.law", "road.scale", *KPI_NAMES, "within_F_dyn_rms", "within_all", "wall_time_s", "worker",
+            "error", "point_id"} <= set(rows.columns)
+    assert sorted(zip(rows["controller.law"], rows["road.scale"])) == [
+        ("passive", 1.0), ("passive", 1.25), ("skyhook", 1.0), ("skyhook", 1.25)]
+    for d in rows.to_dict("records"):
+        single = _single_run("ideal-bump", {"controller.law": d["controller.law"], "road.scale": d["road.scale"]},
+                             1.5)
+        for k in KPI_NAMES:
+            assert math.isclose(d[k], single[k], rel_tol=1e-9, abs_tol=1e-12), (k, d[k], single[k])
+    side = json.loads((out / "sweep.json").read_text())
+    assert side["counts"] == {"points": 4, "done": 4, "ok": 4, "failed": 0, "left": 0,
+                              "rows_of_other_specs_in_parts": 0}
+    assert side["spec"]["grid"]["road.scale"] == [1.0, 1.25] and "distributed" in side["versions"]
+    # the same command again runs nothing and keeps the rows
+    assert _cli([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 0
+    again = pd.read_parquet(out / "results.parquet")
+    pd.testing.assert_frame_equal(again[["point_id", *KPI_NAMES]], rows[["point_id", *KPI_NAMES]])
+
+
+def test_reference_engine_equals_the_cosimulation(tmp_path, client):
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    grid = {"scenario": "ideal-bump", "stop_time": 2.0,
+            "set": {"road.profile": "iso8608", "road.road_class": "C", "road.speed_kmh": 80.0, "road.duration": 2.0},
+            "grid": {"controller.law": ["sa-adaptive", "adaptive-lqr"], "plant.m_c": [94.38, 120]},
+            "seeds": [3]}
+    rows = {}
+    for engine in ("cosim", "reference"):
+        spec = spec_from_dict({**grid, "engine": engine}, f"<{engine}>")
+        rows[engine] = run_sweep(spec, tmp_path / engine, client=client, progress=False).results
+    a, b = rows["cosim"], rows["reference"]
+    assert len(a) == len(b) == 4 and a["error"].isna().all() and b["error"].isna().all()
+    for k in (*KPI_NAMES, "x_cw_mean", "q_fdyn_mean", "q_susp_mean"):
+        for x, y in zip(a[k], b[k]):
+            assert math.isclose(x, y, rel_tol=1e-9, abs_tol=1e-12), (k, x, y)
+
+
+def test_a_failing_point_is_a_row_with_its_error(tmp_path, client):
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    # a tire of 1e9 N/m makes the 1 ms step too coarse for the wheel mode: the plant refuses its first step
+    spec = spec_from_dict({"scenario": "ideal-bump", "stop_time": 1.0, "set": {"controller.law": "passive"},
+                           "grid": {"plant.c_w": [152186.0, 1e9]}}, "<failing>")
+    res = run_sweep(spec, tmp_path / "out", client=client, progress=False).results
+    assert len(res) == 2
+    ok, bad = res.iloc[0], res.iloc[1]
+    assert pd.isna(ok["error"]) and ok["xdd_c_comf_rms"] > 0
+    assert "too coarse" in bad["error"] and "CoSimulationError" in bad["error"]
+    # the reference engine: a road that cannot be built is that point's error
+    spec = spec_from_dict({"scenario": "ideal-bump", "engine": "reference", "stop_time": 1.0,
+                           "set": {"road.profile": "iso8608"}, "grid": {"road.waviness": [2.0, 7.5]}}, "<failing-ref>")
+    res = run_sweep(spec, tmp_path / "ref", client=client, progress=False).results
+    assert pd.isna(res["error"].iloc[0]) and "waviness" in res["error"].iloc[1]
+
+
+def test_stopped_sweep_resumes_without_duplicates(tmp_path, client):
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({"scenario": "ideal-bump", "engine": "reference", "stop_time": 1.0,
+                           "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook"], "plant.m_c": [90, 110]}},
+                          "<resume>")
+    first = run_sweep(spec, tmp_path / "out", client=client, progress=False, stop_after=2, flush_every=1)
+    assert first.stopped and 2 <= len(first.results) < 6
+    kept = first.results.set_index("point_id")["xdd_c_comf_rms"]
+    second = run_sweep(spec, tmp_path / "out", client=client, progress=False)
+    assert second.done_before == len(first.results) and second.ran == 6 - len(first.results)
+    rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
+    assert len(rows) == 6 and rows["point_id"].is_unique and list(rows["index"]) == list(range(6))
+    assert set(rows["point_id"]) == {p.point_id for p in spec.points()}
+    assert (rows.set_index("point_id").loc[kept.index, "xdd_c_comf_rms"] == kept).all()
+    fresh = run_sweep(spec, tmp_path / "fresh", client=client, progress=False).results
+    pd.testing.assert_series_equal(rows["xdd_c_comf_rms"], fresh["xdd_c_comf_rms"])
+
+
+def test_upload_sends_the_fmus_to_the_workers(tmp_path, client):
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({"scenario": "passive-bump", "stop_time": 1.0, "grid": {"plant.m_c": [90.0, 100.0]}},
+                          "<upload>")
+    shared = run_sweep(spec, tmp_path / "shared", client=client, progress=False).results
+    up = run_sweep(spec, tmp_path / "up", client=client, progress=False, upload=True).results
+    dirs = client.run(lambda: os.environ.get("SUSPENSION_FMU_DIR"))
+    assert all(d and Path(d).name.startswith("suspension-sweep-") for d in dirs.values())
+    assert all((Path(d) / "QuarterCarPlant.fmu").is_file() for d in dirs.values())
+    pd.testing.assert_frame_equal(shared[list(KPI_NAMES)], up[list(KPI_NAMES)])
+
+
+def _bad(tmp_path: Path, name: str, spec) -> str:
+    from orchestrator.sweep.spec import load_spec
+
+    path = tmp_path / name
+    path.write_text(spec if isinstance(spec, str) else json.dumps(spec), encoding="utf-8")
+    with pytest.raises(InputError) as err:
+        load_spec(path)
+    return str(err.value)
+
+
+def test_malformed_specs_give_one_error_naming_file_and_field(tmp_path):
+    msg = _bad(tmp_path, "many.json", {
+        "scenario": "ideal-bump", "colour": "red",
+        "grid": {"plant.nope": [1, 2], "controller.law": [], "plant.m_c": [94.38, 120, "heavy"], "plant.m_w": [23.92]},
+        "zip": [["plant.m_c", "plant.m_w"]], "stop_time": -1})
+    lines = msg.splitlines()
+    assert all(str(tmp_path / "many.json") in line for line in lines)
+    for needle in ("unknown field(s) ['colour']", "'grid.plant.nope'", "no variable 'nope'", "'grid.controller.law'",
+                   "empty list", "'grid.plant.m_c[2]'", "needs a number", "'zip[0]'", "unequal length",
+                   "'stop_time'"):
+        assert needle in msg, needle
+    assert "field 'grid': empty" in _bad(tmp_path, "empty.json", {"scenario": "ideal-bump", "grid": {}})
+    assert "missing field 'scenario'" in _bad(tmp_path, "noscenario.json", {"grid": {"plant.m_c": [90]}})
+    assert "field 'scenario'" in _bad(tmp_path, "unknown.json", {"scenario": "no-such", "grid": {"plant.m_c": [90]}})
+    assert "is an output, not a parameter" in _bad(tmp_path, "output.json",
+                                                  {"scenario": "ideal-bump", "grid": {"plant.F_dyn": [1.0]}})
+    assert "not instance.parameter" in _bad(tmp_path, "ref.json", {"scenario": "ideal-bump", "grid": {"m_c": [1.0]}})
+    assert "not valid JSON" in _bad(tmp_path, "syntax.json", "{\"scenario\": ")
+    msg = _bad(tmp_path, "ref-engine.json", {"scenario": "est-bump", "engine": "reference",
+                                             "grid": {"plant.sigma_x_cw": [1e-5]}})
+    assert "field 'engine'" in msg and "estimator" in msg and "plant.sigma_x_cw" in msg
+    assert "field 'seeds'" in _bad(tmp_path, "seeds.json", {"scenario": "ideal-bump", "grid": {"plant.m_c": [90]},
+                                                             "seeds": [1]})
+    # the command says the same, as one error (the suspension wrapper prints it and exits 2)
+    with pytest.raises(InputError, match="unknown field"):
+        _cli([str(tmp_path / "many.json"), "--out", str(tmp_path / "o")])
+
+
+@pytest.mark.slow
+def test_a_killed_worker_s_points_are_retried(tmp_path):
+    from orchestrator.sweep.runner import dask_client, run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({"scenario": "ideal-bump", "stop_time": 5.0,
+                           "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook", "lqr", "adaptive-lqr",
+                                                       "sa-adaptive"]}}, "<kill>")
+    killed: list[str] = []
+    lost: set[str] = set()  # point ids the killed worker held
+
+    with dask_client(2) as c:
+        pids = c.run(os.getpid)  # worker address → its process (a child of a nanny of this cluster)
+
+        def kill_one(_row) -> None:
+            if killed:
+                return
+            processing = c.processing()
+            busy = [w for w, keys in processing.items() if keys and w in pids]
+            if busy:
+                killed.append(busy[0])
+                lost.update(str(k).rsplit("-", 1)[-1] for k in processing[busy[0]])
+                os.kill(pids[busy[0]], signal.SIGKILL)
+
+        res = run_sweep(spec, tmp_path / "out", client=c, progress=False, on_row=kill_one, flush_every=1)
+    assert killed, "no worker was busy to kill"
+    rows = res.results
+    assert len(rows) == 6 and rows["error"].isna().all() and rows["point_id"].is_unique
+    assert lost and lost <= set(rows["point_id"])
+    again = rows[rows["point_id"].isin(lost)]
+    assert (again["worker"] != killed[0]).all()  # rescheduled on a live worker, run to the end
+
+
+@pytest.mark.slow
+def test_interrupted_sweep_in_a_process_resumes(tmp_path):
+    spec = _write(tmp_path / "slow.json", {"scenario": "ideal-bump", "stop_time": 3.0,
+                                           "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook", "lqr"],
+                                                    "road.scale": [0.8, 1.0, 1.2]}})
+    out = tmp_path / "out"
+    code = ("import sys; from orchestrator.cli.sweep import add_commands; import argparse\n"
+            "if __name__ == '__main__':\n"
+            "    ap = argparse.ArgumentParser(); add_commands(ap.add_subparsers()); a = ap.parse_args(sys.argv[1:])\n"
+            "    sys.exit(a.func(a))\n")
+    script = tmp_path / "run_sweep.py"
+    script.write_text(code, encoding="utf-8")
+    proc = subprocess.Popen([sys.executable, str(script), "sweep", str(spec), "--out", str(out), "--workers", "2",
+                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 90
+        while time.monotonic() < deadline and len(list((out / "parts").glob("part-*.parquet"))) < 1:
+            time.sleep(0.2)
+        assert proc.poll() is None, proc.communicate()
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=60)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 130, err
+    assert "resume" in err
+    assert json.loads((out / "sweep.json").read_text())["interrupted"] is True
+    before = pd.read_parquet(out / "results.parquet")
+    assert 1 <= len(before) < 12
+    assert _cli([str(spec), "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    rows = pd.read_parquet(out / "results.parquet")
+    assert len(rows) == 12 and rows["point_id"].is_unique and rows["error"].isna().all()
+    parts = pd.concat([pd.read_parquet(p) for p in (out / "parts").glob("part-*.parquet")])
+    assert parts["point_id"].is_unique  # nothing ran twice
+    merged = before.merge(rows, on="point_id", suffixes=("_a", "_b"))
+    assert (merged["xdd_c_comf_rms_a"] == merged["xdd_c_comf_rms_b"]).all()
+
+
+def test_front_engine_gives_the_gaps_of_a_variant(tmp_path, client):
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({
+        "scenario": "passive-P1", "engine": "front", "stop_time": 10.0,
+        "set": {"road.profile": "iso8608", "road.gd_n0": 0.0001115371, "road.duration": 10.0, "front.stride": 150},
+        "cases": {"variant": {"default": {}, "no lift-off": {"plant.tire_lift_off": False},
+                              "unfiltered": {"front.comfort": "unfiltered"}}}}, "<front>")
+    rows = run_sweep(spec, tmp_path / "front", client=client, progress=False).results
+    assert len(rows) == 3 and rows["error"].isna().all()
+    assert (abs(rows["passive_F_dyn_rms"] - 320.0) < 1e-3).all()  # the road recalibrated per variant
+    assert rows["n_gains"].iloc[0] == 12 and rows["gap"].notna().all()
+    assert rows["passive_comfort"].iloc[2] > rows["passive_comfort"].iloc[0]  # ‖ẍ_c‖_rms weighs every frequency
+
+
+def test_study_report_of_a_small_operating_map(tmp_path, client):
+    from orchestrator.report.studies import write_study_report
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({
+        "study": "operating-map", "scenario": "ideal-bump", "engine": "reference", "stop_time": 3.0,
+        "set": {"road.profile": "iso8608", "road.duration": 3.0},
+        "grid": {"road.road_class": ["A", "D"], "road.speed_kmh": [50.0], "plant.m_c": [94.38]},
+        "cases": {"controller": {"passive": {"controller.law": "passive"},
+                                 "sa-skyhook": {"controller.law": "sa-skyhook"},
+                                 "adaptive/paper": {"controller.law": "adaptive-lqr", "controller.gain_set": "paper"},
+                                 "adaptive/redesigned": {"controller.law": "adaptive-lqr",
+                                                         "controller.gain_set": "redesigned"}}},
+        "seeds": [1, 2]}, "<map>")
+    res = run_sweep(spec, tmp_path / "map", client=client, progress=False)
+    files = write_study_report(spec, res.results, tmp_path / "map")
+    text = files["report"].read_text()
+    assert "(a) Adaptive against the best fixed controller" in text and "16 runs" in text
+    assert files["gain_map"].stat().st_size > 10_000 and files["keeps_map"].stat().st_size > 10_000
+    gains = pd.read_csv(files["gains"])
+    assert len(gains) == 4 and set(gains["adaptive"]) == {"adaptive/paper", "adaptive/redesigned"}
+
+
+@pytest.mark.slow
+def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
+    """The README's cluster recipe on this machine: ``dask scheduler`` and ``dask worker`` processes."""
+    dask_cli = Path(sys.executable).with_name("dask")
+    if not dask_cli.exists():
+        pytest.skip("the dask command is not installed beside this Python")
+    port = 40000 + os.getpid() % 20000
+    address = f"tcp://127.0.0.1:{port}"
+    env = {**os.environ, "SUSPENSION_FMU_DIR": str(tmp_path / "no-fmus-here")}  # the workers must get them uploaded
+    procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port", str(port),
+                               "--dashboard-address", ":0"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    try:
+        time.sleep(2.0)
+        procs.append(subprocess.Popen([str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
+                                       "--dashboard-address", ":0"], cwd=tmp_path, env=env,
+                                      stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
+        spec = _write(tmp_path / "remote.json", {"scenario": "passive-bump", "stop_time": 1.0,
+                                                 "grid": {"plant.m_c": [90.0, 110.0]}})
+        assert _cli([str(spec), "--out", str(tmp_path / "out"), "--scheduler", address, "--quiet"]) == 0
+        rows = pd.read_parquet(tmp_path / "out" / "results.parquet")
+        assert len(rows) == 2 and rows["error"].isna().all()
+        side = json.loads((tmp_path / "out" / "sweep.json").read_text())
+        assert side["upload"] is True and side["scheduler"] == address
+        single = _single_run("passive-bump", {"plant.m_c": 110.0}, 1.0)
+        assert math.isclose(rows["xdd_c_comf_rms"].iloc[1], single["xdd_c_comf_rms"], rel_tol=1e-9)
+    finally:
+        for p in reversed(procs):
+            p.terminate()
+        for p in reversed(procs):
+            try:
+                p.wait(timeout=20)
+            except subprocess.TimeoutExpired:
+                p.kill()
+                p.wait()
