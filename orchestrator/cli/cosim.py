@@ -104,7 +104,17 @@ def cmd_plot(args: argparse.Namespace) -> int:
     path = Path(args.result)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
-    data = pd.read_csv(path)
+    try:
+        data = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise InputError(f"{path}: not a result table ({str(exc).splitlines()[0]})") from None
+    if "time" not in data.columns or len(data) == 0:
+        raise InputError(f"{path}: not a result table (needs a 'time' column and rows; columns: "
+                         f"{list(data.columns)[:8]})")
+    numeric = [c for c in data.columns if pd.api.types.is_numeric_dtype(data[c])]
+    if "time" not in numeric:
+        raise InputError(f"{path}: column 'time' holds text, not seconds")
+    data = data[numeric]
     cols = args.columns.split(",") if args.columns else None
     png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
     print(f"wrote {png}")
