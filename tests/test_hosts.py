@@ -357,3 +357,21 @@ def test_fmus_logging_with_fmpy_defaults_after_our_runs_do_not_crash(tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert proc.stdout.strip().endswith("done")
     assert "gd_n0 = nan" in proc.stdout  # fmpy's own printer got the FMU's message
+
+
+RELEASE_SCRIPT = """
+from orchestrator.cosim.master import release_pythonfmu_state
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+sc = load_scenario("est-bump"); sc.stop_time = 0.05; run_scenario(sc)
+print(release_pythonfmu_state(), release_pythonfmu_state(), flush=True)
+"""
+
+
+def test_the_fmu_libraries_teardown_is_emptied_before_exit(tmp_path):
+    """pythonfmu's exit-time teardown writes into freed memory; emptying it first is harmless
+    and repeatable, and the process then ends normally (no os._exit in this script)."""
+    proc = subprocess.run([sys.executable, "-c", RELEASE_SCRIPT], capture_output=True, text=True, timeout=300,
+                          cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    first, second = (int(x) for x in proc.stdout.split())
+    assert first >= 1 and second == first  # the libraries still mapped (dlclose unmaps most of them)

@@ -568,7 +568,7 @@ class Execution:
                 if spec.fmu not in unzipped:
                     unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(tmp / f"{len(unzipped)}"))
                     _forget_stale_modules(Path(unzipped[spec.fmu]))
-                _FMU_LIBRARIES_LOADED[:] = [True]
+                _loaded_fmus()
                 slaves[name] = _Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
             # inputs fed per slave, and which outputs are needed (connected or recorded)
             feeds: dict[str, list[tuple[str, Connection]]] = {n: [] for n in slaves}
@@ -844,6 +844,62 @@ def heal_fmpy_logger() -> None:
 
 #: Set once this process has loaded a pythonfmu FMU through the master.
 _FMU_LIBRARIES_LOADED: list[bool] = []
+
+
+def release_pythonfmu_state() -> int:
+    """Empty the static interpreter state of every loaded pythonfmu FMU library, now (Linux).
+
+    pythonfmu 0.7 libraries stay mapped after dlclose. At ``exit()`` a library's static
+    ``std::shared_ptr<PyState>`` is destroyed by its C++ static destructor, and *then* its
+    ``__attribute__((destructor))`` ``finalizePythonInterpreter()`` assigns to that destroyed
+    pointer: a write into freed memory (valgrind shows it in every such process), which now and
+    then aborts the process ("corrupted double-linked list"). Calling
+    ``finalizePythonInterpreter()`` before exit empties the pointer properly, so both exit-time
+    destructors find nothing to do. In a Python host the state holds no interpreter of its own,
+    so this is safe with instances still alive. Returns how many libraries it reached.
+    """
+    if not sys.platform.startswith("linux"):
+        return 0
+    import ctypes
+
+    class _Info(ctypes.Structure):
+        _fields_ = [("addr", ctypes.c_void_p), ("name", ctypes.c_char_p), ("phdr", ctypes.c_void_p),
+                    ("phnum", ctypes.c_uint16)]
+
+    names: list[bytes] = []
+
+    @ctypes.CFUNCTYPE(ctypes.c_int, ctypes.POINTER(_Info), ctypes.c_size_t, ctypes.c_void_p)
+    def collect(info, size, data):
+        if info.contents.name:
+            names.append(info.contents.name)
+        return 0
+
+    try:
+        ctypes.CDLL(None).dl_iterate_phdr(collect, None)
+    except (OSError, AttributeError):
+        return 0
+    done = 0
+    for name in names:
+        if not name.endswith(b".so"):
+            continue
+        try:  # RTLD_NOLOAD: a handle on an already loaded library; never loads anything
+            lib = ctypes.CDLL(name.decode(errors="surrogateescape"), mode=os.RTLD_NOLOAD | os.RTLD_LAZY)
+            fin = lib.finalizePythonInterpreter
+            lib.fmi2Instantiate  # noqa: B018 - only pythonfmu FMU libraries have both symbols
+        except (OSError, AttributeError):
+            continue
+        fin.restype, fin.argtypes = None, []
+        fin()
+        done += 1
+    return done
+
+
+def _loaded_fmus() -> None:
+    if not _FMU_LIBRARIES_LOADED:
+        import atexit
+
+        atexit.register(release_pythonfmu_state)
+    _FMU_LIBRARIES_LOADED[:] = [True]
 
 
 def exit_process(code: int, fmus_loaded: bool = False) -> None:
