@@ -95,17 +95,47 @@ def through_cli(scenario: str, stop: float, out: Path) -> dict:
     return json.loads((out / f"{scenario}.json").read_text())
 
 
-def split(scenario: str, stop: float) -> tuple[float, dict[str, float]]:
-    """µs per step in total and inside each FMU's calls (a second run, with timing on)."""
+def clock_overhead(n: int = 200_000) -> tuple[float, float]:
+    """Seconds per call that the timing wrapper adds inside and outside its clocked region, from a
+    no-op ctypes call wrapped the same way (``Execution(timing=True)``)."""
+    from orchestrator.cosim.master import _timed
+
+    noop = ctypes.pythonapi.Py_IsInitialized
+    probe = type("Probe", (), {})()
+    wrapped = _timed(probe, noop)
+    best = (float("inf"), float("inf"))
+    for _ in range(5):
+        t0 = time.perf_counter()
+        for _ in range(n):
+            noop()
+        bare = (time.perf_counter() - t0) / n
+        probe.time_in_fmu = 0.0
+        t0 = time.perf_counter()
+        for _ in range(n):
+            wrapped()
+        total = (time.perf_counter() - t0) / n
+        inner = probe.time_in_fmu / n
+        best = min(best, (inner - bare, total - inner), key=sum)
+    return best
+
+
+def split(scenario: str, stop: float, overhead: tuple[float, float]) -> tuple[float, dict[str, float], float]:
+    """µs per step inside each FMU's calls and of the master itself (a run with every FMI call
+    clocked, the clock's own cost taken out), and the timed run's µs per step."""
     from orchestrator.cosim.master import Execution
     from orchestrator.cosim.scenarios import load_scenario
 
+    inner, outer = overhead
     sc = load_scenario(scenario)
     steps = round(stop / sc.system.step)
     t0 = time.perf_counter()
     res = Execution(sc.system, timing=True).run(stop)
     wall = time.perf_counter() - t0
-    return 1e6 * wall / steps, {n: 1e6 * v / steps for n, v in res.meta["time_in_fmus_s"].items()}
+    inside = res.meta["time_in_fmus_s"]
+    calls = res.meta["fmi_calls"]
+    per_fmu = {n: 1e6 * (v - calls[n] * inner) / steps for n, v in inside.items()}
+    master = 1e6 * (wall - sum(inside.values()) - sum(calls.values()) * outer) / steps
+    return 1e6 * wall / steps, per_fmu, master
 
 
 def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
@@ -129,9 +159,10 @@ def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=20.0)
+    ap.add_argument("--rounds", type=int, default=3, help="repeat every measurement, keep the best (default 3)")
     ap.add_argument("--no-libcosim", action="store_true")
     args = ap.parse_args()
-    stop = args.stop_time
+    stop, rounds = args.stop_time, max(1, args.rounds)
     with tempfile.TemporaryDirectory(prefix="bench-cosim-") as tmp:
         work = Path(tmp)
         t0 = time.perf_counter()
@@ -140,24 +171,39 @@ def main() -> None:
 
         sc = load_scenario("est-P1")
         Execution(sc.system).run(0.001)  # imports, first instantiation
-        t_inst = time.perf_counter()
-        Execution(sc.system).run(0.001)
-        inst = time.perf_counter() - t_inst
-        print(f"five FMUs: instantiate, initialise, one step, free: {inst:.3f} s (first time in the process "
-              f"{t_inst - t0:.2f} s)")
-        floors = {n: floor_us(n, max(2000, int(stop * 1000) // 4), work / f"floor{n}") for n in (3, 5)}
-        for n, f in floors.items():
+        t_first = time.perf_counter() - t0
+        inst = []
+        for _ in range(rounds):
+            t1 = time.perf_counter()
+            Execution(sc.system).run(0.001)
+            inst.append(time.perf_counter() - t1)
+        print(f"five FMUs: instantiate, initialise, one step, free: {min(inst):.3f} s (first time in the process "
+              f"{t_first:.2f} s)")
+        overhead = clock_overhead()
+        floors: dict[int, list[float]] = {3: [], 5: []}
+        runs: dict[str, list] = {"est-P1": [], "passive-P1": []}
+        for r in range(rounds):  # interleaved, so that a slow spell of the machine hits every number alike
+            for n in floors:
+                floors[n].append(floor_us(n, max(2000, int(stop * 1000) // 2), work / f"floor{n}-{r}"))
+            for scenario in runs:
+                side = through_cli(scenario, stop, work / f"{scenario}-{r}")
+                us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
+                runs[scenario].append((us, side["realtime_factor"], *split(scenario, stop, overhead)))
+        floor = {n: min(v) for n, v in floors.items()}
+        for n, f in floor.items():
             print(f"floor, {n} trivial pythonfmu FMUs through raw ctypes: {f:.1f} us per macro step "
-                  f"({f / n:.1f} us per FMU)")
+                  f"({f / n:.1f} us per FMU; best of {rounds})")
         for scenario, n in (("est-P1", 5), ("passive-P1", 3)):
-            side = through_cli(scenario, stop, work / scenario)
-            us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
-            total, inside = split(scenario, stop)
-            in_fmus = sum(inside.values())
+            best = min(runs[scenario], key=lambda x: x[0])
+            us, rtf = best[0], best[1]
+            timed = min(runs[scenario], key=lambda x: x[2])
+            _, _, total, per_fmu, master = timed
+            own = master + sum(per_fmu.values())
             print(f"{scenario}, {n} FMUs, suspension run (every output recorded): {us:.1f} us per step, "
-                  f"{side['realtime_factor']:.1f}x real time, {us / floors[n]:.2f}x the floor")
-            print(f"    split (timed run, {total:.1f} us/step): " + ", ".join(f"{k} {v:.1f}" for k, v in inside.items())
-                  + f", master {total - in_fmus:.1f} us ({100 * (total - in_fmus) / total:.0f} %)")
+                  f"{rtf:.1f}x real time, {us / floor[n]:.2f}x the floor (best of {rounds})")
+            print(f"    split (every FMI call clocked, clock cost taken out; {own:.1f} of {total:.1f} us/step): "
+                  + ", ".join(f"{k} {v:.1f}" for k, v in per_fmu.items())
+                  + f", master {master:.1f} us ({100 * master / own:.0f} %)")
             if not args.no_libcosim:
                 lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
                 if lc is not None:

@@ -31,7 +31,7 @@ import numpy as np
 
 from plant_fmu import model
 from plant_fmu.errors import InputError, ParameterError
-from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+from plant_fmu.parameters import A_FMAX, ActuatorParameters, QuarterCarParameters
 
 from .adaptation import BRANCH_REST, BranchParameters, branch_step, deflection_branch, wheel_load_branch
 from .gains import PAPER_GAINS, gain_set
@@ -147,7 +147,7 @@ class SuspensionController:
         if self.params.friction_compensation and self._law != 0:
             f1, f2 = model.friction_forces(x_hat[1], x_hat[3], self._pv)
             f += f1 + f2
-        f_max = self._av[model.A_FMAX]
+        f_max = self._av[A_FMAX]
         f_sat = f_max if f > f_max else (-f_max if f < -f_max else f)
         return ControllerOutput(f_sat, model.demand_to_voltage(f_sat, self._av), q_fdyn, q_susp,
                                 wl[0], wl[2], e_s_f, df[0], df[2], e_s_d)

@@ -21,14 +21,14 @@ from __future__ import annotations
 import json
 import math
 from dataclasses import dataclass, field
-from pathlib import Path
 
 import numpy as np
 
+from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.linear import expm, linear_matrices
-from plant_fmu.model import P_C_W, P_D_W, damper_force, friction_forces
-from plant_fmu.parameters import QuarterCarParameters
+from plant_fmu.model import damper_force, friction_forces
+from plant_fmu.parameters import P_C_W, P_D_W, QuarterCarParameters
 
 STATES = ("x_cw", "xd_c", "x_wg", "xd_w")
 MEASUREMENTS = ("xdd_c", "xdd_w", "x_cw")
@@ -173,15 +173,21 @@ def filter_step(x, u_prev, y0, y1, y2, f_meas, phi, gam, gamc, C, D, Dc, K, use_
 
 
 def _load_defaults() -> dict[str, KalmanTuning]:
-    """The tuned covariances of ``data/estimator_tuning.json`` (``suspension tune-estimator``)."""
-    path = Path(__file__).resolve().parent / "data" / "estimator_tuning.json"
-    fallback = KalmanTuning(1e-4, (1e-9, 1e-6, 1e-9, 1e-4), (1e-2, 1e-1, 1e-8))
+    """The tuned covariances of ``data/estimator_tuning.json`` (``suspension tune-estimator``).
+
+    A missing or broken file is an error naming it: running on other covariances than the
+    tuned ones would change every estimate without a word.
+    """
+    path = data_path(__package__, "estimator_tuning.json")
     try:
         data = json.loads(path.read_text(encoding="utf-8"))
-    except (OSError, ValueError):
-        return {"chassis": fallback, "wheel": fallback, "single": fallback}
-    return {r: KalmanTuning(data[r]["road_velocity"], tuple(data[r]["states"]), tuple(data[r]["measurements"]))
-            for r in ("chassis", "wheel", "single")}
+        return {r: KalmanTuning(data[r]["road_velocity"], tuple(data[r]["states"]), tuple(data[r]["measurements"]))
+                for r in ("chassis", "wheel", "single")}
+    except OSError as exc:
+        raise InputError(f"estimator defaults: cannot read {path} ({exc.strerror or exc}); "
+                         "'suspension tune-estimator --write' creates it") from None
+    except (ValueError, KeyError, TypeError) as exc:
+        raise InputError(f"estimator defaults: {path} is not a tuning result ({type(exc).__name__}: {exc})") from None
 
 
 _DEFAULTS = _load_defaults()

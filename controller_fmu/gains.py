@@ -22,6 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
+from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
 
 #: Gains (36)–(38) of the paper, tuned on the real rig.
@@ -35,7 +36,7 @@ for _k in PAPER_GAINS.values():
 
 GAIN_NAMES = ("k_comf", "k_safe", "k_susp", "k_lqr")
 GAIN_SET_NAMES = ("paper", "redesigned")
-REDESIGN_FILE = Path(__file__).resolve().parent / "data" / "redesigned_gains.json"
+REDESIGN_FILE = data_path(__package__, "redesigned_gains.json")
 
 
 def _read_redesign(path: str) -> dict:

@@ -40,13 +40,16 @@ def damper_force(v_d, v_tab, f_tab):
     hi = len(v_tab) - 2
     while lo < hi:  # largest i <= n-2 with v_tab[i] <= v_d (0 if none)
         mid = (lo + hi + 1) // 2
-        if v_tab[mid] <= v_d:
+        v_mid = v_tab[mid]
+        if v_mid <= v_d:
             lo = mid
         else:
             hi = mid - 1
     v0 = v_tab[lo]
+    v1 = v_tab[lo + 1]
     f0 = f_tab[lo]
-    return f0 + (f_tab[lo + 1] - f0) * (v_d - v0) / (v_tab[lo + 1] - v0)
+    f1 = f_tab[lo + 1]
+    return f0 + (f1 - f0) * (v_d - v0) / (v1 - v0)
 
 
 def saturating_tanh(z):
@@ -63,9 +66,15 @@ def tire_force(x_wg, xd_w, xd_g, p):
 
     ``c_w (x_g - x_w) + d_w (ẋ_g - ẋ_w)``, not below ``-F_stat`` with lift-off on.
     """
-    f = -p[P_C_W] * x_wg + p[P_D_W] * (xd_g - xd_w)
-    if p[P_LIFT_OFF] != 0.0:
-        f_min = -(p[P_M_C] + p[P_M_W]) * p[P_G]
+    c_w = p[P_C_W]
+    d_w = p[P_D_W]
+    lift_off = p[P_LIFT_OFF]
+    f = -c_w * x_wg + d_w * (xd_g - xd_w)
+    if lift_off != 0.0:
+        m_c = p[P_M_C]
+        m_w = p[P_M_W]
+        g = p[P_G]
+        f_min = -(m_c + m_w) * g
         if f < f_min:
             f = f_min
     return f
@@ -74,8 +83,11 @@ def tire_force(x_wg, xd_w, xd_g, p):
 def friction_forces(xd_c, xd_w, p):
     """Friction forces (N): ``F̂_f1 tanh(k_f1 ẋ_c)`` on the chassis velocity and
     ``F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w))`` on the relative velocity; both oppose the motion."""
-    return (p[P_FF1] * saturating_tanh(p[P_KF1] * xd_c),
-            p[P_FF2] * saturating_tanh(p[P_KF2] * (xd_c - xd_w)))
+    ff1 = p[P_FF1]
+    kf1 = p[P_KF1]
+    ff2 = p[P_FF2]
+    kf2 = p[P_KF2]
+    return ff1 * saturating_tanh(kf1 * xd_c), ff2 * saturating_tanh(kf2 * (xd_c - xd_w))
 
 
 def plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab):
@@ -84,22 +96,30 @@ def plant_accelerations(x_cw, xd_c, x_wg, xd_w, xd_g, F, p, v_tab, f_tab):
     ``m_c ẍ_c = -c_c x_cw + F_d(v_d) + F - F̂_f1 tanh(k_f1 ẋ_c) - F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w))``
     ``m_w ẍ_w = +c_c x_cw - F_d(v_d) - F + F̂_f2 tanh(k_f2 (ẋ_c - ẋ_w)) + F_tire``
     """
+    c_c = p[P_C_C]
+    m_c = p[P_M_C]
+    m_w = p[P_M_W]
     f_d = damper_force(xd_w - xd_c, v_tab, f_tab)
     f_f1, f_f2 = friction_forces(xd_c, xd_w, p)
-    f_susp = -p[P_C_C] * x_cw + f_d + F - f_f2  # internal force on the chassis
-    xdd_c = (f_susp - f_f1) / p[P_M_C]
-    xdd_w = (-f_susp + tire_force(x_wg, xd_w, xd_g, p)) / p[P_M_W]
+    f_susp = -c_c * x_cw + f_d + F - f_f2  # internal force on the chassis
+    xdd_c = (f_susp - f_f1) / m_c
+    xdd_w = (-f_susp + tire_force(x_wg, xd_w, xd_g, p)) / m_w
     return xdd_c, xdd_w
 
 
 def actuator_force(x_lm1, x_lm2, a):
     """Actuator force F = k_F · c_lmᵀ x_lm in N."""
-    return a[A_KF] * (a[A_C1] * x_lm1 + a[A_C2] * x_lm2)
+    k_f = a[A_KF]
+    c1 = a[A_C1]
+    c2 = a[A_C2]
+    return k_f * (c1 * x_lm1 + c2 * x_lm2)
 
 
 def actuator_current(x_lm1, x_lm2, a):
     """Actuator current i_act = c_lmᵀ x_lm in A (11)."""
-    return a[A_C1] * x_lm1 + a[A_C2] * x_lm2
+    c1 = a[A_C1]
+    c2 = a[A_C2]
+    return c1 * x_lm1 + c2 * x_lm2
 
 
 def demand_to_voltage(f_des, a):
@@ -108,11 +128,12 @@ def demand_to_voltage(f_des, a):
     ``u_v = sat(F_des) / dc_gain`` with the actuator's static gain (317.815 N/V).
     """
     f_max = a[A_FMAX]
+    dc_gain = a[A_DCGAIN]
     if f_des > f_max:
         f_des = f_max
     elif f_des < -f_max:
         f_des = -f_max
-    return f_des / a[A_DCGAIN]
+    return f_des / dc_gain
 
 
 #: Integration modes of :func:`rig_step`.
@@ -129,9 +150,15 @@ def rig_derivatives(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab):
     """
     x_cw, xd_c, x_wg, xd_w, z1, z2 = x[0], x[1], x[2], x[3], x[4], x[5]
     if mode == COUPLED:
+        a11 = a[A_A11]
+        a12 = a[A_A12]
+        a21 = a[A_A21]
+        a22 = a[A_A22]
+        b1 = a[A_B1]
+        b2 = a[A_B2]
         f = actuator_force(z1, z2, a)
-        d4 = a[A_A11] * z1 + a[A_A12] * z2 + a[A_B1] * u_v
-        d5 = a[A_A21] * z1 + a[A_A22] * z2 + a[A_B2] * u_v
+        d4 = a11 * z1 + a12 * z2 + b1 * u_v
+        d5 = a21 * z1 + a22 * z2 + b2 * u_v
     else:
         f = f_held
         d4 = d5 = 0.0
@@ -144,7 +171,13 @@ def actuator_step(z1, z2, u_v, phi):
 
     ``phi = (Φ11, Φ12, Φ21, Φ22, Γ1, Γ2)`` from :func:`plant_fmu.linear.actuator_zoh`.
     """
-    return (phi[0] * z1 + phi[1] * z2 + phi[4] * u_v, phi[2] * z1 + phi[3] * z2 + phi[5] * u_v)
+    p11 = phi[0]
+    p12 = phi[1]
+    p21 = phi[2]
+    p22 = phi[3]
+    g1 = phi[4]
+    g2 = phi[5]
+    return (p11 * z1 + p12 * z2 + g1 * u_v, p21 * z1 + p22 * z2 + g2 * u_v)
 
 
 def rig_step(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab, h, n_sub):
@@ -195,5 +228,8 @@ def plant_outputs(x_cw, xd_c, x_wg, xd_w, x_g, xd_g, F, p, v_tab, f_tab):
 
 def mechanical_energy(x_cw, xd_c, x_wg, xd_w, p):
     """Kinetic plus elastic energy (J) of the quarter car about static equilibrium."""
-    return 0.5 * (p[P_M_C] * xd_c * xd_c + p[P_M_W] * xd_w * xd_w
-                  + p[P_C_C] * x_cw * x_cw + p[P_C_W] * x_wg * x_wg)
+    m_c = p[P_M_C]
+    m_w = p[P_M_W]
+    c_c = p[P_C_C]
+    c_w = p[P_C_W]
+    return 0.5 * (m_c * xd_c * xd_c + m_w * xd_w * xd_w + c_c * x_cw * x_cw + c_w * x_wg * x_wg)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
 
 DT = 1e-3
@@ -284,7 +285,7 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
 
 # --- Named roads (scenario data) -------------------------------------------------------
 
-ROAD_FILE = Path(__file__).resolve().parent / "data" / "roads.json"
+ROAD_FILE = data_path(__package__, "roads.json")
 _ROAD_DATA: dict[str, Any] = {}
 
 

@@ -135,7 +135,7 @@ def test_bundle_follows_the_slave_imports(tmp_path):
     assert "plant_fmu/model.py" in base and "controller_fmu/gains.py" not in base
     script.write_text(script.read_text() + "\n\ndef _extra():\n    from controller_fmu import gains  # noqa: F401\n")
     grown = {p.relative_to(tmp_path).as_posix() for p in bundle_modules(script, tmp_path)}
-    assert grown - base == {"controller_fmu/__init__.py", "controller_fmu/gains.py"}
+    assert grown - base == {"controller_fmu/__init__.py", "controller_fmu/gains.py", "plant_fmu/data_files.py"}
     bundle = plan(SlaveScript("plant_fmu/slaves/quarter_car_plant.py", "QuarterCarPlant"), tmp_path)
     assert any(k.endswith("controller_fmu/data/redesigned_gains.json") for k in bundle.files)
     # every bundled import is renamed to the build's private package

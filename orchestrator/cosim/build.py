@@ -12,6 +12,12 @@ What an FMU carries is derived from its slave script, not from a hand list:
   one process share one interpreter and one ``sys.modules``: private names make each FMU
   run the code it carries, whatever else is loaded (the installed project, another FMU of
   the bundle, another version of the bundle).
+* A bundled module with a ``.pxd`` beside it (static types for Cython's pure-Python mode)
+  is also compiled, with the limited API (``abi3``: one binary for every CPython from 3.9
+  on), into ``_native/<platform>/`` of the private package. The FMU imports the binary
+  where it loads and the plain ``.py`` everywhere else (:mod:`.fmu_package_init`); the
+  results are the same. Without Cython or a C compiler the build warns and the FMUs run
+  their plain modules.
 * :func:`stale_files` compares a built FMU with what a build from the current sources
   would bundle; :func:`foreign_imports` lists every import of a bundled module that is
   neither the standard library, numpy, pythonfmu nor the FMU's own bundle.
@@ -28,7 +34,7 @@ import subprocess
 import sys
 import tempfile
 import zipfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -59,6 +65,12 @@ OPTIONS = {
     "canSerializeFMUstate": True,
     "canHandleVariableCommunicationStepSize": False,
 }
+
+
+#: Oldest CPython the compiled modules load in (the limited API they are built against).
+LIMITED_API = (3, 9)
+#: Text of every FMU's private top-level ``__init__.py``: the loader of compiled modules.
+PACKAGE_INIT = Path(__file__).with_name("fmu_package_init.py")
 
 
 class BuildError(RuntimeError):
@@ -170,21 +182,27 @@ class Bundle:
     private: str  # the private top-level package
     module: str  # the slave script's module name
     files: dict[str, bytes]
+    #: modules compiled too, inside the private package (``plant_fmu.model``), with their ``.pxd`` bytes
+    native: dict[str, bytes] = field(default_factory=dict)
 
 
 def plan(slave: SlaveScript, root: Path = ROOT) -> Bundle:
     """The bundle a build of ``slave`` from the sources under ``root`` produces."""
     script = root / slave.script
     modules = bundle_modules(script, root)
+    pxds = [m.with_suffix(".pxd") for m in modules if m.with_suffix(".pxd").is_file()]
     sources = [*modules, *bundle_data(modules)]
     digest = hashlib.sha256(slave.model.encode())
-    for path in [script, *sources]:
+    for path in [script, *sources, *pxds]:
         digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    digest.update(b"__init__\0" + PACKAGE_INIT.read_bytes())
     tag = digest.hexdigest()[:10]
     private = f"_{slave.model}_{tag}"
     module = f"{script.stem}_{tag}"
-    files = {f"{private}/__init__.py": (f'"""Private copy of the model packages bundled with {slave.model} '
-                                        f'(build {tag})."""\n').encode()}
+    files = {f"{private}/__init__.py": PACKAGE_INIT.read_bytes()}
+    native = {".".join(p.relative_to(root).with_suffix("").parts): p.read_bytes() for p in pxds}
+    if native:
+        files[f"{private}/_native/modules.txt"] = "".join(f"{m}\n" for m in sorted(native)).encode()
     for path in sources:
         data = path.read_bytes()
         files[f"{private}/{path.relative_to(root).as_posix()}"] = (
@@ -197,7 +215,7 @@ def plan(slave: SlaveScript, root: Path = ROOT) -> Bundle:
             if init not in files:
                 files[init] = _rewrite((root.joinpath(*parts[:i]) / "__init__.py").read_bytes(), private)
     files[f"{module}.py"] = _rewrite(script.read_bytes(), private)
-    return Bundle(slave.model, private, module, dict(sorted(files.items())))
+    return Bundle(slave.model, private, module, dict(sorted(files.items())), dict(sorted(native.items())))
 
 
 # --- build ------------------------------------------------------------------------------
@@ -227,6 +245,8 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT) -
         for rel, data in bundle.files.items():
             (stage / rel).parent.mkdir(parents=True, exist_ok=True)
             (stage / rel).write_bytes(data)
+        if bundle.native:
+            compile_native(bundle, stage, Path(tmp) / "native")
         partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
         proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),
                                str(stage / bundle.private), str(partial), json.dumps(OPTIONS)],
@@ -236,6 +256,71 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT) -
         shutil.move(str(partial), str(target))
     return target
 
+
+def native_platform() -> str:
+    """Name of this platform's folder of compiled modules (``sysconfig.get_platform()``)."""
+    import sysconfig
+
+    return sysconfig.get_platform()
+
+
+def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
+    """Compile the bundle's native modules into ``<private>/_native/<platform>/`` of ``stage``.
+
+    Returns the compiled module names. Without Cython or a working C compiler it warns on
+    stderr and returns []: the FMU then runs its plain modules (slower, same results).
+    """
+    pkg = stage / bundle.private
+    for name, pxd in bundle.native.items():
+        (pkg / Path(*name.split("."))).with_suffix(".pxd").write_bytes(_rewrite(pxd, bundle.private))
+    work.mkdir(parents=True, exist_ok=True)
+    out = work / "lib"
+    api = f"0x{LIMITED_API[0]:02X}{LIMITED_API[1]:02X}0000"
+    proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, str(stage), str(out), str(work / "tmp"), api,
+                           *(f"{bundle.private}.{n}" for n in bundle.native)], capture_output=True, text=True, cwd=stage)
+    for name in bundle.native:  # the .pxd is build input only
+        (pkg / Path(*name.split("."))).with_suffix(".pxd").unlink()
+    if proc.returncode != 0:
+        tail = "\n".join(proc.stderr.strip().splitlines()[-5:])
+        print(f"warning: {bundle.model}: compiled modules not built, the FMU runs plain Python (slower, same "
+              f"results):\n{tail}", file=sys.stderr)
+        return []
+    dest = pkg / "_native" / native_platform()
+    built = []
+    for name in bundle.native:
+        parts = [bundle.private, *name.split(".")]
+        found = sorted((out.joinpath(*parts[:-1])).glob(parts[-1] + ".*"))
+        found = [f for f in found if f.suffix in (".so", ".pyd")]
+        if len(found) != 1:
+            raise BuildError(f"{bundle.model}: compiling {name} gave {[f.name for f in found]}")
+        target = dest.joinpath(*name.split(".")[:-1]) / found[0].name
+        target.parent.mkdir(parents=True, exist_ok=True)
+        shutil.copyfile(found[0], target)
+        built.append(name)
+    info = json.loads(proc.stdout.strip().splitlines()[-1])
+    info.update({"limited_api": "{}.{}".format(*LIMITED_API), "modules": {
+        n: {"py_sha256": hashlib.sha256((pkg / Path(*n.split("."))).with_suffix(".py").read_bytes()).hexdigest(),
+            "pxd_sha256": hashlib.sha256(bundle.native[n]).hexdigest()} for n in built}})
+    (dest / "BUILD.json").write_text(json.dumps(info, indent=1, sort_keys=True) + "\n", encoding="utf-8")
+    return built
+
+
+# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info.
+_COMPILE = """
+import json, os, sys, sysconfig
+from setuptools import Extension, setup
+import Cython
+from Cython.Build import cythonize
+stage, out, tmp, api, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
+flags = [] if os.name == "nt" else ["-g0", "-O2"]
+exts = [Extension(n, [os.path.join(*n.split(".")) + ".py"], define_macros=[("Py_LIMITED_API", api)],
+                  py_limited_api=True, extra_compile_args=flags) for n in names]
+exts = cythonize(exts, language_level=3, quiet=True, build_dir=os.path.join(tmp, "c"),
+                 compiler_directives={"embedsignature": False})  # Python semantics: bounds, wraparound, division
+setup(name="native", ext_modules=exts, script_args=["-q", "build_ext", "--build-lib", out, "--build-temp", tmp])
+print(json.dumps({"cython": Cython.__version__, "built_with_python": sys.version.split()[0],
+                  "platform": sysconfig.get_platform()}))
+"""
 
 _BUILD = """
 import json, sys
@@ -270,6 +355,10 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
         have = _our_resources(z)
         module = z.read("resources/slavemodule.txt").decode().strip()
     problems = []
+    native_prefix = f"{expected.private}/_native/"
+    binaries = {k: v for k, v in have.items() if k.startswith(native_prefix) and k not in expected.files}
+    have = {k: v for k, v in have.items() if k not in binaries}
+    problems += _native_problems(fmu, expected, binaries)
     if module != expected.module:
         problems.append(f"{fmu.name}: built from other sources (slave module {module}, the sources give "
                         f"{expected.module})")
@@ -280,6 +369,37 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
             problems.append(f"{rel}: differs from the source")
     for rel in sorted(set(have) - set(expected.files)):
         problems.append(f"{rel}: bundled in {fmu.name} but not needed by its slave")
+    return problems
+
+
+def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) -> list[str]:
+    """How the compiled modules of ``fmu`` differ from what the sources would compile."""
+    prefix = f"{expected.private}/_native/"
+    by_platform: dict[str, dict[str, bytes]] = {}
+    for rel, data in binaries.items():
+        platform, _, rest = rel[len(prefix):].partition("/")
+        by_platform.setdefault(platform, {})[rest] = data
+    if not expected.native:
+        return [f"{prefix}{p}: compiled modules in {fmu.name}, whose sources have none" for p in by_platform]
+    if not by_platform:
+        return [f"{fmu.name}: no compiled modules ({', '.join(expected.native)}); rebuild with Cython installed"]
+    problems = []
+    for platform, files in sorted(by_platform.items()):
+        try:
+            info = json.loads(files.get("BUILD.json", b"{}"))
+        except ValueError:
+            info = {}
+        built = info.get("modules", {})
+        for name, pxd in expected.native.items():
+            stem = "/".join(name.split("."))
+            if not any(f.startswith(stem + ".") for f in files):
+                problems.append(f"{prefix}{platform}/{stem}: compiled module missing in {fmu.name}")
+                continue
+            py = expected.files[f"{expected.private}/{stem}.py"]
+            rec = built.get(name, {})
+            if (rec.get("py_sha256") != hashlib.sha256(py).hexdigest()
+                    or rec.get("pxd_sha256") != hashlib.sha256(pxd).hexdigest()):
+                problems.append(f"{prefix}{platform}/{stem}: compiled from other sources than the bundled .py/.pxd")
     return problems
 
 

@@ -635,39 +635,17 @@ class Execution:
             record(0)
             n_done = self._n_done = 0
             order = [slaves[n] for n in system.order]
-            if self.timing:
-                for s in order:
-                    s.time_in_fmu = 0.0
-                    s.push, s.step, s.pull = (_timed(s, s.push), _timed(s, s.step), _timed(s, s.pull))
             jacobi = system.algorithm == "jacobi"
             report_every = max(1, n_steps // 100)
-            if not self.timing:  # the same loop with every lookup resolved beforehand (same calls, same order)
-                plan = [(s.raw_set, s.fmu.component, s.in_vr, s.n_in, s.in_val, routes[s.name], converted[s.name],
-                         [(n_manip[s.name] + k, fn) for k, (_, fn) in enumerate(manip[s.name])], s.raw_step,
-                         s.raw_get, s.out_vr, s.n_out, s.out_val, s.name) for s in order]
-                blocks = self._record_blocks(slaves, columns, rows)
-                n_done = self._loop(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
-                                    stop_time)
-            for n in range(n_steps if self.timing else 0):
-                t = n * h
-                if jacobi:
-                    for s in order:
-                        set_inputs(s.name, t)
-                    for s in order:
-                        s.step(t, h)
-                    for s in order:
-                        s.pull()
-                else:
-                    for s in order:
-                        set_inputs(s.name, t)
-                        s.step(t, h)
-                        s.pull()
-                record(n + 1)
-                n_done = n + 1
-                if stop_requested:  # Ctrl-C, taken between ticks (see _sigint_as_flag)
-                    raise KeyboardInterrupt
-                if self.progress is not None and (n + 1) % report_every == 0:
-                    self.progress((n + 1) * h, stop_time)
+            # every lookup resolved beforehand; with timing, each raw FMI call is wrapped in a clock
+            calls = {s.name: ((_timed(s, s.raw_set), _timed(s, s.raw_step), _timed(s, s.raw_get)) if self.timing
+                              else (s.raw_set, s.raw_step, s.raw_get)) for s in order}
+            plan = [(calls[s.name][0], s.fmu.component, s.in_vr, s.n_in, s.in_val, routes[s.name],
+                     converted[s.name], [(n_manip[s.name] + k, fn) for k, (_, fn) in enumerate(manip[s.name])],
+                     calls[s.name][1], calls[s.name][2], s.out_vr, s.n_out, s.out_val, s.name) for s in order]
+            blocks = self._record_blocks(slaves, columns, rows)
+            n_done = self._loop(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
+                                stop_time)
         except KeyboardInterrupt:
             n_done = max(n_done, self._n_done)
             t_fail = max(n_done, 0) * h
@@ -704,6 +682,7 @@ class Execution:
                 "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
+            meta["fmi_calls"] = {n: s.fmi_calls for n, s in slaves.items()}
         return RunResult(data, meta)
 
     @staticmethod
@@ -984,14 +963,17 @@ def _forget_stale_modules(unzip_dir: Path) -> None:
 
 
 def _timed(slave: _Slave, fn: Callable) -> Callable:
+    """``fn`` with the wall time inside it added to ``slave.time_in_fmu`` (and the calls counted)."""
     clock = _time.perf_counter
+    slave.time_in_fmu = getattr(slave, "time_in_fmu", 0.0)
+    slave.fmi_calls = getattr(slave, "fmi_calls", 0)
 
     def call(*args):
         t0 = clock()
-        try:
-            return fn(*args)
-        finally:
-            slave.time_in_fmu += clock() - t0
+        status = fn(*args)
+        slave.time_in_fmu += clock() - t0
+        slave.fmi_calls += 1
+        return status
 
     return call
 

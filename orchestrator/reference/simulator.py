@@ -36,7 +36,7 @@ from orchestrator.reference import _jit
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
-from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
+from plant_fmu.parameters import N_ACTUATOR_PARAMS, N_PLANT_PARAMS, ActuatorParameters, QuarterCarParameters
 from plant_fmu.roads import RoadSignal
 
 #: Communication step of the rig (the real-time board's 1 kHz).
@@ -372,8 +372,8 @@ def _run_batch(road, K, plants, actuator, scale, n_sub, mode, x0, rec_idx) -> np
         raise InputError("simulate_batch: all plant parameter sets must share one damper table")
     n = K.shape[0]
     P = np.ascontiguousarray([p.to_vector() for p in plants] if len(plants) == n
-                             else np.broadcast_to(plants[0].to_vector(), (n, model.P_LIFT_OFF + 1)))
-    A = np.ascontiguousarray(np.broadcast_to(actuator.to_vector(), (n, model.A_DCGAIN + 1)))
+                             else np.broadcast_to(plants[0].to_vector(), (n, N_PLANT_PARAMS)))
+    A = np.ascontiguousarray(np.broadcast_to(actuator.to_vector(), (n, N_ACTUATOR_PARAMS)))
     out = np.empty((n, road.x_g.size, len(rec_idx)))
     # Members run on the cores; numba's parallel build also runs a single member about
     # twice as fast as its serial build (measured: 0.08 s against 0.15 s for 60 s of P1).

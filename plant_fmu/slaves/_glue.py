@@ -260,6 +260,9 @@ class RigSlave(Fmi2Slave):
                 self.invalid(f"invalid parameter: {problem}")
                 return
             self.initialize()
+            code = model_code()
+            if code:
+                self.log(f"{self.instance_name}: model code: {code}")
         except BaseException as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
             self.invalid(f"fmi2ExitInitializationMode: {_describe(exc)}")
 
@@ -498,6 +501,17 @@ class RigSlave(Fmi2Slave):
             return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
         except BaseException as exc:  # noqa: BLE001
             return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+
+
+def model_code() -> str:
+    """What the FMU's compiled model modules became ("plant_fmu.model compiled", or why plain
+    Python), from the loader in the FMU's private package; "" outside an FMU."""
+    import sys
+
+    native = getattr(sys.modules.get(__name__.split(".")[0]), "NATIVE", None)
+    if not isinstance(native, dict):
+        return ""
+    return "; ".join(f"{name} {how}" for name, how in sorted(native.items()))
 
 
 def _values_of(named_limits) -> tuple[Any, tuple[float, ...]]:

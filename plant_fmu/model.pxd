@@ -1,0 +1,56 @@
+# Static types for compiling model.py with Cython (pure-Python mode): the .py stays plain and is
+# what runs wherever the compiled module is absent. Built by ``suspension build-fmus``.
+import cython
+from libc cimport math  # math.tanh and friends as C calls (the same libm functions Python calls)
+
+ctypedef (double, double, double, double, double, double) state6
+
+cdef Py_ssize_t P_M_C, P_M_W, P_C_C, P_C_W, P_D_W, P_FF1, P_KF1, P_FF2, P_KF2, P_G, P_LIFT_OFF
+cdef Py_ssize_t A_A11, A_A12, A_A21, A_A22, A_B1, A_B2, A_C1, A_C2, A_KF, A_FMAX, A_DCGAIN
+
+@cython.locals(lo=Py_ssize_t, hi=Py_ssize_t, mid=Py_ssize_t, v_mid=double, v0=double, v1=double, f0=double,
+               f1=double)
+cpdef double damper_force(double v_d, tuple v_tab, tuple f_tab) except? -1.0
+
+cpdef double saturating_tanh(double z) noexcept
+
+@cython.locals(c_w=double, d_w=double, lift_off=double, f=double, m_c=double, m_w=double, g=double, f_min=double)
+cpdef double tire_force(double x_wg, double xd_w, double xd_g, tuple p) except? -1.0
+
+@cython.locals(ff1=double, kf1=double, ff2=double, kf2=double)
+cpdef (double, double) friction_forces(double xd_c, double xd_w, tuple p) except *
+
+@cython.locals(c_c=double, m_c=double, m_w=double, f_d=double, f_f1=double, f_f2=double, f_susp=double,
+               xdd_c=double, xdd_w=double)
+cpdef (double, double) plant_accelerations(double x_cw, double xd_c, double x_wg, double xd_w, double xd_g,
+                                           double F, tuple p, tuple v_tab, tuple f_tab) except *
+
+@cython.locals(k_f=double, c1=double, c2=double)
+cpdef double actuator_force(double x_lm1, double x_lm2, tuple a) except? -1.0
+
+@cython.locals(c1=double, c2=double)
+cpdef double actuator_current(double x_lm1, double x_lm2, tuple a) except? -1.0
+
+@cython.locals(f_max=double, dc_gain=double)
+cpdef double demand_to_voltage(double f_des, tuple a) except? -1.0
+
+@cython.locals(x_cw=double, xd_c=double, x_wg=double, xd_w=double, z1=double, z2=double, f=double, d4=double,
+               d5=double, xdd_c=double, xdd_w=double, a11=double, a12=double, a21=double, a22=double, b1=double,
+               b2=double)
+cpdef state6 rig_derivatives(state6 x, double xd_g, double u_v, double f_held, int mode, tuple p, tuple a,
+                             tuple v_tab, tuple f_tab) except *
+
+@cython.locals(p11=double, p12=double, p21=double, p22=double, g1=double, g2=double)
+cpdef (double, double) actuator_step(double z1, double z2, double u_v, tuple phi) except *
+
+@cython.locals(dt=double, hd=double, w=double, s0=double, s1=double, s2=double, s3=double, s4=double, s5=double,
+               k1=state6, k2=state6, k3=state6, k4=state6)
+cpdef state6 rig_step(state6 x, double xd_g, double u_v, double f_held, int mode, tuple p, tuple a, tuple v_tab,
+                      tuple f_tab, double h, int n_sub) except *
+
+@cython.locals(xdd_c=double, xdd_w=double, v_d=double, x_w=double)
+cpdef tuple plant_outputs(double x_cw, double xd_c, double x_wg, double xd_w, double x_g, double xd_g, double F,
+                          tuple p, tuple v_tab, tuple f_tab)
+
+@cython.locals(m_c=double, m_w=double, c_c=double, c_w=double)
+cpdef double mechanical_energy(double x_cw, double xd_c, double x_wg, double xd_w, tuple p) except? -1.0

@@ -1,0 +1,105 @@
+"""Compiled model modules inside the FMUs: present, used, and equal to the plain Python path.
+
+Each FMU whose bundle holds a module with a ``.pxd`` carries that module compiled (Cython,
+limited API) in ``_native/<platform>/``; the FMU falls back to the plain ``.py`` wherever the
+binary does not load. Both paths must give the same co-simulation to 1e-12.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import shutil
+import subprocess
+import sys
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cosim.build import ROOT, SLAVES, fmu_path, native_platform, plan
+
+pytestmark = pytest.mark.fmu
+
+FMUS = ROOT / "fmus"
+NATIVE_MODELS = [s for s in SLAVES if plan(s).native]
+
+# One scenario, its data written as .npy: a subprocess per path, since a process keeps the
+# first copy of an FMU's private modules it imported.
+RUN = """
+import sys
+import numpy as np
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+from orchestrator.cosim.master import exit_process
+sc = load_scenario(sys.argv[1], stop_time=float(sys.argv[2]))
+res = run_scenario(sc)
+np.save(sys.argv[3], res.data.to_numpy())
+codes = sorted({m for _, _, m in res.meta["log"] if "model code" in m})
+open(sys.argv[3] + ".log", "w").write("\\n".join(codes))
+exit_process(0)
+"""
+
+
+def _run(scenario: str, stop: float, out: Path, fmu_dir: Path = FMUS, pure: bool = False) -> tuple[np.ndarray, str]:
+    env = {**os.environ, "SUSPENSION_FMU_DIR": str(fmu_dir)}
+    env.pop("SUSPENSION_FMU_PURE_PYTHON", None)
+    if pure:
+        env["SUSPENSION_FMU_PURE_PYTHON"] = "1"
+    proc = subprocess.run([sys.executable, "-c", RUN, scenario, repr(stop), str(out)], capture_output=True,
+                          text=True, env=env, timeout=600)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    return np.load(out), Path(str(out) + ".log").read_text()
+
+
+def test_the_models_with_a_pxd_are_compiled_into_their_fmus():
+    assert {s.model for s in NATIVE_MODELS} == {"QuarterCarPlant", "LinearMotorActuator", "SuspensionEstimator",
+                                                "AdaptiveSuspensionController"}
+    for slave in NATIVE_MODELS:
+        bundle = plan(slave)
+        with zipfile.ZipFile(fmu_path(slave.model)) as z:
+            names = z.namelist()
+            info = json.loads(z.read(f"resources/{bundle.private}/_native/{native_platform()}/BUILD.json"))
+        for module in bundle.native:
+            stem = f"resources/{bundle.private}/_native/{native_platform()}/{module.replace('.', '/')}."
+            assert [n for n in names if n.startswith(stem) and n.endswith((".so", ".pyd"))], (slave.model, module)
+            assert module in info["modules"]
+        assert info["limited_api"] == "3.9"
+        # the .pxd is build input, not shipped
+        assert not [n for n in names if n.endswith(".pxd")]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("scenario,stop", [("est-bump", 2.0), ("passive-bump", 2.0), ("est-P1", 10.0),
+                                           ("ideal-P1", 10.0)])
+def test_compiled_and_plain_python_paths_agree(scenario, stop, tmp_path):
+    compiled, how_c = _run(scenario, stop, tmp_path / "compiled.npy")
+    plain, how_p = _run(scenario, stop, tmp_path / "plain.npy", pure=True)
+    assert "compiled" in how_c and "SUSPENSION_FMU_PURE_PYTHON is set" not in how_c
+    assert "plain Python (SUSPENSION_FMU_PURE_PYTHON is set)" in how_p and " compiled" not in how_p
+    assert compiled.shape == plain.shape
+    scale = np.maximum(np.abs(plain).max(axis=0), 1e-30)
+    assert np.max(np.abs(compiled - plain) / scale) <= 1e-12
+
+
+@pytest.mark.slow
+def test_a_binary_that_does_not_load_falls_back_to_plain_python(tmp_path):
+    """A damaged compiled module (as another platform's or a too old Python's would be): the FMU
+    says so in its log and runs its plain modules, with the same results."""
+    fmus = tmp_path / "fmus"
+    shutil.copytree(FMUS, fmus)
+    slave = next(s for s in SLAVES if s.model == "QuarterCarPlant")
+    bundle = plan(slave)
+    src = fmus / "QuarterCarPlant.fmu"
+    broken = tmp_path / "broken.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(broken, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            data = zin.read(item)
+            if f"{bundle.private}/_native/" in item.filename and item.filename.endswith((".so", ".pyd")):
+                data = b"not a shared object"
+            zout.writestr(item, data)
+    shutil.move(broken, src)
+    damaged, how = _run("passive-bump", 1.0, tmp_path / "damaged.npy", fmu_dir=fmus)
+    assert "plant_fmu.model plain Python (the compiled module did not load" in how
+    reference, _ = _run("passive-bump", 1.0, tmp_path / "reference.npy")
+    np.testing.assert_array_equal(damaged, reference)
