@@ -100,19 +100,22 @@ def clock_overhead(n: int = 200_000) -> tuple[float, float]:
     no-op ctypes call wrapped the same way (``Execution(timing=True)``)."""
     from orchestrator.cosim.master import _timed
 
-    noop = ctypes.pythonapi.Py_IsInitialized
+    libc = ctypes.CDLL(None)
+    noop = libc.memccpy  # four arguments like fmi2SetReal, fmi2DoStep, fmi2GetReal; copies 0 bytes
+    noop.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t]
+    buf = ctypes.create_string_buffer(8)
     probe = type("Probe", (), {})()
     wrapped = _timed(probe, noop)
     best = (float("inf"), float("inf"))
     for _ in range(5):
         t0 = time.perf_counter()
         for _ in range(n):
-            noop()
+            noop(buf, buf, 0, 0)
         bare = (time.perf_counter() - t0) / n
         probe.time_in_fmu = 0.0
         t0 = time.perf_counter()
         for _ in range(n):
-            wrapped()
+            wrapped(buf, buf, 0, 0)
         total = (time.perf_counter() - t0) / n
         inner = probe.time_in_fmu / n
         best = min(best, (inner - bare, total - inner), key=sum)

@@ -136,6 +136,10 @@ class SuspensionController:
 
     def step(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> ControllerOutput:
         """One sample: update the scheduling, apply the law, saturate, convert to voltage."""
+        return ControllerOutput(*self.step_values(x_hat, F_dyn_hat, v_d_hat, x_cw_meas))
+
+    def step_values(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> tuple[float, ...]:
+        """:meth:`step` as a plain tuple in the order of :class:`ControllerOutput`'s fields."""
         for name, v in (("x_hat", x_hat[0] + x_hat[1] + x_hat[2] + x_hat[3]), ("F_dyn_hat", F_dyn_hat),
                         ("v_d_hat", v_d_hat), ("x_cw_meas", x_cw_meas)):
             if not math.isfinite(v):
@@ -149,8 +153,8 @@ class SuspensionController:
             f += f1 + f2
         f_max = self._av[A_FMAX]
         f_sat = f_max if f > f_max else (-f_max if f < -f_max else f)
-        return ControllerOutput(f_sat, model.demand_to_voltage(f_sat, self._av), q_fdyn, q_susp,
-                                wl[0], wl[2], e_s_f, df[0], df[2], e_s_d)
+        return (f_sat, model.demand_to_voltage(f_sat, self._av), q_fdyn, q_susp, wl[0], wl[2], e_s_f, df[0], df[2],
+                e_s_d)
 
     def _law_force(self, x, v_d, q_fdyn, q_susp) -> float:
         law = self._law

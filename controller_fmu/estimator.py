@@ -231,6 +231,8 @@ class SuspensionEstimator:
             self._filters = (design_filter(plant, p.chassis, h), design_filter(plant, p.wheel, h))
         else:
             self._filters = (design_filter(plant, p.single, h, damper_input=False),)
+        self._args = tuple((f.phi, f.gamma, f.gamma_c, f.C, f.D, f.D_c, f.K, f.damper_input) for f in self._filters)
+        self._force_per_current = float(p.force_per_current)
         self._x0 = tuple(float(v) for v in x0)
         self.reset()
 
@@ -238,18 +240,25 @@ class SuspensionEstimator:
         self.state = tuple((self._x0, (0.0, 0.0)) for _ in self._filters)
 
     def step(self, xdd_c: float, xdd_w: float, x_cw: float, i_act: float) -> Estimate:
-        for name, v in (("xdd_c", xdd_c), ("xdd_w", xdd_w), ("x_cw", x_cw), ("i_act", i_act)):
-            if not math.isfinite(v):
-                raise InputError(f"estimator measurement {name} is not finite ({v!r})")
-        f_meas = self.params.force_per_current * i_act
-        new, outs = [], []
-        for (x, u), f in zip(self.state, self._filters):
-            xn, un, e = filter_step(x, u, xdd_c, xdd_w, x_cw, f_meas, f.phi, f.gamma, f.gamma_c, f.C, f.D, f.D_c,
-                                    f.K, f.damper_input, self._pv, self._vt, self._ft)
-            new.append((xn, un))
-            outs.append((xn, e))
-        self.state = tuple(new)
-        (xc, ec), (xw, ew) = outs[0], outs[-1]
-        x = (xc[0], xc[1], xw[2], xw[3])
-        f_dyn = -self._pv[P_C_W] * x[2] - self._pv[P_D_W] * x[3]  # ẋ_g unknown: taken as 0
-        return Estimate(x, f_dyn, x[3] - x[1], (ec[0], ew[1], ec[2]))
+        """One sample; the estimate as an :class:`Estimate`."""
+        v = self.step_values(xdd_c, xdd_w, x_cw, i_act)
+        return Estimate((v[0], v[1], v[2], v[3]), v[4], v[5], (v[6], v[7], v[8]))
+
+    def step_values(self, xdd_c: float, xdd_w: float, x_cw: float, i_act: float) -> tuple[float, ...]:
+        """One sample: ``(x_cw, ẋ_c, x_w - x_g, ẋ_w, F_dyn, v_d, innovations of ẍ_c, ẍ_w, x_cw)``."""
+        if not (math.isfinite(xdd_c) and math.isfinite(xdd_w) and math.isfinite(x_cw) and math.isfinite(i_act)):
+            for name, v in (("xdd_c", xdd_c), ("xdd_w", xdd_w), ("x_cw", x_cw), ("i_act", i_act)):
+                if not math.isfinite(v):
+                    raise InputError(f"estimator measurement {name} is not finite ({v!r})")
+        f_meas = self._force_per_current * i_act
+        pv, vt, ft = self._pv, self._vt, self._ft
+        state, args = self.state, self._args
+        xc, uc, ec = filter_step(state[0][0], state[0][1], xdd_c, xdd_w, x_cw, f_meas, *args[0], pv, vt, ft)
+        if len(args) == 1:  # the single-filter baseline supplies every estimate
+            self.state = ((xc, uc),)
+            xw, ew = xc, ec
+        else:  # the chassis filter supplies x_cw and ẋ_c, the wheel filter x_w - x_g and ẋ_w
+            xw, uw, ew = filter_step(state[1][0], state[1][1], xdd_c, xdd_w, x_cw, f_meas, *args[1], pv, vt, ft)
+            self.state = ((xc, uc), (xw, uw))
+        f_dyn = -pv[P_C_W] * xw[2] - pv[P_D_W] * xw[3]  # ẋ_g unknown: taken as 0
+        return (xc[0], xc[1], xw[2], xw[3], f_dyn, xw[3] - xc[1], ec[0], ew[1], ec[2])

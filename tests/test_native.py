@@ -1,8 +1,9 @@
 """Compiled model modules inside the FMUs: present, used, and equal to the plain Python path.
 
-Each FMU whose bundle holds a module with a ``.pxd`` carries that module compiled (Cython,
-limited API) in ``_native/<platform>/``; the FMU falls back to the plain ``.py`` wherever the
-binary does not load. Both paths must give the same co-simulation to 1e-12.
+Each FMU whose bundle holds a module with a ``.pxd`` carries that module compiled (Cython) in
+``_native/<platform>/``, for the building CPython's ABI and for the limited API (abi3); the FMU
+takes the first binary that loads and falls back to the plain ``.py`` where none does. Every
+path must give the same co-simulation to 1e-12.
 """
 
 from __future__ import annotations
@@ -62,7 +63,8 @@ def test_the_models_with_a_pxd_are_compiled_into_their_fmus():
             info = json.loads(z.read(f"resources/{bundle.private}/_native/{native_platform()}/BUILD.json"))
         for module in bundle.native:
             stem = f"resources/{bundle.private}/_native/{native_platform()}/{module.replace('.', '/')}."
-            assert [n for n in names if n.startswith(stem) and n.endswith((".so", ".pyd"))], (slave.model, module)
+            binaries = sorted(n[len(stem):] for n in names if n.startswith(stem) and n.endswith((".so", ".pyd")))
+            assert len(binaries) == 2 and any(b.startswith("abi3.") or b == "pyd" for b in binaries), binaries
             assert module in info["modules"]
         assert info["limited_api"] == "3.9"
         # the .pxd is build input, not shipped
@@ -82,24 +84,43 @@ def test_compiled_and_plain_python_paths_agree(scenario, stop, tmp_path):
     assert np.max(np.abs(compiled - plain) / scale) <= 1e-12
 
 
-@pytest.mark.slow
-def test_a_binary_that_does_not_load_falls_back_to_plain_python(tmp_path):
-    """A damaged compiled module (as another platform's or a too old Python's would be): the FMU
-    says so in its log and runs its plain modules, with the same results."""
+def _copy_with(tmp_path: Path, change) -> Path:
+    """A copy of fmus/ whose plant FMU has its compiled files changed by ``change(name, data)``
+    (returns new bytes, or None to leave the file out)."""
     fmus = tmp_path / "fmus"
     shutil.copytree(FMUS, fmus)
-    slave = next(s for s in SLAVES if s.model == "QuarterCarPlant")
-    bundle = plan(slave)
+    bundle = plan(next(s for s in SLAVES if s.model == "QuarterCarPlant"))
     src = fmus / "QuarterCarPlant.fmu"
-    broken = tmp_path / "broken.fmu"
-    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(broken, "w", zipfile.ZIP_DEFLATED) as zout:
+    edited = tmp_path / "edited.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(edited, "w", zipfile.ZIP_DEFLATED) as zout:
         for item in zin.infolist():
             data = zin.read(item)
             if f"{bundle.private}/_native/" in item.filename and item.filename.endswith((".so", ".pyd")):
-                data = b"not a shared object"
-            zout.writestr(item, data)
-    shutil.move(broken, src)
+                data = change(item.filename, data)
+            if data is not None:
+                zout.writestr(item, data)
+    shutil.move(edited, src)
+    return fmus
+
+
+@pytest.mark.slow
+def test_binaries_that_do_not_load_fall_back_to_plain_python(tmp_path):
+    """Damaged compiled modules (as another platform's or a too old Python's would be): the FMU
+    says so in its log and runs its plain modules, with the same results."""
+    fmus = _copy_with(tmp_path, lambda name, data: b"not a shared object")
     damaged, how = _run("passive-bump", 1.0, tmp_path / "damaged.npy", fmu_dir=fmus)
     assert "plant_fmu.model plain Python (the compiled module did not load" in how
     reference, _ = _run("passive-bump", 1.0, tmp_path / "reference.npy")
     np.testing.assert_array_equal(damaged, reference)
+
+
+@pytest.mark.slow
+def test_the_abi3_binary_serves_where_the_own_abi_one_is_absent(tmp_path):
+    """Another CPython than the one that built the FMU finds no binary of its own ABI: it loads
+    the abi3 one (here: that binary left alone), with the same results."""
+    fmus = _copy_with(tmp_path, lambda name, data: data if ".abi3." in name else None)
+    abi3, how = _run("passive-bump", 1.0, tmp_path / "abi3.npy", fmu_dir=fmus)
+    assert "plant_fmu.model compiled (model.abi3.so)" in how
+    reference, how_ref = _run("passive-bump", 1.0, tmp_path / "reference.npy")
+    assert "plant_fmu.model compiled (model.cpython-" in how_ref
+    np.testing.assert_array_equal(abi3, reference)

@@ -121,12 +121,11 @@ class AdaptiveSuspensionController(RigSlave):
             self._ctrl = SuspensionController(self._params, step_size)
             if self._branches is not None:  # restored from an FMU state
                 self._ctrl.state = self._branches
-        out = self._ctrl.step((self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat), self.F_dyn_hat,
-                              self.v_d_hat, self.x_cw_meas)
+        (self.F_des, self.u_v, self.q_fdyn, self.q_susp, self.q_f_fdyn, self.q_s_fdyn, self.e_s_fdyn, self.q_f_susp,
+         self.q_s_susp, self.e_s_susp) = self._ctrl.step_values((self.x_cw_hat, self.xd_c_hat, self.x_wg_hat,
+                                                                 self.xd_w_hat), self.F_dyn_hat, self.v_d_hat,
+                                                                self.x_cw_meas)
         self._branches = self._ctrl.state
-        for name in ("u_v", "F_des", "q_fdyn", "q_susp", "q_f_fdyn", "q_s_fdyn", "e_s_fdyn", "q_f_susp",
-                     "q_s_susp", "e_s_susp"):
-            setattr(self, name, getattr(out, name))
         return True
 
     def restored(self):

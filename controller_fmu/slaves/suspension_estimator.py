@@ -93,11 +93,10 @@ class SuspensionEstimator(RigSlave):
                 return self.refuse(f"filter design failed: {exc}")
             if self._filters_state is not None:
                 self._est.state = self._filters_state
-        e = self._est.step(self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas, self.i_act_meas)
+        (self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat, self.F_dyn_hat, self.v_d_hat, self.innov_xdd_c,
+         self.innov_xdd_w, self.innov_x_cw) = self._est.step_values(self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas,
+                                                                    self.i_act_meas)
         self._filters_state = self._est.state
-        self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat = e.x
-        self.F_dyn_hat, self.v_d_hat = e.F_dyn, e.v_d
-        self.innov_xdd_c, self.innov_xdd_w, self.innov_x_cw = e.innovations
         return True
 
     def restored(self):

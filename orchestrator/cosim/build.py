@@ -13,8 +13,9 @@ What an FMU carries is derived from its slave script, not from a hand list:
   run the code it carries, whatever else is loaded (the installed project, another FMU of
   the bundle, another version of the bundle).
 * A bundled module with a ``.pxd`` beside it (static types for Cython's pure-Python mode)
-  is also compiled, with the limited API (``abi3``: one binary for every CPython from 3.9
-  on), into ``_native/<platform>/`` of the private package. The FMU imports the binary
+  is also compiled into ``_native/<platform>/`` of the private package, twice: for the
+  building CPython's own ABI (fastest) and for the limited API (``abi3``: every CPython
+  from 3.9 on). The FMU imports the binary
   where it loads and the plain ``.py`` everywhere else (:mod:`.fmu_package_init`); the
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
@@ -291,11 +292,12 @@ def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
         parts = [bundle.private, *name.split(".")]
         found = sorted((out.joinpath(*parts[:-1])).glob(parts[-1] + ".*"))
         found = [f for f in found if f.suffix in (".so", ".pyd")]
-        if len(found) != 1:
+        if len(found) != 2:  # this Python's own ABI and abi3
             raise BuildError(f"{bundle.model}: compiling {name} gave {[f.name for f in found]}")
-        target = dest.joinpath(*name.split(".")[:-1]) / found[0].name
-        target.parent.mkdir(parents=True, exist_ok=True)
-        shutil.copyfile(found[0], target)
+        for f in found:
+            target = dest.joinpath(*name.split(".")[:-1]) / f.name
+            target.parent.mkdir(parents=True, exist_ok=True)
+            shutil.copyfile(f, target)
         built.append(name)
     info = json.loads(proc.stdout.strip().splitlines()[-1])
     info.update({"limited_api": "{}.{}".format(*LIMITED_API), "modules": {
@@ -313,11 +315,14 @@ import Cython
 from Cython.Build import cythonize
 stage, out, tmp, api, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
 flags = [] if os.name == "nt" else ["-g0", "-O2"]
-exts = [Extension(n, [os.path.join(*n.split(".")) + ".py"], define_macros=[("Py_LIMITED_API", api)],
-                  py_limited_api=True, extra_compile_args=flags) for n in names]
-exts = cythonize(exts, language_level=3, quiet=True, build_dir=os.path.join(tmp, "c"),
-                 compiler_directives={"embedsignature": False})  # Python semantics: bounds, wraparound, division
-setup(name="native", ext_modules=exts, script_args=["-q", "build_ext", "--build-lib", out, "--build-temp", tmp])
+sources = {n: os.path.join(*n.split(".")) + ".py" for n in names}
+for limited in (False, True):  # this interpreter's own ABI, then abi3 (the same C, another macro)
+    exts = [Extension(n, [src], define_macros=[("Py_LIMITED_API", api)] if limited else [], py_limited_api=limited,
+                      extra_compile_args=flags) for n, src in sources.items()]
+    exts = cythonize(exts, language_level=3, quiet=True, build_dir=os.path.join(tmp, "c"),
+                     compiler_directives={"embedsignature": False})  # Python semantics: bounds, wraparound, division
+    setup(name="native", ext_modules=exts, script_args=["-q", "build_ext", "--build-lib", out, "--build-temp",
+                                                        os.path.join(tmp, "abi3" if limited else "own")])
 print(json.dumps({"cython": Cython.__version__, "built_with_python": sys.version.split()[0],
                   "platform": sysconfig.get_platform()}))
 """

@@ -4,10 +4,11 @@
 FMU's private top-level package (``_<Model>_<digest>``). It runs inside the FMU, in whatever
 host loads it, with the standard library only.
 
-Where the build compiled a model module (Cython, limited API: one binary for every CPython
-from 3.9 on), the binary lies in ``_native/<platform>/`` beside the plain ``.py``. On
-import of such a module this file loads the binary for the running platform; when there
-is none, or it does not load (another platform, an older Python, a damaged file), the
+Where the build compiled a model module (Cython), its binaries lie in ``_native/<platform>/``:
+one for the CPython that built the FMU (its own ABI, the fastest) and one for the limited
+API (``abi3``: every CPython from 3.9 on). On import of such a module this file loads the
+first binary that the running interpreter accepts, in the order of its extension suffixes;
+when there is none, or none loads (another platform, an older Python, a damaged file), the
 plain Python module is imported instead, with the same results. So is a ``.py`` edited after
 the build (its sha256 differs from the one the binary was compiled from, ``BUILD.json``):
 an edit of the bundled source always takes effect. :data:`NATIVE` records
@@ -38,12 +39,10 @@ def native_dir():
     return os.path.join(_HERE, "_native", sysconfig.get_platform())
 
 
-def _binary(rel):
+def _binaries(rel):
+    """This platform's binaries of ``rel`` that the running interpreter may load, best first."""
     base = os.path.join(native_dir(), *rel.split("."))
-    for suffix in importlib.machinery.EXTENSION_SUFFIXES:
-        if os.path.isfile(base + suffix):
-            return base + suffix
-    return None
+    return [base + suffix for suffix in importlib.machinery.EXTENSION_SUFFIXES if os.path.isfile(base + suffix)]
 
 
 def _compiled_modules():
@@ -97,9 +96,9 @@ class _NativeFinder(importlib.abc.MetaPathFinder):
         if getattr(sys.modules.get(__name__), "__file__", None) != __file__:
             return None  # another copy of this package (same name, other folder) is the imported one
         rel = fullname[len(_PREFIX):]
-        binary = _binary(rel)
-        if binary is None:
-            NATIVE[rel] = f"plain Python (no compiled module for {sysconfig.get_platform()})"
+        binaries = _binaries(rel)
+        if not binaries:
+            NATIVE[rel] = f"plain Python (no compiled module for {sysconfig.get_platform()} and this Python)"
             return None
         if os.environ.get(PURE_PYTHON_ENV, "") not in ("", "0"):
             NATIVE[rel] = f"plain Python ({PURE_PYTHON_ENV} is set)"
@@ -107,19 +106,22 @@ class _NativeFinder(importlib.abc.MetaPathFinder):
         if _compiled_from(rel) != _source_sha256(rel):
             NATIVE[rel] = "plain Python (the .py is not the one the binary was compiled from: edited after the build?)"
             return None
-        spec = importlib.util.spec_from_file_location(fullname, binary)
-        try:
-            module = importlib.util.module_from_spec(spec)  # loads the binary: a wrong ABI fails here
-            sys.modules[fullname] = module
-            spec.loader.exec_module(module)
-        except Exception as exc:  # noqa: BLE001 - any failure means: use the plain module
-            sys.modules.pop(fullname, None)
-            NATIVE[rel] = f"plain Python (the compiled module did not load: {type(exc).__name__}: {exc})"
-            return None
-        finally:
-            sys.modules.pop(fullname, None)  # the import system puts it back from the spec below
-        NATIVE[rel] = "compiled"
-        return importlib.util.spec_from_file_location(fullname, binary, loader=_Loaded(module))
+        failures = []
+        for binary in binaries:
+            spec = importlib.util.spec_from_file_location(fullname, binary)
+            try:
+                module = importlib.util.module_from_spec(spec)  # loads the binary: a wrong ABI fails here
+                sys.modules[fullname] = module
+                spec.loader.exec_module(module)
+            except Exception as exc:  # noqa: BLE001 - any failure means: try the next, then the plain module
+                failures.append(f"{os.path.basename(binary)}: {type(exc).__name__}: {exc}")
+                continue
+            finally:
+                sys.modules.pop(fullname, None)  # the import system puts it back from the spec below
+            NATIVE[rel] = f"compiled ({os.path.basename(binary)})"
+            return importlib.util.spec_from_file_location(fullname, binary, loader=_Loaded(module))
+        NATIVE[rel] = f"plain Python (the compiled module did not load: {'; '.join(failures)})"
+        return None
 
 
 # one finder per package name: a copy of this package imported again (another folder, same name)

@@ -77,7 +77,7 @@ DEFAULT_INPUT_LIMIT = 1e9
 #: Relative tolerance on a constant communication step.
 STEP_RTOL = 1e-9
 #: Version of the FMU state blob; a blob of another version is refused.
-STATE_VERSION = 2
+STATE_VERSION = 3
 #: Largest serialised state accepted (bytes).
 MAX_STATE_BYTES = 64 * 2**20
 
@@ -279,7 +279,7 @@ class RigSlave(Fmi2Slave):
                 return False
             if self.step(current_time, self._step_size) is False:
                 return False
-            if self._real_outputs and math.fsum(map(mul, map(abs, self._out_values(self)), self._out_scale)) <= 1.0:
+            if self._real_outputs and sum(map(mul, map(abs, self._out_values(self)), self._out_scale)) <= 1.0:
                 return True
             for name, limit in self._real_outputs:
                 value = getattr(self, name)
@@ -307,7 +307,7 @@ class RigSlave(Fmi2Slave):
             return self.refuse(f"communication step changed from {self._step_size!r} s to {step_size!r} s at "
                                f"t = {current_time:.6g} s: this model needs a constant step (relative tolerance "
                                f"{STEP_RTOL:g})")
-        if self._inputs and math.fsum(map(mul, map(abs, self._in_values(self)), self._in_scale)) <= 1.0:
+        if self._inputs and sum(map(mul, map(abs, self._in_values(self)), self._in_scale)) <= 1.0:
             return True
         for name, limit in self._inputs:
             value = getattr(self, name)
@@ -429,8 +429,8 @@ class RigSlave(Fmi2Slave):
             state.update({v.name: getattr(self, v.name) for v in self.variables})
             for name in ("_step_size", "_problem", "_phase", *self._state_names):
                 state[name] = _plain(getattr(self, name))
-            rng = getattr(self, "_rng", None)  # a slave's numpy Generator of measurement noise
-            state["_rng_state"] = _plain(rng.bit_generator.state) if rng is not None else None
+            noise = getattr(self, "_noise", None)  # a slave's measurement noise
+            state["_rng_state"] = _plain(noise.get_state()) if noise is not None else None
             return state
         except BaseException as exc:  # noqa: BLE001
             self.invalid(f"fmi2GetFMUstate: {_describe(exc)}")
@@ -464,6 +464,9 @@ class RigSlave(Fmi2Slave):
                 return f"internal state {name} holds values that are not finite"
         if state["_phase"] not in ("instantiated", "initialization", "stepping", "terminated"):
             return f"phase {state['_phase']!r} unknown"
+        noise = getattr(self, "_noise", None)
+        if noise is not None and state["_rng_state"] is not None:
+            return noise.state_problem(_restore(state["_rng_state"]))
         return None
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
@@ -475,9 +478,9 @@ class RigSlave(Fmi2Slave):
             for name, value in state.items():
                 if name not in ("_rng_state", "__model__", "__version__"):
                     setattr(self, name, _restore(value))
-            rng = getattr(self, "_rng", None)
-            if rng is not None and state.get("_rng_state") is not None:
-                rng.bit_generator.state = _restore(state["_rng_state"])
+            noise = getattr(self, "_noise", None)
+            if noise is not None and state.get("_rng_state") is not None:
+                noise.set_state(_restore(state["_rng_state"]))
             self.restored()
         except BaseException as exc:  # noqa: BLE001
             self.invalid(f"fmi2SetFMUstate: {_describe(exc)}")
@@ -501,6 +504,58 @@ class RigSlave(Fmi2Slave):
             return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
         except BaseException as exc:  # noqa: BLE001
             return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+
+
+class NoiseStream:
+    """White measurement noise: ``next()`` gives ``width`` standard normal draws as a list.
+
+    The draws come in blocks of :attr:`ROWS` rows from numpy's default generator (PCG64)
+    seeded with ``seed``: the very sequence of one ``standard_normal(width)`` call per
+    ``next()``, without numpy's per-call cost. The state (the generator's state where the
+    current block began and the position in it) is JSON-safe, for FMU state.
+    """
+
+    ROWS = 512
+
+    def __init__(self, seed: int, width: int):
+        import numpy as np
+
+        self._rng = np.random.default_rng(seed)
+        self._width = width
+        self._fill()
+
+    def _fill(self) -> None:
+        self._start = self._rng.bit_generator.state
+        self._block = self._rng.standard_normal((self.ROWS, self._width)).tolist()
+        self._i = 0
+
+    def next(self) -> list[float]:
+        if self._i == self.ROWS:
+            self._fill()
+        row = self._block[self._i]
+        self._i += 1
+        return row
+
+    def get_state(self) -> dict[str, Any]:
+        return {"start": self._start, "index": self._i, "width": self._width}
+
+    def state_problem(self, state: Any) -> str | None:
+        """Why ``state`` is not a state of this stream, or None."""
+        if not isinstance(state, dict) or set(state) != {"start", "index", "width"}:
+            return "measurement noise state is not one of this FMU"
+        if state["width"] != self._width or not isinstance(state["index"], int) or not 0 <= state["index"] <= self.ROWS:
+            return f"measurement noise state {state['width']!r}/{state['index']!r} does not fit this FMU"
+        try:
+            probe = type(self._rng.bit_generator)()
+            probe.state = state["start"]
+        except (TypeError, ValueError, KeyError) as exc:
+            return f"measurement noise state refused by numpy ({_describe(exc)})"
+        return None
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self._rng.bit_generator.state = state["start"]
+        self._fill()
+        self._i = state["index"]
 
 
 def model_code() -> str:

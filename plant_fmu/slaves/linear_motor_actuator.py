@@ -2,13 +2,11 @@
 
 from __future__ import annotations
 
-import numpy as np
-
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters
-from plant_fmu.slaves._glue import RigSlave, Var
+from plant_fmu.slaves._glue import NoiseStream, RigSlave, Var
 
 _A = ActuatorParameters()
 _PARAMS = (
@@ -47,7 +45,7 @@ class LinearMotorActuator(RigSlave):
         super().__init__(**kwargs)
         self._z = (0.0, 0.0)
         self._a = self._act = self._phi = None
-        self._rng = None
+        self._noise = None
 
     def initialize(self):
         try:
@@ -58,7 +56,7 @@ class LinearMotorActuator(RigSlave):
             return
         self._act = act
         self._a = tuple(act.to_vector().tolist())
-        self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
+        self._noise = NoiseStream(int(self.noise_seed), 1) if self.sensor_noise else None
         self._update_outputs()
 
     def step(self, current_time, step_size):
@@ -74,5 +72,5 @@ class LinearMotorActuator(RigSlave):
         self.i_act = model.actuator_current(z1, z2, self._a)
         self.F = model.actuator_force(z1, z2, self._a)
         self.i_act_meas = self.i_act
-        if self._rng is not None:
-            self.i_act_meas += self.sigma_i_act * self._rng.standard_normal()
+        if self._noise is not None:
+            self.i_act_meas += self.sigma_i_act * self._noise.next()[0]

@@ -8,13 +8,11 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
-
 from plant_fmu import model
 from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
-from plant_fmu.slaves._glue import RigSlave, Var, parse_floats
+from plant_fmu.slaves._glue import NoiseStream, RigSlave, Var, parse_floats
 
 _P = QuarterCarParameters()
 #: Plant parameters as FMU variables (the controller FMU reuses the ones it needs).
@@ -96,7 +94,7 @@ class QuarterCarPlant(RigSlave):
         self._x = (0.0,) * 6
         self._p = self._v = self._f = None
         self._omega = None
-        self._rng = None
+        self._noise = None
 
     def initialize(self):
         try:
@@ -110,7 +108,7 @@ class QuarterCarPlant(RigSlave):
         self._plant = plant
         self._p = tuple(plant.to_vector().tolist())
         self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
-        self._rng = np.random.default_rng(int(self.noise_seed)) if self.sensor_noise else None
+        self._noise = NoiseStream(int(self.noise_seed), 3) if self.sensor_noise else None
         self._update_outputs()
 
     def step(self, current_time, step_size):
@@ -140,8 +138,8 @@ class QuarterCarPlant(RigSlave):
                                             float(self.F), self._p, self._v, self._f)
         self.xd_c, self.x_wg, self.xd_w = x[1], x[2], x[3]
         self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas = self.xdd_c, self.xdd_w, self.x_cw
-        if self._rng is not None:
-            e = self._rng.standard_normal(3)
+        if self._noise is not None:
+            e = self._noise.next()
             self.xdd_c_meas += self.sigma_xdd_c * e[0]
             self.xdd_w_meas += self.sigma_xdd_w * e[1]
             self.x_cw_meas += self.sigma_x_cw * e[2]
