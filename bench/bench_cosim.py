@@ -1,6 +1,6 @@
 """Speed of the co-simulation against the floor of any pythonfmu loop, measured in one run.
 
-    python bench/bench_cosim.py [--stop-time 20] [--no-libcosim]
+    python bench/bench_cosim.py [--stop-time 20] [--rounds 3] [--no-libcosim]
 
 * **floor**: trivial pythonfmu FMUs (3 inputs, 3 outputs, an empty ``do_step``), built on the
   fly, stepped through raw ctypes (``fmi2SetReal`` + ``fmi2DoStep`` + ``fmi2GetReal``): the
@@ -8,11 +8,13 @@
 * **est-P1**, the five-FMU closed loop (road, plant and actuator with sensor noise, estimator,
   controller), and **passive-P1** (road, plant, actuator), run as users run them: through
   ``suspension run`` with every output recorded, the wall time as its sidecar reports it;
-  then once more with the time inside each FMU's calls measured, for the split;
+  then once more with the time inside each FMU's calls measured, for the split, and once
+  with no-op FMI functions (a C stub compiled on the fly) for the master's own share;
 * **libcosim** on the same system exported as SSP (Jacobi), as a ratio.
 
-Prints µs per macro step and the ratios; asserts nothing (these machines are noisy: compare
-numbers measured in the same run).
+Every measurement is repeated ``--rounds`` times, interleaved, and the best kept. Prints µs
+per macro step and the ratios; asserts nothing (these machines are noisy: compare numbers
+measured in the same run).
 """
 
 from __future__ import annotations
@@ -123,8 +125,9 @@ def clock_overhead(n: int = 200_000) -> tuple[float, float]:
 
 
 def split(scenario: str, stop: float, overhead: tuple[float, float]) -> tuple[float, dict[str, float], float]:
-    """µs per step inside each FMU's calls and of the master itself (a run with every FMI call
-    clocked, the clock's own cost taken out), and the timed run's µs per step."""
+    """µs per step inside each FMU's calls (a run with every FMI call clocked, the clock's own
+    cost inside the clocked region taken out), the timed run's µs per step, and what the
+    wrappers leave for the master (an upper bound: :func:`master_own_us` measures it)."""
     from orchestrator.cosim.master import Execution
     from orchestrator.cosim.scenarios import load_scenario
 
@@ -139,6 +142,65 @@ def split(scenario: str, stop: float, overhead: tuple[float, float]) -> tuple[fl
     per_fmu = {n: 1e6 * (v - calls[n] * inner) / steps for n, v in inside.items()}
     master = 1e6 * (wall - sum(inside.values()) - sum(calls.values()) * outer) / steps
     return 1e6 * wall / steps, per_fmu, master
+
+
+NOOP_C = """
+int set_real(void* c, const unsigned int* vr, unsigned long n, const double* v) { return 0; }
+int do_step(void* c, double t, double h, int flag) { return 0; }
+int get_real(void* c, const unsigned int* vr, unsigned long n, double* v) { return 0; }
+"""
+
+
+def master_own_us(scenario: str, stop: float, work: Path) -> float | None:
+    """µs per step of the master's own work: its macro-step loop (copies, unit conversions,
+    recording, progress) run once more with every FMI call replaced by a C function that does
+    nothing, minus those same no-op calls made alone. None without a C compiler."""
+    import shutil
+    import subprocess
+
+    from orchestrator.cosim import master
+    from orchestrator.cosim.scenarios import load_scenario
+
+    cc = shutil.which("cc") or shutil.which("gcc")
+    if cc is None:
+        return None
+    work.mkdir(parents=True, exist_ok=True)
+    (work / "noop.c").write_text(NOOP_C)
+    subprocess.run([cc, "-O2", "-shared", "-fPIC", "-o", str(work / "libnoop.so"), str(work / "noop.c")], check=True)
+    lib = ctypes.CDLL(str(work / "libnoop.so"))
+    ptr = [ctypes.c_void_p, ctypes.POINTER(ctypes.c_uint), ctypes.c_size_t, ctypes.POINTER(ctypes.c_double)]
+    for fn, args in ((lib.set_real, ptr), (lib.get_real, ptr),
+                     (lib.do_step, [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])):
+        fn.argtypes, fn.restype = args, ctypes.c_int
+    loop = master.Execution._loop
+    found: dict[str, float] = {}
+
+    def measuring(self, plan, blocks, rows, col_src, n_steps, h, *rest):
+        noop = [(lib.set_real, *e[1:8], lib.do_step, lib.get_real, *e[10:]) for e in plan]
+        t0 = time.perf_counter()
+        loop(self, noop, blocks, rows, col_src, n_steps, h, *rest)
+        found["loop"] = time.perf_counter() - t0
+        calls = [(e[1], e[2], e[3], e[4], e[10], e[11], e[12]) for e in plan]
+        set_real, do_step, get_real = lib.set_real, lib.do_step, lib.get_real
+        t0 = time.perf_counter()
+        for n in range(n_steps):
+            t = n * h
+            for comp, in_vr, n_in, in_val, out_vr, n_out, out_val in calls:
+                if n_in:
+                    set_real(comp, in_vr, n_in, in_val)
+                do_step(comp, t, h, 1)
+                if n_out:
+                    get_real(comp, out_vr, n_out, out_val)
+        found["calls"] = time.perf_counter() - t0
+        found["steps"] = n_steps
+        return loop(self, plan, blocks, rows, col_src, min(n_steps, 1), h, *rest)
+
+    master.Execution._loop = measuring
+    try:
+        master.Execution(load_scenario(scenario).system).run(stop)
+    finally:
+        master.Execution._loop = loop
+    return 1e6 * (found["loop"] - found["calls"]) / found["steps"]
 
 
 def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
@@ -191,7 +253,8 @@ def main() -> None:
             for scenario in runs:
                 side = through_cli(scenario, stop, work / f"{scenario}-{r}")
                 us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
-                runs[scenario].append((us, side["realtime_factor"], *split(scenario, stop, overhead)))
+                runs[scenario].append((us, side["realtime_factor"], *split(scenario, stop, overhead),
+                                       master_own_us(scenario, stop, work / "noop")))
         floor = {n: min(v) for n, v in floors.items()}
         for n, f in floor.items():
             print(f"floor, {n} trivial pythonfmu FMUs through raw ctypes: {f:.1f} us per macro step "
@@ -200,13 +263,15 @@ def main() -> None:
             best = min(runs[scenario], key=lambda x: x[0])
             us, rtf = best[0], best[1]
             timed = min(runs[scenario], key=lambda x: x[2])
-            _, _, total, per_fmu, master = timed
-            own = master + sum(per_fmu.values())
+            _, _, total, per_fmu, _, _ = timed
+            own = [x[5] for x in runs[scenario] if x[5] is not None]
             print(f"{scenario}, {n} FMUs, suspension run (every output recorded): {us:.1f} us per step, "
                   f"{rtf:.1f}x real time, {us / floor[n]:.2f}x the floor (best of {rounds})")
-            print(f"    split (every FMI call clocked, clock cost taken out; {own:.1f} of {total:.1f} us/step): "
-                  + ", ".join(f"{k} {v:.1f}" for k, v in per_fmu.items())
-                  + f", master {master:.1f} us ({100 * master / own:.0f} %)")
+            print(f"    inside each FMU's calls (every FMI call clocked, {total:.1f} us/step): "
+                  + ", ".join(f"{k} {v:.1f}" for k, v in per_fmu.items()))
+            if own:
+                print(f"    master's own work (its loop with no-op FMI calls, less the calls): {min(own):.1f} us per "
+                      f"step, {100 * min(own) / us:.0f} % of the step")
             if not args.no_libcosim:
                 lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
                 if lc is not None:
