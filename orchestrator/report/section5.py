@@ -129,7 +129,8 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
                 finished: set[tuple[str, str]] = set()
                 try:
                     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
-                        futures = {pool.submit(run_one, *t): t for t in left}
+                        # the long runs first, so that the short bump runs fill the cores at the end
+                        futures = {pool.submit(run_one, *t): t for t in sorted(left, key=lambda t: t[0] == "bump")}
                         sys.path[:] = saved
                         for f in as_completed(futures):
                             done(f.result())
