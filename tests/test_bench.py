@@ -1,0 +1,31 @@
+"""The co-simulation benchmark runs (a short stop time): it proves the script works; no timing is asserted."""
+
+from __future__ import annotations
+
+import re
+import subprocess
+import sys
+
+import pytest
+
+from orchestrator.cosim.build import ROOT
+
+pytestmark = pytest.mark.slow
+
+
+def test_bench_cosim_prints_every_measurement(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_cosim.py"), "--stop-time", "0.5", "--rounds",
+                           "1"], capture_output=True, text=True, timeout=900, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    out = proc.stdout
+    for pattern in (r"floor, 5 trivial pythonfmu FMUs through raw ctypes: ([0-9.]+) us per macro step",
+                    r"est-P1, 5 FMUs, suspension run \(every output recorded\): ([0-9.]+) us per step",
+                    r"passive-P1, 3 FMUs, suspension run \(every output recorded\): ([0-9.]+) us per step",
+                    r"master's own work .*: ([0-9.]+) us per step",
+                    r"five FMUs: instantiate, initialise, one step, free: ([0-9.]+) s"):
+        m = re.search(pattern, out)
+        assert m, f"{pattern!r} not in:\n{out}"
+        assert float(m.group(1)) > 0
+    for name in ("road", "plant", "actuator", "estimator", "controller"):
+        assert re.search(rf"\b{name} [0-9.]+", out), name
+    assert "libcosim, same system from SSP" in out
