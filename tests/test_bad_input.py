@@ -352,6 +352,8 @@ def test_a_fixed_parameter_set_after_initialisation_is_an_error_at_the_next_step
 
 
 def test_garbage_fmu_state_is_refused_before_use(tmp_path):
+    from plant_fmu.slaves._glue import STATE_VERSION
+
     inst, vr, _ = _instance("QuarterCarPlant", tmp_path)
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
@@ -362,7 +364,7 @@ def test_garbage_fmu_state_is_refused_before_use(tmp_path):
     x_before = inst.getReal([vr["x_cw"]])
     for garbage in (b"", b"\x00" * 64, b"{not json", json.dumps([1, 2]).encode(),
                     good.replace(b'"_x": {"__tuple__": [', b'"_x": {"__tuple__": [NaN, ') if b'"_x"' in good else b"{}",
-                    good.replace(b'"__version__": 2', b'"__version__": 1')):
+                    good.replace(b'"__version__": %d' % STATE_VERSION, b'"__version__": %d' % (STATE_VERSION - 1))):
         state = inst.deSerializeFMUstate(garbage)
         inst.setFMUstate(state)
         inst.freeFMUstate(state)

@@ -286,6 +286,54 @@ def test_front_engine_gives_the_gaps_of_a_variant(tmp_path, client):
     assert rows["passive_comfort"].iloc[2] > rows["passive_comfort"].iloc[0]  # ‖ẍ_c‖_rms weighs every frequency
 
 
+@pytest.mark.slow
+def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client):
+    """The combination search: each variant's roads recalibrated, the seven controllers run, the paper's
+    findings on P1, P2 and P1+25 % counted; the ranked report written."""
+    from orchestrator.analysis.kpis import compute_kpis
+    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.reference.simulator import Passive, simulate
+    from orchestrator.report.studies import write_study_report
+    from orchestrator.sweep.engines import apply as apply_settings
+    from orchestrator.sweep.engines import reference_setup
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    base = {"road.profile": "iso8608", "road.gd_n0": 0.0001115371, "road.waviness": 2.0, "road.speed_kmh": 50.0,
+            "road.duration": 60.0, "road.seed": 1}
+    spec = spec_from_dict({
+        "study": "ordering", "scenario": "ideal-P1", "engine": "ordering", "stop_time": 4.0, "set": base,
+        "cases": {"variant": {"default": {}, "Table I, compensated": {
+            "plant.friction_chassis_force": 20.0, "plant.friction_relative_force": 115.0,
+            "ordering.friction_compensation": True}}}}, "<ordering>")
+    res = run_sweep(spec, tmp_path / "ord", client=client, progress=False)
+    rows = res.results
+    assert len(rows) == 2 and rows["error"].isna().all(), rows["error"].tolist()
+    for _, row in rows.iterrows():
+        total = 0
+        for road in ("P1", "P2", "P1+25%"):
+            assert 0 <= row[f"agree_{road}"] <= row[f"checked_{road}"] and row[f"checked_{road}"] >= 1
+            total += row[f"checked_{road}"]
+        assert row["checked"] == total
+        # every finding missed is listed once per miss
+        missed = [m for m in str(row["differs"]).split(" | ") if m]
+        assert len(missed) == row["checked"] - row["agree"]
+    # P1 recalibrated per variant: the passive rig of the variant gives 320 N on the scaled road
+    sc = load_scenario("ideal-P1")
+    apply_settings(sc.system, {**base, "plant.friction_chassis_force": 20.0, "plant.friction_relative_force": 115.0})
+    road, _, plant, actuator, _ = reference_setup(sc.system, 4.0)
+    scale = float(rows.loc[rows["variant"] == "Table I, compensated", "p1_scale"].iloc[0])
+    d = simulate(road.scaled(scale), Passive(), plant, actuator, coupling="held").data
+    kp = compute_kpis({"xdd_c": d["xdd_c"].to_numpy(), "F_dyn": d["F_dyn"].to_numpy(), "x_cw": d["x_cw"].to_numpy(),
+                       "F": d["F"].to_numpy(), "v_act": d["v_act"].to_numpy()}, road.dt)
+    assert float(kp["F_dyn_rms"]) == pytest.approx(320.0, rel=1e-4)
+    assert rows["p1_scale"].nunique() == 2  # the friction moves the calibration
+    files = write_study_report(spec, rows, tmp_path / "ord")
+    text = files["report"].read_text()
+    assert "which rig variant reproduces the Section V ordering" in text and "2 variants" in text
+    assert files["chart"].stat().st_size > 5_000
+
+
 def test_study_report_of_a_small_operating_map(tmp_path, client):
     from orchestrator.report.studies import write_study_report
     from orchestrator.sweep.runner import run_sweep

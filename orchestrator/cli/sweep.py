@@ -12,7 +12,7 @@ from plant_fmu.errors import InputError
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``suspension sweep SPEC.json --out DIR``: run every point not yet done, then (``--report``) the study report."""
     from orchestrator.sweep.runner import run_sweep
-    from orchestrator.sweep.spec import load_spec
+    from orchestrator.sweep.spec import STUDIES, load_spec
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers {args.workers}: needs at least 1")
@@ -20,7 +20,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--stop-after {args.stop_after}: needs at least 1")
     spec = load_spec(args.spec)
     if args.report and spec.study is None:
-        raise InputError(f"{args.spec}: --report needs the spec's field 'study' (operating-map or passive-front)")
+        raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(STUDIES)})")
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")

@@ -277,8 +277,9 @@ def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
     work.mkdir(parents=True, exist_ok=True)
     out = work / "lib"
     api = f"0x{LIMITED_API[0]:02X}{LIMITED_API[1]:02X}0000"
-    proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, str(stage), str(out), str(work / "tmp"), api,
-                           *(f"{bundle.private}.{n}" for n in bundle.native)], capture_output=True, text=True, cwd=stage)
+    names = [f"{bundle.private}.{n}" for n in bundle.native]
+    proc = subprocess.run([sys.executable, "-I", "-c", _COMPILE, str(stage), str(out), str(work / "tmp"), api, *names],
+                          capture_output=True, text=True, cwd=stage)
     for name in bundle.native:  # the .pxd is build input only
         (pkg / Path(*name.split("."))).with_suffix(".pxd").unlink()
     if proc.returncode != 0:

@@ -19,8 +19,8 @@ environment forces the plain modules.
 import hashlib
 import importlib.abc
 import importlib.machinery
-import json
 import importlib.util
+import json
 import os
 import sys
 import sysconfig

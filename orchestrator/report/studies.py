@@ -6,6 +6,9 @@
   that keeps every bound, and (b) who keeps the bounds at all.
 * ``passive-front`` (study 2, ``passive_front.json``): what puts passive on the LQR front,
   one rig variant at a time; the table of the issue reproduced and a tornado chart.
+* ``ordering`` (study 2, ``ordering.json``): the combination search, which combination of
+  rig variants reproduces the paper's Section V findings on P1, P2 and P1+25 %; a ranked
+  table and a chart of the findings each variant reproduces.
 * ``sag`` (study 2, ``sag.json``): the sag mechanism, mean deflection and q_susp against the
   gain set and the damper asymmetry; with, as a labelled extension beyond the paper, a remedy
   (integral action on the static deflection) measured against it.
@@ -453,7 +456,94 @@ def sag_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None,
     return files
 
 
-REPORTS = {"operating-map": operating_map_report, "passive-front": passive_front_report, "sag": sag_report}
+# --- study 2: the combination search for the Section V ordering ------------------------------
+
+#: The variant axes of an ordering sweep: every coordinate of a row that is not a measure.
+_ORDERING_NOT_AXES = {"point_id", "index", "wall_time_s", "worker", "error", "settings", "differs", "F_stat"}
+
+
+def ordering_table(rows: pd.DataFrame) -> pd.DataFrame:
+    """One row per variant, the most findings reproduced first (ties: the adaptive gain on P1+25 %)."""
+    from orchestrator.sweep.ordering import ORDERING_MEASURES
+
+    axes = [c for c in rows.columns if c not in _ORDERING_NOT_AXES and c not in ORDERING_MEASURES]
+    ok = rows[rows["error"].isna()] if "error" in rows else rows
+    t = ok.copy()
+    t["variant"] = t[axes].astype(str).agg(", ".join, axis=1) if axes else "default"
+    best_gain = t[["adaptive/paper_gain_P1+25%", "adaptive/redesigned_gain_P1+25%"]].max(axis=1)
+    t = t.assign(best_adaptive_gain_check=best_gain)
+    return t.sort_values(["agree", "best_adaptive_gain_check"], ascending=False).reset_index(drop=True)
+
+
+def plot_ordering(t: pd.DataFrame, path: Path) -> Path:
+    """Stacked bars: the findings each variant reproduces on P1, P2 and P1+25 %, out of those checked."""
+    plt = pyplot()
+    n = len(t)
+    fig, ax = plt.subplots(figsize=(10, 0.28 * n + 1.6))
+    y = np.arange(n)[::-1]
+    left = np.zeros(n)
+    for road, color in (("P1", "#1f77b4"), ("P2", "#2ca02c"), ("P1+25%", "#d62728")):
+        v = t[f"agree_{road}"].to_numpy()
+        ax.barh(y, v, left=left, color=color, label=f"{road} (of {int(t[f'checked_{road}'].max())})")
+        left += v
+    ax.set_yticks(y, t["variant"], fontsize=7)
+    ax.set_xlabel(f"Section V findings reproduced (of {int(t['checked'].max())} checked on P1, P2, P1+25 %)")
+    ax.legend(loc="lower right", fontsize=8)
+    ax.grid(axis="x", alpha=0.3)
+    ax.set_title("Which combination of rig variants reproduces the paper's ordering? (true states)", fontsize=10)
+    fig.tight_layout()
+    return save_figure(fig, path)
+
+
+def ordering_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
+    """The ranked table, the chart and ``ordering.md`` with what the data show."""
+    out = Path(out)
+    t = ordering_table(rows)
+    files = {"table": write_csv(out / "ordering_table.csv", t)}
+    if not len(t):
+        files["report"] = write_text(out / "ordering.md", "# Study 2: the Section V ordering\n\nNo point ran "
+                                                          "without error.\n")
+        return files
+    files["chart"] = plot_ordering(t, out / "figures" / "ordering.png")
+    show = pd.DataFrame({
+        "variant": t["variant"],
+        "reproduced": [f"{int(a)}/{int(c)}" for a, c in zip(t["agree"], t["checked"])],
+        "P1": t["agree_P1"].astype(int), "P2": t["agree_P2"].astype(int), "P1+25%": t["agree_P1+25%"].astype(int),
+        "adaptive/paper ×1.25 comfort [%]": (100 * t["adaptive/paper_gain_P1+25%"]).round(1),
+        "adaptive/redesigned ×1.25 comfort [%]": (100 * t["adaptive/redesigned_gain_P1+25%"]).round(1),
+        "redesigned ×1.25 ‖F_dyn‖_rms [N]": t["adaptive/redesigned_F_dyn_rms_P1+25%"].round(1),
+        "passive ×1.25 ‖F_dyn‖_rms [N]": t["passive_F_dyn_rms_P1+25%"].round(1),
+    })
+    top, last = t.iloc[0], t.iloc[-1]
+    limit = float(t["F_stat"].iloc[0]) / 3.0 if "F_stat" in t else math.nan
+    paper_like = t[(t[["adaptive/paper_gain_P1+25%", "adaptive/redesigned_gain_P1+25%"]].max(axis=1) > 0.25)]
+    within = t[(t["adaptive/redesigned_F_dyn_rms_P1+25%"] <= limit) | (t["adaptive/paper_F_dyn_rms_P1+25%"] <= limit)]
+    all_ok = t[t["agree"] == t["checked"]]
+    lines = ["# Study 2: which rig variant reproduces the Section V ordering?", "", spec.description, "",
+             f"{len(t)} variants" + (f", sweep wall time {wall:.0f} s" if wall else "") + ". A finding is one of "
+             "the paper's statements on P1, P2 or P1+25 % as `suspension report` checks them (`[agrees]`/"
+             "`[differs]`), here on the true states; the adaptive comfort gains are against passive on the same "
+             "recalibrated road.", "",
+             "![ordering](figures/ordering.png)", "",
+             _md_table(show), "",
+             "## What the data show", "",
+             (f"No combination reproduces every finding: the best, {top['variant']}, reproduces "
+              f"{int(top['agree'])} of {int(top['checked'])}; the worst, {last['variant']}, "
+              f"{int(last['agree'])}. " if all_ok.empty else
+              f"{len(all_ok)} combination(s) reproduce every finding: {', '.join(all_ok['variant'])}. ")
+             + (f"The paper's headline on P1+25 % (adaptive about +31 % comfort within the wheel-load bound of "
+                f"{limit:.1f} N) needs both a large comfort gain and the bound kept: a gain above 25 % occurs in "
+                f"{len(paper_like)} variant(s), an adaptive controller within the bound in {len(within)}. ")
+             + "Where the first line differs from the default rig it says which model elements move the "
+               "ordering towards the paper; the labelled variants stay variants: the report's default model is "
+               "SPEC's.", "",
+             "Findings the best variant still misses: " + (str(top["differs"]) or "none") + ".", ""]
+    files["report"] = write_text(out / "ordering.md", "\n".join(lines) + "\n")
+    return files
+
+
+REPORTS = {"operating-map": operating_map_report, "passive-front": passive_front_report, "sag": sag_report,
+           "ordering": ordering_report}
 
 
 def write_study_report(spec, rows: pd.DataFrame, out: Path, sidecar: Mapping[str, Any] | None = None

@@ -10,7 +10,9 @@ divergence, a bad value), it returns the tidy row with the error instead. Engine
   the FMUs; every FMU parameter of the road, plant, actuator and controller is mapped to the
   simulator's parameter objects exactly as the FMUs read them (:func:`reference_setup`);
 * ``front``: the Pareto front's LQR gains against passive on a recalibrated road
-  (:mod:`orchestrator.sweep.front`).
+  (:mod:`orchestrator.sweep.front`);
+* ``ordering``: the Section V controllers on P1, P2 and P1+25 %, recalibrated per variant,
+  against the paper's findings (:mod:`orchestrator.sweep.ordering`).
 
 Besides the KPIs a row has the bound flags of :func:`orchestrator.analysis.kpis.bounds` for
 the point's own static wheel load, ``x_cw_mean`` (the sag), ``lift_off_share`` (share of
@@ -64,7 +66,7 @@ def reference_problems(system, refs) -> list[str]:
     given = {f"{i}.{p}" for i, inst in system.instances.items() for p in inst.parameters} | set(refs)
     for ref in sorted(given):
         inst, _, var = ref.partition(".")
-        if inst in ("front",):
+        if inst in ("front", "ordering"):
             continue
         if inst in REFERENCE_PARAMETERS and var not in REFERENCE_PARAMETERS[inst]:
             problems.append(f"{ref} has no counterpart in the reference simulator (true states, no sensor noise); "
@@ -304,16 +306,22 @@ def _front(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[s
     return run_front(system, stop_time, options), None
 
 
+def _ordering(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[str, Any], float | None]:
+    from orchestrator.sweep.ordering import run_ordering
+
+    return run_ordering(system, stop_time, options), None
+
+
 ENGINE_RUNNERS: dict[str, Callable[..., tuple[dict[str, float], float | None]]] = {
     "cosim": run_cosim, "reference": run_reference}
 
 
 def apply(system, settings: Mapping[str, Any]) -> dict[str, Any]:
-    """Set ``instance.parameter`` values on ``system``; returns the front engine's options (``front.*``)."""
+    """Set ``instance.parameter`` values on ``system``; returns the engine's options (``front.*``, ``ordering.*``)."""
     options = {}
     for ref, value in settings.items():
         inst, _, var = ref.partition(".")
-        if inst == "front":
+        if inst in ("front", "ordering"):
             options[var] = value
             continue
         if inst not in system.instances:
@@ -366,6 +374,8 @@ def run_point(task: Mapping[str, Any]) -> dict[str, Any]:
         options = apply(sc.system, task["settings"])
         if task["engine"] == "front":
             measures, F_stat = _front(sc.system, float(task["stop_time"]), options)
+        elif task["engine"] == "ordering":
+            measures, F_stat = _ordering(sc.system, float(task["stop_time"]), options)
         else:
             measures, F_stat = ENGINE_RUNNERS[task["engine"]](sc.system, float(task["stop_time"]))
             bad = [k for k, v in measures.items() if k not in EXTRAS and not math.isfinite(v)]

@@ -4,7 +4,7 @@ A spec is a JSON object::
 
     {"description": "...",
      "scenario": "ideal-bump",               # a scenario name or a scenario file (relative to the spec)
-     "engine": "cosim",                      # cosim (the FMUs, default), reference or front
+     "engine": "cosim",                      # cosim (the FMUs, default), reference, front or ordering
      "stop_time": 3.0,                       # optional: the scenario's own by default
      "set": {"controller.gain_set": "redesigned"},   # optional: fixed settings of every point
      "grid": {"controller.law": ["passive", "skyhook"], "plant.m_c": [94.38, 120], "plant.m_w": [23.92, 30]},
@@ -16,7 +16,8 @@ A spec is a JSON object::
 
 Every grid axis, ``set`` entry and case setting is ``instance.parameter`` of the scenario's
 system, typed as its FMU variable (:func:`orchestrator.cosim.master.variable_type`); the
-front engine also takes its own options ``front.*`` (:data:`FRONT_OPTIONS`). Points are the
+front and ordering engines also take their own options ``front.*`` (:data:`FRONT_OPTIONS`)
+and ``ordering.*`` (:data:`ORDERING_OPTIONS`). Points are the
 Cartesian product of the grid's dimensions (a zip group is one dimension), the case axes
 and the seeds; ``set`` holds the base values of every point, which a case may override (a
 grid axis may not: give it in one place). :func:`load_spec` reports every problem of a file in one
@@ -44,11 +45,11 @@ from typing import Any
 
 from plant_fmu.errors import InputError
 
-ENGINES = ("cosim", "reference", "front")
+ENGINES = ("cosim", "reference", "front", "ordering")
 KNOWN_FIELDS = ("description", "scenario", "engine", "stop_time", "set", "grid", "zip", "cases", "seeds",
                 "seed_parameter", "study")
 #: Studies whose report ``suspension sweep SPEC --report`` writes (:mod:`orchestrator.report.studies`).
-STUDIES = ("operating-map", "passive-front", "sag")
+STUDIES = ("operating-map", "passive-front", "sag", "ordering")
 
 #: Options of the front engine (pseudo-instance ``front``): name → (type, default, description).
 FRONT_OPTIONS: dict[str, tuple[type, Any, str]] = {
@@ -60,6 +61,10 @@ FRONT_OPTIONS: dict[str, tuple[type, Any, str]] = {
     "stride": (int, 4, "every stride-th gain of the front is simulated (1: all 1733)"),
 }
 FRONT_CHOICES = {"gains": ("shipped", "redesigned"), "comfort": ("filtered", "unfiltered")}
+#: Options of the ordering engine (pseudo-instance ``ordering``): name → (type, default, description).
+ORDERING_OPTIONS: dict[str, tuple[type, Any, str]] = {
+    "friction_compensation": (bool, False, "every controller adds the estimated friction forces to its demand"),
+}
 
 
 @dataclass(frozen=True)
@@ -250,6 +255,15 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
                 return False, None
             types[ref] = {float: "Real", int: "Integer", str: "String"}[kind]
             return True, kind(value)
+        if inst == "ordering" and engine == "ordering":
+            if var not in ORDERING_OPTIONS:
+                bad(field_, f"ordering has no option {var!r}; options: {', '.join(ORDERING_OPTIONS)}")
+                return False, None
+            if not isinstance(value, bool):
+                bad(field_, f"{ref} = {value!r}: needs true or false")
+                return False, None
+            types[ref] = "Boolean"
+            return True, value
         if scenario is None or ref in bad_refs:
             return False, None
         try:
@@ -388,7 +402,10 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
     if engine == "front" and scenario is not None and "controller" in scenario.system.instances:
         bad("scenario", "the front engine simulates the front's LQR gains and passive itself; give a passive "
                         "scenario (e.g. passive-P1)")
-    if engine in ("reference", "front") and scenario is not None:
+    if engine == "ordering" and scenario is not None and "controller" not in scenario.system.instances:
+        bad("scenario", "the ordering engine runs the Section V controllers; give a scenario with a controller "
+                        "on the true states (e.g. ideal-P1)")
+    if engine in ("reference", "front", "ordering") and scenario is not None:
         from orchestrator.sweep.engines import reference_problems
 
         refs = (set(fixed) | set(grid) | set(case_refs)) - bad_refs
