@@ -469,28 +469,45 @@ def ordering_table(rows: pd.DataFrame) -> pd.DataFrame:
     axes = [c for c in rows.columns if c not in _ORDERING_NOT_AXES and c not in ORDERING_MEASURES]
     ok = rows[rows["error"].isna()] if "error" in rows else rows
     t = ok.copy()
-    t["variant"] = t[axes].astype(str).agg(", ".join, axis=1) if axes else "default"
+    short = {a: a.split(".")[-1] for a in axes}
+    t["variant"] = (t[axes].astype(str).apply(lambda r: "; ".join(f"{short[a]} {r[a]}" for a in axes), axis=1)
+                    if axes else "default")
     best_gain = t[["adaptive/paper_gain_P1+25%", "adaptive/redesigned_gain_P1+25%"]].max(axis=1)
     t = t.assign(best_adaptive_gain_check=best_gain)
     return t.sort_values(["agree", "best_adaptive_gain_check"], ascending=False).reset_index(drop=True)
 
 
-def plot_ordering(t: pd.DataFrame, path: Path) -> Path:
-    """Stacked bars: the findings each variant reproduces on P1, P2 and P1+25 %, out of those checked."""
+def plot_ordering(t: pd.DataFrame, path: Path, limit: float) -> Path:
+    """Left: the findings each variant reproduces on P1, P2 and P1+25 %. Right: the adaptive
+    controllers on P1+25 %, comfort gain against the wheel load, with the bound and the paper's point."""
     plt = pyplot()
     n = len(t)
-    fig, ax = plt.subplots(figsize=(10, 0.28 * n + 1.6))
+    fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 0.26 * n + 2.2), gridspec_kw={"width_ratios": [1.1, 1]})
     y = np.arange(n)[::-1]
     left = np.zeros(n)
     for road, color in (("P1", "#1f77b4"), ("P2", "#2ca02c"), ("P1+25%", "#d62728")):
         v = t[f"agree_{road}"].to_numpy()
         ax.barh(y, v, left=left, color=color, label=f"{road} (of {int(t[f'checked_{road}'].max())})")
         left += v
-    ax.set_yticks(y, t["variant"], fontsize=7)
-    ax.set_xlabel(f"Section V findings reproduced (of {int(t['checked'].max())} checked on P1, P2, P1+25 %)")
+    ax.set_yticks(y, t["variant"], fontsize=6.5)
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel(f"findings reproduced (of {int(t['checked'].max())})")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="x", alpha=0.3)
-    ax.set_title("Which combination of rig variants reproduces the paper's ordering? (true states)", fontsize=10)
+    for gain_set, marker in (("paper", "o"), ("redesigned", "s")):
+        bx.scatter(t[f"adaptive/{gain_set}_F_dyn_rms_P1+25%"], 100 * t[f"adaptive/{gain_set}_gain_P1+25%"],
+                   marker=marker, alpha=0.7, label=f"adaptive/{gain_set}, one point per variant")
+    bx.axvline(limit, color="k", lw=1, ls="--", label=f"bound F_stat/3 = {limit:.1f} N")
+    bx.axhline(0, color="0.5", lw=0.8)
+    bx.scatter([limit - 5], [31.41], marker="*", s=180, color="gold", edgecolor="k", zorder=5,
+               label="the paper: +31.41 %, all limits kept")
+    bx.set_xlabel("‖F_dyn‖_rms on P1+25 % [N]")
+    bx.set_ylabel("comfort gain over passive on P1+25 % [%]")
+    bx.legend(fontsize=8)
+    bx.grid(alpha=0.3)
+    fig.suptitle("Which combination of rig variants reproduces the paper's Section V ordering? (true states)")
     fig.tight_layout()
     return save_figure(fig, path)
 
@@ -504,21 +521,30 @@ def ordering_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = No
         files["report"] = write_text(out / "ordering.md", "# Study 2: the Section V ordering\n\nNo point ran "
                                                           "without error.\n")
         return files
-    files["chart"] = plot_ordering(t, out / "figures" / "ordering.png")
+    limit = float(t["F_stat"].iloc[0]) / 3.0 if "F_stat" in t else math.nan
+    files["chart"] = plot_ordering(t, out / "figures" / "ordering.png", limit)
     show = pd.DataFrame({
         "variant": t["variant"],
         "reproduced": [f"{int(a)}/{int(c)}" for a, c in zip(t["agree"], t["checked"])],
         "P1": t["agree_P1"].astype(int), "P2": t["agree_P2"].astype(int), "P1+25%": t["agree_P1+25%"].astype(int),
         "adaptive/paper ×1.25 comfort [%]": (100 * t["adaptive/paper_gain_P1+25%"]).round(1),
         "adaptive/redesigned ×1.25 comfort [%]": (100 * t["adaptive/redesigned_gain_P1+25%"]).round(1),
+        "paper ×1.25 ‖F_dyn‖_rms [N]": t["adaptive/paper_F_dyn_rms_P1+25%"].round(1),
         "redesigned ×1.25 ‖F_dyn‖_rms [N]": t["adaptive/redesigned_F_dyn_rms_P1+25%"].round(1),
         "passive ×1.25 ‖F_dyn‖_rms [N]": t["passive_F_dyn_rms_P1+25%"].round(1),
     })
     top, last = t.iloc[0], t.iloc[-1]
-    limit = float(t["F_stat"].iloc[0]) / 3.0 if "F_stat" in t else math.nan
     paper_like = t[(t[["adaptive/paper_gain_P1+25%", "adaptive/redesigned_gain_P1+25%"]].max(axis=1) > 0.25)]
+    both = [(t[f"adaptive/{g}_gain_P1+25%"] > 0) & (t[f"adaptive/{g}_F_dyn_rms_P1+25%"] <= limit)
+            for g in ("paper", "redesigned")]
+    reconciled = t[both[0] | both[1]]
     within = t[(t["adaptive/redesigned_F_dyn_rms_P1+25%"] <= limit) | (t["adaptive/paper_F_dyn_rms_P1+25%"] <= limit)]
     all_ok = t[t["agree"] == t["checked"]]
+    missed: dict[str, int] = {}
+    for d in t["differs"].fillna(""):
+        for m in dict.fromkeys(x for x in str(d).split(" | ") if x):
+            missed[m] = missed.get(m, 0) + 1
+    missed_lines = [f"- {m} ({n} of {len(t)} variants)" for m, n in sorted(missed.items(), key=lambda x: -x[1])]
     lines = ["# Study 2: which rig variant reproduces the Section V ordering?", "", spec.description, "",
              f"{len(t)} variants" + (f", sweep wall time {wall:.0f} s" if wall else "") + ". A finding is one of "
              "the paper's statements on P1, P2 or P1+25 % as `suspension report` checks them (`[agrees]`/"
@@ -532,12 +558,14 @@ def ordering_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = No
               f"{int(last['agree'])}. " if all_ok.empty else
               f"{len(all_ok)} combination(s) reproduce every finding: {', '.join(all_ok['variant'])}. ")
              + (f"The paper's headline on P1+25 % (adaptive about +31 % comfort within the wheel-load bound of "
-                f"{limit:.1f} N) needs both a large comfort gain and the bound kept: a gain above 25 % occurs in "
-                f"{len(paper_like)} variant(s), an adaptive controller within the bound in {len(within)}. ")
-             + "Where the first line differs from the default rig it says which model elements move the "
-               "ordering towards the paper; the labelled variants stay variants: the report's default model is "
-               "SPEC's.", "",
-             "Findings the best variant still misses: " + (str(top["differs"]) or "none") + ".", ""]
+                f"{limit:.1f} N) needs both: a comfort gain above 25 % occurs in {len(paper_like)} variant(s), an "
+                f"adaptive controller within the bound in {len(within)}, both a comfort gain and the bound kept "
+                f"in {len(reconciled)}"
+                + (f" ({', '.join(reconciled['variant'])})" if len(reconciled) else "") + ". ")
+             + ("No variant therefore reconciles the paper, and the report keeps SPEC's model as its default. "
+                if all_ok.empty and reconciled.empty else
+                "Such a variant is a labelled model variant, never the report's default (SPEC's model). "), "",
+             "The paper's findings each variant misses:", "", *missed_lines, ""]
     files["report"] = write_text(out / "ordering.md", "\n".join(lines) + "\n")
     return files
 
