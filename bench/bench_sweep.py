@@ -8,7 +8,7 @@
 * both for the co-simulation engine (the FMUs, the bump, 3 s) and the reference engine
   (an ISO 8608 class C road, 20 s, true states);
 * the studies' wall times from the sidecars in ``results/`` (``--run-studies`` runs them
-  first into a temporary folder: about 5 + 15 + 1 minutes on 2 shared cores).
+  first into a temporary folder: about 5 + 15 + 1 + 3 minutes on 2 shared cores).
 
 Prints runs per minute, the speed-up and the overhead per run; asserts nothing (these
 machines are shared and noisy: compare numbers measured in the same run).
@@ -94,7 +94,8 @@ def bench_engine(engine: str, n: int, workers: int) -> dict:
 
 
 def study_times(run: bool, workers: int) -> dict[str, float | None]:
-    specs = {"operating-map": "operating_map.json", "passive-front": "passive_front.json", "sag": "sag.json"}
+    specs = {"operating-map": "operating_map.json", "passive-front": "passive_front.json", "sag": "sag.json",
+             "ordering": "ordering.json"}
     out: dict[str, float | None] = {}
     tmp = Path(tempfile.mkdtemp(prefix="bench-studies-")) if run else None
     for name, file in specs.items():
@@ -120,7 +121,7 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--points", type=int, default=12, help="points per engine (rounded up to the 6 laws)")
-    ap.add_argument("--run-studies", action="store_true", help="run the three studies (about 20 minutes)")
+    ap.add_argument("--run-studies", action="store_true", help="run the four studies (about 25 minutes)")
     ap.add_argument("--json", help="also write the numbers to this file")
     args = ap.parse_args()
     res = {"engines": [bench_engine(e, args.points, args.workers) for e in ("cosim", "reference")],
