@@ -88,16 +88,18 @@ def batch_kpis(road, K: np.ndarray, plant, actuator, scale: float, comfort: str 
     return {name: np.concatenate(v) for name, v in parts.items()}
 
 
-def calibrate_scale(road, plant, actuator, target: float, tol: float = 1e-6, max_iter: int = 12) -> float:
-    """The road scale at which the passive rig's ‖F_dyn‖_rms equals ``target`` (secant on the scale)."""
+def calibrate_scale(road, plant, actuator, target: float, tol: float = 1e-6, max_iter: int = 12,
+                    kpi: str = "F_dyn_rms") -> float:
+    """The road scale at which the passive rig's ``kpi`` (‖F_dyn‖_rms by default) equals ``target``
+    (secant on the scale)."""
     zero = np.zeros((1, 4))
 
     def f(s: float) -> float:
-        return float(batch_kpis(road, zero, plant, actuator, s)["F_dyn_rms"][0]) - target
+        return float(batch_kpis(road, zero, plant, actuator, s)[kpi][0]) - target
 
     s0, f0 = 1.0, f(1.0)
     if not math.isfinite(f0) or f0 + target <= 0:
-        raise InputError("front: the passive rig gives no finite ‖F_dyn‖_rms on this road")
+        raise InputError(f"recalibrating the road: the passive rig gives no finite {kpi} on it")
     s1 = target / (f0 + target)
     f1 = f(s1)
     for _ in range(max_iter):
@@ -108,7 +110,7 @@ def calibrate_scale(road, plant, actuator, target: float, tol: float = 1e-6, max
         s0, s1, f0 = s1, s1 - f1 * (s1 - s0) / (f1 - f0), f1
         f1 = f(s1)
     if abs(f1) > 1e-3 * target:
-        raise InputError(f"front: could not recalibrate the road to ‖F_dyn‖_rms = {target} N (got {f1 + target:.2f})")
+        raise InputError(f"recalibrating the road: could not reach {kpi} = {target:g} (got {f1 + target:.4g})")
     return s1
 
 

@@ -26,8 +26,6 @@ import math
 from collections.abc import Mapping
 from typing import Any
 
-import numpy as np
-
 from plant_fmu.errors import InputError
 
 #: The roads of the ordering, with the report's names.
@@ -42,38 +40,12 @@ _SHARED = ("m_c", "m_w", "c_c", "c_w", "friction_chassis_force", "friction_chass
            "friction_relative_scaling", "g", "damper_velocity", "damper_force")
 
 
-def calibrate(road, plant, actuator, kpi: str, target: float, tol: float = 1e-6, max_iter: int = 12) -> float:
-    """The road scale at which the passive rig's ``kpi`` equals ``target`` (secant on the scale)."""
-    from orchestrator.sweep.front import batch_kpis
-
-    zero = np.zeros((1, 4))
-
-    def f(s: float) -> float:
-        return float(batch_kpis(road, zero, plant, actuator, s)[kpi][0]) - target
-
-    s0, f0 = 1.0, f(1.0)
-    if not math.isfinite(f0) or f0 + target <= 0:
-        raise InputError(f"ordering: the passive rig gives no finite {kpi} on this road")
-    s1 = s0 * target / (f0 + target)
-    f1 = f(s1)
-    for _ in range(max_iter):
-        if abs(f1) <= tol * target:
-            return s1
-        if f1 == f0:
-            break
-        s0, s1, f0 = s1, s1 - f1 * (s1 - s0) / (f1 - f0), f1
-        f1 = f(s1)
-    if abs(f1) > 1e-3 * target:
-        raise InputError(f"ordering: could not recalibrate the road to {kpi} = {target} (got {f1 + target:.4g})")
-    return s1
-
-
 def run_ordering(system, stop_time: float, options: Mapping[str, Any]) -> dict[str, Any]:
     """The measures of one variant (:data:`ORDERING_MEASURES` and ``differs``); see the module docstring."""
     from orchestrator.report.section5 import CONTROLLERS, kpi_frame
     from orchestrator.report.section5 import findings as section5_findings
     from orchestrator.sweep.engines import reference_setup, run_reference
-    from orchestrator.sweep.front import _single_thread
+    from orchestrator.sweep.front import _single_thread, calibrate_scale
     from orchestrator.sweep.spec import ORDERING_OPTIONS
     from plant_fmu.roads import road_spec
 
@@ -93,14 +65,14 @@ def run_ordering(system, stop_time: float, options: Mapping[str, Any]) -> dict[s
     p1.instances["controller"].parameters["law"] = "passive"
     road1, _, plant, actuator, _ = reference_setup(p1, stop_time)
     cal1 = road_spec("P1").get("calibration", {"kpi": "F_dyn_rms", "target": 320.0})
-    s1 = calibrate(road1, plant, actuator, cal1["kpi"], float(cal1["target"]))
+    s1 = calibrate_scale(road1, plant, actuator, float(cal1["target"]), kpi=cal1["kpi"])
     p2 = copy.deepcopy(p1)
     road_p = p2.instances["road"].parameters
     road_p.clear()
     road_p["profile"] = "P2"
     road2, _, _, _, _ = reference_setup(p2, stop_time)
     cal2 = road_spec("P2").get("calibration", {"kpi": "x_cw_std", "target": 0.0025})
-    s2 = calibrate(road2, plant, actuator, cal2["kpi"], float(cal2["target"]))
+    s2 = calibrate_scale(road2, plant, actuator, float(cal2["target"]), kpi=cal2["kpi"])
     roads = {"P1": (dict(base.instances["road"].parameters), s1), "P2": ({"profile": "P2"}, s2),
              "P1+25%": (dict(base.instances["road"].parameters), s1 * 1.25)}
 
