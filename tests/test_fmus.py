@@ -298,3 +298,19 @@ def test_two_actuators_and_two_roads_stay_independent():
             assert got[name][n] == pytest.approx(model.actuator_force(*z, a), rel=1e-14, abs=1e-12)
     assert got["road_a"] == list(load_road("bump").x_g[1:1001])
     assert got["road_b"] == list(load_road("P2").x_g[1:1001])
+
+
+def test_a_road_fed_as_x_g_alone_is_warned_of():
+    """The dynamics run on the road velocity xd_g; x_g alone moves nothing but the absolute positions."""
+    s = _plant_slave()
+    for n in range(5):
+        s.x_g = 0.01 * n
+        assert s.do_step(n * 1e-3, 1e-3)
+    warnings = [m.msg for m in s.log_queue if "xd_g has stayed 0" in m.msg]
+    assert len(warnings) == 1 and "x_g moves (0.0 m, now 0.01 m at t = 0.001 s)" in warnings[0]
+    assert s.x_cw == 0.0  # the rig stays at rest: nothing drove it
+    s = _plant_slave()  # a normal road: x_g and xd_g move together; no warning
+    for n in range(5):
+        s.x_g, s.xd_g = 0.01 * n, 10.0
+        assert s.do_step(n * 1e-3, 1e-3)
+    assert not [m for m in s.log_queue if "xd_g has stayed 0" in m.msg]

@@ -8,6 +8,8 @@ from __future__ import annotations
 
 import math
 
+from pythonfmu.enums import Fmi2Status
+
 from plant_fmu import model
 from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
@@ -46,7 +48,8 @@ PLANT_PARAMETERS = _PARAMS = (
     Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
 )
 _INPUTS = (
-    Var("x_g", "input", "road displacement", "m", 0.0),
+    Var("x_g", "input", "road displacement (for the absolute positions x_c, x_w; the dynamics run on xd_g)", "m",
+        0.0),
     Var("xd_g", "input", "road velocity, held over the step", "m/s", 0.0),
     Var("F", "input", "actuator force on the chassis (minus on the wheel), held over the step", "N", 0.0),
 )
@@ -95,6 +98,7 @@ class QuarterCarPlant(RigSlave):
         self._p = self._v = self._f = None
         self._omega = None
         self._noise = None
+        self._x_g_first = None  # x_g at the start, watched until xd_g moves (a road fed as x_g alone is warned of)
 
     def initialize(self):
         try:
@@ -109,6 +113,7 @@ class QuarterCarPlant(RigSlave):
         self._p = tuple(plant.to_vector().tolist())
         self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
         self._noise = NoiseStream(int(self.noise_seed), 3) if self.sensor_noise else None
+        self._x_g_first = float(self.x_g)
         self._update_outputs()
 
     def step(self, current_time, step_size):
@@ -119,6 +124,14 @@ class QuarterCarPlant(RigSlave):
                 need = math.ceil(step_size * self._omega / MAX_RK4_STEP)
                 return self.refuse(f"communication step {step_size:g} s with n_sub = {self.n_sub} is too coarse for "
                                    f"the wheel mode ({self._omega:.0f} 1/s): use n_sub >= {need} or a smaller step")
+        if self._x_g_first is not None and self.xd_g == 0.0:  # until the road velocity is seen to move
+            if self.x_g != self._x_g_first:
+                self.log(f"{self.instance_name}: x_g moves ({self._x_g_first!r} m, now {self.x_g!r} m at t = "
+                         f"{current_time:.6g} s) but xd_g has stayed 0: the rig is driven by the road velocity xd_g; "
+                         "connect xd_g too (x_g only sets the absolute positions x_c and x_w)", Fmi2Status.warning)
+                self._x_g_first = None
+        elif self._x_g_first is not None:
+            self._x_g_first = None
         self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
                                  self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
         self._update_outputs()
