@@ -356,6 +356,13 @@ def test_study_report_of_a_small_operating_map(tmp_path, client):
     assert files["gain_map"].stat().st_size > 10_000 and files["keeps_map"].stat().st_size > 10_000
     gains = pd.read_csv(files["gains"])
     assert len(gains) == 4 and set(gains["adaptive"]) == {"adaptive/paper", "adaptive/redesigned"}
+    # a failed point is named in the report and left out; with every point failed there is no report, but an error
+    broken = res.results.copy()
+    broken.loc[0, "error"] = "InputError: plant.m_c = -5.0 kg: must be > 0"
+    text = write_study_report(spec, broken, tmp_path / "map-broken")["report"].read_text()
+    assert "## 1 point(s) failed and are left out" in text and "must be > 0" in text
+    with pytest.raises(InputError, match="none of the 16 points ran without error"):
+        write_study_report(spec, res.results.assign(error="boom"), tmp_path / "map-dead")
 
 
 @pytest.mark.slow

@@ -583,10 +583,23 @@ def write_study_report(spec, rows: pd.DataFrame, out: Path, sidecar: Mapping[str
 
     if spec.study not in REPORTS:
         raise InputError(f"{spec.source}: no report for study {spec.study!r}; known: {', '.join(REPORTS)}")
+    failed = rows[rows["error"].notna()] if "error" in rows else rows.iloc[:0]
+    if len(failed) == len(rows):
+        first = str(failed["error"].iloc[0]) if len(failed) else "the sweep has no rows"
+        raise InputError(f"{spec.source}: no report: none of the {len(rows)} points ran without error (the first: "
+                         f"{first}); the rows and their errors are in {Path(out) / 'results.parquet'}")
+    if len(failed):  # the study reads the points that ran; the failed ones are named in the report
+        rows = rows[rows["error"].isna()]
     if sidecar is None:
         try:
             sidecar = json.loads((Path(out) / "sweep.json").read_text(encoding="utf-8"))
         except (OSError, ValueError):
             sidecar = {}
     wall = sidecar.get("wall_time_total_s")
-    return REPORTS[spec.study](spec, rows, Path(out), wall)
+    files = REPORTS[spec.study](spec, rows, Path(out), wall)
+    if len(failed):
+        lines = [f"- point {r.point_id} ({r.settings}): {r.error}" for r in failed.itertuples()]
+        text = files["report"].read_text(encoding="utf-8")
+        files["report"] = write_text(files["report"], text + f"\n## {len(failed)} point(s) failed and are left out\n\n"
+                                     + "\n".join(lines) + "\n")
+    return files
