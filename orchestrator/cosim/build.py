@@ -227,11 +227,31 @@ def fmu_path(model: str, dest: Path | None = None) -> Path:
 
 def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
     """Rebuild every FMU of :data:`SLAVES` into ``dest`` (default ``fmus/``)."""
-    return [build_one(slave, dest, root) for slave in SLAVES]
+    problem = native_toolchain_problem()
+    if problem:
+        print(f"warning: {problem}: the FMUs carry their plain Python model modules only (slower, same results)",
+              file=sys.stderr)
+    return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
 
 
-def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT) -> Path:
-    """Build ``slave`` from the sources under ``root`` into ``dest`` (default ``fmus/``).
+def native_toolchain_problem() -> str | None:
+    """Why the model modules cannot be compiled here (no Cython, no setuptools, no C compiler), or None."""
+    import importlib.util
+    import sysconfig
+
+    for module, extra in (("Cython", "Cython"), ("setuptools", "setuptools")):
+        if importlib.util.find_spec(module) is None:
+            return f"{extra} is not installed (pip install '.[build]')"
+    if sys.platform != "win32":
+        cc = (sysconfig.get_config_var("CC") or "cc").split()[0]
+        if shutil.which(cc) is None and shutil.which("cc") is None:
+            return f"no C compiler ({cc}) on the PATH"
+    return None
+
+
+def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, native: bool = True) -> Path:
+    """Build ``slave`` from the sources under ``root`` into ``dest`` (default ``fmus/``); with
+    ``native`` (and the tool chain, :func:`native_toolchain_problem`) its model modules compiled too.
 
     pythonfmu runs in a fresh interpreter: it imports the script it packs, and in a process
     that has loaded FMUs the name ``pythonfmu`` may resolve to an FMU's embedded copy, which
@@ -246,7 +266,7 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT) -
         for rel, data in bundle.files.items():
             (stage / rel).parent.mkdir(parents=True, exist_ok=True)
             (stage / rel).write_bytes(data)
-        if bundle.native:
+        if bundle.native and native and native_toolchain_problem() is None:
             compile_native(bundle, stage, Path(tmp) / "native")
         partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
         proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),
