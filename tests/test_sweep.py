@@ -399,3 +399,43 @@ def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+@pytest.mark.slow
+def test_study_2_runs_its_three_sweeps_from_one_command(tmp_path, monkeypatch):
+    """``suspension study passive-front``: the front table, the sag and the ordering search, each with its
+    report, and an index linking them (small specs of the same names stand in for the shipped ones)."""
+    from orchestrator.cli import sweep as cli_sweep
+
+    base = {"road.profile": "iso8608", "road.gd_n0": 0.0001115371, "road.duration": 60.0}
+    specs = tmp_path / "specs"
+    specs.mkdir()
+    _write(specs / "passive_front.json", {
+        "study": "passive-front", "scenario": "passive-P1", "engine": "front", "stop_time": 3.0,
+        "set": {**base, "front.stride": 400}, "cases": {"variant": {"default": {}}}})
+    _write(specs / "sag.json", {
+        "study": "sag", "scenario": "ideal-P1", "engine": "reference", "stop_time": 3.0,
+        "grid": {"road.scale": [1.0]},
+        "cases": {"damper": {"asymmetric (SPEC)": {}},
+                  "controller": {"passive": {"controller.law": "passive"}, "lqr": {"controller.law": "lqr"}}}})
+    _write(specs / "ordering.json", {
+        "study": "ordering", "scenario": "ideal-P1", "engine": "ordering", "stop_time": 3.0, "set": base,
+        "cases": {"variant": {"default": {}}}})
+    monkeypatch.setattr(cli_sweep, "SPEC_DIR", specs)
+    out = tmp_path / "study2"
+    assert _cli_study(["passive-front", "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    index = (out / "README.md").read_text()
+    for folder, report in (("passive-front", "passive_front.md"), ("sag", "sag.md"), ("ordering", "ordering.md")):
+        assert (out / folder / report).is_file() and f"]({folder}/{report})" in index
+        assert (out / folder / "results.parquet").is_file()
+    assert "](ordering/figures/ordering.png)" in index and "](passive-front/figures/tornado.png)" in index
+
+
+def _cli_study(argv: list[str]) -> int:
+    from orchestrator.cli import sweep
+
+    ap = argparse.ArgumentParser()
+    sub = ap.add_subparsers()
+    sweep.add_commands(sub)
+    args = ap.parse_args(["study", *argv])
+    return args.func(args)

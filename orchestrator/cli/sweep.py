@@ -1,4 +1,5 @@
-"""Command on parameter sweeps: sweep (Dask, one Parquet row per run, resumable)."""
+"""Commands on parameter sweeps: sweep (Dask, one Parquet row per run, resumable) and study (a study's
+sweeps and reports in one go)."""
 
 from __future__ import annotations
 
@@ -55,6 +56,45 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+#: Where the studies' specs are.
+SPEC_DIR = Path(__file__).resolve().parents[1] / "data" / "sweeps"
+#: The studies, each the specs it runs (in :data:`SPEC_DIR`) and what it asks.
+STUDY_SPECS: dict[str, tuple[str, tuple[str, ...]]] = {
+    "operating-map": ("Study 1: where adaptive control wins (the operating map)", ("operating_map",)),
+    "passive-front": ("Study 2: what puts passive on the front", ("passive_front", "sag", "ordering")),
+}
+
+
+def cmd_study(args: argparse.Namespace) -> int:
+    """``suspension study NAME --out DIR``: every sweep of the study with its report, then ``DIR/README.md``."""
+    from orchestrator.results import write_text
+
+    title, specs = STUDY_SPECS[args.name]
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise InputError(f"--out {out}: is a file; give a folder")
+    parts = []
+    for stem in specs:
+        ns = argparse.Namespace(spec=str(SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),
+                                workers=args.workers, scheduler=args.scheduler, upload=args.upload,
+                                retry_failed=args.retry_failed, report=True, quiet=args.quiet, stop_after=None)
+        code = cmd_sweep(ns)
+        if code != 0:
+            return code
+        parts.append((stem, Path(ns.out)))
+    lines = [f"# {title}", "", f"`suspension study {args.name}` ran {len(parts)} sweep(s); each folder holds its rows "
+             "(`results.parquet`), its sidecar (`sweep.json`) and its report.", ""]
+    for stem, folder in parts:
+        report = next(iter(sorted(folder.glob("*.md"))), None)
+        figures = sorted((folder / "figures").glob("*.png")) if (folder / "figures").is_dir() else []
+        lines += [f"## {stem.replace('_', ' ')}", "",
+                  f"[{report.name}]({folder.name}/{report.name})" if report else "(no report)", ""]
+        lines += [f"![{f.stem}]({folder.name}/figures/{f.name})" for f in figures] + [""]
+    index = write_text(out / "README.md", "\n".join(lines))
+    print(f"wrote {index}")
+    return 0
+
+
 def add_commands(sub) -> None:
     """Register ``sweep`` on the ``suspension`` subcommand parser ``sub``."""
     p = sub.add_parser("sweep", help="run a grid of scenario settings on Dask: one Parquet row per run, resumable",
@@ -77,3 +117,17 @@ def add_commands(sub) -> None:
     p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--stop-after", type=int, default=None, help=argparse.SUPPRESS)  # test hook: resume
     p.set_defaults(func=cmd_sweep)
+
+    q = sub.add_parser("study", help="run one of the studies (its sweeps and reports) into DIR",
+                       description="; ".join(f"{name}: {title} ({', '.join(f'{s}.json' for s in specs)})"
+                                             for name, (title, specs) in STUDY_SPECS.items())
+                       + ". Every sweep resumes like 'suspension sweep'; DIR/README.md links the reports.")
+    q.add_argument("name", choices=sorted(STUDY_SPECS))
+    q.add_argument("--out", required=True, help="study folder (one subfolder per sweep)")
+    where = q.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
+    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (uploads the FMUs)")
+    q.add_argument("--upload", action="store_true", help="send the scenario, its system and the FMUs to the workers")
+    q.add_argument("--retry-failed", action="store_true", help="run again the points whose row has an error")
+    q.add_argument("--quiet", action="store_true", help="no progress display")
+    q.set_defaults(func=cmd_study)
