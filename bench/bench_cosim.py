@@ -97,9 +97,9 @@ def through_cli(scenario: str, stop: float, out: Path) -> dict:
     return json.loads((out / f"{scenario}.json").read_text())
 
 
-def clock_overhead(n: int = 200_000) -> tuple[float, float]:
-    """Seconds per call that the timing wrapper adds inside and outside its clocked region, from a
-    no-op ctypes call wrapped the same way (``Execution(timing=True)``)."""
+def clock_overhead(n: int = 200_000) -> float:
+    """Seconds per call that the timing wrapper adds inside its clocked region, from a no-op
+    ctypes call wrapped the same way (``Execution(timing=True)``)."""
     from orchestrator.cosim.master import _timed
 
     libc = ctypes.CDLL(None)
@@ -108,7 +108,7 @@ def clock_overhead(n: int = 200_000) -> tuple[float, float]:
     buf = ctypes.create_string_buffer(8)
     probe = type("Probe", (), {})()
     wrapped = _timed(probe, noop)
-    best = (float("inf"), float("inf"))
+    best = float("inf")
     for _ in range(5):
         t0 = time.perf_counter()
         for _ in range(n):
@@ -118,20 +118,16 @@ def clock_overhead(n: int = 200_000) -> tuple[float, float]:
         t0 = time.perf_counter()
         for _ in range(n):
             wrapped(buf, buf, 0, 0)
-        total = (time.perf_counter() - t0) / n
-        inner = probe.time_in_fmu / n
-        best = min(best, (inner - bare, total - inner), key=sum)
+        best = min(best, probe.time_in_fmu / n - bare)
     return best
 
 
-def split(scenario: str, stop: float, overhead: tuple[float, float]) -> tuple[float, dict[str, float], float]:
-    """µs per step inside each FMU's calls (a run with every FMI call clocked, the clock's own
-    cost inside the clocked region taken out), the timed run's µs per step, and what the
-    wrappers leave for the master (an upper bound: :func:`master_own_us` measures it)."""
+def split(scenario: str, stop: float, inner: float) -> tuple[float, dict[str, float]]:
+    """The timed run's µs per step and the µs per step inside each FMU's calls (every FMI call
+    clocked, the clock's own cost ``inner`` per call taken out)."""
     from orchestrator.cosim.master import Execution
     from orchestrator.cosim.scenarios import load_scenario
 
-    inner, outer = overhead
     sc = load_scenario(scenario)
     steps = round(stop / sc.system.step)
     t0 = time.perf_counter()
@@ -140,8 +136,7 @@ def split(scenario: str, stop: float, overhead: tuple[float, float]) -> tuple[fl
     inside = res.meta["time_in_fmus_s"]
     calls = res.meta["fmi_calls"]
     per_fmu = {n: 1e6 * (v - calls[n] * inner) / steps for n, v in inside.items()}
-    master = 1e6 * (wall - sum(inside.values()) - sum(calls.values()) * outer) / steps
-    return 1e6 * wall / steps, per_fmu, master
+    return 1e6 * wall / steps, per_fmu
 
 
 NOOP_C = """
@@ -263,8 +258,8 @@ def main() -> None:
             best = min(runs[scenario], key=lambda x: x[0])
             us, rtf = best[0], best[1]
             timed = min(runs[scenario], key=lambda x: x[2])
-            _, _, total, per_fmu, _, _ = timed
-            own = [x[5] for x in runs[scenario] if x[5] is not None]
+            _, _, total, per_fmu, _ = timed
+            own = [x[4] for x in runs[scenario] if x[4] is not None]
             print(f"{scenario}, {n} FMUs, suspension run (every output recorded): {us:.1f} us per step, "
                   f"{rtf:.1f}x real time, {us / floor[n]:.2f}x the floor (best of {rounds})")
             print(f"    inside each FMU's calls (every FMI call clocked, {total:.1f} us/step): "

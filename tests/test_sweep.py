@@ -31,13 +31,13 @@ def _write(path: Path, spec: dict) -> Path:
     return path
 
 
-def _cli(argv: list[str]) -> int:
+def _cli(argv: list[str], command: str = "sweep") -> int:
     from orchestrator.cli import sweep
 
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers()
     sweep.add_commands(sub)
-    args = ap.parse_args(["sweep", *argv])
+    args = ap.parse_args([command, *argv])
     return args.func(args)
 
 
@@ -423,19 +423,9 @@ def test_study_2_runs_its_three_sweeps_from_one_command(tmp_path, monkeypatch):
         "cases": {"variant": {"default": {}}}})
     monkeypatch.setattr(cli_sweep, "SPEC_DIR", specs)
     out = tmp_path / "study2"
-    assert _cli_study(["passive-front", "--out", str(out), "--workers", "2", "--quiet"]) == 0
+    assert _cli(["passive-front", "--out", str(out), "--workers", "2", "--quiet"], command="study") == 0
     index = (out / "README.md").read_text()
     for folder, report in (("passive-front", "passive_front.md"), ("sag", "sag.md"), ("ordering", "ordering.md")):
         assert (out / folder / report).is_file() and f"]({folder}/{report})" in index
         assert (out / folder / "results.parquet").is_file()
     assert "](ordering/figures/ordering.png)" in index and "](passive-front/figures/tornado.png)" in index
-
-
-def _cli_study(argv: list[str]) -> int:
-    from orchestrator.cli import sweep
-
-    ap = argparse.ArgumentParser()
-    sub = ap.add_subparsers()
-    sweep.add_commands(sub)
-    args = ap.parse_args(["study", *argv])
-    return args.func(args)

@@ -249,9 +249,9 @@ def native_toolchain_problem() -> str | None:
     return None
 
 
-def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, native: bool = True) -> Path:
-    """Build ``slave`` from the sources under ``root`` into ``dest`` (default ``fmus/``); with
-    ``native`` (and the tool chain, :func:`native_toolchain_problem`) its model modules compiled too.
+def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, native: bool | None = None) -> Path:
+    """Build ``slave`` from the sources under ``root`` into ``dest`` (default ``fmus/``), its model
+    modules compiled too when ``native`` (default: when :func:`native_toolchain_problem` finds none).
 
     pythonfmu runs in a fresh interpreter: it imports the script it packs, and in a process
     that has loaded FMUs the name ``pythonfmu`` may resolve to an FMU's embedded copy, which
@@ -266,7 +266,9 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
         for rel, data in bundle.files.items():
             (stage / rel).parent.mkdir(parents=True, exist_ok=True)
             (stage / rel).write_bytes(data)
-        if bundle.native and native and native_toolchain_problem() is None:
+        if native is None:
+            native = native_toolchain_problem() is None
+        if bundle.native and native:
             compile_native(bundle, stage, Path(tmp) / "native")
         partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
         proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),

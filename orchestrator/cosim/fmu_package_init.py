@@ -57,13 +57,16 @@ def _compiled_modules():
 _COMPILED = _compiled_modules()
 
 
-def _compiled_from(rel):
-    """sha256 of the .py that this platform's binary of ``rel`` was compiled from, or None."""
+def _build_record():
+    """sha256 of the .py each of this platform's binaries was compiled from (``BUILD.json``)."""
     try:
         with open(os.path.join(native_dir(), "BUILD.json"), encoding="utf-8") as f:
-            return json.load(f)["modules"][rel]["py_sha256"]
-    except (OSError, ValueError, KeyError, TypeError):
-        return None
+            return {name: m["py_sha256"] for name, m in json.load(f)["modules"].items()}
+    except (OSError, ValueError, KeyError, TypeError, AttributeError):
+        return {}
+
+
+_COMPILED_FROM = _build_record() if _COMPILED else {}
 
 
 def _source_sha256(rel):
@@ -103,7 +106,7 @@ class _NativeFinder(importlib.abc.MetaPathFinder):
         if os.environ.get(PURE_PYTHON_ENV, "") not in ("", "0"):
             NATIVE[rel] = f"plain Python ({PURE_PYTHON_ENV} is set)"
             return None
-        if _compiled_from(rel) != _source_sha256(rel):
+        if _COMPILED_FROM.get(rel) != _source_sha256(rel):
             NATIVE[rel] = "plain Python (the .py is not the one the binary was compiled from: edited after the build?)"
             return None
         failures = []

@@ -283,11 +283,6 @@ class _Slave:
         if self.n_out and self.raw_get(self.fmu.component, self.out_vr, self.n_out, self.out_val) > 1:
             raise _StepRefused(self.name, "fmi2GetReal")
 
-    def step(self, t: float, h: float) -> None:
-        status = self.raw_step(self.fmu.component, t, h, 1)
-        if status > 1:
-            raise _StepRefused(self.name, "fmi2DoStep", status)
-
 
 BOOLEAN_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False, "on": True,
                  "off": False}

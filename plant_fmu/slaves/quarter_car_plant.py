@@ -124,14 +124,14 @@ class QuarterCarPlant(RigSlave):
                 need = math.ceil(step_size * self._omega / MAX_RK4_STEP)
                 return self.refuse(f"communication step {step_size:g} s with n_sub = {self.n_sub} is too coarse for "
                                    f"the wheel mode ({self._omega:.0f} 1/s): use n_sub >= {need} or a smaller step")
-        if self._x_g_first is not None and self.xd_g == 0.0:  # until the road velocity is seen to move
-            if self.x_g != self._x_g_first:
+        if self._x_g_first is not None:  # watched until the road velocity moves or the warning is given
+            if self.xd_g != 0.0:
+                self._x_g_first = None
+            elif self.x_g != self._x_g_first:
                 self.log(f"{self.instance_name}: x_g moves ({self._x_g_first!r} m, now {self.x_g!r} m at t = "
                          f"{current_time:.6g} s) but xd_g has stayed 0: the rig is driven by the road velocity xd_g; "
                          "connect xd_g too (x_g only sets the absolute positions x_c and x_w)", Fmi2Status.warning)
                 self._x_g_first = None
-        elif self._x_g_first is not None:
-            self._x_g_first = None
         self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
                                  self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
         self._update_outputs()
