@@ -55,7 +55,10 @@ def _gain(owner: str, name: str, value: Any) -> np.ndarray:
 def adaptive_gain(k_comf, k_safe, k_susp, q_fdyn: float, q_susp: float) -> tuple[float, ...]:
     """The interpolated gain (17): ``(1 - q_susp)((1 - q_fdyn) k_comf + q_fdyn k_safe) + q_susp k_susp``."""
     a, b = 1.0 - q_susp, 1.0 - q_fdyn
-    return tuple(a * (b * k_comf[i] + q_fdyn * k_safe[i]) + q_susp * k_susp[i] for i in range(4))
+    return (a * (b * k_comf[0] + q_fdyn * k_safe[0]) + q_susp * k_susp[0],
+            a * (b * k_comf[1] + q_fdyn * k_safe[1]) + q_susp * k_susp[1],
+            a * (b * k_comf[2] + q_fdyn * k_safe[2]) + q_susp * k_susp[2],
+            a * (b * k_comf[3] + q_fdyn * k_safe[3]) + q_susp * k_susp[3])
 
 
 @dataclass(frozen=True)
@@ -129,6 +132,8 @@ class SuspensionController:
         self._vt, self._ft = tuple(p.plant.damper.velocity.tolist()), tuple(p.plant.damper.force.tolist())
         self._dw = p.wheel_load.discretised(h)
         self._dd = p.deflection.discretised(h)
+        self._d_cp, self._d_sky = float(p.d_cp), float(p.d_sky)
+        self._fc = bool(p.friction_compensation)
         self.reset()
 
     def reset(self) -> None:
@@ -136,10 +141,14 @@ class SuspensionController:
 
     def step(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> ControllerOutput:
         """One sample: update the scheduling, apply the law, saturate, convert to voltage."""
-        return ControllerOutput(*self.step_values(x_hat, F_dyn_hat, v_d_hat, x_cw_meas))
+        return ControllerOutput(*self.step_values(x_hat[0], x_hat[1], x_hat[2], x_hat[3], F_dyn_hat, v_d_hat,
+                                                  x_cw_meas))
 
-    def step_values(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> tuple[float, ...]:
-        """:meth:`step` as a plain tuple in the order of :class:`ControllerOutput`'s fields."""
+    def step_values(self, x_cw: float, xd_c: float, x_wg: float, xd_w: float, F_dyn_hat: float, v_d_hat: float,
+                    x_cw_meas: float) -> tuple[float, ...]:
+        """:meth:`step` over the estimate's four components, as a plain tuple in the order of
+        :class:`ControllerOutput`'s fields."""
+        x_hat = (x_cw, xd_c, x_wg, xd_w)
         for name, v in (("x_hat", x_hat[0] + x_hat[1] + x_hat[2] + x_hat[3]), ("F_dyn_hat", F_dyn_hat),
                         ("v_d_hat", v_d_hat), ("x_cw_meas", x_cw_meas)):
             if not math.isfinite(v):
@@ -148,7 +157,7 @@ class SuspensionController:
         df, q_susp, e_s_d = branch_step(self.state[1], x_cw_meas, self._dd)
         self.state = (wl, df)
         f = self._law_force(x_hat, v_d_hat, q_fdyn, q_susp)
-        if self.params.friction_compensation and self._law != 0:
+        if self._fc and self._law != 0:
             f1, f2 = model.friction_forces(x_hat[1], x_hat[3], self._pv)
             f += f1 + f2
         f_max = self._av[A_FMAX]
@@ -161,11 +170,11 @@ class SuspensionController:
         if law == 0:
             return 0.0
         if law in (1, 2, 3):
-            d_sky = self.params.d_sky
+            d_sky = self._d_sky
             if law == 3:
                 d_sky *= 1.0 - max(q_fdyn, q_susp)
             v_rel = x[1] - x[3]
-            f_total = -self.params.d_cp * v_rel - d_sky * x[1]
+            f_total = -self._d_cp * v_rel - d_sky * x[1]
             if law >= 2 and f_total * v_rel > 0.0:
                 f_total = 0.0
             return f_total - model.damper_force(v_d, self._vt, self._ft)

@@ -231,7 +231,12 @@ class SuspensionEstimator:
             self._filters = (design_filter(plant, p.chassis, h), design_filter(plant, p.wheel, h))
         else:
             self._filters = (design_filter(plant, p.single, h, damper_input=False),)
-        self._args = tuple((f.phi, f.gamma, f.gamma_c, f.C, f.D, f.D_c, f.K, f.damper_input) for f in self._filters)
+        self._two = len(self._filters) == 2
+        f0, f1 = self._filters[0], self._filters[-1]  # each filter's matrices as fields: no unpacking per sample
+        self._phi0, self._gam0, self._gamc0, self._C0, self._D0, self._Dc0, self._K0, self._model0 = (
+            f0.phi, f0.gamma, f0.gamma_c, f0.C, f0.D, f0.D_c, f0.K, f0.damper_input)
+        self._phi1, self._gam1, self._gamc1, self._C1, self._D1, self._Dc1, self._K1, self._model1 = (
+            f1.phi, f1.gamma, f1.gamma_c, f1.C, f1.D, f1.D_c, f1.K, f1.damper_input)
         self._force_per_current = float(p.force_per_current)
         self._x0 = tuple(float(v) for v in x0)
         self.reset()
@@ -252,13 +257,15 @@ class SuspensionEstimator:
                     raise InputError(f"estimator measurement {name} is not finite ({v!r})")
         f_meas = self._force_per_current * i_act
         pv, vt, ft = self._pv, self._vt, self._ft
-        state, args = self.state, self._args
-        xc, uc, ec = filter_step(state[0][0], state[0][1], xdd_c, xdd_w, x_cw, f_meas, *args[0], pv, vt, ft)
-        if len(args) == 1:  # the single-filter baseline supplies every estimate
+        state = self.state
+        xc, uc, ec = filter_step(state[0][0], state[0][1], xdd_c, xdd_w, x_cw, f_meas, self._phi0, self._gam0,
+                                 self._gamc0, self._C0, self._D0, self._Dc0, self._K0, self._model0, pv, vt, ft)
+        if not self._two:  # the single-filter baseline supplies every estimate
             self.state = ((xc, uc),)
             xw, ew = xc, ec
         else:  # the chassis filter supplies x_cw and ẋ_c, the wheel filter x_w - x_g and ẋ_w
-            xw, uw, ew = filter_step(state[1][0], state[1][1], xdd_c, xdd_w, x_cw, f_meas, *args[1], pv, vt, ft)
+            xw, uw, ew = filter_step(state[1][0], state[1][1], xdd_c, xdd_w, x_cw, f_meas, self._phi1, self._gam1,
+                                     self._gamc1, self._C1, self._D1, self._Dc1, self._K1, self._model1, pv, vt, ft)
             self.state = ((xc, uc), (xw, uw))
         f_dyn = -pv[P_C_W] * xw[2] - pv[P_D_W] * xw[3]  # ẋ_g unknown: taken as 0
         return (xc[0], xc[1], xw[2], xw[3], f_dyn, xw[3] - xc[1], ec[0], ew[1], ec[2])

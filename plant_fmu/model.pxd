@@ -54,3 +54,26 @@ cpdef tuple plant_outputs(double x_cw, double xd_c, double x_wg, double xd_w, do
 
 @cython.locals(m_c=double, m_w=double, c_c=double, c_w=double)
 cpdef double mechanical_energy(double x_cw, double xd_c, double x_wg, double xd_w, tuple p) except? -1.0
+
+
+cdef class PlantStep:
+    cdef public state6 x
+    cdef public tuple p, a, v_tab, f_tab
+    cdef public int n_sub
+    cdef public double h, s0, s1, s2
+    cdef public object noise
+
+    @cython.locals(xdd_c=double, xdd_w=double, x_cw=double, f_dyn=double, v_d=double, f_d=double, v_act=double,
+                   x_c=double, x_w=double, m0=double, m1=double, m2=double, e=list, x=state6)
+    cpdef tuple outputs(self, double x_g, double xd_g, double F)
+    cpdef tuple step(self, double x_g, double xd_g, double F)
+
+
+cdef class ActuatorStep:
+    cdef public double z1, z2, sigma
+    cdef public tuple a, phi
+    cdef public object noise
+
+    @cython.locals(z1=double, z2=double, i_act=double, i_meas=double)
+    cpdef tuple outputs(self)
+    cpdef tuple step(self, double u_v)

@@ -233,3 +233,75 @@ def mechanical_energy(x_cw, xd_c, x_wg, xd_w, p):
     c_c = p[P_C_C]
     c_w = p[P_C_W]
     return 0.5 * (m_c * xd_c * xd_c + m_w * xd_w * xd_w + c_c * x_cw * x_cw + c_w * x_wg * x_wg)
+
+
+class PlantStep:
+    """The plant FMU's communication step over these equations: the state ``x`` (the first
+    four of the rig state; the actuator's two stay 0), ``n_sub`` RK4 sub-steps of
+    :func:`rig_step` (mode ``PLANT_ONLY``) with the inputs held, then the outputs at the new
+    communication point. The measured signals get ``sigma[k]`` times the ``noise`` draws
+    (``noise.next()``, three per point) when there is a noise stream.
+
+    Outputs, in this order: the measured ẍ_c, ẍ_w, x_cw, the state x_cw, ẋ_c, x_w - x_g, ẋ_w,
+    the true ẍ_c, ẍ_w, F_dyn, v_d, F_d, v_act, x_c, x_w (:func:`plant_outputs`).
+    """
+
+    def __init__(self, x, p, v_tab, f_tab, n_sub, noise, sigma, no_actuator):
+        self.x = tuple(x)
+        self.p = p
+        self.a = no_actuator
+        self.v_tab = v_tab
+        self.f_tab = f_tab
+        self.n_sub = n_sub
+        self.h = 0.0  # the communication step, known at the first step
+        self.noise = noise
+        self.s0 = sigma[0]
+        self.s1 = sigma[1]
+        self.s2 = sigma[2]
+
+    def outputs(self, x_g, xd_g, F):
+        x = self.x
+        xdd_c, xdd_w, x_cw, f_dyn, v_d, f_d, v_act, x_c, x_w, _ = plant_outputs(x[0], x[1], x[2], x[3], x_g, xd_g,
+                                                                                F, self.p, self.v_tab, self.f_tab)
+        m0 = xdd_c
+        m1 = xdd_w
+        m2 = x_cw
+        if self.noise is not None:
+            e = self.noise.next()
+            m0 += self.s0 * e[0]
+            m1 += self.s1 * e[1]
+            m2 += self.s2 * e[2]
+        return (m0, m1, m2, x_cw, x[1], x[2], x[3], xdd_c, xdd_w, f_dyn, v_d, f_d, v_act, x_c, x_w)
+
+    def step(self, x_g, xd_g, F):
+        self.x = rig_step(self.x, xd_g, 0.0, F, PLANT_ONLY, self.p, self.a, self.v_tab, self.f_tab, self.h,
+                          self.n_sub)
+        return self.outputs(x_g, xd_g, F)
+
+
+class ActuatorStep:
+    """The actuator FMU's communication step: the exact step :func:`actuator_step` of the
+    motor states ``z`` over the held voltage (``phi``, known at the first step), then
+    (F, i_act, measured i_act, x_lm1, x_lm2); the measured current gets ``sigma`` times one
+    ``noise`` draw when there is a noise stream."""
+
+    def __init__(self, z, a, noise, sigma):
+        self.z1 = z[0]
+        self.z2 = z[1]
+        self.a = a
+        self.phi = None
+        self.noise = noise
+        self.sigma = sigma
+
+    def outputs(self):
+        z1 = self.z1
+        z2 = self.z2
+        i_act = actuator_current(z1, z2, self.a)
+        i_meas = i_act
+        if self.noise is not None:
+            i_meas += self.sigma * self.noise.next()[0]
+        return (actuator_force(z1, z2, self.a), i_act, i_meas, z1, z2)
+
+    def step(self, u_v):
+        self.z1, self.z2 = actuator_step(self.z1, self.z2, u_v, self.phi)
+        return self.outputs()

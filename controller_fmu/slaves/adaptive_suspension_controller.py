@@ -70,6 +70,10 @@ _OUTPUTS = (
     Var("q_s_susp", "output", "deflection: slow branch q_s", "", 0.0),
     Var("e_s_susp", "output", "deflection: slow branch error e_s", "", 0.0),
 )
+#: The order of the controller's ``step_values`` inputs and outputs.
+_STEP_INPUTS = ("x_cw_hat", "xd_c_hat", "x_wg_hat", "xd_w_hat", "F_dyn_hat", "v_d_hat", "x_cw_meas")
+_STEP_OUTPUTS = ("F_des", "u_v", "q_fdyn", "q_susp", "q_f_fdyn", "q_s_fdyn", "e_s_fdyn", "q_f_susp", "q_s_susp",
+                 "e_s_susp")
 
 
 class AdaptiveSuspensionController(RigSlave):
@@ -121,14 +125,14 @@ class AdaptiveSuspensionController(RigSlave):
             self._ctrl = SuspensionController(self._params, step_size)
             if self._branches is not None:  # restored from an FMU state
                 self._ctrl.state = self._branches
-        (self.F_des, self.u_v, self.q_fdyn, self.q_susp, self.q_f_fdyn, self.q_s_fdyn, self.e_s_fdyn, self.q_f_susp,
-         self.q_s_susp, self.e_s_susp) = self._ctrl.step_values((self.x_cw_hat, self.xd_c_hat, self.x_wg_hat,
-                                                                 self.xd_w_hat), self.F_dyn_hat, self.v_d_hat,
-                                                                self.x_cw_meas)
-        self._branches = self._ctrl.state
+            self._port.attach(self._ctrl.step_values, _STEP_INPUTS, _STEP_OUTPUTS)
+        self._port.advance()
         return True
+
+    def capture(self):
+        if self._ctrl is not None:
+            self._branches = self._ctrl.state
 
     def restored(self):
         if self._ctrl is not None and self._branches is not None:
             self._ctrl.state = self._branches
-

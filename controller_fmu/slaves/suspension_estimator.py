@@ -57,6 +57,9 @@ _OUTPUTS = (
     Var("innov_xdd_w", "output", "innovation of the wheel acceleration", "m/s2", 0.0),
     Var("innov_x_cw", "output", "innovation of the deflection", "m", 0.0),
 )
+#: The order of the estimator's ``step_values``.
+_STEP_OUTPUTS = ("x_cw_hat", "xd_c_hat", "x_wg_hat", "xd_w_hat", "F_dyn_hat", "v_d_hat", "innov_xdd_c", "innov_xdd_w",
+                 "innov_x_cw")
 
 
 class SuspensionEstimator(RigSlave):
@@ -93,13 +96,15 @@ class SuspensionEstimator(RigSlave):
                 return self.refuse(f"filter design failed: {exc}")
             if self._filters_state is not None:
                 self._est.state = self._filters_state
-        (self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat, self.F_dyn_hat, self.v_d_hat, self.innov_xdd_c,
-         self.innov_xdd_w, self.innov_x_cw) = self._est.step_values(self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas,
-                                                                    self.i_act_meas)
-        self._filters_state = self._est.state
+            self._port.attach(self._est.step_values, ("xdd_c_meas", "xdd_w_meas", "x_cw_meas", "i_act_meas"),
+                              _STEP_OUTPUTS)
+        self._port.advance()
         return True
+
+    def capture(self):
+        if self._est is not None:
+            self._filters_state = self._est.state
 
     def restored(self):
         if self._est is not None and self._filters_state is not None:
             self._est.state = self._filters_state
-

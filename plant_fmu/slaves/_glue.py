@@ -43,6 +43,8 @@ from pythonfmu import String as FmiString
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from ._port import NoiseStream, Port, Samples  # noqa: F401 - NoiseStream and Samples: for the slaves
+
 #: SI base-unit exponents of the units the bundle uses (FMI 2 BaseUnit attributes).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
     "m": {"m": 1},
@@ -141,8 +143,15 @@ class RigSlave(Fmi2Slave):
         # fast paths: sum(|v| / limit) <= 1 proves every value finite and within its limit at once
         self._in_values, self._in_scale = _values_of(self._inputs)
         self._out_values, self._out_scale = _values_of(self._real_outputs)
-        self._get_cache: dict[tuple, Any] = {}
-        self._set_cache: dict[tuple, tuple[str, ...] | None] = {}
+        n_vr = max(self._by_vr, default=-1) + 1
+        by_vr = [self._by_vr.get(vr) for vr in range(n_vr)]
+        self._port = Port(self, [v.name if v is not None and v.kind == "real" and v.causality == "input" else None
+                                 for v in by_vr],
+                          [v.name if v is not None and v.kind == "real" else None for v in by_vr],
+                          [n for n, _ in self._inputs], self._in_scale, [n for n, _ in self._real_outputs],
+                          self._out_scale, STEP_RTOL)
+        # the per-step FMI calls go to the port (pythonfmu looks them up on the instance)
+        self.set_real, self.get_real, self.do_step = self._port.set_real, self._port.get_real, self._port.do_step
 
     @classmethod
     def _is_calculated(cls, var: Var) -> bool:
@@ -227,6 +236,7 @@ class RigSlave(Fmi2Slave):
         """Record an invalid set-up or a refused call (logged now, Discard at the next doStep)."""
         if self._problem is None:
             self._problem = message
+        self._port.fast = False
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
 
     # --- hooks for the slaves ----------------------------------------------------------
@@ -234,8 +244,17 @@ class RigSlave(Fmi2Slave):
         """Build the model from the parameters (at the end of initialisation)."""
 
     def step(self, current_time: float, step_size: float) -> bool | None:
-        """Advance by one communication step; False refuses it (Discard)."""
+        """Advance by one communication step; False refuses it (Discard). The usual body is
+        ``self._port.advance()``, the step function the slave attached."""
         raise NotImplementedError
+
+    def fast_ok(self) -> bool:
+        """Whether the next steps may skip :meth:`step` and call the attached step function
+        directly (the slave has nothing else to do or watch per step)."""
+        return True
+
+    def capture(self) -> None:
+        """Hook: copy the step function's internal state into ``_state_names`` (for FMU state)."""
 
     # --- lifecycle (guarded) -----------------------------------------------------------
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
@@ -268,8 +287,13 @@ class RigSlave(Fmi2Slave):
 
     def terminate(self):
         self._phase = "terminated"
+        self._port.fast = self._port.settable = False
 
     def do_step(self, current_time, step_size):
+        return self._port.do_step(current_time, step_size)
+
+    def _do_step(self, current_time, step_size):
+        """fmi2DoStep, guarded; the port's fast path hands every case but the common one here."""
         try:
             if self._phase != "stepping":
                 return self.refuse(f"fmi2DoStep at t = {current_time!r} s: called in the {self._phase} phase "
@@ -279,21 +303,33 @@ class RigSlave(Fmi2Slave):
                 return False
             if self.step(current_time, self._step_size) is False:
                 return False
-            if self._real_outputs and sum(map(mul, map(abs, self._out_values(self)), self._out_scale)) <= 1.0:
-                return True
-            for name, limit in self._real_outputs:
-                value = getattr(self, name)
-                if not abs(value) <= limit:  # NaN fails too
-                    how = ("no longer finite" if not math.isfinite(value) else
-                           f"beyond the plausible |value| <= {limit:g}")
-                    return self.refuse(f"output {name} = {value!r} at t = {current_time + step_size:.6g} s: the "
-                                       f"model diverged (state {how}); a smaller communication step or more sub-steps "
-                                       "may help")
+            if not self._check_outputs(current_time, step_size):
+                return False
+            port = self._port
+            port.h = self._step_size
+            port.fast = self._phase == "stepping" and self._problem is None and port.fn is not None and self.fast_ok()
             return True
-        except KeyboardInterrupt:
-            return self.refuse(f"interrupted (KeyboardInterrupt) in fmi2DoStep at t = {current_time:.6g} s")
         except BaseException as exc:  # noqa: BLE001
-            return self.refuse(f"fmi2DoStep at t = {current_time:.6g} s failed: {_describe(exc)}")
+            return self._step_failed(current_time, exc)
+
+    def _step_failed(self, current_time: float, exc: BaseException) -> bool:
+        if isinstance(exc, KeyboardInterrupt):
+            return self.refuse(f"interrupted (KeyboardInterrupt) in fmi2DoStep at t = {current_time:.6g} s")
+        return self.refuse(f"fmi2DoStep at t = {current_time:.6g} s failed: {_describe(exc)}")
+
+    def _check_outputs(self, current_time: float, step_size: float) -> bool:
+        """True when every Real output is finite and within its plausibility bound, else refuse."""
+        if self._real_outputs and sum(map(mul, map(abs, self._out_values(self)), self._out_scale)) <= 1.0:
+            return True
+        for name, limit in self._real_outputs:
+            value = getattr(self, name)
+            if not abs(value) <= limit:  # NaN fails too
+                how = ("no longer finite" if not math.isfinite(value) else
+                       f"beyond the plausible |value| <= {limit:g}")
+                return self.refuse(f"output {name} = {value!r} at t = {current_time + step_size:.6g} s: the "
+                                   f"model diverged (state {how}); a smaller communication step or more sub-steps "
+                                   "may help")
+        return True
 
     # --- checks ------------------------------------------------------------------------
     def check_step(self, current_time: float, step_size: float) -> bool:
@@ -363,18 +399,10 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"{call}: {_describe(exc)}")
 
     def set_real(self, vrs, values):
-        key = tuple(vrs)
-        names = self._set_cache.get(key, False)
-        if names is False:  # first call with these value references: may they take the fast path?
-            vs = [self._by_vr.get(vr) for vr in key]
-            ok = all(v is not None and v.kind == "real" and v.causality == "input" for v in vs)
-            names = self._set_cache[key] = tuple(v.name for v in vs) if ok and len(set(key)) == len(key) else None
-        if names is not None and self._phase != "terminated":
-            try:
-                self.__dict__.update(zip(names, values))
-                return
-            except BaseException:  # noqa: BLE001 - the guarded path reports it
-                pass
+        return self._port.set_real(vrs, values)
+
+    def _set_real(self, vrs, values):
+        """fmi2SetReal, guarded (the port's fast path sets inputs only)."""
         self._setter("real", vrs, values)
 
     def set_integer(self, vrs, values):
@@ -400,17 +428,10 @@ class RigSlave(Fmi2Slave):
         return out
 
     def get_real(self, vrs):
-        key = tuple(vrs)
-        getter = self._get_cache.get(key, False)
-        if getter is False:
-            vs = [self._by_vr.get(vr) for vr in key]
-            ok = bool(vs) and all(v is not None and v.kind == "real" for v in vs)
-            getter = self._get_cache[key] = _values_of([(v.name, 1.0) for v in vs])[0] if ok else None
-        if getter is not None:
-            try:
-                return list(map(float, getter(self)))
-            except BaseException:  # noqa: BLE001 - the guarded path reports it
-                pass
+        return self._port.get_real(vrs)
+
+    def _get_real(self, vrs):
+        """fmi2GetReal, guarded."""
         return self._getter("real", vrs, float, math.nan)
 
     def get_integer(self, vrs):
@@ -425,6 +446,7 @@ class RigSlave(Fmi2Slave):
     # --- FMU state -----------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:
         try:
+            self.capture()
             state = {"__model__": type(self).__name__, "__version__": STATE_VERSION}
             state.update({v.name: getattr(self, v.name) for v in self.variables})
             for name in ("_step_size", "_problem", "_phase", *self._state_names):
@@ -481,6 +503,8 @@ class RigSlave(Fmi2Slave):
             noise = getattr(self, "_noise", None)
             if noise is not None and state.get("_rng_state") is not None:
                 noise.set_state(_restore(state["_rng_state"]))
+            self._port.fast = False  # the next step goes the guarded way, and decides again
+            self._port.settable = self._phase != "terminated"
             self.restored()
         except BaseException as exc:  # noqa: BLE001
             self.invalid(f"fmi2SetFMUstate: {_describe(exc)}")
@@ -504,58 +528,6 @@ class RigSlave(Fmi2Slave):
             return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
         except BaseException as exc:  # noqa: BLE001
             return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
-
-
-class NoiseStream:
-    """White measurement noise: ``next()`` gives ``width`` standard normal draws as a list.
-
-    The draws come in blocks of :attr:`ROWS` rows from numpy's default generator (PCG64)
-    seeded with ``seed``: the very sequence of one ``standard_normal(width)`` call per
-    ``next()``, without numpy's per-call cost. The state (the generator's state where the
-    current block began and the position in it) is JSON-safe, for FMU state.
-    """
-
-    ROWS = 512
-
-    def __init__(self, seed: int, width: int):
-        import numpy as np
-
-        self._rng = np.random.default_rng(seed)
-        self._width = width
-        self._fill()
-
-    def _fill(self) -> None:
-        self._start = self._rng.bit_generator.state
-        self._block = self._rng.standard_normal((self.ROWS, self._width)).tolist()
-        self._i = 0
-
-    def next(self) -> list[float]:
-        if self._i == self.ROWS:
-            self._fill()
-        row = self._block[self._i]
-        self._i += 1
-        return row
-
-    def get_state(self) -> dict[str, Any]:
-        return {"start": self._start, "index": self._i, "width": self._width}
-
-    def state_problem(self, state: Any) -> str | None:
-        """Why ``state`` is not a state of this stream, or None."""
-        if not isinstance(state, dict) or set(state) != {"start", "index", "width"}:
-            return "measurement noise state is not one of this FMU"
-        if state["width"] != self._width or not isinstance(state["index"], int) or not 0 <= state["index"] <= self.ROWS:
-            return f"measurement noise state {state['width']!r}/{state['index']!r} does not fit this FMU"
-        try:
-            probe = type(self._rng.bit_generator)()
-            probe.state = state["start"]
-        except (TypeError, ValueError, KeyError) as exc:
-            return f"measurement noise state refused by numpy ({_describe(exc)})"
-        return None
-
-    def set_state(self, state: dict[str, Any]) -> None:
-        self._rng.bit_generator.state = state["start"]
-        self._fill()
-        self._i = state["index"]
 
 
 def model_code() -> str:

@@ -32,6 +32,7 @@ _OUTPUTS = (
     Var("x_lm1", "output", "actuator state 1", "", 0.0),
     Var("x_lm2", "output", "actuator state 2", "", 0.0),
 )
+_OUTPUT_NAMES = tuple(v.name for v in _OUTPUTS)  # the order of model.ActuatorStep's outputs
 
 
 class LinearMotorActuator(RigSlave):
@@ -46,6 +47,7 @@ class LinearMotorActuator(RigSlave):
         self._z = (0.0, 0.0)
         self._a = self._act = self._phi = None
         self._noise = None
+        self._stepper = None
 
     def initialize(self):
         try:
@@ -57,20 +59,22 @@ class LinearMotorActuator(RigSlave):
         self._act = act
         self._a = tuple(act.to_vector().tolist())
         self._noise = NoiseStream(int(self.noise_seed), 1) if self.sensor_noise else None
-        self._update_outputs()
+        self._stepper = model.ActuatorStep(self._z, self._a, self._noise, self.sigma_i_act)
+        self._stepper.phi = self._phi
+        self._port.attach(self._stepper.step, ("u_v",), _OUTPUT_NAMES)
+        self._port.publish(self._stepper.outputs())
 
     def step(self, current_time, step_size):
-        if self._phi is None:  # exact discretisation for the (constant) communication step
-            self._phi = actuator_zoh(self._act, step_size)
-        self._z = model.actuator_step(self._z[0], self._z[1], float(self.u_v), self._phi)
-        self._update_outputs()
+        if self._stepper.phi is None:  # exact discretisation for the (constant) communication step
+            self._stepper.phi = self._phi = actuator_zoh(self._act, step_size)
+        self._port.advance()
         return True
 
-    def _update_outputs(self):
-        z1, z2 = self._z
-        self.x_lm1, self.x_lm2 = z1, z2
-        self.i_act = model.actuator_current(z1, z2, self._a)
-        self.F = model.actuator_force(z1, z2, self._a)
-        self.i_act_meas = self.i_act
-        if self._noise is not None:
-            self.i_act_meas += self.sigma_i_act * self._noise.next()[0]
+    def capture(self):
+        if self._stepper is not None:
+            self._z, self._phi = (self._stepper.z1, self._stepper.z2), self._stepper.phi
+
+    def restored(self):
+        if self._stepper is not None:
+            self._stepper.z1, self._stepper.z2 = self._z
+            self._stepper.phi = self._phi

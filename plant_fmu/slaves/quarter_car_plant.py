@@ -83,6 +83,7 @@ def plant_parameters_of(slave, names: tuple[str, ...]) -> QuarterCarParameters:
 #: Largest RK4 sub-step times the fastest rate: 1 ms / 3 gives 0.05; RK4 is unstable beyond 2.8.
 MAX_RK4_STEP = 1.0
 _NO_ACTUATOR = (0.0,) * 11  # the actuator is a separate FMU: PLANT_ONLY mode never reads it
+_OUTPUT_NAMES = tuple(v.name for v in _OUTPUTS)  # the order of model.PlantStep's outputs
 
 
 class QuarterCarPlant(RigSlave):
@@ -98,6 +99,7 @@ class QuarterCarPlant(RigSlave):
         self._p = self._v = self._f = None
         self._omega = None
         self._noise = None
+        self._stepper = None
         self._x_g_first = None  # x_g at the start, watched until xd_g moves (a road fed as x_g alone is warned of)
 
     def initialize(self):
@@ -114,7 +116,10 @@ class QuarterCarPlant(RigSlave):
         self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
         self._noise = NoiseStream(int(self.noise_seed), 3) if self.sensor_noise else None
         self._x_g_first = float(self.x_g)
-        self._update_outputs()
+        self._stepper = model.PlantStep(self._x, self._p, self._v, self._f, int(self.n_sub), self._noise,
+                                        (self.sigma_xdd_c, self.sigma_xdd_w, self.sigma_x_cw), _NO_ACTUATOR)
+        self._port.attach(self._stepper.step, ("x_g", "xd_g", "F"), _OUTPUT_NAMES)
+        self._port.publish(self._stepper.outputs(float(self.x_g), float(self.xd_g), float(self.F)))
 
     def step(self, current_time, step_size):
         if self._omega is None:
@@ -124,6 +129,7 @@ class QuarterCarPlant(RigSlave):
                 need = math.ceil(step_size * self._omega / MAX_RK4_STEP)
                 return self.refuse(f"communication step {step_size:g} s with n_sub = {self.n_sub} is too coarse for "
                                    f"the wheel mode ({self._omega:.0f} 1/s): use n_sub >= {need} or a smaller step")
+            self._stepper.h = step_size
         if self._x_g_first is not None:  # watched until the road velocity moves or the warning is given
             if self.xd_g != 0.0:
                 self._x_g_first = None
@@ -132,10 +138,19 @@ class QuarterCarPlant(RigSlave):
                          f"{current_time:.6g} s) but xd_g has stayed 0: the rig is driven by the road velocity xd_g; "
                          "connect xd_g too (x_g only sets the absolute positions x_c and x_w)", Fmi2Status.warning)
                 self._x_g_first = None
-        self._x = model.rig_step(self._x, float(self.xd_g), 0.0, float(self.F), model.PLANT_ONLY,
-                                 self._p, _NO_ACTUATOR, self._v, self._f, step_size, int(self.n_sub))
-        self._update_outputs()
+        self._port.advance()
         return True
+
+    def fast_ok(self):
+        return self._x_g_first is None
+
+    def capture(self):
+        if self._stepper is not None:
+            self._x = tuple(self._stepper.x)
+
+    def restored(self):
+        if self._stepper is not None:
+            self._stepper.x = tuple(self._x)
 
     def _fastest_rate(self) -> float:
         """Upper bound of the plant's fastest rate (1/s): the wheel on tire and spring, plus the
@@ -143,17 +158,3 @@ class QuarterCarPlant(RigSlave):
         p = self._plant
         slopes = [abs((f1 - f0) / (v1 - v0)) for v0, v1, f0, f1 in zip(self._v, self._v[1:], self._f, self._f[1:])]
         return math.sqrt((p.c_c + p.c_w) / p.m_w) + (p.d_w + max(slopes)) / p.m_w
-
-    def _update_outputs(self):
-        x = self._x
-        (self.xdd_c, self.xdd_w, self.x_cw, self.F_dyn, self.v_d, self.F_d, self.v_act, self.x_c,
-         self.x_w, _) = model.plant_outputs(x[0], x[1], x[2], x[3], float(self.x_g), float(self.xd_g),
-                                            float(self.F), self._p, self._v, self._f)
-        self.xd_c, self.x_wg, self.xd_w = x[1], x[2], x[3]
-        self.xdd_c_meas, self.xdd_w_meas, self.x_cw_meas = self.xdd_c, self.xdd_w, self.x_cw
-        if self._noise is not None:
-            e = self._noise.next()
-            self.xdd_c_meas += self.sigma_xdd_c * e[0]
-            self.xdd_w_meas += self.sigma_xdd_w * e[1]
-            self.x_cw_meas += self.sigma_x_cw * e[2]
-

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from plant_fmu import roads
 from plant_fmu.errors import InputError
-from plant_fmu.slaves._glue import STEP_RTOL, RigSlave, Var
+from plant_fmu.slaves._glue import STEP_RTOL, RigSlave, Samples, Var
 
 _PARAMS = (
     Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", "bump", "string"),
@@ -43,7 +43,7 @@ class RoadProfile(RigSlave):
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self._n = 0
-        self._x = self._v = None
+        self._samples = None
 
     def initialize(self):
         try:
@@ -51,9 +51,11 @@ class RoadProfile(RigSlave):
         except (InputError, OSError) as exc:
             self.invalid(f"invalid road: {exc}")
             return
-        self._x, self._v = road.x_g.tolist(), road.xd_g.tolist()
-        self._v[-1] = 0.0  # flat after the end
-        self._update_outputs()
+        x, v = road.x_g.tolist(), road.xd_g.tolist()
+        v[-1] = 0.0  # flat after the end
+        self._samples = Samples(x, v, self._n)
+        self._port.attach(self._samples.step, (), ("x_g", "xd_g"))
+        self._port.publish(self._samples.current())
 
     def _build(self) -> roads.RoadSignal:
         profile, dt = str(self.profile), float(self.dt)
@@ -73,10 +75,13 @@ class RoadProfile(RigSlave):
     def step(self, current_time, step_size):
         if not abs(step_size - float(self.dt)) <= STEP_RTOL * float(self.dt):
             return self.refuse(f"communication step {step_size} s differs from the road's dt = {self.dt} s")
-        self._n += 1
-        self._update_outputs()
+        self._port.advance()
         return True
 
-    def _update_outputs(self):
-        n = min(self._n, len(self._x) - 1)
-        self.x_g, self.xd_g = self._x[n], self._v[n]
+    def capture(self):
+        if self._samples is not None:
+            self._n = self._samples.n
+
+    def restored(self):
+        if self._samples is not None:
+            self._samples.n = self._n

@@ -1,0 +1,44 @@
+# Static types for compiling _port.py with Cython (pure-Python mode); see plant_fmu/model.pxd.
+import cython
+
+
+cdef class Port:
+    cdef public object slave
+    cdef public dict d
+    cdef public list set_names, get_names
+    cdef public tuple in_names, in_scale, out_names, out_scale, fn_in, fn_out
+    cdef public tuple fn_in_scale, fn_out_scale, rest_in, rest_in_scale, rest_out, rest_out_scale
+    cdef public double rtol, h
+    cdef public bint fast, settable
+    cdef public object fn
+
+    cpdef advance(self)
+    cpdef publish(self, values)
+
+    @cython.locals(n=Py_ssize_t, vr=Py_ssize_t, done=bint)
+    cpdef set_real(self, vrs, values)
+
+    @cython.locals(n=Py_ssize_t, vr=Py_ssize_t, out=list)
+    cpdef get_real(self, vrs)
+
+    @cython.locals(h=double, acc=double, value=double, scale=double, k=Py_ssize_t, args=list, d=dict, fn_in=tuple, scale_in=tuple,
+                   names=tuple, scales=tuple, fn_out=tuple)
+    cpdef do_step(self, double current_time, double step_size)
+
+
+cdef class NoiseStream:
+    cdef public object _rng, _start
+    cdef public list _block
+    cdef public Py_ssize_t _width, _i
+
+    cpdef _fill(self)
+    cpdef list next(self)
+
+
+cdef class Samples:
+    cdef public list x, v
+    cdef public Py_ssize_t n
+
+    @cython.locals(k=Py_ssize_t)
+    cpdef tuple current(self)
+    cpdef tuple step(self)

@@ -1,0 +1,223 @@
+"""The three FMI calls of every communication step (fmi2SetReal, fmi2DoStep, fmi2GetReal).
+
+A :class:`Port` serves them for one slave on the common path: inputs set by value
+reference, a step of the constant size, Real values read back. It reads and writes the
+slave's own attributes (its ``__dict__``), so the slave's variables are the one place the
+values live. Whatever is not the common path (any other value reference, a step before or
+after the stepping phase, a changed step size, an input beyond its plausibility bound, an
+output beyond its bound after the step, a failing step, a pending refusal) goes to the
+slave's guarded Python methods, which answer exactly as before: the port only skips work
+that those methods would find has nothing to report.
+
+The step itself is the slave's ``step function``: ``fn(*inputs) -> outputs`` with the
+input and output names the slave gives (:meth:`Port.attach`), a compiled model object
+wherever the build compiled the model.
+
+This module is compiled with Cython (pure-Python mode, ``_port.pxd``) where the build can;
+the plain module gives the same answers.
+
+:class:`NoiseStream` and :class:`Samples` are the small stateful pieces the slaves' step
+functions draw on: measurement noise and a sampled signal.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class Port:
+    """Fast path of one slave's per-step FMI calls; every other case goes to the slave."""
+
+    def __init__(self, slave, set_names, get_names, in_names, in_scale, out_names, out_scale, rtol):
+        self.slave = slave
+        self.d = slave.__dict__
+        self.set_names = list(set_names)  # by value reference: name of a Real input, or None
+        self.get_names = list(get_names)  # by value reference: name of a Real variable, or None
+        self.in_names = tuple(in_names)  # Real inputs and 1/limit of each
+        self.in_scale = tuple(in_scale)
+        self.out_names = tuple(out_names)  # Real outputs and 1/limit of each
+        self.out_scale = tuple(out_scale)
+        self.rtol = rtol
+        self.h = 0.0
+        self.fast = False  # doStep may take the fast path (set by the slave after a guarded step)
+        self.settable = True  # fmi2SetReal of inputs may take the fast path (until fmi2Terminate)
+        self.fn = None
+        self.attach(None, (), ())
+
+    def attach(self, fn, fn_in, fn_out):
+        """Make ``fn(*values of fn_in) -> values of fn_out`` the step function."""
+        self.fn = fn
+        self.fn_in = tuple(fn_in)
+        self.fn_out = tuple(fn_out)
+        # the bounds checked in the same pass that gathers the arguments and stores the results
+        in_scale = dict(zip(self.in_names, self.in_scale))
+        out_scale = dict(zip(self.out_names, self.out_scale))
+        self.fn_in_scale = tuple(in_scale.get(name, 0.0) for name in self.fn_in)
+        self.fn_out_scale = tuple(out_scale.get(name, 0.0) for name in self.fn_out)
+        self.rest_in = tuple(name for name in self.in_names if name not in self.fn_in)
+        self.rest_in_scale = tuple(in_scale[name] for name in self.rest_in)
+        self.rest_out = tuple(name for name in self.out_names if name not in self.fn_out)
+        self.rest_out_scale = tuple(out_scale[name] for name in self.rest_out)
+
+    def advance(self):
+        """Call the step function on the current inputs and store its outputs."""
+        d = self.d
+        args = [d[name] for name in self.fn_in]
+        out = self.fn(*args)
+        for name, item in zip(self.fn_out, out):
+            d[name] = item
+
+    def publish(self, values):
+        """Store ``values`` of the step function's outputs (at initialisation)."""
+        d = self.d
+        for name, item in zip(self.fn_out, values):
+            d[name] = item
+
+    def set_real(self, vrs, values):
+        if self.settable:
+            names, d = self.set_names, self.d
+            n = len(names)
+            done = True
+            try:
+                for vr, item in zip(vrs, values):
+                    if vr < 0 or vr >= n or names[vr] is None:
+                        done = False
+                        break
+                    d[names[vr]] = item
+            except Exception:  # noqa: BLE001 - not a value reference: the guarded path says so
+                done = False
+            if done:
+                return None
+        return self.slave._set_real(vrs, values)  # the guarded path sets (and reports) every one again
+
+    def get_real(self, vrs):
+        names, d = self.get_names, self.d
+        n = len(names)
+        out = []
+        try:
+            for vr in vrs:
+                if vr < 0 or vr >= n or names[vr] is None:
+                    return self.slave._get_real(vrs)
+                item = d[names[vr]]
+                out.append(item if type(item) is float else float(item))
+        except Exception:  # noqa: BLE001 - the guarded path reports it
+            return self.slave._get_real(vrs)
+        return out
+
+    def do_step(self, current_time, step_size):
+        slave = self.slave
+        if not self.fast:
+            return slave._do_step(current_time, step_size)
+        h = self.h
+        if not abs(step_size - h) <= self.rtol * h:
+            return slave._do_step(current_time, step_size)
+        d = self.d
+        fn_in, scale_in = self.fn_in, self.fn_in_scale
+        args = []
+        acc = 0.0
+        try:
+            for k in range(len(fn_in)):
+                item = d[fn_in[k]]
+                value = item
+                scale = scale_in[k]
+                acc += abs(value) * scale
+                args.append(item)
+            names, scales = self.rest_in, self.rest_in_scale
+            for k in range(len(names)):
+                value = d[names[k]]
+                scale = scales[k]
+                acc += abs(value) * scale
+        except Exception:  # noqa: BLE001 - not a number: the guarded path says so
+            return slave._do_step(current_time, step_size)
+        if not acc <= 1.0:  # some input may be beyond its bound, or not finite
+            return slave._do_step(current_time, step_size)
+        try:
+            out = self.fn(*args)
+            fn_out, scales = self.fn_out, self.fn_out_scale
+            acc = 0.0
+            for k in range(len(fn_out)):
+                item = out[k]
+                d[fn_out[k]] = item
+                value = item
+                scale = scales[k]
+                acc += abs(value) * scale
+            names, scales = self.rest_out, self.rest_out_scale
+            for k in range(len(names)):
+                value = d[names[k]]
+                scale = scales[k]
+                acc += abs(value) * scale
+        except BaseException as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
+            return slave._step_failed(current_time, exc)
+        if acc <= 1.0:
+            return True
+        return slave._check_outputs(current_time, step_size)
+
+
+class NoiseStream:
+    """White measurement noise: ``next()`` gives ``width`` standard normal draws as a list.
+
+    The draws come in blocks of :attr:`ROWS` rows from numpy's default generator (PCG64)
+    seeded with ``seed``: the very sequence of one ``standard_normal(width)`` call per
+    ``next()``, without numpy's per-call cost. The state (the generator's state where the
+    current block began and the position in it) is JSON-safe, for FMU state.
+    """
+
+    ROWS = 512
+
+    def __init__(self, seed: int, width: int):
+        import numpy as np
+
+        self._rng = np.random.default_rng(seed)
+        self._width = width
+        self._fill()
+
+    def _fill(self):
+        self._start = self._rng.bit_generator.state
+        self._block = self._rng.standard_normal((self.ROWS, self._width)).tolist()
+        self._i = 0
+
+    def next(self):
+        if self._i == self.ROWS:
+            self._fill()
+        row = self._block[self._i]
+        self._i += 1
+        return row
+
+    def get_state(self) -> dict[str, Any]:
+        return {"start": self._start, "index": self._i, "width": self._width}
+
+    def state_problem(self, state: Any) -> str | None:
+        """Why ``state`` is not a state of this stream, or None."""
+        if not isinstance(state, dict) or set(state) != {"start", "index", "width"}:
+            return "measurement noise state is not one of this FMU"
+        if state["width"] != self._width or not isinstance(state["index"], int) or not 0 <= state["index"] <= self.ROWS:
+            return f"measurement noise state {state['width']!r}/{state['index']!r} does not fit this FMU"
+        try:
+            probe = type(self._rng.bit_generator)()
+            probe.state = state["start"]
+        except (TypeError, ValueError, KeyError) as exc:
+            return f"measurement noise state refused by numpy ({type(exc).__name__}: {exc})"
+        return None
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        self._rng.bit_generator.state = state["start"]
+        self._fill()
+        self._i = state["index"]
+
+
+class Samples:
+    """A signal sampled at the communication points: ``step()`` moves to the next sample and
+    returns it as (displacement, velocity); past the end the last sample holds."""
+
+    def __init__(self, x: list, v: list, n: int = 0):
+        self.x = x
+        self.v = v
+        self.n = n
+
+    def current(self):
+        k = min(self.n, len(self.x) - 1)
+        return (self.x[k], self.v[k])
+
+    def step(self):
+        self.n += 1
+        return self.current()
