@@ -22,9 +22,12 @@ from __future__ import annotations
 import argparse
 import ctypes
 import json
+import os
 import tempfile
 import time
 from pathlib import Path
+
+from orchestrator.cosim.cloop import PYTHON_LOOP_ENV
 
 TRIVIAL = '''
 from pythonfmu import Fmi2Causality, Fmi2Slave, Real
@@ -45,13 +48,18 @@ class BenchTrivial{k}(Fmi2Slave):
 '''
 
 
-def floor_us(n_fmus: int, steps: int, work: Path) -> float:
-    """µs per macro step of ``n_fmus`` trivial pythonfmu FMUs through raw ctypes calls."""
+def floor_us(n_fmus: int, steps: int, work: Path) -> tuple[float, float | None]:
+    """µs per macro step of ``n_fmus`` trivial pythonfmu FMUs (setReal + doStep + getReal each):
+    through raw ctypes calls from Python, and through the master's compiled loop (None when it
+    is not built)."""
     import subprocess
     import sys
 
+    import numpy as np
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
+
+    from orchestrator.cosim import cloop
 
     slaves = []
     work.mkdir(parents=True, exist_ok=True)
@@ -83,10 +91,19 @@ def floor_us(n_fmus: int, steps: int, work: Path) -> float:
             do_step(c, t, h, 1)
             get_real(c, vr_out, 3, val_out)
     wall = time.perf_counter() - t0
+    compiled = None
+    if cloop.available():
+        plan = [(st, c, vr_in, 3, val_in, [], [], [], do, get, vr_out, 3, val_out, f"t{k}")
+                for k, (st, do, get, c) in enumerate(calls)]
+        rows = np.zeros((steps + 1, 0))
+        loop = cloop.compile_plan(plan, rows, [], h, False)
+        t0 = time.perf_counter()
+        loop.run(steps, 2 * steps)
+        compiled = 1e6 * (time.perf_counter() - t0) / steps
     for s in slaves:
         s.terminate()
         s.freeInstance()
-    return 1e6 * wall / steps
+    return 1e6 * wall / steps, compiled
 
 
 def through_cli(scenario: str, stop: float, out: Path) -> dict:
@@ -146,10 +163,12 @@ int get_real(void* c, const unsigned int* vr, unsigned long n, double* v) { retu
 """
 
 
-def master_own_us(scenario: str, stop: float, work: Path) -> float | None:
-    """µs per step of the master's own work: its macro-step loop (copies, unit conversions,
-    recording, progress) run once more with every FMI call replaced by a C function that does
-    nothing, minus those same no-op calls made alone. None without a C compiler."""
+def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] | None:
+    """µs per step of the master's own work and which loop ran: its macro-step loop (copies,
+    unit conversions, recording, progress) run once more with every FMI call replaced by a C
+    function that does nothing, minus those same no-op calls made alone from Python (the
+    Python loop's ctypes calls; the compiled loop's calls cost nanoseconds and count as its
+    own). None without a C compiler."""
     import shutil
     import subprocess
 
@@ -175,6 +194,11 @@ def master_own_us(scenario: str, stop: float, work: Path) -> float | None:
         t0 = time.perf_counter()
         loop(self, noop, blocks, rows, col_src, n_steps, h, *rest)
         found["loop"] = time.perf_counter() - t0
+        found["steps"] = n_steps
+        found["kind"] = self.loop_kind
+        if self.loop_kind == "compiled":  # C calling C: the calls themselves cost nanoseconds, all the master's
+            found["calls"] = 0.0
+            return loop(self, plan, blocks, rows, col_src, min(n_steps, 1), h, *rest)
         calls = [(e[1], e[2], e[3], e[4], e[10], e[11], e[12]) for e in plan]
         set_real, do_step, get_real = lib.set_real, lib.do_step, lib.get_real
         t0 = time.perf_counter()
@@ -187,7 +211,6 @@ def master_own_us(scenario: str, stop: float, work: Path) -> float | None:
                 if n_out:
                     get_real(comp, out_vr, n_out, out_val)
         found["calls"] = time.perf_counter() - t0
-        found["steps"] = n_steps
         return loop(self, plan, blocks, rows, col_src, min(n_steps, 1), h, *rest)
 
     master.Execution._loop = measuring
@@ -195,7 +218,7 @@ def master_own_us(scenario: str, stop: float, work: Path) -> float | None:
         master.Execution(load_scenario(scenario).system).run(stop)
     finally:
         master.Execution._loop = loop
-    return 1e6 * (found["loop"] - found["calls"]) / found["steps"]
+    return 1e6 * (found["loop"] - found["calls"]) / found["steps"], found["kind"]
 
 
 def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
@@ -240,8 +263,9 @@ def main() -> None:
         print(f"five FMUs: instantiate, initialise, one step, free: {min(inst):.3f} s (first time in the process "
               f"{t_first:.2f} s)")
         overhead = clock_overhead()
-        floors: dict[int, list[float]] = {3: [], 5: []}
+        floors: dict[int, list[tuple]] = {3: [], 5: []}
         runs: dict[str, list] = {"est-P1": [], "passive-P1": []}
+        python_loop: dict[str, list[float]] = {"est-P1": [], "passive-P1": []}
         for r in range(rounds):  # interleaved, so that a slow spell of the machine hits every number alike
             for n in floors:
                 floors[n].append(floor_us(n, max(2000, int(stop * 1000) // 2), work / f"floor{n}-{r}"))
@@ -249,29 +273,45 @@ def main() -> None:
                 side = through_cli(scenario, stop, work / f"{scenario}-{r}")
                 us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
                 runs[scenario].append((us, side["realtime_factor"], *split(scenario, stop, overhead),
-                                       master_own_us(scenario, stop, work / "noop")))
-        floor = {n: min(v) for n, v in floors.items()}
+                                       master_own_us(scenario, stop, work / "noop"), side.get("master_loop")))
+                os.environ[PYTHON_LOOP_ENV] = "1"
+                try:
+                    side = through_cli(scenario, stop, work / f"{scenario}-{r}-py")
+                finally:
+                    del os.environ[PYTHON_LOOP_ENV]
+                python_loop[scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
+        floor = {n: min(f for f, _ in v) for n, v in floors.items()}
+        same_caller = {n: min((c for _, c in v if c is not None), default=None) for n, v in floors.items()}
         for n, f in floor.items():
-            print(f"floor, {n} trivial pythonfmu FMUs through raw ctypes: {f:.1f} us per macro step "
-                  f"({f / n:.1f} us per FMU; best of {rounds})")
+            line = (f"floor, {n} trivial pythonfmu FMUs through raw ctypes: {f:.1f} us per macro step "
+                    f"({f / n:.1f} us per FMU; best of {rounds})")
+            if same_caller[n] is not None:
+                line += (f"; through the master's compiled loop: {same_caller[n]:.1f} us "
+                         f"({same_caller[n] / n:.1f} per FMU)")
+            print(line)
         for scenario, n in (("est-P1", 5), ("passive-P1", 3)):
             best = min(runs[scenario], key=lambda x: x[0])
-            us, rtf = best[0], best[1]
+            us, rtf, kind = best[0], best[1], best[5]
             timed = min(runs[scenario], key=lambda x: x[2])
-            _, _, total, per_fmu, _ = timed
+            _, _, total, per_fmu, _, _ = timed
             own = [x[4] for x in runs[scenario] if x[4] is not None]
-            print(f"{scenario}, {n} FMUs, suspension run (every output recorded): {us:.1f} us per step, "
+            py = min(python_loop[scenario])
+            print(f"{scenario}, {n} FMUs, suspension run (every output recorded, {kind} loop): {us:.1f} us per step, "
                   f"{rtf:.1f}x real time, {us / floor[n]:.2f}x the floor (best of {rounds})")
-            print(f"    inside each FMU's calls (every FMI call clocked, {total:.1f} us/step): "
+            if same_caller[n] is not None:
+                print(f"    against the floor through the same compiled loop: {us / same_caller[n]:.2f}x")
+            print(f"    the same with the master's Python loop ({PYTHON_LOOP_ENV}=1): {py:.1f} us per step, "
+                  f"{py / floor[n]:.2f}x the floor; the compiled loop is {py / us:.2f}x faster")
+            print(f"    inside each FMU's calls (Python loop, every FMI call clocked, {total:.1f} us/step): "
                   + ", ".join(f"{k} {v:.1f}" for k, v in per_fmu.items()))
             if own:
-                print(f"    master's own work (its loop with no-op FMI calls, less the calls): {min(own):.1f} us per "
-                      f"step, {100 * min(own) / us:.0f} % of the step")
+                own_us, own_kind = min(own)
+                print(f"    master's own work ({own_kind} loop with no-op FMI calls, less the calls made from Python): "
+                      f"{own_us:.1f} us per step, {100 * own_us / us:.0f} % of the step")
             if not args.no_libcosim:
                 lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
                 if lc is not None:
                     print(f"    libcosim, same system from SSP: {lc:.1f} us per step, {lc / us:.1f}x ours")
-
 
 if __name__ == "__main__":
     main()

@@ -55,7 +55,7 @@ def _run(scenario: str, stop: float, out: Path, fmu_dir: Path = FMUS, pure: bool
 
 def test_the_models_with_a_pxd_are_compiled_into_their_fmus():
     assert {s.model for s in NATIVE_MODELS} == {"QuarterCarPlant", "LinearMotorActuator", "SuspensionEstimator",
-                                                "AdaptiveSuspensionController"}
+                                                "AdaptiveSuspensionController", "RoadProfile"}
     for slave in NATIVE_MODELS:
         bundle = plan(slave)
         with zipfile.ZipFile(fmu_path(slave.model)) as z:

@@ -34,6 +34,8 @@ import pandas as pd
 
 from plant_fmu.errors import InputError
 
+from . import cloop
+
 
 def fmu_dirs() -> list[Path]:
     """Where systems look for their FMUs, in order: ``$SUSPENSION_FMU_DIR``, the project's
@@ -509,6 +511,7 @@ class Execution:
         self.record = record
         self.progress = progress
         self.timing = timing  # accumulate wall time inside each slave's FMI calls (benchmarks)
+        self.loop_kind: str | None = None  # "compiled" or "python": which macro-step loop ran
         self.log: list[tuple[str, int, str]] = []
         self._n_done = -1
 
@@ -674,7 +677,7 @@ class Execution:
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": h,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
                 "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
-                "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
+                "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
             meta["fmi_calls"] = {n: s.fmi_calls for n, s in slaves.items()}
@@ -696,7 +699,31 @@ class Execution:
         return blocks if k == len(columns) and rows.flags.c_contiguous else None
 
     def _loop(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every, stop_time) -> int:
-        """The macro steps 1 … n_steps (README "Timing"); returns the last tick completed."""
+        """The macro steps 1 … n_steps (README "Timing"); returns the last tick completed. The
+        compiled loop (:mod:`orchestrator.cosim.cloop`) runs them where it can, in stretches of
+        ``report_every`` steps, else :meth:`_loop_python`; the results are the same."""
+        compiled = None if self.timing else cloop.compile_plan(plan, rows, col_src, h, jacobi)
+        self.loop_kind = "compiled" if compiled is not None else "python"
+        if compiled is None:
+            return self._loop_python(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
+                                     stop_time)
+        progress = self.progress
+        n = 0
+        while n < n_steps:
+            n, refused = compiled.run(n, min(n_steps, (n // report_every + 1) * report_every))
+            self._n_done = n
+            if refused is not None:
+                name, call, status = refused
+                raise _StepRefused(name, call, status) if call == "fmi2DoStep" else _StepRefused(name, call)
+            if stop_requested:  # Ctrl-C, taken between stretches (see _sigint_as_flag)
+                raise KeyboardInterrupt
+            if progress is not None and n % report_every == 0:
+                progress(n * h, stop_time)
+        return n_steps
+
+    def _loop_python(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
+                     stop_time) -> int:
+        """The macro steps in Python (the compiled loop does the same)."""
         from ctypes import memmove
 
         base, stride = rows.ctypes.data, rows.strides[0]

@@ -1,0 +1,80 @@
+/* The master's macro-step loop in C (orchestrator/cosim/cloop.py calls it through ctypes).
+ *
+ * It does what Execution._loop_python does, in the same order and with the same arithmetic:
+ * per macro step and per FMU (in the system's order) copy the connected outputs into the
+ * inputs (converted ones as a * v + b), fmi2SetReal, fmi2DoStep, fmi2GetReal (Jacobi: every
+ * fmi2DoStep, then every fmi2GetReal), then record one row. It only saves the interpreter's
+ * and ctypes' cost per call. Built by pip as an optional extension: without a C compiler the
+ * master runs its Python loop, with the same results.
+ *
+ * Compiled with -ffp-contract=off: a * v + b must not become a fused multiply-add, so that the
+ * results equal the Python loop's bit for bit.
+ */
+#define PY_SSIZE_T_CLEAN
+#include <Python.h>
+#include <stddef.h>
+
+#ifdef _WIN32
+#define EXPORT __declspec(dllexport)
+#else
+#define EXPORT __attribute__((visibility("default")))
+#endif
+
+typedef int (*set_real_t)(void *, const unsigned int *, size_t, const double *);
+typedef int (*do_step_t)(void *, double, double, int);
+typedef int (*get_real_t)(void *, const unsigned int *, size_t, double *);
+
+/* Steps n0 .. n1-1. Returns the number of the step that failed, or n1. On failure
+ * fail[0] = FMU index, fail[1] = call (0 fmi2SetReal, 1 fmi2DoStep, 2 fmi2GetReal), fail[2] = status. */
+EXPORT long long suspension_steps(long long n0, long long n1, double h, int jacobi, long long nf,
+                                  void *const *comps, void *const *sets, void *const *steps, void *const *gets,
+                                  const unsigned int *const *in_vr, const long long *n_in, double *const *in_val,
+                                  const unsigned int *const *out_vr, const long long *n_out, double *const *out_val,
+                                  const long long *cp_start, double *const *cp_dst, double *const *cp_src,
+                                  const long long *cv_start, double *const *cv_dst, double *const *cv_src,
+                                  const double *cv_a, const double *cv_b,
+                                  double *rows, long long n_cols, double *const *col_src, long long *fail)
+{
+    for (long long n = n0; n < n1; n++) {
+        const double t = (double)n * h;
+        for (long long i = 0; i < nf; i++) {
+            for (long long c = cp_start[i]; c < cp_start[i + 1]; c++)
+                *cp_dst[c] = *cp_src[c];
+            for (long long c = cv_start[i]; c < cv_start[i + 1]; c++)
+                *cv_dst[c] = cv_a[c] * *cv_src[c] + cv_b[c];
+            if (n_in[i] > 0) {
+                int st = ((set_real_t)sets[i])(comps[i], in_vr[i], (size_t)n_in[i], in_val[i]);
+                if (st > 1) { fail[0] = i; fail[1] = 0; fail[2] = st; return n; }
+            }
+            if (!jacobi) {
+                int st = ((do_step_t)steps[i])(comps[i], t, h, 1);
+                if (st > 1) { fail[0] = i; fail[1] = 1; fail[2] = st; return n; }
+                if (n_out[i] > 0) {
+                    st = ((get_real_t)gets[i])(comps[i], out_vr[i], (size_t)n_out[i], out_val[i]);
+                    if (st > 1) { fail[0] = i; fail[1] = 2; fail[2] = st; return n; }
+                }
+            }
+        }
+        if (jacobi) {
+            for (long long i = 0; i < nf; i++) {
+                int st = ((do_step_t)steps[i])(comps[i], t, h, 1);
+                if (st > 1) { fail[0] = i; fail[1] = 1; fail[2] = st; return n; }
+            }
+            for (long long i = 0; i < nf; i++) {
+                if (n_out[i] > 0) {
+                    int st = ((get_real_t)gets[i])(comps[i], out_vr[i], (size_t)n_out[i], out_val[i]);
+                    if (st > 1) { fail[0] = i; fail[1] = 2; fail[2] = st; return n; }
+                }
+            }
+        }
+        double *row = rows + (n + 1) * n_cols;
+        for (long long k = 0; k < n_cols; k++)
+            row[k] = *col_src[k];
+    }
+    return n1;
+}
+
+static struct PyModuleDef cloop_module = {PyModuleDef_HEAD_INIT, "_cloop",
+                                          "The master's macro-step loop in C (called through ctypes).", -1, NULL};
+
+PyMODINIT_FUNC PyInit__cloop(void) { return PyModule_Create(&cloop_module); }

@@ -1,0 +1,147 @@
+"""The master's macro-step loop, compiled (``_cloop.c``), and when it serves.
+
+``pip install`` builds ``orchestrator/cosim/_cloop.c`` as an optional extension. The master
+then hands whole stretches of macro steps to it: the same copies, FMI calls and recording as
+its Python loop, in the same order and with the same arithmetic (results equal bit for bit),
+without the interpreter's and ctypes' cost per call, which is most of the master's share of
+a step. The Python loop runs instead
+
+* without the extension (no C compiler at install time),
+* with ``SUSPENSION_PYTHON_LOOP=1`` in the environment,
+* when an input is a function of time (it is evaluated in Python every step),
+* in the timing mode of the benchmarks (every FMI call wrapped in a clock), and
+* for FMI functions that are not C functions (wrappers).
+
+The extension holds the GIL while it runs (``ctypes.PyDLL``): pythonfmu's slaves run their
+Python in this very thread. Ctrl-C is taken between stretches, which are as long as the
+master's progress interval (1 % of the run).
+"""
+
+from __future__ import annotations
+
+import ctypes
+import importlib.util
+import os
+from ctypes import addressof, c_double, c_int, c_longlong, c_void_p
+from typing import Any
+
+import numpy as np
+
+#: Environment variable that makes the master run its Python loop.
+PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
+#: Names of the calls by the code the C loop reports a refusal with.
+CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+
+_FN: list = []  # [the C function or None], resolved once per process
+
+
+def steps_function():
+    """The C loop (a ctypes function), or None when it is not built or is switched off."""
+    if os.environ.get(PYTHON_LOOP_ENV, "").strip() not in ("", "0"):
+        return None
+    if not _FN:
+        fn = None
+        try:
+            spec = importlib.util.find_spec("orchestrator.cosim._cloop")
+            if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
+                fn = ctypes.PyDLL(spec.origin).suspension_steps
+                fn.restype = c_longlong
+                fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 19
+                               + [c_longlong, c_void_p, c_void_p])
+        except (OSError, AttributeError, ImportError):
+            fn = None
+        _FN.append(fn)
+    return _FN[0]
+
+
+def available() -> bool:
+    return steps_function() is not None
+
+
+def _function_address(fn: Any) -> int | None:
+    try:
+        return ctypes.cast(fn, c_void_p).value
+    except (ctypes.ArgumentError, TypeError):
+        return None
+
+
+def _pointer(obj: Any) -> int:
+    if obj is None:
+        return 0
+    if isinstance(obj, int):
+        return obj
+    if isinstance(obj, c_void_p):
+        return obj.value or 0
+    return addressof(obj)
+
+
+class CompiledPlan:
+    """The master's plan (one entry per FMU, in stepping order) as the C loop's arrays."""
+
+    def __init__(self, fn, plan, rows: np.ndarray, col_src, h: float, jacobi: bool):
+        self._fn = fn
+        self.names = [e[13] for e in plan]
+        ptrs = lambda xs: np.array(xs, dtype=np.uintp)  # noqa: E731
+        ints = lambda xs: np.array(xs, dtype=np.int64)  # noqa: E731
+        comps, sets, steps, gets = [], [], [], []
+        in_vr, n_in, in_val, out_vr, n_out, out_val = [], [], [], [], [], []
+        cp_start, cp_dst, cp_src = [0], [], []
+        cv_start, cv_dst, cv_src, cv_a, cv_b = [0], [], [], [], []
+        for (set_fn, comp, ivr, ni, ival, copies, conv, manips, step_fn, get_fn, ovr, no, oval, _) in plan:
+            if manips:
+                raise ValueError("an input is a function of time")
+            addrs = [_function_address(f) for f in (set_fn, step_fn, get_fn)]
+            if None in addrs:
+                raise ValueError("an FMI function is not a C function")
+            sets.append(addrs[0])
+            steps.append(addrs[1])
+            gets.append(addrs[2])
+            comps.append(_pointer(comp))
+            in_vr.append(_pointer(ivr) if ni else 0)
+            n_in.append(ni)
+            in_val.append(_pointer(ival) if ni else 0)
+            out_vr.append(_pointer(ovr) if no else 0)
+            n_out.append(no)
+            out_val.append(_pointer(oval) if no else 0)
+            base = _pointer(ival) if ni else 0
+            for k, src, j in copies:
+                cp_dst.append(base + 8 * k)
+                cp_src.append(addressof(src.out_val) + 8 * j)
+            cp_start.append(len(cp_dst))
+            for k, src, j, a, b in conv:
+                cv_dst.append(base + 8 * k)
+                cv_src.append(addressof(src.out_val) + 8 * j)
+                cv_a.append(float(a))
+                cv_b.append(float(b))
+            cv_start.append(len(cv_dst))
+        if not (rows.flags.c_contiguous and rows.dtype == np.float64):
+            raise ValueError("the result table is not a C-contiguous float64 array")
+        self._rows = rows
+        self._arrays = [ptrs(comps), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in), ptrs(in_val),
+                        ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst), ptrs(cp_src),
+                        ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
+                        np.array(cv_b, dtype=np.float64)]
+        self._cols = ptrs([addressof(s.out_val) + 8 * j for s, j in col_src])
+        self._fail = np.zeros(3, dtype=np.int64)
+        self._args = (float(h), int(bool(jacobi)), len(plan), *(a.ctypes.data for a in self._arrays),
+                      rows.ctypes.data, rows.shape[1], self._cols.ctypes.data, self._fail.ctypes.data)
+
+    def run(self, n0: int, n1: int) -> tuple[int, tuple[str, str, int] | None]:
+        """Macro steps n0 .. n1-1: (steps done, None) or (the failed step, (instance, call, status))."""
+        h, jacobi, nf, *rest = self._args
+        done = self._fn(n0, n1, h, jacobi, nf, *rest)
+        if done < n1:
+            i, call, status = (int(v) for v in self._fail)
+            return int(done), (self.names[i], CALLS[call], status)
+        return int(done), None
+
+
+def compile_plan(plan, rows: np.ndarray, col_src, h: float, jacobi: bool) -> CompiledPlan | None:
+    """The plan for the C loop, or None where the Python loop must run it (see the module)."""
+    fn = steps_function()
+    if fn is None:
+        return None
+    try:
+        return CompiledPlan(fn, plan, rows, col_src, h, jacobi)
+    except ValueError:
+        return None

@@ -1,0 +1,144 @@
+"""The master's compiled macro-step loop (orchestrator/cosim/_cloop.c) against its Python loop:
+the same results bit for bit, the same progress, the same refusals and partial results."""
+
+from __future__ import annotations
+
+import math
+from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+
+import numpy as np
+import pytest
+
+from orchestrator.cosim import cloop
+from orchestrator.cosim.master import CoSimulationError, Execution, _StepRefused
+from orchestrator.cosim.scenarios import load_scenario
+
+pytestmark = pytest.mark.skipif(not cloop.available(), reason="the compiled loop is not built (no C compiler at "
+                                "install time): the master runs its Python loop")
+
+
+def _run(scenario: str, stop: float, python: bool, monkeypatch, changes=None):
+    if python:
+        monkeypatch.setenv(cloop.PYTHON_LOOP_ENV, "1")
+    else:
+        monkeypatch.delenv(cloop.PYTHON_LOOP_ENV, raising=False)
+    sc = load_scenario(scenario)
+    for key, value in (changes or {}).items():
+        sc.system.inputs[key] = value
+    seen = []
+    ex = Execution(sc.system, progress=lambda t, stop: seen.append(t))
+    try:
+        res = ex.run(stop)
+        return res.data, res.meta["master_loop"], seen, None
+    except CoSimulationError as exc:
+        return exc.result, ex.loop_kind, seen, (str(exc), exc.time)
+
+
+@pytest.mark.parametrize("scenario,stop", [("est-bump", 2.0), ("ideal-bump", 2.0), ("passive-P1", 3.0)])
+def test_the_compiled_loop_gives_the_python_loops_results_bit_for_bit(scenario, stop, monkeypatch):
+    a, kind_a, seen_a, _ = _run(scenario, stop, False, monkeypatch)
+    b, kind_b, seen_b, _ = _run(scenario, stop, True, monkeypatch)
+    assert (kind_a, kind_b) == ("compiled", "python")
+    assert list(a.columns) == list(b.columns)
+    assert np.array_equal(a.to_numpy(), b.to_numpy())
+    assert seen_a == seen_b and len(seen_a) >= 99  # progress at the same ticks
+
+
+def test_a_refusal_stops_both_loops_at_the_same_step_with_the_same_partial_result(monkeypatch):
+    diverging = {("actuator", "u_v"): 1e4}  # a fixed input within its bound: the rig diverges after a while
+    a, kind_a, _, err_a = _run("passive-bump", 2.0, False, monkeypatch, diverging)
+    b, kind_b, _, err_b = _run("passive-bump", 2.0, True, monkeypatch, diverging)
+    assert (kind_a, kind_b) == ("compiled", "python")
+    assert err_a is not None and err_a == err_b and 0 < err_a[1] < 2.0
+    assert "fmi2DoStep returned discard" in err_a[0]
+    assert len(a) == len(b) > 1 and np.array_equal(a.to_numpy(), b.to_numpy(), equal_nan=True)
+
+
+def test_an_input_that_is_a_function_of_time_runs_the_python_loop(monkeypatch):
+    step = {("actuator", "u_v"): {"kind": "step", "value": 1.0, "time": 0.5}}
+    a, kind_a, _, _ = _run("passive-bump", 1.0, False, monkeypatch, step)
+    assert kind_a == "python" and a["actuator.F"].iloc[-1] > 0
+
+
+# --- the loop itself, over FMUs made of Python callbacks ---------------------------------
+
+SET = CFUNCTYPE(c_int, c_void_p, POINTER(c_uint), c_size_t, POINTER(c_double))
+STEP = CFUNCTYPE(c_int, c_void_p, c_double, c_double, c_int)
+
+
+class _Fake:
+    """An FMU as three C callbacks: y_k = (k + 1) * sum(u) + t, refusing its step at ``fail_at``."""
+
+    def __init__(self, name: str, n_in: int, n_out: int, fail_at: float | None = None, status: int = 3):
+        self.name, self.n_in, self.n_out, self.fail_at, self.status = name, n_in, n_out, fail_at, status
+        self.u = [0.0] * n_in
+        self.y = [0.0] * n_out
+        self.in_vr, self.in_val = (c_uint * n_in)(*range(n_in)), (c_double * n_in)()
+        self.out_vr, self.out_val = (c_uint * n_out)(*range(n_out)), (c_double * n_out)()
+        self.calls: list[str] = []
+        self.set_fn, self.step_fn, self.get_fn = SET(self._set), STEP(self._step), SET(self._get)
+
+    def _set(self, comp, vr, n, values):
+        self.calls.append("set")
+        for i in range(n):
+            self.u[vr[i]] = values[i]
+        return 0
+
+    def _step(self, comp, t, h, flag):
+        self.calls.append(f"step {t!r}")
+        if self.fail_at is not None and t >= self.fail_at:
+            return self.status
+        total = math.fsum(self.u)
+        self.y = [(k + 1) * total + t for k in range(self.n_out)]
+        return 0
+
+    def _get(self, comp, vr, n, values):
+        self.calls.append("get")
+        for i in range(n):
+            values[i] = self.y[vr[i]]
+        return 0
+
+    def entry(self, copies=(), conv=()):
+        return (self.set_fn, None, self.in_vr, self.n_in, self.in_val, list(copies), list(conv), [], self.step_fn,
+                self.get_fn, self.out_vr, self.n_out, self.out_val, self.name)
+
+
+def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50):
+    src = _Fake("src", 0, 3)
+    mid = _Fake("mid", 2, 2, fail_at=fail_at, status=status)
+    dst = _Fake("dst", 3, 1)
+    # copies, and conversions a * v + b with values where a fused multiply-add would round differently
+    plan = [src.entry(), mid.entry(copies=[(0, src, 2)], conv=[(1, src, 1, 1 / 3.6, 0.1)]),
+            dst.entry(copies=[(0, mid, 1), (2, src, 0)], conv=[(1, mid, 0, 1e5 + 1 / 7, -273.15)])]
+    col_src = [(src, 0), (src, 1), (src, 2), (mid, 0), (mid, 1), (dst, 0)]
+    rows = np.full((steps + 1, len(col_src)), np.nan)
+    rows[0] = 0.0  # the master records row 0 before the loop
+    ex = Execution.__new__(Execution)
+    ex.progress, ex.timing, ex._n_done = None, False, 0
+    run = ex._loop_python if kind == "python" else ex._loop
+    error = None
+    try:
+        run(plan, None, rows, col_src, steps, 1e-3, jacobi, [], 10, steps * 1e-3)
+    except _StepRefused as exc:
+        error = str(exc)
+    if kind != "python":
+        assert ex.loop_kind == "compiled"
+    return rows, ex._n_done, error, [f.calls for f in (src, mid, dst)]
+
+
+@pytest.mark.parametrize("jacobi", [False, True], ids=["gauss-seidel", "jacobi"])
+def test_copies_conversions_and_call_order_are_the_python_loops(jacobi):
+    a = _loop("compiled", jacobi)
+    b = _loop("python", jacobi)
+    assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
+    assert a[1] == 50 and np.isfinite(a[0]).all()
+
+
+@pytest.mark.parametrize("status,said", [(2, "mid: fmi2DoStep returned discard"),
+                                         (4, "mid: fmi2DoStep returned fatal")])
+def test_a_refused_step_stops_both_loops_alike(status, said):
+    a = _loop("compiled", False, fail_at=0.0205, status=status)
+    b = _loop("python", False, fail_at=0.0205, status=status)
+    assert a[2] == b[2] == said
+    assert a[1] == b[1] == 21  # steps 0 .. 20 done
+    assert np.array_equal(a[0], b[0], equal_nan=True) and a[3] == b[3]
