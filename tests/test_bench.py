@@ -19,13 +19,16 @@ def test_bench_cosim_prints_every_measurement(tmp_path):
     assert proc.returncode == 0, proc.stderr[-3000:]
     out = proc.stdout
     for pattern in (r"floor, 5 trivial pythonfmu FMUs through raw ctypes: ([0-9.]+) us per macro step",
-                    r"est-P1, 5 FMUs, suspension run \(every output recorded\): ([0-9.]+) us per step",
-                    r"passive-P1, 3 FMUs, suspension run \(every output recorded\): ([0-9.]+) us per step",
-                    r"master's own work .*: ([0-9.]+) us per step",
+                    r"est-P1, 5 FMUs, suspension run \(every output recorded, compiled loop\): ([0-9.]+) us per step",
+                    r"passive-P1, 3 FMUs, suspension run \(every output recorded, compiled loop\): ([0-9.]+) us per",
+                    r"through the master's compiled loop: ([0-9.]+) us",
+                    r"the same with the master's Python loop \(SUSPENSION_PYTHON_LOOP=1\): ([0-9.]+) us per step",
                     r"five FMUs: instantiate, initialise, one step, free: ([0-9.]+) s"):
         m = re.search(pattern, out)
         assert m, f"{pattern!r} not in:\n{out}"
         assert float(m.group(1)) > 0
+    m = re.search(r"master's own work \(compiled loop.*: ([0-9.]+) us per step", out)
+    assert m and float(m.group(1)) >= 0, out
     for name in ("road", "plant", "actuator", "estimator", "controller"):
         assert re.search(rf"\b{name} [0-9.]+", out), name
     assert "libcosim, same system from SSP" in out
