@@ -380,8 +380,9 @@ def test_garbage_fmu_state_is_refused_before_use(tmp_path):
 
 def test_ctrl_c_reports_the_time_and_keeps_the_ticks(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    # 200 s of road (the road holds flat after its 60 s): long enough to be running when Ctrl-C comes
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     lock = out / "est-P1.csv.lock"
     deadline = time.monotonic() + 60
     while not lock.exists() and time.monotonic() < deadline:

@@ -13,8 +13,8 @@ a step. The Python loop runs instead
 * for FMI functions that are not C functions (wrappers).
 
 The extension holds the GIL while it runs (``ctypes.PyDLL``): pythonfmu's slaves run their
-Python in this very thread. Ctrl-C is taken between stretches, which are as long as the
-master's progress interval (1 % of the run).
+Python in this very thread. Ctrl-C is taken between stretches, which end at every progress
+tick (1 % of the run) and after at most :data:`STRETCH` steps.
 """
 
 from __future__ import annotations
@@ -29,6 +29,8 @@ import numpy as np
 
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
+#: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
+STRETCH = 1000
 #: Names of the calls by the code the C loop reports a refusal with.
 CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 

@@ -700,8 +700,9 @@ class Execution:
 
     def _loop(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every, stop_time) -> int:
         """The macro steps 1 … n_steps (README "Timing"); returns the last tick completed. The
-        compiled loop (:mod:`orchestrator.cosim.cloop`) runs them where it can, in stretches of
-        ``report_every`` steps, else :meth:`_loop_python`; the results are the same."""
+        compiled loop (:mod:`orchestrator.cosim.cloop`) runs them where it can, in stretches that
+        end at every progress tick and after at most ``cloop.STRETCH`` steps (Ctrl-C is taken between
+        them), else :meth:`_loop_python`; the results are the same."""
         compiled = None if self.timing else cloop.compile_plan(plan, rows, col_src, h, jacobi)
         self.loop_kind = "compiled" if compiled is not None else "python"
         if compiled is None:
@@ -710,7 +711,7 @@ class Execution:
         progress = self.progress
         n = 0
         while n < n_steps:
-            n, refused = compiled.run(n, min(n_steps, (n // report_every + 1) * report_every))
+            n, refused = compiled.run(n, min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH))
             self._n_done = n
             if refused is not None:
                 name, call, status = refused
