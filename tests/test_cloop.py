@@ -142,3 +142,11 @@ def test_a_refused_step_stops_both_loops_alike(status, said):
     assert a[2] == b[2] == said
     assert a[1] == b[1] == 21  # steps 0 .. 20 done
     assert np.array_equal(a[0], b[0], equal_nan=True) and a[3] == b[3]
+
+
+def test_a_loop_binary_of_another_version_is_not_called(monkeypatch):
+    monkeypatch.setattr(cloop, "VERSION", cloop.VERSION + 1)
+    monkeypatch.setattr(cloop, "_FN", [])  # resolve anew
+    assert not cloop.available()
+    data, kind, _, _ = _run("passive-bump", 0.5, False, monkeypatch)
+    assert kind == "python" and len(data) == 501

@@ -20,6 +20,10 @@
 #define EXPORT __attribute__((visibility("default")))
 #endif
 
+/* Raised whenever the signature of suspension_steps changes: cloop.py refuses a binary built
+ * from another version of this file (an editable install not rebuilt) rather than call it wrongly. */
+EXPORT int suspension_cloop_version(void) { return 1; }
+
 typedef int (*set_real_t)(void *, const unsigned int *, size_t, const double *);
 typedef int (*do_step_t)(void *, double, double, int);
 typedef int (*get_real_t)(void *, const unsigned int *, size_t, double *);

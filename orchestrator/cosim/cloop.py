@@ -29,6 +29,8 @@ import numpy as np
 
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
+#: The version of ``_cloop.c`` this module calls (``suspension_cloop_version()``).
+VERSION = 1
 #: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
 STRETCH = 1000
 #: Names of the calls by the code the C loop reports a refusal with.
@@ -46,7 +48,11 @@ def steps_function():
         try:
             spec = importlib.util.find_spec("orchestrator.cosim._cloop")
             if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
-                fn = ctypes.PyDLL(spec.origin).suspension_steps
+                lib = ctypes.PyDLL(spec.origin)
+                lib.suspension_cloop_version.restype = c_int
+                if lib.suspension_cloop_version() != VERSION:  # built from another _cloop.c: not to be called
+                    raise ImportError("compiled loop of another version")
+                fn = lib.suspension_steps
                 fn.restype = c_longlong
                 fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 19
                                + [c_longlong, c_void_p, c_void_p])
