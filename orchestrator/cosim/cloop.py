@@ -12,9 +12,11 @@ a step. The Python loop runs instead
 * in the timing mode of the benchmarks (every FMI call wrapped in a clock), and
 * for FMI functions that are not C functions (wrappers).
 
-The extension holds the GIL while it runs (``ctypes.PyDLL``): pythonfmu's slaves run their
-Python in this very thread. Ctrl-C is taken between stretches, which end at every progress
-tick (1 % of the run) and after at most :data:`STRETCH` steps.
+The loop runs with the GIL released (``ctypes.CDLL``), as the Python loop's ctypes calls do:
+pythonfmu's slaves take it for each call (measured: as fast as holding it throughout), and an
+FMU of another tool that waits on a thread of its own which logs through the master's Python
+callback cannot deadlock. Ctrl-C is taken between stretches, which end at every progress tick
+(1 % of the run) and after at most :data:`STRETCH` steps.
 """
 
 from __future__ import annotations
@@ -48,7 +50,7 @@ def steps_function():
         try:
             spec = importlib.util.find_spec("orchestrator.cosim._cloop")
             if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
-                lib = ctypes.PyDLL(spec.origin)
+                lib = ctypes.CDLL(spec.origin)
                 lib.suspension_cloop_version.restype = c_int
                 if lib.suspension_cloop_version() != VERSION:  # built from another _cloop.c: not to be called
                     raise ImportError("compiled loop of another version")
