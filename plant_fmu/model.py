@@ -246,10 +246,10 @@ class PlantStep:
     the true ẍ_c, ẍ_w, F_dyn, v_d, F_d, v_act, x_c, x_w (:func:`plant_outputs`).
     """
 
-    def __init__(self, x, p, v_tab, f_tab, n_sub, noise, sigma, no_actuator):
+    def __init__(self, x, p, v_tab, f_tab, n_sub, noise, sigma):
         self.x = tuple(x)
         self.p = p
-        self.a = no_actuator
+        self.a = (0.0,) * (A_DCGAIN + 1)  # the actuator is a model of its own: PLANT_ONLY never reads this
         self.v_tab = v_tab
         self.f_tab = f_tab
         self.n_sub = n_sub

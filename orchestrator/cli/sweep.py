@@ -104,17 +104,9 @@ def add_commands(sub) -> None:
                                    "again skips the points DIR holds.")
     p.add_argument("spec", help="sweep spec (JSON), e.g. orchestrator/data/sweeps/operating_map.json")
     p.add_argument("--out", required=True, help="sweep folder (created; what it holds is kept and resumed)")
-    where = p.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
-    where.add_argument("--scheduler", metavar="ADDRESS",
-                       help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (uploads the FMUs)")
-    p.add_argument("--upload", action="store_true",
-                   help="send the scenario, its system and the FMU files to the workers (default: only with "
-                        "--scheduler; without it the workers read the bundle's fmus/)")
-    p.add_argument("--retry-failed", action="store_true", help="run again the points whose row has an error")
+    _run_options(p)
     p.add_argument("--report", action="store_true",
                    help="then write the study's report (figures, report.md) into DIR; the spec names its 'study'")
-    p.add_argument("--quiet", action="store_true", help="no progress display")
     p.add_argument("--stop-after", type=int, default=None, help=argparse.SUPPRESS)  # test hook: resume
     p.set_defaults(func=cmd_sweep)
 
@@ -124,10 +116,18 @@ def add_commands(sub) -> None:
                        + ". Every sweep resumes like 'suspension sweep'; DIR/README.md links the reports.")
     q.add_argument("name", choices=sorted(STUDY_SPECS))
     q.add_argument("--out", required=True, help="study folder (one subfolder per sweep)")
-    where = q.add_mutually_exclusive_group()
-    where.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
-    where.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (uploads the FMUs)")
-    q.add_argument("--upload", action="store_true", help="send the scenario, its system and the FMUs to the workers")
-    q.add_argument("--retry-failed", action="store_true", help="run again the points whose row has an error")
-    q.add_argument("--quiet", action="store_true", help="no progress display")
+    _run_options(q)
     q.set_defaults(func=cmd_study)
+
+
+def _run_options(p: argparse.ArgumentParser) -> None:
+    """Where and how a sweep runs: the options ``sweep`` and ``study`` share."""
+    where = p.add_mutually_exclusive_group()
+    where.add_argument("--workers", type=int, default=None, help="local worker processes (default 2)")
+    where.add_argument("--scheduler", metavar="ADDRESS",
+                       help="a running Dask scheduler, e.g. tcp://10.0.0.5:8786 (uploads the FMUs)")
+    p.add_argument("--upload", action="store_true",
+                   help="send the scenario, its system and the FMU files to the workers (default: only with "
+                        "--scheduler; without it the workers read the bundle's fmus/)")
+    p.add_argument("--retry-failed", action="store_true", help="run again the points whose row has an error")
+    p.add_argument("--quiet", action="store_true", help="no progress display")

@@ -66,7 +66,7 @@ def reference_problems(system, refs) -> list[str]:
     given = {f"{i}.{p}" for i, inst in system.instances.items() for p in inst.parameters} | set(refs)
     for ref in sorted(given):
         inst, _, var = ref.partition(".")
-        if inst in ("front", "ordering"):
+        if inst in OPTION_ENGINES:
             continue
         if inst in REFERENCE_PARAMETERS and var not in REFERENCE_PARAMETERS[inst]:
             problems.append(f"{ref} has no counterpart in the reference simulator (true states, no sensor noise); "
@@ -314,6 +314,9 @@ def _ordering(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dic
 
 ENGINE_RUNNERS: dict[str, Callable[..., tuple[dict[str, float], float | None]]] = {
     "cosim": run_cosim, "reference": run_reference}
+#: Engines with options of their own (pseudo-instance ``<engine>.*``), run with them.
+OPTION_ENGINES: dict[str, Callable[..., tuple[dict[str, Any], float | None]]] = {
+    "front": _front, "ordering": _ordering}
 
 
 def apply(system, settings: Mapping[str, Any]) -> dict[str, Any]:
@@ -321,7 +324,7 @@ def apply(system, settings: Mapping[str, Any]) -> dict[str, Any]:
     options = {}
     for ref, value in settings.items():
         inst, _, var = ref.partition(".")
-        if inst in ("front", "ordering"):
+        if inst in OPTION_ENGINES:
             options[var] = value
             continue
         if inst not in system.instances:
@@ -372,10 +375,8 @@ def run_point(task: Mapping[str, Any]) -> dict[str, Any]:
         else:
             sc = load_scenario(task["scenario"])
         options = apply(sc.system, task["settings"])
-        if task["engine"] == "front":
-            measures, F_stat = _front(sc.system, float(task["stop_time"]), options)
-        elif task["engine"] == "ordering":
-            measures, F_stat = _ordering(sc.system, float(task["stop_time"]), options)
+        if task["engine"] in OPTION_ENGINES:
+            measures, F_stat = OPTION_ENGINES[task["engine"]](sc.system, float(task["stop_time"]), options)
         else:
             measures, F_stat = ENGINE_RUNNERS[task["engine"]](sc.system, float(task["stop_time"]))
             bad = [k for k, v in measures.items() if k not in EXTRAS and not math.isfinite(v)]

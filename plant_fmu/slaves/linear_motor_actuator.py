@@ -66,7 +66,7 @@ class LinearMotorActuator(RigSlave):
 
     def step(self, current_time, step_size):
         if self._stepper.phi is None:  # exact discretisation for the (constant) communication step
-            self._stepper.phi = self._phi = actuator_zoh(self._act, step_size)
+            self._stepper.phi = actuator_zoh(self._act, step_size)
         self._port.advance()
         return True
 

@@ -82,7 +82,6 @@ def plant_parameters_of(slave, names: tuple[str, ...]) -> QuarterCarParameters:
 
 #: Largest RK4 sub-step times the fastest rate: 1 ms / 3 gives 0.05; RK4 is unstable beyond 2.8.
 MAX_RK4_STEP = 1.0
-_NO_ACTUATOR = (0.0,) * 11  # the actuator is a separate FMU: PLANT_ONLY mode never reads it
 _OUTPUT_NAMES = tuple(v.name for v in _OUTPUTS)  # the order of model.PlantStep's outputs
 
 
@@ -117,7 +116,7 @@ class QuarterCarPlant(RigSlave):
         self._noise = NoiseStream(int(self.noise_seed), 3) if self.sensor_noise else None
         self._x_g_first = float(self.x_g)
         self._stepper = model.PlantStep(self._x, self._p, self._v, self._f, int(self.n_sub), self._noise,
-                                        (self.sigma_xdd_c, self.sigma_xdd_w, self.sigma_x_cw), _NO_ACTUATOR)
+                                        (self.sigma_xdd_c, self.sigma_xdd_w, self.sigma_x_cw))
         self._port.attach(self._stepper.step, ("x_g", "xd_g", "F"), _OUTPUT_NAMES)
         self._port.publish(self._stepper.outputs(float(self.x_g), float(self.xd_g), float(self.F)))
 
@@ -146,7 +145,7 @@ class QuarterCarPlant(RigSlave):
 
     def capture(self):
         if self._stepper is not None:
-            self._x = tuple(self._stepper.x)
+            self._x = self._stepper.x
 
     def restored(self):
         if self._stepper is not None:
