@@ -163,13 +163,12 @@ def test_unit_conversions_travel_as_linear_transformations(tmp_path):
     plain = _ours(load_scenario("passive-bump").system, 1.0)["plant.x_cw"]
     assert np.max(np.abs(ours["plant.x_cw"] - plain)) > 0.5 * np.max(np.abs(plain))  # the conversion matters
     pd.testing.assert_frame_equal(Execution(load_ssp(path)).run(1.0).data, ours, check_exact=True)
-    # what the master cannot do is refused: another factor, or no conversion where the units differ
+    # what the file does not say is refused: no conversion where the units differ, a transformation on top
     with zipfile.ZipFile(path) as zf:
         members = {n: zf.read(n) for n in zf.namelist()}
     for old, new, message in [
-        ('<ssc:LinearTransformation factor="0.001"', '<ssc:LinearTransformation factor="0.002"',
-         "transforms x 0.002 + 0, but the master converts mm/s -> m/s by x 0.001"),
-        ('<ssc:LinearTransformation factor="0.001" offset="0.0" />', "", "transforms x 1 + 0, but the master"),
+        ('<ssc:LinearTransformation factor="0.001" offset="0.0" />', "",
+         "transforms x 1 + 0, but the units convert mm/s -> m/s by x 0.001"),
         (' suppressUnitConversion="true"', "", "an ssc:LinearTransformation on top of the automatic conversion mm/s"),
     ]:
         bad = _pack(tmp_path / "bad.ssp", members, ssd=_edit(old, new))
@@ -178,6 +177,10 @@ def test_unit_conversions_travel_as_linear_transformations(tmp_path):
     without = _pack(tmp_path / "auto.ssp", members, ssd=lambda t: _edit(' suppressUnitConversion="true"', "")(
         _edit('<ssc:LinearTransformation factor="0.001" offset="0.0" />', "")(t)))
     assert load_ssp(without).connections == sc.system.connections  # SSP's automatic conversion: the same
+    # another factor, stated with suppressUnitConversion, is the connection's own transformation
+    other = load_ssp(_pack(tmp_path / "other.ssp", members, ssd=_edit('<ssc:LinearTransformation factor="0.001"',
+                                                                       '<ssc:LinearTransformation factor="0.002"')))
+    assert next(c for c in other.connections if c.source == ("road", "xd_g")).transform == (0.002, 0.0)
 
 
 def test_writing_is_atomic_and_reproducible(tmp_path):

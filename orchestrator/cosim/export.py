@@ -3,7 +3,9 @@
 ``suspension export SCENARIO --dest DIR`` writes ``DIR/OspSystemStructure.xml`` and the
 FMUs it names, so that libcosim (``libcosimpy``: ``CosimExecution.from_osp_config_file``)
 or any OSP-IS reader runs the scenario without this project. libcosim's fixed-step
-algorithm transfers values after every slave has stepped (Jacobi).
+algorithm transfers values after every slave has stepped (Jacobi). A connection that the master
+converts (by units, or by the connection's own transformation) goes through an OSP
+``LinearTransformation`` function with that factor and offset: libcosim converts no units.
 """
 
 from __future__ import annotations
@@ -13,7 +15,7 @@ from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
-from orchestrator.cosim.master import System, check_system
+from orchestrator.cosim.master import System, check_system, coupling
 from plant_fmu.errors import InputError
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"
@@ -55,8 +57,22 @@ def write_osp_structure(system: System, dest: Path) -> Path:
             init = SubElement(sim, "InitialValues")
             for var, value in values.items():
                 _value_element(SubElement(init, "InitialValue", {"variable": var}), types[var], value)
+    conversions = coupling(system, mds)[2]
+    if conversions:  # the schema's order: Simulators, Functions, Connections
+        functions = SubElement(root, "Functions")
+        for i, c in enumerate(system.connections):
+            if c in conversions:
+                a, b = conversions[c]
+                SubElement(functions, "LinearTransformation", {"name": f"connection{i}", "factor": repr(a),
+                                                               "offset": repr(b)})
     conns = SubElement(root, "Connections")
-    for c in system.connections:
+    for i, c in enumerate(system.connections):
+        if c in conversions:  # output -> function "in", function "out" -> input
+            for end, signal in ((c.source, "in"), (c.target, "out")):
+                sc = SubElement(conns, "SignalConnection")
+                SubElement(sc, "Variable", {"simulator": end[0], "name": end[1]})
+                SubElement(sc, "Signal", {"function": f"connection{i}", "name": signal})
+            continue
         vc = SubElement(conns, "VariableConnection")
         SubElement(vc, "Variable", {"simulator": c.source[0], "name": c.source[1]})
         SubElement(vc, "Variable", {"simulator": c.target[0], "name": c.target[1]})

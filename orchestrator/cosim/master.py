@@ -76,8 +76,14 @@ class CoSimulationInterrupted(CoSimulationError):
 
 @dataclass(frozen=True)
 class Connection:
+    """``source`` output feeds ``target`` input, converted by their units; or, with ``transform``
+    ``(a, b)``, as ``v_target = a * v_source + b`` and nothing else (SSP's ``ssc:LinearTransformation``
+    with ``suppressUnitConversion="true"``: the transformation is the whole conversion, e.g. a force in
+    N into an actuator voltage in V)."""
+
     source: tuple[str, str]  # (instance, output)
     target: tuple[str, str]  # (instance, input)
+    transform: tuple[float, float] | None = None
 
     def __str__(self) -> str:
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"
@@ -109,6 +115,30 @@ def _split(ref: str, where: str) -> tuple[str, str]:
     if not sep or not inst or not var:
         raise InputError(f"{where}: {ref!r} is not of the form instance.variable")
     return inst, var
+
+
+def _transform(spec: Mapping[str, Any], where: str) -> tuple[float, float]:
+    """``(factor, offset)`` of a connection's ``{"factor": a, "offset": b}`` (offset 0 by default)."""
+    unknown = sorted(set(spec) - {"factor", "offset"})
+    if unknown:
+        raise InputError(f"{where}: unknown key(s) {unknown} of the transformation (known: factor, offset)")
+    if "factor" not in spec:
+        raise InputError(f"{where}: the transformation needs a 'factor' (v_in = factor * v_out + offset)")
+    values = []
+    for key in ("factor", "offset"):
+        v = spec.get(key, 0.0)
+        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+            raise InputError(f"{where}: transformation {key} {v!r} is not a finite number")
+        values.append(float(v))
+    return values[0], values[1]
+
+
+def connection_item(c: Connection) -> list[Any]:
+    """A connection in the JSON form of a system file (the inverse of :func:`system_from_dict`'s reading)."""
+    item: list[Any] = [".".join(c.source), ".".join(c.target)]
+    if c.transform is not None:
+        item.append({"factor": c.transform[0], "offset": c.transform[1]})
+    return item
 
 
 def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Path | None = None) -> System:
@@ -149,9 +179,12 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
     for i, item in enumerate(need("connections", list)):
         where = f"{source}: connections[{i}]"
         try:
-            if not (isinstance(item, list) and len(item) == 2 and all(isinstance(x, str) for x in item)):
-                raise InputError(f"{where}: expected [\"instance.output\", \"instance.input\"], got {item!r}")
-            connections.append(Connection(_split(item[0], where), _split(item[1], where)))
+            if not (isinstance(item, list) and len(item) in (2, 3) and all(isinstance(x, str) for x in item[:2])
+                    and (len(item) == 2 or isinstance(item[2], dict))):
+                raise InputError(f"{where}: expected [\"instance.output\", \"instance.input\"] or with a third "
+                                 f"element {{\"factor\": a, \"offset\": b}}, got {item!r}")
+            transform = _transform(item[2], where) if len(item) == 3 else None
+            connections.append(Connection(_split(item[0], where), _split(item[1], where), transform))
         except InputError as exc:
             problems.append(str(exc))
     inputs = {}
@@ -405,6 +438,12 @@ def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[st
         (si, sv), (ti, tv) = c.source, c.target
         svar = next(v for v in mds[si].modelVariables if v.name == sv)
         tvar = next(v for v in mds[ti].modelVariables if v.name == tv)
+        if c.transform is not None:  # stated by the system: it replaces the conversion by units
+            conversions[c] = c.transform
+            warnings.append(f"{src}: connection {c}: transformed x {c.transform[0]:.10g}"
+                            f"{f' + {c.transform[1]:.10g}' if c.transform[1] else ''} "
+                            f"({svar.unit or 'no unit'} -> {tvar.unit or 'no unit'}, as the system states)")
+            continue
         try:
             conv = unit_conversion(mds[si], svar, mds[ti], tvar)
         except InputError as exc:

@@ -27,7 +27,9 @@ Fixed input values travel as parameter values of those inputs, as SSP allows; ti
 functions cannot be expressed and are refused. A connection whose units the master converts
 (``v_in = a v_out + b``) carries ``suppressUnitConversion="true"`` and an
 ``ssc:LinearTransformation`` with that factor and offset: libcosim converts no units, but
-applies the transformation, and other tools then do not convert twice.
+applies the transformation, and other tools then do not convert twice. A connection with a
+transformation of its own (a controller's force turned into the actuator's voltage) is written
+the same way, and read back as such.
 """
 
 from __future__ import annotations
@@ -739,8 +741,8 @@ def _read_connections(sys_el: ET.Element, where: str, components: Mapping[str, _
         elif kinds != ["output", "input"]:
             problems.append(f"{label}: connects a {kinds[0]} to a {kinds[1]} (needs an output and an input)")
             continue
-        _check_transformation(conn, found[0], found[1], units, label, problems)
-        connections.append(Connection(ends[0], ends[1]))
+        transform = _check_transformation(conn, found[0], found[1], units, label, problems)
+        connections.append(Connection(ends[0], ends[1], transform))
     return connections
 
 
@@ -765,42 +767,54 @@ def _end(element: str | None, connector: str | None, label: str, components: Map
 
 
 def _check_transformation(conn: ET.Element, out: _Connector, into: _Connector, units: Mapping[str, _Unit | None],
-                          label: str, problems: list[str]) -> None:
-    """A connection may carry only what the master does itself: the conversion between its units.
+                          label: str, problems: list[str]) -> tuple[float, float] | None:
+    """The connection's stated transformation ``(a, b)``, or None where the master converts by units.
 
     The master converts ``v_in = a v_out + b`` by the FMUs' units (identity where a side has
-    none); the SSD must mean the same: no transformation (automatic conversion), or one equal
-    to that conversion with ``suppressUnitConversion="true"`` (or between equal units).
+    none), or applies a connection's own transformation instead
+    (:class:`~orchestrator.cosim.master.Connection`). The SSD may therefore give no
+    transformation (automatic conversion), one equal to that conversion (with
+    ``suppressUnitConversion="true"``, or between equal units), or, with
+    ``suppressUnitConversion="true"``, any ``ssc:LinearTransformation`` as the whole conversion
+    (a force in N into a voltage in V, say).
     """
     others = [c for c in conn if c.tag.endswith("Transformation") and c.tag != _q(SSC, "LinearTransformation")]
     if others:
         problems.append(f"{label}: <{_local(others[0].tag)}> is not supported (only ssc:LinearTransformation)")
-        return
-    expected = _conversion(out.unit, into.unit, units)
-    if expected is None:
-        if units.get(out.unit) is not None and units.get(into.unit) is not None:  # both defined and sound
-            problems.append(f"{label}: units {out.unit} -> {into.unit} are incompatible (different base units)")
-        return  # an undefined or broken unit is reported with its connector or its definition
+        return None
     linear = conn.find(_q(SSC, "LinearTransformation"))
     suppress = conn.get("suppressUnitConversion", "false").strip() in ("true", "1")
-    if linear is None:
-        given = (1.0, 0.0) if suppress else expected
-    else:
+    given = None
+    if linear is not None:
         given = tuple(_float_or_none(linear.get(attr, default)) for attr, default in (("factor", "1"),
                                                                                      ("offset", "0")))
-        if None in given:
+        if None in given or not all(math.isfinite(g) for g in given):
             problems.append(f"{label}: ssc:LinearTransformation factor/offset "
-                            f"{linear.get('factor')!r}/{linear.get('offset')!r} are not numbers")
-            return
-        if not suppress and expected != (1.0, 0.0):
-            problems.append(f"{label}: an ssc:LinearTransformation on top of the automatic conversion "
-                            f"{out.unit} -> {into.unit}: give suppressUnitConversion=\"true\" and the whole "
-                            "conversion as the transformation")
-            return
-    if not all(math.isclose(g, e, rel_tol=1e-12, abs_tol=1e-15) for g, e in zip(given, expected)):
-        problems.append(f"{label}: transforms x {given[0]:.10g} + {given[1]:.10g}, but the master converts "
-                        f"{out.unit or 'none'} -> {into.unit or 'none'} by x {expected[0]:.10g} + "
-                        f"{expected[1]:.10g} and can do nothing else")
+                            f"{linear.get('factor')!r}/{linear.get('offset')!r} are not finite numbers")
+            return None
+    expected = _conversion(out.unit, into.unit, units)
+    if expected is None:
+        if given is not None and suppress:
+            return given  # the whole conversion, stated
+        if units.get(out.unit) is not None and units.get(into.unit) is not None:  # both defined and sound
+            problems.append(f"{label}: units {out.unit} -> {into.unit} are incompatible (different base units)")
+        return None  # an undefined or broken unit is reported with its connector or its definition
+    if given is None:
+        given = (1.0, 0.0) if suppress else expected
+    elif not suppress and expected != (1.0, 0.0):
+        problems.append(f"{label}: an ssc:LinearTransformation on top of the automatic conversion "
+                        f"{out.unit} -> {into.unit}: give suppressUnitConversion=\"true\" and the whole "
+                        "conversion as the transformation")
+        return None
+    if all(math.isclose(g, e, rel_tol=1e-12, abs_tol=1e-15) for g, e in zip(given, expected)):
+        return None
+    if linear is not None and suppress:
+        return given
+    problems.append(f"{label}: transforms x {given[0]:.10g} + {given[1]:.10g}, but the units convert "
+                    f"{out.unit or 'none'} -> {into.unit or 'none'} by x {expected[0]:.10g} + "
+                    f"{expected[1]:.10g}; to state another transformation give suppressUnitConversion=\"true\" "
+                    "and an ssc:LinearTransformation")
+    return None
 
 
 def _conversion(out: str | None, into: str | None, units: Mapping[str, _Unit | None]) -> tuple[float, float] | None:
