@@ -26,14 +26,63 @@ def apply_settings(system, items: list[str] | None) -> dict[str, object]:
     return done
 
 
+class _OwnControllerOption(argparse.Action):
+    """``--controller FILE.fmu[=NAME]`` and the ``--map MAP.json`` after it, kept in the order given."""
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        items = list(getattr(namespace, "own_controllers", None) or [])
+        items.append((option_string, values))
+        namespace.own_controllers = items
+
+
+def add_controller_options(p: argparse.ArgumentParser, repeatable: bool) -> None:
+    """``--controller FILE.fmu[=NAME]`` (repeatable or not) and ``--map MAP.json`` on ``p``."""
+    p.add_argument("--controller", action=_OwnControllerOption, dest="own_controllers", metavar="FILE.fmu[=NAME]",
+                   help="a controller FMU of your own in the controller's place of the closed loop"
+                        + (" (repeatable; NAME: its name in the report, default the file's stem)" if repeatable
+                           else "") + "; its inputs and output are mapped by --map, or by name")
+    p.add_argument("--map", action=_OwnControllerOption, dest="own_controllers", metavar="MAP.json",
+                   help="the map of the --controller before it: the rig signal of each input, the output that "
+                        "drives the actuator (a voltage, or a force in N), parameters")
+
+
+def own_controllers(args: argparse.Namespace, repeatable: bool = True) -> list:
+    """The :class:`~orchestrator.cosim.controller_map.OwnController` of each ``--controller`` (with its ``--map``)."""
+    from orchestrator.cosim.controller_map import own_controller
+
+    pairs: list[list] = []
+    for option, value in getattr(args, "own_controllers", None) or []:
+        if option == "--controller":
+            pairs.append([value, None])
+        elif not pairs:
+            raise InputError(f"--map {value}: give it after the --controller FILE.fmu it maps")
+        elif pairs[-1][1] is not None:
+            raise InputError(f"--map {value}: --controller {pairs[-1][0]} has a map already ({pairs[-1][1]})")
+        else:
+            pairs[-1][1] = value
+    if len(pairs) > 1 and not repeatable:
+        raise InputError(f"--controller: given {len(pairs)} times; this command runs one controller")
+    out = [own_controller(fmu, m) for fmu, m in pairs]
+    names = [o.name for o in out]
+    twice = sorted({n for n in names if names.count(n) > 1})
+    if twice:
+        raise InputError(f"--controller: the name {twice[0]!r} is given twice; name them FILE.fmu=NAME")
+    return out
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     import math
 
     from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+    from orchestrator.cosim.scenarios import load_scenario, replace_controller, result_kpis, run_scenario
     from orchestrator.results import check_output, claim, partial_path, write_result
 
+    own = own_controllers(args, repeatable=False)
     sc = load_scenario(args.scenario, stop_time=args.stop_time)
+    system_file = sc.system.source
+    if own:
+        replace_controller(sc, own[0])
+        sc.name = f"{sc.name}+{own[0].name}"
     overrides = apply_settings(sc.system, args.set)
     if args.algorithm:
         sc.system.algorithm = args.algorithm
@@ -42,8 +91,9 @@ def cmd_run(args: argparse.Namespace) -> int:
             raise InputError(f"--stop-time {args.stop_time!r}: needs a positive number of seconds")
         sc.stop_time = args.stop_time
     out = Path(args.out) / f"{sc.name}.csv"
-    inputs = [sc.source, sc.system.source, *(str(i.fmu) for i in sc.system.instances.values()),
-              *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path")]
+    inputs = [sc.source, system_file, *(str(i.fmu) for i in sc.system.instances.values()),
+              *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path"),
+              *(str(o.map_file) for o in own if o.map_file is not None)]
     check_output(out, inputs)
     reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
                  "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
@@ -168,6 +218,7 @@ def add_commands(sub) -> None:
                    help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
     p.add_argument("--stop-time", type=float, help="override the stop time (s)")
     p.add_argument("--out", default="results", help="output folder, default ./results")
+    add_controller_options(p, repeatable=False)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the co-simulation scenarios")

@@ -11,8 +11,9 @@ from plant_fmu.errors import InputError
 
 
 def cmd_report(args: argparse.Namespace) -> int:
+    from orchestrator.cli.cosim import own_controllers
     from orchestrator.cosim.master import CoSimulationError
-    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names, run_all, write_report
+    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names, run_all, scenario_for, write_report
 
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs: {args.jobs} must be at least 1")
@@ -20,32 +21,47 @@ def cmd_report(args: argparse.Namespace) -> int:
     ctrls = parse_names(args.controllers, list(CONTROLLERS), "--controllers")
     if "passive" not in ctrls:
         ctrls.insert(0, "passive")  # the gains (41) are against passive
+    own = own_controllers(args)
+    for o in own:
+        if o.name in CONTROLLERS:
+            raise InputError(f"--controller {o.fmu}={o.name}: {o.name!r} is the name of one of ours; "
+                             "name yours FILE.fmu=NAME")
+        scenario_for(roads[0], o, args.states)  # every problem of its map, before anything runs
     out = Path(args.out)
-    print(f"{len(roads) * len(ctrls)} co-simulations ({', '.join(roads)} x {len(ctrls)} controllers), "
+    n = len(ctrls) + len(own)
+    print(f"{len(roads) * n} co-simulations ({', '.join(roads)} x {n} controllers"
+          f"{f', {len(own)} of them yours' if own else ''}; {args.states} states), "
           f"{args.jobs or 'all'} worker(s)", flush=True)
     t0 = time.perf_counter()
     try:
-        results = run_all(roads, ctrls, args.jobs, progress=lambda m: print(m, flush=True))
+        results = run_all(roads, [*ctrls, *own], args.jobs, progress=lambda m: print(m, flush=True),
+                          states=args.states)
     except CoSimulationError as exc:
         print(f"suspension: error: {exc}", file=sys.stderr)
         return 1
     files = write_report(results, out, time.perf_counter() - t0)
     from orchestrator.report.section5 import findings, kpi_frame
 
-    for f in findings(kpi_frame(results)):
-        print(f"  [{'agrees' if f.agrees else 'differs'}] {f.topic}: {f.paper} -- ours: {f.ours}")
+    for f in findings(kpi_frame(results), [o.name for o in own]):
+        print(f"  [{f.label}] {f.topic}: {f.paper} -- ours: {f.ours}")
     print(f"wrote {files['report']} with {sum(1 for k in files if k not in ('report', 'kpis', 'bump_signals'))} "
           f"figures, {files['kpis']} ({time.perf_counter() - t0:.0f} s)")
     return 0
 
 
 def add_commands(sub) -> None:
+    from orchestrator.cli.cosim import add_controller_options
+
     p = sub.add_parser("report", help="Section V: every controller on the roads through the full co-simulation, "
                                       "a Markdown report with figures (bump: about 1 min; --roads all: several)")
     p.add_argument("--roads", default="bump", help="comma-separated: bump, P1, P2, P1+25%%, or all (default bump)")
     p.add_argument("--controllers", default="all",
                    help="comma-separated: passive, act-skyhook, sa-skyhook, sa-adaptive, lqr, adaptive/paper, "
                         "adaptive/redesigned, or all (default)")
+    add_controller_options(p, repeatable=True)
+    p.add_argument("--states", choices=("estimated", "true"), default="estimated",
+                   help="what every controller reads: 'estimated' (default; the estimator on the noisy sensors) or "
+                        "'true' (the plant's true states)")
     p.add_argument("--jobs", type=int, default=None, help="worker processes, default: one per core")
     p.add_argument("--out", default="results/report", help="output folder, default results/report")
     p.set_defaults(func=cmd_report)

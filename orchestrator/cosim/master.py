@@ -700,7 +700,6 @@ class Execution:
                                     partial) from None
         finally:
             restore_sigint()
-            _LOG_SINKS.pop(key, None)
             for s in slaves.values():
                 try:
                     s.fmu.terminate()
@@ -710,6 +709,7 @@ class Execution:
                     s.fmu.freeInstance()
                 except Exception:  # noqa: BLE001
                     pass
+            _LOG_SINKS.pop(key, None)  # after freeing: what an FMU logs then is this run's, not stdout's
             shutil.rmtree(tmp, ignore_errors=True)
         wall = _time.perf_counter() - t_wall
         data = self._frame(rows, h, self._columns(slaves))

@@ -7,7 +7,10 @@ A scenario file (``orchestrator/scenarios/*.json``, or any path) holds::
      "parameters": {"plant.m_c": 100.0}, "inputs": {"actuator.u_v": {"kind": "sine", ...}}}
 
 ``road`` is a named road (``suspension roads``) and sets the road instance's ``profile``;
-``stop_time`` defaults to the road's length. :func:`reference_run` simulates the same
+``stop_time`` defaults to the road's length. ``"controller": {"fmu": "Mine.fmu", "map":
+"mine.map.json"}`` puts a controller FMU of your own in the place of the system's controller
+(:mod:`orchestrator.cosim.controller_map`; paths relative to the scenario file; ``parameters``
+of ``controller.*`` then set its parameters). :func:`reference_run` simulates the same
 scenario with the monolithic reference simulator under the master's semantics.
 """
 
@@ -37,6 +40,20 @@ class Scenario:
     parameters: dict[tuple[str, str], Any] = field(default_factory=dict)
     inputs: dict[tuple[str, str], Any] = field(default_factory=dict)
     source: str = ""
+    controller: Any = None  # (OwnController, Placement) of a controller FMU of your own (controller_map), or None
+
+
+def replace_controller(scenario: Scenario, own) -> Scenario:
+    """``scenario`` with the :class:`~orchestrator.cosim.controller_map.OwnController` ``own`` in its
+    controller's place (checked first: every problem of the map refused by name); returns it."""
+    from orchestrator.cosim.controller_map import place_controller
+
+    placement = place_controller(scenario.system, own)
+    scenario.system = placement.system
+    scenario.controller = (own, placement)
+    scenario.parameters = {k: v for k, v in scenario.parameters.items() if k[0] != "controller"}
+    scenario.inputs = {k: v for k, v in scenario.inputs.items() if k[0] != "controller"}
+    return scenario
 
 
 def scenario_names() -> list[str]:
@@ -70,7 +87,7 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
     wrong = [f"'{k}' must be a {t.__name__}" for k, t in kinds.items() if k in data and not isinstance(data[k], t)]
     if wrong:
         raise InputError(f"{where}: field {', '.join(wrong)}")
-    known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs"}
+    known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs", "controller"}
     unknown = sorted(set(data) - known)
     if unknown:
         raise InputError(f"{where}: unknown field(s) {unknown}; known: {sorted(known)}")
@@ -97,7 +114,19 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
         if inst not in system.instances or not var:
             raise InputError(f"{where}: parameters: {ref!r} is not instance.parameter of {system.source}")
         params[(inst, var)] = value
-        system.instances[inst].parameters[var] = value
+    for (inst, var), value in params.items():  # the rig's first: a controller of your own is placed in it
+        if inst != "controller" or "controller" not in data:
+            system.instances[inst].parameters[var] = value
+    placed = None
+    if "controller" in data:
+        from orchestrator.cosim.controller_map import controller_from_field, place_controller
+
+        own = controller_from_field(data["controller"], where, path.parent)
+        placed = (own, place_controller(system, own))
+        system = placed[1].system
+        for (inst, var), value in params.items():
+            if inst == "controller":
+                system.instances[inst].parameters[var] = value
     inputs = {}
     for ref, value in data.get("inputs", {}).items():
         inst, _, var = str(ref).partition(".")
@@ -113,7 +142,8 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
         stop = load_road(road, system.step).duration
     if isinstance(stop, bool) or not (isinstance(stop, (int, float)) and math.isfinite(stop) and stop > 0):
         raise InputError(f"{where}: stop_time {stop!r} must be a positive number of seconds")
-    return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where)
+    return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where,
+                    placed)
 
 
 #: Where the KPI signals live in a co-simulation result (instance.variable columns).
@@ -134,6 +164,11 @@ def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=N
     res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time)
     res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
                      "description": scenario.description})
+    if scenario.controller is not None:
+        own, placement = scenario.controller
+        res.meta["controller"] = {**own.describe(), "inputs": placement.inputs, "output": placement.output,
+                                  "output_as": placement.kind, "dc_gain_N_per_V": placement.dc_gain,
+                                  "notes": placement.notes}
     return res
 
 

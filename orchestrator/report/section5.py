@@ -11,6 +11,7 @@ signals (CSV) are kept beside it, so every figure can be redrawn.
 
 from __future__ import annotations
 
+import json
 import os
 import sys
 import time
@@ -32,6 +33,10 @@ from plant_fmu.errors import InputError
 DESIGN_FILE = Path(__file__).resolve().parents[1] / "data" / "redesign.json"
 #: Report road → co-simulation scenario (estimator and sensor noise in the loop).
 ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
+#: The same roads with the controller on the plant's true states (no estimator, no sensor noise).
+ROADS_TRUE = {"bump": "ideal-bump", "P1": "ideal-P1", "P2": "ideal-P2", "P1+25%": "ideal-P1-plus25"}
+#: ``--states``: what the controllers read (ours and yours alike).
+STATES = {"estimated": ROADS, "true": ROADS_TRUE}
 
 
 @dataclass(frozen=True)
@@ -73,36 +78,54 @@ def parse_names(spec: str | Sequence[str], known: Sequence[str], what: str) -> l
     return list(dict.fromkeys(names))
 
 
-def scenario_for(road: str, controller: str):
-    """The co-simulation scenario of one report run."""
-    from orchestrator.cosim.scenarios import load_scenario
+def _name(controller) -> str:
+    """A report controller's name: ours by name, yours (an OwnController) by its ``name``."""
+    return controller if isinstance(controller, str) else controller.name
 
-    sc = load_scenario(ROADS[road])
+
+def scenario_for(road: str, controller, states: str = "estimated"):
+    """The co-simulation scenario of one report run.
+
+    ``controller`` is one of :data:`CONTROLLERS` or an
+    :class:`~orchestrator.cosim.controller_map.OwnController` (placed by its map);
+    ``states`` one of :data:`STATES`.
+    """
+    from orchestrator.cosim.scenarios import load_scenario, replace_controller
+
+    sc = load_scenario(STATES[states][road])
+    if not isinstance(controller, str):
+        return replace_controller(sc, controller)
     c = CONTROLLERS[controller]
     sc.system.instances["controller"].parameters.update({"law": c.law, "gain_set": c.gain_set})
     return sc
 
 
-def run_one(road: str, controller: str) -> dict:
+def run_one(road: str, controller, states: str = "estimated") -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
     from orchestrator.cosim.scenarios import result_kpis, run_scenario
 
-    sc = scenario_for(road, controller)
+    sc = scenario_for(road, controller, states)
     t0 = time.perf_counter()
     res = run_scenario(sc)
     wall = time.perf_counter() - t0
-    out = {"road": road, "controller": controller, "wall_time_s": wall,
+    out = {"road": road, "controller": _name(controller), "wall_time_s": wall, "states": states,
            "kpis": result_kpis(res.data, sc.system.step)}
+    if "controller" in res.meta:  # a controller of your own: what ran, for the report
+        out["own"] = res.meta["controller"]
     if road == "bump":
         cols = {c: n for c, n in BUMP_SIGNALS.items() if c in res.data.columns}
         out["signals"] = res.data[["time", *cols]].rename(columns=cols)
     return out
 
 
-def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None = None,
-            progress: Callable[[str], None] | None = None) -> list[dict]:
-    """Every (road, controller) run, ``jobs`` worker processes at a time (default: the cores)."""
-    tasks = [(r, c) for r in roads for c in controllers]
+def run_all(roads: Sequence[str], controllers: Sequence, jobs: int | None = None,
+            progress: Callable[[str], None] | None = None, states: str = "estimated") -> list[dict]:
+    """Every (road, controller) run, ``jobs`` worker processes at a time (default: the cores).
+
+    ``controllers`` are names of :data:`CONTROLLERS` and
+    :class:`~orchestrator.cosim.controller_map.OwnController` s; ``states`` one of :data:`STATES`.
+    """
+    tasks = [(r, c, states) for r in roads for c in controllers]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
     say = progress or (lambda _m: None)
     results = []
@@ -126,7 +149,7 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
         try:
             left = list(tasks)
             for attempt in range(3):  # a worker process that dies takes its pool down: go on in a new one
-                finished: set[tuple[str, str]] = set()
+                finished: set[tuple] = set()
                 try:
                     with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
                         # the long runs first, so that the short bump runs fill the cores at the end
@@ -144,7 +167,7 @@ def run_all(roads: Sequence[str], controllers: Sequence[str], jobs: int | None =
                     sys.path[:] = [root, *(p for p in saved if p != root)]
         finally:
             sys.path[:] = saved
-    order = {t: i for i, t in enumerate(tasks)}
+    order = {(r, _name(c)): i for i, (r, c, _) in enumerate(tasks)}
     return sorted(results, key=lambda r: order[(r["road"], r["controller"])])
 
 
@@ -168,6 +191,12 @@ class Finding:
     ours: str
     agrees: bool | None  # None: not checkable with the roads/controllers run
     reason: str = ""
+    verdict: str = ""  # a controller of your own against the paper's: what the table says instead of agrees/differs
+
+    @property
+    def label(self) -> str:
+        """The table's word for it: agrees / differs, or the verdict of a controller of your own."""
+        return self.verdict or ("agrees" if self.agrees else "differs")
 
 
 def _pick(t: pd.DataFrame, road: str, run: str, kpi: str, column: str) -> float:
@@ -199,8 +228,53 @@ FRONT = ("on this model no LQR of the Pareto front keeps ‖F_dyn‖_rms ≤ F_s
          "than passive (README, Design tools), so the adaptive controller cannot either")
 
 
-def findings(t: pd.DataFrame) -> list[Finding]:
-    """The paper's reported results (SPEC, last section) checked against the table ``t``."""
+def own_findings(t: pd.DataFrame, own: Sequence[str]) -> list[Finding]:
+    """Each controller of your own (names ``own``) on each road against the paper's adaptive controller.
+
+    It *beats* the paper's controller (``adaptive/paper``; without that run, the most
+    comfortable of ours) when it is more comfortable (‖ẍ_c,comf‖_rms) and breaks no bound that
+    the paper's controller keeps.
+    """
+    out: list[Finding] = []
+    for road in dict.fromkeys(t["road"]):
+        runs = list(dict.fromkeys(t.loc[t["road"] == road, "run"]))
+        ours = [r for r in runs if r not in own and r != "passive"]
+        for run in (r for r in own if r in runs):
+            rival = "adaptive/paper" if "adaptive/paper" in ours else (
+                min(ours, key=lambda r: _v(t, road, r, "xdd_c_comf_rms")) if ours else None)
+            c = _v(t, road, run, "xdd_c_comf_rms")
+            g = _g(t, road, run)
+            broken = _broken(t, road, run)
+            gain = f" ({100 * g:+.1f} % against passive)" if np.isfinite(g) else ""
+            text = f"{run}: ‖ẍ_c,comf‖_rms {c:.3f} m/s²{gain}; " + (
+                f"violates {', '.join(broken)}" if broken else "all bounds kept")
+            if rival is None:
+                out.append(Finding(road, "the paper's adaptive controller: the one to beat", text, None,
+                                   "no controller of the paper ran on this road", verdict="not compared"))
+                continue
+            rc = _v(t, road, rival, "xdd_c_comf_rms")
+            kept = {b.split(" = ")[0] for b in _broken(t, road, rival)}
+            worse = [b for b in broken if b.split(" = ")[0] not in kept]
+            text += f"; {rival} {rc:.3f} m/s² ({100 * _g(t, road, rival):+.1f} %)"
+            reason = ([] if c < rc else [f"less comfortable than {rival} ({c:.3f} against {rc:.3f} m/s²)"]) + (
+                [f"violates {', '.join(worse)}, which {rival} keeps"] if worse else [])
+            out.append(Finding(road, f"{CONTROLLERS[rival].label if rival in CONTROLLERS else rival}: the paper's "
+                                     "controller to beat (more comfort, no bound it keeps broken)", text, None,
+                               "; ".join(reason), verdict="beats it" if not reason else "does not beat it"))
+    return out
+
+
+def findings(t: pd.DataFrame, own: Sequence[str] = ()) -> list[Finding]:
+    """The paper's reported results (SPEC, last section) checked against the table ``t``.
+
+    The runs named in ``own`` (controllers of your own) take no part in those checks; each
+    gets a line per road against the paper's adaptive controller (:func:`own_findings`).
+    """
+    if own:
+        paper = findings(t[~t["run"].isin(list(own))])
+        mine = own_findings(t, own)
+        order = list(ROADS)
+        return sorted(paper + mine, key=lambda f: order.index(f.topic))
     out: list[Finding] = []
     pct = (lambda g: f"{100 * g:+.1f} %")  # noqa: E731
 
@@ -333,28 +407,52 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     write_csv(out / "kpis.csv", t, "%.10g")
     files = {"kpis": out / "kpis.csv"}
     roads = list(dict.fromkeys(t["road"]))
+    own = {r["controller"]: r["own"] for r in results if "own" in r}
+    rig = ("Five FMUs per run (road, plant and actuator with sensor noise, two-filter estimator, controller)"
+           if all(r.get("states", "estimated") == "estimated" for r in results) else
+           "Four FMUs per run (road, plant, actuator, controller on the plant's true states: no estimator, no "
+           "sensor noise)")
     lines = ["# Section V reproduced: every controller through the full co-simulation", "",
-             "Five FMUs per run (road, plant and actuator with sensor noise, two-filter estimator, controller) at "
+             f"{rig} at "
              f"1 ms, Gauss-Seidel. {len(results)} runs in {wall_time:.0f} s. Gains (41) against passive in "
              "brackets; ⚠ marks a violated bound. KPIs: `kpis.csv`; bump signals: `bump_signals.csv`.", "",
-             "Controllers: " + "; ".join(f"`{n}` = {c.label} (law `{c.law}`, gain set `{c.gain_set}`)"
-                                         for n, c in CONTROLLERS.items()
-                                         if n in set(t["run"])) + ".", ""]
+             "Controllers: " + "; ".join([f"`{n}` = {c.label} (law `{c.law}`, gain set `{c.gain_set}`)"
+                                          for n, c in CONTROLLERS.items() if n in set(t["run"])]
+                                         + [f"`{n}` = yours, `{Path(o['fmu']).name}`" for n, o in own.items()])
+             + ".", ""]
+    if own:
+        lines += ["## Controllers of your own", "",
+                  "Each FMU ran in the controller's place of the same rig, wired by its map; its run is the one "
+                  "`suspension run` makes of it with the same `--controller` and `--map`.", ""]
+        for n, o in own.items():
+            feeds = ", ".join(f"`{i}` ← `{ref}`" for i, ref in o["inputs"].items()) or "none"
+            drive = (f"`{o['output']}` [N] → `actuator.u_v` through the actuator's DC gain "
+                     f"{o['dc_gain_N_per_V']:.3f} N/V" if o["output_as"] == "force"
+                     else f"`{o['output']}` → `actuator.u_v`")
+            lines += [f"- `{n}`: `{o['fmu']}` (SHA-256 `{(o['fmu_sha256'] or '')[:16]}…`), map "
+                      f"`{o['map_file'] or 'by name'}`; inputs {feeds}; output {drive}"
+                      + (f"; parameters {json.dumps(o['map'].get('parameters'))}" if o["map"] and
+                         o["map"].get("parameters") else "") + "."]
+            lines += [f"  - note: {note}" for note in dict.fromkeys(o["notes"])]
+        lines += [""]
     bump = {r["controller"]: r["signals"] for r in results if r["road"] == "bump" and "signals" in r}
     if bump:
         long = pd.concat([df.assign(run=name) for name, df in bump.items()], ignore_index=True)
         write_csv(out / "bump_signals.csv", long, "%.8g")
         files["bump_signals"] = out / "bump_signals.csv"
-        show = {n: bump[n] for n in ("passive", *ADAPTIVE) if n in bump} or bump
+        show = {n: bump[n] for n in ("passive", *ADAPTIVE, *own) if n in bump} or bump
         files["bump_figure"] = plot_bump_signals(show, fig / "bump_signals.png", F_stat,
                                                  title="Bump: passive against adaptive (Fig. 12)")
         lines += ["## Bump signals (Fig. 12)", "", "![bump](figures/bump_signals.png)", ""]
-    found = findings(t)
-    n_ok = sum(1 for f in found if f.agrees)
+    found = findings(t, list(own))
+    checks = [f for f in found if not f.verdict]
+    n_ok = sum(1 for f in checks if f.agrees)
     lines += ["## The paper's findings and ours", "",
-              f"{n_ok} of {len(found)} checks agree with the paper's trends; the others say why they differ.", "",
+              f"{n_ok} of {len(checks)} checks agree with the paper's trends; the others say why they differ."
+              + (" Each controller of your own is set against the paper's adaptive controller on every road."
+                 if own else ""), "",
               _md_table(pd.DataFrame([{"road": f.topic, "paper": f.paper, "ours": f.ours,
-                                       "": "agrees" if f.agrees else "differs", "why it differs": f.reason}
+                                       "": f.label, "why it differs": f.reason}
                                       for f in found])), ""]
     for road in roads:
         stem = road.replace("+", "plus").replace("%", "pct")
