@@ -129,7 +129,8 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
     spec = parse_spec(path, data)
     try:
         if any(k in data for k in PLUGIN_FIELDS):
-            sc = _load_stripped(path, spec.scenario, workspace)
+            stripped = _own_controller_paths(path, spec, workspace)
+            sc = _load_stripped(path, stripped, workspace)
         else:
             sc = load_scenario(path, stop_time=stop_time)  # no plugin fields: the file as it is
     except InputError as exc:
@@ -138,13 +139,42 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
     return sc, spec
 
 
+def _own_controller_paths(path: Path, spec: ScenarioSpec, workspace: Workspace | None) -> dict[str, Any]:
+    """The scenario fields with a ``controller`` of your own resolved against the original file.
+
+    Its ``fmu`` and ``map`` files resolve beside the scenario file; an ``fmu`` that one of the
+    file's ``build`` scripts makes (the same file name, e.g. ``Skyhook.fmu``) is built now, so
+    that its map is checked with the file.
+    """
+    data = dict(spec.scenario)
+    ctrl = data.get("controller")
+    if not isinstance(ctrl, (str, dict)):
+        return data  # load_scenario says what is wrong with it
+    ctrl = {"fmu": ctrl} if isinstance(ctrl, str) else dict(ctrl)
+    for key in ("fmu", "map"):
+        value = ctrl.get(key)
+        if isinstance(value, str) and value and not Path(value).is_absolute():
+            ctrl[key] = str((path.parent / value).resolve())
+    fmu = ctrl.get("fmu")
+    if isinstance(fmu, str) and not Path(fmu).is_file() and spec.builds:
+        ws = workspace or Workspace()
+        for b in spec.builds:
+            built = build_fmu(b, ws)
+            if built.name == Path(fmu).name:
+                ctrl["fmu"] = str(built)
+                break
+    data["controller"] = ctrl
+    return data
+
+
 def _explain_unknown(text: str, data: dict[str, Any]) -> str:
     """A load_scenario error about unknown fields, told the plugin's fields (and a near miss) too."""
     if "unknown field" not in text:
         return text
     import difflib
 
-    known = ["algorithm", "description", "inputs", "parameters", "road", "stop_time", "system", *PLUGIN_FIELDS]
+    known = ["algorithm", "controller", "description", "inputs", "parameters", "road", "stop_time", "system",
+             *PLUGIN_FIELDS]
     hints = [f"{k!r}: did you mean {m[0]!r}?" for k in data if k not in known
              for m in [difflib.get_close_matches(k, known, n=1, cutoff=0.6)] if m]
     return text + f" (and the plugin's: {', '.join(PLUGIN_FIELDS)})" + (f"; {'; '.join(hints)}" if hints else "")

@@ -1,7 +1,7 @@
 """What a ``*.scenario.json`` file asks of the plugin: bounds, a golden reference, FMUs to build.
 
 A scenario file for the plugin is an ordinary scenario file (``system``, ``road``,
-``stop_time``, ``algorithm``, ``parameters``, ``inputs``, ``description``; see
+``stop_time``, ``algorithm``, ``parameters``, ``inputs``, ``description``, ``controller``; see
 :mod:`orchestrator.cosim.scenarios`) with up to three more fields::
 
     {"system": "controlled_rig_ideal.json", "road": "bump",
@@ -31,7 +31,15 @@ A scenario file for the plugin is an ordinary scenario file (``system``, ``road`
     pythonfmu slave scripts (relative to the scenario file) to build before the run, each a
     path or ``{"script": path, "project_files": [paths]}``. The FMU built from a script is
     named after its slave class (``class Skyhook(Fmi2Slave)`` gives ``Skyhook.fmu``) and
-    replaces, in this run, every instance of the system whose FMU has that file name.
+    replaces, in this run, every instance of the system whose FMU has that file name. A
+    ``"controller": {"fmu": "Skyhook.fmu", "map": "skyhook.map.json"}`` may name the FMU a script
+    builds: it is built when the file is collected, and its map checked then.
+
+``"controller": {"fmu": ..., "map": ...}`` (an ordinary scenario field,
+:mod:`orchestrator.cosim.controller_map`) puts a controller FMU of your own in the place of the
+system's controller; with a bundled rig (``controlled_rig_estimated.json``) and
+``"better_than": "est-bump"`` a bound checks it against the paper's adaptive controller, which
+the bundled scenarios run.
 
 Every problem found raises :class:`ScenarioFileError` naming the file and the field.
 """

@@ -4,6 +4,7 @@ sweeps and reports in one go)."""
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 from pathlib import Path
 
@@ -19,12 +20,15 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         raise InputError(f"--workers {args.workers}: needs at least 1")
     if args.stop_after is not None and args.stop_after < 1:
         raise InputError(f"--stop-after {args.stop_after}: needs at least 1")
-    spec = load_spec(args.spec)
-    if args.report and spec.study is None:
-        raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(STUDIES)})")
+    from orchestrator.cli.cosim import own_controllers
+
+    own = own_controllers(args, repeatable=False)
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
+    spec = spec_with_controller(Path(args.spec), own[0], out) if own else load_spec(args.spec)
+    if args.report and spec.study is None:
+        raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(STUDIES)})")
     n = len(spec.points())
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 2} local worker(s)"
     print(f"{spec.source}: {n} point(s), engine {spec.engine}, scenario {spec.scenario}, {spec.stop_time:g} s each; "
@@ -54,6 +58,46 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         files = write_study_report(spec, res.results, out)
         print(f"wrote {files['report']}")
     return 0
+
+
+def spec_with_controller(path: Path, own, out: Path):
+    """The spec of ``path`` with its scenario's controller replaced by ``own`` (an OwnController).
+
+    The scenario as run is written into ``out`` (``scenario+<name>-<digest>.json``: the
+    scenario's fields, its system made absolute, and a ``controller`` field with the FMU and
+    the map), so that every worker, a resumed sweep and the sidecar see the same thing; the
+    digest of the FMU's bytes and the map keeps the points of two controllers apart."""
+    from orchestrator.cosim.master import read_json
+    from orchestrator.cosim.scenarios import SCENARIO_DIR, SYSTEM_DIR
+    from orchestrator.results import write_text
+    from orchestrator.sweep.spec import _scenario_ref, spec_from_dict
+
+    data = read_json(path)
+    ref = data.get("scenario") if isinstance(data, dict) else None
+    if not isinstance(ref, str) or not ref:
+        return spec_from_dict(data, str(path), base=path)  # it says what is wrong
+    resolved = Path(_scenario_ref(ref, path))
+    sc_path = resolved if resolved.suffix else SCENARIO_DIR / f"{ref}.json"
+    if sc_path.suffix.lower() in (".ssp", ".ssd"):
+        raise InputError(f"--controller: {path}: the scenario {ref} is an SSP file; give a scenario (JSON) whose "
+                         "system has a controller")
+    if not sc_path.is_file():
+        return spec_from_dict(data, str(path), base=path)
+    scenario = read_json(sc_path)
+    if not isinstance(scenario, dict) or not isinstance(scenario.get("system"), str):
+        return spec_from_dict(data, str(path), base=path)
+    system = Path(scenario["system"])
+    if not system.is_absolute():
+        system = (sc_path.parent / system) if (sc_path.parent / system).is_file() else SYSTEM_DIR / system
+    scenario["system"] = str(system.resolve())
+    scenario["controller"] = {"fmu": str(own.fmu), "name": own.name,
+                              **({"map": own.map_data} if own.map_data is not None else {})}
+    scenario["description"] = (f"{scenario.get('description', sc_path.stem)}; the controller replaced by "
+                               f"{own.fmu.name}" + (f" (map {own.map_file})" if own.map_file else ""))
+    derived = out / f"{sc_path.stem}+{own.name}-{own.digest()}.json"
+    out.mkdir(parents=True, exist_ok=True)
+    write_text(derived, json.dumps(scenario, indent=1))
+    return spec_from_dict({**data, "scenario": str(derived)}, str(path), base=path)
 
 
 #: Where the studies' specs are.
@@ -108,6 +152,9 @@ def add_commands(sub) -> None:
     p.add_argument("--report", action="store_true",
                    help="then write the study's report (figures, report.md) into DIR; the spec names its 'study'")
     p.add_argument("--stop-after", type=int, default=None, help=argparse.SUPPRESS)  # test hook: resume
+    from orchestrator.cli.cosim import add_controller_options
+
+    add_controller_options(p, repeatable=False)
     p.set_defaults(func=cmd_sweep)
 
     q = sub.add_parser("study", help="run one of the studies (its sweeps and reports) into DIR",

@@ -206,6 +206,8 @@ class Placement:
         N/V, for a force output.
     notes : list of str
         True states read in an estimated rig, estimator signals read as true states.
+    rig_source : str
+        Where the rig came from (its system file).
     """
 
     system: Any
@@ -214,6 +216,7 @@ class Placement:
     kind: str
     dc_gain: float | None
     notes: list[str]
+    rig_source: str = ""
 
 
 def _md(path: Path, where: str):
@@ -494,7 +497,7 @@ def place_controller(system, own: OwnController):
     placed.source = f"{system.source} with {own.fmu.name} as the controller"
     if kind == "force":
         notes.append(f"{out} [N] drives actuator.u_v through the actuator's DC gain: u_v = {out} / {dc:.6f} N/V")
-    return Placement(placed, inputs, out, kind, dc, notes)
+    return Placement(placed, inputs, out, kind, dc, notes, system.source)
 
 
 def _sha256(path: Path) -> str:

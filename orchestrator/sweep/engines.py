@@ -281,8 +281,15 @@ def run_cosim(system, stop_time: float) -> tuple[dict[str, float], float]:
     from orchestrator.cosim.scenarios import KPI_COLUMNS, result_kpis
 
     record = list(KPI_COLUMNS.values())
+    scheduled = False
     if "controller" in system.instances:
-        record += ["controller.q_fdyn", "controller.q_susp"]
+        from fmpy import read_model_description
+
+        md = read_model_description(str(system.instances["controller"].fmu))
+        # a controller of your own may have no scheduling parameters: their means are then NaN
+        scheduled = {"q_fdyn", "q_susp"} <= {v.name for v in md.modelVariables if v.causality == "output"}
+        if scheduled:
+            record += ["controller.q_fdyn", "controller.q_susp"]
     before = list(sys.path)
     try:
         res = Execution(system, record=record).run(stop_time)
@@ -294,8 +301,7 @@ def run_cosim(system, stop_time: float) -> tuple[dict[str, float], float]:
     if kp is None:
         raise InputError(f"{system.source}: the system lacks the plant and actuator signals the KPIs need")
     F_stat = plant_F_stat(system)
-    q = ((d["controller.q_fdyn"].to_numpy(), d["controller.q_susp"].to_numpy())
-         if "controller" in system.instances else (None, None))
+    q = (d["controller.q_fdyn"].to_numpy(), d["controller.q_susp"].to_numpy()) if scheduled else (None, None)
     kp.update(_extras(d["plant.x_cw"].to_numpy(), d["plant.F_dyn"].to_numpy(), F_stat, *q))
     return kp, F_stat
 

@@ -59,8 +59,12 @@ def upload_payload(scenario_ref: str) -> dict[str, bytes]:
                                                                                                         ".ssd"):
         raise InputError(f"--upload: {sc.source}: SSP scenarios are not uploaded; run the workers beside the files")
     scenario = read_json(Path(sc.source))
-    system = read_json(Path(sc.system.source))
+    system = read_json(Path(sc.controller[1].rig_source if sc.controller else sc.system.source))
     scenario["system"] = "system.json"
+    if sc.controller is not None:  # a controller of your own: its FMU beside the others, its map inline
+        own = sc.controller[0]
+        scenario["controller"] = {"fmu": own.fmu.name, "name": own.name,
+                                  **({"map": own.map_data} if own.map_data is not None else {})}
     files: dict[str, bytes] = {}
     for name, inst in sc.system.instances.items():
         fmu = Path(inst.fmu)
