@@ -495,8 +495,6 @@ def place_controller(system, own: OwnController):
     placed.order = list(system.order)
     placed.name = f"{system.name}+{own.name}"
     placed.source = f"{system.source} with {own.fmu.name} as the controller"
-    if kind == "force":
-        notes.append(f"{out} [N] drives actuator.u_v through the actuator's DC gain: u_v = {out} / {dc:.6f} N/V")
     return Placement(placed, inputs, out, kind, dc, notes, system.source)
 
 
