@@ -31,7 +31,8 @@ pytestmark = pytest.mark.fmu
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "own-controller"
 OURS = ROOT / "fmus" / "AdaptiveSuspensionController.fmu"
-SKYHOOK_MAP = {"inputs": {"xd_c": "estimator.xd_c_hat"}, "output": "F_cmd", "parameters": {"d_sky": 2000.0}}
+#: The example's map of its C skyhook (the estimated chassis velocity in, a force in N out).
+SKYHOOK_MAP = json.loads((EXAMPLE / "c_skyhook.map.json").read_text(encoding="utf-8"))
 
 
 def _example_build():
