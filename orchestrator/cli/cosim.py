@@ -180,9 +180,13 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.cosim.scenarios import load_scenario, replace_controller
 
+    own = own_controllers(args, repeatable=False)
     sc = load_scenario(args.scenario)
+    if own:  # the placed controller is an ordinary system: its force gain travels as a linear transformation
+        replace_controller(sc, own[0])
+        sc.name = f"{sc.name}-{own[0].name}"  # an SSP name: no '+'
     apply_settings(sc.system, args.set)
     out = Path(args.out or args.dest or f"results/{args.format}")
     if args.format == "ssp":
@@ -240,6 +244,7 @@ def add_commands(sub) -> None:
     p.add_argument("--out", help="output folder, default results/<format>")
     p.add_argument("--dest", help=argparse.SUPPRESS)  # the former name of --out
     p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="parameter override (repeatable)")
+    add_controller_options(p, repeatable=False)
     p.set_defaults(func=cmd_export)
 
     p = sub.add_parser("coupling-study", help="co-simulation vs monolithic rig at several steps")

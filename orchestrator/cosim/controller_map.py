@@ -135,9 +135,9 @@ def own_controller(spec: str, map_path: str | Path | None = None, base: Path | N
     if sep and not name:
         raise InputError(f"--controller {text!r}: the name after '=' is empty")
     name = name or fmu.stem
-    bad = sorted({c for c in name if not (c.isalnum() or c in "-_+.")})
+    bad = sorted({c for c in name if not (c.isalnum() or c in "-_.")})
     if bad or name.startswith("."):  # it becomes part of file names
-        raise InputError(f"--controller {text!r}: name {name!r} may hold letters, digits and - _ + . only")
+        raise InputError(f"--controller {text!r}: name {name!r} may hold letters, digits and - _ . only")
     map_file = None
     data = None
     if map_path is not None:
