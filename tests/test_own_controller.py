@@ -373,3 +373,19 @@ def test_the_plugin_checks_a_controller_of_your_own_against_the_papers(skyhook, 
     out = proc.stdout
     assert proc.returncode == 1 and "1 failed, 2 passed" in out, out + proc.stderr
     assert re.search(r"sky: xdd_c_comf_rms = 0\.751\d* m/s2 is not better than est-bump's 0\.6158\d* m/s2", out), out
+
+
+def test_a_controller_that_refuses_to_run_stops_the_report_naming_the_run(skyhook, tmp_path, capsys):
+    import pickle
+
+    from orchestrator.cosim.master import CoSimulationError
+
+    bad = _write(tmp_path / "bad.map.json", {**SKYHOOK_MAP, "parameters": {"F_max": -1.0}})  # refused by the FMU
+    assert main(["report", "--jobs", "1", "--controllers", "passive", "--controller", f"{skyhook}=sky", "--map",
+                 str(bad), "--out", str(tmp_path / "out")]) == 1
+    err = capsys.readouterr().err
+    assert err.startswith("suspension: error: bump, sky: co-simulation stopped at t = 0 s") and \
+        "F_max must be a finite number > 0 N" in err, err
+    # from a worker process the error arrives whole (a custom exception must pickle with its arguments)
+    exc = pickle.loads(pickle.dumps(CoSimulationError("bump, sky: stopped", 0.25, pd.DataFrame({"time": [0.0]}))))
+    assert (type(exc), str(exc), exc.time, exc.result) == (CoSimulationError, "bump, sky: stopped", 0.25, None)

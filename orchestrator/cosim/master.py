@@ -69,6 +69,9 @@ class CoSimulationError(RuntimeError):
         self.time = time
         self.result = result
 
+    def __reduce__(self):  # picklable from a worker process (the partial result stays there)
+        return type(self), (str(self), self.time, None)
+
 
 class CoSimulationInterrupted(CoSimulationError):
     """Ctrl-C during a run: ``result`` holds the ticks completed so far."""

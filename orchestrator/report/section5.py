@@ -102,11 +102,15 @@ def scenario_for(road: str, controller, states: str = "estimated"):
 
 def run_one(road: str, controller, states: str = "estimated") -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
+    from orchestrator.cosim.master import CoSimulationError
     from orchestrator.cosim.scenarios import result_kpis, run_scenario
 
     sc = scenario_for(road, controller, states)
     t0 = time.perf_counter()
-    res = run_scenario(sc)
+    try:
+        res = run_scenario(sc)
+    except CoSimulationError as exc:  # say which run of the report it was
+        raise type(exc)(f"{road}, {_name(controller)}: {exc}", exc.time, None) from None
     wall = time.perf_counter() - t0
     out = {"road": road, "controller": _name(controller), "wall_time_s": wall, "states": states,
            "kpis": result_kpis(res.data, sc.system.step)}
