@@ -389,3 +389,22 @@ def test_a_controller_that_refuses_to_run_stops_the_report_naming_the_run(skyhoo
     # from a worker process the error arrives whole (a custom exception must pickle with its arguments)
     exc = pickle.loads(pickle.dumps(CoSimulationError("bump, sky: stopped", 0.25, pd.DataFrame({"time": [0.0]}))))
     assert (type(exc), str(exc), exc.time, exc.result) == (CoSimulationError, "bump, sky: stopped", 0.25, None)
+
+
+def test_the_c_skyhook_on_true_states_agrees_with_the_reference_simulator(skyhook):
+    """The same law as a reference-simulator callback (F_des = -d_sky xd_c, turned into volts by the simulator's
+    actuator model): the C FMU, its force through the connection's DC gain and the master agree with it."""
+    from orchestrator.analysis.kpis import compute_kpis
+    from orchestrator.cosim.scenarios import result_kpis
+    from orchestrator.reference.simulator import simulate
+    from plant_fmu.roads import load_road
+
+    sc = replace_controller(load_scenario("ideal-bump"), OwnController("sky", skyhook, None, SKYHOOK_MAP))
+    ours = result_kpis(run_scenario(sc).data, 1e-3)
+    ref = simulate(load_road("bump"), lambda t, s: -2000.0 * s["xd_c"], coupling="held").data
+    want = compute_kpis({k: ref[k].to_numpy() for k in ("xdd_c", "F_dyn", "x_cw", "F", "v_act")}, 1e-3)
+    passive = simulate(load_road("bump"), lambda t, s: 0.0, coupling="held").data
+    assert ours["xdd_c_comf_rms"] < 0.8 * compute_kpis({k: passive[k].to_numpy() for k in (
+        "xdd_c", "F_dyn", "x_cw", "F", "v_act")}, 1e-3)["xdd_c_comf_rms"]  # the skyhook acts: over 20 % better
+    for k, v in want.items():
+        assert ours[k] == pytest.approx(float(v), rel=1e-9, abs=1e-12), k
