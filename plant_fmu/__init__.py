@@ -4,6 +4,9 @@ Plain Python with numpy, no FMI imports: the FMU slaves, the reference simulator
 design tools all call these functions.
 """
 
+#: Version of the bundle: the package's (pyproject reads it from here) and every FMU's ``version``.
+__version__ = "0.1.0"
+
 from .damper import DamperTable
 from .errors import InputError, ParameterError
 from .linear import linear_matrices, natural_frequencies

@@ -1,4 +1,4 @@
-"""Commands on the co-simulation: run, scenarios, plot, build-fmus, export, coupling-study."""
+"""Commands on the co-simulation: run, scenarios, plot, build-fmus, fmus, export, coupling-study."""
 
 from __future__ import annotations
 
@@ -129,13 +129,35 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fmus(args: argparse.Namespace) -> int:
+    from orchestrator.cosim.inventory import bundled_fmus, copy_fmus, format_fmus
+
+    entries = bundled_fmus()
+    print(format_fmus(entries))
+    if args.copy:
+        paths = copy_fmus(entries, Path(args.copy))
+        print(f"copied {len(paths)} FMUs to {Path(args.copy)}")
+    return 0 if all(e.path is not None and not e.problem for e in entries) else 1
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.cosim.scenarios import load_scenario
 
     sc = load_scenario(args.scenario)
     apply_settings(sc.system, args.set)
+    if args.algorithm:
+        sc.system.algorithm = args.algorithm
     out = Path(args.out or args.dest or f"results/{args.format}")
-    if args.format == "ssp":
+    if args.fmi != 2 and args.format != "fmu":
+        raise InputError(f"--fmi {args.fmi}: only for --format fmu (SSP and OSP reference the FMI 2.0 FMUs)")
+    if args.format == "fmu":
+        from orchestrator.cosim.container import write_container
+
+        path = write_container(sc.system, out, name=sc.name, stop_time=sc.stop_time, fmi_version=args.fmi)
+        print(f"wrote {path} (FMI {args.fmi}.0 container of {len(sc.system.instances)} FMUs, "
+              f"{sc.system.algorithm}, step {sc.system.step:g} s, {sc.stop_time:g} s; "
+              f"fmpy.simulate_fmu('{path}', stop_time={sc.stop_time:g}))")
+    elif args.format == "ssp":
         from orchestrator.cosim.ssp import write_ssp
 
         path = write_ssp(sc.system, out, name=sc.name, stop_time=sc.stop_time)
@@ -182,10 +204,21 @@ def add_commands(sub) -> None:
     p.add_argument("--dest", help="output folder, default fmus/ of the project")
     p.set_defaults(func=cmd_build_fmus)
 
-    p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp) or an OSP "
-                                      "system structure, with the FMUs")
+    p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
+                                    "digest); --copy DIR copies them out")
+    p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
+    p.set_defaults(func=cmd_fmus)
+
+    p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp), an OSP "
+                                      "system structure with the FMUs, or one container FMU of the closed loop")
     p.add_argument("scenario", help="scenario name or file (its time functions cannot be exported)")
-    p.add_argument("--format", choices=("ssp", "osp"), default="ssp", help="ssp (default) or osp")
+    p.add_argument("--format", choices=("ssp", "osp", "fmu"), default="ssp",
+                   help="ssp (default), osp, or fmu: DIR/SCENARIO.fmu, one FMU holding the system (needs "
+                        "'adaptive-suspension[container]')")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="--format fmu: FMI version of the "
+                                                                      "container's interface (default 2)")
+    p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
+                   help="--format fmu: override the system's algorithm (the container steps as our master does)")
     p.add_argument("--out", help="output folder, default results/<format>")
     p.add_argument("--dest", help=argparse.SUPPRESS)  # the former name of --out
     p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE", help="parameter override (repeatable)")

@@ -37,15 +37,37 @@ from plant_fmu.errors import InputError
 from . import cloop
 
 
+def bundled_fmu_dir() -> Path:
+    """The bundle's own FMUs: ``orchestrator/fmus/`` of an installed wheel (package data), else
+    the checkout's ``fmus/`` (a checkout or an editable install: the folder beside the packages)."""
+    installed = Path(__file__).resolve().parents[1] / "fmus"
+    if installed.is_dir():
+        return installed
+    return Path(__file__).resolve().parents[2] / "fmus"
+
+
 def fmu_dirs() -> list[Path]:
-    """Where systems look for their FMUs, in order: ``$SUSPENSION_FMU_DIR``, the project's
-    ``fmus/`` beside the package (a checkout or an editable install), ``./fmus``."""
+    """Where systems look for their FMUs (after the system file's own folder), in order:
+    ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own), then the bundle's (:func:`bundled_fmu_dir`)."""
     env = os.environ.get("SUSPENSION_FMU_DIR")
     dirs = [Path(env)] if env else []
-    return [*dirs, Path(__file__).resolve().parents[2] / "fmus", Path.cwd() / "fmus"]
+    return [*dirs, Path.cwd() / "fmus", bundled_fmu_dir()]
 
 
-FMU_DIR = fmu_dirs()[-2]
+def fmu_origin(path: Path) -> str:
+    """Which place of :func:`fmu_dirs` (or else) an FMU file comes from, in words (for the sidecar)."""
+    folder = Path(path).resolve().parent
+    env = os.environ.get("SUSPENSION_FMU_DIR")
+    if env and folder == Path(env).resolve():
+        return "SUSPENSION_FMU_DIR"
+    if folder == (Path.cwd() / "fmus").resolve():
+        return "./fmus"
+    if folder == bundled_fmu_dir().resolve():
+        return "installed package" if folder.parent.name == "orchestrator" else "checkout"
+    return "the system's own path"
+
+
+FMU_DIR = bundled_fmu_dir()
 
 
 class _StepRefused(Exception):
@@ -676,7 +698,8 @@ class Execution:
         data = self._frame(rows, h, self._columns(slaves))
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": h,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
-                "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
+                "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu), "guid": self._mds[n].guid,
+                             "found_in": fmu_origin(s.fmu)} for n, s in system.instances.items()},
                 "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}

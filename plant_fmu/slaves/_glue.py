@@ -51,6 +51,7 @@ from pythonfmu import String as FmiString
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
+from .. import __version__
 from ._port import NoiseStream, Port, Samples  # noqa: F401 - NoiseStream and Samples: for the slaves
 
 #: SI base-unit exponents of the units the bundle uses (FMI 2 BaseUnit attributes).
@@ -131,6 +132,7 @@ class RigSlave(Fmi2Slave):
     calculated_outputs: ClassVar[tuple[str, ...] | None] = None
     author = "adaptive-suspension"
     license = "MIT"
+    version = __version__  # the bundle's version, in every model description
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)

@@ -1,0 +1,38 @@
+"""The build's one hook: the committed FMUs of ``fmus/`` become package data of ``orchestrator``.
+
+Everything else about the build is in ``pyproject.toml``. ``fmus/`` stays at the top of the
+repository (hosts and users take the FMUs from there); in a wheel (``pip install .``,
+``python -m build``) they are installed as ``orchestrator/fmus/*.fmu``, where
+:func:`orchestrator.cosim.master.fmu_dirs` finds them. An editable install copies nothing:
+it runs from the checkout and finds the checkout's ``fmus/``. ``MANIFEST.in`` puts them into
+the sdist, so that a wheel built from the sdist carries them too.
+"""
+
+from pathlib import Path
+
+from setuptools import setup
+from setuptools.command.build_py import build_py
+
+FMU_SOURCE = "fmus"  # folder of the repository, relative to this file
+FMU_PACKAGE = "orchestrator"  # installed as orchestrator/fmus/
+
+
+class build_py_with_fmus(build_py):
+    """``build_py`` whose data files include ``fmus/*.fmu`` under ``orchestrator/fmus/``."""
+
+    def _get_data_files(self):
+        files = super()._get_data_files()
+        return [*files, *self._fmu_data_files()]
+
+    def get_data_files_without_manifest(self):
+        return [*super().get_data_files_without_manifest(), *self._fmu_data_files()]
+
+    def _fmu_data_files(self):
+        source = Path(FMU_SOURCE)
+        fmus = sorted(p.name for p in source.glob("*.fmu"))
+        if not fmus:
+            return []
+        return [(FMU_PACKAGE, str(source), str(Path(self.build_lib, FMU_PACKAGE, "fmus")), fmus)]
+
+
+setup(cmdclass={"build_py": build_py_with_fmus})
