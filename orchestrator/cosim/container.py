@@ -17,7 +17,10 @@ toolbox's ``container`` library (C, linux64 and win64), loads the embedded FMUs 
   values as start values (set on the embedded FMU before its initialisation, so the
   container runs the scenario as it is even in a host that sets nothing); inputs that
   nothing feeds become container inputs ``<instance>.<input>``, a fixed value of the
-  scenario as their start;
+  scenario as their start. A text parameter the scenario sets (``estimator.kind``,
+  ``road.profile``) is set inside the container but not exposed: the toolbox 2.0 writes
+  text start values into the model description with a leading newline, which a host that
+  sets every start value would pass on;
 * the algorithm: Jacobi runs the toolbox's parallel mode (every input set from the outputs
   at ``t_n``, then every FMU steps, then every output is read), Gauss-Seidel its sequential
   mode in the system's ``order`` (per FMU: set its inputs from the newest outputs, step,
@@ -243,8 +246,13 @@ def _assemble(FMUContainer, system: System, mds: dict[str, Any], embedded: dict[
             if v.causality == "output":
                 container.add_output(fmu, v.name, exposed)
             elif v.causality == "parameter" or (v.causality == "input" and (inst, v.name) not in fed):
-                container.add_input(exposed, fmu, v.name)
-                if (inst, v.name) in values:
+                given = (inst, v.name) in values
+                if given:
                     value = fmi_value(v.type, values[inst, v.name], exposed)  # checked by container_problems
                     container.add_start_value(fmu, v.name, _start_text(value))
+                # toolbox 2.0 writes a text start value into the model description with a leading newline (its
+                # container.txt format), which a host setting start values would pass on: a text value the
+                # scenario gives stays inside the container, not exposed
+                if not (given and v.type == "String"):
+                    container.add_input(exposed, fmu, v.name)
     return container

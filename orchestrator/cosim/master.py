@@ -60,10 +60,10 @@ def fmu_origin(path: Path) -> str:
     env = os.environ.get("SUSPENSION_FMU_DIR")
     if env and folder == Path(env).resolve():
         return "SUSPENSION_FMU_DIR"
+    if folder == bundled_fmu_dir().resolve():  # also when ./fmus is the checkout's
+        return "installed package" if folder.parent.name == "orchestrator" else "checkout"
     if folder == (Path.cwd() / "fmus").resolve():
         return "./fmus"
-    if folder == bundled_fmu_dir().resolve():
-        return "installed package" if folder.parent.name == "orchestrator" else "checkout"
     return "the system's own path"
 
 
