@@ -20,7 +20,8 @@ What an FMU carries is derived from its slave script, not from a hand list:
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
 * :func:`stale_files` compares a built FMU with what a build from the current sources
-  would bundle; :func:`foreign_imports` lists every import of a bundled module that is
+  would bundle, its generated documentation included (:mod:`.fmudoc`);
+  :func:`foreign_imports` lists every import of a bundled module that is
   neither the standard library, numpy, pythonfmu nor the FMU's own bundle.
 """
 
@@ -276,6 +277,9 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0 or not partial.is_file():
             raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")
+        from orchestrator.cosim.fmudoc import add_documentation  # documentation/ and model.png, generated
+
+        add_documentation(partial, slave.script, slave.model, root, _digest_of(bundle))
         shutil.move(str(partial), str(target))
     return target
 
@@ -397,7 +401,14 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
             problems.append(f"{rel}: differs from the source")
     for rel in sorted(set(have) - set(expected.files)):
         problems.append(f"{rel}: bundled in {fmu.name} but not needed by its slave")
-    return problems
+    from orchestrator.cosim.fmudoc import documentation_problems
+
+    return problems + documentation_problems(fmu, slave.script, slave.model, root, _digest_of(expected))
+
+
+def _digest_of(bundle: Bundle) -> str:
+    """The digest of what ``bundle`` carries: the tag of its private package name."""
+    return bundle.private.rpartition("_")[2]
 
 
 def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) -> list[str]:
