@@ -169,6 +169,9 @@ def test_the_container_holds_the_systems_fmus_unchanged(est_bump):
         names = z.namelist()
         txt = z.read("resources/container.txt").decode()
     # the toolbox unpacks each embedded FMU into resources/<index>/ and names it in container.txt
+    page = zipfile.ZipFile(est_bump / "jacobi" / "est-bump.fmu").read("documentation/index.html").decode()
+    assert "<code>controller.u_v -&gt; actuator.u_v</code>" in page and "Jacobi" in page
+    assert "<code>plant.sensor_noise</code> = True" in page
     for spec in sc.system.instances.values():
         assert spec.fmu.name in txt
         with zipfile.ZipFile(spec.fmu) as fz:

@@ -40,6 +40,7 @@ values, it has no linear transformation).
 
 from __future__ import annotations
 
+import html
 import logging
 import os
 import re
@@ -211,7 +212,7 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
             shutil.copyfile(spec.fmu, work / spec.fmu.name)
         with _toolbox_log() as log:
             try:
-                container = _assemble(FMUContainer, system, mds, embedded, work, name, fmi_version)
+                container = _assemble(FMUContainer, system, mds, embedded, work, name, fmi_version, stop_time)
                 container.start_time, container.stop_time = 0.0, stop_time
                 container.make_fmu(f"{name}.fmu", step_size=system.step,
                                    sequential=system.algorithm == "gauss-seidel")
@@ -228,10 +229,35 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
     return target
 
 
+def container_page(system: System, mds: dict[str, Any], name: str, stop_time: float | None) -> str:
+    """``documentation/index.html`` of the container: what it holds, how it steps, what it exposes."""
+    esc = html.escape
+    rows = "".join(f"<tr><td><code>{esc(inst)}</code></td><td>{esc(spec.fmu.name)}</td>"
+                   f"<td>{esc(mds[inst].version or '')}</td><td>{esc(mds[inst].description or '')}</td></tr>"
+                   for inst, spec in system.instances.items())
+    links = "".join(f"<li><code>{esc(str(c))}</code></li>" for c in system.connections)
+    values = "".join(f"<li><code>{esc(inst)}.{esc(var)}</code> = {esc(repr(v))}</li>"
+                     for (inst, var), v in _values(system).items())
+    schedule = ("Gauss-Seidel, in the order " + ", ".join(system.order) if system.algorithm == "gauss-seidel"
+                else "Jacobi: every input from the outputs at t_n, then every FMU steps")
+    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{esc(name)}</title></head><body>\n'
+            f"<h1>{esc(name)}</h1>\n<p>The system {esc(system.name)} ({esc(Path(system.source).name)}) as one "
+            f"co-simulation FMU: a container of the FMU Manipulation Toolbox holding the FMUs below, unchanged "
+            f"(each has its own documentation/index.html). Step {system.step:g} s (any whole multiple of it as the "
+            f"communication step); {esc(schedule)}; stop time {stop_time if stop_time is not None else '-'} s. "
+            "Outputs: every output of every instance as &lt;instance&gt;.&lt;variable&gt;; parameters as "
+            "&lt;instance&gt;.&lt;parameter&gt;, start values as below.</p>\n"
+            f"<h2>FMUs</h2>\n<table><tr><th>instance</th><th>FMU</th><th>version</th><th>what</th></tr>{rows}"
+            f"</table>\n<h2>Connections</h2>\n<ul>{links}</ul>\n<h2>Values set</h2>\n<ul>{values}</ul>\n"
+            "</body></html>\n")
+
+
 def _assemble(FMUContainer, system: System, mds: dict[str, Any], embedded: dict[str, str], work: Path, name: str,
-              fmi_version: int):
+              fmi_version: int, stop_time: float | None = None):
     """The toolbox's container object for ``system``: FMUs in the system's order, links, exposed variables."""
-    container = FMUContainer(_identifier(name), work, fmi_version=fmi_version)
+    page = work / "index.html"  # the toolbox copies it into the container's documentation/
+    page.write_text(container_page(system, mds, name, stop_time), encoding="utf-8")
+    container = FMUContainer(_identifier(name), work, description_pathname=page, fmi_version=fmi_version)
     for inst in system.order:
         container.get_fmu(system.instances[inst].fmu.name, name=embedded[inst])
     fed = set()
