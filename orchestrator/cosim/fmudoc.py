@@ -217,18 +217,18 @@ def _run_controller(module) -> dict[str, Any]:
 _SHARED_STEPS = """
 <p>A co-simulation FMU with a constant communication step: the first <code>fmi2DoStep</code> fixes it, and every
 later step must equal it within {step_rtol:g} relative (hosts pass <code>next_time - time</code>, which drifts by
-about 1e-12); the models integrate with that first step
-(<code>canHandleVariableCommunicationStepSize="false"</code>). The default experiment's step, {default_step:g} s,
+about 1e-12); the models integrate with that first step (see the capabilities under "Using it"). The default
+experiment's step, {default_step:g} s,
 is the step the models are built for (the paper's 1 kHz). Outputs at a communication point come from the state
 there and the inputs held over the step just taken; no output depends directly on an input.</p>
 """
 
 _SHARED_BAD_INPUT = """
 <ul>
-<li>A parameter outside its <em>min</em>/<em>max</em> below, not finite, or not of its type is refused by name at
+<li>A parameter outside its <em>min</em>/<em>max</em>, not finite, or not of its type is refused by name at
 initialisation: the call logs an fmi2Error message and the first <code>fmi2DoStep</code> answers
 <code>fmi2Discard</code> with it. No parameter is replaced by a default.</li>
-<li>An input that is NaN, infinite or beyond its plausibility bound (table below) makes that step answer
+<li>An input that is NaN, infinite or beyond its plausibility bound (in the variables' table) makes that step answer
 <code>fmi2Discard</code>, naming the input; the next plausible sample runs normally.</li>
 <li>An output that leaves the finite or plausible range after a step (a diverged model) refuses the step:
 "output … at t = … s: the model diverged".</li>
