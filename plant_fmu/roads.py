@@ -4,8 +4,14 @@ A road is a :class:`RoadSignal`: the displacement ``x_g`` sampled at every tick
 ``t_n = n dt`` (n = 0 … N) and the road velocity ``ẋ_g[n] = (x_g[n+1] - x_g[n]) / dt``
 held over step n. With that velocity held, the plant's integrated road position meets
 ``x_g`` exactly at every tick (no drift between the position and velocity inputs).
-The named roads (bump, P1, P2, P1+25%) are data in ``orchestrator/data/roads.json``;
+The named roads (bump, P1, P2, P1+25%) are data in ``plant_fmu/data/roads.json``;
 P1 and P2 carry their calibrated G_d(n0) there (``suspension calibrate`` recomputes it).
+
+Every road is finite: its last sample is tick N, at its length ``N dt``. What lies past it
+is the road's *end behaviour* (:data:`ROAD_ENDS`, :meth:`RoadSignal.window`): ``error``
+(nothing does; a run or step past the end is refused, naming the length), ``hold`` (the
+last height, velocity 0) or ``repeat`` (the record again, shifted to go on from where it
+ended: continuous in position, each lap with the same velocities).
 """
 
 from __future__ import annotations
@@ -13,6 +19,8 @@ from __future__ import annotations
 import csv
 import json
 import math
+import stat
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -23,6 +31,15 @@ from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
 
 DT = 1e-3
+
+#: What a finite road does past its last sample (the road FMU's parameter ``end``); the first is the default.
+ROAD_ENDS = ("error", "hold", "repeat")
+#: The road FMU's road when nothing else is set: the 60 s surrogate P1.
+DEFAULT_PROFILE = "P1"
+#: Plausibility bounds on a road (the plant's bounds on its inputs x_g and xd_g): anything beyond is a
+#: wrong unit or a broken file, not a road.
+MAX_ELEVATION = 100.0  # m
+MAX_ROAD_VELOCITY = 1e3  # m/s
 
 #: ISO 8608 class geometric means of G_d(n0) in m³ (SPEC: 1e-6 m³ × 16, 64, …).
 ISO_CLASSES = {c: 16e-6 * 4 ** i for i, c in enumerate("ABCDEFGH")}
@@ -60,9 +77,19 @@ class RoadSignal:
             raise InputError(f"road {self.name!r}: x_g[{bad[0]}] = {x[bad[0]]!r} is not finite")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise InputError(f"road {self.name!r}: dt = {self.dt!r} must be > 0")
+        far = np.flatnonzero(np.abs(x) > MAX_ELEVATION)
+        if far.size:
+            k = far[0]
+            raise InputError(f"road {self.name!r}: x_g = {x[k]!r} m at t = {k * self.dt:.6g} s is beyond the "
+                             f"plausible |x_g| <= {MAX_ELEVATION:g} m")
         v = np.empty_like(x)
         v[:-1] = np.diff(x) / self.dt
         v[-1] = v[-2]
+        fast = np.flatnonzero(np.abs(v) > MAX_ROAD_VELOCITY)
+        if fast.size:
+            k = fast[0]
+            raise InputError(f"road {self.name!r}: the road rises by {x[k + 1] - x[k]!r} m in one {self.dt:g} s step "
+                             f"at t = {k * self.dt:.6g} s, a velocity beyond the plausible {MAX_ROAD_VELOCITY:g} m/s")
         x.setflags(write=False)
         v.setflags(write=False)
         object.__setattr__(self, "x_g", x)
@@ -84,8 +111,54 @@ class RoadSignal:
         """The same road with its amplitude multiplied by ``factor``."""
         if not math.isfinite(factor):
             raise InputError(f"road {self.name!r}: scale factor {factor!r} is not finite")
+        peak = float(np.max(np.abs(self.x_g))) * abs(factor)
+        steep = float(np.max(np.abs(self.xd_g))) * abs(factor)
+        if not (peak <= MAX_ELEVATION and steep <= MAX_ROAD_VELOCITY):
+            raise InputError(f"scale = {factor!r}: road {self.name!r} would reach |x_g| = {peak:.3g} m and "
+                             f"|xd_g| = {steep:.3g} m/s, beyond the plausible {MAX_ELEVATION:g} m and "
+                             f"{MAX_ROAD_VELOCITY:g} m/s")
         return RoadSignal(name or f"{self.name}*{factor:g}", self.x_g * factor, self.dt,
                           {**self.meta, "scale": self.meta.get("scale", 1.0) * factor})
+
+
+    def end_problem(self, t: float, parameter: str = "end") -> str:
+        """The message refusing time ``t`` (s) past the end of this road with ``end = error``;
+        ``parameter`` is the end behaviour's name where the user sets it."""
+        return (f"road {self.name!r} ends at {self.duration:g} s (its length); t = {t:.6g} s lies past it: set "
+                f"{parameter}=hold (last height, velocity 0) or {parameter}=repeat (the road loops), or stop at "
+                f"{self.duration:g} s")
+
+    def window(self, start: int, count: int, end: str = "error") -> tuple[np.ndarray, np.ndarray]:
+        """``x_g`` and the velocity held over each tick's step, for the ticks ``start`` …
+        ``start + count - 1``, with the end behaviour ``end`` (:data:`ROAD_ENDS`) from the last
+        sample (tick N) on.
+
+        ``error``: ticks past N raise :class:`InputError`; tick N has velocity 0. ``hold``: from
+        tick N on, ``x_g[N]`` and velocity 0. ``repeat``: tick ``m = lap N + j`` gives
+        ``x_g[j] + lap (x_g[N] - x_g[0])`` and the velocity of tick j. Within the record every
+        end behaviour gives the record itself.
+        """
+        if end not in ROAD_ENDS:
+            raise InputError(f"end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
+        n_last = self.n_steps
+        m = np.arange(start, start + count)
+        if end == "repeat":
+            lap, j = np.divmod(m, n_last)
+            return self.x_g[j] + lap * (self.x_g[n_last] - self.x_g[0]), self.xd_g[j]
+        if end == "error" and count and m[-1] > n_last:
+            raise InputError(self.end_problem(max(int(m[0]), n_last + 1) * self.dt))
+        k = np.minimum(m, n_last)
+        return self.x_g[k], np.where(m < n_last, self.xd_g[k], 0.0)
+
+    def played(self, n_steps: int, end: str = "error") -> RoadSignal:
+        """The road over ticks 0 … ``n_steps`` with the end behaviour ``end``: shorter, or longer
+        than the record (see :meth:`window`)."""
+        x, v = self.window(0, n_steps + 1, end)
+        road = RoadSignal(self.name, x, self.dt, {**self.meta, "end": end, "length_s": self.duration})
+        v = v.copy()
+        v.setflags(write=False)
+        object.__setattr__(road, "xd_g", v)  # the window's velocities, not differences of the shifted laps
+        return road
 
 
 def _ticks(duration: float, dt: float, what: str) -> int:
@@ -94,6 +167,8 @@ def _ticks(duration: float, dt: float, what: str) -> int:
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"{what}: sample time dt = {dt!r} s must be > 0")
     n = round(duration / dt)
+    if n < 1:
+        raise InputError(f"{what}: duration {duration!r} s is shorter than one {dt:g} s step")
     if n > MAX_ROAD_SAMPLES:
         raise InputError(f"{what}: {duration!r} s at dt = {dt!r} s is {n} samples; a run takes at most "
                          f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * 1e-3:g} s at 1 ms)")
@@ -170,11 +245,11 @@ def iso8608_road(
         raise InputError(f"{what}: waviness = {waviness!r} must lie in [0, 5]")
     if not (0 < band[0] < band[1]):
         raise InputError(f"{what}: band {band!r} must satisfy 0 < n_min < n_max (cycles/m)")
+    n_steps = _ticks(duration, dt, what)
     if not (math.isfinite(fade_in) and 0 <= fade_in < duration):
-        raise InputError(f"{what}: fade_in = {fade_in!r} s must lie in [0, duration)")
+        raise InputError(f"{what}: fade_in = {fade_in!r} s must lie in [0, duration = {duration!r} s)")
     if not isinstance(seed, (int, np.integer)) or seed < 0:
         raise InputError(f"{what}: seed = {seed!r} must be a non-negative integer")
-    n_steps = _ticks(duration, dt, what)
     v = speed_kmh / 3.6
     k = np.arange(n_steps // 2 + 1)
     n_spatial = k / (n_steps * dt * v)  # cycles/m of each FFT bin
@@ -217,8 +292,17 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
     """
     path = Path(path)
     where = str(path)
-    if not path.is_file():
-        raise InputError(f"{where}: no such file")
+    try:
+        mode = path.stat().st_mode
+    except FileNotFoundError:
+        raise InputError(f"{where}: no such file") from None
+    except OSError as exc:
+        raise InputError(f"{where}: cannot read ({exc.strerror or exc})") from None
+    if not stat.S_ISREG(mode):
+        what = ("a folder" if stat.S_ISDIR(mode) else "a character device" if stat.S_ISCHR(mode) else
+                "a block device" if stat.S_ISBLK(mode) else "a pipe" if stat.S_ISFIFO(mode) else
+                "a socket" if stat.S_ISSOCK(mode) else "not a regular file")
+        raise InputError(f"{where}: is {what}, not a CSV file of a road profile")
     if path.stat().st_size > MAX_CSV_BYTES:
         size, limit = path.stat().st_size / 2**20, MAX_CSV_BYTES / 2**20
         raise InputError(f"{where}: {size:.0f} MiB is larger than the {limit:.0f} MiB a road profile may have; "
@@ -253,6 +337,9 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
                 raise InputError(f"{where} line {lineno}: column '{col}' has {fields_[i]!r}, not a number") from None
             if not math.isfinite(val):
                 raise InputError(f"{where} line {lineno}: column '{col}' is {fields_[i]!r} (not finite)")
+            if col in ("elevation", "x_g") and not abs(val) <= MAX_ELEVATION:
+                raise InputError(f"{where} line {lineno}: column '{col}' is {fields_[i]!r} m, beyond the plausible "
+                                 f"|{col}| <= {MAX_ELEVATION:g} m (the file's unit must be m)")
             vals.append(val)
         if xs and vals[0] <= xs[-1]:
             raise InputError(f"{where} line {lineno}: {xcol} {vals[0]!r} is not greater than the previous {xs[-1]!r}"
@@ -295,8 +382,13 @@ def reload_road_data() -> None:
     _ROAD_DATA.update(json.loads(ROAD_FILE.read_text(encoding="utf-8")))
 
 
+#: Inside an FMU this module lives in the FMU's private package, in a folder the host made and deletes:
+#: messages then name the data file, not that folder.
+_IN_FMU = __name__.split(".")[0] != "plant_fmu"
+
+
 def _road_data() -> tuple[dict[str, Any], str]:
-    return _ROAD_DATA, str(ROAD_FILE)
+    return _ROAD_DATA, "the named roads of this FMU (roads.json)" if _IN_FMU else str(ROAD_FILE)
 
 
 # Read once, at import: inside an FMU the module may outlive the folder it was loaded from
@@ -312,7 +404,8 @@ def road_names() -> list[str]:
 def road_spec(name: str) -> dict[str, Any]:
     data, where = _road_data()
     if name not in data or name.startswith("_"):
-        raise InputError(f"road {name!r} is not defined in {where}; known roads: {', '.join(road_names())}")
+        raise InputError(f"road {name!r} is not defined in {where}; known roads: {', '.join(road_names())}, "
+                         "or the profiles iso8608 and csv")
     return data[name]
 
 
@@ -349,3 +442,24 @@ def load_road(name: str, dt: float = DT) -> RoadSignal:
     """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%), sampled at ``dt``."""
     _, where = _road_data()
     return road_from_spec(name, road_spec(name), where, dt)
+
+
+def road_from_parameters(params: Mapping[str, Any]) -> RoadSignal:
+    """The road the road FMU plays for its parameters (``profile``, ``scale``, ``dt`` and the
+    profile's own: ``gd_n0``, ``road_class``, ``waviness``, ``speed_kmh``, ``duration``,
+    ``seed``, ``fade_in`` for ``iso8608``; ``csv_path``, ``speed_kmh`` for ``csv``; a named
+    road otherwise). Errors name the parameter or the file."""
+    profile, dt = str(params["profile"]), float(params["dt"])
+    if profile == "iso8608":
+        gd = float(params["gd_n0"])
+        road = iso8608_road(gd_n0=gd if gd > 0 else None, road_class=None if gd > 0 else params["road_class"],
+                            waviness=float(params["waviness"]), speed_kmh=float(params["speed_kmh"]),
+                            duration=float(params["duration"]), seed=int(params["seed"]),
+                            fade_in=float(params["fade_in"]), dt=dt)
+    elif profile == "csv":
+        speed = float(params["speed_kmh"])
+        road = csv_road(str(params["csv_path"]), speed_kmh=speed if speed > 0 else None, dt=dt)
+    else:
+        road = load_road(profile, dt)
+    scale = float(params["scale"])
+    return road.scaled(scale) if scale != 1.0 else road

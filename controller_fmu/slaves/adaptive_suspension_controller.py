@@ -3,6 +3,8 @@
 At each step from ``t_n`` the controller reads its inputs (sampled at ``t_n``), updates
 the scheduling and publishes the force demand and voltage for the step ``[t_n, t_{n+1})``;
 stepped first in a Gauss-Seidel order, the actuator applies that voltage in the same step.
+It is a sampled-data block at the model step ``dt``: a communication step of ``k dt`` runs
+``k`` samples on the same (held) inputs and publishes the last.
 """
 
 from __future__ import annotations
@@ -121,8 +123,8 @@ class AdaptiveSuspensionController(RigSlave):
         return {n: k.tolist() for n, k in gain_set(name).items()}
 
     def step(self, current_time, step_size):
-        if self._ctrl is None:  # the sample time is the (constant) communication step
-            self._ctrl = SuspensionController(self._params, step_size)
+        if self._ctrl is None:  # one sample per model step dt, the inputs held over the communication step
+            self._ctrl = SuspensionController(self._params, float(self.dt))
             if self._branches is not None:  # restored from an FMU state
                 self._ctrl.state = self._branches
             self._port.attach(self._ctrl.step_values, _STEP_INPUTS, _STEP_OUTPUTS)

@@ -2,7 +2,8 @@
 
 At each step from ``t_n`` it reads the measurements sampled at ``t_n`` and publishes the
 estimate of ``t_n``; stepped before the controller in a Gauss-Seidel order, the controller
-uses it in the same step.
+uses it in the same step. The filters run at the model step ``dt``: a communication step
+of ``k dt`` runs ``k`` samples on the same (held) measurements and publishes the last.
 """
 
 from __future__ import annotations
@@ -89,9 +90,9 @@ class SuspensionEstimator(RigSlave):
         self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat = self._x0
 
     def step(self, current_time, step_size):
-        if self._est is None:  # the filters are designed for the (constant) communication step
+        if self._est is None:  # the filters are designed for the model step: one sample per dt
             try:
-                self._est = EstimatorCore(self._params, step_size, self._x0)
+                self._est = EstimatorCore(self._params, float(self.dt), self._x0)
             except InputError as exc:
                 return self.refuse(f"filter design failed: {exc}")
             if self._filters_state is not None:

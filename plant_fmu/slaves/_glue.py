@@ -20,8 +20,13 @@ start, physical range). This base class then
   within ``min``/``max``), every input against NaN, infinity and a plausibility bound per
   unit (:data:`INPUT_LIMITS`), and every Real output after each step (a diverged state
   stops the run with the time it happened);
-* accepts a communication step equal to the first one within a relative 1e-9 (hosts pass
-  ``next_time - time``, which drifts by about 1e-12) and integrates with the first one;
+* declares the model step ``dt`` (:data:`MODEL_STEP`, 1 ms) of every slave: the models are
+  built for it, and a communication step must be a whole multiple ``k dt`` of it (relative
+  1e-9), constant within a relative 1e-9 (hosts pass ``next_time - time``, which drifts by
+  about 1e-12); the slave then advances ``k`` model steps with its inputs held, so the values
+  at the communication points are those of a run at ``dt`` with the same held inputs;
+* refuses a step that does not start where the previous one ended (or, the first one, at the
+  start time of ``fmi2SetupExperiment``), naming the time it expected;
 * saves and restores the *whole* internal state (``_state_names``) for get/set FMU state,
   as a versioned blob that is checked (model, version, fields, finite values) before use.
 
@@ -87,7 +92,7 @@ DEFAULT_INPUT_LIMIT = 1e9
 #: Relative tolerance on a constant communication step.
 STEP_RTOL = 1e-9
 #: Version of the FMU state blob; a blob of another version is refused.
-STATE_VERSION = 3
+STATE_VERSION = 4
 #: Largest serialised state accepted (bytes).
 MAX_STATE_BYTES = 64 * 2**20
 
@@ -112,6 +117,12 @@ class Var:
     min_exclusive: bool = False
 
 
+#: The model step of every slave (the one declaration; a slave that lists it places it among its
+#: parameters, else it comes last): the models are discretised for it, the communication step is a
+#: whole multiple of it.
+MODEL_STEP = Var("dt", "parameter", "model step: the FMU advances in steps of dt with its inputs held; the "
+                 "communication step must be a whole multiple of it", "s", 1e-3, min=0.0, min_exclusive=True)
+
 _KINDS = {"real": Real, "integer": Integer, "boolean": Boolean, "string": FmiString}
 _CALLS = {"real": "fmi2SetReal", "integer": "fmi2SetInteger", "boolean": "fmi2SetBoolean", "string": "fmi2SetString"}
 
@@ -131,6 +142,11 @@ class RigSlave(Fmi2Slave):
     calculated_outputs: ClassVar[tuple[str, ...] | None] = None
     author = "adaptive-suspension"
     license = "MIT"
+
+    def __init_subclass__(cls, **kwargs):
+        super().__init_subclass__(**kwargs)
+        if cls.variables and MODEL_STEP.name not in {v.name for v in cls.variables}:
+            cls.variables = (*cls.variables, MODEL_STEP)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -256,6 +272,11 @@ class RigSlave(Fmi2Slave):
         ``self._port.advance()``, the step function the slave attached."""
         raise NotImplementedError
 
+    def model_steps(self, k: int) -> int:
+        """Hook: a communication step is ``k`` model steps; returns how many times the port calls the
+        step function per communication step (``k``: once per model step)."""
+        return k
+
     def fast_ok(self) -> bool:
         """Whether the next steps may skip :meth:`step` and call the attached step function
         directly (the slave has nothing else to do or watch per step)."""
@@ -268,6 +289,11 @@ class RigSlave(Fmi2Slave):
     def setup_experiment(self, start_time, stop_time=None, tolerance=None):
         if self._phase != "instantiated":
             self.invalid(f"fmi2SetupExperiment: called in the {self._phase} phase (only after instantiation)")
+            return
+        try:
+            self._port.t_next = float(start_time)  # where the first step must start
+        except (TypeError, ValueError):
+            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a number")
 
     def enter_initialization_mode(self):
         if self._phase != "instantiated":
@@ -315,14 +341,19 @@ class RigSlave(Fmi2Slave):
                 return False
             port = self._port
             port.h = self._step_size
+            port.t_next = current_time + step_size
             port.fast = self._phase == "stepping" and self._problem is None and port.fn is not None and self.fast_ok()
             return True
         except BaseException as exc:  # noqa: BLE001
             return self._step_failed(current_time, exc)
 
     def _step_failed(self, current_time: float, exc: BaseException) -> bool:
+        from plant_fmu.errors import InputError
+
         if isinstance(exc, KeyboardInterrupt):
             return self.refuse(f"interrupted (KeyboardInterrupt) in fmi2DoStep at t = {current_time:.6g} s")
+        if isinstance(exc, InputError):  # the model's own words: what the user can change
+            return self.refuse(f"fmi2DoStep at t = {current_time:.6g} s: {exc}")
         return self.refuse(f"fmi2DoStep at t = {current_time:.6g} s failed: {_describe(exc)}")
 
     def _check_outputs(self, current_time: float, step_size: float) -> bool:
@@ -343,10 +374,26 @@ class RigSlave(Fmi2Slave):
     def check_step(self, current_time: float, step_size: float) -> bool:
         if self._problem is not None:
             return self.refuse(self._problem)
+        if not math.isfinite(current_time):
+            return self.refuse(f"fmi2DoStep at t = {current_time!r} s: the time is not a finite number")
+        expected = self._port.t_next
+        if not (math.isnan(expected) or abs(current_time - expected) <= STEP_RTOL * abs(step_size)
+                + 1e-14 * abs(current_time)):
+            how = "goes back" if current_time < expected else "skips ahead"
+            return self.refuse(f"fmi2DoStep at t = {current_time!r} s: expected t = {expected!r} s, where the "
+                               f"previous step ended (or the start time); a step that {how} is refused "
+                               "(FMI currentCommunicationPoint)")
         if self._step_size is None:
             if not (math.isfinite(step_size) and step_size > 0):
                 return self.refuse(f"communication step {step_size!r} s is not a positive number")
+            dt = float(self.dt)
+            k = round(step_size / dt)
+            if k < 1 or not abs(k * dt - step_size) <= STEP_RTOL * step_size:
+                return self.refuse(f"communication step {step_size!r} s is not a whole multiple of the model step "
+                                   f"dt = {dt!r} s: use k * {dt:g} s ({dt:g}, {2 * dt:g}, {3 * dt:g}, ... s; "
+                                   f"relative tolerance {STEP_RTOL:g}), or set dt")
             self._step_size = step_size
+            self._port.k = self.model_steps(k)
         elif not abs(step_size - self._step_size) <= STEP_RTOL * self._step_size:
             return self.refuse(f"communication step changed from {self._step_size!r} s to {step_size!r} s at "
                                f"t = {current_time:.6g} s: this model needs a constant step (relative tolerance "
@@ -459,6 +506,8 @@ class RigSlave(Fmi2Slave):
             state.update({v.name: getattr(self, v.name) for v in self.variables})
             for name in ("_step_size", "_problem", "_phase", *self._state_names):
                 state[name] = _plain(getattr(self, name))
+            t_next = self._port.t_next
+            state["_t_next"] = None if math.isnan(t_next) else t_next
             noise = getattr(self, "_noise", None)  # a slave's measurement noise
             state["_rng_state"] = _plain(noise.get_state()) if noise is not None else None
             return state
@@ -475,7 +524,7 @@ class RigSlave(Fmi2Slave):
             return f"a state of {state.get('__model__')!r}, not of {type(self).__name__}"
         if state.get("__version__") != STATE_VERSION:
             return f"state version {state.get('__version__')!r}, this FMU reads version {STATE_VERSION}"
-        expected = {"__model__", "__version__", "_step_size", "_problem", "_phase", "_rng_state",
+        expected = {"__model__", "__version__", "_step_size", "_problem", "_phase", "_rng_state", "_t_next",
                     *self._state_names, *(v.name for v in self.variables)}
         if set(state) != expected:
             missing, extra = sorted(expected - set(state)), sorted(set(state) - expected)
@@ -494,6 +543,14 @@ class RigSlave(Fmi2Slave):
                 return f"internal state {name} holds values that are not finite"
         if state["_phase"] not in ("instantiated", "initialization", "stepping", "terminated"):
             return f"phase {state['_phase']!r} unknown"
+        t_next = state["_t_next"]
+        if t_next is not None and not (isinstance(t_next, (int, float)) and not isinstance(t_next, bool)
+                                       and math.isfinite(t_next)):
+            return f"time {t_next!r} is not a finite number"
+        h = state["_step_size"]
+        if h is not None and not (isinstance(h, (int, float)) and not isinstance(h, bool) and math.isfinite(h)
+                                  and h > 0 and float(state["dt"]) > 0 and round(h / float(state["dt"])) >= 1):
+            return f"communication step {h!r} does not fit the model step dt = {state['dt']!r}"
         noise = getattr(self, "_noise", None)
         if noise is not None and state["_rng_state"] is not None:
             return noise.state_problem(_restore(state["_rng_state"]))
@@ -506,8 +563,11 @@ class RigSlave(Fmi2Slave):
                 self.invalid(f"fmi2SetFMUstate: refused, {problem}; the instance is unchanged")
                 return
             for name, value in state.items():
-                if name not in ("_rng_state", "__model__", "__version__"):
+                if name not in ("_rng_state", "__model__", "__version__", "_t_next"):
                     setattr(self, name, _restore(value))
+            self._port.t_next = math.nan if state["_t_next"] is None else float(state["_t_next"])
+            if self._step_size is not None:
+                self._port.k = self.model_steps(round(self._step_size / float(self.dt)))
             noise = getattr(self, "_noise", None)
             if noise is not None and state.get("_rng_state") is not None:
                 noise.set_state(_restore(state["_rng_state"]))

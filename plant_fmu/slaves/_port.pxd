@@ -8,10 +8,12 @@ cdef class Port:
     cdef public list set_names, get_names
     cdef public tuple in_names, in_scale, out_names, out_scale, fn_in, fn_out
     cdef public tuple fn_in_scale, fn_out_scale, rest_in, rest_in_scale, rest_out, rest_out_scale
-    cdef public double rtol, h
+    cdef public double rtol, h, t_next
+    cdef public Py_ssize_t k
     cdef public bint fast, settable
     cdef public object fn
 
+    @cython.locals(args=tuple, fn=object, out=object, _i=Py_ssize_t)
     cpdef advance(self)
     cpdef publish(self, values)
 
@@ -22,7 +24,7 @@ cdef class Port:
     cpdef get_real(self, vrs)
 
     @cython.locals(h=double, acc=double, value=double, scale=double, k=Py_ssize_t, args=list, d=dict, fn_in=tuple, scale_in=tuple,
-                   names=tuple, scales=tuple, fn_out=tuple)
+                   names=tuple, scales=tuple, fn_out=tuple, targs=tuple, fn=object, _i=Py_ssize_t)
     cpdef do_step(self, double current_time, double step_size)
 
 
@@ -37,8 +39,10 @@ cdef class NoiseStream:
 
 cdef class Samples:
     cdef public list x, v
-    cdef public Py_ssize_t n
+    cdef public Py_ssize_t n, base, stride
+    cdef public object more
 
     @cython.locals(k=Py_ssize_t)
     cpdef tuple current(self)
+    cpdef seek(self, Py_ssize_t n)
     cpdef tuple step(self)

@@ -11,7 +11,13 @@ that those methods would find has nothing to report.
 
 The step itself is the slave's ``step function``: ``fn(*inputs) -> outputs`` with the
 input and output names the slave gives (:meth:`Port.attach`), a compiled model object
-wherever the build compiled the model.
+wherever the build compiled the model. One call is one model step; a communication step
+of ``k`` model steps calls it ``k`` times (:attr:`Port.k`) with the inputs held, here in
+the compiled loop too, and keeps the outputs of the last call.
+
+A step also has to start where the previous one ended (:attr:`Port.t_next`, FMI's
+``currentCommunicationPoint``): one that jumps or goes back goes the guarded way, which
+refuses it.
 
 This module is compiled with Cython (pure-Python mode, ``_port.pxd``) where the build can;
 the plain module gives the same answers.
@@ -39,6 +45,8 @@ class Port:
         self.out_scale = tuple(out_scale)
         self.rtol = rtol
         self.h = 0.0
+        self.k = 1  # calls of the step function per communication step (model steps)
+        self.t_next = float("nan")  # where the next step must start (nan: anywhere)
         self.fast = False  # doStep may take the fast path (set by the slave after a guarded step)
         self.settable = True  # fmi2SetReal of inputs may take the fast path (until fmi2Terminate)
         self.fn = None
@@ -60,10 +68,14 @@ class Port:
         self.rest_out_scale = tuple(out_scale[name] for name in self.rest_out)
 
     def advance(self):
-        """Call the step function on the current inputs and store its outputs."""
+        """Call the step function ``k`` times on the current inputs (held) and store the
+        outputs of the last call."""
         d = self.d
-        args = [d[name] for name in self.fn_in]
-        out = self.fn(*args)
+        args = tuple([d[name] for name in self.fn_in])
+        fn = self.fn
+        out = fn(*args)
+        for _i in range(self.k - 1):
+            out = fn(*args)
         for name, item in zip(self.fn_out, out):
             d[name] = item
 
@@ -111,6 +123,8 @@ class Port:
         h = self.h
         if not abs(step_size - h) <= self.rtol * h:
             return slave._do_step(current_time, step_size)
+        if not abs(current_time - self.t_next) <= self.rtol * h + 1e-14 * abs(current_time):  # nan too
+            return slave._do_step(current_time, step_size)
         d = self.d
         fn_in, scale_in = self.fn_in, self.fn_in_scale
         args = []
@@ -132,7 +146,11 @@ class Port:
         if not acc <= 1.0:  # some input may be beyond its bound, or not finite
             return slave._do_step(current_time, step_size)
         try:
-            out = self.fn(*args)
+            targs = tuple(args)
+            fn = self.fn
+            out = fn(*targs)
+            for _i in range(self.k - 1):  # the further model steps, inputs held
+                out = fn(*targs)
             fn_out, scales = self.fn_out, self.fn_out_scale
             acc = 0.0
             for k in range(len(fn_out)):
@@ -149,8 +167,12 @@ class Port:
         except BaseException as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
             return slave._step_failed(current_time, exc)
         if acc <= 1.0:
+            self.t_next = current_time + step_size
             return True
-        return slave._check_outputs(current_time, step_size)
+        if slave._check_outputs(current_time, step_size):
+            self.t_next = current_time + step_size
+            return True
+        return False
 
 
 class NoiseStream:
@@ -206,18 +228,36 @@ class NoiseStream:
 
 
 class Samples:
-    """A signal sampled at the communication points: ``step()`` moves to the next sample and
-    returns it as (displacement, velocity); past the end the last sample holds."""
+    """A sampled signal played tick by tick: :meth:`step` moves ``stride`` ticks on and
+    returns (displacement, velocity) there.
 
-    def __init__(self, x: list, v: list, n: int = 0):
+    The samples of ticks ``base`` … ``base + len(x) - 1`` are at hand; for a tick outside
+    them, ``more(tick)`` returns ``(base, x, v)`` of a window holding it, or raises (the
+    signal ends before it), and the position stays where it was.
+    """
+
+    def __init__(self, x: list, v: list, n: int = 0, more=None):
         self.x = x
         self.v = v
-        self.n = n
+        self.base = 0
+        self.n = 0
+        self.stride = 1
+        self.more = more
+        self.seek(n)
 
     def current(self):
-        k = min(self.n, len(self.x) - 1)
+        k = self.n - self.base
         return (self.x[k], self.v[k])
 
+    def seek(self, n: int):
+        """Move to tick ``n``."""
+        if not (self.base <= n < self.base + len(self.x)):
+            base, x, v = self.more(n)
+            self.base = base
+            self.x = x
+            self.v = v
+        self.n = n
+
     def step(self):
-        self.n += 1
+        self.seek(self.n + self.stride)
         return self.current()

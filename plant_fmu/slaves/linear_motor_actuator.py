@@ -65,8 +65,8 @@ class LinearMotorActuator(RigSlave):
         self._port.publish(self._stepper.outputs())
 
     def step(self, current_time, step_size):
-        if self._stepper.phi is None:  # exact discretisation for the (constant) communication step
-            self._stepper.phi = actuator_zoh(self._act, step_size)
+        if self._stepper.phi is None:  # exact discretisation for the model step
+            self._stepper.phi = actuator_zoh(self._act, float(self.dt))
         self._port.advance()
         return True
 

@@ -1,7 +1,9 @@
 """QuarterCarPlant FMU: the nonlinear quarter car (SPEC "Plant"), a thin adapter.
 
-Inputs are held over each communication step; outputs at a communication point come from
-the state there and the inputs of the step just taken (README "Timing").
+Inputs are held over each communication step (``k`` model steps of ``dt``, each ``n_sub``
+RK4 sub-steps); outputs at a communication point come from the state there and the inputs
+of the step just taken, at t = 0 from the initial state and the inputs' start values
+(README "Timing").
 """
 
 from __future__ import annotations
@@ -38,7 +40,7 @@ PLANT_PARAMETERS = _PARAMS = (
         " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
     Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
         " ".join(repr(float(f)) for f in _P.damper.force), "string"),
-    Var("n_sub", "parameter", "RK4 sub-steps per communication step", "", 3, "integer", min=1, max=1000),
+    Var("n_sub", "parameter", "RK4 sub-steps per model step dt", "", 3, "integer", min=1, max=1000),
     Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
     Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
@@ -96,7 +98,6 @@ class QuarterCarPlant(RigSlave):
         super().__init__(**kwargs)
         self._x = (0.0,) * 6
         self._p = self._v = self._f = None
-        self._omega = None
         self._noise = None
         self._stepper = None
         self._x_g_first = None  # x_g at the start, watched until xd_g moves (a road fed as x_g alone is warned of)
@@ -113,22 +114,23 @@ class QuarterCarPlant(RigSlave):
         self._plant = plant
         self._p = tuple(plant.to_vector().tolist())
         self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
+        omega, dt = self._fastest_rate(), float(self.dt)
+        if dt / int(self.n_sub) * omega > MAX_RK4_STEP:  # RK4 loses accuracy, then stability (2.8)
+            need = math.ceil(dt * omega / MAX_RK4_STEP)
+            self.invalid(f"invalid parameter: model step dt = {dt:g} s with n_sub = {self.n_sub} is too coarse for "
+                         f"the wheel mode ({omega:.0f} 1/s): use n_sub >= {need} or a smaller dt")
+            return
         self._noise = NoiseStream(int(self.noise_seed), 3) if self.sensor_noise else None
         self._x_g_first = float(self.x_g)
         self._stepper = model.PlantStep(self._x, self._p, self._v, self._f, int(self.n_sub), self._noise,
                                         (self.sigma_xdd_c, self.sigma_xdd_w, self.sigma_x_cw))
+        self._stepper.h = dt
         self._port.attach(self._stepper.step, ("x_g", "xd_g", "F"), _OUTPUT_NAMES)
-        self._port.publish(self._stepper.outputs(float(self.x_g), float(self.xd_g), float(self.F)))
+        # the sample at t = 0 is the left limit: the inputs before the start are their start values (the rig at
+        # rest), whatever a host set during initialisation, so no host's order of initialisation changes it
+        self._port.publish(self._stepper.outputs(*(v.start for v in _INPUTS)))
 
     def step(self, current_time, step_size):
-        if self._omega is None:
-            self._omega = self._fastest_rate()
-            h_sub = step_size / int(self.n_sub)
-            if h_sub * self._omega > MAX_RK4_STEP:  # RK4 loses accuracy, then stability (2.8)
-                need = math.ceil(step_size * self._omega / MAX_RK4_STEP)
-                return self.refuse(f"communication step {step_size:g} s with n_sub = {self.n_sub} is too coarse for "
-                                   f"the wheel mode ({self._omega:.0f} 1/s): use n_sub >= {need} or a smaller step")
-            self._stepper.h = step_size
         if self._x_g_first is not None:  # watched until the road velocity moves or the warning is given
             if self.xd_g != 0.0:
                 self._x_g_first = None

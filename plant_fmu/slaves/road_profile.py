@@ -1,22 +1,24 @@
 """RoadProfile FMU: a road source (bump, ISO 8608 surrogate, CSV profile), a thin adapter.
 
-The road is built once at the end of initialisation by :mod:`orchestrator.roads` and
-played back tick by tick: at a communication point ``t_n`` the outputs are ``x_g[n]`` and
-the velocity held over the next step, ``(x_g[n+1] - x_g[n]) / dt``. Past the end of the
-road it stays flat at its last height.
+The road is built once at the end of initialisation by :mod:`plant_fmu.roads` and
+played back tick by tick at its sample time ``dt`` (the model step): at a communication
+point ``t_n`` the outputs are ``x_g[n]`` and the velocity held over the next tick,
+``(x_g[n+1] - x_g[n]) / dt``; a communication step of ``k dt`` moves ``k`` ticks on. Past
+the road's end it does what ``end`` says (:meth:`plant_fmu.roads.RoadSignal.window`):
+``error`` refuses the step, ``hold`` stays at the last height, ``repeat`` loops.
 """
 
 from __future__ import annotations
 
 from plant_fmu import roads
 from plant_fmu.errors import InputError
-from plant_fmu.slaves._glue import STEP_RTOL, RigSlave, Samples, Var
+from plant_fmu.slaves._glue import MODEL_STEP, RigSlave, Samples, Var
 
 _PARAMS = (
-    Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", "bump", "string"),
+    Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", roads.DEFAULT_PROFILE,
+        "string"),
     Var("scale", "parameter", "amplitude factor", "", 1.0),
-    Var("dt", "parameter", "sample time of the road; the communication step must equal it", "s", 1e-3, min=0.0,
-        min_exclusive=True),
+    MODEL_STEP,  # the road's sample time
     Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0, min=0.0),
     Var("road_class", "parameter", "iso8608: ISO class A-H when gd_n0 is 0", "", "B", "string"),
     Var("waviness", "parameter", "iso8608: waviness w", "", 2.0, min=0.0, max=10.0),
@@ -26,6 +28,8 @@ _PARAMS = (
     Var("seed", "parameter", "iso8608: seed of the random phases", "", 1, "integer", min=0),
     Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5, min=0.0),
     Var("csv_path", "parameter", "csv: path of the profile (distance,elevation or time,x_g)", "", "", "string"),
+    Var("end", "parameter", "past the road's end: error (the step is refused), hold (last height, velocity 0) or "
+        "repeat (the road loops, continuous in position)", "", roads.ROAD_ENDS[0], "string"),
 )
 _OUTPUTS = (
     Var("x_g", "output", "road displacement at the communication point", "m", 0.0),
@@ -44,37 +48,35 @@ class RoadProfile(RigSlave):
         super().__init__(**kwargs)
         self._n = 0
         self._samples = None
+        self._road = self._end = None
 
     def initialize(self):
+        end = str(self.end)
+        if end not in roads.ROAD_ENDS:
+            self.invalid(f"invalid parameter: end = {end!r}: one of {', '.join(roads.ROAD_ENDS)}")
+            return
         try:
-            road = self._build()
+            road = roads.road_from_parameters({v.name: getattr(self, v.name) for v in _PARAMS})
         except (InputError, OSError) as exc:
             self.invalid(f"invalid road: {exc}")
             return
-        x, v = road.x_g.tolist(), road.xd_g.tolist()
-        v[-1] = 0.0  # flat after the end
-        self._samples = Samples(x, v, self._n)
+        self._road, self._end = road, end
+        x, v = road.window(0, road.n_steps if end == "repeat" else road.n_steps + 1, end)
+        self._samples = Samples(x.tolist(), v.tolist(), self._n, self._window)
         self._port.attach(self._samples.step, (), ("x_g", "xd_g"))
         self._port.publish(self._samples.current())
 
-    def _build(self) -> roads.RoadSignal:
-        profile, dt = str(self.profile), float(self.dt)
-        if profile == "iso8608":
-            gd = float(self.gd_n0)
-            road = roads.iso8608_road(gd_n0=gd if gd > 0 else None, road_class=None if gd > 0 else self.road_class,
-                                      waviness=float(self.waviness), speed_kmh=float(self.speed_kmh),
-                                      duration=float(self.duration), seed=int(self.seed),
-                                      fade_in=float(self.fade_in), dt=dt)
-        elif profile == "csv":
-            speed = float(self.speed_kmh)
-            road = roads.csv_road(str(self.csv_path), speed_kmh=speed if speed > 0 else None, dt=dt)
-        else:
-            road = roads.load_road(profile, dt)
-        return road.scaled(float(self.scale)) if float(self.scale) != 1.0 else road
+    def _window(self, tick: int) -> tuple[int, list, list]:
+        """The samples of one record's length from ``tick`` on (past the end: ``end``'s)."""
+        x, v = self._road.window(tick, max(self._road.n_steps, 1), self._end)
+        return tick, x.tolist(), v.tolist()
+
+    def model_steps(self, k):
+        if self._samples is not None:
+            self._samples.stride = k  # the samples move k ticks in one call
+        return 1
 
     def step(self, current_time, step_size):
-        if not abs(step_size - float(self.dt)) <= STEP_RTOL * float(self.dt):
-            return self.refuse(f"communication step {step_size} s differs from the road's dt = {self.dt} s")
         self._port.advance()
         return True
 
@@ -84,4 +86,4 @@ class RoadProfile(RigSlave):
 
     def restored(self):
         if self._samples is not None:
-            self._samples.n = self._n
+            self._samples.seek(self._n)
