@@ -168,7 +168,8 @@ def _ticks(duration: float, dt: float, what: str) -> int:
         raise InputError(f"{what}: sample time dt = {dt!r} s must be > 0")
     n = round(duration / dt)
     if n < 1:
-        raise InputError(f"{what}: duration {duration!r} s is shorter than one {dt:g} s step")
+        raise InputError(f"{what}: duration {duration!r} s is shorter than one {dt:g} s step (a road lasts a "
+                         "whole number of steps)")
     if n > MAX_ROAD_SAMPLES:
         raise InputError(f"{what}: {duration!r} s at dt = {dt!r} s is {n} samples; a run takes at most "
                          f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * 1e-3:g} s at 1 ms)")

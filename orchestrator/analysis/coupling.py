@@ -22,7 +22,8 @@ def coupling_study(scenario: str = "actuator-open-loop", steps: Sequence[float] 
     for h in steps:
         sc = load_scenario(scenario)
         sc.system.step = h
-        sc.system.instances["road"].parameters["dt"] = h
+        for inst in sc.system.instances.values():  # every FMU's model step: the coupling error at that step
+            inst.parameters["dt"] = h
         data = run_scenario(sc).data
         got = result_kpis(data, h)
         want = reference_run(sc, coupling="continuous").kpis()

@@ -21,7 +21,7 @@ from typing import Any
 
 from orchestrator.cosim.master import Execution, RunResult, System, load_system, read_json, time_function
 from plant_fmu.errors import InputError
-from plant_fmu.roads import load_road, road_names
+from plant_fmu.roads import DEFAULT_PROFILE, ROAD_ENDS, load_road, road_names
 
 SCENARIO_DIR = Path(str(resources.files("orchestrator") / "data" / "scenarios"))
 SYSTEM_DIR = Path(str(resources.files("orchestrator") / "data" / "systems"))
@@ -130,10 +130,49 @@ def result_kpis(data, h: float) -> dict[str, float] | None:
     return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
 
 
+#: Model identifier of the bundle's road FMU (the instances whose end behaviour is checked).
+ROAD_MODEL = "RoadProfile"
+
+
+def road_ends(system: System, stop_time: float) -> dict[str, dict[str, Any]]:
+    """The end behaviour and length of every road FMU instance of ``system``, checked against
+    ``stop_time`` before a run: a stop time past a road with ``end = error`` is refused
+    naming the road's length and the parameter (SPEC "Road inputs"). Errors in the road
+    itself (a bad CSV, an unknown named road) are raised here too, naming the user's file."""
+    from fmpy import read_model_description
+
+    from plant_fmu.roads import ROAD_ENDS, road_from_parameters
+
+    found: dict[str, dict[str, Any]] = {}
+    for name, inst in system.instances.items():
+        try:
+            md = read_model_description(str(inst.fmu))
+        except Exception:  # noqa: BLE001 - not readable: the master's own checks say why
+            continue
+        if md.coSimulation is None or md.coSimulation.modelIdentifier != ROAD_MODEL:
+            continue
+        kinds = {"String": str, "Integer": int, "Boolean": bool}
+        params = {v.name: kinds.get(v.type, float)(v.start) for v in md.modelVariables
+                  if v.causality == "parameter" and v.start is not None}
+        params.update(inst.parameters)
+        end = str(params.get("end", ROAD_ENDS[0]))
+        if end not in ROAD_ENDS:
+            raise InputError(f"{name}.end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
+        try:
+            road = road_from_parameters(params)
+        except (InputError, KeyError, TypeError, ValueError) as exc:
+            raise InputError(f"{name}: {exc}") from None
+        if end == "error" and stop_time > road.duration * (1 + 1e-9):
+            raise InputError(f"stop time {stop_time:g} s: {road.end_problem(stop_time, f'--set {name}.end')}")
+        found[name] = {"road": road.name, "end": end, "length_s": road.duration}
+    return found
+
+
 def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None) -> RunResult:
+    roads = road_ends(scenario.system, scenario.stop_time)
     res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time)
     res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
-                     "description": scenario.description})
+                     "description": scenario.description, "roads": roads})
     return res
 
 
@@ -153,13 +192,14 @@ def reference_run(scenario: Scenario, coupling: str = "held"):
                     if k in QuarterCarParameters.field_names()}  # noise settings are read below
     plant = QuarterCarParameters(**plant_params)
     actuator = ActuatorParameters()
-    road = load_road(system.instances["road"].parameters.get("profile", "bump"), system.step)
-    scale = float(system.instances["road"].parameters.get("scale", 1.0))
+    road_p = system.instances["road"].parameters
+    road = load_road(road_p.get("profile", DEFAULT_PROFILE), system.step)
+    scale = float(road_p.get("scale", 1.0))
     if scale != 1.0:
         road = road.scaled(scale)
     n = round(scenario.stop_time / system.step)
-    if n < road.n_steps:
-        road = type(road)(road.name, road.x_g[: n + 1], road.dt, road.meta)
+    if n != road.n_steps:
+        road = road.played(n, str(road_p.get("end", ROAD_ENDS[0])))
     if "controller" in system.instances:
         from controller_fmu.controller import ControllerParameters
         from controller_fmu.estimator import EstimatorParameters

@@ -4,8 +4,10 @@ Time is an integer tick count ``n`` with ``t_n = n h``; ``h`` is the road's samp
 (1 ms, the rig's real-time board, unless a road is made at another rate). One tick:
 
 1. **Sample** at ``t_n``: the recorded signals are computed from the state ``x(t_n)``
-   and the inputs in force just before ``t_n`` (the inputs of step n-1; at n = 0 the
-   initial ones). This is what an FMU shows after its ``doStep`` to ``t_n``.
+   and the inputs in force just before ``t_n`` (the inputs of step n-1; at n = 0 those
+   before the start: the road at rest, velocity 0, and the actuator force of the initial
+   state). This is what an FMU shows after its ``doStep`` to ``t_n`` (at t = 0: after its
+   initialisation, in whatever order a host initialises them).
 2. **Control**: the controller sees that sample and returns a force demand ``F_des``;
    it is saturated at ±force_limit and turned into ``u_v = F_des / 317.815 N/V``.
 3. **Hold and integrate** over ``[t_n, t_{n+1})``: road velocity ``ẋ_g[n]`` and ``u_v``
@@ -133,7 +135,7 @@ def _kernel(x0, xg, xdg, scale, P, A, phi, v_tab, f_tab, K, rec_idx, h, n_sub, m
         x = x0[b].copy()
         y = np.zeros(20)
         f_in = _actuator_force(x[4], x[5], a)
-        xdg_in = scale[b] * xdg[0]
+        xdg_in = 0.0  # before the start the road is at rest
         for n in range(n_ticks):
             x_g = scale[b] * xg[n]
             xdg_n = scale[b] * xdg[n]
@@ -346,7 +348,7 @@ def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -
     if hasattr(controller, "reset"):
         controller.reset()
     f_in = float(_actuator_force(x[4], x[5], a))
-    xdg_in = xdg[0]
+    xdg_in = 0.0  # before the start the road is at rest
     for n in range(n_ticks):
         _sample(y, x, xg[n], xdg[n], xdg_in, f_in, p, a, v_tab, f_tab)
         sample.tick = n

@@ -39,7 +39,7 @@ from plant_fmu.errors import InputError
 EXTRAS = ("x_cw_mean", "lift_off_share", "q_fdyn_mean", "q_susp_mean")
 
 _ROAD_PARAMS = {"profile", "scale", "dt", "gd_n0", "road_class", "waviness", "speed_kmh", "duration", "seed",
-                "fade_in", "csv_path"}
+                "fade_in", "csv_path", "end"}
 _PLANT_PARAMS = {"m_c", "m_w", "c_c", "c_w", "d_w", "friction_chassis_force", "friction_chassis_scaling",
                  "friction_relative_force", "friction_relative_scaling", "g", "tire_lift_off", "damper_velocity",
                  "damper_force", "n_sub"}
@@ -128,22 +128,9 @@ def actuator_of(params: Mapping[str, Any]):
 
 def road_of(params: Mapping[str, Any], base_dir: Path | None = None):
     """The :class:`~plant_fmu.roads.RoadSignal` the road FMU builds from these parameters."""
-    from plant_fmu import roads
+    from plant_fmu.roads import road_from_parameters
 
-    profile, dt = str(params["profile"]), float(params["dt"])
-    if profile == "iso8608":
-        gd = float(params["gd_n0"])
-        road = roads.iso8608_road(gd_n0=gd if gd > 0 else None, road_class=None if gd > 0 else params["road_class"],
-                                  waviness=float(params["waviness"]), speed_kmh=float(params["speed_kmh"]),
-                                  duration=float(params["duration"]), seed=int(params["seed"]),
-                                  fade_in=float(params["fade_in"]), dt=dt)
-    elif profile == "csv":
-        speed = float(params["speed_kmh"])
-        road = roads.csv_road(str(params["csv_path"]), speed_kmh=speed if speed > 0 else None, dt=dt)
-    else:
-        road = roads.load_road(profile, dt)
-    scale = float(params["scale"])
-    return road.scaled(scale) if scale != 1.0 else road
+    return road_from_parameters(params)
 
 
 def controller_of(params: Mapping[str, Any]):
@@ -212,7 +199,6 @@ class TrueStateController:
 def reference_setup(system, stop_time: float):
     """Road, controller callback, plant, actuator and sub-steps for :func:`simulate` of ``system``."""
     from orchestrator.cosim.master import time_function
-    from plant_fmu.roads import RoadSignal
 
     inst = system.instances
     road_p = _values("road", inst["road"].parameters)
@@ -223,12 +209,8 @@ def reference_setup(system, stop_time: float):
     plant, actuator = plant_of(plant_p), actuator_of(act_p)
     road = road_of(road_p)
     n = round(stop_time / system.step)
-    x = road.x_g
-    if n + 1 <= x.size:
-        x = x[: n + 1]
-    else:  # the road FMU stays flat at its last height past the end
-        x = np.concatenate([x, np.full(n + 1 - x.size, x[-1])])
-    road = RoadSignal(road.name, x, road.dt, road.meta)
+    if n != road.n_steps:  # as the road FMU plays it: shorter, or past its end as its parameter end says
+        road = road.played(n, str(road_p["end"]))
     if "controller" in inst:
         ctrl = TrueStateController(controller_of(_values("controller", inst["controller"].parameters)),
                                    system.step, actuator.dc_gain)
@@ -278,8 +260,9 @@ def run_reference(system, stop_time: float) -> tuple[dict[str, float], float]:
 def run_cosim(system, stop_time: float) -> tuple[dict[str, float], float]:
     """KPIs and extras of one co-simulation of ``system`` (the FMUs); and its F_stat."""
     from orchestrator.cosim.master import Execution
-    from orchestrator.cosim.scenarios import KPI_COLUMNS, result_kpis
+    from orchestrator.cosim.scenarios import KPI_COLUMNS, result_kpis, road_ends
 
+    road_ends(system, stop_time)  # a stop time past a road's end is refused before the run
     record = list(KPI_COLUMNS.values())
     if "controller" in system.instances:
         record += ["controller.q_fdyn", "controller.q_susp"]

@@ -44,6 +44,7 @@ from pathlib import Path
 from typing import Any
 
 from plant_fmu.errors import InputError
+from plant_fmu.roads import DEFAULT_PROFILE
 
 ENGINES = ("cosim", "reference", "front", "ordering")
 KNOWN_FIELDS = ("description", "scenario", "engine", "stop_time", "set", "grid", "zip", "cases", "seeds",
@@ -388,7 +389,7 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
             bad("seeds", f"{seed_parameter} is set elsewhere in the spec too; give it in one place")
         if seed_parameter == "road.seed" and scenario is not None:
             profiles = {str(fixed.get("road.profile", scenario.system.instances.get("road") and
-                                      scenario.system.instances["road"].parameters.get("profile", "bump")))}
+                                      scenario.system.instances["road"].parameters.get("profile", DEFAULT_PROFILE)))}
             profiles |= set(map(str, grid.get("road.profile", [])))
             profiles |= {str(s["road.profile"]) for ls in cases.values() for s in ls.values() if "road.profile" in s}
             if "iso8608" not in profiles:

@@ -6,8 +6,10 @@ start, physical range). This base class then
 * registers them with pythonfmu with explicit variability and initial, and writes what
   pythonfmu cannot: ``unit``, ``min``/``max`` and ``UnitDefinitions``, ``initial="calculated"``
   for the outputs a slave computes at initialisation, and ``ModelStructure`` dependencies
-  (none: an output changes only in ``doStep`` and ``exitInitializationMode``, never when an
-  input is set, so no output depends directly on an input);
+  (none on an input: an output changes only in ``doStep`` and ``exitInitializationMode``,
+  never when an input is set, and the outputs at t = 0 come from the parameters and the
+  initial state alone, the inputs at their start values: one initialisation for every host,
+  whatever order it initialises the FMUs in);
 * guards every FMI entry point. No Python exception ever leaves a slave method (pythonfmu
   turns one into fmi2Fatal and the instance, and after a few the process, breaks). pythonfmu
   can answer only OK, Discard (``doStep`` returning False) or Fatal, so a refused call other
@@ -243,8 +245,11 @@ class RigSlave(Fmi2Slave):
         calculated = [v for v in outputs if self._is_calculated(v)]
         if calculated:
             node = SubElement(structure, "InitialUnknowns")
-            for v in calculated:  # computed at initialisation from the parameters and inputs
-                SubElement(node, "Unknown", {"index": str(index[v.name])})
+            # computed at initialisation from the parameters alone: no output at t = 0 depends on an input, so
+            # the order in which a host initialises the FMUs (and passes values between them) changes nothing
+            knowns = " ".join(str(index[v.name]) for v in self.variables if v.causality == "parameter")
+            for v in calculated:
+                SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": knowns})
         return root
 
     # --- logging -----------------------------------------------------------------------
