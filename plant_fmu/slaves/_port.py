@@ -249,7 +249,7 @@ class Samples:
         k = self.n - self.base
         return (self.x[k], self.v[k])
 
-    def seek(self, n: int):
+    def seek(self, n):
         """Move to tick ``n``."""
         if not (self.base <= n < self.base + len(self.x)):
             base, x, v = self.more(n)
