@@ -184,8 +184,8 @@ def test_exact_outputs_hold_their_start_after_initialisation_with_nonzero_inputs
         assert math.isfinite(values[v.name]), v.name
         if initial[v.name] == "exact":
             assert values[v.name] == float(v.start), f"{v.name} is declared exact with start {v.start}"
-    if slave.model == "QuarterCarPlant":  # F = 500 N at initialisation: the chassis accelerates at once
-        assert initial["xdd_c"] == "calculated" and values["xdd_c"] > 1.0
+    if slave.model == "QuarterCarPlant":  # F = 500 N set at initialisation acts from t = 0 on: the sample at
+        assert initial["xdd_c"] == "calculated" and values["xdd_c"] == 0.0  # t = 0 is the rig at rest before it
 
 
 @pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
@@ -196,6 +196,9 @@ def test_model_structure_has_no_direct_feedthrough_and_physical_ranges(slave):
     assert md.outputs and all(u.dependencies == [] for u in md.outputs)
     calculated = {v.name for v in md.modelVariables if v.causality == "output" and v.initial == "calculated"}
     assert {u.variable.name for u in md.initialUnknowns} == calculated
+    parameters = {v.name for v in md.modelVariables if v.causality == "parameter"}
+    for u in md.initialUnknowns:  # the outputs at t = 0 depend on parameters only: any order of initialisation
+        assert {d.name for d in u.dependencies} == parameters, u.variable.name
     ranges = {v.name: (v.min, v.max) for v in md.modelVariables}
     if slave.model == "QuarterCarPlant":
         assert float(ranges["m_c"][0]) == 0.0 and float(ranges["c_w"][0]) == 0.0 and int(ranges["n_sub"][0]) == 1
