@@ -454,3 +454,40 @@ def test_bare_ssd_problems_name_the_file(tmp_path):
     assert len(lines) == 5 and all(line.startswith(f"{bad}: Component '") for line in lines), lines
     with pytest.raises(InputError, match="no such file"):
         load_ssp(tmp_path / "missing.ssp")
+
+
+def test_libcosim_and_our_jacobi_master_agree_from_t_0_on_the_closed_loop(tmp_path):
+    """est-P1 for 60 s, every output of every FMU at every step from t = 0: bit for bit. The road moves at
+    t = 0 (its velocity over the first step is -8.0e-5 m/s); the outputs at t = 0 depend on no input, so the
+    order in which a host initialises the FMUs and passes their values on changes nothing."""
+    pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy.CosimEnums import CosimVariableCausality, CosimVariableType
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimObserver import CosimObserver
+
+    sc = load_scenario("est-P1")
+    n = round(sc.stop_time / sc.system.step)
+    assert n == 60000
+    log_output_level(CosimLogLevel.WARNING)
+    ex = CosimExecution.from_ssp_file(str(write_ssp(sc.system, tmp_path, name="est-P1", stop_time=sc.stop_time)))
+    obs = CosimObserver.create_time_series(buffer_size=n + 1)
+    ex.add_observer(obs)
+    series = []
+    for inst in sc.system.instances:
+        idx = ex.slave_index_from_instance_name(inst)
+        for v in ex.slave_variables(idx):
+            if v.causality == CosimVariableCausality.OUTPUT.value and v.type == CosimVariableType.REAL.value:
+                obs.start_time_series(idx, v.reference, CosimVariableType.REAL)
+                series.append((inst, v.name.decode(), idx, v.reference))
+    assert len(series) == 41
+    assert ex.simulate_until(round(sc.stop_time * 1e9))
+    ours = _ours(sc.system, sc.stop_time)
+    assert ours["road.xd_g"].iloc[0] != 0.0 and ours["plant.F_dyn"].iloc[0] == 0.0  # at rest before the start
+    for inst, name, idx, vr in series:
+        _, steps0, head = obs.time_series_real_samples(idx, vr, 0, n + 1)  # libcosimpy: one sample less
+        _, steps1, tail = obs.time_series_real_samples(idx, vr, 1, n)
+        steps = np.r_[steps0, steps1[-1:]]
+        got = np.r_[head, tail[-1:]]
+        assert list(steps) == list(range(n + 1))
+        np.testing.assert_array_equal(got, ours[f"{inst}.{name}"].to_numpy(), err_msg=f"{inst}.{name}")
