@@ -186,3 +186,16 @@ def test_ecos_runs_our_ssp_with_each_fmu_in_a_proxy_process(tmp_path, ecos_env):
     rows = _run_ecos(_proxy_ssp(ssp, tmp_path / "passive-bump-proxy.ssp"), sc.stop_time, sc.system.step, env,
                      tmp_path)
     _assert_same(rows, ours, sc.system.step)
+
+
+def test_ecos_runs_the_closed_loop_like_our_jacobi_master_from_t_0(tmp_path, ecos_env):
+    """est-P1 (its road moves at t = 0) for 60 s, bit for bit at every step from t = 0: ecos leaves
+    initialisation for all FMUs in one pass, and no output at t = 0 depends on an input."""
+    sc, ours = _jacobi("est-P1")
+    ssp = write_ssp(sc.system, tmp_path, name="est-P1", stop_time=sc.stop_time)
+    names = ("plant::F_dyn", "plant::xdd_c_meas", "plant::x_cw", "estimator::x_cw_hat", "estimator::F_dyn_hat",
+             "controller::u_v", "controller::q_fdyn", "actuator::F", "road::xd_g")
+    rows = _run_ecos(ssp, sc.stop_time, sc.system.step, ecos_env, tmp_path, names)
+    assert rows.shape == (len(ours), 1 + len(names)) and ours["road.xd_g"].iloc[0] != 0.0
+    for j, name in enumerate(names, start=1):
+        np.testing.assert_array_equal(rows[:, j], ours[name.replace("::", ".")].to_numpy(), err_msg=name)
