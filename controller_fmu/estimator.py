@@ -194,6 +194,44 @@ _DEFAULTS = _load_defaults()
 DEFAULT_CHASSIS, DEFAULT_WHEEL, DEFAULT_SINGLE = _DEFAULTS["chassis"], _DEFAULTS["wheel"], _DEFAULTS["single"]
 
 
+class FilterDesignError(InputError):
+    """A filter cannot be designed with its covariances (a singular or overflowing Riccati equation).
+
+    Attributes
+    ----------
+    role : str
+        ``chassis``, ``wheel`` or ``single``.
+    index : int
+        Position (in :meth:`KalmanTuning.as_vector`) of the covariance furthest, in orders of
+        magnitude, from the tuned default: the likely culprit.
+    """
+
+    def __init__(self, role: str, tuning: KalmanTuning, default: KalmanTuning, cause: str):
+        given, tuned = tuning.as_vector(), default.as_vector()
+        self.role = role
+        self.index = int(np.argmax(np.abs(np.log10(given) - np.log10(tuned))))
+        self.value, self.tuned, self.cause = float(given[self.index]), float(tuned[self.index]), cause
+        super().__init__(f"the {role} filter cannot be designed with these covariances ({cause}); "
+                         f"{TUNING_FIELDS[self.index]} = {self.value!r} lies furthest from the tuned {self.tuned!r}")
+
+
+#: The covariances of a :class:`KalmanTuning` in the order of ``as_vector``.
+TUNING_FIELDS = ("road_velocity", "states[0]", "states[1]", "states[2]", "states[3]", "measurements[0]",
+                 "measurements[1]", "measurements[2]")
+
+
+def _designed(role: str, plant: QuarterCarParameters, tuning: KalmanTuning, default: KalmanTuning, h: float,
+              damper_input: bool = True) -> FilterModel:
+    """:func:`design_filter`, its failures (or a gain that is not finite) as :class:`FilterDesignError`."""
+    try:
+        f = design_filter(plant, tuning, h, damper_input)
+    except (np.linalg.LinAlgError, InputError, FloatingPointError, OverflowError) as exc:
+        raise FilterDesignError(role, tuning, default, f"{type(exc).__name__}: {exc}") from None
+    if not all(math.isfinite(v) for v in f.K + f.phi):
+        raise FilterDesignError(role, tuning, default, "the Kalman gain is not finite")
+    return f
+
+
 @dataclass(frozen=True)
 class EstimatorParameters:
     """The estimator: ``kind`` is ``two-filter`` (the paper's) or ``single`` (baseline)."""
@@ -228,9 +266,10 @@ class SuspensionEstimator:
         self._pv = tuple(plant.to_vector().tolist())
         self._vt, self._ft = tuple(plant.damper.velocity.tolist()), tuple(plant.damper.force.tolist())
         if p.kind == "two-filter":
-            self._filters = (design_filter(plant, p.chassis, h), design_filter(plant, p.wheel, h))
+            self._filters = (_designed("chassis", plant, p.chassis, DEFAULT_CHASSIS, h),
+                             _designed("wheel", plant, p.wheel, DEFAULT_WHEEL, h))
         else:
-            self._filters = (design_filter(plant, p.single, h, damper_input=False),)
+            self._filters = (_designed("single", plant, p.single, DEFAULT_SINGLE, h, damper_input=False),)
         self._two = len(self._filters) == 2
         f0, f1 = self._filters[0], self._filters[-1]  # each filter's matrices as fields: no unpacking per sample
         self._phi0, self._gam0, self._gamc0, self._C0, self._D0, self._Dc0, self._K0, self._model0 = (

@@ -74,13 +74,13 @@ class RoadSignal:
             raise InputError(f"road {self.name!r}: x_g must be a 1-D array of at least 2 samples, got shape {x.shape}")
         bad = np.flatnonzero(~np.isfinite(x))
         if bad.size:
-            raise InputError(f"road {self.name!r}: x_g[{bad[0]}] = {x[bad[0]]!r} is not finite")
+            raise InputError(f"road {self.name!r}: x_g[{bad[0]}] = {float(x[bad[0]])!r} is not finite")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise InputError(f"road {self.name!r}: dt = {self.dt!r} must be > 0")
         far = np.flatnonzero(np.abs(x) > MAX_ELEVATION)
         if far.size:
             k = far[0]
-            raise InputError(f"road {self.name!r}: x_g = {x[k]!r} m at t = {k * self.dt:.6g} s is beyond the "
+            raise InputError(f"road {self.name!r}: x_g = {float(x[k])!r} m at t = {k * self.dt:.6g} s is beyond the "
                              f"plausible |x_g| <= {MAX_ELEVATION:g} m")
         v = np.empty_like(x)
         v[:-1] = np.diff(x) / self.dt
@@ -88,8 +88,9 @@ class RoadSignal:
         fast = np.flatnonzero(np.abs(v) > MAX_ROAD_VELOCITY)
         if fast.size:
             k = fast[0]
-            raise InputError(f"road {self.name!r}: the road rises by {x[k + 1] - x[k]!r} m in one {self.dt:g} s step "
-                             f"at t = {k * self.dt:.6g} s, a velocity beyond the plausible {MAX_ROAD_VELOCITY:g} m/s")
+            raise InputError(f"road {self.name!r}: the road rises by {float(x[k + 1] - x[k])!r} m in one {self.dt:g} s "
+                             f"step at t = {k * self.dt:.6g} s, a velocity beyond the plausible {MAX_ROAD_VELOCITY:g} "
+                             "m/s")
         x.setflags(write=False)
         v.setflags(write=False)
         object.__setattr__(self, "x_g", x)

@@ -236,12 +236,14 @@ def test_a_step_too_coarse_for_the_plant_is_refused(tmp_path):
     system = json.loads((SYSTEM_DIR / "passive_rig.json").read_text())
     system["step"] = 0.1
     system["instances"] = {k: {**v, "fmu": str(FMUS / v["fmu"])} for k, v in system["instances"].items()}
-    system["instances"]["road"]["parameters"] = {"dt": 0.1}
+    for inst in system["instances"].values():  # every model at a 0.1 s model step
+        inst["parameters"] = {**inst.get("parameters", {}), "dt": 0.1}
     (tmp_path / "rig.json").write_text(json.dumps(system))
     (tmp_path / "sc.json").write_text(json.dumps({"system": "rig.json", "stop_time": 3.0}))
     proc = _cli("run", str(tmp_path / "sc.json"), "--out", str(tmp_path / "o"), cwd=tmp_path)
     _no_traceback(proc)
-    assert proc.returncode == 1 and "too coarse for the wheel mode" in proc.stderr and "n_sub >= 13" in proc.stderr
+    assert proc.returncode == 1 and "model step dt = 0.1 s with n_sub = 3 is too coarse for the wheel mode" in (
+        proc.stderr) and "n_sub >= 13" in proc.stderr
 
 
 def test_kpis_refuse_a_sample_time_the_comfort_filter_cannot_represent():
@@ -412,3 +414,144 @@ def test_fmu_zip_with_a_percent_in_its_name_loads(tmp_path):
     assert len(res.data) == 101
     with zipfile.ZipFile(tmp_path / "QuarterCarPlant%s.fmu") as z:
         assert "modelDescription.xml" in z.namelist()
+
+
+# --- FMU-side inputs: road files and values, parameters, time ------------------------------------
+
+@pytest.mark.parametrize("value", ["1e300", "1e154", "-250"])
+@pytest.mark.parametrize("command", ["compare", "simulate", "run"])
+def test_an_elevation_beyond_plausibility_is_refused_by_file_and_line(tmp_path, command, value):
+    road = tmp_path / "road.csv"
+    road.write_text(f"distance,elevation\n0,0\n1,0.01\n2,{value}\n3,0\n")
+    args = {"compare": ["compare", "--csv", str(road), "--speed", "30"],
+            "simulate": ["simulate", "--csv", str(road), "--speed", "30", "--out", str(tmp_path / "o.csv")],
+            "run": ["run", "passive-bump", "--set", "road.profile=csv", "--set", f"road.csv_path={road}",
+                    "--set", "road.speed_kmh=30", "--out", str(tmp_path / "o")]}[command]
+    proc = _cli(*args, cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 2, proc.stderr
+    assert f"{road} line 4: column 'elevation' is '{value}' m, beyond the plausible |elevation| <= 100 m" in proc.stderr
+    assert "inf" not in proc.stdout
+
+
+def test_the_road_loader_refuses_values_whose_squares_overflow():
+    from plant_fmu.roads import RoadSignal
+
+    with pytest.raises(InputError, match=r"x_g = 1e\+154 m at t = 0.002 s is beyond the plausible"):
+        RoadSignal("r", [0.0, 0.0, 1e154])
+    with pytest.raises(InputError, match="rises by 5.0 m in one 0.001 s step at t = 0 s"):
+        RoadSignal("r", [0.0, 5.0])  # 5 km/s
+    with pytest.raises(InputError, match="not finite"):
+        RoadSignal("r", [0.0, float("nan")])
+
+
+@pytest.mark.parametrize(("path", "what"), [("adir", "is a folder"), ("/dev/null", "is a character device")])
+def test_a_folder_or_a_device_given_as_a_road_csv_is_named_for_what_it_is(tmp_path, path, what):
+    (tmp_path / "adir").mkdir()
+    proc = _cli("compare", "--csv", path, "--speed", "30", cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 2 and f"{path}: {what}, not a CSV file of a road profile" in proc.stderr
+    assert "no such file" not in proc.stderr
+
+
+def test_an_iso_road_shorter_than_one_step_is_a_bad_duration_not_fade_in(tmp_path):
+    proc = _cli("run", "passive-bump", "--set", "road.profile=iso8608", "--set", "road.duration=0.0005",
+                "--out", str(tmp_path / "o"), cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 2
+    assert "duration 0.0005 s is shorter than one 0.001 s step" in proc.stderr and "fade_in" not in proc.stderr
+
+
+def test_a_huge_road_scale_names_the_parameter_not_divergence(tmp_path):
+    proc = _cli("run", "passive-bump", "--set", "road.scale=1e300", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 2 and "scale = 1e+300: road 'bump' would reach |x_g| = 4.5e+298 m" in proc.stderr
+    assert "diverged" not in proc.stderr
+    s = _road_slave(scale=1e300)  # the FMU says the same to any host
+    assert "invalid road: scale = 1e+300" in s.log_queue[-1].msg and s.do_step(0.0, 1e-3) is False
+
+
+def test_a_kalman_covariance_that_breaks_the_filter_design_is_named(tmp_path):
+    proc = _cli("run", "est-bump", "--set", "estimator.chassis_q_road=1e300", "--stop-time", "0.1",
+                "--out", str(tmp_path / "o"), cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 1
+    assert ("invalid parameter: chassis_q_road = 1e+300: the chassis Kalman filter cannot be designed with it"
+            in proc.stderr)
+    assert "Traceback" not in proc.stderr and "LinAlgError: Singular matrix;" in proc.stderr
+
+
+def _road_slave(**params):
+    from plant_fmu.slaves.road_profile import RoadProfile
+
+    s = RoadProfile(instance_name="road")
+    for k, v in params.items():
+        setattr(s, k, v)
+    s.setup_experiment(0.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    return s
+
+
+def test_road_errors_name_the_file_the_user_gave_never_the_fmus_folder(tmp_path):
+    missing = tmp_path / "my_road.csv"
+    proc = _cli("run", "passive-bump", "--set", "road.profile=csv", "--set", f"road.csv_path={missing}",
+                "--out", str(tmp_path / "o"), cwd=tmp_path)
+    _no_traceback(proc)
+    assert proc.returncode == 2 and f"road: {missing}: no such file" in proc.stderr
+    proc = _cli("run", "passive-bump", "--set", "road.profile=P3", "--out", str(tmp_path / "o"), cwd=tmp_path)
+    assert proc.returncode == 2 and "road 'P3' is not defined" in proc.stderr and "suspension-cosim" not in proc.stderr
+    # inside an FMU (any host, here our master without its check before the run): the user's path, and the
+    # FMU's own data file by name, not the folder the host extracted it to
+    from orchestrator.cosim.master import CoSimulationError, Execution
+    from orchestrator.cosim.scenarios import load_scenario
+
+    for setting, said in (({"profile": "P3"}, "road 'P3' is not defined in the named roads of this FMU (roads.json)"),
+                          ({"profile": "csv", "csv_path": str(missing), "speed_kmh": 30.0},
+                           f"invalid road: {missing}: no such file")):
+        system = load_scenario("passive-bump").system
+        system.instances["road"].parameters.update(setting)
+        with pytest.raises(CoSimulationError) as err:
+            Execution(system).run(0.01)
+        assert said in str(err.value) and "suspension-cosim" not in str(err.value)
+
+
+@pytest.mark.parametrize("model", ["RoadProfile", "QuarterCarPlant", "LinearMotorActuator", "SuspensionEstimator",
+                                   "AdaptiveSuspensionController"])
+def test_a_step_that_jumps_or_goes_back_in_time_is_refused_by_every_fmu(tmp_path, model):
+    inst, vr, _ = _instance(model, tmp_path)
+    inst.setupExperiment(startTime=0.0)
+    inst.enterInitializationMode()
+    inst.exitInitializationMode()
+    assert _status(inst.doStep, 0.5, 1e-3) == 2  # the first step starts at the start time
+    assert all(_status(inst.doStep, n * 1e-3, 1e-3) == 0 for n in range(5))
+    assert _status(inst.doStep, 0.010, 1e-3) == 2  # skips 5 ms
+    assert _status(inst.doStep, 0.002, 1e-3) == 2  # back
+    assert _status(inst.doStep, 0.005, 1e-3) == 0  # where the last step ended: runs on
+    inst.terminate()
+    inst.freeInstance()
+
+
+@pytest.mark.parametrize("cls_path", ["plant_fmu.slaves.road_profile:RoadProfile",
+                                      "plant_fmu.slaves.quarter_car_plant:QuarterCarPlant",
+                                      "plant_fmu.slaves.linear_motor_actuator:LinearMotorActuator",
+                                      "controller_fmu.slaves.suspension_estimator:SuspensionEstimator",
+                                      "controller_fmu.slaves.adaptive_suspension_controller:"
+                                      "AdaptiveSuspensionController"])
+def test_a_refused_time_names_the_expected_time(cls_path):
+    import importlib
+
+    module, name = cls_path.split(":")
+    s = getattr(importlib.import_module(module), name)(instance_name="x")
+    s.setup_experiment(2.0)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 1e-3) is False
+    assert "fmi2DoStep at t = 0 s: expected t = 2 s" in s.log_queue[-1].msg
+    assert s.do_step(2.0, 1e-3) is True and s.do_step(2.001, 1e-3) is True
+    assert s.do_step(2.004, 1e-3) is False
+    assert "expected t = 2.002 s" in s.log_queue[-1].msg and "skips ahead" in s.log_queue[-1].msg
+    assert s.do_step(2.001, 1e-3) is False and "goes back" in s.log_queue[-1].msg
+    # the refusals changed nothing; where the port's fast path runs (all but the plant watching x_g) it checks too
+    assert s.do_step(2.002, 1e-3) is True and s.do_step(2.0, 1e-3) is False and "expected t = 2.003" in (
+        s.log_queue[-1].msg)

@@ -8,7 +8,14 @@ of ``k dt`` runs ``k`` samples on the same (held) measurements and publishes the
 
 from __future__ import annotations
 
-from controller_fmu.estimator import DEFAULT_CHASSIS, DEFAULT_SINGLE, DEFAULT_WHEEL, EstimatorParameters, KalmanTuning
+from controller_fmu.estimator import (
+    DEFAULT_CHASSIS,
+    DEFAULT_SINGLE,
+    DEFAULT_WHEEL,
+    EstimatorParameters,
+    FilterDesignError,
+    KalmanTuning,
+)
 from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
 from plant_fmu.errors import InputError
 from plant_fmu.slaves._glue import RigSlave, Var
@@ -93,6 +100,10 @@ class SuspensionEstimator(RigSlave):
         if self._est is None:  # the filters are designed for the model step: one sample per dt
             try:
                 self._est = EstimatorCore(self._params, float(self.dt), self._x0)
+            except FilterDesignError as exc:  # name the parameter the user set
+                name = f"{exc.role}_{_TUNING_NAMES[exc.index]}"
+                return self.refuse(f"invalid parameter: {name} = {exc.value!r}: the {exc.role} Kalman filter cannot "
+                                   f"be designed with it ({exc.cause}; the tuned value is {exc.tuned:.6g})")
             except InputError as exc:
                 return self.refuse(f"filter design failed: {exc}")
             if self._filters_state is not None:

@@ -385,7 +385,7 @@ class RigSlave(Fmi2Slave):
         if not (math.isnan(expected) or abs(current_time - expected) <= STEP_RTOL * abs(step_size)
                 + 1e-14 * abs(current_time)):
             how = "goes back" if current_time < expected else "skips ahead"
-            return self.refuse(f"fmi2DoStep at t = {current_time!r} s: expected t = {expected!r} s, where the "
+            return self.refuse(f"fmi2DoStep at t = {current_time:.12g} s: expected t = {expected:.12g} s, where the "
                                f"previous step ended (or the start time); a step that {how} is refused "
                                "(FMI currentCommunicationPoint)")
         if self._step_size is None:
