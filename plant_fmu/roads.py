@@ -125,7 +125,7 @@ class RoadSignal:
     def end_problem(self, t: float, parameter: str = "end") -> str:
         """The message refusing time ``t`` (s) past the end of this road with ``end = error``;
         ``parameter`` is the end behaviour's name where the user sets it."""
-        return (f"road {self.name!r} ends at {self.duration:g} s (its length); t = {t:.6g} s lies past it: set "
+        return (f"road {self.name!r} ends at {self.duration:g} s (its length); t = {t:.6g} s lies past it: use "
                 f"{parameter}=hold (last height, velocity 0) or {parameter}=repeat (the road loops), or stop at "
                 f"{self.duration:g} s")
 

@@ -218,7 +218,7 @@ def test_the_default_end_refuses_the_step_past_the_road_naming_its_length_and_th
     s = _slave(RoadProfile, profile="bump")
     _played(s, 30, 0.1)  # 3.0 s: the whole bump road, the last step ends on it
     assert s.do_step(3.0, 0.1) is False
-    assert ("fmi2DoStep at t = 3 s: road 'bump' ends at 3 s (its length); t = 3.1 s lies past it: set end=hold"
+    assert ("fmi2DoStep at t = 3 s: road 'bump' ends at 3 s (its length); t = 3.1 s lies past it: use end=hold"
             in _last(s))
     assert s.do_step(3.0, 0.1) is False and s._samples.n == 3000  # refused, nothing moved
 
