@@ -70,7 +70,7 @@ def test_percent_in_a_csv_road_path_runs(tmp_path):
     (tmp_path / "rig.json").write_text(json.dumps(system))
     proc = _cli("run", str(tmp_path / "sc.json"), "--out", str(tmp_path / "out2"), cwd=tmp_path)
     _no_traceback(proc)
-    assert proc.returncode == 1 and f"{missing}: no such file" in proc.stderr
+    assert proc.returncode == 2 and f"{missing}: no such file" in proc.stderr  # found before the run
 
 
 # --- 2. concurrent runs into one folder ------------------------------------------------------
@@ -113,7 +113,7 @@ def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
     (["--stop-time", "0"], "--stop-time 0.0: needs a positive number"),
     (["--stop-time", "nan"], "--stop-time nan: needs a positive number"),
     (["--stop-time", "inf"], "--stop-time inf: needs a positive number"),
-    (["--stop-time", "1e9"], "GiB, more than the"),
+    (["--stop-time", "1e9", "--set", "road.end=hold"], "GiB, more than the"),
     (["--stop-time", "0.0005"], "is not a positive whole number of 0.001 s steps"),
 ])
 def test_run_arguments_are_refused_in_one_line(tmp_path, args, message):
@@ -382,9 +382,10 @@ def test_garbage_fmu_state_is_refused_before_use(tmp_path):
 
 def test_ctrl_c_reports_the_time_and_keeps_the_ticks(tmp_path):
     out = tmp_path / "out"
-    # 200 s of road (the road holds flat after its 60 s): long enough to be running when Ctrl-C comes
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--out",
-                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    # 200 s of road (P1's 60 s, looped): long enough to be running when Ctrl-C comes
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200",
+                             "--set", "road.end=repeat", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     lock = out / "est-P1.csv.lock"
     deadline = time.monotonic() + 60
     while not lock.exists() and time.monotonic() < deadline:

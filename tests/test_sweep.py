@@ -203,7 +203,7 @@ def test_a_killed_worker_s_points_are_retried(tmp_path):
     from orchestrator.sweep.runner import dask_client, run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 
-    spec = spec_from_dict({"scenario": "ideal-bump", "stop_time": 5.0,
+    spec = spec_from_dict({"scenario": "ideal-bump", "stop_time": 5.0, "set": {"road.end": "hold"},
                            "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook", "lqr", "adaptive-lqr",
                                                        "sa-adaptive"]}}, "<kill>")
     killed: list[str] = []
