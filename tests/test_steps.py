@@ -183,6 +183,12 @@ def test_a_step_that_is_not_a_whole_multiple_is_refused_naming_the_allowed_steps
     assert s._port.k == (1 if cls is RoadProfile else 4)
 
 
+def test_a_model_step_far_below_the_communication_step_is_refused_not_run_for_ever():
+    s = _slave(LinearMotorActuator, dt=1e-9)
+    assert s.do_step(0.0, 1.0) is False
+    assert "communication step 1.0 s is 1000000000 model steps of dt = 1e-09 s; at most 100000" in _last(s)
+
+
 def test_canhandlevariablestep_stays_false_and_the_default_experiment_1_ms():
     import zipfile
     from xml.etree import ElementTree

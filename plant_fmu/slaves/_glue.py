@@ -93,6 +93,8 @@ INPUT_LIMITS: dict[str, float] = {"m": 100.0, "m/s": 1e3, "m/s2": 1e5, "N": 1e7,
 DEFAULT_INPUT_LIMIT = 1e9
 #: Relative tolerance on a constant communication step.
 STEP_RTOL = 1e-9
+#: Most model steps in one communication step (a dt far too small for the step would hang the host).
+MAX_MODEL_STEPS = 100_000
 #: Version of the FMU state blob; a blob of another version is refused.
 STATE_VERSION = 4
 #: Largest serialised state accepted (bytes).
@@ -397,6 +399,9 @@ class RigSlave(Fmi2Slave):
                 return self.refuse(f"communication step {step_size!r} s is not a whole multiple of the model step "
                                    f"dt = {dt!r} s: use k * {dt:g} s ({dt:g}, {2 * dt:g}, {3 * dt:g}, ... s; "
                                    f"relative tolerance {STEP_RTOL:g}), or set dt")
+            if k > MAX_MODEL_STEPS:
+                return self.refuse(f"communication step {step_size!r} s is {k} model steps of dt = {dt!r} s; at most "
+                                   f"{MAX_MODEL_STEPS} per step: use a larger dt or a smaller step")
             self._step_size = step_size
             self._port.k = self.model_steps(k)
         elif not abs(step_size - self._step_size) <= STEP_RTOL * self._step_size:
