@@ -2,12 +2,20 @@
 
 At each step from ``t_n`` it reads the measurements sampled at ``t_n`` and publishes the
 estimate of ``t_n``; stepped before the controller in a Gauss-Seidel order, the controller
-uses it in the same step.
+uses it in the same step. The filters run at the model step ``dt``: a communication step
+of ``k dt`` runs ``k`` samples on the same (held) measurements and publishes the last.
 """
 
 from __future__ import annotations
 
-from controller_fmu.estimator import DEFAULT_CHASSIS, DEFAULT_SINGLE, DEFAULT_WHEEL, EstimatorParameters, KalmanTuning
+from controller_fmu.estimator import (
+    DEFAULT_CHASSIS,
+    DEFAULT_SINGLE,
+    DEFAULT_WHEEL,
+    EstimatorParameters,
+    FilterDesignError,
+    KalmanTuning,
+)
 from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
 from plant_fmu.errors import InputError
 from plant_fmu.slaves._glue import RigSlave, Var
@@ -89,9 +97,13 @@ class SuspensionEstimator(RigSlave):
         self.x_cw_hat, self.xd_c_hat, self.x_wg_hat, self.xd_w_hat = self._x0
 
     def step(self, current_time, step_size):
-        if self._est is None:  # the filters are designed for the (constant) communication step
+        if self._est is None:  # the filters are designed for the model step: one sample per dt
             try:
-                self._est = EstimatorCore(self._params, step_size, self._x0)
+                self._est = EstimatorCore(self._params, float(self.dt), self._x0)
+            except FilterDesignError as exc:  # name the parameter the user set
+                name = f"{exc.role}_{_TUNING_NAMES[exc.index]}"
+                return self.refuse(f"invalid parameter: {name} = {exc.value!r}: the {exc.role} Kalman filter cannot "
+                                   f"be designed with it ({exc.cause}; the tuned value is {exc.tuned:.6g})")
             except InputError as exc:
                 return self.refuse(f"filter design failed: {exc}")
             if self._filters_state is not None:

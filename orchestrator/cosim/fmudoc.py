@@ -215,12 +215,15 @@ def _run_controller(module) -> dict[str, Any]:
 
 
 _SHARED_STEPS = """
-<p>A co-simulation FMU with a constant communication step: the first <code>fmi2DoStep</code> fixes it, and every
-later step must equal it within {step_rtol:g} relative (hosts pass <code>next_time - time</code>, which drifts by
-about 1e-12); the models integrate with that first step (see the capabilities under "Using it"). The default
-experiment's step, {default_step:g} s,
-is the step the models are built for (the paper's 1 kHz). Outputs at a communication point come from the state
-there and the inputs held over the step just taken; no output depends directly on an input.</p>
+<p>A co-simulation FMU built for one model step, the parameter <code>dt</code> (default {default_step:g} s, the
+paper's 1 kHz; also the default experiment's step). It accepts any constant communication step that is a whole
+multiple k of <code>dt</code> (within {step_rtol:g} relative: hosts pass <code>next_time - time</code>, which drifts
+by about 1e-12): the first <code>fmi2DoStep</code> fixes k, and each step then advances k model steps with the
+inputs held, so the outputs at the communication points equal a run at <code>dt</code> with the same held inputs.
+Every <code>fmi2DoStep</code> starts where the previous one ended. Outputs at a communication point come from the
+state there and the inputs held over the step just taken; no output depends directly on an input, and no output
+at t = 0 depends on an input (the rig at rest before the start), so every host's order of initialisation gives
+the same numbers.</p>
 """
 
 _SHARED_BAD_INPUT = """
@@ -235,7 +238,9 @@ initialisation: the call logs an fmi2Error message and the first <code>fmi2DoSte
 <li>A call out of order (a step before initialisation, a setter after <code>fmi2Terminate</code>, a fixed
 parameter set after initialisation, an unknown value reference) is logged as fmi2Error naming the call and
 changes nothing; the next <code>fmi2DoStep</code> answers <code>fmi2Discard</code> with that message.</li>
-<li>A communication step that differs from the first one is refused, naming both.</li>
+<li>A communication step that is not a whole multiple of <code>dt</code>, or differs from the first one, is
+refused, naming the steps allowed; a <code>fmi2DoStep</code> whose time does not continue from the previous one is
+refused, naming the time expected.</li>
 <li>An FMU state that is damaged, truncated, of another version or holds non-finite values is refused before use;
 the instance stays as it was.</li>
 <li>Any other error inside the model is caught, logged with its type and message, and answered with
@@ -260,11 +265,11 @@ v_d = ẋ_w − ẋ_c (compression positive),   x_cw = x_c − x_w,   v_act = �
 F̂_f2 = {friction_relative_force:g} N, k_f2 = {friction_relative_scaling:g} s/m (on the relative velocity),
 following the paper's equation; g = {g:g} m/s². The damper table is piecewise linear with linear extrapolation
 (<code>damper_velocity</code>, <code>damper_force</code>). Integration: RK4 with <code>n_sub</code> =
-{n_sub} sub-steps per communication step, the road velocity and F held over the step. Optional white
+{n_sub} sub-steps per model step <code>dt</code>, the road velocity and F held over the step. Optional white
 measurement noise (seeded) on the <code>*_meas</code> outputs.</p>
 """,
-        steps="""<p>The RK4 sub-step must resolve the wheel mode: a communication step too coarse for <code>n_sub</code>
-is refused at the first step, naming the <code>n_sub</code> that would do.</p>""",
+        steps="""<p>The RK4 sub-step must resolve the wheel mode: a model step <code>dt</code> too coarse for <code>n_sub</code>
+is refused, naming the <code>n_sub</code> that would do.</p>""",
         bad_input="""<p>The rig is driven by the road velocity <code>xd_g</code>; <code>x_g</code> only places
 <code>x_c</code> and <code>x_w</code>. A road fed as <code>x_g</code> alone (it moves while <code>xd_g</code> stays 0)
 is warned of once. A damper table that is not strictly increasing, finite, through the origin and of equal
@@ -278,9 +283,9 @@ lengths is refused at initialisation.</p>""",
 i_act = c_lmᵀ x_lm,   c_lm = [{c1:g}, {c2:g}],   F = {force_per_current:g} N/A · i_act
 </pre>
 <p>DC gain 317.815 N/V with the defaults. The state advances by the exact zero-order-hold discretisation
-of the communication step (u_v held). Optional white noise (seeded) on <code>i_act_meas</code>.</p>
+of the model step <code>dt</code> (u_v held). Optional white noise (seeded) on <code>i_act_meas</code>.</p>
 """,
-        steps="<p>The zero-order-hold matrices are computed for the first communication step.</p>",
+        steps="<p>The zero-order-hold matrices are computed for the model step <code>dt</code>.</p>",
         bad_input="<p>An A_lm, b_lm, c_lm whose DC gain is zero is refused at initialisation.</p>",
         run=_run_actuator),
     "RoadProfile": ModelDoc(
@@ -293,13 +298,18 @@ L = 0.5 m, v_b = 8 km/h after 0.5 s of flat road; the surrogate ISO 8608 roads P
 <code>csv</code>, a measured profile (distance,elevation at <code>speed_kmh</code>, or time,x_g),
 resampled linearly to <code>dt</code>. The amplitude is multiplied by <code>scale</code> = {scale:g}.</p>
 """,
-        steps="<p>The communication step must equal the road's sample time <code>dt</code> = {dt:g} s.</p>",
-        bad_input="""<p>An unknown road name, a CSV file that cannot be read, with NaN, text, a first column that does
-not increase or longer than an hour is refused at initialisation, naming the file and line.</p>""",
+        steps="""<p>The road is sampled at <code>dt</code> = {dt:g} s; at a communication step of k model steps the outputs
+are those of the <code>dt</code> sampling at the communication points. A road of finite length ends as
+<code>end</code> says: <code>error</code> (the default: the step past the end is refused, naming the road's
+length), <code>hold</code> (last position, zero velocity) or <code>repeat</code> (the record loops, continuous in
+position).</p>""",
+        bad_input="""<p>An unknown road name, a CSV file that cannot be read (a folder, a device), with NaN, text, an
+elevation beyond ±100 m, a first column that does not increase or longer than an hour is refused at
+initialisation, naming the file and line.</p>""",
         run=_run_road),
     "SuspensionEstimator": ModelDoc(
         models="""
-<p>Two Kalman filters in parallel at the communication rate on the linear quarter car (19) with the damper
+<p>Two Kalman filters in parallel at the model rate on the linear quarter car (19) with the damper
 taken out of A: its force F_d(v̂_d) from each filter's own estimate, the measured actuator force
 {force_per_current:g} N/A · i_act and the plant's friction forces from the estimated velocities are known
 inputs; the road velocity is process noise. Measurements: ẍ_c, ẍ_w, x_cw. The chassis filter supplies x_cw and
@@ -308,7 +318,8 @@ tuned covariances (<code>chassis_*</code>, <code>wheel_*</code>); <code>kind</co
 one filter on the model linearised at rest. Plant data: m_c = {m_c:g} kg, m_w = {m_w:g} kg, c_c = {c_c:g} N/m,
 c_w = {c_w:g} N/m, d_w = {d_w:g} N s/m.</p>
 """,
-        steps="<p>The filters are designed for the first communication step.</p>",
+        steps="<p>A sampled-data block: the filters are designed for the model step <code>dt</code>, one sample per model "
+              "step, the inputs held over the communication step.</p>",
         bad_input="<p>A filter design that fails for the parameters given is refused at the first step.</p>",
         run=_run_estimator),
     "AdaptiveSuspensionController": ModelDoc(
@@ -330,8 +341,8 @@ g_s = {wheel_gain_slow:g} 1/s; deflection: r = x_cw / {x_bar:g} m, Γ = {deflect
 g_s = {deflection_gain_slow:g} 1/s; the time constants follow from the plant data. The benchmarks: skyhook
 (d_cp = {d_cp:g}, d_sky = {d_sky:g} N s/m), its semi-active form and its adaptive form, a fixed LQR, passive.</p>
 """,
-        steps="<p>A sampled-data block: one sample per communication step, its inputs held over the step; the "
-              "low passes and the integrator are built for the first step.</p>",
+        steps="<p>A sampled-data block: one sample per model step <code>dt</code>, its inputs held over the "
+              "communication step; the low passes and the integrator are built for <code>dt</code>.</p>",
         bad_input="""<p>An unknown <code>law</code> or <code>gain_set</code>, and <code>k_*</code> values set beside a
 named gain set, are refused at initialisation.</p>""",
         run=_run_controller),
@@ -435,8 +446,8 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
         '<h2 id="use">Using it</h2>',
         f"<p>Capabilities: {html.escape(caps)}. The model code is Python, bundled in <code>resources/</code> under "
         "names private to this build; the host process needs a Python 3 interpreter with numpy.</p>",
-        f"<pre>import fmpy\nresult = fmpy.simulate_fmu(\"{model}.fmu\", stop_time=3.0, step_size={default_step:g}, "
-        f"output_interval={default_step:g})</pre>",
+        f"<pre>import fmpy\nresult = fmpy.simulate_fmu(\"{model}.fmu\", stop_time=3.0, "
+        f"output_interval={default_step:g})   # without output_interval fmpy picks a coarser step</pre>",
         "</body>", "</html>", ""]
     return "\n".join(parts)
 
