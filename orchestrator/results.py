@@ -1,15 +1,19 @@
-"""Result files: signals as CSV with a JSON sidecar (run metadata, package versions).
+"""Result files: signals as CSV or Parquet with a JSON sidecar (run metadata, package versions).
 
 Results are data a user keeps, so every file is written whole or not at all:
 
 * :func:`atomic_write` writes into a temporary file in the target folder and renames it
   over the target; a failure (a full disk, an interrupt) leaves the old file as it was;
+* :class:`ResultWriter` streams a run's signals into such a temporary file block by block as
+  the run goes (memory flat in the run length), then renames it; values are written at full
+  precision (CSV: the shortest text that reads back as the same double; Parquet: float64,
+  one row group per block, the sidecar in the file's key-value metadata under ``suspension``);
 * :func:`claim` takes a lock file beside a result for the duration of a run, so that a
   second run into the same file is refused instead of mixing two results;
 * :func:`check_output` refuses, before a run starts, an output that is one of the run's
   input files, or a folder that cannot be written;
-* a failed run writes its partial result under ``<name>.partial.csv`` and never replaces
-  a good result (:func:`partial_path`).
+* a failed run writes its partial result under ``<name>.partial.csv`` (``.partial.parquet``)
+  and never replaces a good result (:func:`partial_path`).
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import json
 import os
 import platform
 import tempfile
-from collections.abc import Callable, Iterable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
 from typing import Any
@@ -68,8 +72,209 @@ def write_json(path: Path, data: Any, indent: int | None = 1) -> Path:
     return write_text(path, json.dumps(data, indent=indent, default=_json_default) + "\n")
 
 
-def write_csv(path: Path, frame: pd.DataFrame, float_format: str = "%.10g") -> Path:
+def write_csv(path: Path, frame: pd.DataFrame, float_format: str | None = "%.10g") -> Path:
+    """A table as CSV (atomically), numbers formatted with ``float_format``; a table of signals
+    that must read back exactly goes through :func:`write_result` instead."""
     return atomic_write(path, lambda p: frame.to_csv(p, index=False, float_format=float_format))
+
+
+#: Result file formats by name (``--format``) and their file suffix.
+FORMATS = {"csv": ".csv", "parquet": ".parquet"}
+#: Key of the sidecar's JSON in a Parquet result's key-value metadata.
+PARQUET_META_KEY = "suspension"
+
+
+def result_format(path: Path) -> str:
+    """The format of a result file by its suffix: ``parquet`` for ``.parquet``, else ``csv``."""
+    return "parquet" if Path(path).suffix.lower() == ".parquet" else "csv"
+
+
+def _temp_beside(path: Path) -> Path:
+    """A new empty temporary file beside ``path`` (its mode as the umask makes it, like any new file)."""
+    import secrets
+
+    path.parent.mkdir(parents=True, exist_ok=True)
+    for _ in range(100):
+        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        try:
+            os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
+            return tmp
+        except FileExistsError:
+            continue
+    raise OSError(f"cannot create a temporary file beside {path}")
+
+
+class ResultWriter:
+    """A run's signals streamed into ``path`` (CSV or Parquet by ``fmt``, default by suffix).
+
+    A recorder of :meth:`orchestrator.cosim.master.Execution.run`: :meth:`open` with the column
+    names and the step, then :meth:`block` per block of ticks, into a temporary file beside
+    ``path``. :meth:`commit` renames it to ``path`` and writes the sidecar; :meth:`keep_partial`
+    renames it to :func:`partial_path` instead (a failed or interrupted run); :meth:`discard`
+    removes it. Used as a context manager, an exception discards whatever was not committed.
+
+    CSV values are the shortest decimal text that reads back as the same double (Arrow's
+    formatter; ``pandas.read_csv`` reads them back bit for bit), ``time`` as ``tick * step``.
+    Parquet holds float64 columns, one row group per block, and the sidecar's JSON in the
+    file's key-value metadata (:data:`PARQUET_META_KEY`).
+    """
+
+    def __init__(self, path: Path, fmt: str | None = None):
+        self.path = Path(path)
+        self.format = fmt or result_format(self.path)
+        if self.format not in FORMATS:
+            raise InputError(f"format {self.format!r} is not one of {', '.join(FORMATS)}")
+        self.tmp: Path | None = None
+        self.ticks = 0
+        self.columns: list[str] = []
+        self.step = 0.0
+        self._file = None
+        self._writer = None
+        self._has_time = False
+
+    # --- the recorder ------------------------------------------------------------------
+    def open(self, columns: Sequence[str], step: float | None = None) -> None:
+        """Start the file: ``columns`` of the blocks to come; with ``step`` (s) a ``time`` column
+        ``tick * step`` goes first (the blocks then hold the other columns only)."""
+        import pyarrow as pa
+
+        self.tmp = _temp_beside(self.path)
+        self._has_time = step is not None
+        self.step = float(step) if step is not None else 0.0
+        self.columns = (["time"] if self._has_time else []) + list(columns)
+        self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
+        if self.format == "csv":
+            import csv
+            import io
+
+            self._file = open(self.tmp, "wb")  # noqa: SIM115 - closed in _close
+            head = io.StringIO()
+            csv.writer(head, lineterminator="\n").writerow(self.columns)
+            self._file.write(head.getvalue().encode("utf-8"))
+        else:
+            import pyarrow.parquet as pq
+
+            self._writer = pq.ParquetWriter(str(self.tmp), self._schema, compression="snappy")
+
+    def block(self, first: int, rows: np.ndarray) -> None:
+        """Ticks ``first .. first + len(rows) - 1``: one row each (the columns given to :meth:`open`)."""
+        import pyarrow as pa
+
+        rows = np.asarray(rows, dtype=np.float64)
+        arrays = [np.ascontiguousarray(rows[:, k]) for k in range(rows.shape[1])]
+        if self._has_time:
+            arrays.insert(0, np.arange(first, first + len(rows)) * self.step)
+        table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._schema)
+        if self.format == "csv":
+            import pyarrow.csv as pcsv
+
+            pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
+        else:
+            self._writer.write_table(table, row_group_size=max(len(rows), 1))
+        self.ticks += len(rows)
+
+    def write_frame(self, frame: pd.DataFrame, block_ticks: int = 2**15) -> None:
+        """A whole table (numeric columns, ``time`` among them) written in blocks."""
+        values = frame.to_numpy(dtype=np.float64)
+        self.open([str(c) for c in frame.columns])
+        for i in range(0, max(len(values), 1), block_ticks):
+            if len(values):
+                self.block(i, values[i:i + block_ticks])
+
+    # --- the end -----------------------------------------------------------------------
+    def _close(self, meta: Mapping[str, Any] | None) -> None:
+        if self._writer is not None:
+            if meta is not None:
+                self._writer.add_key_value_metadata({PARQUET_META_KEY: _sidecar_text(meta)})
+            self._writer.close()
+            self._writer = None
+        if self._file is not None:
+            self._file.flush()
+            os.fsync(self._file.fileno())
+            self._file.close()
+            self._file = None
+        elif self.tmp is not None and self.tmp.exists():
+            with open(self.tmp, "rb+") as f:  # on disk before the rename, so a crash cannot leave it empty
+                os.fsync(f.fileno())
+
+    def _publish(self, target: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+        if self.tmp is None:
+            self.open([])
+        meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks}
+        text = _sidecar_text(meta)
+        self._close(meta)
+        os.replace(self.tmp, target)
+        self.tmp = None
+        side = write_text(sidecar_path(target), text)
+        return target, side
+
+    def commit(self, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+        """The file as ``path`` and its sidecar ``<path>.json`` (meta and package versions)."""
+        return self._publish(self.path, meta)
+
+    def keep_partial(self, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+        """The ticks written so far as :func:`partial_path` with its sidecar (``partial``: true)."""
+        return self._publish(partial_path(self.path), {**meta, "partial": True})
+
+    def discard(self) -> None:
+        """Remove the temporary file (nothing is renamed)."""
+        with contextlib.suppress(Exception):
+            if self._writer is not None:
+                self._writer.close()
+        with contextlib.suppress(Exception):
+            if self._file is not None:
+                self._file.close()
+        self._writer = self._file = None
+        if self.tmp is not None:
+            self.tmp.unlink(missing_ok=True)
+            self.tmp = None
+
+    def __enter__(self) -> ResultWriter:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.discard()
+
+
+def read_result(path: Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
+    """A result file (CSV or Parquet) as a table, every double as written; ``columns``: only those."""
+    path = Path(path)
+    if result_format(path) == "parquet":
+        return pd.read_parquet(path, columns=list(columns) if columns is not None else None)
+    return pd.read_csv(path, usecols=list(columns) if columns is not None else None)
+
+
+def iter_result_blocks(path: Path, columns: Sequence[str], block_ticks: int = 2**15) -> Iterator[pd.DataFrame]:
+    """The ``columns`` of a result file, block by block (memory of one block, whatever the file's length)."""
+    path = Path(path)
+    if result_format(path) == "parquet":
+        import pyarrow.parquet as pq
+
+        f = pq.ParquetFile(path)
+        for batch in f.iter_batches(batch_size=block_ticks, columns=list(columns)):
+            yield batch.to_pandas()
+        return
+    yield from pd.read_csv(path, usecols=list(columns), chunksize=block_ticks)
+
+
+def read_result_meta(path: Path) -> dict[str, Any]:
+    """The sidecar of a result: ``<path>.json``, or for Parquet the copy in the file's metadata."""
+    path = Path(path)
+    side = sidecar_path(path)
+    if side.is_file():
+        return json.loads(side.read_text(encoding="utf-8"))
+    if result_format(path) == "parquet":
+        import pyarrow.parquet as pq
+
+        kv = pq.ParquetFile(path).schema_arrow.metadata or {}
+        text = kv.get(PARQUET_META_KEY.encode())
+        if text is not None:
+            return json.loads(text)
+    raise InputError(f"{path}: no sidecar {side.name}")
+
+
+def _sidecar_text(meta: Mapping[str, Any]) -> str:
+    return json.dumps(dict(meta), indent=2, default=_json_default) + "\n"
 
 
 def sidecar_path(path: Path) -> Path:
@@ -83,16 +288,14 @@ def partial_path(path: Path) -> Path:
 
 
 def write_result(data: pd.DataFrame, path: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
-    """Write signals as CSV and ``<path>.json`` beside it (meta, versions), each atomically.
+    """Write signals (CSV, or Parquet for a ``.parquet`` path) at full precision and ``<path>.json``
+    beside it (meta, versions), each atomically (:class:`ResultWriter`).
 
     Both are prepared completely before the first rename, so a failure leaves the previous
     pair in place."""
-    path = Path(path)
-    side = sidecar_path(path)
-    text = json.dumps({**meta, "versions": package_versions()}, indent=2, default=_json_default) + "\n"
-    write_csv(path, data)
-    write_text(side, text)
-    return path, side
+    with ResultWriter(path) as w:
+        w.write_frame(data)
+        return w.commit(meta)
 
 
 def _json_default(obj: Any) -> Any:
@@ -149,7 +352,7 @@ def claim(path: Path) -> Iterator[Path]:
                 pid = int(lock.read_text().strip() or 0)
             except (OSError, ValueError):
                 pid = 0
-            if pid and _alive(pid):
+            if pid > 0 and _alive(pid):  # os.kill(-1, 0) and os.kill(0, 0) succeed: not a process
                 raise InputError(f"another run (process {pid}) is writing {path}; wait for it or choose another "
                                  f"--out (lock file {lock})") from None
             lock.unlink(missing_ok=True)  # stale: its process is gone

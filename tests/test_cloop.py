@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cosim import cloop
-from orchestrator.cosim.master import CoSimulationError, Execution, _StepRefused
+from orchestrator.cosim.master import CoSimulationError, Execution, _Blocks, _StepRefused
 from orchestrator.cosim.scenarios import load_scenario
 
 pytestmark = pytest.mark.skipif(not cloop.available(), reason="the compiled loop is not built (no C compiler at "
@@ -103,7 +103,17 @@ class _Fake:
                 self.get_fn, self.out_vr, self.n_out, self.out_val, self.name)
 
 
-def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50):
+class _Keep:
+    """A recorder that keeps copies of the blocks it is handed."""
+
+    def __init__(self):
+        self.blocks = []
+
+    def block(self, first, rows):
+        self.blocks.append((first, rows.copy()))
+
+
+def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50, block=None):
     src = _Fake("src", 0, 3)
     mid = _Fake("mid", 2, 2, fail_at=fail_at, status=status)
     dst = _Fake("dst", 3, 1)
@@ -111,18 +121,23 @@ def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50):
     plan = [src.entry(), mid.entry(copies=[(0, src, 2)], conv=[(1, src, 1, 1 / 3.6, 0.1)]),
             dst.entry(copies=[(0, mid, 1), (2, src, 0)], conv=[(1, mid, 0, 1e5 + 1 / 7, -273.15)])]
     col_src = [(src, 0), (src, 1), (src, 2), (mid, 0), (mid, 1), (dst, 0)]
-    rows = np.full((steps + 1, len(col_src)), np.nan)
-    rows[0] = 0.0  # the master records row 0 before the loop
+    keep = _Keep()
+    rec = _Blocks(block or steps + 1, col_src, [keep] if block else [])
+    rec.rows[0] = 0.0  # the master records row 0 before the loop
     ex = Execution.__new__(Execution)
-    ex.progress, ex.timing, ex._n_done = None, False, 0
-    run = ex._loop_python if kind == "python" else ex._loop
+    ex.progress, ex.timing, ex._n_done = None, kind == "python", 0  # the timing mode runs the Python loop
     error = None
     try:
-        run(plan, None, rows, col_src, steps, 1e-3, jacobi, [], 10, steps * 1e-3)
+        ex._loop(plan, rec, steps, 1e-3, jacobi, [], 10, steps * 1e-3)
     except _StepRefused as exc:
         error = str(exc)
-    if kind != "python":
-        assert ex.loop_kind == "compiled"
+    assert ex.loop_kind == kind
+    if block:
+        rec.hand_over(ex._n_done)
+        rows = np.concatenate([b for _, b in keep.blocks])
+        assert [f for f, _ in keep.blocks] == list(range(0, len(rows), block))  # consecutive blocks
+    else:
+        rows = rec.rows
     return rows, ex._n_done, error, [f.calls for f in (src, mid, dst)]
 
 
@@ -132,6 +147,19 @@ def test_copies_conversions_and_call_order_are_the_python_loops(jacobi):
     b = _loop("python", jacobi)
     assert np.array_equal(a[0], b[0]) and a[1:] == b[1:]
     assert a[1] == 50 and np.isfinite(a[0]).all()
+
+
+@pytest.mark.parametrize("jacobi", [False, True], ids=["gauss-seidel", "jacobi"])
+def test_blocks_handed_over_as_the_run_goes_hold_the_same_ticks(jacobi):
+    """Blocks of 7 ticks (stretches end at their borders, 51 ticks in 8 blocks) give the table of a run
+    held whole, in both loops, and a refusal hands over the ticks up to the last completed one."""
+    whole = _loop("compiled", jacobi)
+    for kind in ("compiled", "python"):
+        blocks = _loop(kind, jacobi, block=7)
+        assert np.array_equal(blocks[0], whole[0]) and blocks[1:] == whole[1:]
+    a = _loop("compiled", False, fail_at=0.0205, status=2, block=7)
+    b = _loop("compiled", False, fail_at=0.0205, status=2)
+    assert a[1] == 21 and len(a[0]) == 22 and np.array_equal(a[0], b[0][:22])
 
 
 @pytest.mark.parametrize("status,said", [(2, "mid: fmi2DoStep returned discard"),

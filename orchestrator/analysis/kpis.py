@@ -91,8 +91,99 @@ def comfort_filter(xdd_c: np.ndarray, dt: float) -> np.ndarray:
     return signal.sosfilt(comfort_filter_sos(dt), xdd_c, axis=-1)
 
 
-def _rms(x: np.ndarray) -> np.ndarray:
-    return np.sqrt(np.mean(np.square(x), axis=-1))
+def comfort_filter_valid(dt: float) -> bool:
+    """True if the comfort filter (6) can be discretised for sample time ``dt`` (s)."""
+    return bool(np.isfinite(dt) and 0 < dt <= MAX_COMFORT_DT)
+
+
+class KpiStream:
+    """Every KPI of SPEC, accumulated block by block over time (the last axis).
+
+    :meth:`update` takes consecutive blocks of :data:`KPI_SIGNALS` (any leading axes, the same
+    in every block); :meth:`result` gives what :func:`compute_kpis` gives for the whole signals:
+    the comfort filter (6) runs on with its state carried from block to block (the same
+    recursion, so the same values), sums and extremes combine, and the standard deviation
+    combines the blocks' means and squared deviations (Chan et al.), so a long run is judged
+    without holding its signals; the values equal the whole-signal ones to rounding (one
+    block: bit for bit).
+
+    ``comfort=False`` leaves ‖ẍ_c,comf‖_rms out (a sample time the filter cannot represent).
+    """
+
+    def __init__(self, dt: float, comfort: bool = True):
+        self.dt = dt
+        self.comfort = comfort
+        self._sos = comfort_filter_sos(dt) if comfort else None
+        self._zi = None
+        self.n = 0
+        self._sum_sq: dict[str, np.ndarray] = {}
+        self._ext: dict[str, np.ndarray] = {}
+        self._mean = self._m2 = None
+
+    def _add(self, key: str, value: np.ndarray, how) -> None:
+        self._sum_sq[key] = value if key not in self._sum_sq else how(self._sum_sq[key], value)
+
+    def _extreme(self, key: str, value: np.ndarray, how) -> None:
+        self._ext[key] = value if key not in self._ext else how(self._ext[key], value)
+
+    def update(self, signals: Mapping[str, np.ndarray]) -> None:
+        """One block of samples of every signal of :data:`KPI_SIGNALS` (time along the last axis)."""
+        missing = [s for s in KPI_SIGNALS if s not in signals]
+        if missing:
+            raise KeyError(f"compute_kpis: missing signals {missing}")
+        xdd_c = np.asarray(signals["xdd_c"], dtype=float)
+        m = xdd_c.shape[-1]
+        if m == 0:
+            return
+        f_dyn = np.asarray(signals["F_dyn"], dtype=float)
+        x_cw = np.asarray(signals["x_cw"], dtype=float)
+        force = np.asarray(signals["F"], dtype=float)
+        power = np.maximum(force * np.asarray(signals["v_act"], dtype=float), 0.0)
+        add = np.add
+        if self.comfort:
+            if self._zi is None:
+                self._zi = np.zeros((self._sos.shape[0], *xdd_c.shape[:-1], 2))
+            comf, self._zi = signal.sosfilt(self._sos, xdd_c, axis=-1, zi=self._zi)
+            self._add("xdd_c_comf_rms", np.sum(np.square(comf), axis=-1), add)
+        self._add("F_dyn_rms", np.sum(np.square(f_dyn), axis=-1), add)
+        self._add("F_rms", np.sum(np.square(force), axis=-1), add)
+        self._add("P_plus_rms", np.sum(np.square(power), axis=-1), add)
+        self._extreme("xdd_c_max_abs", np.max(np.abs(xdd_c), axis=-1), np.maximum)
+        self._extreme("F_dyn_min", np.min(f_dyn, axis=-1), np.minimum)
+        self._extreme("x_cw_min", np.min(x_cw, axis=-1), np.minimum)
+        self._extreme("x_cw_max_abs", np.max(np.abs(x_cw), axis=-1), np.maximum)
+        self._extreme("F_max_abs", np.max(np.abs(force), axis=-1), np.maximum)
+        mean = np.mean(x_cw, axis=-1)
+        m2 = np.sum(np.square(np.abs(x_cw - mean[..., None])), axis=-1)
+        if self._mean is None:
+            self._mean, self._m2 = mean, m2
+        else:  # Chan, Golub and LeVeque: the two partial means and squared deviations combined
+            n = self.n
+            delta = mean - self._mean
+            self._mean = self._mean + delta * (m / (n + m))
+            self._m2 = self._m2 + m2 + delta * delta * (n * m / (n + m))
+        self.n += m
+
+    def result(self) -> dict[str, np.ndarray]:
+        """KPI name → value, as :func:`compute_kpis` (NaN before any sample)."""
+        if self.n == 0:
+            return {k: np.float64(np.nan) for k in KPI_NAMES if self.comfort or k != "xdd_c_comf_rms"}
+        rms = {k: np.sqrt(v / self.n) for k, v in self._sum_sq.items()}
+        out = {
+            "xdd_c_comf_rms": rms.get("xdd_c_comf_rms"),
+            "xdd_c_max_abs": self._ext["xdd_c_max_abs"],
+            "F_dyn_rms": rms["F_dyn_rms"],
+            "F_dyn_min": self._ext["F_dyn_min"],
+            "x_cw_std": np.sqrt(self._m2 / self.n),
+            "x_cw_min": self._ext["x_cw_min"],
+            "x_cw_max_abs": self._ext["x_cw_max_abs"],
+            "F_rms": rms["F_rms"],
+            "F_max_abs": self._ext["F_max_abs"],
+            "P_plus_rms": rms["P_plus_rms"],
+        }
+        if not self.comfort:
+            del out["xdd_c_comf_rms"]
+        return out
 
 
 def compute_kpis(signals: Mapping[str, np.ndarray], dt: float) -> dict[str, np.ndarray]:
@@ -100,28 +191,12 @@ def compute_kpis(signals: Mapping[str, np.ndarray], dt: float) -> dict[str, np.n
 
     ``signals`` holds :data:`KPI_SIGNALS`: ẍ_c (m/s²), F_dyn (N), x_cw (m), F (N) and
     v_act (m/s). Returns KPI name → value (array over the leading axes). rms and std are
-    taken over all samples; ‖P⁺‖_rms uses P⁺ = max(F·v_act, 0) (8).
+    taken over all samples; ‖P⁺‖_rms uses P⁺ = max(F·v_act, 0) (8). The signals in blocks:
+    :class:`KpiStream`.
     """
-    missing = [s for s in KPI_SIGNALS if s not in signals]
-    if missing:
-        raise KeyError(f"compute_kpis: missing signals {missing}")
-    xdd_c = np.asarray(signals["xdd_c"], dtype=float)
-    f_dyn = np.asarray(signals["F_dyn"], dtype=float)
-    x_cw = np.asarray(signals["x_cw"], dtype=float)
-    force = np.asarray(signals["F"], dtype=float)
-    power = np.maximum(force * np.asarray(signals["v_act"], dtype=float), 0.0)
-    return {
-        "xdd_c_comf_rms": _rms(comfort_filter(xdd_c, dt)),
-        "xdd_c_max_abs": np.max(np.abs(xdd_c), axis=-1),
-        "F_dyn_rms": _rms(f_dyn),
-        "F_dyn_min": np.min(f_dyn, axis=-1),
-        "x_cw_std": np.std(x_cw, axis=-1),
-        "x_cw_min": np.min(x_cw, axis=-1),
-        "x_cw_max_abs": np.max(np.abs(x_cw), axis=-1),
-        "F_rms": _rms(force),
-        "F_max_abs": np.max(np.abs(force), axis=-1),
-        "P_plus_rms": _rms(power),
-    }
+    stream = KpiStream(dt)
+    stream.update(signals)
+    return stream.result()
 
 
 def performance_gain(controlled: float, passive: float) -> float:

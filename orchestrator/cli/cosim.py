@@ -10,7 +10,10 @@ from plant_fmu.errors import InputError
 
 
 def apply_settings(system, items: list[str] | None) -> dict[str, object]:
-    """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``."""
+    """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``.
+
+    A parameter is set on its instance; an input no connection feeds is given that fixed value
+    (as a system's ``inputs``); a connected input is refused, naming its connection."""
     from orchestrator.cosim.master import parse_setting, variable_type
 
     done: dict[str, object] = {}
@@ -21,17 +24,32 @@ def apply_settings(system, items: list[str] | None) -> dict[str, object]:
             raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
         where = f"--set {inst}.{var}"
         value = parse_setting(text, variable_type(system, inst, var, where), where)
-        system.instances[inst].parameters[var] = value
+        if _is_input(system, inst, var):
+            feed = next((c for c in system.connections if c.target == (inst, var)), None)
+            if feed is not None:
+                raise InputError(f"{where}: {inst}.{var} is an input fed by the connection {feed} of "
+                                 f"{system.source}, not a parameter; --set takes parameters and unconnected inputs")
+            system.inputs[(inst, var)] = value
+        else:
+            system.instances[inst].parameters[var] = value
         done[f"{inst}.{var}"] = value
     return done
+
+
+def _is_input(system, inst: str, var: str) -> bool:
+    from fmpy import read_model_description
+
+    md = read_model_description(str(system.instances[inst].fmu))
+    return any(v.name == var and v.causality == "input" for v in md.modelVariables)
 
 
 def cmd_run(args: argparse.Namespace) -> int:
     import math
 
+    from orchestrator.analysis.kpis import MAX_COMFORT_DT, comfort_filter_valid
     from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
-    from orchestrator.results import check_output, claim, partial_path, write_result
+    from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, run_scenario
+    from orchestrator.results import FORMATS, ResultWriter, check_output, claim
 
     sc = load_scenario(args.scenario, stop_time=args.stop_time)
     overrides = apply_settings(sc.system, args.set)
@@ -41,48 +59,56 @@ def cmd_run(args: argparse.Namespace) -> int:
         if not (math.isfinite(args.stop_time) and args.stop_time > 0):
             raise InputError(f"--stop-time {args.stop_time!r}: needs a positive number of seconds")
         sc.stop_time = args.stop_time
-    out = Path(args.out) / f"{sc.name}.csv"
+    fmt = getattr(args, "format", None) or "csv"
+    out = Path(args.out) / f"{sc.name}{FORMATS[fmt]}"
     inputs = [sc.source, sc.system.source, *(str(i.fmu) for i in sc.system.instances.values()),
               *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path")]
     check_output(out, inputs)
     reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
                  "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
+    notes: list[str] = []
+    comfort = comfort_filter_valid(sc.system.step)
+    if not comfort:  # known before the run: the signals are written, this one KPI is left out
+        notes.append(f"{sc.system.source}: step {sc.system.step:g} s: the comfort filter (6) needs samples at least "
+                     f"every {MAX_COMFORT_DT * 1e3:g} ms, so the KPI xdd_c_comf_rms is left out")
+        print(f"suspension: warning: {notes[-1]}", file=sys.stderr)
 
     def progress(t: float, stop: float) -> None:
         print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
 
-    with claim(out):
+    with claim(out), ResultWriter(out, fmt) as writer:
+        kpis = KpiRecorder(comfort=comfort)
         try:
-            res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None)
+            res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
         except CoSimulationError as exc:
             print(file=sys.stderr)
             kept = ""
-            if exc.result is not None and len(exc.result):
-                part = partial_path(out)
-                write_result(exc.result, part, {**reproduce, "error": str(exc), "failed_at_s": exc.time,
-                                                "partial": True})
-                kept = f"; kept the {len(exc.result)} ticks recorded until then in {part}"
+            if writer.ticks:
+                part, _ = writer.keep_partial({**reproduce, "error": str(exc), "failed_at_s": exc.time,
+                                               "warnings": notes})
+                kept = f"; kept the {writer.ticks} ticks recorded until then in {part}"
             print(f"suspension: {exc}{kept}", file=sys.stderr)
-            return 130 if isinstance(exc, CoSimulationInterrupted) else 1
+            if isinstance(exc, CoSimulationInterrupted):
+                return 128 + exc.signum
+            return 1
         print(file=sys.stderr)
-        d = res.data
-        kp = result_kpis(d, sc.system.step)
+        kp = kpis.kpis
         res.meta.update(reproduce)
-        for w in res.meta.get("warnings", []):
+        res.meta["warnings"] = [*res.meta.get("warnings", []), *notes]
+        for w in res.meta["warnings"][: len(res.meta["warnings"]) - len(notes)]:
             print(f"suspension: warning: {w}", file=sys.stderr)
         if kp is not None:
             bad = [k for k, v in kp.items() if not math.isfinite(v)]
             if bad:
-                part = partial_path(out)
-                write_result(d, part, {**res.meta, "error": f"non-finite KPIs {bad}", "partial": True})
+                part, _ = writer.keep_partial({**res.meta, "error": f"non-finite KPIs {bad}"})
                 print(f"suspension: the run diverged: KPIs {', '.join(bad)} are not finite; kept the signals in {part}",
                       file=sys.stderr)
                 return 1
             res.meta["kpis"] = kp
             for k, v in kp.items():
                 print(f"{k:<16}{v:.6g}")
-        csv_path, side = write_result(d, out, res.meta)
-    print(f"wrote {csv_path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
+        path, side = writer.commit(res.meta)
+    print(f"wrote {path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0
 
@@ -168,6 +194,9 @@ def add_commands(sub) -> None:
                    help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
     p.add_argument("--stop-time", type=float, help="override the stop time (s)")
     p.add_argument("--out", default="results", help="output folder, default ./results")
+    p.add_argument("--format", choices=("csv", "parquet"), default="csv",
+                   help="signals as CSV (default) or Parquet (one row group per block of ticks, the sidecar in "
+                        "the file's metadata); both at full precision")
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the co-simulation scenarios")

@@ -22,13 +22,14 @@
 
 /* Raised whenever the signature of suspension_steps changes: cloop.py refuses a binary built
  * from another version of this file (an editable install not rebuilt) rather than call it wrongly. */
-EXPORT int suspension_cloop_version(void) { return 1; }
+EXPORT int suspension_cloop_version(void) { return 2; }
 
 typedef int (*set_real_t)(void *, const unsigned int *, size_t, const double *);
 typedef int (*do_step_t)(void *, double, double, int);
 typedef int (*get_real_t)(void *, const unsigned int *, size_t, double *);
 
-/* Steps n0 .. n1-1. Returns the number of the step that failed, or n1. On failure
+/* Steps n0 .. n1-1; the row of tick m is rows + (m - row0) * n_cols (the recording block starts at
+ * tick row0). Returns the number of the step that failed, or n1. On failure
  * fail[0] = FMU index, fail[1] = call (0 fmi2SetReal, 1 fmi2DoStep, 2 fmi2GetReal), fail[2] = status. */
 EXPORT long long suspension_steps(long long n0, long long n1, double h, int jacobi, long long nf,
                                   void *const *comps, void *const *sets, void *const *steps, void *const *gets,
@@ -37,7 +38,8 @@ EXPORT long long suspension_steps(long long n0, long long n1, double h, int jaco
                                   const long long *cp_start, double *const *cp_dst, double *const *cp_src,
                                   const long long *cv_start, double *const *cv_dst, double *const *cv_src,
                                   const double *cv_a, const double *cv_b,
-                                  double *rows, long long n_cols, double *const *col_src, long long *fail)
+                                  double *rows, long long row0, long long n_cols, double *const *col_src,
+                                  long long *fail)
 {
     for (long long n = n0; n < n1; n++) {
         const double t = (double)n * h;
@@ -71,7 +73,7 @@ EXPORT long long suspension_steps(long long n0, long long n1, double h, int jaco
                 }
             }
         }
-        double *row = rows + (n + 1) * n_cols;
+        double *row = rows + (n + 1 - row0) * n_cols;
         for (long long k = 0; k < n_cols; k++)
             row[k] = *col_src[k];
     }

@@ -32,7 +32,7 @@ import numpy as np
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
 #: The version of ``_cloop.c`` this module calls (``suspension_cloop_version()``).
-VERSION = 1
+VERSION = 2
 #: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
 STRETCH = 1000
 #: Names of the calls by the code the C loop reports a refusal with.
@@ -57,7 +57,7 @@ def steps_function():
                 fn = lib.suspension_steps
                 fn.restype = c_longlong
                 fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 19
-                               + [c_longlong, c_void_p, c_void_p])
+                               + [c_longlong, c_longlong, c_void_p, c_void_p])
         except (OSError, AttributeError, ImportError):
             fn = None
         _FN.append(fn)
@@ -134,12 +134,16 @@ class CompiledPlan:
         self._cols = ptrs([addressof(s.out_val) + 8 * j for s, j in col_src])
         self._fail = np.zeros(3, dtype=np.int64)
         self._args = (float(h), int(bool(jacobi)), len(plan), *(a.ctypes.data for a in self._arrays),
-                      rows.ctypes.data, rows.shape[1], self._cols.ctypes.data, self._fail.ctypes.data)
+                      rows.ctypes.data)
+        self._tail = (rows.shape[1], self._cols.ctypes.data, self._fail.ctypes.data)
 
-    def run(self, n0: int, n1: int) -> tuple[int, tuple[str, str, int] | None]:
-        """Macro steps n0 .. n1-1: (steps done, None) or (the failed step, (instance, call, status))."""
+    def run(self, n0: int, n1: int, row0: int = 0) -> tuple[int, tuple[str, str, int] | None]:
+        """Macro steps n0 .. n1-1, tick m recorded in row m - row0 of the table (ticks n0+1 .. n1 must
+        fit in it): (steps done, None) or (the failed step, (instance, call, status))."""
+        if not (0 <= n0 + 1 - row0 and n1 - row0 < self._rows.shape[0]):
+            raise ValueError(f"ticks {n0 + 1} .. {n1} do not fit in the table from tick {row0}")
         h, jacobi, nf, *rest = self._args
-        done = self._fn(n0, n1, h, jacobi, nf, *rest)
+        done = self._fn(n0, n1, h, jacobi, nf, *rest, row0, *self._tail)
         if done < n1:
             i, call, status = (int(v) for v in self._fail)
             return int(done), (self.names[i], CALLS[call], status)

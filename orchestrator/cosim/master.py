@@ -48,30 +48,98 @@ def fmu_dirs() -> list[Path]:
 FMU_DIR = fmu_dirs()[-2]
 
 
+def fmu_not_found(fmu: Path) -> str:
+    """What to say about an FMU file that is not there: where else it was looked for, and the fix."""
+    return (f"FMU file {fmu} not found (also looked in {', '.join(str(d) for d in fmu_dirs())}; run from the "
+            "project folder, set SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
+
+
 class _StepRefused(Exception):
     def __init__(self, instance: str, call: str, status: int = 3):
         label = ["ok", "warning", "discard", "error", "fatal"][min(status, 4)]
         super().__init__(f"{instance}: {call} returned {label}")
 
 
-#: Largest table of recorded signals a run may allocate (bytes); longer runs are refused up front.
+#: Largest table of recorded signals a run held in memory may allocate (bytes); longer runs are
+#: refused up front (a run streamed to recorders holds one block, whatever its length).
 MAX_RESULT_BYTES = int(float(os.environ.get("SUSPENSION_MAX_RESULT_GB", "4")) * 2**30)
+
+#: Ticks per recording block of a streamed run: the master holds this many rows of the recorded
+#: signals (2**15 x 8 B per signal: 10.7 MB for the 41 outputs of est-P1) and hands each full
+#: block to its recorders, so memory stays flat in the run length.
+BLOCK_TICKS = 2**15
+
+
+class Terminated(KeyboardInterrupt):
+    """SIGTERM, taken like Ctrl-C (partial result kept, temporary files removed), exit status 143."""
 
 
 class CoSimulationError(RuntimeError):
     """A slave refused a call (Discard, Error, Fatal): the run stopped at ``time``.
 
-    ``result`` holds the signals recorded up to the last completed tick.
+    ``result`` holds the signals recorded up to the last completed tick (a run held in memory;
+    None for a run streamed to recorders, which received those ticks); ``ticks`` counts them.
     """
 
-    def __init__(self, message: str, time: float, result: pd.DataFrame | None):
+    def __init__(self, message: str, time: float, result: pd.DataFrame | None, ticks: int = 0):
         super().__init__(message)
         self.time = time
         self.result = result
+        self.ticks = ticks if result is None else len(result)
 
 
 class CoSimulationInterrupted(CoSimulationError):
-    """Ctrl-C during a run: ``result`` holds the ticks completed so far."""
+    """Ctrl-C (or SIGTERM, ``signum``) during a run: ``result`` holds the ticks completed so far."""
+
+    def __init__(self, message: str, time: float, result: pd.DataFrame | None, ticks: int = 0, signum: int = 2):
+        super().__init__(message, time, result, ticks)
+        self.signum = signum
+
+
+class Recorder:
+    """What a streamed run hands its recorded signals to (:meth:`Execution.run`, ``recorders``).
+
+    :meth:`open` is called once before tick 0 with the column names (``instance.variable``)
+    and the step (s); :meth:`block` with consecutive blocks of ticks, ``rows[k]`` being tick
+    ``first + k`` (one value per column; the array is reused after the call returns).
+    """
+
+    def open(self, columns: Sequence[str], step: float) -> None:  # pragma: no cover - interface
+        pass
+
+    def block(self, first: int, rows: np.ndarray) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class _Blocks:
+    """The recording buffer: ``size`` ticks of the recorded signals, tick ``m`` in row ``m - first``.
+
+    Held whole (a run in memory: one block for the run) or handed to ``sinks`` block by block."""
+
+    def __init__(self, size: int, col_src: list, sinks: Sequence[Recorder]):
+        self.rows = np.full((size, len(col_src)), np.nan)
+        self.first = 0
+        self.col_src = col_src
+        self.copies = None  # (column offset, source array, bytes) per slave, see Execution._record_blocks
+        self.sinks = list(sinks)
+
+    @property
+    def last(self) -> int:
+        """The last tick that fits in the buffer."""
+        return self.first + len(self.rows) - 1
+
+    def record(self, n: int) -> None:
+        row = self.rows[n - self.first]
+        for k, (s, j) in enumerate(self.col_src):
+            row[k] = s.out_val[j]
+
+    def hand_over(self, upto: int) -> None:
+        """Give ticks ``first .. upto`` to the sinks; the buffer then starts at ``upto + 1``."""
+        k = upto - self.first + 1
+        if k > 0 and self.sinks:
+            for sink in self.sinks:
+                sink.block(self.first, self.rows[:k])
+            self.first = upto + 1
 
 
 @dataclass(frozen=True)
@@ -319,6 +387,8 @@ def variable_type(system: System, instance: str, name: str, where: str) -> str:
     if instance not in system.instances:
         raise InputError(f"{where}: no instance {instance!r} (instances: {', '.join(system.instances)})")
     fmu = system.instances[instance].fmu
+    if not Path(fmu).is_file():
+        raise InputError(f"{where}: {system.source}: instances.{instance}: {fmu_not_found(fmu)}")
     try:
         md = read_model_description(str(fmu))
     except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
@@ -334,6 +404,10 @@ def variable_type(system: System, instance: str, name: str, where: str) -> str:
     if v.causality not in ("parameter", "input"):
         raise InputError(f"{where}: {instance}.{name} is an {v.causality}, not a parameter")
     return v.type
+
+
+def _article(word: str) -> str:
+    return "an" if word[:1] in "aeiou" else "a"
 
 
 def fmi_value(fmi_type: str, value: Any, where: str) -> Any:
@@ -433,9 +507,7 @@ def check_system(system: System) -> tuple[list[str], dict]:
     src = system.source
     for name, inst in system.instances.items():
         if not inst.fmu.is_file():
-            problems.append(f"{src}: instances.{name}: FMU file {inst.fmu} not found (also looked in "
-                            f"{', '.join(str(d) for d in fmu_dirs())}; run from the project folder, set "
-                            "SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
+            problems.append(f"{src}: instances.{name}: {fmu_not_found(inst.fmu)}")
             continue
         try:
             mds[name] = read_model_description(str(inst.fmu))
@@ -450,7 +522,8 @@ def check_system(system: System) -> tuple[list[str], dict]:
             if v is None:
                 problems.append(f"{src}: instances.{name}.parameters: {inst.fmu.name} has no variable {pname!r}")
             elif v.causality != "parameter":
-                problems.append(f"{src}: instances.{name}.parameters: {pname} is a {v.causality}, not a parameter")
+                problems.append(f"{src}: instances.{name}.parameters: {pname} is {_article(v.causality)} "
+                                f"{v.causality}, not a parameter")
     if problems:
         return problems, mds
 
@@ -494,7 +567,10 @@ def check_system(system: System) -> tuple[list[str], dict]:
 
 @dataclass
 class RunResult:
-    data: pd.DataFrame
+    """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
+    None for a run streamed to recorders; ``meta``: what the sidecar records."""
+
+    data: pd.DataFrame | None
     meta: dict
 
 
@@ -502,7 +578,8 @@ class Execution:
     """Slaves, one algorithm, observers: ``Execution(system).run(stop_time)``."""
 
     def __init__(self, system: System, record: Sequence[str] | None = None,
-                 progress: Callable[[float, float], None] | None = None, timing: bool = False):
+                 progress: Callable[[float, float], None] | None = None, timing: bool = False,
+                 block_ticks: int = BLOCK_TICKS):
         problems, self._mds = check_system(system)
         if problems:
             raise InputError("\n".join(problems))
@@ -514,13 +591,24 @@ class Execution:
         self.loop_kind: str | None = None  # "compiled" or "python": which macro-step loop ran
         self.log: list[tuple[str, int, str]] = []
         self._n_done = -1
+        self.block_ticks = int(block_ticks)
 
     # the process-wide logger hands this the messages of this run's FMUs
     def _logger(self, instance, status, category, message):
         text = message.decode("utf-8", "replace") if message else ""
         self.log.append((instance.decode("utf-8", "replace") if instance else "?", int(status), text))
 
-    def run(self, stop_time: float) -> RunResult:
+    def columns(self) -> list[str]:
+        """The recorded signals' names (``instance.variable``), in the order of the result's columns."""
+        return [f"{i}.{v}" for i, v in self._columns_of_mds()]
+
+    def run(self, stop_time: float, recorders: Sequence[Recorder] = ()) -> RunResult:
+        """Co-simulate from 0 to ``stop_time`` (s).
+
+        Without ``recorders`` the signals are held in memory and returned as ``data`` (a short
+        run). With them, the run is streamed: the signals go to the recorders in blocks of
+        ``block_ticks`` ticks as the run goes (memory flat in the run length) and ``data`` is None.
+        """
         from fmpy import calloc, extract, free
         from fmpy.fmi1 import FMICallException
         from fmpy.fmi2 import (
@@ -538,10 +626,12 @@ class Execution:
             raise InputError(f"stop time {stop_time!r} s is not a positive whole number of {h} s steps")
         n_cols = len(self._columns_of_mds())
         need = (n_steps + 1) * max(n_cols, 1) * 8
-        if need > MAX_RESULT_BYTES:
+        streamed = bool(recorders)
+        if not streamed and need > MAX_RESULT_BYTES:
             raise InputError(f"stop time {stop_time:g} s: {n_steps + 1} ticks x {n_cols} recorded signals need "
                              f"{need / 2**30:.1f} GiB, more than the {MAX_RESULT_BYTES / 2**30:.1f} GiB allowed "
-                             "(SUSPENSION_MAX_RESULT_GB); record fewer signals or run shorter")
+                             "(SUSPENSION_MAX_RESULT_GB); record fewer signals, run shorter or stream the run to "
+                             "a file ('suspension run' does)")
         callbacks = fmi2CallbackFunctions()
         callbacks.logger = process_logger()
         callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
@@ -557,7 +647,7 @@ class Execution:
         stop_requested: list[bool] = []
         restore_sigint = _sigint_as_flag(stop_requested)
         t_wall = _time.perf_counter()
-        rows = None
+        rec: _Blocks | None = None
         n_done = self._n_done = -1
         try:
             unzipped: dict[Path, str] = {}
@@ -597,8 +687,11 @@ class Execution:
                     else:
                         routes[name].append(hop)
             n_manip = {name: len(feeds[name]) for name in slaves}
-            rows = np.full((n_steps + 1, len(columns)), np.nan)
             col_src = [(slaves[i], slaves[i].outputs.index(v)) for i, v in columns]
+            rec = _Blocks(min(max(self.block_ticks, 2), n_steps + 1) if streamed else n_steps + 1, col_src,
+                          recorders)
+            for r in recorders:
+                r.open([f"{i}.{v}" for i, v in columns], h)
 
             def set_inputs(name: str, t: float) -> None:
                 s = slaves[name]
@@ -625,12 +718,7 @@ class Execution:
             for name in slaves:  # inputs at t_0 as every slave sees them
                 set_inputs(name, 0.0)
 
-            def record(n: int) -> None:
-                row = rows[n]
-                for k, (s, j) in enumerate(col_src):
-                    row[k] = s.out_val[j]
-
-            record(0)
+            rec.record(0)
             n_done = self._n_done = 0
             order = [slaves[n] for n in system.order]
             jacobi = system.algorithm == "jacobi"
@@ -641,24 +729,28 @@ class Execution:
             plan = [(calls[s.name][0], s.fmu.component, s.in_vr, s.n_in, s.in_val, routes[s.name],
                      converted[s.name], [(n_manip[s.name] + k, fn) for k, (_, fn) in enumerate(manip[s.name])],
                      calls[s.name][1], calls[s.name][2], s.out_vr, s.n_out, s.out_val, s.name) for s in order]
-            blocks = self._record_blocks(slaves, columns, rows)
-            n_done = self._loop(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
-                                stop_time)
-        except KeyboardInterrupt:
+            rec.copies = self._record_blocks(slaves, columns, rec.rows)
+            n_done = self._loop(plan, rec, n_steps, h, jacobi, stop_requested, report_every, stop_time)
+            rec.hand_over(n_done)
+        except KeyboardInterrupt as exc:
             n_done = max(n_done, self._n_done)
             t_fail = max(n_done, 0) * h
-            partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
-            raise CoSimulationInterrupted(f"interrupted at t = {t_fail:.6g} s", t_fail, partial) from None
+            partial, ticks = self._partial(rec, n_done, h, slaves)
+            signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
+            raise CoSimulationInterrupted(f"{'terminated' if signum == 15 else 'interrupted'} at t = {t_fail:.6g} s",
+                                          t_fail, partial, ticks, signum) from None
         except (FMICallException, _StepRefused) as exc:
             n_done = max(n_done, self._n_done)
             t_fail = (n_done if n_done >= 0 else 0) * h
             msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
             msgs = msgs or "no message from the slave"
-            partial = self._frame(rows[: n_done + 1], h, self._columns(slaves)) if rows is not None else None
+            partial, ticks = self._partial(rec, n_done, h, slaves)
             if "interrupted (KeyboardInterrupt)" in msgs:
-                raise CoSimulationInterrupted(f"interrupted at t = {t_fail:.6g} s", t_fail, partial) from None
+                signum = 15 if stop_requested[-1:] == [15] else 2
+                raise CoSimulationInterrupted(f"{'terminated' if signum == 15 else 'interrupted'} at "
+                                              f"t = {t_fail:.6g} s", t_fail, partial, ticks, signum) from None
             raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
-                                    partial) from None
+                                    partial, ticks) from None
         finally:
             restore_sigint()
             _LOG_SINKS.pop(key, None)
@@ -673,11 +765,12 @@ class Execution:
                     pass
             shutil.rmtree(tmp, ignore_errors=True)
         wall = _time.perf_counter() - t_wall
-        data = self._frame(rows, h, self._columns(slaves))
+        data = None if streamed else self._frame(rec.rows, h, self._columns(slaves))
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": h,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
                 "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu)} for n, s in system.instances.items()},
-                "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log]}
+                "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log],
+                "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(rec.rows)}}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in slaves.items()}
             meta["fmi_calls"] = {n: s.fmi_calls for n, s in slaves.items()}
@@ -698,38 +791,50 @@ class Execution:
             k += len(mine)
         return blocks if k == len(columns) and rows.flags.c_contiguous else None
 
-    def _loop(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every, stop_time) -> int:
+    def _partial(self, rec: _Blocks | None, n_done: int, h: float, slaves) -> tuple[pd.DataFrame | None, int]:
+        """After a failure: (the ticks 0 .. n_done as a frame, or None once they went to the recorders; their count)."""
+        if rec is None or n_done < 0:
+            return None, 0
+        if rec.sinks:
+            rec.hand_over(n_done)
+            return None, n_done + 1
+        return self._frame(rec.rows[: n_done + 1], h, self._columns(slaves)), n_done + 1
+
+    def _loop(self, plan, rec: _Blocks, n_steps, h, jacobi, stop_requested, report_every, stop_time) -> int:
         """The macro steps 1 … n_steps (README "Timing"); returns the last tick completed. The
-        compiled loop (:mod:`orchestrator.cosim.cloop`) runs them where it can, in stretches that
-        end at every progress tick and after at most ``cloop.STRETCH`` steps (Ctrl-C is taken between
-        them), else :meth:`_loop_python`; the results are the same."""
-        compiled = None if self.timing else cloop.compile_plan(plan, rows, col_src, h, jacobi)
+        compiled loop (:mod:`orchestrator.cosim.cloop`) runs them where it can, else
+        :meth:`_loop_python` (the results are the same), in stretches that end at every progress
+        tick, when the recording block is full (it is handed to the recorders) and after at most
+        ``cloop.STRETCH`` steps (Ctrl-C and SIGTERM are taken between them)."""
+        compiled = None if self.timing else cloop.compile_plan(plan, rec.rows, rec.col_src, h, jacobi)
         self.loop_kind = "compiled" if compiled is not None else "python"
-        if compiled is None:
-            return self._loop_python(plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
-                                     stop_time)
         progress = self.progress
         n = 0
         while n < n_steps:
-            n, refused = compiled.run(n, min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH))
-            self._n_done = n
-            if refused is not None:
-                name, call, status = refused
-                raise _StepRefused(name, call, status) if call == "fmi2DoStep" else _StepRefused(name, call)
-            if stop_requested:  # Ctrl-C, taken between stretches (see _sigint_as_flag)
-                raise KeyboardInterrupt
+            end = min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH, rec.last)
+            if compiled is not None:
+                n, refused = compiled.run(n, end, rec.first)
+                self._n_done = n
+                if refused is not None:
+                    name, call, status = refused
+                    raise _StepRefused(name, call, status) if call == "fmi2DoStep" else _StepRefused(name, call)
+            else:
+                n = self._loop_python(plan, rec, n, end, h, jacobi)
+            if n == rec.last and n < n_steps:
+                rec.hand_over(n)
+            if stop_requested:  # Ctrl-C or SIGTERM, taken between stretches (see _sigint_as_flag)
+                raise Terminated if stop_requested[0] == 15 else KeyboardInterrupt
             if progress is not None and n % report_every == 0:
                 progress(n * h, stop_time)
         return n_steps
 
-    def _loop_python(self, plan, blocks, rows, col_src, n_steps, h, jacobi, stop_requested, report_every,
-                     stop_time) -> int:
-        """The macro steps in Python (the compiled loop does the same)."""
+    def _loop_python(self, plan, rec: _Blocks, n0: int, n1: int, h, jacobi) -> int:
+        """The macro steps n0 … n1-1 in Python (the compiled loop does the same); returns n1."""
         from ctypes import memmove
 
+        rows, blocks, col_src = rec.rows, rec.copies, rec.col_src
         base, stride = rows.ctypes.data, rows.strides[0]
-        progress = self.progress
-        for n in range(n_steps):
+        for n in range(n0, n1):
             t = n * h
             for (set_fn, comp, in_vr, n_in, in_val, copies, conv, manips, step_fn, get_fn, out_vr, n_out, out_val,
                  name) in plan:
@@ -755,20 +860,17 @@ class Execution:
                 for (_, comp, _, _, _, _, _, _, _, get_fn, out_vr, n_out, out_val, name) in plan:
                     if n_out and get_fn(comp, out_vr, n_out, out_val) > 1:
                         raise _StepRefused(name, "fmi2GetReal")
+            i = n + 1 - rec.first
             if blocks is not None:
-                row = base + (n + 1) * stride
+                row = base + i * stride
                 for offset, src, size in blocks:
                     memmove(row + offset, src, size)
             else:
-                r = rows[n + 1]
+                r = rows[i]
                 for k, (s, j) in enumerate(col_src):
                     r[k] = s.out_val[j]
             self._n_done = n + 1
-            if stop_requested:  # Ctrl-C, taken between ticks (see _sigint_as_flag)
-                raise KeyboardInterrupt
-            if progress is not None and (n + 1) % report_every == 0:
-                progress((n + 1) * h, stop_time)
-        return n_steps
+        return n1
 
     def _columns_of_mds(self) -> list[tuple[str, str]]:
         if self.record is not None:
@@ -926,30 +1028,52 @@ def exit_process(code: int, fmus_loaded: bool = False) -> None:
 
 
 def _sigint_as_flag(flag: list) -> Callable[[], None]:
-    """While a run lasts, Ctrl-C sets ``flag`` and the loop stops after the current tick.
+    """While a run lasts, Ctrl-C (SIGINT) or SIGTERM appends its number to ``flag`` and the loop
+    stops after the current stretch of ticks.
 
     A KeyboardInterrupt raised inside an FMU's Python code (wherever the signal happens to
-    land) would otherwise turn an FMI call into fmi2Fatal. A second Ctrl-C interrupts at once.
-    Returns the function that restores the previous handler (a no-op off the main thread).
+    land) would otherwise turn an FMI call into fmi2Fatal. A second signal interrupts at once.
+    Returns the function that restores the previous handlers (a no-op off the main thread).
     """
     import signal
     import threading
 
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    previous = signal.getsignal(signal.SIGINT)
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
 
     def handler(signum, frame):
         if flag:
-            signal.signal(signal.SIGINT, previous if callable(previous) else signal.default_int_handler)
-            raise KeyboardInterrupt
-        flag.append(True)
+            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+        flag.append(int(signum))
 
     try:
-        signal.signal(signal.SIGINT, handler)
+        for sig in previous:
+            signal.signal(sig, handler)
     except ValueError:  # not the main interpreter
         return lambda: None
-    return lambda: signal.signal(signal.SIGINT, previous)
+
+    def restore() -> None:
+        for sig, h in previous.items():
+            signal.signal(sig, h if h is not None else signal.SIG_DFL)
+
+    return restore
+
+
+def terminate_as_interrupt() -> None:
+    """Make SIGTERM raise :class:`Terminated` (a KeyboardInterrupt) in the main thread, so that a
+    command stopped by it cleans up as after Ctrl-C: partial result, temporary files and lock removed."""
+    import signal
+    import threading
+
+    def handler(signum, frame):
+        raise Terminated
+
+    if threading.current_thread() is threading.main_thread():
+        try:
+            signal.signal(signal.SIGTERM, handler)
+        except ValueError:  # not the main interpreter
+            pass
 
 
 #: Fingerprints of the bundled code this process loaded last, per private module name.

@@ -130,8 +130,40 @@ def result_kpis(data, h: float) -> dict[str, float] | None:
     return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
 
 
-def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None) -> RunResult:
-    res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time)
+class KpiRecorder:
+    """A recorder (:class:`~orchestrator.cosim.master.Recorder`) that computes the KPIs of a streamed
+    run as its blocks go by (:class:`~orchestrator.analysis.kpis.KpiStream`): :attr:`kpis` after the
+    run, None if the run lacks the plant/actuator signals. ``comfort=False`` leaves the comfort KPI
+    out (a step the comfort filter cannot represent)."""
+
+    def __init__(self, comfort: bool = True):
+        self.comfort = comfort
+        self._stream = None
+        self._index: list[int] = []
+
+    def open(self, columns, step: float) -> None:
+        from orchestrator.analysis.kpis import KpiStream
+
+        if set(KPI_COLUMNS.values()) <= set(columns):
+            self._index = [list(columns).index(c) for c in KPI_COLUMNS.values()]
+            self._stream = KpiStream(step, comfort=self.comfort)
+
+    def block(self, first: int, rows) -> None:
+        if self._stream is not None:
+            self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
+
+    @property
+    def kpis(self) -> dict[str, float] | None:
+        if self._stream is None:
+            return None
+        return {k: float(v) for k, v in self._stream.result().items()}
+
+
+def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None,
+                 recorders=()) -> RunResult:
+    """Co-simulate ``scenario``: its signals held in memory as ``data`` (a short run), or streamed
+    to ``recorders`` (e.g. :class:`~orchestrator.results.ResultWriter`, :class:`KpiRecorder`)."""
+    res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time, recorders)
     res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
                      "description": scenario.description})
     return res
