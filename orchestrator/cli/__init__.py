@@ -27,7 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
+    from orchestrator.cosim.master import Terminated, terminate_as_interrupt
+
     args = build_parser().parse_args(argv)
+    terminate_as_interrupt()  # SIGTERM cleans up like Ctrl-C: partial result kept, temporaries and lock removed
     if getattr(args, "n_sub", 0) is None:
         from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
 
@@ -40,7 +43,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         print(f"suspension: error: {exc}", file=sys.stderr)
         return 2
-    except KeyboardInterrupt:
+    except KeyboardInterrupt as exc:
+        if isinstance(exc, Terminated):
+            print("suspension: terminated (SIGTERM)", file=sys.stderr)
+            return 143
         print("suspension: interrupted", file=sys.stderr)
         return 130
     except MemoryError:

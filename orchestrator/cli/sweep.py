@@ -34,10 +34,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                         upload=True if args.upload else None, retry_failed=args.retry_failed,
                         stop_after=args.stop_after, progress=not args.quiet,
                         command=["suspension", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"] else None)
-    except KeyboardInterrupt:
-        print(f"suspension: sweep interrupted; the finished points are kept in {out}/parts and "
-              f"{out}/results.parquet: run the same command again to resume", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        from orchestrator.cosim.master import Terminated
+
+        print(f"suspension: sweep {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; the finished "
+              f"points are kept in {out}/parts and {out}/results.parquet: run the same command again to resume",
+              file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     failed = res.results["error"].notna() if "error" in res.results else []
     print(f"{res.ran} run(s) now, {res.done_before} done before; {len(res.results)}/{res.points} points done, "
           f"{int(sum(failed))} failed, {res.left} left; {res.wall_time_s:.1f} s")
