@@ -126,6 +126,7 @@ class ResultWriter:
             raise InputError(f"format {self.format!r} is not one of {', '.join(FORMATS)}")
         self.tmp: Path | None = None
         self.ticks = 0
+        self.write_time_s = 0.0  # wall time spent formatting and writing (s)
         self.columns: list[str] = []
         self.step = 0.0
         self._file = None
@@ -158,8 +159,11 @@ class ResultWriter:
 
     def block(self, first: int, rows: np.ndarray) -> None:
         """Ticks ``first .. first + len(rows) - 1``: one row each (the columns given to :meth:`open`)."""
+        import time
+
         import pyarrow as pa
 
+        t0 = time.perf_counter()
         rows = np.asarray(rows, dtype=np.float64)
         arrays = [np.ascontiguousarray(rows[:, k]) for k in range(rows.shape[1])]
         if self._has_time:
@@ -172,6 +176,7 @@ class ResultWriter:
         else:
             self._writer.write_table(table, row_group_size=max(len(rows), 1))
         self.ticks += len(rows)
+        self.write_time_s += time.perf_counter() - t0
 
     def write_frame(self, frame: pd.DataFrame, block_ticks: int = 2**15) -> None:
         """A whole table (numeric columns, ``time`` among them) written in blocks."""
@@ -200,7 +205,8 @@ class ResultWriter:
     def _publish(self, target: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
         if self.tmp is None:
             self.open([])
-        meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks}
+        meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks,
+                "write_time_s": self.write_time_s}  # the blocks' formatting and writing, while the run went
         text = _sidecar_text(meta)
         self._close(meta)
         os.replace(self.tmp, target)
@@ -325,6 +331,17 @@ def check_output(path: Path, inputs: Iterable[str | Path] = ()) -> Path:
     except OSError as exc:
         raise InputError(f"cannot write results to {folder} ({exc.strerror or exc})") from None
     return path
+
+
+@contextlib.contextmanager
+def writing(out: Path, main: str, inputs: Iterable[str | Path] = ()) -> Iterator[Path]:
+    """For a command that writes into the folder ``out``: check before any work that it can be
+    written (:func:`check_output` on ``out/main``) and hold the lock of its main file ``out/main``
+    (:func:`claim`) while the command runs, so that two commands into one folder cannot lose
+    each other's files. Yields ``out``."""
+    target = check_output(Path(out) / main, inputs)
+    with claim(target):
+        yield Path(out)
 
 
 def _alive(pid: int) -> bool:

@@ -17,7 +17,14 @@ from orchestrator.cosim.scenarios import load_scenario, reference_run, result_kp
 
 
 def coupling_study(scenario: str = "actuator-open-loop", steps: Sequence[float] = (1e-3, 5e-4, 1e-4)) -> pd.DataFrame:
-    """Relative KPI differences, co-simulation against the monolithic reference, per step."""
+    """Relative KPI differences, co-simulation against the monolithic reference, per step (s)."""
+    import math
+
+    from plant_fmu.errors import InputError
+
+    for h in steps:
+        if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0):
+            raise InputError(f"coupling study: step {h!r} s is not a positive number of seconds")
     rows = []
     for h in steps:
         sc = load_scenario(scenario)

@@ -141,8 +141,11 @@ def cmd_plot(args: argparse.Namespace) -> int:
     if "time" not in numeric:
         raise InputError(f"{path}: column 'time' holds text, not seconds")
     data = data[numeric]
+    from orchestrator.results import check_output, claim
+
     cols = args.columns.split(",") if args.columns else None
-    png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
+    with claim(check_output(path.with_suffix(".png"), [path])):
+        png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
     print(f"wrote {png}")
     return 0
 
@@ -157,10 +160,17 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.results import writing
 
     sc = load_scenario(args.scenario)
     apply_settings(sc.system, args.set)
     out = Path(args.out or args.dest or f"results/{args.format}")
+    with writing(out, f"{sc.name}.ssp" if args.format == "ssp" else "OspSystemStructure.xml",
+                 [sc.source, sc.system.source]):
+        return _export(args, sc, out)
+
+
+def _export(args: argparse.Namespace, sc, out: Path) -> int:
     if args.format == "ssp":
         from orchestrator.cosim.ssp import write_ssp
 
@@ -176,12 +186,17 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 
 def cmd_coupling(args: argparse.Namespace) -> int:
+    import math
+
     from orchestrator.analysis.coupling import coupling_study, format_coupling
 
     try:
         steps = [float(v) * 1e-3 for v in args.steps.split(",")]
     except ValueError:
         raise InputError(f"--steps: {args.steps!r} is not a comma-separated list of milliseconds") from None
+    bad = [v for v, h in zip(args.steps.split(","), steps) if not (math.isfinite(h) and h > 0)]
+    if bad:
+        raise InputError(f"--steps {args.steps}: {bad[0].strip()} ms is not a positive step")
     print(format_coupling(coupling_study(args.scenario, steps)))
     return 0
 

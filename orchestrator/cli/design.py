@@ -19,6 +19,13 @@ def _write_json(path: Path, data: dict, indent: int | None = 1) -> Path:
 
 
 def cmd_design(args: argparse.Namespace) -> int:
+    from orchestrator.results import writing
+
+    with writing(Path(args.out), "design.json", [args.from_search] if args.from_search else []) as out:
+        return _design(args, out)
+
+
+def _design(args: argparse.Namespace, out: Path) -> int:
     import pandas as pd
 
     from controller_fmu.gains import REDESIGN_FILE
@@ -34,8 +41,6 @@ def cmd_design(args: argparse.Namespace) -> int:
     from orchestrator.design.plots import plot_circle, plot_pareto
     from orchestrator.report.section5 import DESIGN_FILE
 
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     say = (lambda msg: print(msg, flush=True))  # noqa: E731
     if args.from_search:
         search = read_json(Path(args.from_search))
@@ -85,6 +90,13 @@ def cmd_design(args: argparse.Namespace) -> int:
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
+    from orchestrator.results import writing
+
+    with writing(Path(args.out), f"circle_{args.gain_set}.png"):
+        return _stability(args)
+
+
+def _stability(args: argparse.Namespace) -> int:
     from controller_fmu.gains import gain_set
     from orchestrator.design.plots import plot_circle
     from orchestrator.design.stability import check_lyapunov, circle_criterion, find_cqlf
@@ -113,6 +125,13 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 def cmd_interpolation(args: argparse.Namespace) -> int:
+    from orchestrator.results import writing
+
+    with writing(Path(args.out), f"interpolation_{args.gain_set}.csv") as out:
+        return _interpolation(args, out)
+
+
+def _interpolation(args: argparse.Namespace, out: Path) -> int:
     from controller_fmu.gains import gain_set
     from orchestrator.cosim.master import read_json
     from orchestrator.design.interpolation import interpolation_study
@@ -122,8 +141,6 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
     gains = gain_set(args.gain_set)
     design = read_json(DESIGN_FILE) if DESIGN_FILE.exists() else None
     study = interpolation_study(gains, road=args.road, levels=args.levels)
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     csv = out / f"interpolation_{args.gain_set}.csv"
     write_csv(csv, study, "%.8g")
     plant = QuarterCarParameters()

@@ -110,18 +110,23 @@ def _parse_gains(text: str) -> np.ndarray:
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
+    from orchestrator.results import writing
+
+    plant = _plant(args.param)
+    ctrls = _controllers(args.controllers, plant, args.friction_compensation, args.estimator, args.gain_set)
+    if "passive" not in ctrls:
+        ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
+    with writing(Path(args.out), "comparison.csv", [args.csv] if args.csv else []) as out:
+        return _compare(args, plant, ctrls, out)
+
+
+def _compare(args: argparse.Namespace, plant: QuarterCarParameters, ctrls: dict, out: Path) -> int:
     import pandas as pd
 
     from orchestrator.analysis.kpis import kpi_table
     from orchestrator.reference.simulator import simulate
     from orchestrator.report.figures import format_comparison, plot_gains, plot_time_series
 
-    plant = _plant(args.param)
-    ctrls = _controllers(args.controllers, plant, args.friction_compensation, args.estimator, args.gain_set)
-    if "passive" not in ctrls:
-        ctrls = {"passive": _controllers("passive")["passive"], **ctrls}
-    out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
     roads = [r.strip() for r in args.road.split(",")] if not args.csv else [None]
     tables, written = [], []
     t0 = time.perf_counter()

@@ -11,8 +11,7 @@ from plant_fmu.errors import InputError
 
 
 def cmd_report(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.master import CoSimulationError
-    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names, run_all, write_report
+    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names
 
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs: {args.jobs} must be at least 1")
@@ -20,7 +19,16 @@ def cmd_report(args: argparse.Namespace) -> int:
     ctrls = parse_names(args.controllers, list(CONTROLLERS), "--controllers")
     if "passive" not in ctrls:
         ctrls.insert(0, "passive")  # the gains (41) are against passive
-    out = Path(args.out)
+    from orchestrator.results import writing
+
+    with writing(Path(args.out), "report.md") as out:
+        return _report(args, roads, ctrls, out)
+
+
+def _report(args: argparse.Namespace, roads: list[str], ctrls: list[str], out: Path) -> int:
+    from orchestrator.cosim.master import CoSimulationError
+    from orchestrator.report.section5 import run_all, write_report
+
     print(f"{len(roads) * len(ctrls)} co-simulations ({', '.join(roads)} x {len(ctrls)} controllers), "
           f"{args.jobs or 'all'} worker(s)", flush=True)
     t0 = time.perf_counter()

@@ -25,6 +25,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
+    from orchestrator.results import check_output
+
+    check_output(out / "results.parquet", [args.spec])  # before any work (the run takes its lock)
     n = len(spec.points())
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 2} local worker(s)"
     print(f"{spec.source}: {n} point(s), engine {spec.engine}, scenario {spec.scenario}, {spec.stop_time:g} s each; "
@@ -70,12 +73,19 @@ STUDY_SPECS: dict[str, tuple[str, tuple[str, ...]]] = {
 
 def cmd_study(args: argparse.Namespace) -> int:
     """``suspension study NAME --out DIR``: every sweep of the study with its report, then ``DIR/README.md``."""
-    from orchestrator.results import write_text
+    from orchestrator.results import writing
 
-    title, specs = STUDY_SPECS[args.name]
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
+    with writing(out, "README.md"):
+        return _study(args, out)
+
+
+def _study(args: argparse.Namespace, out: Path) -> int:
+    from orchestrator.results import write_text
+
+    title, specs = STUDY_SPECS[args.name]
     parts = []
     for stem in specs:
         ns = argparse.Namespace(spec=str(SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),
