@@ -2,8 +2,10 @@
 
     python bench/bench_results.py [--rounds 1] [--formats csv,parquet] [-- COMMAND ...]
 
-COMMAND is a ``suspension run`` command line (default: :data:`DEFAULT`, est-P1 for 30 minutes
-of an ISO 8608 road of P1's spectrum). It runs, once per round and interleaved, as
+COMMAND is a ``suspension run`` command line (default: :func:`default_command`, 30 minutes of
+est-P1: ``suspension run est-P1 --stop-time 1800``, with ``--set road.end=repeat`` where the road
+FMU has that parameter, so that P1 loops; without it the road holds still after its 60 s, which
+costs the FMUs the same per step). It runs, once per round and interleaved, as
 
 * ``none``: the same run with a writer that formats nothing (the simulation and the KPIs alone),
 * ``csv`` and ``parquet``: ``--format csv`` / ``--format parquet``, as a user runs it,
@@ -27,9 +29,17 @@ import tempfile
 import time
 from pathlib import Path
 
-# 30 minutes of est-P1 on a road of P1's spectrum (the named P1 lasts 60 s)
-DEFAULT = ("suspension run est-P1 --stop-time 1800 --set road.profile=iso8608 --set road.gd_n0=0.0001115371 "
-           "--set road.waviness=2 --set road.speed_kmh=50 --set road.seed=1 --set road.duration=1800")
+
+
+def default_command() -> str:
+    """30 minutes of est-P1, P1 looping where the road FMU can (``road.end``)."""
+    from fmpy import read_model_description
+
+    from orchestrator.cosim.master import FMU_DIR
+
+    names = {v.name for v in read_model_description(str(FMU_DIR / "RoadProfile.fmu")).modelVariables}
+    return "suspension run est-P1 --stop-time 1800" + (" --set road.end=repeat" if "end" in names else "")
+
 
 # the 'none' mode: the run as the command gives it, with a writer that writes only the sidecar
 NULL_WRITER = """
@@ -77,7 +87,7 @@ def main() -> None:
     ap.add_argument("--formats", default="csv,parquet")
     ap.add_argument("command", nargs="*", help="a 'suspension run' command line (default: 30 min of est-P1)")
     a = ap.parse_args()
-    words = a.command or shlex.split(DEFAULT)
+    words = a.command or shlex.split(default_command())
     if words[:1] == ["suspension"]:
         words = words[1:]
     modes = ["none", *a.formats.split(",")]

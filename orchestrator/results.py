@@ -272,7 +272,7 @@ def read_result_meta(path: Path) -> dict[str, Any]:
     if result_format(path) == "parquet":
         import pyarrow.parquet as pq
 
-        kv = pq.ParquetFile(path).schema_arrow.metadata or {}
+        kv = pq.ParquetFile(path).metadata.metadata or {}
         text = kv.get(PARQUET_META_KEY.encode())
         if text is not None:
             return json.loads(text)

@@ -69,8 +69,39 @@ def write_reference(path: Path, data: pd.DataFrame, signals: tuple[str, ...] | l
 
 
 def read_reference(path: Path) -> pd.DataFrame:
-    """The reference CSV ``path`` (doubles read back exactly)."""
-    return pd.read_csv(path)
+    """The reference CSV ``path`` (doubles read back exactly).
+
+    Raises
+    ------
+    InputError
+        A cell that is not a number, naming the file, its line and column.
+    """
+    from plant_fmu.errors import InputError
+
+    data = pd.read_csv(path)
+    for col in data.columns:
+        if pd.api.types.is_numeric_dtype(data[col]):
+            continue
+        values = data[col]
+        bad = values.notna() & pd.to_numeric(values, errors="coerce").isna()
+        if bad.any():
+            row = int(np.argmax(bad.to_numpy()))
+            raise InputError(f"{path}: line {_line_of_row(Path(path), row)}, column {col!r}: "
+                             f"{values.iloc[row]!r} is not a number")
+    return data
+
+
+def _line_of_row(path: Path, row: int) -> int:
+    """The line number (from 1) of data row ``row`` of a CSV file (after the header; blank lines skipped)."""
+    seen = -1
+    with open(path, encoding="utf-8", errors="replace") as f:
+        for number, line in enumerate(f, start=1):
+            if not line.strip():
+                continue
+            if seen == row:
+                return number
+            seen += 1
+    return row + 2
 
 
 def check_grids(run: pd.DataFrame, ref: pd.DataFrame, ref_name: str) -> str | None:

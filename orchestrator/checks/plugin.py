@@ -387,8 +387,12 @@ class ReferenceItem(_ScenarioItem):
         if not ref.file.is_file():
             pytest.fail(f"{name}: the reference file {ref.file} does not exist; record it from this run with "
                         f"pytest --suspension-update-references {self.path}", pytrace=False)
+        from plant_fmu.errors import InputError
+
         try:
             data = read_reference(ref.file)
+        except InputError as exc:  # a cell that is not a number: file, line and column
+            pytest.fail(f"{name}: {exc}", pytrace=False)
         except Exception as exc:  # noqa: BLE001 - pandas raises several kinds on a broken CSV
             pytest.fail(f"{name}: cannot read the reference {ref.file} ({exc}); record it again with "
                         "--suspension-update-references", pytrace=False)

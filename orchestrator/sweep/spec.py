@@ -46,6 +46,8 @@ from typing import Any
 from plant_fmu.errors import InputError
 
 ENGINES = ("cosim", "reference", "front", "ordering")
+#: Most points a sweep may have (counted from the axis lengths before anything is expanded).
+MAX_POINTS = 10**6
 KNOWN_FIELDS = ("description", "scenario", "engine", "stop_time", "set", "grid", "zip", "cases", "seeds",
                 "seed_parameter", "study")
 #: Studies whose report ``suspension sweep SPEC --report`` writes (:mod:`orchestrator.report.studies`).
@@ -166,6 +168,36 @@ def _scenario_ref(value: str, spec_path: Path) -> str:
     return value
 
 
+def count_points(data: Mapping[str, Any]) -> tuple[int, str] | None:
+    """The number of points of a spec given as data, from its axis lengths (nothing expanded), and
+    how it comes about (``"10 x 10 x 3"``); None where the fields are not lists and objects (the
+    checks of :func:`spec_from_dict` report them)."""
+    grid, cases, seeds = data.get("grid", {}), data.get("cases", {}), data.get("seeds", [])
+    zips = data.get("zip", [])
+    if not (isinstance(grid, dict) and isinstance(cases, dict) and isinstance(seeds, list) and isinstance(zips, list)):
+        return None
+    lengths: list[int] = []
+    zipped: dict[str, int] = {}
+    for gi, group in enumerate(zips):
+        if isinstance(group, list):
+            for a in group:
+                if isinstance(a, str):
+                    zipped.setdefault(a, gi)
+    groups_done: set[int] = set()
+    for axis, values in grid.items():
+        if not isinstance(values, list):
+            return None
+        if axis in zipped:
+            if zipped[axis] in groups_done:
+                continue
+            groups_done.add(zipped[axis])
+        lengths.append(len(values))
+    lengths += [len(labels) for labels in cases.values() if isinstance(labels, dict)]
+    if seeds:
+        lengths.append(len(seeds))
+    return math.prod(lengths) if lengths else 0, " x ".join(str(n) for n in lengths)
+
+
 def load_spec(path: str | Path) -> SweepSpec:
     """Read and check a sweep spec; raises one :class:`InputError` listing every problem."""
     from orchestrator.cosim.master import read_json
@@ -190,6 +222,10 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
     unknown = sorted(set(data) - set(KNOWN_FIELDS))
     if unknown:
         problems.append(f"{where}: unknown field(s) {unknown}; known: {', '.join(KNOWN_FIELDS)}")
+    count = count_points(data)
+    if count is not None and count[0] > MAX_POINTS:  # refused before a value is typed or a point expanded
+        raise InputError(f"{where}: the sweep has {count[0]:,} points ({count[1]}), more than the {MAX_POINTS:,} "
+                         "a sweep may hold; split it into several sweeps or use fewer values per axis")
     engine = data.get("engine", "cosim")
     if engine not in ENGINES:
         bad("engine", f"{engine!r} is not one of {', '.join(ENGINES)}")

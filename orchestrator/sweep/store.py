@@ -63,9 +63,12 @@ def read_parts(out: Path) -> pd.DataFrame:
     frames = []
     for f in files:
         try:
-            frames.append(pd.read_parquet(f))
+            frame = pd.read_parquet(f)
         except Exception:  # noqa: BLE001 - a foreign or damaged file is skipped, its points run again
             continue
+        if "point_id" not in frame.columns:  # readable, but not a part of ours: skipped like a damaged one
+            continue
+        frames.append(frame)
     if not frames:
         return pd.DataFrame()
     return pd.concat(frames, ignore_index=True, sort=False)
@@ -76,7 +79,7 @@ def done_ids(rows: pd.DataFrame, retry_failed: bool = False) -> set[str]:
     if rows.empty:
         return set()
     newest = rows.drop_duplicates("point_id", keep="last")
-    if retry_failed:
+    if retry_failed and "error" in newest:
         newest = newest[newest["error"].isna()]
     return set(newest["point_id"].astype(str))
 

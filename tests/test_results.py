@@ -1,0 +1,142 @@
+"""Result files of a streamed run: CSV and Parquet read back bit for bit, blocks as the run goes,
+KPIs accumulated block by block equal to those of the whole signals, partial results."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from orchestrator.analysis.kpis import KPI_NAMES, KpiStream, compute_kpis
+from orchestrator.cosim.master import CoSimulationError, Execution, Recorder
+from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, result_kpis
+from orchestrator.results import PARQUET_META_KEY, ResultWriter, iter_result_blocks, read_result, read_result_meta
+
+pytestmark = pytest.mark.fmu
+
+
+def _bits(a) -> np.ndarray:
+    """The doubles as their 64-bit patterns: equal only if bit for bit (-0.0, NaN payloads included)."""
+    return np.ascontiguousarray(np.asarray(a, dtype=np.float64)).view(np.int64)
+
+
+class _Sizes(Recorder):
+    """Records the first tick and length of every block handed over."""
+
+    def __init__(self):
+        self.blocks: list[tuple[int, int]] = []
+
+    def open(self, columns, step):
+        self.columns = list(columns)
+
+    def block(self, first, rows):
+        self.blocks.append((first, len(rows)))
+
+
+@pytest.fixture(scope="module")
+def whole():
+    """est-bump for 3 s held in memory: what every streamed form must reproduce."""
+    sc = load_scenario("est-bump")
+    return Execution(sc.system).run(3.0).data
+
+
+def test_csv_and_parquet_read_back_bit_for_bit_in_blocks_and_row_groups(tmp_path, whole):
+    sc = load_scenario("est-bump")
+    csv, parquet, sizes, kpis = (ResultWriter(tmp_path / "r.csv"), ResultWriter(tmp_path / "r.parquet"), _Sizes(),
+                                 KpiRecorder())
+    res = Execution(sc.system, block_ticks=700).run(3.0, [csv, parquet, sizes, kpis])
+    assert res.data is None and res.meta["recording"] == {"streamed": True, "block_ticks": 700}
+    # 3001 ticks in blocks of 700, handed over in order as the run went: memory of one block
+    assert sizes.blocks == [(0, 700), (700, 700), (1400, 700), (2100, 700), (2800, 201)]
+    for w in (csv, parquet):
+        w.commit(res.meta)
+    for name in ("r.csv", "r.parquet"):
+        back = read_result(tmp_path / name)
+        assert list(back.columns) == list(whole.columns)
+        assert np.array_equal(_bits(back.to_numpy()), _bits(whole.to_numpy())), name
+    f = pq.ParquetFile(tmp_path / "r.parquet")
+    assert [f.metadata.row_group(i).num_rows for i in range(f.metadata.num_row_groups)] == [700, 700, 700, 700, 201]
+    inside = json.loads(f.metadata.metadata[PARQUET_META_KEY.encode()])  # the file's key-value metadata
+    beside = json.loads((tmp_path / "r.json").read_text())
+    assert inside == beside and inside["ticks"] == 3001 and inside["format"] == "parquet"
+    assert read_result_meta(tmp_path / "r.parquet") == beside
+    # only the needed columns, block by block, from either file
+    for name in ("r.csv", "r.parquet"):
+        parts = list(iter_result_blocks(tmp_path / name, ["time", "plant.F_dyn"], block_ticks=1000))
+        assert [len(p) for p in parts] == [1000, 1000, 1000, 1]
+        assert np.array_equal(_bits(pd.concat(parts)["plant.F_dyn"]), _bits(whole["plant.F_dyn"]))
+    # the KPIs of the blocks equal those of the whole signals to rounding
+    want = result_kpis(whole, 1e-3)
+    assert set(kpis.kpis) == set(KPI_NAMES)
+    for k in KPI_NAMES:
+        assert kpis.kpis[k] == pytest.approx(want[k], rel=1e-12, abs=1e-300), k
+    assert not list(tmp_path.glob("*.tmp")) and not list(tmp_path.glob(".*.tmp"))
+
+
+def test_the_command_writes_the_runs_data_at_full_precision(tmp_path, whole):
+    from orchestrator.cli import main
+
+    for fmt in ("csv", "parquet"):
+        assert main(["run", "est-bump", "--stop-time", "3", "--format", fmt, "--out", str(tmp_path)]) == 0
+        back = read_result(tmp_path / f"est-bump.{fmt}")
+        assert np.array_equal(_bits(back.to_numpy()), _bits(whole.to_numpy())), fmt
+        side = json.loads((tmp_path / "est-bump.json").read_text())
+        assert side["format"] == fmt and side["ticks"] == len(whole)
+        assert side["kpis"]["F_dyn_rms"] == pytest.approx(result_kpis(whole, 1e-3)["F_dyn_rms"], rel=1e-12)
+
+
+def test_a_refused_step_keeps_the_streamed_ticks_as_the_partial_result(tmp_path):
+    sc = load_scenario("passive-bump")
+    sc.system.inputs[("actuator", "u_v")] = 1e4  # the rig diverges after a while: the plant refuses a step
+    writer = ResultWriter(tmp_path / "p.parquet")
+    with pytest.raises(CoSimulationError) as info:
+        Execution(sc.system, block_ticks=128).run(2.0, [writer])
+    exc = info.value
+    assert exc.result is None and 1 < exc.ticks == round(exc.time / 1e-3) + 1
+    part, side = writer.keep_partial({"error": str(exc), "failed_at_s": exc.time})
+    assert part.name == "p.partial.parquet" and side.name == "p.partial.json"
+    sc.system.inputs[("actuator", "u_v")] = 1e4
+    with pytest.raises(CoSimulationError) as held:  # the same run held in memory: the same ticks
+        Execution(sc.system).run(2.0)
+    assert np.array_equal(_bits(read_result(part).to_numpy()), _bits(held.value.result.to_numpy()))
+    assert json.loads(side.read_text())["partial"] is True
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.partial.json", "p.partial.parquet"]
+
+
+def test_kpis_in_uneven_blocks_equal_the_whole_signals_over_a_batch():
+    rng = np.random.default_rng(7)
+    n = 20001
+    sig = {"xdd_c": rng.standard_normal((3, n)) * 2.0, "F_dyn": rng.standard_normal((3, n)) * 300.0,
+           "x_cw": 0.004 + 0.01 * rng.standard_normal((3, n)), "F": 100.0 * rng.standard_normal((3, n)),
+           "v_act": 0.1 * rng.standard_normal((3, n))}
+    whole = compute_kpis(sig, 1e-3)
+    stream = KpiStream(1e-3)
+    cuts = [0, 1, 7, 4096, 9000, 15000, n]
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        stream.update({k: v[:, a:b] for k, v in sig.items()})
+    got = stream.result()
+    for k in KPI_NAMES:
+        np.testing.assert_allclose(got[k], whole[k], rtol=1e-12, err_msg=k)
+    np.testing.assert_array_equal(got["xdd_c_max_abs"], np.max(np.abs(sig["xdd_c"]), axis=-1))  # exact
+    # ||x||_std of a sine sampled over whole periods: amplitude / sqrt(2), in blocks
+    t = np.arange(100000) * 1e-3
+    x = 0.003 + 0.02 * np.sin(2 * np.pi * 2.0 * t)
+    stream = KpiStream(1e-3)
+    for a in range(0, len(t), 3333):
+        zeros = np.zeros(len(t[a:a + 3333]))
+        stream.update({"xdd_c": zeros, "F_dyn": zeros, "x_cw": x[a:a + 3333], "F": zeros, "v_act": zeros})
+    assert float(stream.result()["x_cw_std"]) == pytest.approx(0.02 / np.sqrt(2), rel=1e-9)
+
+
+def test_full_precision_csv_of_a_frame_reads_back_exactly(tmp_path):
+    from orchestrator.results import write_result
+
+    values = np.array([0.1, 1 / 3, -0.0, 5e-324, 1e300, -1e-7, 2.0**53 + 2, np.pi * 1e-12, 123456.789e10])
+    frame = pd.DataFrame({"time": np.arange(len(values)) * 1e-3, "x": values})
+    path, side = write_result(frame, tmp_path / "f.csv", {"note": "t"})
+    back = pd.read_csv(path)
+    assert np.array_equal(_bits(back.to_numpy()), _bits(frame.to_numpy()))
+    assert json.loads(side.read_text())["note"] == "t"
