@@ -30,7 +30,6 @@ import time
 from pathlib import Path
 
 
-
 def default_command() -> str:
     """30 minutes of est-P1, P1 looping where the road FMU can (``road.end``)."""
     from fmpy import read_model_description
