@@ -412,3 +412,263 @@ def test_fmu_zip_with_a_percent_in_its_name_loads(tmp_path):
     assert len(res.data) == 101
     with zipfile.ZipFile(tmp_path / "QuarterCarPlant%s.fmu") as z:
         assert "modelDescription.xml" in z.namelist()
+
+
+# --- 7. writing commands, sample times, reference files, sweep folders, SSP archives, signals ----
+
+@pytest.mark.parametrize(("args", "main_file"), [
+    (["compare", "--road", "bump", "--controllers", "passive", "--no-plots"], "comparison.csv"),
+    (["report"], "report.md"),
+    (["study", "passive-front"], "README.md"),
+    (["design", "--from-search", "nowhere.json"], "design.json"),
+    (["stability"], "circle_paper.png"),
+    (["interpolation", "--levels", "2"], "interpolation_redesigned.csv"),
+    (["export", "passive-bump"], "passive-bump.ssp"),
+])
+def test_every_writing_command_takes_the_lock_of_its_folder(tmp_path, capsys, args, main_file):
+    """A second command into a folder another one writes is refused before any work (the compare of two
+    runs into one --out used to report success twice, one table lost)."""
+    import os
+
+    from orchestrator.cli import main
+    from orchestrator.results import claim
+
+    out = tmp_path / "out"
+    with claim(out / main_file) as lock:
+        assert main([*args, "--out", str(out)]) == 2
+        assert sorted(p.name for p in out.iterdir()) == [lock.name]  # nothing written, nothing run
+    err = capsys.readouterr().err
+    assert f"another run (process {os.getpid()}) is writing {out / main_file}" in err
+    assert err.strip().count("\n") == 0, err
+
+
+@pytest.mark.parametrize("args", [["report"], ["compare", "--no-plots"], ["study", "operating-map"],
+                                  ["export", "passive-bump"], ["run", "passive-P1"], ["design"]])
+def test_every_out_is_checked_before_any_work(tmp_path, capsys, args):
+    from orchestrator.cli import main
+
+    assert main([*args, "--out", "/proc/nope"]) == 2
+    captured = capsys.readouterr()
+    assert "cannot write results to /proc/nope" in captured.err and captured.err.strip().count("\n") == 0
+    assert "co-simulations" not in captured.out and "NSGA-II" not in captured.out  # refused before the work
+
+
+def test_a_system_step_too_coarse_for_the_comfort_filter_writes_the_signals_without_that_kpi(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    for step in (0.01, 0.02):
+        system = json.loads((SYSTEM_DIR / "passive_rig.json").read_text())
+        system["step"] = step
+        system["instances"] = {k: {**v, "fmu": str(FMUS / v["fmu"])} for k, v in system["instances"].items()}
+        system["instances"]["road"]["parameters"] = {"dt": step}
+        system["instances"]["plant"]["parameters"] = {"n_sub": 20}
+        (tmp_path / "rig.json").write_text(json.dumps(system))
+        (tmp_path / "sc.json").write_text(json.dumps({"system": "rig.json", "road": "bump", "stop_time": 3.0}))
+        assert main(["run", str(tmp_path / "sc.json"), "--out", str(tmp_path / "o")]) == 0
+        err = capsys.readouterr().err
+        assert f"step {step:g} s: the comfort filter (6) needs samples at least every 5 ms" in err
+        side = json.loads((tmp_path / "o" / "sc.json").read_text())
+        assert "xdd_c_comf_rms" not in side["kpis"] and side["kpis"]["x_cw_max_abs"] > 0.01
+        assert any("xdd_c_comf_rms is left out" in w for w in side["warnings"])
+        data = pd.read_csv(tmp_path / "o" / "sc.csv")
+        assert len(data) == round(3.0 / step) + 1 and data["time"].iloc[-1] == pytest.approx(3.0)
+
+
+def test_a_reference_csv_with_text_is_one_line_naming_file_line_and_column(tmp_path):
+    from orchestrator.checks.golden import read_reference
+
+    ref = tmp_path / "ref.csv"
+    ref.write_text("time,plant.x_cw\n0,0\n0.001,1e-3\n\n0.002,abc\n0.003,0\n")
+    with pytest.raises(InputError) as info:
+        read_reference(ref)
+    assert str(info.value) == f"{ref}: line 5, column 'plant.x_cw': 'abc' is not a number"
+    ref.write_text("time,plant.x_cw\n0,0\nzero,1e-3\n")
+    with pytest.raises(InputError, match=r"line 3, column 'time': 'zero' is not a number"):
+        read_reference(ref)
+
+
+def test_a_sweep_part_without_point_id_is_skipped_like_a_damaged_one(tmp_path):
+    import pyarrow as pa
+    import pyarrow.parquet as pq
+
+    from orchestrator.sweep import store
+
+    parts = tmp_path / "parts"
+    parts.mkdir()
+    pq.write_table(pa.table({"x": [1.0, 2.0]}), parts / "part-0-1-00001.parquet")  # readable, not ours
+    (parts / "part-0-1-00002.parquet").write_bytes(b"PAR1 not really")  # damaged
+    assert store.read_parts(tmp_path).empty and store.done_ids(store.read_parts(tmp_path)) == set()
+    store.write_part(tmp_path, [{"point_id": "a" * 16, "error": None, "F_dyn_rms": 1.0}])
+    rows = store.read_parts(tmp_path)
+    assert list(rows["point_id"]) == ["a" * 16] and store.done_ids(rows) == {"a" * 16}
+    assert list(store.consolidate(tmp_path, ["b" * 16, "a" * 16])["point_id"]) == ["a" * 16]
+
+
+def test_a_sweep_of_ten_million_points_is_refused_from_its_axis_lengths(tmp_path, monkeypatch):
+    from orchestrator.cosim import master
+    from orchestrator.sweep.spec import spec_from_dict
+
+    typed = []
+    real = master.variable_type
+    monkeypatch.setattr(master, "variable_type", lambda *a: typed.append(a) or real(*a))
+    grid = {f"plant.{k}": list(range(1, 11)) for k in ("m_c", "m_w", "c_c", "c_w", "d_w", "n_sub", "noise_seed")}
+    with pytest.raises(InputError) as info:
+        spec_from_dict({"scenario": "passive-bump", "grid": grid}, "big.json")
+    assert str(info.value).startswith("big.json: the sweep has 10,000,000 points (10 x 10 x 10 x 10 x 10 x 10 x 10)")
+    assert typed == []  # counted from the axis lengths: no value typed, no point expanded
+    zipped = spec_from_dict({"scenario": "passive-bump", "grid": {"plant.m_c": [90.0, 100.0],
+                                                                  "plant.m_w": [20.0, 25.0]},
+                             "zip": [["plant.m_c", "plant.m_w"]], "seeds": [1, 2, 3],
+                             "seed_parameter": "plant.noise_seed"}, "z.json")
+    assert len(zipped.points()) == 6 and typed  # a zip group is one axis
+
+
+def _ssp(tmp_path: Path) -> Path:
+    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.cosim.ssp import write_ssp
+
+    sc = load_scenario("passive-bump")
+    return write_ssp(sc.system, tmp_path, name="rig", stop_time=1.0)
+
+
+@pytest.fixture
+def ssp_cache(tmp_path, monkeypatch):
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    from orchestrator.cosim.ssp import ssp_cache
+
+    return ssp_cache()
+
+
+def test_an_ssp_with_a_corrupt_deflate_stream_is_a_broken_archive(tmp_path, ssp_cache):
+    from orchestrator.cosim.ssp import load_ssp
+
+    good = _ssp(tmp_path)
+    with zipfile.ZipFile(good) as zf:
+        info = zf.getinfo("SystemStructure.ssd")
+    data = bytearray(good.read_bytes())
+    start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+    for i in range(start + 10, start + 40):  # inside the deflated data, headers intact
+        data[i] ^= 0x5A
+    bad = tmp_path / "bad.ssp"
+    bad.write_bytes(bytes(data))
+    with pytest.raises(InputError) as exc:
+        load_ssp(bad)
+    assert str(exc.value).startswith(f"{bad}: broken zip archive (")
+    assert not any(p.name.startswith(".") for p in ssp_cache.iterdir())  # no half extraction left
+
+
+def test_the_ssp_cache_bounds_checks_and_prunes(tmp_path, ssp_cache, monkeypatch):
+    import os as _os
+
+    from orchestrator.cosim import ssp as ssp_mod
+    from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.cosim.ssp import write_ssp
+
+    # a zip bomb: 8 MiB of zeros in a few kB, refused over a 4 MiB bound before anything is extracted
+    bomb = tmp_path / "bomb.ssp"
+    with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as zf:
+        zf.writestr("SystemStructure.ssd", "<x/>")
+        zf.writestr("resources/big.bin", b"\0" * (8 << 20))
+    monkeypatch.setattr(ssp_mod, "MAX_SSP_BYTES", 4 << 20)
+    with pytest.raises(InputError, match=r"bomb.ssp: its members unpack to 8 MiB, more than the 4 MiB allowed"):
+        ssp_mod.load_ssp(bomb)
+    assert not ssp_cache.exists() or not any(ssp_cache.iterdir())
+    monkeypatch.setattr(ssp_mod, "MAX_SSP_BYTES", 512 << 20)
+    # a damaged cached FMU (same size, other bytes) is extracted again from the archive
+    good = _ssp(tmp_path)
+    system = ssp_mod.load_ssp(good)
+    fmu = system.instances["plant"].fmu
+    original = fmu.read_bytes()
+    fmu.write_bytes(bytes(b ^ 0xFF for b in original[:64]) + original[64:])
+    again = ssp_mod.load_ssp(good)
+    assert again.instances["plant"].fmu == fmu and fmu.read_bytes() == original
+    # old entries are pruned: at most CACHE_ENTRIES, none older than CACHE_MAX_AGE_S; fresh ones stay
+    now = time.time()
+    for i in range(ssp_mod.CACHE_ENTRIES + 5):
+        d = ssp_cache / f"{i:064x}"
+        d.mkdir()
+        _os.utime(d, (now - 7200 - i, now - 7200 - i))
+    ancient = ssp_cache / ("f" * 64)
+    ancient.mkdir()
+    _os.utime(ancient, (now - 30 * 86400,) * 2)
+    fresh = ssp_cache / ("e" * 64)
+    fresh.mkdir()
+    second = write_ssp(load_scenario("passive-bump").system, tmp_path, name="rig2", stop_time=2.0)
+    ssp_mod.load_ssp(second)  # a new archive: extracted, then the cache pruned
+    left = {p.name for p in ssp_cache.iterdir()}
+    assert len(left) == ssp_mod.CACHE_ENTRIES  # the 16 used last (among them the fresh one and the two archives)
+    assert "f" * 64 not in left and "e" * 64 in left
+    assert {_sha(good), _sha(second)} <= left  # the archives just used
+
+
+def test_coupling_study_refuses_a_step_that_is_not_positive(capsys):
+    from orchestrator.cli import main
+
+    for steps, word in (("0", "0"), ("1,-0.5", "-0.5"), ("nan", "nan")):
+        assert main(["coupling-study", "--steps", steps]) == 2
+        assert f"--steps {steps}: {word} ms is not a positive step" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content", ["-1", "0", "", "garbage", "-99999"])
+def test_a_lock_file_without_a_live_positive_pid_is_stale(tmp_path, capsys, content):
+    from orchestrator.cli import main
+
+    lock = tmp_path / "passive-bump.csv.lock"
+    lock.write_text(content + "\n")
+    assert main(["run", "passive-bump", "--stop-time", "0.1", "--out", str(tmp_path)]) == 0, capsys.readouterr().err
+    assert not lock.exists() and len(pd.read_csv(tmp_path / "passive-bump.csv")) == 101
+
+
+def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_path):
+    out = tmp_path / "out"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--out",
+                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    deadline = time.monotonic() + 120
+    while not list(out.glob(".est-P1.csv.*.tmp")) and time.monotonic() < deadline:  # streaming into it
+        time.sleep(0.05)
+    time.sleep(1.5)
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=120)
+    assert proc.returncode == 143, err
+    assert "terminated at t = " in err and "kept the" in err and "Traceback" not in err
+    part = pd.read_csv(out / "est-P1.partial.csv")
+    meta = json.loads((out / "est-P1.partial.json").read_text())
+    assert len(part) > 100 and len(part) == round(meta["failed_at_s"] / 1e-3) + 1 == meta["ticks"]
+    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
+
+
+def test_sigterm_outside_a_run_is_exit_143_and_removes_the_temporary_file(tmp_path):
+    from orchestrator.cosim.master import Terminated
+    from orchestrator.results import ResultWriter, claim
+
+    target = tmp_path / "r.parquet"
+    with pytest.raises(Terminated), claim(target), ResultWriter(target) as w:
+        w.open(["x"], 1e-3)
+        w.block(0, np.zeros((10, 1)))
+        raise Terminated  # what the SIGTERM handler of the command raises mid-write
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_set_on_an_input_names_the_set_item_not_the_system_file(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    assert main(["run", "passive-bump", "--set", "plant.x_g=1", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert "--set plant.x_g: plant.x_g is an input fed by the connection road.x_g -> plant.x_g" in err
+    assert "passive_rig.json: instances" not in err
+
+
+def test_a_missing_fmu_gets_the_hint_with_set_too(tmp_path, capsys):
+    from orchestrator.cli import main
+
+    system = json.loads((SYSTEM_DIR / "passive_rig.json").read_text())
+    system["instances"]["plant"]["fmu"] = str(tmp_path / "gone" / "QuarterCarPlant.fmu")
+    (tmp_path / "rig.json").write_text(json.dumps(system))
+    (tmp_path / "sc.json").write_text(json.dumps({"system": "rig.json", "road": "bump"}))
+    for extra in ([], ["--set", "plant.m_c=100"]):
+        assert main(["run", str(tmp_path / "sc.json"), *extra, "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert "QuarterCarPlant.fmu not found" in err and "SUSPENSION_FMU_DIR" in err and "build-fmus --dest" in err
