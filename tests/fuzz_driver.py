@@ -1,9 +1,12 @@
 """Seeded fuzzing of the bundle, run in its own process (a crash must not take pytest down).
 
-``python tests/fuzz_driver.py SEED N_FMU N_CLI WORKDIR`` runs ``N_FMU`` random sequences of
-FMI calls on the committed FMUs (parameters, inputs, lifecycle order, FMU state blobs, value
-references) and ``N_CLI`` random ``suspension`` command lines (arguments, system and scenario
-files, CSV roads, output folders). Each case ends in one outcome:
+``python tests/fuzz_driver.py SEED N_FMU N_CLI WORKDIR [N_MORE]`` runs ``N_FMU`` random sequences
+of FMI calls on the committed FMUs (parameters, inputs, lifecycle order, FMU state blobs, value
+references), ``N_CLI`` random ``suspension`` command lines (arguments, system and scenario
+files, CSV roads, output folders) and ``N_MORE`` cases of the orchestrator's own inputs, one
+class each (:data:`MORE_CLASSES`: locks of writing commands, output folders, system steps,
+reference CSVs, sweep folders and specs, SSP archives and their cache, study steps, SIGTERM,
+``--set`` on inputs, missing FMUs). Each case ends in one outcome:
 
 * ``ok``: it ran, and every number it produced is finite;
 * ``refused``: it was refused with a message (a Discard or a one-line CLI error);
@@ -11,10 +14,13 @@ files, CSV roads, output folders). Each case ends in one outcome:
 * ``traceback``: the CLI printed a traceback or exited with another code than 0, 1, 2;
 * ``silent_nonfinite``: a call or a run reported success with a non-finite result;
 * ``lost_file``: a failed run changed a result or an input that existed before;
+* ``unclear``: (``N_MORE``) not a clear error: a message that does not name what the user
+  gave, more than one line, a second writer that succeeded, a temporary file or lock left;
 * ``crash``: the process died; the driver prints every case to stderr before it runs, so the
   last line names the case.
 
-The last line of stdout is a JSON summary: counts per outcome and the bad cases.
+The last line of stdout is a JSON summary: counts per outcome (and per class of ``N_MORE``) and
+the bad cases. ``bench/fuzz_campaign.py`` runs a full campaign (many more cases).
 """
 
 from __future__ import annotations
@@ -27,6 +33,7 @@ import math
 import random
 import shutil
 import sys
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -322,10 +329,376 @@ class CliFuzzer:
         path.write_text("\n".join([header, *rows]) + "\n", encoding="utf-8")
 
 
+MORE_CLASSES = ("lock", "out", "step", "golden", "parts", "spec", "ssp", "steps", "sigterm", "set_input",
+                "missing_fmu")
+
+
+class MoreFuzzer:
+    """Cases of the orchestrator's own inputs, each of one class of :data:`MORE_CLASSES`, with what
+    a clear answer is for it (a one-line error naming what the user gave, or a good result)."""
+
+    def __init__(self, rng: random.Random, work: Path):
+        self.rng = rng
+        self.work = work
+        self.cli = CliFuzzer(rng, work)
+        self._ssp_path: Path | None = None
+
+    # --- helpers ---------------------------------------------------------------------
+    def _main(self, args: list[str]) -> tuple[int, str, str]:
+        from orchestrator.cli import main
+
+        err, out = io.StringIO(), io.StringIO()
+        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+            try:
+                code = main(args)
+            except SystemExit as exc:  # argparse
+                code = exc.code if isinstance(exc.code, int) else 2
+        return code, err.getvalue(), out.getvalue()
+
+    @staticmethod
+    def _clear(code: int, err: str, *words: str, codes=(2,)) -> tuple[str, str]:
+        """``refused`` if the command ended with one of ``codes`` and one line naming ``words``."""
+        lines = [x for x in err.strip().splitlines() if x.startswith("suspension: ") and "warning" not in x]
+        if "Traceback" in err or "internal error" in err:
+            return "traceback", f"exit {code}: {err[-400:]}"
+        if code not in codes:
+            return "unclear", f"exit {code} (expected {codes}): {err[-300:]}"
+        if len(lines) != 1 or not all(w in lines[0] for w in words):
+            return "unclear", f"message does not name {words}: {err[-300:]}"
+        return "refused", ""
+
+    @staticmethod
+    def _leftovers(folder: Path) -> list[str]:
+        if not folder.exists():
+            return []
+        return [str(p) for p in folder.rglob("*") if p.name.endswith((".tmp", ".lock"))]
+
+    def _system(self, folder: Path, step: float = 1e-3, **plant) -> Path:
+        system = json.loads(json.dumps(self.cli.system))
+        system["step"] = step
+        system["instances"]["road"]["parameters"] = {"dt": step}
+        system["instances"]["plant"]["parameters"] = dict(plant)
+        (folder / "rig.json").write_text(json.dumps(system))
+        (folder / "sc.json").write_text(json.dumps({"system": "rig.json", "road": "bump", "stop_time": 0.5}))
+        return folder / "sc.json"
+
+    def _ssp_file(self) -> Path:
+        if self._ssp_path is None:
+            from orchestrator.cosim.scenarios import load_scenario
+            from orchestrator.cosim.ssp import write_ssp
+
+            system = load_scenario("passive-bump").system
+            self._ssp_path = write_ssp(system, self.work / "ssp", name="rig", stop_time=0.1)
+        return self._ssp_path
+
+    # --- the cases ---------------------------------------------------------------------
+    def case(self, i: int) -> tuple[str, str, str]:
+        kind = self.rng.choice(MORE_CLASSES)
+        folder = self.work / f"m{i}"
+        folder.mkdir(parents=True)
+        print(f"  {kind}", file=sys.stderr, flush=True)
+        outcome, note = getattr(self, f"_{kind}")(folder)
+        return kind, outcome, f"{kind}: {note}" if note else ""
+
+    _WRITERS = (  # (arguments, the main file it writes into --out)
+        (["run", "passive-bump", "--stop-time", "0.05"], "passive-bump.csv"),
+        (["run", "passive-bump", "--stop-time", "0.05", "--format", "parquet"], "passive-bump.parquet"),
+        (["compare", "--road", "bump", "--controllers", "passive", "--no-plots"], "comparison.csv"),
+        (["report", "--controllers", "passive"], "report.md"),
+        (["study", "passive-front"], "README.md"),
+        (["export", "passive-bump"], "passive-bump.ssp"),
+        (["export", "passive-bump", "--format", "osp"], "OspSystemStructure.xml"),
+        (["stability"], "circle_paper.png"),
+        (["design", "--from-search", "nowhere.json"], "design.json"),
+        (["interpolation", "--levels", "2"], "interpolation_redesigned.csv"),
+    )
+
+    def _lock(self, folder: Path) -> tuple[str, str]:
+
+        from orchestrator.results import claim
+
+        rng = self.rng
+        out = folder / "out"
+        if rng.random() < 0.5:  # held by a live process (this one): refused before any work
+            args, main_file = rng.choice(self._WRITERS)
+            with claim(out / main_file):
+                code, err, _ = self._main([*args, "--out", str(out)])
+                written = [p.name for p in out.iterdir() if not p.name.endswith(".lock")]
+            if written:
+                return "unclear", f"{args}: wrote {written} while another held the lock"
+            return self._clear(code, err, "another run", "is writing", str(out / main_file))
+        # a lock file left behind: not a live positive pid, so taken over
+        out.mkdir()
+        content = rng.choice(["-1", "0", "", "garbage", "-99999", "99999999", "1e3", " -1 ", "\x00"])
+        (out / "passive-bump.csv.lock").write_text(content)
+        code, err, _ = self._main(["run", "passive-bump", "--stop-time", "0.05", "--out", str(out)])
+        if code != 0:
+            return "unclear", f"lock file holding {content!r}: exit {code}: {err[-300:]}"
+        left = self._leftovers(out)
+        return ("unclear", f"left {left}") if left else ("ok", "")
+
+    def _out(self, folder: Path) -> tuple[str, str]:
+        rng = self.rng
+        (folder / "file").write_text("x")
+        bad = rng.choice(["/proc/nope", str(folder / "file" / "sub"), "/dev/null/x", "/proc/self/nope/deeper"])
+        args, _ = rng.choice(self._WRITERS)
+        code, err, out = self._main([*args, "--out", bad])
+        if "co-simulations" in out or "NSGA-II" in out or "wrote" in out:
+            return "unclear", f"{args} --out {bad}: worked before refusing the output"
+        return self._clear(code, err, "cannot write results to")
+
+    def _step(self, folder: Path) -> tuple[str, str]:
+        step = self.rng.choice([0.002, 0.005, 0.01, 0.02, 0.01])
+        sc = self._system(folder, step, n_sub=int(max(4, step / 5e-4)))
+        code, err, _ = self._main(["run", str(sc), "--out", str(folder / "o")])
+        if code != 0:
+            return self._clear(code, err, "co-simulation stopped", codes=(1,))
+        side = json.loads((folder / "o" / "sc.json").read_text())
+        comfort = "xdd_c_comf_rms" in side.get("kpis", {})
+        if comfort != (step <= 5e-3):
+            return "unclear", f"step {step}: comfort KPI {'present' if comfort else 'missing'}"
+        if step > 5e-3 and "comfort filter" not in err:
+            return "unclear", f"step {step}: no warning that the comfort KPI is left out"
+        return "ok", ""
+
+    def _golden(self, folder: Path) -> tuple[str, str]:
+        from orchestrator.checks.golden import read_reference
+        from plant_fmu.errors import InputError
+
+        rng = self.rng
+        rows = [[f"{k * 1e-3!r}", f"{math.sin(k / 7)!r}", f"{math.cos(k / 5)!r}"] for k in range(rng.randint(0, 40))]
+        header = ["time", "plant.x_cw", "plant.F_dyn"]
+        bad_cell = None
+        for _ in range(rng.choice([0, 1, 1, 2])):
+            if rows:
+                r, c = rng.randrange(len(rows)), rng.randrange(3)
+                word = rng.choice(["abc", "1,5", "--", "x1", "0x10", "1e3e", "NaNa", "true"])
+                rows[r][c] = word
+                bad_cell = (r, c) if bad_cell is None or (r, c) < bad_cell else bad_cell
+        text = "\n".join([",".join(header), *(",".join(r) for r in rows)]) + "\n"
+        path = folder / rng.choice(["ref.csv", "r%s.csv", "ref ü.csv"])
+        path.write_text(text, encoding="utf-8")
+        try:
+            data = read_reference(path)
+        except InputError as exc:
+            msg = str(exc)
+            if bad_cell is None or "\n" in msg or not msg.startswith(f"{path}: line ") or "column" not in msg:
+                return "unclear", f"{msg!r} (bad cell {bad_cell})"
+            return "refused", ""
+        except Exception as exc:  # noqa: BLE001
+            return "traceback", f"{path}: {type(exc).__name__}: {exc}"
+        if bad_cell is not None:
+            return "unclear", f"a text cell at {bad_cell} was accepted: {data.dtypes.to_dict()}"
+        return "ok", ""
+
+    def _parts(self, folder: Path) -> tuple[str, str]:
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        from orchestrator.sweep import store
+        from orchestrator.sweep.spec import spec_from_dict
+
+        rng = self.rng
+        spec_data = {"scenario": "passive-bump", "engine": "reference", "stop_time": 0.5,
+                     "grid": {"plant.m_c": [90.0, 100.0]}}
+        spec = spec_from_dict(spec_data, "<fuzz>")
+        parts = folder / "out" / "parts"
+        parts.mkdir(parents=True)
+        junk = 0
+        for k in range(rng.randint(1, 4)):
+            name = parts / f"part-{k:020d}-1-{k:05d}.parquet"
+            kind = rng.choice(["foreign", "garbage", "empty", "int_ids", "no_error"])
+            junk += 1
+            if kind == "foreign":
+                pq.write_table(pa.table({"x": [1.0, 2.0], "y": ["a", "b"]}), name)
+            elif kind == "garbage":
+                name.write_bytes(bytes(rng.randrange(256) for _ in range(rng.randrange(0, 300))))
+            elif kind == "empty":
+                name.write_bytes(b"")
+            elif kind == "int_ids":
+                pq.write_table(pa.table({"point_id": [1, 2], "error": [None, None]}), name)
+            else:
+                pq.write_table(pa.table({"point_id": ["0" * 16]}), name)
+        points = spec.points()
+        complete = rng.random() < 0.6
+        if complete:  # every point done already: the resume runs nothing (no Dask), only consolidates
+            store.write_part(folder / "out", [{"point_id": p.point_id, "error": None, "F_dyn_rms": 1.0,
+                                               **p.coords} for p in points])
+        try:
+            rows = store.read_parts(folder / "out")
+            store.done_ids(rows, retry_failed=rng.random() < 0.5)
+            store.consolidate(folder / "out", [p.point_id for p in points])
+        except Exception as exc:  # noqa: BLE001
+            return "traceback", f"{junk} junk part(s): {type(exc).__name__}: {exc}"
+        if complete:
+            spec_file = folder / "spec.json"
+            spec_file.write_text(json.dumps(spec_data))
+            code, err, _ = self._main(["sweep", str(spec_file), "--out", str(folder / "out"), "--quiet"])
+            if code != 0:
+                return "unclear", f"resume with {junk} junk part(s): exit {code}: {err[-300:]}"
+        return "ok", ""
+
+    def _spec(self, folder: Path) -> tuple[str, str]:
+        from orchestrator.sweep.spec import MAX_POINTS, count_points, load_spec
+        from plant_fmu.errors import InputError
+
+        rng = self.rng
+        names = ["m_c", "m_w", "c_c", "c_w", "d_w", "n_sub", "noise_seed", "tire_lift_off"]
+        grid = {}
+        for name in rng.sample(names[:7], rng.randint(1, 7)):
+            grid[f"plant.{name}"] = list(range(1, rng.choice([2, 3, 10, 30, 100]) + 1))
+        data = {"scenario": "passive-bump", "engine": "reference", "stop_time": 0.5, "grid": grid}
+        if rng.random() < 0.3:
+            data["seeds"] = list(range(rng.choice([1, 10, 1000])))
+            data["seed_parameter"] = "plant.noise_seed"
+            grid.pop("plant.noise_seed", None)
+        path = folder / "spec.json"
+        path.write_text(json.dumps(data))
+        n = count_points(data)[0]
+        try:
+            load_spec(path)
+        except InputError as exc:
+            msg = str(exc)
+            if n > MAX_POINTS and not (msg.startswith(f"{path}: the sweep has {n:,} points") and "\n" not in msg):
+                return "unclear", f"{n} points: {msg[:300]}"
+            return "refused", ""
+        except MemoryError:
+            return "unclear", f"{n} points: MemoryError"
+        if n > MAX_POINTS:
+            return "unclear", f"{n} points accepted"
+        return "ok", ""
+
+    def _ssp(self, folder: Path) -> tuple[str, str]:
+        import tempfile
+
+        from orchestrator.cosim import ssp as ssp_mod
+
+        rng = self.rng
+        good = self._ssp_file()
+        data = bytearray(good.read_bytes())
+        target = folder / rng.choice(["rig.ssp", "r%s.ssp", "rig ü.ssp"])
+        kind = rng.choice(["deflate", "truncate", "bomb", "cache", "nossd", "unsafe", "good"])
+        expect: tuple[str, ...] = ()
+        if kind == "deflate":
+            with zipfile.ZipFile(good) as zf:
+                info = rng.choice([i for i in zf.infolist() if i.compress_size > 64])
+            start = info.header_offset + 30 + len(info.filename.encode()) + len(info.extra)
+            for k in range(start + 8, start + 8 + rng.randint(4, 40)):
+                data[k] ^= rng.randrange(1, 256)
+            target.write_bytes(bytes(data))
+            expect = ("broken zip archive", str(target))
+        elif kind == "truncate":
+            target.write_bytes(bytes(data[: rng.randrange(30, len(data) - 30)]))
+            expect = (str(target),)
+        elif kind == "bomb":
+            with zipfile.ZipFile(target, "w", zipfile.ZIP_DEFLATED) as zf:
+                with zipfile.ZipFile(good) as src:
+                    for info in src.infolist():
+                        zf.writestr(info.filename, src.read(info))
+                zf.writestr("resources/zeros.bin", b"\0" * (ssp_mod.MAX_SSP_BYTES // 64 + 1) * 64)
+            expect = ("unpack to", str(target))
+        elif kind == "nossd":
+            with zipfile.ZipFile(target, "w") as zf:
+                zf.writestr("other.xml", "<x/>")
+            expect = ("no SystemStructure.ssd", str(target))
+        elif kind == "unsafe":
+            with zipfile.ZipFile(target, "w") as zf:
+                zf.writestr("SystemStructure.ssd", "<x/>")
+                zf.writestr(rng.choice(["../evil.txt", "/abs.txt", "c:evil"]), "x")
+            expect = ("unsafe paths", str(target))
+        else:
+            target.write_bytes(bytes(data))
+        if kind == "cache":  # a cached member damaged (or removed) after an earlier extraction
+            ssp_mod.load_ssp(target)
+            cached = ssp_mod.ssp_cache() / hashlib.sha256(bytes(data)).hexdigest()
+            member = rng.choice([p for p in cached.rglob("*") if p.is_file()])
+            if rng.random() < 0.5:
+                raw = member.read_bytes()
+                member.write_bytes(bytes(b ^ 0x01 for b in raw[:16]) + raw[16:])
+            else:
+                member.unlink()
+        bomb_limit = ssp_mod.MAX_SSP_BYTES
+        if kind == "bomb":
+            ssp_mod.MAX_SSP_BYTES = 1 << 20  # a small bound, so the bomb stays cheap to build
+        try:
+            code, err, _ = self._main(["run", str(target), "--stop-time", "0.05", "--out", str(folder / "o")])
+        finally:
+            ssp_mod.MAX_SSP_BYTES = bomb_limit
+        half = [p for p in (Path(tempfile.gettempdir()) / "suspension-ssp").glob(".*") if p.is_dir()]
+        if kind in ("good", "cache"):
+            if code != 0:
+                return "unclear", f"{kind}: exit {code}: {err[-300:]}"
+            return ("unclear", f"half extractions left: {half}") if half else ("ok", "")
+        return self._clear(code, err, *expect)
+
+    def _steps(self, folder: Path) -> tuple[str, str]:
+        text = self.rng.choice(["0", "-1", "nan", "inf", "1,0", "0.5,-0.5", "-0", "1e-400", "0,0,0", "-inf"])
+        code, err, _ = self._main(["coupling-study", "--steps", text])
+        return self._clear(code, err, f"--steps {text}", "is not a positive step")
+
+    def _sigterm(self, folder: Path) -> tuple[str, str]:
+        import os
+        import signal
+        import threading
+
+        from orchestrator.cosim.master import Terminated
+
+        rng = self.rng
+        out = folder / "o"
+        fmt = rng.choice(["csv", "parquet"])
+        delay = rng.uniform(0.0, 1.5)
+        timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGTERM))
+        timer.start()
+        try:
+            try:
+                code, err, _ = self._main(["run", "passive-P1", "--stop-time", "4", "--format", fmt, "--out",
+                                           str(out)])
+            finally:
+                timer.cancel()
+                timer.join()
+        except Terminated:  # the signal came after the command returned: nothing to judge
+            return "ok", ""
+        finally:
+            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        left = self._leftovers(out)
+        if left:
+            return "unclear", f"SIGTERM after {delay:.2f} s: left {left}"
+        if code == 0:
+            return "ok", ""
+        if code != 143:
+            return "unclear", f"SIGTERM after {delay:.2f} s: exit {code}: {err[-300:]}"
+        part = out / f"passive-P1.partial.{fmt}"
+        if "kept the" in err and not part.is_file():
+            return "unclear", f"says it kept {part}, which is not there"
+        return self._clear(code, err, "terminated", codes=(143,))
+
+    def _set_input(self, folder: Path) -> tuple[str, str]:
+        ref = self.rng.choice(["plant.x_g", "plant.xd_g", "plant.F", "actuator.u_v"])
+        code, err, _ = self._main(["run", "passive-bump", "--set", f"{ref}=1", "--stop-time", "0.05", "--out",
+                                   str(folder / "o")])
+        if ref == "actuator.u_v":  # an input no connection feeds: a fixed value, it runs
+            return ("ok", "") if code == 0 else ("unclear", f"--set {ref}: exit {code}: {err[-300:]}")
+        if "passive_rig.json: instances" in err:
+            return "unclear", f"--set {ref}: blames the bundled system: {err[-300:]}"
+        return self._clear(code, err, f"--set {ref}", "is an input fed by the connection")
+
+    def _missing_fmu(self, folder: Path) -> tuple[str, str]:
+        sc = self._system(folder)
+        system = json.loads((folder / "rig.json").read_text())
+        gone = self.rng.choice(["plant", "road", "actuator"])
+        system["instances"][gone]["fmu"] = str(folder / "gone" / "X.fmu")
+        (folder / "rig.json").write_text(json.dumps(system))
+        extra = self.rng.choice([[], ["--set", "plant.m_c=100"], ["--set", f"{gone}.nothing=1"]])
+        code, err, _ = self._main(["run", str(sc), *extra, "--out", str(folder / "o")])
+        return self._clear(code, err, "X.fmu not found", "SUSPENSION_FMU_DIR", "build-fmus --dest")
+
+
 def main(argv: list[str]) -> int:
     seed, n_fmu, n_cli, work = int(argv[0]), int(argv[1]), int(argv[2]), Path(argv[3])
+    n_more = int(argv[4]) if len(argv) > 4 else 0
     work.mkdir(parents=True, exist_ok=True)
-    counts: dict[str, dict[str, int]] = {"fmu": {}, "cli": {}}
+    counts: dict[str, dict[str, int]] = {"fmu": {}, "cli": {}, "more": {}}
+    classes: dict[str, dict[str, int]] = {}
     bad: list[str] = []
     fmu = FmuFuzzer(random.Random(seed), work / "fmus")
     for i in range(n_fmu):
@@ -342,12 +715,29 @@ def main(argv: list[str]) -> int:
         if outcome not in ("ok", "refused"):
             bad.append(note)
         shutil.rmtree(work / "cli" / f"c{i}", ignore_errors=True)
-    print(json.dumps({"seed": seed, "counts": counts, "bad": bad}))
+    more = MoreFuzzer(random.Random(seed + 2), work / "more")
+    (work / "more" / "ssp").mkdir(parents=True, exist_ok=True)
+    for i in range(n_more):
+        print(f"more case {i}", file=sys.stderr, flush=True)
+        kind, outcome, note = more.case(i)
+        counts["more"][outcome] = counts["more"].get(outcome, 0) + 1
+        classes.setdefault(kind, {})
+        classes[kind][outcome] = classes[kind].get(outcome, 0) + 1
+        if outcome not in ("ok", "refused"):
+            bad.append(note)
+        shutil.rmtree(work / "more" / f"m{i}", ignore_errors=True)
+    print(json.dumps({"seed": seed, "counts": counts, "classes": classes, "bad": bad}))
     return 0
 
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
+    import tempfile
+
+    # the SSP cache of the run's own temporary folder, not the machine's
+    tempfile.tempdir = str(Path(sys.argv[4]) / "tmp") if len(sys.argv) > 4 else None
+    if tempfile.tempdir:
+        Path(tempfile.tempdir).mkdir(parents=True, exist_ok=True)
     from orchestrator.cosim.master import exit_process
 
     exit_process(main(sys.argv[1:]), fmus_loaded=True)  # past pythonfmu's teardown (README "Known limits")
