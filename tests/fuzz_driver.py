@@ -30,13 +30,15 @@ import hashlib
 import io
 import json
 import math
+import os
 import random
 import shutil
 import sys
 import zipfile
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+# the project tree whose code and FMUs are fuzzed: this one, or another checkout (bench/fuzz_campaign.py --root)
+ROOT = Path(os.environ.get("SUSPENSION_FUZZ_ROOT") or Path(__file__).resolve().parents[1])
 FMUS = ROOT / "fmus"
 MODELS = ("QuarterCarPlant", "LinearMotorActuator", "RoadProfile", "SuspensionEstimator",
           "AdaptiveSuspensionController")
@@ -482,7 +484,7 @@ class MoreFuzzer:
             data = read_reference(path)
         except InputError as exc:
             msg = str(exc)
-            if bad_cell is None or "\n" in msg or not msg.startswith(f"{path}: line ") or "column" not in msg:
+            if bad_cell is None or "\n" in msg or not msg.startswith(f"{path}: ") or "line " not in msg:
                 return "unclear", f"{msg!r} (bad cell {bad_cell})"
             return "refused", ""
         except Exception as exc:  # noqa: BLE001
@@ -633,7 +635,7 @@ class MoreFuzzer:
 
     def _steps(self, folder: Path) -> tuple[str, str]:
         text = self.rng.choice(["0", "-1", "nan", "inf", "1,0", "0.5,-0.5", "-0", "1e-400", "0,0,0", "-inf"])
-        code, err, _ = self._main(["coupling-study", "--steps", text])
+        code, err, _ = self._main(["coupling-study", f"--steps={text}"])  # "=": a value may start with "-"
         return self._clear(code, err, f"--steps {text}", "is not a positive step")
 
     def _sigterm(self, folder: Path) -> tuple[str, str]:

@@ -74,11 +74,15 @@ def read_reference(path: Path) -> pd.DataFrame:
     Raises
     ------
     InputError
-        A cell that is not a number, naming the file, its line and column.
+        A cell that is not a number, naming the file, its line and column; a file that is not a
+        CSV table (rows of unequal length, not UTF-8), naming the file and what pandas saw.
     """
     from plant_fmu.errors import InputError
 
-    data = pd.read_csv(path)
+    try:
+        data = pd.read_csv(path)
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        raise InputError(f"{path}: not a CSV table ({str(exc).strip().splitlines()[0]})") from None
     for col in data.columns:
         if pd.api.types.is_numeric_dtype(data[col]):
             continue
