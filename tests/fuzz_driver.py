@@ -541,8 +541,10 @@ class MoreFuzzer:
         return "ok", ""
 
     def _spec(self, folder: Path) -> tuple[str, str]:
-        from orchestrator.sweep.spec import MAX_POINTS, count_points, load_spec
+        from orchestrator.sweep import spec as spec_mod
         from plant_fmu.errors import InputError
+
+        most = getattr(spec_mod, "MAX_POINTS", 10**6)
 
         rng = self.rng
         names = ["m_c", "m_w", "c_c", "c_w", "d_w", "n_sub", "noise_seed", "tire_lift_off"]
@@ -556,17 +558,17 @@ class MoreFuzzer:
             grid.pop("plant.noise_seed", None)
         path = folder / "spec.json"
         path.write_text(json.dumps(data))
-        n = count_points(data)[0]
+        n = math.prod(len(v) for v in grid.values()) * len(data.get("seeds", [0]))  # counted here, not by the code
         try:
-            load_spec(path)
+            spec_mod.load_spec(path)
         except InputError as exc:
             msg = str(exc)
-            if n > MAX_POINTS and not (msg.startswith(f"{path}: the sweep has {n:,} points") and "\n" not in msg):
+            if n > most and not (msg.startswith(f"{path}: the sweep has {n:,} points") and "\n" not in msg):
                 return "unclear", f"{n} points: {msg[:300]}"
             return "refused", ""
         except MemoryError:
             return "unclear", f"{n} points: MemoryError"
-        if n > MAX_POINTS:
+        if n > most:
             return "unclear", f"{n} points accepted"
         return "ok", ""
 
@@ -597,7 +599,7 @@ class MoreFuzzer:
                 with zipfile.ZipFile(good) as src:
                     for info in src.infolist():
                         zf.writestr(info.filename, src.read(info))
-                zf.writestr("resources/zeros.bin", b"\0" * (ssp_mod.MAX_SSP_BYTES // 64 + 1) * 64)
+                zf.writestr("resources/zeros.bin", b"\0" * ((2 << 20) + 64))
             expect = ("unpack to", str(target))
         elif kind == "nossd":
             with zipfile.ZipFile(target, "w") as zf:
@@ -612,20 +614,21 @@ class MoreFuzzer:
             target.write_bytes(bytes(data))
         if kind == "cache":  # a cached member damaged (or removed) after an earlier extraction
             ssp_mod.load_ssp(target)
-            cached = ssp_mod.ssp_cache() / hashlib.sha256(bytes(data)).hexdigest()
+            cached = Path(tempfile.gettempdir()) / "suspension-ssp" / hashlib.sha256(bytes(data)).hexdigest()
             member = rng.choice([p for p in cached.rglob("*") if p.is_file()])
             if rng.random() < 0.5:
                 raw = member.read_bytes()
                 member.write_bytes(bytes(b ^ 0x01 for b in raw[:16]) + raw[16:])
             else:
                 member.unlink()
-        bomb_limit = ssp_mod.MAX_SSP_BYTES
+        bomb_limit = getattr(ssp_mod, "MAX_SSP_BYTES", None)
         if kind == "bomb":
             ssp_mod.MAX_SSP_BYTES = 1 << 20  # a small bound, so the bomb stays cheap to build
         try:
             code, err, _ = self._main(["run", str(target), "--stop-time", "0.05", "--out", str(folder / "o")])
         finally:
-            ssp_mod.MAX_SSP_BYTES = bomb_limit
+            if bomb_limit is not None:
+                ssp_mod.MAX_SSP_BYTES = bomb_limit
         half = [p for p in (Path(tempfile.gettempdir()) / "suspension-ssp").glob(".*") if p.is_dir()]
         if kind in ("good", "cache"):
             if code != 0:
@@ -639,34 +642,30 @@ class MoreFuzzer:
         return self._clear(code, err, f"--steps {text}", "is not a positive step")
 
     def _sigterm(self, folder: Path) -> tuple[str, str]:
-        import os
+        """SIGTERM to a ``suspension run`` process at a random moment (a process of its own: the
+        signal's default action ends a process)."""
         import signal
-        import threading
-
-        from orchestrator.cosim.master import Terminated
+        import subprocess
+        import time
 
         rng = self.rng
         out = folder / "o"
         fmt = rng.choice(["csv", "parquet"])
-        delay = rng.uniform(0.0, 1.5)
-        timer = threading.Timer(delay, os.kill, (os.getpid(), signal.SIGTERM))
-        timer.start()
-        try:
-            try:
-                code, err, _ = self._main(["run", "passive-P1", "--stop-time", "4", "--format", fmt, "--out",
-                                           str(out)])
-            finally:
-                timer.cancel()
-                timer.join()
-        except Terminated:  # the signal came after the command returned: nothing to judge
-            return "ok", ""
-        finally:
-            signal.signal(signal.SIGTERM, signal.SIG_DFL)
+        proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "passive-P1", "--stop-time", "4",
+                                 "--format", fmt, "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                                stderr=subprocess.PIPE, text=True)
+        delay = rng.uniform(0.5, 6.0)
+        time.sleep(delay)
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+        code = proc.returncode
         left = self._leftovers(out)
         if left:
-            return "unclear", f"SIGTERM after {delay:.2f} s: left {left}"
+            return "unclear", f"SIGTERM after {delay:.2f} s: exit {code}, left {left}"
         if code == 0:
             return "ok", ""
+        if code == -signal.SIGTERM and not (out.exists() and any(out.iterdir())):
+            return "ok", ""  # before the command started (interpreter start-up): nothing begun, nothing left
         if code != 143:
             return "unclear", f"SIGTERM after {delay:.2f} s: exit {code}: {err[-300:]}"
         part = out / f"passive-P1.partial.{fmt}"

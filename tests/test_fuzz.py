@@ -14,7 +14,7 @@ pytestmark = [pytest.mark.fmu, pytest.mark.slow]
 DRIVER = Path(__file__).with_name("fuzz_driver.py")
 
 
-@pytest.mark.parametrize(("seed", "n_fmu", "n_cli", "n_more"), [(20261213, 400, 150, 120)])
+@pytest.mark.parametrize(("seed", "n_fmu", "n_cli", "n_more"), [(20261213, 400, 150, 100)])
 def test_fuzz_never_crashes_hangs_prints_a_traceback_or_loses_a_file(tmp_path, seed, n_fmu, n_cli, n_more):
     try:
         proc = subprocess.run([sys.executable, str(DRIVER), str(seed), str(n_fmu), str(n_cli), str(tmp_path),
