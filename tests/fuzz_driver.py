@@ -344,6 +344,10 @@ class MoreFuzzer:
         self.work = work
         self.cli = CliFuzzer(rng, work)
         self._ssp_path: Path | None = None
+        from orchestrator import results
+
+        # result formats of the fuzzed checkout ('suspension run --format'; one that predates it writes CSV only)
+        self.formats = ["csv", "parquet"] if hasattr(results, "ResultWriter") else ["csv"]
 
     # --- helpers ---------------------------------------------------------------------
     def _main(self, args: list[str]) -> tuple[int, str, str]:
@@ -422,7 +426,7 @@ class MoreFuzzer:
         rng = self.rng
         out = folder / "out"
         if rng.random() < 0.5:  # held by a live process (this one): refused before any work
-            args, main_file = rng.choice(self._WRITERS)
+            args, main_file = rng.choice([w for w in self._WRITERS if "parquet" not in w[0] or len(self.formats) > 1])
             with claim(out / main_file):
                 code, err, _ = self._main([*args, "--out", str(out)])
                 written = [p.name for p in out.iterdir() if not p.name.endswith(".lock")]
@@ -443,7 +447,7 @@ class MoreFuzzer:
         rng = self.rng
         (folder / "file").write_text("x")
         bad = rng.choice(["/proc/nope", str(folder / "file" / "sub"), "/dev/null/x", "/proc/self/nope/deeper"])
-        args, _ = rng.choice(self._WRITERS)
+        args, _ = rng.choice([w for w in self._WRITERS if "parquet" not in w[0] or len(self.formats) > 1])
         code, err, out = self._main([*args, "--out", bad])
         if "co-simulations" in out or "NSGA-II" in out or "wrote" in out:
             return "unclear", f"{args} --out {bad}: worked before refusing the output"
@@ -650,9 +654,10 @@ class MoreFuzzer:
 
         rng = self.rng
         out = folder / "o"
-        fmt = rng.choice(["csv", "parquet"])
+        fmt = rng.choice(self.formats)
+        extra = ["--format", fmt] if len(self.formats) > 1 else []
         proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "passive-P1", "--stop-time", "4",
-                                 "--format", fmt, "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+                                 *extra, "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
                                 stderr=subprocess.PIPE, text=True)
         delay = rng.uniform(0.5, 6.0)
         time.sleep(delay)
