@@ -89,6 +89,27 @@ def result_format(path: Path) -> str:
     return "parquet" if Path(path).suffix.lower() == ".parquet" else "csv"
 
 
+#: Bytes per value of a result file, as measured on est-P1 (README "Results"), for the space check.
+BYTES_PER_VALUE = {"csv": 19, "parquet": 8}
+
+
+def check_space(path: Path, ticks: int, columns: int, fmt: str) -> None:
+    """Refuse, before the run, a result that would not fit on the disk of ``path``'s folder
+    (``ticks`` rows of ``columns`` values, :data:`BYTES_PER_VALUE` each: an estimate)."""
+    import shutil
+
+    need = ticks * (columns + 1) * BYTES_PER_VALUE[fmt]
+    try:
+        free = shutil.disk_usage(Path(path).parent).free
+    except OSError:
+        return
+    if need > free:
+        raise InputError(f"{path}: {ticks} ticks x {columns + 1} columns make about {need / 2**30:.3g} GiB of "
+                         f"{fmt.upper() if fmt == 'csv' else fmt.title()}, more than the {free / 2**30:.1f} GiB "
+                         f"free on {Path(path).parent}; run shorter, record fewer signals"
+                         f"{' or write --format parquet' if fmt == 'csv' else ''}")
+
+
 def _temp_beside(path: Path) -> Path:
     """A new empty temporary file beside ``path`` (its mode as the umask makes it, like any new file)."""
     import secrets

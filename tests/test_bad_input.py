@@ -82,10 +82,14 @@ def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
                              text=True, cwd=tmp_path)
     lock = out / "passive-P1.csv.lock"
     deadline = time.monotonic() + 60
-    while not lock.exists() and first.poll() is None and time.monotonic() < deadline:
+    while not (lock.exists() and lock.read_text().strip()) and first.poll() is None and time.monotonic() < deadline:
         time.sleep(0.02)
-    second = subprocess.run([*cmd, "--set", "plant.m_c=100"], capture_output=True, text=True, cwd=tmp_path,
-                            timeout=300)
+    first.send_signal(signal.SIGSTOP)  # held while the second starts, however long its start takes
+    try:
+        second = subprocess.run([*cmd, "--set", "plant.m_c=100"], capture_output=True, text=True, cwd=tmp_path,
+                                timeout=300)
+    finally:
+        first.send_signal(signal.SIGCONT)
     first_err = first.communicate(timeout=300)[1]
     assert first.returncode == 0, first_err
     assert second.returncode == 2 and "another run" in second.stderr and "is writing" in second.stderr

@@ -47,9 +47,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     import math
 
     from orchestrator.analysis.kpis import MAX_COMFORT_DT, comfort_filter_valid
-    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
+    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted, Execution
     from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, run_scenario
-    from orchestrator.results import FORMATS, ResultWriter, check_output, claim
+    from orchestrator.results import FORMATS, ResultWriter, check_output, check_space, claim
 
     sc = load_scenario(args.scenario, stop_time=args.stop_time)
     overrides = apply_settings(sc.system, args.set)
@@ -64,6 +64,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     inputs = [sc.source, sc.system.source, *(str(i.fmu) for i in sc.system.instances.values()),
               *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path")]
     check_output(out, inputs)
+    n_steps = round(sc.stop_time / sc.system.step)
+    check_space(out, n_steps + 1, len(Execution(sc.system).columns()), fmt)
     reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
                  "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
     notes: list[str] = []
