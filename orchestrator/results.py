@@ -104,9 +104,9 @@ def check_space(path: Path, ticks: int, columns: int, fmt: str) -> None:
     except OSError:
         return
     if need > free:
-        raise InputError(f"{path}: {ticks} ticks x {columns + 1} columns make about {need / 2**30:.3g} GiB of "
-                         f"{fmt.upper() if fmt == 'csv' else fmt.title()}, more than the {free / 2**30:.1f} GiB "
-                         f"free on {Path(path).parent}; run shorter, record fewer signals"
+        raise InputError(f"{path}: {ticks} ticks x {columns + 1} columns of {fmt} make about {need / 2**30:.3g} GiB, "
+                         f"more than the {free / 2**30:.1f} GiB free on {Path(path).parent}; run shorter, record "
+                         "fewer signals"
                          f"{' or write --format parquet' if fmt == 'csv' else ''}")
 
 
