@@ -489,6 +489,12 @@ def test_a_reference_csv_with_text_is_one_line_naming_file_line_and_column(tmp_p
     ref.write_text("time,plant.x_cw\n0,0\nzero,1e-3\n")
     with pytest.raises(InputError, match=r"line 3, column 'time': 'zero' is not a number"):
         read_reference(ref)
+    # a decimal comma: the first row one cell longer (pandas would make its first cell the index, shifted)
+    for text, line in (("time,plant.x_cw\n0,1,5\n0.001,2\n", 2), ("time,plant.x_cw\n0,1\n0.001,2,5\n", 3)):
+        ref.write_text(text)
+        with pytest.raises(InputError) as info:
+            read_reference(ref)
+        assert str(info.value) == f"{ref}: line {line} has 3 cells, the header 2"
 
 
 def test_a_sweep_part_without_point_id_is_skipped_like_a_damaged_one(tmp_path):

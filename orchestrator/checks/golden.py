@@ -74,14 +74,22 @@ def read_reference(path: Path) -> pd.DataFrame:
     Raises
     ------
     InputError
-        A cell that is not a number, naming the file, its line and column; a file that is not a
-        CSV table (rows of unequal length, not UTF-8), naming the file and what pandas saw.
+        A cell that is not a number, naming the file, its line and column; a row of another
+        length than the header, naming its line; a file that is not a CSV table (not UTF-8).
     """
+    import warnings
+
     from plant_fmu.errors import InputError
 
     try:
-        data = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        with warnings.catch_warnings():
+            # a first row longer than the header would silently become the index (its cells shifted)
+            warnings.simplefilter("error", pd.errors.ParserWarning)
+            data = pd.read_csv(path, index_col=False)
+    except (pd.errors.ParserError, pd.errors.ParserWarning, pd.errors.EmptyDataError, UnicodeDecodeError) as exc:
+        ragged = _ragged_line(Path(path))
+        if ragged is not None:
+            raise InputError(f"{path}: line {ragged[0]} has {ragged[1]} cells, the header {ragged[2]}") from None
         raise InputError(f"{path}: not a CSV table ({str(exc).strip().splitlines()[0]})") from None
     for col in data.columns:
         if pd.api.types.is_numeric_dtype(data[col]):
@@ -93,6 +101,24 @@ def read_reference(path: Path) -> pd.DataFrame:
             raise InputError(f"{path}: line {_line_of_row(Path(path), row)}, column {col!r}: "
                              f"{values.iloc[row]!r} is not a number")
     return data
+
+
+def _ragged_line(path: Path) -> tuple[int, int, int] | None:
+    """(line, cells, cells of the header) of the first row whose length differs from the header's, or None."""
+    import csv
+
+    try:
+        with open(path, encoding="utf-8", newline="") as f:
+            rows = csv.reader(f)
+            header = next(rows, None)
+            if header is None:
+                return None
+            for row in rows:
+                if row and len(row) != len(header):
+                    return rows.line_num, len(row), len(header)
+    except (OSError, UnicodeDecodeError, csv.Error):
+        return None
+    return None
 
 
 def _line_of_row(path: Path, row: int) -> int:
