@@ -1040,7 +1040,10 @@ def _sigint_as_flag(flag: list) -> Callable[[], None]:
 
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # SIGTERM only where the process takes it as an interrupt (the command line: terminate_as_interrupt);
+    # elsewhere it keeps its own meaning (by default, the end of the process)
+    signals = [signal.SIGINT] + ([signal.SIGTERM] if signal.getsignal(signal.SIGTERM) is _raise_terminated else [])
+    previous = {sig: signal.getsignal(sig) for sig in signals}
 
     def handler(signum, frame):
         if flag:
@@ -1060,18 +1063,20 @@ def _sigint_as_flag(flag: list) -> Callable[[], None]:
     return restore
 
 
+def _raise_terminated(signum, frame):
+    raise Terminated
+
+
 def terminate_as_interrupt() -> None:
     """Make SIGTERM raise :class:`Terminated` (a KeyboardInterrupt) in the main thread, so that a
-    command stopped by it cleans up as after Ctrl-C: partial result, temporary files and lock removed."""
+    command stopped by it cleans up as after Ctrl-C: partial result, temporary files and lock removed;
+    a run in progress stops after its current stretch of ticks, as on Ctrl-C."""
     import signal
     import threading
 
-    def handler(signum, frame):
-        raise Terminated
-
     if threading.current_thread() is threading.main_thread():
         try:
-            signal.signal(signal.SIGTERM, handler)
+            signal.signal(signal.SIGTERM, _raise_terminated)
         except ValueError:  # not the main interpreter
             pass
 
