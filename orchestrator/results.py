@@ -176,7 +176,8 @@ class ResultWriter:
         else:
             import pyarrow.parquet as pq
 
-            self._writer = pq.ParquetWriter(str(self.tmp), self._schema, compression="snappy")
+            # dictionary encoding costs ten times the rest on float signals and saves nothing: off
+            self._writer = pq.ParquetWriter(str(self.tmp), self._schema, compression="snappy", use_dictionary=False)
 
     def block(self, first: int, rows: np.ndarray) -> None:
         """Ticks ``first .. first + len(rows) - 1``: one row each (the columns given to :meth:`open`)."""
