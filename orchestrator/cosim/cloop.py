@@ -139,8 +139,8 @@ class CompiledPlan:
 
     def run(self, n0: int, n1: int, row0: int = 0) -> tuple[int, tuple[str, str, int] | None]:
         """Macro steps n0 .. n1-1, tick m recorded in row m - row0 of the table (ticks n0+1 .. n1 must
-        fit in it): (steps done, None) or (the failed step, (instance, call, status))."""
-        if not (0 <= n0 + 1 - row0 and n1 - row0 < self._rows.shape[0]):
+        fit in it, unless it has no columns): (steps done, None) or (the failed step, (instance, call, status))."""
+        if self._rows.shape[1] and not (0 <= n0 + 1 - row0 and n1 - row0 < self._rows.shape[0]):
             raise ValueError(f"ticks {n0 + 1} .. {n1} do not fit in the table from tick {row0}")
         h, jacobi, nf, *rest = self._args
         done = self._fn(n0, n1, h, jacobi, nf, *rest, row0, *self._tail)
