@@ -189,16 +189,16 @@ def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] |
     loop = master.Execution._loop
     found: dict[str, float] = {}
 
-    def measuring(self, plan, blocks, rows, col_src, n_steps, h, *rest):
+    def measuring(self, plan, rec, n_steps, h, *rest):
         noop = [(lib.set_real, *e[1:8], lib.do_step, lib.get_real, *e[10:]) for e in plan]
         t0 = time.perf_counter()
-        loop(self, noop, blocks, rows, col_src, n_steps, h, *rest)
+        loop(self, noop, rec, n_steps, h, *rest)
         found["loop"] = time.perf_counter() - t0
         found["steps"] = n_steps
         found["kind"] = self.loop_kind
         if self.loop_kind == "compiled":  # C calling C: the calls themselves cost nanoseconds, all the master's
             found["calls"] = 0.0
-            return loop(self, plan, blocks, rows, col_src, min(n_steps, 1), h, *rest)
+            return loop(self, plan, rec, min(n_steps, 1), h, *rest)
         calls = [(e[1], e[2], e[3], e[4], e[10], e[11], e[12]) for e in plan]
         set_real, do_step, get_real = lib.set_real, lib.do_step, lib.get_real
         t0 = time.perf_counter()
@@ -211,7 +211,7 @@ def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] |
                 if n_out:
                     get_real(comp, out_vr, n_out, out_val)
         found["calls"] = time.perf_counter() - t0
-        return loop(self, plan, blocks, rows, col_src, min(n_steps, 1), h, *rest)
+        return loop(self, plan, rec, min(n_steps, 1), h, *rest)
 
     master.Execution._loop = measuring
     try:
