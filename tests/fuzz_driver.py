@@ -54,6 +54,19 @@ def _pick_real(rng: random.Random) -> float:
     return rng.choice(REALS) if rng.random() < 0.6 else rng.gauss(0, 1) * 10 ** rng.randint(-6, 6)
 
 
+def run_cli(args: list[str]) -> tuple[int, str, str]:
+    """``suspension ARGS`` in this process: (exit status, stderr, stdout)."""
+    from orchestrator.cli import main
+
+    err, out = io.StringIO(), io.StringIO()
+    with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
+        try:
+            code = main(args)
+        except SystemExit as exc:  # argparse
+            code = exc.code if isinstance(exc.code, int) else 2
+    return code, err.getvalue(), out.getvalue()
+
+
 class FmuFuzzer:
     def __init__(self, rng: random.Random, work: Path):
         from fmpy import extract, read_model_description
@@ -183,15 +196,8 @@ class CliFuzzer:
                                         for k, v in self.controlled["instances"].items()}
 
     def _main(self, args: list[str]) -> tuple[int, str]:
-        from orchestrator.cli import main
-
-        err, out = io.StringIO(), io.StringIO()
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            try:
-                code = main(args)
-            except SystemExit as exc:  # argparse
-                code = exc.code if isinstance(exc.code, int) else 2
-        return code, err.getvalue()
+        code, err, _ = run_cli(args)
+        return code, err
 
     def case(self, i: int) -> tuple[str, str]:
         rng = self.rng
@@ -351,15 +357,7 @@ class MoreFuzzer:
 
     # --- helpers ---------------------------------------------------------------------
     def _main(self, args: list[str]) -> tuple[int, str, str]:
-        from orchestrator.cli import main
-
-        err, out = io.StringIO(), io.StringIO()
-        with contextlib.redirect_stderr(err), contextlib.redirect_stdout(out):
-            try:
-                code = main(args)
-            except SystemExit as exc:  # argparse
-                code = exc.code if isinstance(exc.code, int) else 2
-        return code, err.getvalue(), out.getvalue()
+        return run_cli(args)
 
     @staticmethod
     def _clear(code: int, err: str, *words: str, codes=(2,)) -> tuple[str, str]:
