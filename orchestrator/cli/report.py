@@ -12,8 +12,7 @@ from plant_fmu.errors import InputError
 
 def cmd_report(args: argparse.Namespace) -> int:
     from orchestrator.cli.cosim import own_controllers
-    from orchestrator.cosim.master import CoSimulationError
-    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names, run_all, scenario_for, write_report
+    from orchestrator.report.section5 import CONTROLLERS, ROADS, parse_names, scenario_for
 
     if args.jobs is not None and args.jobs < 1:
         raise InputError(f"--jobs: {args.jobs} must be at least 1")
@@ -27,7 +26,16 @@ def cmd_report(args: argparse.Namespace) -> int:
             raise InputError(f"--controller {o.fmu}={o.name}: {o.name!r} is the name of one of ours; "
                              "name yours FILE.fmu=NAME")
         scenario_for(roads[0], o, args.states)  # every problem of its map, before anything runs
-    out = Path(args.out)
+    from orchestrator.results import writing
+
+    with writing(Path(args.out), "report.md") as out:
+        return _report(args, roads, ctrls, own, out)
+
+
+def _report(args: argparse.Namespace, roads: list[str], ctrls: list[str], own: list, out: Path) -> int:
+    from orchestrator.cosim.master import CoSimulationError
+    from orchestrator.report.section5 import run_all, write_report
+
     n = len(ctrls) + len(own)
     print(f"{len(roads) * n} co-simulations ({', '.join(roads)} x {n} controllers"
           f"{f', {len(own)} of them yours' if own else ''}; {args.states} states), "

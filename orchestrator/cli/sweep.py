@@ -26,6 +26,9 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
+    from orchestrator.results import check_output
+
+    check_output(out / "results.parquet", [args.spec])  # before any work (the run takes its lock)
     spec = spec_with_controller(Path(args.spec), own[0], out) if own else load_spec(args.spec)
     if args.report and spec.study is None:
         raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(STUDIES)})")
@@ -38,10 +41,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                         upload=True if args.upload else None, retry_failed=args.retry_failed,
                         stop_after=args.stop_after, progress=not args.quiet,
                         command=["suspension", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"] else None)
-    except KeyboardInterrupt:
-        print(f"suspension: sweep interrupted; the finished points are kept in {out}/parts and "
-              f"{out}/results.parquet: run the same command again to resume", file=sys.stderr)
-        return 130
+    except KeyboardInterrupt as exc:
+        from orchestrator.cosim.master import Terminated
+
+        print(f"suspension: sweep {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; the finished "
+              f"points are kept in {out}/parts and {out}/results.parquet: run the same command again to resume",
+              file=sys.stderr)
+        return 143 if isinstance(exc, Terminated) else 130
     failed = res.results["error"].notna() if "error" in res.results else []
     print(f"{res.ran} run(s) now, {res.done_before} done before; {len(res.results)}/{res.points} points done, "
           f"{int(sum(failed))} failed, {res.left} left; {res.wall_time_s:.1f} s")
@@ -111,12 +117,19 @@ STUDY_SPECS: dict[str, tuple[str, tuple[str, ...]]] = {
 
 def cmd_study(args: argparse.Namespace) -> int:
     """``suspension study NAME --out DIR``: every sweep of the study with its report, then ``DIR/README.md``."""
-    from orchestrator.results import write_text
+    from orchestrator.results import writing
 
-    title, specs = STUDY_SPECS[args.name]
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
+    with writing(out, "README.md"):
+        return _study(args, out)
+
+
+def _study(args: argparse.Namespace, out: Path) -> int:
+    from orchestrator.results import write_text
+
+    title, specs = STUDY_SPECS[args.name]
     parts = []
     for stem in specs:
         ns = argparse.Namespace(spec=str(SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),

@@ -268,8 +268,8 @@ following the paper's equation; g = {g:g} m/s². The damper table is piecewise l
 {n_sub} sub-steps per model step <code>dt</code>, the road velocity and F held over the step. Optional white
 measurement noise (seeded) on the <code>*_meas</code> outputs.</p>
 """,
-        steps="""<p>The RK4 sub-step must resolve the wheel mode: a model step <code>dt</code> too coarse for <code>n_sub</code>
-is refused, naming the <code>n_sub</code> that would do.</p>""",
+        steps="""<p>The RK4 sub-step must resolve the wheel mode: a model step <code>dt</code> too coarse for
+<code>n_sub</code> is refused, naming the <code>n_sub</code> that would do.</p>""",
         bad_input="""<p>The rig is driven by the road velocity <code>xd_g</code>; <code>x_g</code> only places
 <code>x_c</code> and <code>x_w</code>. A road fed as <code>x_g</code> alone (it moves while <code>xd_g</code> stays 0)
 is warned of once. A damper table that is not strictly increasing, finite, through the origin and of equal
@@ -298,8 +298,8 @@ L = 0.5 m, v_b = 8 km/h after 0.5 s of flat road; the surrogate ISO 8608 roads P
 <code>csv</code>, a measured profile (distance,elevation at <code>speed_kmh</code>, or time,x_g),
 resampled linearly to <code>dt</code>. The amplitude is multiplied by <code>scale</code> = {scale:g}.</p>
 """,
-        steps="""<p>The road is sampled at <code>dt</code> = {dt:g} s; at a communication step of k model steps the outputs
-are those of the <code>dt</code> sampling at the communication points. A road of finite length ends as
+        steps="""<p>The road is sampled at <code>dt</code> = {dt:g} s; at a communication step of k model steps the
+outputs are those of the <code>dt</code> sampling at the communication points. A road of finite length ends as
 <code>end</code> says: <code>error</code> (the default: the step past the end is refused, naming the road's
 length), <code>hold</code> (last position, zero velocity) or <code>repeat</code> (the record loops, continuous in
 position).</p>""",
@@ -318,8 +318,8 @@ tuned covariances (<code>chassis_*</code>, <code>wheel_*</code>); <code>kind</co
 one filter on the model linearised at rest. Plant data: m_c = {m_c:g} kg, m_w = {m_w:g} kg, c_c = {c_c:g} N/m,
 c_w = {c_w:g} N/m, d_w = {d_w:g} N s/m.</p>
 """,
-        steps="<p>A sampled-data block: the filters are designed for the model step <code>dt</code>, one sample per model "
-              "step, the inputs held over the communication step.</p>",
+        steps="<p>A sampled-data block: the filters are designed for the model step <code>dt</code>, one sample "
+              "per model step, the inputs held over the communication step.</p>",
         bad_input="<p>A filter design that fails for the parameters given is refused at the first step.</p>",
         run=_run_estimator),
     "AdaptiveSuspensionController": ModelDoc(
