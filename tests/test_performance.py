@@ -10,6 +10,7 @@ from orchestrator.analysis.kpis import (
     COMFORT_GAIN,
     COMFORT_POLES,
     COMFORT_ZEROS,
+    F_STAT_DEFAULT,
     KPI_NAMES,
     comfort_filter,
     comfort_filter_sos,
@@ -90,7 +91,7 @@ def test_gain_41():
 
 
 def test_kpi_table_marks_bound_violations():
-    base = {**{k: 1.0 for k in KPI_NAMES}, "x_cw_max_abs": 0.03}
+    base = {**{k: 1.0 for k in KPI_NAMES}, "x_cw_max_abs": 0.03, "x_cw_std": 0.01}
     runs = {"passive": {**base, "F_dyn_rms": 300.0, "F_dyn_min": -900.0},
             "bad": {**base, "F_dyn_rms": 400.0, "F_dyn_min": -1200.0, "x_cw_max_abs": 0.06}}
     t = kpi_table(runs)
@@ -101,3 +102,39 @@ def test_kpi_table_marks_bound_violations():
     row = t[(t.run == "bad") & (t.kpi == "F_dyn_rms")].iloc[0]
     assert row["gain"] == pytest.approx(1 - 400 / 300)
     assert row["bound"] == pytest.approx(1160.5 / 3, abs=0.02)
+
+
+def test_bounds_include_the_deflection_std_of_requirement_3():
+    from orchestrator.analysis.kpis import X_CW_STD_LIMIT, bounds, broken_bounds
+
+    assert bounds()["x_cw_std"] == ("<=", pytest.approx(0.05 / 3))  # x̄_cw/3 by the 3σ rule
+    ok = {"F_dyn_rms": 386.0, "F_dyn_min": -1000.0, "x_cw_std": X_CW_STD_LIMIT, "x_cw_max_abs": 0.05,
+          "F_rms": 800.0, "F_max_abs": 4000.0}
+    assert broken_bounds(ok) == []  # every limit itself is kept (≤), min F_dyn strictly above -F_stat
+    bad = {**ok, "x_cw_std": 0.017, "F_dyn_rms": 386.9, "F_dyn_min": -1161.0}
+    assert broken_bounds(bad) == ["F_dyn_rms", "F_dyn_min", "x_cw_std"]
+
+
+def test_lift_off_reading_on_gaussian_roads_compares_with_passive():
+    from orchestrator.analysis.kpis import kept_bounds, lift_off_share
+
+    f_stat = 1160.5
+    f_dyn = np.array([[-f_stat, 0.0, 10.0, -f_stat], [-f_stat, 0.0, 0.0, 0.0]])
+    np.testing.assert_allclose(lift_off_share(f_dyn, f_stat), [0.5, 0.25])
+    run = {"F_dyn_min": -f_stat, "lift_off_share": 0.25}
+    assert kept_bounds(run, f_stat)["F_dyn_min"] is False  # strict: lifted once is a break
+    assert kept_bounds(run, f_stat, passive_lift_off=0.25)["F_dyn_min"] is True  # no more than passive
+    assert kept_bounds({**run, "lift_off_share": 0.26}, f_stat, passive_lift_off=0.25)["F_dyn_min"] is False
+    # whole sweeps at once: arrays in, arrays out
+    arr = kept_bounds({"F_dyn_rms": np.array([300.0, 400.0])}, np.array([1160.5, 1500.0]))
+    np.testing.assert_array_equal(arr["F_dyn_rms"], [True, True])  # 400 N is within 1500/3
+
+
+def test_kpi_table_reads_min_F_dyn_as_lift_off_on_gaussian_roads():
+    base = {k: 1.0 for k in KPI_NAMES} | {"x_cw_std": 0.01, "x_cw_max_abs": 0.03, "F_dyn_min": -F_STAT_DEFAULT}
+    runs = {"passive": {**base, "lift_off_share": 0.02}, "less": {**base, "lift_off_share": 0.01},
+            "more": {**base, "lift_off_share": 0.03}}
+    strict = violations(kpi_table(runs))
+    assert set(strict.loc[strict.kpi == "F_dyn_min", "run"]) == {"passive", "less", "more"}
+    read = violations(kpi_table(runs, lift_off=True))
+    assert set(read.loc[read.kpi == "F_dyn_min", "run"]) == {"more"}

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -47,15 +48,89 @@ KPIS = (
 KPI_NAMES = tuple(k.name for k in KPIS)
 
 
+#: Deflection limit x̄_cw of requirement 3, m.
+X_CW_LIMIT = 0.05
+#: ‖x_cw‖_std ≤ x̄_cw/3 (requirement 3 by the 3σ rule, as the deflection scheduling and Fig. 11 use it), m.
+X_CW_STD_LIMIT = X_CW_LIMIT / 3.0
+#: Slack of "no more lift-off than passive" (shares of samples; float noise only).
+LIFT_OFF_TOLERANCE = 1e-12
+
+
 def bounds(F_stat: float = F_STAT_DEFAULT) -> dict[str, tuple[str, float]]:
-    """The bounds of requirements 2–4: KPI name → (relation, limit)."""
+    """The bounds of requirements 2–4: KPI name → (relation, limit).
+
+    Every check of a bound (KPI tables, sweep rows, studies, the marks in every figure) goes
+    through :func:`kept_bounds`, which reads these.
+    """
     return {
         "F_dyn_rms": ("<=", F_stat / 3.0),
         "F_dyn_min": (">", -F_stat),
-        "x_cw_max_abs": ("<=", 0.05),
+        "x_cw_std": ("<=", X_CW_STD_LIMIT),
+        "x_cw_max_abs": ("<=", X_CW_LIMIT),
         "F_rms": ("<=", 800.0),
         "F_max_abs": ("<=", 4000.0),
     }
+
+
+def bound_labels(F_stat: float = F_STAT_DEFAULT, lift_off: bool = False) -> dict[str, str]:
+    """Each bound of :func:`bounds` in words with its number, for legends and messages.
+
+    With ``lift_off`` (a Gaussian surrogate road), min F_dyn > −F_stat reads "no more
+    lift-off than passive" (SPEC, "Road inputs")."""
+    return {
+        "F_dyn_rms": f"‖F_dyn‖_rms ≤ F_stat/3 = {F_stat / 3.0:.1f} N",
+        "F_dyn_min": "no more lift-off than passive" if lift_off else f"min F_dyn > −F_stat = −{F_stat:.1f} N",
+        "x_cw_std": f"‖x_cw‖_std ≤ x̄_cw/3 = {100 * X_CW_STD_LIMIT:.2f} cm",
+        "x_cw_max_abs": f"max|x_cw| ≤ {100 * X_CW_LIMIT:g} cm",
+        "F_rms": "‖F‖_rms ≤ 800 N",
+        "F_max_abs": "max|F| ≤ 4 kN",
+    }
+
+
+def lift_off_share(F_dyn: np.ndarray, F_stat: float = F_STAT_DEFAULT) -> np.ndarray:
+    """Share of the samples (along the last axis) with the tire lifted off, F_dyn = −F_stat."""
+    return np.mean(np.asarray(F_dyn, dtype=float) <= -F_stat * (1 - 1e-9), axis=-1)
+
+
+def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,
+                passive_lift_off: Any = None) -> dict[str, Any]:
+    """Whether each bound of :func:`bounds` that ``values`` has a KPI for is kept.
+
+    Parameters
+    ----------
+    values : mapping
+        KPI name → value (floats, or arrays/Series of runs: the answer is then elementwise);
+        ``lift_off_share`` beside them for the lift-off reading.
+    F_stat : float or array
+        Static wheel load of the run(s), N.
+    passive_lift_off : float or array, optional
+        The passive rig's lift-off share on the same road. Give it on the Gaussian surrogate
+        roads (SPEC, "Road inputs"): min F_dyn > −F_stat is read there as "no more lift-off
+        than passive", ``lift_off_share <= passive_lift_off``; else the strict bound.
+
+    Returns
+    -------
+    dict
+        Bound name (the KPI's) → kept (bool, or bool array). A value that is NaN breaks its bound.
+    """
+    out: dict[str, Any] = {}
+    for name, (rel, limit) in bounds(F_stat).items():
+        if name == "F_dyn_min" and passive_lift_off is not None and "lift_off_share" in values:
+            out[name] = np.asarray(values["lift_off_share"]) <= np.asarray(passive_lift_off) + LIFT_OFF_TOLERANCE
+        elif name in values:
+            v = np.asarray(values[name], dtype=float)
+            out[name] = v <= limit if rel == "<=" else v > limit
+        else:
+            continue
+        if np.ndim(out[name]) == 0:
+            out[name] = bool(out[name])
+    return out
+
+
+def broken_bounds(values: Mapping[str, Any], F_stat: float = F_STAT_DEFAULT,
+                  passive_lift_off: float | None = None) -> list[str]:
+    """Names of the bounds one run breaks (:func:`kept_bounds`, same arguments), in the order of :func:`bounds`."""
+    return [name for name, ok in kept_bounds(values, F_stat, passive_lift_off).items() if not ok]
 
 
 # G_f,comf (6): 6.9e4 s² (s + 6.9) / ((s + 0.8)² (s + 12.6) (s + 94.3) (s + 628.3))
@@ -106,22 +181,34 @@ def compute_kpis(signals: Mapping[str, np.ndarray], dt: float) -> dict[str, np.n
     if missing:
         raise KeyError(f"compute_kpis: missing signals {missing}")
     xdd_c = np.asarray(signals["xdd_c"], dtype=float)
-    f_dyn = np.asarray(signals["F_dyn"], dtype=float)
-    x_cw = np.asarray(signals["x_cw"], dtype=float)
     force = np.asarray(signals["F"], dtype=float)
     power = np.maximum(force * np.asarray(signals["v_act"], dtype=float), 0.0)
+    bounded = bound_kpis(signals)
     return {
         "xdd_c_comf_rms": _rms(comfort_filter(xdd_c, dt)),
         "xdd_c_max_abs": np.max(np.abs(xdd_c), axis=-1),
-        "F_dyn_rms": _rms(f_dyn),
-        "F_dyn_min": np.min(f_dyn, axis=-1),
-        "x_cw_std": np.std(x_cw, axis=-1),
-        "x_cw_min": np.min(x_cw, axis=-1),
-        "x_cw_max_abs": np.max(np.abs(x_cw), axis=-1),
-        "F_rms": _rms(force),
-        "F_max_abs": np.max(np.abs(force), axis=-1),
+        "F_dyn_rms": bounded["F_dyn_rms"],
+        "F_dyn_min": bounded["F_dyn_min"],
+        "x_cw_std": bounded["x_cw_std"],
+        "x_cw_min": np.min(np.asarray(signals["x_cw"], dtype=float), axis=-1),
+        "x_cw_max_abs": bounded["x_cw_max_abs"],
+        "F_rms": bounded["F_rms"],
+        "F_max_abs": bounded["F_max_abs"],
         "P_plus_rms": _rms(power),
     }
+
+
+def bound_kpis(signals: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The KPIs that have a bound (:func:`bounds`) from F_dyn (N), x_cw (m) and F (N), time along the last axis.
+
+    They need neither the sample time nor ẍ_c, so a figure can judge its own signals with them.
+    """
+    f_dyn = np.asarray(signals["F_dyn"], dtype=float)
+    x_cw = np.asarray(signals["x_cw"], dtype=float)
+    force = np.asarray(signals["F"], dtype=float)
+    return {"F_dyn_rms": _rms(f_dyn), "F_dyn_min": np.min(f_dyn, axis=-1), "x_cw_std": np.std(x_cw, axis=-1),
+            "x_cw_max_abs": np.max(np.abs(x_cw), axis=-1), "F_rms": _rms(force),
+            "F_max_abs": np.max(np.abs(force), axis=-1)}
 
 
 def performance_gain(controlled: float, passive: float) -> float:
@@ -136,32 +223,29 @@ def performance_gain(controlled: float, passive: float) -> float:
 
 
 def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "passive",
-              F_stat: float = F_STAT_DEFAULT) -> pd.DataFrame:
+              F_stat: float = F_STAT_DEFAULT, lift_off: bool = False) -> pd.DataFrame:
     """Tidy table of KPIs: one row per (run, KPI).
 
     Columns: ``run, kpi, symbol, unit, value, gain`` (41, against the run named
     ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
-    (True/False, NA if no bound).
+    (True/False, NA if no bound; :func:`kept_bounds`). With ``lift_off`` (a Gaussian
+    surrogate road) and runs that carry ``lift_off_share``, min F_dyn is judged as "no more
+    lift-off than passive".
     """
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
     lim = bounds(F_stat)
+    ref_lift = (runs[passive].get("lift_off_share") if lift_off and passive is not None else None)
     rows = []
     for run, values in runs.items():
+        kept = kept_bounds(values, F_stat, ref_lift)
         for k in KPIS:
             v = float(values[k.name])
             ref = float(runs[passive][k.name]) if passive is not None else np.nan
-            rel, limit = lim.get(k.name, (None, np.nan))
-            if rel == "<=":
-                within = bool(v <= limit)
-            elif rel == ">":
-                within = bool(v > limit)
-            else:
-                within = pd.NA
             rows.append({
                 "run": run, "kpi": k.name, "symbol": k.symbol, "unit": k.unit, "value": v,
                 "gain": performance_gain(v, ref) if passive is not None else np.nan,
-                "bound": limit, "within": within,
+                "bound": lim.get(k.name, (None, np.nan))[1], "within": kept.get(k.name, pd.NA),
             })
     return pd.DataFrame(rows)
 

@@ -21,6 +21,54 @@ def pyplot():
     return plt
 
 
+# --- the mark of a broken bound: one convention for every figure ---------------------------
+
+#: ``gid`` of every artist that marks a broken bound (tests and readers find the marks by it).
+BOUND_MARK_GID = "bound-mark"
+#: The mark: a red cross with a thin black edge, visible on light, dark and coloured ground.
+BOUND_MARK_STYLE = {"marker": "X", "markerfacecolor": "#e8101e", "markeredgecolor": "black", "linestyle": "none"}
+#: What the mark says in a legend; :func:`bound_mark_label` adds which bounds.
+BOUND_MARK_TEXT = "✗ breaks a bound"
+
+
+def mark_broken(ax, x, y, size: float = 11.0):
+    """Draw the broken-bound mark at the data points ``(x, y)`` of ``ax`` (for a polar axes: θ, r).
+
+    The one visual mark of a broken bound in every figure (:data:`BOUND_MARK_STYLE`), above
+    everything else and without changing the axes' limits. Returns the artist (its ``gid`` is
+    :data:`BOUND_MARK_GID`), or None for no points.
+    """
+    x, y = np.atleast_1d(np.asarray(x, dtype=float)), np.atleast_1d(np.asarray(y, dtype=float))
+    if x.size == 0:
+        return None
+    (line,) = ax.plot(x, y, markersize=size, markeredgewidth=0.6 if size < 8 else 0.9, zorder=11, clip_on=False,
+                      gid=BOUND_MARK_GID, label="_nolegend_", scalex=False, scaley=False, **BOUND_MARK_STYLE)
+    return line
+
+
+def bound_mark_handle(label: str, size: float = 10.0):
+    """A legend entry of the mark, with ``label`` (:func:`bound_mark_label`)."""
+    from matplotlib.lines import Line2D
+
+    return Line2D([], [], markersize=size, markeredgewidth=0.9, label=label, **BOUND_MARK_STYLE)
+
+
+def bound_mark_label(F_stat: float | None = None, lift_off: bool = False, which=None, width: int | None = 60) -> str:
+    """The legend text of the mark: "✗ breaks a bound: ‖F_dyn‖_rms ≤ F_stat/3 = 386.8 N, …".
+
+    ``which``: the bound names (:func:`orchestrator.analysis.kpis.bounds`) a figure can
+    show, default all; ``lift_off``: the Gaussian-road reading of min F_dyn; ``width``:
+    wrap the text at about this many characters (None: one line).
+    """
+    import textwrap
+
+    from orchestrator.analysis.kpis import F_STAT_DEFAULT, bound_labels
+
+    labels = bound_labels(F_STAT_DEFAULT if F_stat is None else F_stat, lift_off)
+    text = f"{BOUND_MARK_TEXT}: " + ", ".join(labels[k] for k in (which or labels))
+    return "\n".join(textwrap.wrap(text, width)) if width else text
+
+
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     """Save ``fig`` as PNG (whole or not at all; creating the folder), close it, return the path."""
     from orchestrator.results import atomic_write

@@ -7,8 +7,8 @@
   with the discrete filter the KPIs actually use.
 - :func:`plot_bump_signals` — Fig. 12: signals of the singular disturbance event (bump), with
   the limits −F_stat and ±x_cw,max and the adaptation parameters q_fdyn, q_susp.
-- :func:`plot_spider` — Fig. 13: spider chart of the performance gains (41) against passive;
-  the centre stands for a gain of −40 % or less.
+- :func:`plot_spider` — Fig. 13: spider chart of the performance gains (41) against passive,
+  on one radial scale for every road (:data:`SPIDER_RANGE`), broken bounds marked.
 
 Each plot function writes a PNG (dpi 110) and returns its path. The data behind the Bode
 plots come from the pure functions :func:`comfort_filter_response` and
@@ -72,7 +72,8 @@ def plot_comfort_filter_bode(path: Path, dt: float = 1e-3,
     plt = pyplot()
     f = np.logspace(-1, 2, 600)
     curves = {"continuous G_f,comf(s) (6)": (comfort_filter_response(f), "k", "-"),
-              f"discrete, Tustin at {dt * 1e3:g} ms": (comfort_filter_response(f, dt), "tab:blue", "--")}
+              f"discrete, Tustin at {dt * 1e3:g} ms, pre-warped at 6 Hz": (comfort_filter_response(f, dt),
+                                                                             "tab:blue", "--")}
     fig, (ax_m, ax_p) = plt.subplots(2, 1, figsize=(8, 6.5), sharex=True)
     for label, (h, color, ls) in curves.items():
         ax_m.semilogx(f, _db(h), color=color, ls=ls, lw=1.4, label=label)
@@ -119,81 +120,198 @@ def plot_damping_conflict(path: Path, dampings: Sequence[float] = (365.0, 600.0,
 
 # --- Fig. 12: bump signals ---------------------------------------------------------------------
 
-def plot_bump_signals(runs: Mapping[str, pd.DataFrame], path: Path, F_stat: float, x_limit: float = 0.05,
-                      title: str = "Singular disturbance event (Fig. 12)") -> Path:
-    """Stacked ẍ_c, F_dyn, x_cw, q_fdyn, q_susp and F of several runs over time.
+#: Where a broken bound is marked in the bump figure: bound → (panel, how the worst sample is found).
+_BUMP_MARK_AT = {"F_dyn_rms": ("F_dyn", "abs"), "F_dyn_min": ("F_dyn", "min"), "x_cw_std": ("x_cw", "dev"),
+                 "x_cw_max_abs": ("x_cw", "abs"), "F_rms": ("F", "abs"), "F_max_abs": ("F", "abs")}
 
-    Each frame has ``time, xdd_c, F_dyn, x_cw, F`` and, for adaptive runs, ``q_fdyn, q_susp``;
-    the q panels are left out if no run has them, and runs without them are skipped there.
-    """
+
+def bump_broken_bounds(runs: Mapping[str, pd.DataFrame], F_stat: float) -> dict[str, list[str]]:
+    """The bounds each run breaks, from its own signals (``F_dyn, x_cw, F``; strict bounds)."""
+    from orchestrator.analysis.kpis import bound_kpis, broken_bounds
+
+    return {name: broken_bounds(bound_kpis({c: df[c].to_numpy(float) for c in ("F_dyn", "x_cw", "F")}), F_stat)
+            for name, df in runs.items()}
+
+
+def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float = 0.05,
+                title: str = "Singular disturbance event (Fig. 12)", scheduled: Sequence[str] | None = None,
+                broken: Mapping[str, Sequence[str]] | None = None):
+    """The bump figure as a matplotlib figure (see :func:`plot_bump_signals`)."""
+    from orchestrator.analysis.kpis import KPIS
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
+    has_q = [q for q in ("q_fdyn", "q_susp") if any(q in df for df in runs.values())]
+    scheduled = [n for n in runs if any(q in runs[n] for q in has_q)] if scheduled is None else list(scheduled)
     panels = [("xdd_c", "ẍ_c [m/s²]", 1.0), ("F_dyn", "F_dyn [N]", 1.0), ("x_cw", "x_cw [cm]", 100.0)]
-    panels += [(q, f"{q} [-]", 1.0) for q in ("q_fdyn", "q_susp") if any(q in df for df in runs.values())]
+    panels += [(q, f"{q} [–]", 1.0) for q in has_q if scheduled]
     panels += [("F", "F [N]", 1.0)]
-    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 1.9 * len(panels) + 1), sharex=True, squeeze=False)
+    fig, axes = plt.subplots(len(panels), 1, figsize=(9, 1.9 * len(panels) + 1.4), sharex=True, squeeze=False)
     axes = axes[:, 0]
-    colors = _colors(runs)
-    for name, df in runs.items():
-        for ax, (col, _, scale) in zip(axes, panels):
-            if col in df:
-                ax.plot(df["time"], df[col] * scale, color=colors[name], lw=1.1, label=name)
     by_col = {col: ax for ax, (col, _, _) in zip(axes, panels)}
-    by_col["F_dyn"].axhline(-F_stat, color="r", ls="--", lw=0.9, label="−F_stat")
+    scale = {col: f for col, _, f in panels}
+    colors = _colors(runs)
+    broken = bump_broken_bounds(runs, F_stat) if broken is None else {n: list(broken.get(n, [])) for n in runs}
+    symbol = {k.name: k.symbol for k in KPIS}
+    lines = {}
+    for name, df in runs.items():
+        for ax, (col, _, f) in zip(axes, panels):
+            if col in df and (col not in ("q_fdyn", "q_susp") or name in scheduled):
+                (lines[name, col],) = ax.plot(df["time"], df[col] * f, color=colors[name], lw=1.1, label=name)
+        t = df["time"].to_numpy(float)
+        for b in broken[name]:
+            col, how = _BUMP_MARK_AT.get(b, ("F_dyn", "abs"))
+            v = df[col].to_numpy(float)
+            i = int(np.argmin(v) if how == "min" else np.argmax(np.abs(v - v.mean()) if how == "dev" else np.abs(v)))
+            mark_broken(by_col[col], t[i], v[i] * scale[col])
+    ax_f, ax_x = by_col["F_dyn"], by_col["x_cw"]
+    ax_f.axhline(-F_stat, color="r", ls="--", lw=0.9)
+    ax_f.annotate(f"−F_stat = −{F_stat:.1f} N (lift-off)", (1.0, -F_stat), xycoords=("axes fraction", "data"),
+                  xytext=(-4, 3), textcoords="offset points", ha="right", va="bottom", fontsize=7.5, color="r")
     for lim in (-x_limit, x_limit):
-        by_col["x_cw"].axhline(100 * lim, color="r", ls="--", lw=0.9)
-    for q in ("q_fdyn", "q_susp"):
+        ax_x.axhline(100 * lim, color="r", ls="--", lw=0.9)
+        sign = "+" if lim > 0 else "−"
+        ax_x.annotate(f"{sign}x̄_cw = {sign}{100 * abs(lim):g} cm (deflection limit)", (1.0, 100 * lim),
+                      xycoords=("axes fraction", "data"), xytext=(-4, -3 if lim > 0 else 3),
+                      textcoords="offset points", ha="right", va="top" if lim > 0 else "bottom", fontsize=7.5,
+                      color="r")
+    ax_x.set_ylim(-100 * x_limit * 1.15, 100 * x_limit * 1.15)
+    unscheduled = [n for n in runs if n not in scheduled]
+    for q in has_q:
         if q in by_col:
             by_col[q].set_ylim(-0.05, 1.05)
+            if unscheduled:
+                by_col[q].text(0.01, 0.93, f"not drawn: {', '.join(unscheduled)} (no scheduling in that control law)",
+                               transform=by_col[q].transAxes, fontsize=7.5, color="0.35", va="top")
     for ax, (_, label, _) in zip(axes, panels):
         ax.set_ylabel(label)
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8, loc="upper right", ncol=len(runs), framealpha=0.9)
-    by_col["F_dyn"].legend(handles=by_col["F_dyn"].lines[-1:], fontsize=8, loc="lower right")
+    handles = [lines[n, "xdd_c"] for n in runs if (n, "xdd_c") in lines]
+    labels = [n + (f" ✗ {', '.join(symbol.get(b, b) for b in broken[n])}" if broken[n] else "")
+              for n in runs if (n, "xdd_c") in lines]
+    fig.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, 0.965), ncol=max(1, len(handles)),
+               fontsize=7.5, framealpha=0.9)
+    fig.legend([bound_mark_handle("")], [bound_mark_label(F_stat, width=120)], loc="upper center",
+               bbox_to_anchor=(0.5, 0.94), fontsize=7.5, frameon=False)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle(title)
-    fig.tight_layout()
-    return save_figure(fig, path)
+    fig.tight_layout(rect=(0, 0, 1, 0.915))
+    return fig
+
+
+def plot_bump_signals(runs: Mapping[str, pd.DataFrame], path: Path, F_stat: float, x_limit: float = 0.05,
+                      title: str = "Singular disturbance event (Fig. 12)", scheduled: Sequence[str] | None = None,
+                      broken: Mapping[str, Sequence[str]] | None = None) -> Path:
+    """Stacked ẍ_c, F_dyn, x_cw, q_fdyn, q_susp and F of several runs over time.
+
+    Each frame has ``time, xdd_c, F_dyn, x_cw, F`` and, for adaptive runs, ``q_fdyn, q_susp``.
+    The q panels show the runs named in ``scheduled`` (default: every run with them; a
+    controller whose law does not schedule is left out there, and the panel says so), and
+    are left out if none. The limits −F_stat and ±x̄_cw are drawn and labelled. A run that
+    breaks a bound (``broken``: run → bound names; default from its own signals) carries the
+    broken-bound mark at its worst sample of that signal and in the legend.
+    """
+    return save_figure(bump_figure(runs, F_stat, x_limit, title, scheduled, broken), path)
 
 
 # --- Fig. 13: spider chart ---------------------------------------------------------------------
 
-def spider_radii(gains: pd.DataFrame, floor: float = -0.40) -> pd.DataFrame:
-    """Spider radii: run × KPI symbol, both in order of appearance; gains clipped at ``floor``, NaN → floor."""
+#: The radial scale of every spider chart (gain P_g (41)): one scale for all roads, so that the
+#: charts compare; gains beyond it sit on the centre or on the outer ring (their labels say so).
+SPIDER_RANGE = (-0.40, 0.60)
+
+
+def spider_radii(gains: pd.DataFrame, floor: float = SPIDER_RANGE[0], top: float | None = None) -> pd.DataFrame:
+    """Spider radii: run × KPI symbol, in order of appearance; gains clipped to [``floor``, ``top``], NaN → floor."""
     wide = gains.pivot(index="run", columns="symbol", values="gain")
     wide = wide.reindex(index=pd.unique(gains["run"]), columns=pd.unique(gains["symbol"]))
-    return wide.astype(float).fillna(floor).clip(lower=floor)
+    return wide.astype(float).fillna(floor).clip(lower=floor, upper=top)
 
 
-def plot_spider(gains: pd.DataFrame, path: Path, title: str = "Performance gains against passive (Fig. 13)",
-                floor: float = -0.40) -> Path:
-    """One polygon per run (not passive) of the gains (41) on the KPI axes; bold circle = passive (0 %)."""
+def spider_figure(table: pd.DataFrame, title: str = "Performance gains against passive (Fig. 13)",
+                  kpis: Sequence[str] | None = None, scale: tuple[float, float] = SPIDER_RANGE,
+                  F_stat: float | None = None, lift_off: bool = False):
+    """The spider chart of one road as a matplotlib figure (see :func:`plot_spider`)."""
+    from matplotlib.legend_handler import HandlerTuple
+
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
-    radii = spider_radii(gains, floor).drop(index="passive", errors="ignore")
-    theta = np.linspace(0.0, 2 * np.pi, radii.shape[1], endpoint=False)
+    floor, top = scale
+    kpis = list(kpis) if kpis is not None else list(dict.fromkeys(table["kpi"]))
+    axes_rows = table[table["kpi"].isin(kpis)].copy()
+    axes_rows["order"] = axes_rows["kpi"].map({k: i for i, k in enumerate(kpis)})
+    axes_rows = axes_rows.sort_values("order", kind="stable")
+    radii = spider_radii(axes_rows, floor, top).drop(index="passive", errors="ignore")
+    symbols = list(radii.columns)
+    kpi_of = dict(zip(axes_rows["symbol"], axes_rows["kpi"]))
+    broken = {run: [r.kpi for r in g.itertuples() if r.within is False]
+              for run, g in table.groupby("run", sort=False)} if "within" in table else {}
+    theta = np.linspace(0.0, 2 * np.pi, len(symbols), endpoint=False)
     closed = np.append(theta, theta[0])
     colors = _colors(radii.index)
-    fig, ax = plt.subplots(figsize=(7, 7), subplot_kw={"projection": "polar"})
+    fig, ax = plt.subplots(figsize=(11.5, 7.2), subplot_kw={"projection": "polar"})
+    fig.subplots_adjust(left=0.07, right=0.6, top=0.86, bottom=0.1)
+    handles, labels = [], []
+    mark = bound_mark_handle("", size=8)
+
+    def entry(line, run: str, label: str) -> None:
+        bad = broken.get(run, [])
+        if bad:
+            from orchestrator.analysis.kpis import KPIS
+
+            sym = {k.name: k.symbol for k in KPIS}
+            handles.append((line, mark))
+            labels.append(f"{label} ✗ {', '.join(sym.get(b, b) for b in bad)}")
+        else:
+            handles.append(line)
+            labels.append(label)
+        where = [i for i, s in enumerate(symbols) if kpi_of[s] in bad]
+        r = radii.loc[run].to_numpy() if run in radii.index else np.zeros(len(symbols))
+        mark_broken(ax, theta[where], r[where])
+
+    ring = np.linspace(0.0, 2 * np.pi, 361)
+    (passive_line,) = ax.plot(ring, np.zeros_like(ring), color="k", lw=2.2, zorder=3)
     for run, r in radii.iterrows():
         values = np.append(r.to_numpy(), r.iloc[0])
-        ax.plot(closed, values, color=colors[run], lw=1.6, marker="o", ms=4, label=run)
-        ax.fill(closed, values, color=colors[run], alpha=0.12)
-    top = max(0.2, float(np.ceil(np.nanmax(radii.to_numpy(), initial=0.0) * 10 + 1) / 10))
-    ring = np.linspace(0.0, 2 * np.pi, 361)
-    ax.plot(ring, np.zeros_like(ring), color="k", lw=2.2, label="passive (0 %)")
-    inner = np.arange(np.ceil(floor / 0.2 - 1e-9) * 0.2, top + 1e-9, 0.2)
-    ticks = np.r_[floor, inner[inner > floor + 0.05]]
-    labels = [f"≤ {100 * floor:.0f} %"] + [f"{100 * t:+.0f} %" if abs(t) > 1e-9 else "0 %" for t in ticks[1:]]
+        (line,) = ax.plot(closed, values, color=colors[run], lw=1.6, marker="o", ms=4, zorder=4)
+        ax.fill(closed, values, color=colors[run], alpha=0.10, zorder=2)
+        entry(line, run, run)
+    if "passive" in set(table["run"]):
+        entry(passive_line, "passive", "passive (0 %)")
     ax.set_ylim(floor, top)
-    ax.set_yticks(ticks, labels, fontsize=7)
-    ax.set_xticks(theta, list(radii.columns), fontsize=9)
-    ax.set_rlabel_position(180 / max(1, radii.shape[1]))
-    ax.grid(alpha=0.3)
-    ax.legend(fontsize=8, loc="upper right", bbox_to_anchor=(1.25, 1.1))
-    ax.set_title(title, pad=24)
-    fig.text(0.5, 0.02, f"gain P_g (41) against passive; centre: ≤ {100 * floor:.0f} %, bold circle: passive (0 %)",
-             ha="center", fontsize=8, color="0.3")
-    fig.tight_layout(rect=(0, 0.04, 1, 1))
-    return save_figure(fig, path)
+    ticks = np.arange(np.ceil(floor / 0.2 - 1e-9) * 0.2, top + 1e-9, 0.2)
+    ax.set_yticks(ticks, [""] * len(ticks))  # the rings stay; their labels are drawn above the polygons
+    between = theta[0] + (theta[1] - theta[0]) / 2 if len(theta) > 1 else np.pi / 4
+    for t in ticks:
+        text = (f"≤ {100 * t:.0f} %" if abs(t - floor) < 1e-9 else f"≥ +{100 * t:.0f} %" if abs(t - top) < 1e-9
+                else "0 %" if abs(t) < 1e-9 else f"{100 * t:+.0f} %")
+        ax.text(between, t, text, fontsize=7.5, ha="center", va="center", zorder=10, gid="spider-tick",
+                bbox={"boxstyle": "round,pad=0.15", "fc": "white", "ec": "0.6", "lw": 0.5, "alpha": 0.9})
+    ax.set_xticks(theta, symbols, fontsize=9)
+    ax.grid(alpha=0.35)
+    handles.append(mark)
+    labels.append(bound_mark_label(F_stat, lift_off, width=42))
+    fig.legend(handles, labels, handler_map={tuple: HandlerTuple(ndivide=None)}, fontsize=8, loc="center left",
+               bbox_to_anchor=(0.64, 0.5), frameon=True)
+    fig.suptitle(title, x=0.335, y=0.975)
+    fig.text(0.335, 0.02, f"gain P_g (41) against passive, one scale for every road: centre ≤ {100 * floor:.0f} %, "
+             f"outer ring ≥ +{100 * top:.0f} %; bold circle: passive (0 %)", ha="center", fontsize=8, color="0.3")
+    return fig
+
+
+def plot_spider(table: pd.DataFrame, path: Path, title: str = "Performance gains against passive (Fig. 13)",
+                kpis: Sequence[str] | None = None, scale: tuple[float, float] = SPIDER_RANGE,
+                F_stat: float | None = None, lift_off: bool = False) -> Path:
+    """One polygon per run (not passive) of the gains (41) on the KPI axes; bold circle = passive (0 %).
+
+    ``table`` is one road's tidy KPI table (:func:`orchestrator.analysis.kpis.kpi_table`):
+    ``run, kpi, symbol, gain, within``, any runs. ``kpis`` are the axes (default: every KPI
+    of the table). Every run that breaks a bound (``within`` False, any KPI of the table) has
+    the broken-bound mark on the axes of the bounds it breaks and beside its legend entry,
+    which names them. ``scale`` is the radial range (the same for every road by default).
+    """
+    return save_figure(spider_figure(table, title, kpis, scale, F_stat, lift_off), path)
 
 
 # --- images ------------------------------------------------------------------------------------

@@ -32,6 +32,9 @@ from plant_fmu.errors import InputError
 DESIGN_FILE = Path(__file__).resolve().parents[1] / "data" / "redesign.json"
 #: Report road → co-simulation scenario (estimator and sensor noise in the loop).
 ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
+#: The Gaussian surrogate roads: their peaks lift the tire even on the passive rig, so min F_dyn > −F_stat
+#: is read there as "no more lift-off than passive" (SPEC, "Road inputs"); the bump keeps the strict bound.
+LIFT_OFF_ROADS = ("P1", "P2", "P1+25%")
 
 
 @dataclass(frozen=True)
@@ -54,11 +57,13 @@ CONTROLLERS = {
 }
 BENCHMARKS = ("act-skyhook", "sa-skyhook", "sa-adaptive", "lqr")
 ADAPTIVE = ("adaptive/paper", "adaptive/redesigned")
+#: Control laws that use the scheduling parameters q_fdyn, q_susp (the others leave them unused).
+SCHEDULING_LAWS = ("adaptive-lqr", "sa-adaptive")
 #: Signals kept for the bump figure (co-simulation columns → short names).
 BUMP_SIGNALS = {"road.x_g": "x_g", "plant.xdd_c": "xdd_c", "plant.F_dyn": "F_dyn", "plant.x_cw": "x_cw",
                 "actuator.F": "F", "controller.q_fdyn": "q_fdyn", "controller.q_susp": "q_susp"}
 #: The axes of the spider charts (Fig. 13).
-SPIDER_KPIS = ("xdd_c_comf_rms", "xdd_c_max_abs", "F_dyn_rms", "F_dyn_min", "x_cw_std", "x_cw_min")
+SPIDER_KPIS = ("xdd_c_comf_rms", "xdd_c_max_abs", "F_dyn_rms", "F_dyn_min", "x_cw_std", "x_cw_min", "x_cw_max_abs")
 
 
 def parse_names(spec: str | Sequence[str], known: Sequence[str], what: str) -> list[str]:
@@ -85,6 +90,7 @@ def scenario_for(road: str, controller: str):
 
 def run_one(road: str, controller: str) -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
+    from orchestrator.analysis.kpis import lift_off_share
     from orchestrator.cosim.scenarios import result_kpis, run_scenario
 
     sc = scenario_for(road, controller)
@@ -93,6 +99,8 @@ def run_one(road: str, controller: str) -> dict:
     wall = time.perf_counter() - t0
     out = {"road": road, "controller": controller, "wall_time_s": wall,
            "kpis": result_kpis(res.data, sc.system.step)}
+    if out["kpis"] is not None and "plant.F_dyn" in res.data:
+        out["kpis"]["lift_off_share"] = float(lift_off_share(res.data["plant.F_dyn"].to_numpy()))
     if road == "bump":
         cols = {c: n for c, n in BUMP_SIGNALS.items() if c in res.data.columns}
         out["signals"] = res.data[["time", *cols]].rename(columns=cols)
@@ -153,7 +161,7 @@ def kpi_frame(results: Sequence[dict], F_stat: float = F_STAT_DEFAULT) -> pd.Dat
     tables = []
     for road in dict.fromkeys(r["road"] for r in results):
         runs = {r["controller"]: r["kpis"] for r in results if r["road"] == road}
-        t = kpi_table(runs, "passive" if "passive" in runs else None, F_stat)
+        t = kpi_table(runs, "passive" if "passive" in runs else None, F_stat, lift_off=road in LIFT_OFF_ROADS)
         t.insert(0, "road", road)
         tables.append(t)
     return pd.concat(tables, ignore_index=True)
@@ -193,8 +201,9 @@ def _has(t: pd.DataFrame, road: str, *runs: str) -> bool:
     return all((sub["run"] == r).any() for r in runs)
 
 
-LIFT_OFF = ("the P1/P2 surrogates are ISO 8608 roads calibrated on rms values; their peaks lift the tire "
-            "even on the passive rig (min F_dyn = −F_stat), so the min F_dyn bound fails for every controller")
+LIFT_OFF = ("the P1/P2 surrogates are ISO 8608 roads calibrated on rms values whose peaks lift the tire even on "
+            "the passive rig, so min F_dyn > −F_stat is read there as no more lift-off than passive: this "
+            "controller lifts the tire more often than passive")
 FRONT = ("on this model no LQR of the Pareto front keeps ‖F_dyn‖_rms ≤ F_stat/3 on P1+25 % with better comfort "
          "than passive (README, Design tools), so the adaptive controller cannot either")
 
@@ -313,6 +322,8 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
         b = sub[sub["kpi"] == k.name].iloc[0]
         rel = "≤" if k.name != "F_dyn_min" else ">"
         cells["bound"] = "" if not np.isfinite(b["bound"]) else f"{rel} {b['bound']:.4g}"
+        if k.name == "F_dyn_min" and road in LIFT_OFF_ROADS:
+            cells["bound"] = "lift-off ≤ passive"
         rows.append(cells)
     return _md_table(pd.DataFrame(rows))
 
@@ -336,7 +347,9 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     lines = ["# Section V reproduced: every controller through the full co-simulation", "",
              "Five FMUs per run (road, plant and actuator with sensor noise, two-filter estimator, controller) at "
              f"1 ms, Gauss-Seidel. {len(results)} runs in {wall_time:.0f} s. Gains (41) against passive in "
-             "brackets; ⚠ marks a violated bound. KPIs: `kpis.csv`; bump signals: `bump_signals.csv`.", "",
+             "brackets; ⚠ marks a violated bound in the tables, ✗ in the figures; on the Gaussian surrogate roads "
+             f"({', '.join(LIFT_OFF_ROADS)}) min F_dyn > −F_stat reads: no more lift-off than passive. KPIs: "
+             "`kpis.csv`; bump signals: `bump_signals.csv`.", "",
              "Controllers: " + "; ".join(f"`{n}` = {c.label} (law `{c.law}`, gain set `{c.gain_set}`)"
                                          for n, c in CONTROLLERS.items()
                                          if n in set(t["run"])) + ".", ""]
@@ -346,8 +359,13 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
         write_csv(out / "bump_signals.csv", long, "%.8g")
         files["bump_signals"] = out / "bump_signals.csv"
         show = {n: bump[n] for n in ("passive", *ADAPTIVE) if n in bump} or bump
+        scheduled = [n for n in show if n in CONTROLLERS and CONTROLLERS[n].law in SCHEDULING_LAWS]
+        on_bump = t[(t["road"] == "bump") & t["within"].eq(False)]
         files["bump_figure"] = plot_bump_signals(show, fig / "bump_signals.png", F_stat,
-                                                 title="Bump: passive against adaptive (Fig. 12)")
+                                                 title="Bump: passive against adaptive (Fig. 12)",
+                                                 scheduled=scheduled,
+                                                 broken={n: list(on_bump.loc[on_bump["run"] == n, "kpi"])
+                                                         for n in show})
         lines += ["## Bump signals (Fig. 12)", "", "![bump](figures/bump_signals.png)", ""]
     found = findings(t)
     n_ok = sum(1 for f in found if f.agrees)
@@ -358,11 +376,12 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
                                       for f in found])), ""]
     for road in roads:
         stem = road.replace("+", "plus").replace("%", "pct")
-        sub = t[(t["road"] == road) & t["kpi"].isin(SPIDER_KPIS)]
+        sub = t[t["road"] == road]
         lines += [f"## Road {road}", "", comparison_markdown(t, road), ""]
         if (sub["run"] != "passive").any() and sub["gain"].notna().any():
             files[f"spider_{stem}"] = plot_spider(sub, fig / f"spider_{stem}.png",
-                                                  title=f"Gains (41) against passive, {road} (Fig. 13)")
+                                                  title=f"Gains (41) against passive, {road} (Fig. 13)",
+                                                  kpis=SPIDER_KPIS, F_stat=F_stat, lift_off=road in LIFT_OFF_ROADS)
             lines += [f"![spider {road}](figures/spider_{stem}.png)", ""]
     files["bode"] = plot_comfort_filter_bode(fig / "comfort_filter_bode.png")
     files["conflict"] = plot_damping_conflict(fig / "damping_conflict.png")
