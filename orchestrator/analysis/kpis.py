@@ -87,6 +87,25 @@ def bound_labels(F_stat: float = F_STAT_DEFAULT, lift_off: bool = False) -> dict
     }
 
 
+def gaussian_road(name: str | None) -> bool:
+    """Whether the named road is a Gaussian (ISO 8608) road, such as the P1/P2 surrogates and P1+25 %.
+
+    Their peaks lift the tire even on the passive rig, so min F_dyn > −F_stat is read there
+    as "no more lift-off than passive" (SPEC, "Road inputs"); on the bump and on measured
+    profiles the strict bound applies. An unknown name is not Gaussian.
+    """
+    from plant_fmu.roads import road_names, road_spec
+
+    seen = set()
+    while name in road_names() and name not in seen:
+        seen.add(name)
+        spec = road_spec(name)
+        if spec.get("kind") == "iso8608":
+            return True
+        name = spec.get("base") if spec.get("kind") == "scaled" else None
+    return False
+
+
 def lift_off_share(F_dyn: np.ndarray, F_stat: float = F_STAT_DEFAULT) -> np.ndarray:
     """Share of the samples (along the last axis) with the tire lifted off, F_dyn = −F_stat."""
     return np.mean(np.asarray(F_dyn, dtype=float) <= -F_stat * (1 - 1e-9), axis=-1)

@@ -7,8 +7,10 @@ double round-trips exactly) and atomically (:func:`orchestrator.results.write_cs
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -148,35 +150,94 @@ def _atol_text(reference: Reference) -> str:
     return ", ".join(f"{k} {v:g}" for k, v in reference.atol.items())
 
 
-def plot_diff(run: pd.DataFrame, ref: pd.DataFrame, reference: Reference, diffs: list[SignalDiff], path: Path,
-              title: str) -> Path:
-    """PNG of each signal: the run over the reference, and below it the difference with its tolerance band."""
-    from orchestrator.report.figures import pyplot, save_figure
+def signal_units(fmus: Mapping[str, Any], signals: Sequence[str]) -> dict[str, str]:
+    """``instance.variable`` → unit, read from the model descriptions of the run's FMUs.
+
+    ``fmus`` is instance → FMU file (or the sidecar's ``{"file": ...}``); a signal whose FMU
+    cannot be read or whose variable has no unit is left out.
+    """
+    from fmpy import read_model_description
+
+    out: dict[str, str] = {}
+    cache: dict[str, dict[str, str]] = {}
+    for s in signals:
+        inst, _, var = s.partition(".")
+        entry = fmus.get(inst)
+        file = entry.get("file") if isinstance(entry, Mapping) else entry
+        if not file:
+            continue
+        if str(file) not in cache:
+            try:
+                md = read_model_description(str(file))
+                cache[str(file)] = {v.name: v.unit or "" for v in md.modelVariables}
+            except Exception:  # noqa: BLE001 - no units is only a less helpful label
+                cache[str(file)] = {}
+        if cache[str(file)].get(var):
+            out[s] = cache[str(file)][var]
+    return out
+
+
+def diff_figure(run: pd.DataFrame, ref: pd.DataFrame, reference: Reference, diffs: list[SignalDiff], title: str,
+                units: Mapping[str, str] | None = None):
+    """The diff plot as a matplotlib figure (see :func:`plot_diff`)."""
+    from orchestrator.report.figures import bound_mark_handle, mark_broken, pyplot
 
     plt = pyplot()
+    units = dict(units or {})
     signals = reference.signals
     t = run["time"].to_numpy(float)
     worst = {d.signal: d for d in diffs}
-    fig, axes = plt.subplots(2 * len(signals), 1, figsize=(10, 2.4 * 2 * len(signals) + 0.6), sharex=True,
+    fig, axes = plt.subplots(2 * len(signals), 1, figsize=(10, 2.4 * 2 * len(signals) + 1.0), sharex=True,
                              squeeze=False)
     for k, s in enumerate(signals):
         a, b = run[s].to_numpy(float), ref[s].to_numpy(float)
         tol = reference.atol[s] + reference.rtol * np.abs(b)
+        u = f" [{units[s]}]" if units.get(s) else " [unit unknown]"
         top, bottom = axes[2 * k, 0], axes[2 * k + 1, 0]
         top.plot(t, b, color="0.55", lw=2.2, label="reference")
         top.plot(t, a, color="C0", lw=1.0, label="run")
-        top.set_ylabel(s, fontsize=8)
-        top.legend(loc="upper right", fontsize=7)
-        bottom.plot(t, a - b, color="C3", lw=1.0, label="run - reference")
-        bottom.fill_between(t, -tol, tol, color="C2", alpha=0.25, lw=0, label="tolerance")
-        bottom.set_ylabel(f"difference\n{s}", fontsize=8)
-        bottom.legend(loc="upper right", fontsize=7)
+        top.set_ylabel(f"{s}{u}", fontsize=8)
+        # the difference in units of the tolerance: the band is ±1 whatever the signal's scale
+        with np.errstate(divide="ignore", invalid="ignore"):
+            ratio = np.where(tol > 0, (a - b) / tol, np.sign(a - b) * np.inf)
+        both_nan = np.isnan(a) & np.isnan(b)
+        ratio = np.where(both_nan, 0.0, ratio)
+        shown = np.clip(np.nan_to_num(ratio, nan=0.0, posinf=1e6, neginf=-1e6), -1e6, 1e6)
+        bottom.axhspan(-1.0, 1.0, color="C2", alpha=0.3, lw=0, label="tolerance: |run − ref| ≤ atol + rtol·|ref|")
+        bottom.axhline(1.0, color="C2", lw=0.8)
+        bottom.axhline(-1.0, color="C2", lw=0.8)
+        bottom.plot(t, shown, color="C3", lw=1.0, label="(run − reference) / tolerance")
+        bottom.set_yscale("symlog", linthresh=1.0)
+        bottom.set_ylabel(f"difference of {s}\n[tolerances]", fontsize=8)
+        atol_u = f" {units[s]}" if units.get(s) else ""
+        bottom.set_title(f"tolerance: atol {reference.atol[s]:g}{atol_u} + rtol {reference.rtol:g} × |reference|",
+                         fontsize=7.5, loc="left", color="0.3")
         if s in worst:
+            w = worst[s]
+            i = int(np.argmin(np.abs(t - w.time)))
+            mark_broken(top, t[i], a[i] if np.isfinite(a[i]) else 0.0)
+            mark_broken(bottom, t[i], shown[i])
             for ax in (top, bottom):
-                ax.axvline(worst[s].time, color="k", ls=":", lw=0.8)
+                ax.axvline(w.time, color="k", ls=":", lw=0.8)
         for ax in (top, bottom):
+            handles, labels = ax.get_legend_handles_labels()
+            if s in worst:
+                handles.append(bound_mark_handle("", size=8))
+                labels.append(f"✗ worst tick outside the tolerance ({worst[s].n_bad} of {len(t)} outside)")
+            ax.legend(handles, labels, loc="best", fontsize=7)
             ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title, fontsize=10)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_diff(run: pd.DataFrame, ref: pd.DataFrame, reference: Reference, diffs: list[SignalDiff], path: Path,
+              title: str, units: Mapping[str, str] | None = None) -> Path:
+    """PNG of each signal: the run over the reference (in the signal's unit, from ``units``), and
+    below it the difference in units of the tolerance (so the tolerance band is ±1, visible at any
+    scale; symmetric-log axis). Every signal outside its tolerance has the broken-bound mark at
+    its worst tick, in both panels."""
+    from orchestrator.report.figures import save_figure
+
+    return save_figure(diff_figure(run, ref, reference, diffs, title, units), path)

@@ -364,6 +364,7 @@ class ReferenceItem(_ScenarioItem):
             format_mismatch,
             plot_diff,
             read_reference,
+            signal_units,
             write_reference,
         )
 
@@ -404,7 +405,8 @@ class ReferenceItem(_ScenarioItem):
             png.unlink(missing_ok=True)  # a diff plot of an earlier failure is stale now
             return
         try:
-            plot = plot_diff(res.data, data, ref, diffs, png, f"{name}: run vs {ref.file.name}")
+            plot = plot_diff(res.data, data, ref, diffs, png, f"{name}: run vs {ref.file.name}",
+                             units=signal_units(res.meta.get("fmus", {}), ref.signals))
         except Exception as exc:  # noqa: BLE001 - a failed plot must not hide the comparison
             plot = None
             self.user_properties.append(("diff plot failed", str(exc)))

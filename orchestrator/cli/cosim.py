@@ -116,7 +116,17 @@ def cmd_plot(args: argparse.Namespace) -> int:
         raise InputError(f"{path}: column 'time' holds text, not seconds")
     data = data[numeric]
     cols = args.columns.split(",") if args.columns else None
-    png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
+    units = {}
+    try:  # the units of the signals, from the FMUs the sidecar names (a plot without them is less helpful)
+        import json
+
+        from orchestrator.checks.golden import signal_units
+
+        side = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        units = signal_units(side.get("fmus", {}), [c for c in data.columns if c != "time"])
+    except (OSError, ValueError, AttributeError):
+        pass
+    png = plot_columns(data, cols, path.with_suffix(".png"), path.stem, units=units)
     print(f"wrote {png}")
     return 0
 

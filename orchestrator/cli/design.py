@@ -55,7 +55,8 @@ def cmd_design(args: argparse.Namespace) -> int:
     design = design_gain_set(search=search, progress=say)
     if args.check_road:
         say(f"simulating the front's gains on {args.check_road} ...")
-        chk = design["check_road"] = front_on_road(design["front"], args.check_road)
+        chk = design["check_road"] = front_on_road(design["front"], args.check_road,
+                                                   gains={n: g["k"] for n, g in design["gains"].items()})
         p, b = chk["passive"], chk["best_within_bound"]
         verdict = ("no gain of the front keeps the bound" if b is None else
                    f"the most comfortable gain of the front within the bound: {b['xdd_c_comf_rms']:.4f} m/s² "

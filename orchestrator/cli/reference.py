@@ -112,7 +112,7 @@ def _parse_gains(text: str) -> np.ndarray:
 def cmd_compare(args: argparse.Namespace) -> int:
     import pandas as pd
 
-    from orchestrator.analysis.kpis import kpi_table
+    from orchestrator.analysis.kpis import gaussian_road, kpi_table, lift_off_share
     from orchestrator.reference.simulator import simulate
     from orchestrator.report.figures import format_comparison, plot_gains, plot_time_series
 
@@ -137,7 +137,11 @@ def cmd_compare(args: argparse.Namespace) -> int:
             note = " (includes compiling the simulator, once per machine)" if res.wall_time > 3 else ""
             print(f"  {road.name:<8} {name:<12} {road.duration:5.1f} s simulated in {res.wall_time:.3f} s{note}",
                   file=sys.stderr)
-        table = kpi_table(kpis, "passive", plant.F_stat)
+        gaussian = gaussian_road(road.name)
+        if gaussian:
+            for name, res_data in runs.items():
+                kpis[name]["lift_off_share"] = float(lift_off_share(res_data["F_dyn"].to_numpy(), plant.F_stat))
+        table = kpi_table(kpis, "passive", plant.F_stat, lift_off=gaussian)
         table.insert(0, "road", road.name)
         tables.append(table)
         feed = {"ideal": "true states fed to the controllers (ideal estimator)",
@@ -148,9 +152,9 @@ def cmd_compare(args: argparse.Namespace) -> int:
         stem = road.name.replace("%", "pct").replace("+", "plus").replace("*", "x")
         if not args.no_plots:
             written.append(plot_time_series(runs, out / f"{stem}_timeseries.png", f"Road {road.name}",
-                                            plant.F_stat))
+                                            plant.F_stat, lift_off=gaussian))
             written.append(plot_gains(table, out / f"{stem}_gains.png",
-                                      f"Gains (41) against passive, road {road.name}"))
+                                      f"Gains (41) against passive, road {road.name}", plant.F_stat, gaussian))
     combined = pd.concat(tables, ignore_index=True)
     write_csv(out / "comparison.csv", combined, "%.10g")
     written.insert(0, out / "comparison.csv")

@@ -13,18 +13,16 @@ import numpy as np
 import pandas as pd
 
 from controller_fmu.controller import adaptive_gain
+from orchestrator.analysis.kpis import X_CW_STD_LIMIT  # noqa: F401 - the ‖x_cw‖_std bound of Fig. 11, re-exported
 from plant_fmu.errors import InputError
-
-#: ‖x_cw‖_std bound of Fig. 11 (1.67 cm: the 5 cm deflection limit as 3σ).
-X_CW_STD_LIMIT = 0.05 / 3.0
 
 
 def interpolation_bounds(F_stat: float) -> dict[str, tuple[str, float]]:
-    """The requirement bounds on the wheel load and the deflection, plus ‖x_cw‖_std ≤ x̄/3 of Fig. 11."""
+    """The bounds every interpolated gain is checked against: those of requirements 2–4
+    (:func:`orchestrator.analysis.kpis.bounds`, ‖x_cw‖_std ≤ x̄_cw/3 of Fig. 11 among them)."""
     from orchestrator.analysis.kpis import bounds
 
-    keep = ("F_dyn_rms", "F_dyn_min", "x_cw_max_abs")
-    return {**{k: v for k, v in bounds(F_stat).items() if k in keep}, "x_cw_std": ("<=", X_CW_STD_LIMIT)}
+    return bounds(F_stat)
 
 
 def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=None,
@@ -58,9 +56,11 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
     for i in range(4):
         out[f"k{i + 1}"] = K[:, i]
     out = pd.concat([out, kpis.reset_index(drop=True)], axis=1)
+    from orchestrator.analysis.kpis import kept_bounds
+
     ok = np.ones(len(out), dtype=bool)
-    for name, (rel, limit) in interpolation_bounds(plant.F_stat).items():
-        out[f"ok_{name}"] = (out[name] <= limit) if rel == "<=" else (out[name] > limit)
-        ok &= out[f"ok_{name}"]
+    for name, kept in kept_bounds(out, plant.F_stat).items():
+        out[f"ok_{name}"] = kept
+        ok &= kept
     out["within_bounds"] = ok
     return out

@@ -335,11 +335,13 @@ def shipped_gains(design: dict) -> dict:
     return {"_about": design.get("_about", ""), **{k: design[k] for k in keep if k in design}}
 
 
-def front_on_road(front: dict[str, list[float]], road: str, plant=None, max_points: int = 300) -> dict:
+def front_on_road(front: dict[str, list[float]], road: str, plant=None, max_points: int = 300,
+                  gains: dict[str, list[float]] | None = None) -> dict:
     """The front's gains (at most ``max_points``, evenly along ‖F_dyn‖_rms) and passive on another road.
 
     Answers whether any LQR of the front keeps ‖F_dyn‖_rms ≤ F_stat/3 on ``road`` with better
-    comfort than passive (``best_within_bound`` is None if none keeps the bound).
+    comfort than passive (``best_within_bound`` is None if none keeps the bound). ``gains``
+    (name → k, the chosen ones) are simulated there too: their KPIs are under ``gains``.
     """
     from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
@@ -355,6 +357,11 @@ def front_on_road(front: dict[str, list[float]], road: str, plant=None, max_poin
     passive = simulate_batch(rd, np.zeros((1, 4)), plants=plant).iloc[0].to_dict()
     within = kp[kp["F_dyn_rms"] <= F_stat / 3.0]
     best = None if within.empty else within.loc[within["xdd_c_comf_rms"].idxmin()].to_dict()
-    return {"road": road, "passive": passive, "best_within_bound": best,
-            "front": {c: kp[c].round(7).tolist() for c in ("xdd_c_comf_rms", "F_dyn_rms", "x_cw_max_abs")},
-            "design_F_dyn_rms": [float(front["F_dyn_rms"][i]) for i in pick]}
+    out = {"road": road, "passive": passive, "best_within_bound": best,
+           "front": {c: kp[c].round(7).tolist() for c in ("xdd_c_comf_rms", "F_dyn_rms", "x_cw_max_abs")},
+           "design_F_dyn_rms": [float(front["F_dyn_rms"][i]) for i in pick]}
+    if gains:
+        chosen = simulate_batch(rd, np.array([list(k) for k in gains.values()], dtype=float), plants=plant)
+        out["gains"] = {name: {c: float(v) for c, v in row.items()}
+                        for name, (_, row) in zip(gains, chosen.iterrows())}
+    return out

@@ -14,64 +14,102 @@ _MARK = {"k_comf": ("tab:green", "o"), "k_safe": ("tab:red", "s"), "k_susp": ("t
          "k_lqr": ("tab:orange", "^")}
 
 
-def plot_pareto(design: dict, path: Path, title: str = "Pareto front of the LQR weights") -> Path:
-    """Front in (‖F_dyn‖_rms, ‖ẍ_c,comf‖_rms) with the chosen gains, the passive rig and F_stat/3
-    (Fig. 10); with a ``check_road`` result, a second panel shows the same gains on that road."""
+def pareto_figure(design: dict, title: str = "Pareto front of the LQR weights"):
+    """The Pareto figure as a matplotlib figure (see :func:`plot_pareto`)."""
+    from orchestrator.analysis.kpis import F_STAT_DEFAULT, bounds, broken_bounds, gaussian_road
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
+    F_stat = float(design.get("F_stat", F_STAT_DEFAULT))
     front = pd.DataFrame(design["front"])
     check = design.get("check_road")
-    fig, axes = plt.subplots(1, 2 if check else 1, figsize=(14 if check else 7.5, 5.5), squeeze=False)
+    fig, axes = plt.subplots(1, 2 if check else 1, figsize=(14 if check else 7.5, 6.0), squeeze=False)
+
+    def panel(ax, points: pd.DataFrame, passive: dict, gains: dict, label: str, road: str) -> None:
+        # on a Gaussian road min F_dyn reads "no more lift-off than passive"; a design file holds no
+        # lift-off shares, so that bound is left out there (the legend says so)
+        skip = {"F_dyn_min"} if gaussian_road(road) else set()
+
+        def breaks(kp) -> bool:
+            return bool(broken_bounds({k: v for k, v in kp.items() if k not in skip}, F_stat))
+
+        bad = np.array([breaks(r) for r in points.to_dict("records")], dtype=bool)
+        ax.plot(points["F_dyn_rms"][~bad], points["xdd_c_comf_rms"][~bad], ".", color="0.45", ms=4, label=label)
+        mark_broken(ax, points["F_dyn_rms"][bad], points["xdd_c_comf_rms"][bad], size=5)
+        ax.plot(passive["F_dyn_rms"], passive["xdd_c_comf_rms"], "k*", ms=13, label="passive")
+        if breaks(passive):
+            mark_broken(ax, passive["F_dyn_rms"], passive["xdd_c_comf_rms"], size=8)
+        for name, kp in gains.items():
+            c, m = _MARK.get(name, ("tab:blue", "o"))
+            ax.plot(kp["F_dyn_rms"], kp["xdd_c_comf_rms"], m, color=c, ms=10, mec="k", label=f"{name} (chosen)")
+            if breaks(kp):
+                mark_broken(ax, kp["F_dyn_rms"], kp["xdd_c_comf_rms"], size=8)
+        handles, labels = ax.get_legend_handles_labels()
+        handles.append(bound_mark_handle("", size=8))
+        which = [k for k in bounds(F_stat) if k not in skip]
+        labels.append(bound_mark_label(F_stat, which=which, width=48)
+                      + ("\n(min F_dyn not judged: no lift-off shares here)" if skip else ""))
+        ax.legend(handles, labels, fontsize=7.5)
+
+    for a in axes[0]:
+        a.axvline(F_stat / 3, color="r", ls="--", lw=0.9, label=f"F_stat/3 = {F_stat / 3:.1f} N")
     ax = axes[0, 0]
-    ax.plot(front["F_dyn_rms"], front["xdd_c_comf_rms"], ".", color="0.45", ms=4, label="Pareto front (NSGA-II)")
-    p = design["passive"]
-    ax.plot(p["F_dyn_rms"], p["xdd_c_comf_rms"], "k*", ms=13, label="passive")
-    for name, g in design.get("gains", {}).items():
-        c, m = _MARK.get(name, ("tab:blue", "o"))
-        ax.plot(g["kpis"]["F_dyn_rms"], g["kpis"]["xdd_c_comf_rms"], m, color=c, ms=9, mec="k", label=name)
+    panel(ax, front, design["passive"], {n: g["kpis"] for n, g in design.get("gains", {}).items()},
+          "Pareto front (NSGA-II)", design["settings"]["road"])
     ax.set_title(f"{title}, road {design['settings']['road']}")
     if check:
         bx = axes[0, 1]
-        cf = pd.DataFrame(check["front"])
-        bx.plot(cf["F_dyn_rms"], cf["xdd_c_comf_rms"], ".", color="0.45", ms=4, label="gains of the front")
-        q = check["passive"]
-        bx.plot(q["F_dyn_rms"], q["xdd_c_comf_rms"], "k*", ms=13, label="passive")
-        if check.get("best_within_bound"):
-            b = check["best_within_bound"]
-            bx.plot(b["F_dyn_rms"], b["xdd_c_comf_rms"], "o", mfc="none", mec="tab:blue", ms=12,
+        chosen = check.get("gains") or {}
+        b = check.get("best_within_bound")
+        if b:
+            bx.plot(b["F_dyn_rms"], b["xdd_c_comf_rms"], "o", mfc="none", mec="tab:blue", ms=14,
                     label="most comfortable within F_stat/3")
+        panel(bx, pd.DataFrame(check["front"]), check["passive"], chosen, "gains of the front", check["road"])
+        if not chosen:
+            bx.text(0.02, 0.02, "the chosen gains on this road are not in this design file "
+                    "(run 'suspension design' again)", transform=bx.transAxes, fontsize=7.5, color="0.35")
         bx.set_title(f"The same gains on {check['road']}")
     for a in axes[0]:
-        if "F_stat" in design:
-            a.axvline(design["F_stat"] / 3, color="r", ls="--", lw=0.9, label="F_stat/3")
         a.set_xlabel("‖F_dyn‖_rms [N]")
         a.set_ylabel("‖ẍ_c,comf‖_rms [m/s²]")
         a.grid(alpha=0.3)
-        a.legend(fontsize=8)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_pareto(design: dict, path: Path, title: str = "Pareto front of the LQR weights") -> Path:
+    """Front in (‖F_dyn‖_rms, ‖ẍ_c,comf‖_rms) with the chosen gains, the passive rig and F_stat/3
+    (Fig. 10); with a ``check_road`` result, a second panel shows the same gains on that road,
+    the chosen ones among them (``check_road["gains"]``). Every point that breaks a bound (of
+    the KPIs the design file holds for it) is drawn as, or carries, the broken-bound mark."""
+    return save_figure(pareto_figure(design, title), path)
 
 
 _EDGES = {"comf-safe": "tab:green", "comf-susp": "tab:purple", "safe-susp": "tab:red"}
 
 
-def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_stat: float,
-                       title: str = "Interpolated gains (17) on P1") -> Path:
-    """The three conflict diagrams of Fig. 11 with the grid's edges (carpet lines), the
-    interior points, the front and the passive rig, and the bounds."""
+def interpolation_figure(study: pd.DataFrame, design: dict | None, F_stat: float,
+                         title: str = "Interpolated gains (17) on P1"):
+    """The conflict diagrams as a matplotlib figure (see :func:`plot_interpolation`)."""
+    from orchestrator.analysis.kpis import X_CW_STD_LIMIT, broken_bounds
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
     pairs = (("F_dyn_rms", "xdd_c_comf_rms"), ("x_cw_std", "xdd_c_comf_rms"), ("x_cw_std", "F_dyn_rms"))
     labels = {"F_dyn_rms": "‖F_dyn‖_rms [N]", "xdd_c_comf_rms": "‖ẍ_c,comf‖_rms [m/s²]",
               "x_cw_std": "‖x_cw‖_std [cm]"}
     scale = {"F_dyn_rms": 1.0, "xdd_c_comf_rms": 1.0, "x_cw_std": 100.0}
-    limits = {"F_dyn_rms": F_stat / 3.0, "x_cw_std": 100 * 0.05 / 3.0}
-    fig, axes = plt.subplots(1, 3, figsize=(16, 5))
+    limits = {"F_dyn_rms": F_stat / 3.0, "x_cw_std": 100 * X_CW_STD_LIMIT}
+    fig, axes = plt.subplots(1, 3, figsize=(16, 5.6))
     front = pd.DataFrame(design["front"]) if design else None
+    bad = np.array([bool(broken_bounds(r, F_stat)) for r in study.to_dict("records")], dtype=bool)
     for ax, (xk, yk) in zip(axes, pairs):
         inner = study[study["edge"] == ""]
         ax.plot(inner[xk] * scale[xk], inner[yk] * scale[yk], ".", color="0.7", ms=4, label="interior of the grid")
         for edge, color in _EDGES.items():
             e = study[study["edge"] == edge].sort_values(["q_fdyn", "q_susp"])
             ax.plot(e[xk] * scale[xk], e[yk] * scale[yk], "-o", color=color, ms=3, lw=1.2, label=edge)
+        mark_broken(ax, study[xk][bad] * scale[xk], study[yk][bad] * scale[yk], size=6)
         if front is not None:
             ax.plot(front[xk] * scale[xk], front[yk] * scale[yk], "x", color="0.3", ms=3, label="Pareto front")
         if design:
@@ -83,10 +121,22 @@ def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_s
         ax.set_xlabel(labels[xk])
         ax.set_ylabel(labels[yk])
         ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=7)
-    fig.suptitle(title)
+    handles, texts = axes[0].get_legend_handles_labels()
+    handles.append(bound_mark_handle("", size=7))
+    texts.append(bound_mark_label(F_stat, width=44) + " (interpolated gains)")
+    axes[0].legend(handles, texts, fontsize=7)
+    fig.suptitle(title + f"; red dashed: the bounds F_stat/3 = {F_stat / 3:.1f} N, x̄_cw/3 = "
+                 f"{100 * X_CW_STD_LIMIT:.2f} cm")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_stat: float,
+                       title: str = "Interpolated gains (17) on P1") -> Path:
+    """The three conflict diagrams of Fig. 11 with the grid's edges (carpet lines), the
+    interior points, the front and the passive rig, and the bounds; every interpolated gain
+    that breaks a bound carries the broken-bound mark."""
+    return save_figure(interpolation_figure(study, design, F_stat, title), path)
 
 
 def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criterion (23)") -> Path:
@@ -109,12 +159,12 @@ def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criter
         ax.axvline(line, color="r", ls="--", lw=1, label=f"-1/(d_max - d_min) = {line:.2e}")
         axr.axhline(line, color="r", ls="--", lw=1)
     ax.set_xlabel("Re G(jω) [m/(N s)]")
-    ax.set_ylabel("Im G(jω)")
+    ax.set_ylabel("Im G(jω) [m/(N s)]")
     ax.legend(fontsize=7)
     ax.grid(alpha=0.3)
     axr.set_xlim(0.1, 100.0)
     axr.set_xlabel("frequency [Hz]")
-    axr.set_ylabel("Re G(jω)")
+    axr.set_ylabel("Re G(jω) [m/(N s)]")
     axr.grid(alpha=0.3, which="both")
     fig.suptitle(title)
     fig.tight_layout()

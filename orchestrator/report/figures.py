@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -69,6 +70,47 @@ def bound_mark_label(F_stat: float | None = None, lift_off: bool = False, which=
     return "\n".join(textwrap.wrap(text, width)) if width else text
 
 
+#: Where a broken bound is marked on a time series: bound → (signal, how its worst sample is found).
+_SIGNAL_MARK_AT = {"F_dyn_rms": ("F_dyn", "abs"), "F_dyn_min": ("F_dyn", "min"), "x_cw_std": ("x_cw", "dev"),
+                   "x_cw_max_abs": ("x_cw", "abs"), "F_rms": ("F", "abs"), "F_max_abs": ("F", "abs")}
+
+
+def signal_broken_bounds(runs: Mapping[str, pd.DataFrame], F_stat: float, lift_off: bool = False
+                         ) -> dict[str, list[str]]:
+    """The bounds each run breaks, judged from its own signals ``F_dyn, x_cw, F``.
+
+    With ``lift_off`` (a Gaussian road) and a run named ``passive``, min F_dyn reads "no
+    more lift-off than passive" (:func:`orchestrator.analysis.kpis.kept_bounds`).
+    """
+    from orchestrator.analysis.kpis import bound_kpis, broken_bounds, lift_off_share
+
+    ref = (float(lift_off_share(runs["passive"]["F_dyn"].to_numpy(float), F_stat))
+           if lift_off and "passive" in runs else None)
+    out = {}
+    for name, df in runs.items():
+        values = bound_kpis({c: df[c].to_numpy(float) for c in ("F_dyn", "x_cw", "F")})
+        values["lift_off_share"] = lift_off_share(df["F_dyn"].to_numpy(float), F_stat)
+        out[name] = broken_bounds(values, F_stat, ref)
+    return out
+
+
+def mark_signal_breaks(axes: Mapping[str, Any], scale: Mapping[str, float], run: pd.DataFrame,
+                       broken: list[str]) -> None:
+    """Mark each bound in ``broken`` on the time series of one run, at the worst sample of its signal.
+
+    ``axes``: signal → the axes it is drawn on; ``scale``: signal → the factor it is drawn
+    with (100 for cm). Bounds whose signal has no axes are left to the legend.
+    """
+    t = run["time"].to_numpy(float)
+    for b in broken:
+        col, how = _SIGNAL_MARK_AT.get(b, ("F_dyn", "abs"))
+        if col not in axes or col not in run:
+            continue
+        v = run[col].to_numpy(float)
+        i = int(np.argmin(v) if how == "min" else np.argmax(np.abs(v - v.mean()) if how == "dev" else np.abs(v)))
+        mark_broken(axes[col], t[i], v[i] * scale.get(col, 1.0))
+
+
 def save_figure(fig, path: Path, dpi: int = 110) -> Path:
     """Save ``fig`` as PNG (whole or not at all; creating the folder), close it, return the path."""
     from orchestrator.results import atomic_write
@@ -79,57 +121,104 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
         pyplot().close(fig)
 
 
-def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float) -> Path:
-    """Road, comfort-weighted ẍ_c, F_dyn, x_cw and actuator force of several runs, stacked."""
+def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: float, lift_off: bool = False):
+    """The stacked time series as a matplotlib figure (see :func:`plot_time_series`)."""
     plt = pyplot()
 
+    symbol = {k.name: k.symbol for k in KPIS}
     first = next(iter(runs.values()))
     t = first["time"].to_numpy()
     dt = float(t[1] - t[0])
-    fig, axes = plt.subplots(5, 1, figsize=(10, 11), sharex=True)
+    fig, axes = plt.subplots(5, 1, figsize=(10, 11.5), sharex=True)
     axes[0].plot(t, first["x_g"] * 100, color="0.3")
     axes[0].set_ylabel("road x_g [cm]")
+    by_col = {"F_dyn": axes[2], "x_cw": axes[3], "F": axes[4]}
+    broken = signal_broken_bounds(runs, F_stat, lift_off)
+    handles, labels = [], []
     for name, df in runs.items():
-        axes[1].plot(t, comfort_filter(df["xdd_c"].to_numpy(), dt), label=name, lw=1)
-        axes[2].plot(t, df["F_dyn"], lw=1)
-        axes[3].plot(t, df["x_cw"] * 100, lw=1)
-        axes[4].plot(t, df["F"], lw=1)
+        (line,) = axes[1].plot(t, comfort_filter(df["xdd_c"].to_numpy(), dt), lw=1)
+        axes[2].plot(t, df["F_dyn"], lw=1, color=line.get_color())
+        axes[3].plot(t, df["x_cw"] * 100, lw=1, color=line.get_color())
+        axes[4].plot(t, df["F"], lw=1, color=line.get_color())
+        mark_signal_breaks(by_col, {"x_cw": 100.0}, df, broken[name])
+        handles.append(line)
+        labels.append(name + (f" ✗ {', '.join(symbol.get(b, b) for b in broken[name])}" if broken[name] else ""))
     axes[1].set_ylabel("ẍ_c,comf [m/s²]")
     axes[2].set_ylabel("F_dyn [N]")
-    axes[2].axhline(-F_stat, color="r", ls="--", lw=0.8, label="-F_stat")
+    axes[2].axhline(-F_stat, color="r", ls="--", lw=0.8)
+    axes[2].annotate(f"−F_stat = −{F_stat:.1f} N (lift-off)", (1.0, -F_stat), xycoords=("axes fraction", "data"),
+                     xytext=(-4, 3), textcoords="offset points", ha="right", fontsize=7.5, color="r")
     axes[3].set_ylabel("x_cw [cm]")
     for lim in (-5, 5):
         axes[3].axhline(lim, color="r", ls="--", lw=0.8)
+        sign = "+" if lim > 0 else "−"
+        axes[3].annotate(f"{sign}x̄_cw = {sign}5 cm (deflection limit)", (1.0, lim), xycoords=("axes fraction", "data"),
+                         xytext=(-4, -3 if lim > 0 else 3), textcoords="offset points", ha="right",
+                         va="top" if lim > 0 else "bottom", fontsize=7.5, color="r")
     axes[4].set_ylabel("F [N]")
     axes[4].set_xlabel("time [s]")
-    axes[1].legend(loc="upper right", fontsize=8)
+    handles.append(bound_mark_handle(""))
+    labels.append(bound_mark_label(F_stat, lift_off, width=70))
+    axes[1].legend(handles, labels, loc="upper right", fontsize=7.5)
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
 
 
-def plot_gains(table: pd.DataFrame, path: Path, title: str) -> Path:
-    """Bar chart of the performance gains (41) of every run against passive."""
+def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float,
+                     lift_off: bool = False) -> Path:
+    """Road, comfort-weighted ẍ_c, F_dyn, x_cw and actuator force of several runs, stacked.
+
+    The limits −F_stat and ±x̄_cw are drawn and labelled; a run that breaks a bound (judged
+    from its signals; ``lift_off``: a Gaussian road, min F_dyn against the run ``passive``)
+    carries the broken-bound mark at its worst sample and in the legend.
+    """
+    return save_figure(time_series_figure(runs, title, F_stat, lift_off), path)
+
+
+def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, lift_off: bool = False):
+    """The bar chart of the gains as a matplotlib figure (see :func:`plot_gains`)."""
     plt = pyplot()
 
+    symbol = {k.name: k.symbol for k in KPIS}
     runs = [r for r in dict.fromkeys(table["run"]) if r != "passive"]
     kpis = [k for k in KPIS if k.name not in ("F_rms", "F_max_abs", "P_plus_rms")]
-    fig, ax = plt.subplots(figsize=(10, 4.5))
+    fig, ax = plt.subplots(figsize=(10, 5))
     width = 0.8 / max(1, len(runs))
     x = np.arange(len(kpis))
+    handles, labels = [], []
     for i, run in enumerate(runs):
         sub = table[table["run"] == run].set_index("kpi")
-        ax.bar(x + i * width, [100 * sub.loc[k.name, "gain"] for k in kpis], width, label=run)
+        heights = np.array([100 * sub.loc[k.name, "gain"] for k in kpis], dtype=float)
+        bars = ax.bar(x + i * width, heights, width)
+        bad = [j for j, k in enumerate(kpis) if sub.loc[k.name, "within"] is False]
+        mark_broken(ax, x[bad] + i * width, np.nan_to_num(heights[bad]), size=8)
+        every = [k for k in sub.index if sub.loc[k, "within"] is False]
+        handles.append(bars)
+        labels.append(run + (f" ✗ {', '.join(symbol.get(b, b) for b in every)}" if every else ""))
     ax.set_xticks(x + 0.4 - width / 2, [k.symbol for k in kpis], rotation=20)
     ax.axhline(0, color="k", lw=0.8)
     ax.set_ylabel("gain P_g vs passive [%]")
-    ax.legend(fontsize=8)
+    handles.append(bound_mark_handle("", size=8))
+    labels.append(bound_mark_label(F_stat, lift_off, width=60) + " (at the bar's end)")
+    ax.legend(handles, labels, fontsize=7.5)
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_gains(table: pd.DataFrame, path: Path, title: str, F_stat: float | None = None,
+               lift_off: bool = False) -> Path:
+    """Bar chart of the performance gains (41) of every run against passive.
+
+    ``table``: a tidy KPI table (:func:`orchestrator.analysis.kpis.kpi_table`). The bar of
+    every (run, KPI) whose bound is broken (``within`` False) carries the broken-bound mark at
+    its end; the legend names every bound a run breaks.
+    """
+    return save_figure(gains_figure(table, title, F_stat, lift_off), path)
 
 
 def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
@@ -154,8 +243,10 @@ def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
 _KEY_SIGNALS = ("x_g", "xdd_c", "F_dyn", "x_cw", "F")
 
 
-def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, title: str) -> Path:
-    """Stacked time series of ``columns`` of a result table (default: key rig signals)."""
+def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, title: str,
+                 units: Mapping[str, str] | None = None) -> Path:
+    """Stacked time series of ``columns`` of a result table (default: key rig signals), each
+    labelled with its unit (``units``: column → unit, e.g. from the run's FMUs)."""
     plt = pyplot()
 
     if columns is None:
@@ -169,7 +260,7 @@ def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, titl
     fig, axes = plt.subplots(len(columns), 1, figsize=(10, 2.0 * len(columns) + 1), sharex=True, squeeze=False)
     for ax, col in zip(axes[:, 0], columns):
         ax.plot(data["time"], data[col], lw=1)
-        ax.set_ylabel(col, fontsize=8)
+        ax.set_ylabel(f"{col} [{(units or {}).get(col) or 'unit unknown'}]", fontsize=8)
         ax.grid(alpha=0.3)
     axes[-1, 0].set_xlabel("time [s]")
     fig.suptitle(title)

@@ -120,17 +120,11 @@ def plot_damping_conflict(path: Path, dampings: Sequence[float] = (365.0, 600.0,
 
 # --- Fig. 12: bump signals ---------------------------------------------------------------------
 
-#: Where a broken bound is marked in the bump figure: bound → (panel, how the worst sample is found).
-_BUMP_MARK_AT = {"F_dyn_rms": ("F_dyn", "abs"), "F_dyn_min": ("F_dyn", "min"), "x_cw_std": ("x_cw", "dev"),
-                 "x_cw_max_abs": ("x_cw", "abs"), "F_rms": ("F", "abs"), "F_max_abs": ("F", "abs")}
-
-
 def bump_broken_bounds(runs: Mapping[str, pd.DataFrame], F_stat: float) -> dict[str, list[str]]:
     """The bounds each run breaks, from its own signals (``F_dyn, x_cw, F``; strict bounds)."""
-    from orchestrator.analysis.kpis import bound_kpis, broken_bounds
+    from orchestrator.report.figures import signal_broken_bounds
 
-    return {name: broken_bounds(bound_kpis({c: df[c].to_numpy(float) for c in ("F_dyn", "x_cw", "F")}), F_stat)
-            for name, df in runs.items()}
+    return signal_broken_bounds(runs, F_stat)
 
 
 def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float = 0.05,
@@ -138,7 +132,7 @@ def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float 
                 broken: Mapping[str, Sequence[str]] | None = None):
     """The bump figure as a matplotlib figure (see :func:`plot_bump_signals`)."""
     from orchestrator.analysis.kpis import KPIS
-    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_signal_breaks
 
     plt = pyplot()
     has_q = [q for q in ("q_fdyn", "q_susp") if any(q in df for df in runs.values())]
@@ -158,12 +152,7 @@ def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float 
         for ax, (col, _, f) in zip(axes, panels):
             if col in df and (col not in ("q_fdyn", "q_susp") or name in scheduled):
                 (lines[name, col],) = ax.plot(df["time"], df[col] * f, color=colors[name], lw=1.1, label=name)
-        t = df["time"].to_numpy(float)
-        for b in broken[name]:
-            col, how = _BUMP_MARK_AT.get(b, ("F_dyn", "abs"))
-            v = df[col].to_numpy(float)
-            i = int(np.argmin(v) if how == "min" else np.argmax(np.abs(v - v.mean()) if how == "dev" else np.abs(v)))
-            mark_broken(by_col[col], t[i], v[i] * scale[col])
+        mark_signal_breaks(by_col, scale, df, broken[name])
     ax_f, ax_x = by_col["F_dyn"], by_col["x_cw"]
     ax_f.axhline(-F_stat, color="r", ls="--", lw=0.9)
     ax_f.annotate(f"−F_stat = −{F_stat:.1f} N (lift-off)", (1.0, -F_stat), xycoords=("axes fraction", "data"),

@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, kpi_table
+from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, gaussian_road, kpi_table
 from orchestrator.results import write_csv, write_text
 from plant_fmu.errors import InputError
 
@@ -32,9 +32,6 @@ from plant_fmu.errors import InputError
 DESIGN_FILE = Path(__file__).resolve().parents[1] / "data" / "redesign.json"
 #: Report road → co-simulation scenario (estimator and sensor noise in the loop).
 ROADS = {"bump": "est-bump", "P1": "est-P1", "P2": "est-P2", "P1+25%": "est-P1-plus25"}
-#: The Gaussian surrogate roads: their peaks lift the tire even on the passive rig, so min F_dyn > −F_stat
-#: is read there as "no more lift-off than passive" (SPEC, "Road inputs"); the bump keeps the strict bound.
-LIFT_OFF_ROADS = ("P1", "P2", "P1+25%")
 
 
 @dataclass(frozen=True)
@@ -161,7 +158,7 @@ def kpi_frame(results: Sequence[dict], F_stat: float = F_STAT_DEFAULT) -> pd.Dat
     tables = []
     for road in dict.fromkeys(r["road"] for r in results):
         runs = {r["controller"]: r["kpis"] for r in results if r["road"] == road}
-        t = kpi_table(runs, "passive" if "passive" in runs else None, F_stat, lift_off=road in LIFT_OFF_ROADS)
+        t = kpi_table(runs, "passive" if "passive" in runs else None, F_stat, lift_off=gaussian_road(road))
         t.insert(0, "road", road)
         tables.append(t)
     return pd.concat(tables, ignore_index=True)
@@ -322,7 +319,7 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
         b = sub[sub["kpi"] == k.name].iloc[0]
         rel = "≤" if k.name != "F_dyn_min" else ">"
         cells["bound"] = "" if not np.isfinite(b["bound"]) else f"{rel} {b['bound']:.4g}"
-        if k.name == "F_dyn_min" and road in LIFT_OFF_ROADS:
+        if k.name == "F_dyn_min" and gaussian_road(road):
             cells["bound"] = "lift-off ≤ passive"
         rows.append(cells)
     return _md_table(pd.DataFrame(rows))
@@ -348,8 +345,8 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
              "Five FMUs per run (road, plant and actuator with sensor noise, two-filter estimator, controller) at "
              f"1 ms, Gauss-Seidel. {len(results)} runs in {wall_time:.0f} s. Gains (41) against passive in "
              "brackets; ⚠ marks a violated bound in the tables, ✗ in the figures; on the Gaussian surrogate roads "
-             f"({', '.join(LIFT_OFF_ROADS)}) min F_dyn > −F_stat reads: no more lift-off than passive. KPIs: "
-             "`kpis.csv`; bump signals: `bump_signals.csv`.", "",
+             f"({', '.join(r for r in roads if gaussian_road(r)) or 'none here'}) min F_dyn > −F_stat reads: no "
+             "more lift-off than passive. KPIs: `kpis.csv`; bump signals: `bump_signals.csv`.", "",
              "Controllers: " + "; ".join(f"`{n}` = {c.label} (law `{c.law}`, gain set `{c.gain_set}`)"
                                          for n, c in CONTROLLERS.items()
                                          if n in set(t["run"])) + ".", ""]
@@ -381,7 +378,7 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
         if (sub["run"] != "passive").any() and sub["gain"].notna().any():
             files[f"spider_{stem}"] = plot_spider(sub, fig / f"spider_{stem}.png",
                                                   title=f"Gains (41) against passive, {road} (Fig. 13)",
-                                                  kpis=SPIDER_KPIS, F_stat=F_stat, lift_off=road in LIFT_OFF_ROADS)
+                                                  kpis=SPIDER_KPIS, F_stat=F_stat, lift_off=gaussian_road(road))
             lines += [f"![spider {road}](figures/spider_{stem}.png)", ""]
     files["bode"] = plot_comfort_filter_bode(fig / "comfort_filter_bode.png")
     files["conflict"] = plot_damping_conflict(fig / "damping_conflict.png")

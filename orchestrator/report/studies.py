@@ -33,8 +33,6 @@ from orchestrator.results import write_csv, write_text
 
 #: Controllers of the operating map that adapt; every other one is "fixed".
 ADAPTIVE = ("adaptive/paper", "adaptive/redesigned")
-#: Hard bounds checked directly; the lift-off bound is checked against passive.
-HARD_BOUNDS = ("within_F_dyn_rms", "within_x_cw_max_abs", "within_F_rms", "within_F_max_abs")
 
 #: The exploratory run of the issue (gap on P1, and best LQR within 386.8 N on ×1.25 vs passive), in %; the
 #: issue writes pairs of variants as "A / B  gap_A / gap_B, check_A / check_B".
@@ -72,11 +70,16 @@ def _pct(x: float, digits: int = 1) -> str:
 # --- study 1: the operating map ---------------------------------------------------------------
 
 def keeps_bounds(rows: pd.DataFrame, keys: list[str], controller: str = "controller") -> pd.Series:
-    """Per row: every hard bound kept and no more lift-off than passive on the same road (``keys``)."""
+    """Per row: every bound kept (:func:`orchestrator.analysis.kpis.kept_bounds` with the row's own F_stat),
+    min F_dyn read as no more lift-off than passive on the same road (``keys``), and no error."""
+    from orchestrator.analysis.kpis import F_STAT_DEFAULT, kept_bounds
+
     passive = rows[rows[controller] == "passive"].set_index(keys)["lift_off_share"]
     ref = pd.Series(rows.set_index(keys).index.map(passive), index=rows.index)
-    hard = rows[list(HARD_BOUNDS)].fillna(False).astype(bool).all(axis=1)
-    return hard & (rows["lift_off_share"] <= ref + 1e-12) & rows["error"].isna()
+    f_stat = rows["F_stat"] if "F_stat" in rows else F_STAT_DEFAULT
+    kept = kept_bounds(rows, f_stat, ref)
+    ok = np.logical_and.reduce([np.asarray(v, dtype=bool) for v in kept.values()])
+    return pd.Series(ok, index=rows.index) & rows["error"].isna()
 
 
 def operating_map_table(rows: pd.DataFrame) -> pd.DataFrame:
@@ -114,17 +117,22 @@ def _axis_values(frame: pd.DataFrame, col: str) -> list:
     return sorted(frame[col].unique())
 
 
-def plot_adaptive_gain(gains: pd.DataFrame, path: Path) -> Path:
-    """Heat maps (a): class × speed per mass (columns) and adaptive gain set (rows)."""
+def adaptive_gain_figure(gains: pd.DataFrame, F_stat: float | None = None):
+    """The heat maps (a) as a matplotlib figure (see :func:`plot_adaptive_gain`)."""
+    from matplotlib.patches import Patch
+
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
     classes, speeds, masses = (_axis_values(gains, c) for c in ("road.road_class", "road.speed_kmh", "plant.m_c"))
-    fig, axes = plt.subplots(len(ADAPTIVE), len(masses), figsize=(4.4 * len(masses) + 1.5, 3.8 * len(ADAPTIVE)),
+    sets = list(dict.fromkeys(gains["adaptive"]))
+    fig, axes = plt.subplots(len(sets), len(masses), figsize=(4.4 * len(masses) + 1.5, 3.8 * len(sets) + 0.9),
                              squeeze=False, layout="constrained")
     cmap = plt.get_cmap("RdBu").with_extremes(bad="0.85")
     lim = max(5.0, float(np.nanmax(np.abs(gains["gain"].to_numpy(dtype=float)))) * 100 if gains["gain"].notna().any()
               else 5.0)
     im = None
-    for i, a in enumerate(ADAPTIVE):
+    for i, a in enumerate(sets):
         for j, m in enumerate(masses):
             ax = axes[i, j]
             sub = gains[(gains["adaptive"] == a) & (gains["plant.m_c"] == m)]
@@ -132,48 +140,100 @@ def plot_adaptive_gain(gains: pd.DataFrame, path: Path) -> Path:
             for r in sub.to_dict("records"):
                 grid[classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])] = 100 * r["gain"]
             im = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, vmin=-lim, vmax=lim, aspect="auto")
+            broken_x, broken_y = [], []
             for r in sub.to_dict("records"):
                 y, x = classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])
                 if not np.isfinite(r["gain"]):
                     ax.text(x, y, "none\nkeeps", ha="center", va="center", fontsize=7, color="0.4")
                 else:
-                    mark = "" if r["adaptive_keeps"] else "\n✗ bounds"
-                    ax.text(x, y, f"{100 * r['gain']:+.0f}%{mark}", ha="center", va="center", fontsize=7)
+                    ax.text(x, y, f"{100 * r['gain']:+.0f}%", ha="center", va="center", fontsize=8)
+                if not r["adaptive_keeps"]:
+                    broken_x.append(x + 0.32)  # in the cell's corner, beside its number
+                    broken_y.append(y - 0.27)
+            mark_broken(ax, broken_x, broken_y, size=9)
             ax.set_xticks(range(len(speeds)), [f"{s:g}" for s in speeds])
             ax.set_yticks(range(len(classes)), classes)
             ax.set_xlabel("speed [km/h]")
             ax.set_ylabel("ISO 8608 class")
             ax.set_title(f"{a}, m_c = {m:g} kg", fontsize=9)
     fig.colorbar(im, ax=axes, shrink=0.8, label="comfort gain over the best fixed controller keeping every bound [%]")
-    fig.suptitle("(a) Adaptive against the best fixed controller that keeps every bound (grey: none keeps them)")
-    return save_figure(fig, path)
+    fig.legend([bound_mark_handle(""), Patch(fc="0.85", ec="0.6")],
+               [bound_mark_label(F_stat, lift_off=True, width=None).replace("breaks a bound",
+                                                                           "the adaptive controller breaks a bound"),
+                "grey: no fixed controller keeps every bound (no gain to show)"],
+               loc="outside lower center", ncol=1, fontsize=8, frameon=False)
+    fig.suptitle("(a) Adaptive against the best fixed controller that keeps every bound")
+    return fig
 
 
-def plot_who_keeps(agg: pd.DataFrame, path: Path) -> Path:
-    """Heat maps (b): share of seeds on which each controller keeps every bound, per mass (rows)."""
+def plot_adaptive_gain(gains: pd.DataFrame, path: Path, F_stat: float | None = None) -> Path:
+    """Heat maps (a): class × speed per mass (columns) and adaptive gain set (rows).
+
+    Colour: the comfort gain of the adaptive set over the most comfortable fixed controller
+    that keeps every bound at that point (grey: none keeps them). Every cell where the
+    adaptive controller itself breaks a bound (``adaptive_keeps`` False) carries the
+    broken-bound mark.
+    """
+    return save_figure(adaptive_gain_figure(gains, F_stat), path)
+
+
+def who_keeps_figure(agg: pd.DataFrame, F_stat: float | None = None):
+    """The maps (b) as a matplotlib figure (see :func:`plot_who_keeps`)."""
+    from matplotlib.colors import BoundaryNorm, ListedColormap
+
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
     classes, speeds, masses = (_axis_values(agg, c) for c in ("road.road_class", "road.speed_kmh", "plant.m_c"))
     ctrls = list(dict.fromkeys(agg["controller"]))
-    fig, axes = plt.subplots(len(masses), len(ctrls), figsize=(1.6 * len(ctrls), 2.0 * len(masses)), squeeze=False,
-                             sharex=True, sharey=True, layout="constrained")
+    cols = [(c, v) for c in classes for v in speeds]
+    fig, axes = plt.subplots(len(masses), 1, figsize=(max(9.0, 0.5 * len(cols) + 3.5), 0.36 * len(ctrls) * len(masses)
+                                                      + 1.2 * len(masses) + 1.6),
+                             squeeze=False, layout="constrained")
+    # three steps of one hue: kept on every seed, on some, on none (white would vanish into the page)
+    cmap = ListedColormap(["#f7f4f0", "#a1d99b", "#238b45"])
+    norm = BoundaryNorm([0.0, 1e-9, 1.0 - 1e-9, 1.0 + 1e-9], cmap.N)
+    im = None
     for i, m in enumerate(masses):
-        for j, c in enumerate(ctrls):
-            ax = axes[i, j]
-            sub = agg[(agg["plant.m_c"] == m) & (agg["controller"] == c)]
-            grid = np.full((len(classes), len(speeds)), np.nan)
-            for r in sub.to_dict("records"):
-                grid[classes.index(r["road.road_class"]), speeds.index(r["road.speed_kmh"])] = r["keeps_share"]
-            ax.imshow(grid, cmap="Greens", vmin=0, vmax=1, aspect="auto")
-            ax.set_xticks(range(len(speeds)), [f"{s:g}" for s in speeds], fontsize=6)
-            ax.set_yticks(range(len(classes)), classes, fontsize=6)
-            if i == 0:
-                ax.set_title(c, fontsize=7)
-            if j == 0:
-                ax.set_ylabel(f"m_c {m:g} kg\nclass", fontsize=7)
-            if i == len(masses) - 1:
-                ax.set_xlabel("km/h", fontsize=6)
-    fig.suptitle("(b) Who keeps every bound (green: on every seed; pale: on some; white: on none)", fontsize=10)
-    return save_figure(fig, path)
+        ax = axes[i, 0]
+        sub = agg[agg["plant.m_c"] == m]
+        grid = np.full((len(ctrls), len(cols)), np.nan)
+        bx, by = [], []
+        for r in sub.to_dict("records"):
+            y, x = ctrls.index(r["controller"]), cols.index((r["road.road_class"], r["road.speed_kmh"]))
+            grid[y, x] = r["keeps_share"]
+            if not r["keeps"]:
+                bx.append(x)
+                by.append(y)
+        im = ax.imshow(np.ma.masked_invalid(grid), cmap=cmap, norm=norm, aspect="auto")
+        mark_broken(ax, bx, by, size=6)
+        ax.set_xticks(range(len(cols)), [f"{v:g}" for _, v in cols], fontsize=7)
+        ax.set_yticks(range(len(ctrls)), ctrls, fontsize=8)
+        for k in range(1, len(classes)):
+            ax.axvline(k * len(speeds) - 0.5, color="0.2", lw=1.2)
+        for k, c in enumerate(classes):
+            ax.text((k + 0.5) * len(speeds) - 0.5, -0.75, f"class {c}", ha="center", va="bottom", fontsize=8.5,
+                    fontweight="bold")
+        ax.set_xlabel("speed [km/h], grouped by ISO 8608 road class", fontsize=8)
+        ax.set_title(f"chassis mass m_c = {m:g} kg", fontsize=9.5, pad=22, fontweight="bold")
+    cb = fig.colorbar(im, ax=axes, shrink=0.5, ticks=[0.5e-9, 0.5, 1.0])
+    cb.ax.set_yticklabels(["on no seed", "on some seeds", "on every seed"], fontsize=8)
+    cb.set_label("keeps every bound [share of seeds]", fontsize=8)
+    fig.legend([bound_mark_handle("", size=7)],
+               [bound_mark_label(F_stat, lift_off=True, width=None) + " (on at least one seed)"],
+               loc="outside lower center", fontsize=8, frameon=False)
+    fig.suptitle("(b) Who keeps every bound: dark green on every seed, light green on some, "
+                 "off-white on none; ✗ breaks one", fontsize=10)
+    return fig
+
+
+def plot_who_keeps(agg: pd.DataFrame, path: Path, F_stat: float | None = None) -> Path:
+    """Maps (b): one panel per chassis mass, a row per controller, a column per (class, speed).
+
+    Colour: the share of seeds on which the controller keeps every bound (three steps, with a
+    key); every cell where it breaks a bound on at least one seed carries the broken-bound mark.
+    """
+    return save_figure(who_keeps_figure(agg, F_stat), path)
 
 
 def operating_map_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
@@ -257,7 +317,8 @@ def plot_tornado(t: pd.DataFrame, path: Path) -> Path:
                 ax.text(x, i, f" {x:+.1f}", va="center", ha="left" if x >= 0 else "right", fontsize=7)
         ax.axvline(0, color="k", lw=0.8)
         ax.margins(x=0.12)
-        ax.set_title(f"{title}\nchange against the default ({ref:+.1f} %), percentage points", fontsize=9)
+        ax.set_title(f"{title}\nchange against the default ({ref:+.1f} %)", fontsize=9)
+        ax.set_xlabel("change of the gap [percentage points]")
         ax.grid(axis="x", alpha=0.3)
     axes[0].set_yticks(range(len(v)), v["variant"], fontsize=8)
     fig.suptitle("What puts passive on the front: one rig variant at a time (P1 recalibrated to 320 N passive)")
@@ -368,30 +429,50 @@ def sag_remedy_runs(gain_sets=("paper", "redesigned"), k_i_values=(0.0, 2000.0, 
     return pd.DataFrame(out)
 
 
-def plot_sag(rows: pd.DataFrame, path: Path) -> Path:
-    """Mean x_cw and mean q_susp per controller, one bar per damper table, per road scale."""
+def sag_figure(rows: pd.DataFrame, F_stat: float | None = None):
+    """The sag figure as a matplotlib figure (see :func:`plot_sag`)."""
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     plt = pyplot()
     scales = sorted(rows["road.scale"].unique())
     ctrls = list(dict.fromkeys(rows["controller"]))
     dampers = list(dict.fromkeys(rows["damper"]))
-    fig, axes = plt.subplots(2, len(scales), figsize=(7 * len(scales), 7.5), squeeze=False, sharex=True)
+    rows = rows.assign(keeps=keeps_bounds(rows, ["road.scale", "damper"]))
+    fig, axes = plt.subplots(2, len(scales), figsize=(7 * len(scales), 8.2), squeeze=False, sharex=True)
     w = 0.8 / len(dampers)
     for j, s in enumerate(scales):
-        for i, (col, label, f) in enumerate((("x_cw_mean", "mean x_cw [mm]", 1e3), ("q_susp_mean", "mean q_susp", 1))):
+        for i, (col, label, f) in enumerate((("x_cw_mean", "mean x_cw [mm]", 1e3),
+                                             ("q_susp_mean", "mean q_susp [–]", 1))):
             ax = axes[i, j]
             for k, dmp in enumerate(dampers):
                 sub = rows[(rows["road.scale"] == s) & (rows["damper"] == dmp)].set_index("controller")
-                vals = [f * float(sub.loc[c, col]) if c in sub.index else np.nan for c in ctrls]
-                ax.bar(np.arange(len(ctrls)) + (k - (len(dampers) - 1) / 2) * w, vals, w, label=dmp)
+                vals = np.array([f * float(sub.loc[c, col]) if c in sub.index else np.nan for c in ctrls])
+                x = np.arange(len(ctrls)) + (k - (len(dampers) - 1) / 2) * w
+                ax.bar(x, vals, w, label=dmp)
+                bad = np.array([c in sub.index and not bool(sub.loc[c, "keeps"]) for c in ctrls])
+                mark_broken(ax, x[bad], np.nan_to_num(vals[bad]), size=7)
             ax.axhline(0, color="k", lw=0.6)
             ax.set_ylabel(label)
             ax.set_title(f"P1 × {s:g}", fontsize=9)
             ax.grid(axis="y", alpha=0.3)
             ax.set_xticks(range(len(ctrls)), ctrls, rotation=45, ha="right", fontsize=7)
-    axes[0, 0].legend(fontsize=7, title="damper table", title_fontsize=7)
+    handles, labels = axes[0, 0].get_legend_handles_labels()
+    axes[0, 0].legend(handles, labels, fontsize=7, title="damper table", title_fontsize=7)
+    fig.legend([bound_mark_handle("", size=8)], [bound_mark_label(F_stat, lift_off=True, width=None)
+                                                  + " (at the bar's end)"],
+               loc="lower center", fontsize=8, frameon=False)
     fig.suptitle("The sag: mean deflection and mean q_susp against the gain set and the damper asymmetry")
-    fig.tight_layout()
-    return save_figure(fig, path)
+    fig.tight_layout(rect=(0, 0.04, 1, 1))
+    return fig
+
+
+def plot_sag(rows: pd.DataFrame, path: Path, F_stat: float | None = None) -> Path:
+    """Mean x_cw and mean q_susp per controller, one bar per damper table, per road scale.
+
+    Every bar of a run that breaks a bound (:func:`keeps_bounds`, min F_dyn as no more
+    lift-off than passive with the same damper and road) carries the broken-bound mark at its end.
+    """
+    return save_figure(sag_figure(rows, F_stat), path)
 
 
 def sag_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None,
@@ -493,19 +574,28 @@ def plot_ordering(t: pd.DataFrame, path: Path, limit: float) -> Path:
     from matplotlib.ticker import MaxNLocator
 
     ax.xaxis.set_major_locator(MaxNLocator(integer=True))
-    ax.set_xlabel(f"findings reproduced (of {int(t['checked'].max())})")
+    ax.set_xlabel(f"findings reproduced [count, of {int(t['checked'].max())}]")
     ax.legend(loc="lower right", fontsize=8)
     ax.grid(axis="x", alpha=0.3)
+    from orchestrator.analysis.kpis import kept_bounds
+    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
+
     for gain_set, marker in (("paper", "o"), ("redesigned", "s")):
-        bx.scatter(t[f"adaptive/{gain_set}_F_dyn_rms_P1+25%"], 100 * t[f"adaptive/{gain_set}_gain_P1+25%"],
-                   marker=marker, alpha=0.7, label=f"adaptive/{gain_set}, one point per variant")
+        f_dyn = t[f"adaptive/{gain_set}_F_dyn_rms_P1+25%"].to_numpy(float)
+        gain = 100 * t[f"adaptive/{gain_set}_gain_P1+25%"].to_numpy(float)
+        bx.scatter(f_dyn, gain, marker=marker, alpha=0.7, label=f"adaptive/{gain_set}, one point per variant")
+        bad = ~np.asarray(kept_bounds({"F_dyn_rms": f_dyn}, 3.0 * limit)["F_dyn_rms"], dtype=bool)
+        mark_broken(bx, f_dyn[bad], gain[bad], size=7)
     bx.axvline(limit, color="k", lw=1, ls="--", label=f"bound F_stat/3 = {limit:.1f} N")
     bx.axhline(0, color="0.5", lw=0.8)
     bx.scatter([limit - 5], [31.41], marker="*", s=180, color="gold", edgecolor="k", zorder=5,
                label="the paper: +31.41 %, all limits kept")
     bx.set_xlabel("‖F_dyn‖_rms on P1+25 % [N]")
     bx.set_ylabel("comfort gain over passive on P1+25 % [%]")
-    bx.legend(fontsize=8)
+    handles, labels = bx.get_legend_handles_labels()
+    handles.append(bound_mark_handle("", size=8))
+    labels.append(bound_mark_label(3.0 * limit, which=["F_dyn_rms"], width=None))
+    bx.legend(handles, labels, fontsize=8)
     bx.grid(alpha=0.3)
     fig.suptitle("Which combination of rig variants reproduces the paper's Section V ordering? (true states)")
     fig.tight_layout()

@@ -245,8 +245,10 @@ def reference_setup(system, stop_time: float):
 
 
 def _extras(x_cw: np.ndarray, f_dyn: np.ndarray, F_stat: float, q_fdyn=None, q_susp=None) -> dict[str, float]:
+    from orchestrator.analysis.kpis import lift_off_share
+
     return {"x_cw_mean": float(np.mean(x_cw)),
-            "lift_off_share": float(np.mean(f_dyn <= -F_stat * (1 - 1e-9))),
+            "lift_off_share": float(lift_off_share(f_dyn, F_stat)),
             "q_fdyn_mean": float(np.mean(q_fdyn)) if q_fdyn is not None and len(q_fdyn) else math.nan,
             "q_susp_mean": float(np.mean(q_susp)) if q_susp is not None and len(q_susp) else math.nan}
 
@@ -334,13 +336,11 @@ def apply(system, settings: Mapping[str, Any]) -> dict[str, Any]:
 
 
 def bound_flags(kpis: Mapping[str, float], F_stat: float) -> dict[str, bool]:
-    """``within_<kpi>`` for each bound of requirements 2–4, and ``within_all``."""
-    from orchestrator.analysis.kpis import bounds
+    """``within_<kpi>`` for each bound of requirements 2–4 (strict: min F_dyn > −F_stat), and ``within_all``."""
+    from orchestrator.analysis.kpis import bounds, kept_bounds
 
-    out = {}
-    for name, (rel, limit) in bounds(F_stat).items():
-        v = kpis.get(name, math.nan)
-        out[f"within_{name}"] = bool(v <= limit) if rel == "<=" else bool(v > limit)
+    kept = kept_bounds({name: kpis.get(name, math.nan) for name in bounds(F_stat)}, F_stat)
+    out = {f"within_{name}": bool(ok) for name, ok in kept.items()}
     out["within_all"] = all(out.values())
     return out
 
