@@ -298,8 +298,8 @@ def front_table(rows: pd.DataFrame) -> pd.DataFrame:
     return t
 
 
-def plot_tornado(t: pd.DataFrame, path: Path) -> Path:
-    """Tornado chart: each variant's change of both gaps against the default rig, in percentage points."""
+def tornado_figure(t: pd.DataFrame):
+    """The tornado chart as a matplotlib figure (see :func:`plot_tornado`)."""
     plt = pyplot()
     base = t[t["variant"] == "default"].iloc[0]
     v = t[t["variant"] != "default"].copy()
@@ -323,7 +323,12 @@ def plot_tornado(t: pd.DataFrame, path: Path) -> Path:
     axes[0].set_yticks(range(len(v)), v["variant"], fontsize=8)
     fig.suptitle("What puts passive on the front: one rig variant at a time (P1 recalibrated to 320 N passive)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_tornado(t: pd.DataFrame, path: Path) -> Path:
+    """Tornado chart: each variant's change of both gaps against the default rig, in percentage points."""
+    return save_figure(tornado_figure(t), path)
 
 
 def passive_front_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
@@ -558,9 +563,8 @@ def ordering_table(rows: pd.DataFrame) -> pd.DataFrame:
     return t.sort_values(["agree", "best_adaptive_gain_check"], ascending=False).reset_index(drop=True)
 
 
-def plot_ordering(t: pd.DataFrame, path: Path, limit: float) -> Path:
-    """Left: the findings each variant reproduces on P1, P2 and P1+25 %. Right: the adaptive
-    controllers on P1+25 %, comfort gain against the wheel load, with the bound and the paper's point."""
+def ordering_figure(t: pd.DataFrame, limit: float):
+    """The ordering chart as a matplotlib figure (see :func:`plot_ordering`)."""
     plt = pyplot()
     n = len(t)
     fig, (ax, bx) = plt.subplots(1, 2, figsize=(15, 0.26 * n + 2.2), gridspec_kw={"width_ratios": [1.1, 1]})
@@ -599,7 +603,13 @@ def plot_ordering(t: pd.DataFrame, path: Path, limit: float) -> Path:
     bx.grid(alpha=0.3)
     fig.suptitle("Which combination of rig variants reproduces the paper's Section V ordering? (true states)")
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig
+
+
+def plot_ordering(t: pd.DataFrame, path: Path, limit: float) -> Path:
+    """Left: the findings each variant reproduces on P1, P2 and P1+25 %. Right: the adaptive
+    controllers on P1+25 %, comfort gain against the wheel load, with the bound and the paper's point."""
+    return save_figure(ordering_figure(t, limit), path)
 
 
 def ordering_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None) -> dict[str, Path]:
