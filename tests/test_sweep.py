@@ -126,6 +126,49 @@ def test_a_failing_point_is_a_row_with_its_error(tmp_path, client):
     assert pd.isna(res["error"].iloc[0]) and "waviness" in res["error"].iloc[1]
 
 
+def test_a_sweep_with_a_failed_point_exits_1_and_keeps_the_other_rows(tmp_path, capsys):
+    # waviness 7.5 is outside the ISO 8608 range: that point's road cannot be built, the other runs
+    spec = _write(tmp_path / "one-fails.json", {"scenario": "ideal-bump", "engine": "reference", "stop_time": 1.0,
+                                                "set": {"road.profile": "iso8608"},
+                                                "grid": {"road.waviness": [2.0, 7.5, 2.5]}})
+    out = tmp_path / "out"
+    assert _cli([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 1
+    rows = pd.read_parquet(out / "results.parquet")
+    assert list(rows["road.waviness"]) == [2.0, 7.5, 2.5]
+    assert rows["error"].isna().tolist() == [True, False, True] and (rows["xdd_c_comf_rms"].iloc[[0, 2]] > 0).all()
+    err = capsys.readouterr().err
+    assert f"1 of 3 point(s) failed; every error is in the 'error' column of {out / 'results.parquet'}" in err
+    assert "waviness" in err and "--retry-failed" in err
+    side = json.loads((out / "sweep.json").read_text())
+    assert side["counts"]["failed"] == 1 and side["counts"]["ok"] == 2
+    # all points done and one still failed: running again runs nothing (no cluster) and still exits 1;
+    # a sweep whose points all ran exits 0 (test_study_2_runs_its_three_sweeps_from_one_command)
+    assert _cli([str(spec), "--out", str(out), "--workers", "1", "--quiet"]) == 1
+
+
+def test_a_study_with_a_failed_point_reports_the_rest_and_exits_1(tmp_path, monkeypatch, capsys):
+    from orchestrator.cli import sweep as cli_sweep
+
+    specs = tmp_path / "specs"
+    specs.mkdir()
+    # a negative chassis mass cannot be simulated: those points fail, the nominal ones run
+    _write(specs / "operating_map.json", {
+        "study": "operating-map", "scenario": "ideal-bump", "engine": "reference", "stop_time": 2.0,
+        "set": {"road.profile": "iso8608", "road.duration": 2.0},
+        "grid": {"road.road_class": ["A"], "road.speed_kmh": [50.0], "plant.m_c": [94.38, -5.0]},
+        "cases": {"controller": {"passive": {"controller.law": "passive"},
+                                 "adaptive/paper": {"controller.law": "adaptive-lqr",
+                                                    "controller.gain_set": "paper"}}}})
+    monkeypatch.setattr(cli_sweep, "SPEC_DIR", specs)
+    out = tmp_path / "study1"
+    assert _cli(["operating-map", "--out", str(out), "--workers", "1", "--quiet"], command="study") == 1
+    report = (out / "operating-map" / "operating_map.md").read_text()
+    assert "## 2 point(s) failed and are left out" in report
+    assert "## Failed points" in (out / "README.md").read_text()
+    err = capsys.readouterr().err
+    assert "2 of 4 point(s) failed" in err and str(out / "operating-map" / "results.parquet") in err
+
+
 def test_stopped_sweep_resumes_without_duplicates(tmp_path, client):
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict

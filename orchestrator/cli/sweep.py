@@ -6,6 +6,10 @@ from __future__ import annotations
 import argparse
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 from plant_fmu.errors import InputError
 
@@ -38,22 +42,36 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print(f"suspension: sweep interrupted; the finished points are kept in {out}/parts and "
               f"{out}/results.parquet: run the same command again to resume", file=sys.stderr)
         return 130
-    failed = res.results["error"].notna() if "error" in res.results else []
+    import pandas as pd
+
+    failed = res.results["error"].notna() if "error" in res.results else pd.Series(False, index=res.results.index)
+    n_failed = int(failed.sum())
     print(f"{res.ran} run(s) now, {res.done_before} done before; {len(res.results)}/{res.points} points done, "
-          f"{int(sum(failed))} failed, {res.left} left; {res.wall_time_s:.1f} s")
-    if int(sum(failed)):
-        for row in res.results[failed].head(5).itertuples():
-            print(f"  failed {row.point_id}: {row.error}", file=sys.stderr)
+          f"{n_failed} failed, {res.left} left; {res.wall_time_s:.1f} s")
     print(f"wrote {out / 'results.parquet'} and {out / 'sweep.json'}")
     if res.stopped:
         print("stopped early (--stop-after); run the same command again to resume")
-        return 0
+        return 1 if n_failed else 0
     if args.report:
         from orchestrator.report.studies import write_study_report
 
         files = write_study_report(spec, res.results, out)
         print(f"wrote {files['report']}")
+    if n_failed:
+        print(failure_summary(res.results[failed], res.points, out), file=sys.stderr)
+        return 1
     return 0
+
+
+def failure_summary(failed: pd.DataFrame, points: int, out: Path, show: int = 5) -> str:
+    """What a user reads when points failed: how many, the first few errors, where all of them are."""
+    lines = [f"suspension: {len(failed)} of {points} point(s) failed; every error is in the 'error' column of "
+             f"{out / 'results.parquet'} (counts in {out / 'sweep.json'}); 'suspension sweep ... --retry-failed' "
+             "runs them again"]
+    lines += [f"  failed {row.point_id}: {row.error}" for row in failed.head(show).itertuples()]
+    if len(failed) > show:
+        lines.append(f"  ... and {len(failed) - show} more")
+    return "\n".join(lines)
 
 
 #: Where the studies' specs are.
@@ -74,14 +92,17 @@ def cmd_study(args: argparse.Namespace) -> int:
     if out.exists() and not out.is_dir():
         raise InputError(f"--out {out}: is a file; give a folder")
     parts = []
+    failing = []
     for stem in specs:
         ns = argparse.Namespace(spec=str(SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),
                                 workers=args.workers, scheduler=args.scheduler, upload=args.upload,
                                 retry_failed=args.retry_failed, report=True, quiet=args.quiet, stop_after=None)
         code = cmd_sweep(ns)
-        if code != 0:
+        if code not in (0, 1):  # interrupted: what ran is kept, the rest resumes with the same command
             return code
         parts.append((stem, Path(ns.out)))
+        if code == 1:  # points failed: the sweep's report leaves them out and names them; go on with the others
+            failing.append(Path(ns.out))
     lines = [f"# {title}", "", f"`suspension study {args.name}` ran {len(parts)} sweep(s); each folder holds its rows "
              "(`results.parquet`), its sidecar (`sweep.json`) and its report.", ""]
     for stem, folder in parts:
@@ -90,8 +111,15 @@ def cmd_study(args: argparse.Namespace) -> int:
         lines += [f"## {stem.replace('_', ' ')}", "",
                   f"[{report.name}]({folder.name}/{report.name})" if report else "(no report)", ""]
         lines += [f"![{f.stem}]({folder.name}/figures/{f.name})" for f in figures] + [""]
+    if failing:
+        lines += ["## Failed points", "", "Some points failed; each sweep's report names them and leaves them out: "
+                  + ", ".join(f"`{f.name}/results.parquet`" for f in failing) + " (column `error`).", ""]
     index = write_text(out / "README.md", "\n".join(lines))
     print(f"wrote {index}")
+    if failing:
+        print(f"suspension: points failed in {len(failing)} of {len(parts)} sweep(s): "
+              + ", ".join(str(f / "results.parquet") for f in failing) + " (column 'error')", file=sys.stderr)
+        return 1
     return 0
 
 
