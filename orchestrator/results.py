@@ -42,11 +42,32 @@ def package_versions() -> dict[str, str]:
     return out
 
 
+def new_file_mode() -> int:
+    """The permission bits a new file gets from the user's umask (``0o666 & ~umask``), as ``open`` gives them.
+
+    :func:`tempfile.mkstemp` creates its file private (0600); a result renamed from it takes
+    this mode instead, so a shared results folder stays readable as the user set it up.
+    """
+    try:  # Linux: read it, without changing the process's umask under other threads
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return 0o666 & ~int(line.split()[1], 8)
+    except (OSError, ValueError, IndexError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return 0o666 & ~mask
+
+
 def atomic_write(path: Path, write: Callable[[Path], Any]) -> Path:
-    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``."""
+    """Call ``write(tmp)`` on a temporary file beside ``path``, then rename it to ``path``.
+
+    The file gets the mode of a new file under the user's umask (:func:`new_file_mode`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    os.fchmod(fd, new_file_mode())
     os.close(fd)
     tmp = Path(tmp_name)
     try:

@@ -309,8 +309,11 @@ def _xml_bytes(root: ET.Element) -> bytes:
 
 def _write_zip(path: Path, members: Mapping[str, bytes | Path]) -> Path:
     """Write the archive beside ``path`` and move it into place (same bytes for the same input)."""
+    from orchestrator.results import new_file_mode
+
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
+        os.fchmod(fd, new_file_mode())  # the user's umask, not mkstemp's private 0600
         with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w") as zf:
             for arcname, content in members.items():
                 info = zipfile.ZipInfo(arcname, date_time=(1980, 1, 1, 0, 0, 0))
