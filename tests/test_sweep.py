@@ -196,11 +196,55 @@ def test_upload_sends_the_fmus_to_the_workers(tmp_path, client):
     spec = spec_from_dict({"scenario": "passive-bump", "stop_time": 1.0, "grid": {"plant.m_c": [90.0, 100.0]}},
                           "<upload>")
     shared = run_sweep(spec, tmp_path / "shared", client=client, progress=False).results
-    up = run_sweep(spec, tmp_path / "up", client=client, progress=False, upload=True).results
-    dirs = client.run(lambda: os.environ.get("SUSPENSION_FMU_DIR"))
-    assert all(d and Path(d).name.startswith("suspension-sweep-") for d in dirs.values())
-    assert all((Path(d) / "QuarterCarPlant.fmu").is_file() for d in dirs.values())
+    during: dict = {}
+
+    def look(_row) -> None:  # while the sweep runs: every worker reads the uploaded copy
+        if not during:
+            during.update(client.run(lambda: (os.environ.get("SUSPENSION_FMU_DIR"),
+                                              (Path(os.environ.get("SUSPENSION_FMU_DIR", "")) /
+                                               "QuarterCarPlant.fmu").is_file())))
+
+    before = client.run(lambda: os.environ.get("SUSPENSION_FMU_DIR"))
+    up = run_sweep(spec, tmp_path / "up", client=client, progress=False, upload=True, on_row=look).results
+    assert during and all(d and Path(d).name.startswith("suspension-sweep-") and has for d, has in during.values())
     pd.testing.assert_frame_equal(shared[list(KPI_NAMES)], up[list(KPI_NAMES)])
+    # when the sweep ends, the upload folders are gone and the workers read what they read before
+    assert not any(Path(d).exists() for d, _ in during.values())
+    assert client.run(lambda: os.environ.get("SUSPENSION_FMU_DIR")) == before
+
+
+def test_upload_folders_of_killed_workers_are_removed(tmp_path, monkeypatch):
+    import socket
+    import tempfile
+
+    from orchestrator.sweep.runner import UPLOAD_OWNER, UPLOAD_PREFIX, UPLOADS, FMUUpload
+
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
+    monkeypatch.delenv("SUSPENSION_FMU_DIR", raising=False)
+    gone = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True, text=True)
+    dead = int(gone.stdout)  # a process that has exited: like a SIGKILLed worker
+
+    def folder(name: str, pid: int, created: float) -> Path:
+        f = tmp_path / f"{UPLOAD_PREFIX}{name}"
+        f.mkdir()
+        (f / UPLOAD_OWNER).write_text(json.dumps({"host": socket.gethostname(), "pid": pid, "created": created}))
+        (f / "QuarterCarPlant.fmu").write_bytes(b"x" * 1000)
+        return f
+
+    start = time.time()
+    old_dead = folder("old-dead", dead, start - 3600)  # killed in an earlier sweep
+    new_dead = folder("new-dead", dead, start + 1)  # killed during this sweep
+    alive = folder("alive", os.getpid(), start - 3600)  # another sweep's worker, still running
+    other = tmp_path / f"{UPLOAD_PREFIX}no-owner"
+    other.mkdir()  # not written by a worker of ours: never touched
+    plugin = FMUUpload({"scenario.json": b"{}"}, started=start)
+    plugin.setup()
+    mine = UPLOADS[plugin.digest]
+    assert not old_dead.exists() and new_dead.exists() and alive.exists() and other.exists()
+    assert os.environ["SUSPENSION_FMU_DIR"] == str(mine) and (mine / "scenario.json").is_file()
+    plugin.teardown()  # the end of the sweep: its own folder and those its killed workers left
+    assert not mine.exists() and not new_dead.exists() and alive.exists() and other.exists()
+    assert "SUSPENSION_FMU_DIR" not in os.environ
 
 
 def _bad(tmp_path: Path, name: str, spec) -> str:

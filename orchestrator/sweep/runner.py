@@ -87,29 +87,76 @@ except ImportError:  # distributed missing: run_sweep says so
     _WorkerPlugin = object  # type: ignore[assignment,misc]
 
 
+#: Upload folders are ``<tmp>/suspension-sweep-<digest>-<random>``, with a file naming their worker.
+UPLOAD_PREFIX = "suspension-sweep-"
+UPLOAD_OWNER = ".owner.json"
+
+
+def remove_stale_uploads(before: float | None = None, tmp: str | Path | None = None) -> list[Path]:
+    """Remove the upload folders (in ``tmp``, default the temporary directory) whose worker is gone.
+
+    A folder is stale when the worker process that wrote it (same host, its pid) no longer
+    runs, e.g. a worker killed with SIGKILL, whose plugin never tore down. With ``before``
+    (a time stamp, s since the epoch), only folders created before it are removed: the stale
+    ones older than a sweep that starts at ``before``. Returns the folders removed.
+    """
+    import socket
+
+    from orchestrator.results import _alive
+
+    removed = []
+    for folder in Path(tmp or tempfile.gettempdir()).glob(f"{UPLOAD_PREFIX}*"):
+        try:
+            owner = json.loads((folder / UPLOAD_OWNER).read_text(encoding="utf-8"))
+            host, pid, created = str(owner["host"]), int(owner["pid"]), float(owner["created"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # not one of ours, or being written: leave it
+        if host != socket.gethostname() or _alive(pid) or (before is not None and created >= before):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
+
+
 class FMUUpload(_WorkerPlugin):  # type: ignore[misc,valid-type]
     """Worker plugin: writes the scenario, system and FMU bytes into a temporary folder of each worker.
 
     Registered once on the scheduler, it is set up on every worker that joins later too (a
-    worker restarted after a crash gets the files again).
+    worker restarted after a crash gets the files again). Its folder goes when the sweep
+    unregisters it at the end (:meth:`teardown`); a folder whose worker was killed goes then
+    too, or when the next sweep starts on that machine (the stale ones older than that sweep).
     """
 
-    def __init__(self, files: dict[str, bytes]):
+    def __init__(self, files: dict[str, bytes], started: float | None = None):
         self.files = files
         self.digest = payload_digest(files)
         self.name = f"suspension-fmus-{self.digest}"
+        self.started = time.time() if started is None else float(started)
+        self._env: str | None = None
 
     def setup(self, worker=None) -> None:
-        folder = Path(tempfile.mkdtemp(prefix=f"suspension-sweep-{self.digest}-"))
+        import socket
+
+        remove_stale_uploads(before=self.started)
+        folder = Path(tempfile.mkdtemp(prefix=f"{UPLOAD_PREFIX}{self.digest}-"))
+        (folder / UPLOAD_OWNER).write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid(),
+                                                       "created": time.time()}), encoding="utf-8")
         for name, data in self.files.items():
             (folder / name).write_bytes(data)
         UPLOADS[self.digest] = folder
+        self._env = os.environ.get("SUSPENSION_FMU_DIR")
         os.environ["SUSPENSION_FMU_DIR"] = str(folder)
 
     def teardown(self, worker=None) -> None:
         folder = UPLOADS.pop(self.digest, None)
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
+            if os.environ.get("SUSPENSION_FMU_DIR") == str(folder):  # the worker reads the bundle's FMUs again
+                if self._env is None:
+                    os.environ.pop("SUSPENSION_FMU_DIR", None)
+                else:
+                    os.environ["SUSPENSION_FMU_DIR"] = self._env
+        remove_stale_uploads()  # the folders of workers killed during the sweep, on this machine
 
 
 def uploaded_scenario(digest: str) -> str:
@@ -280,6 +327,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
     """
     out = Path(out)
     t_start = time.perf_counter()
+    t_wall = time.time()
     out.mkdir(parents=True, exist_ok=True)
     points = spec.points()
     by_id = {p.point_id: p for p in points}
@@ -304,11 +352,14 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
                     c = client if client is not None else stack.enter_context(dask_client(workers, scheduler))
                     digest = None
                     if upload_flag:
-                        plugin = FMUUpload(upload_payload(spec.scenario))
+                        plugin = FMUUpload(upload_payload(spec.scenario), started=t_wall)
                         c.register_plugin(plugin)
+                        stack.callback(_unregister, c, plugin.name)
                         digest = plugin.digest
                     ran, failed, stopped = _submit_and_collect(c, spec, pending, digest, out, bar, n_flush,
                                                                flush_seconds, stop_after, on_row)
+                if upload_flag and not scheduler:
+                    remove_stale_uploads()  # local workers share this machine: what a killed one left
         except KeyboardInterrupt:
             bar.close()
             results = store.consolidate(out, [p.point_id for p in points], _columns(spec))
@@ -321,6 +372,12 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
                               command, interrupted=stopped, foreign=foreign)
     return SweepOutcome(out, results, len(points), len(done), ran, failed, time.perf_counter() - t_start, stopped,
                         side)
+
+
+def _unregister(client, name: str) -> None:
+    """Remove the upload plugin from the workers (each tears its folder down); a closing cluster may refuse."""
+    with contextlib.suppress(Exception):
+        client.unregister_worker_plugin(name)
 
 
 def _submit_and_collect(client, spec: SweepSpec, pending: list[Point], digest: str | None, out: Path,
