@@ -187,8 +187,24 @@ class SweepOutcome:
         return self.points - len(self.results)
 
 
+def terminal_columns(stream) -> int:
+    """Width of the terminal ``stream`` writes to, in columns (``$COLUMNS`` or 80 when it cannot tell)."""
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, ValueError, OSError):
+        try:
+            return int(os.environ.get("COLUMNS", "80"))
+        except ValueError:
+            return 80
+
+
 class Progress:
-    """Runs done, failed and left: a tqdm bar on a terminal, else a line every few seconds."""
+    """Runs done, failed and left: a tqdm bar on a terminal, else a line every few seconds.
+
+    The bar is drawn once per finished point, with that point counted (done, failed, left);
+    on a stream that is not a terminal, or a terminal without width (zero columns, where a
+    bar shows nothing), progress is a line every 5 s and at the end.
+    """
 
     def __init__(self, total: int, done_before: int, enabled: bool | None = None, stream=None):
         self.stream = stream or sys.stderr
@@ -196,21 +212,24 @@ class Progress:
         self.enabled = True if enabled is None else enabled
         self.bar = None
         self._last = 0.0
-        if self.enabled and self.stream.isatty():
+        if self.enabled and self.stream.isatty() and terminal_columns(self.stream) > 0:
             with contextlib.suppress(ImportError):
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=total, initial=done_before, unit="run", file=self.stream, dynamic_ncols=True)
-        self._show(force=True)
+                # mininterval 0: a point takes far longer than a redraw, and each one is shown with its counts
+                self.bar = tqdm(total=total, initial=done_before, unit="run", file=self.stream, dynamic_ncols=True,
+                                mininterval=0, postfix=self._postfix())
+        if self.bar is None:
+            self._show(force=True)
+
+    def _postfix(self) -> str:
+        return f"failed {self.failed}, left {self.total - self.done}"
 
     def _text(self) -> str:
         return f"{self.done}/{self.total} runs done, {self.failed} failed, {self.total - self.done} left"
 
     def _show(self, force: bool = False) -> None:
         if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.set_postfix_str(f"failed {self.failed}, left {self.total - self.done}", refresh=True)
             return
         now = time.monotonic()
         if force or now - self._last >= 5.0:
@@ -221,8 +240,10 @@ class Progress:
         self.done += 1
         self.failed += 0 if ok else 1
         if self.bar is not None:
+            self.bar.set_postfix_str(self._postfix(), refresh=False)  # drawn by the update, with the new counts
             self.bar.update(1)
-        self._show(force=self.done == self.total)
+        else:
+            self._show(force=self.done == self.total)
 
     def close(self) -> None:
         if self.bar is not None:
