@@ -231,11 +231,37 @@ def test_the_system_resolves_beside_the_original_file_first(tmp_path):
 
 def test_set_values_are_typed_with_the_fmu_variables_type(cosim):
     res = cosim.run("passive-bump", set={"plant.m_c": "100", "plant.tire_lift_off": "false", "plant.n_sub": 4,
-                                         "plant.d_w": np.float64(10.0)}, stop_time=0.2)
+                                         "plant.d_w": np.float64(10.0)}, stop_time=0.2, algorithm="jacobi")
     params = res.scenario.system.instances["plant"].parameters
     assert params["m_c"] == 100.0 and params["tire_lift_off"] is False and params["n_sub"] == 4
     assert params["d_w"] == 10.0 and type(params["d_w"]) is float
     assert len(res.data) == 201 and set(res.kpis) >= {"F_dyn_rms", "xdd_c_comf_rms", "x_cw_max_abs"}
+    # the result records what reproduces it, as 'suspension run' writes it into the sidecar
+    assert res.meta["set"] == {"plant.m_c": 100.0, "plant.tire_lift_off": False, "plant.n_sub": 4, "plant.d_w": 10.0}
+    assert res.meta["stop_time"] == 0.2 and res.meta["algorithm"] == "jacobi" and res.meta["scenario"] == "passive-bump"
+
+
+def test_a_scenario_file_reports_all_its_problems_at_once(tmp_path):
+    from orchestrator.checks.runner import load_check_scenario
+    from orchestrator.checks.spec import ScenarioFileError
+
+    path = tmp_path / "many.scenario.json"
+    path.write_text(json.dumps({
+        "system": "passive_rig.json", "road": "bump", "stop_time": -1, "colour": "red",
+        "parameters": {"plant.m_c": 100.0, "nobody.x": 1.0},
+        "expect": {"F_dyn_rmss": {"max": 1}, "F_dyn_rms": {"max": "high"}, "x_cw_max_abs": {"min": 5, "max": 1}},
+        "reference": {"file": "r.csv", "signals": ["plant.x_cw"], "rtol": -1, "tol": 1},
+        "build": ["nothere.py"]}))
+    with pytest.raises(ScenarioFileError) as err:
+        load_check_scenario(path)
+    lines = str(err.value).splitlines()
+    assert all(line.startswith(f"{path}: ") for line in lines), lines
+    for needle in ("expect.F_dyn_rmss: unknown KPI", "expect.F_dyn_rms.max: \"high\" is not a finite number",
+                   "expect.x_cw_max_abs: min 5 > max 1", "reference.rtol: -1 must be", "reference.tol: unknown key",
+                   "build[0].script: ", "unknown field(s) ['colour']", "'nobody.x' is not instance.parameter",
+                   "stop_time -1 must be a positive number"):
+        assert sum(needle in line for line in lines) == 1, needle
+    assert len(lines) == 9
 
 
 def test_each_worker_writes_into_its_own_folder():

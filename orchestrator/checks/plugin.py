@@ -148,7 +148,9 @@ class Cosim:
         CosimResult
             ``.kpis`` (dict, as :func:`~orchestrator.cosim.scenarios.result_kpis`; empty if
             the system lacks the plant and actuator signals), ``.data`` (DataFrame: ``time``
-            and ``instance.variable`` columns), ``.meta`` (dict), ``.scenario`` (as run).
+            and ``instance.variable`` columns), ``.meta`` (dict: the master's metadata and,
+            as ``suspension run`` records them, ``scenario``, ``scenario_file``, ``set`` (the
+            typed overrides), ``algorithm`` and ``stop_time``), ``.scenario`` (as run).
 
         Notes
         -----
@@ -180,8 +182,12 @@ class Cosim:
                                                stop_time=stop_time)
             if spec is not None and spec.builds:
                 apply_builds(sc, spec, self.workspace)
-            apply_overrides(sc, set, stop_time, algorithm)
-            return run_checked(sc)
+            applied = apply_overrides(sc, set, stop_time, algorithm)
+            res = run_checked(sc)
+            # what reproduces the run, under the keys 'suspension run' writes into its sidecar
+            res.meta.update({"scenario": sc.name, "scenario_file": sc.source, "set": applied,
+                             "algorithm": sc.system.algorithm, "stop_time": sc.stop_time})
+            return res
         except CoSimulationInterrupted:
             raise KeyboardInterrupt from None
         except CoSimulationError as exc:

@@ -24,6 +24,7 @@ from orchestrator.checks.spec import (
     PLUGIN_FIELDS,
     SUFFIX,
     BuildSpec,
+    ScenarioFileError,
     ScenarioSpec,
     parse_spec,
     read_scenario_file,
@@ -126,14 +127,22 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
     if path.suffix.lower() != ".json":
         return load_scenario(path, stop_time=stop_time), None
     data = read_scenario_file(path)
-    spec = parse_spec(path, data)
+    problems: list[str] = []  # the plugin's fields and the scenario's, all in one message
+    spec = None
+    try:
+        spec = parse_spec(path, data)
+    except ScenarioFileError as exc:
+        problems.append(str(exc))
     try:
         if any(k in data for k in PLUGIN_FIELDS):
-            sc = _load_stripped(path, spec.scenario, workspace)
+            sc = _load_stripped(path, {k: v for k, v in data.items() if k not in PLUGIN_FIELDS}, workspace)
         else:
             sc = load_scenario(path, stop_time=stop_time)  # no plugin fields: the file as it is
     except InputError as exc:
-        raise InputError(_explain_unknown(str(exc), data)) from None
+        problems.append(_explain_unknown(str(exc), data))
+    if problems:
+        raise ScenarioFileError("\n".join(problems))
+    assert spec is not None
     sc.name, sc.source = spec.name, str(path)
     return sc, spec
 

@@ -66,53 +66,77 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
     where = str(path)
     if not isinstance(data, dict):
         raise InputError(f"{where}: a scenario is a JSON object, not a {type(data).__name__}")
+    # every problem of the file at once, one line each naming the file and the field
+    problems: list[str] = []
     kinds = {"description": str, "system": str, "road": str, "parameters": dict, "inputs": dict, "algorithm": str}
-    wrong = [f"'{k}' must be a {t.__name__}" for k, t in kinds.items() if k in data and not isinstance(data[k], t)]
-    if wrong:
-        raise InputError(f"{where}: field {', '.join(wrong)}")
+    wrong = [k for k, t in kinds.items() if k in data and not isinstance(data[k], t)]
+    problems += [f"{where}: field '{k}' must be a {kinds[k].__name__}" for k in wrong]
+    data = {k: v for k, v in data.items() if k not in wrong}
     known = {"description", "system", "road", "stop_time", "algorithm", "parameters", "inputs"}
     unknown = sorted(set(data) - known)
     if unknown:
-        raise InputError(f"{where}: unknown field(s) {unknown}; known: {sorted(known)}")
+        problems.append(f"{where}: unknown field(s) {unknown}; known: {sorted(known)}")
+    system = None
     if "system" not in data:
-        raise InputError(f"{where}: missing field 'system'")
-    sys_path = Path(data["system"])
-    if not sys_path.is_absolute():
-        sys_path = (path.parent / sys_path) if (path.parent / sys_path).is_file() else SYSTEM_DIR / sys_path
-    system = load_system(sys_path)
-    if "algorithm" in data:
-        if data["algorithm"] not in ("gauss-seidel", "jacobi"):
-            raise InputError(f"{where}: algorithm {data['algorithm']!r} is not gauss-seidel or jacobi")
+        if "system" not in wrong:
+            problems.append(f"{where}: missing field 'system'")
+    else:
+        sys_path = Path(data["system"])
+        if not sys_path.is_absolute():
+            sys_path = (path.parent / sys_path) if (path.parent / sys_path).is_file() else SYSTEM_DIR / sys_path
+        try:
+            system = load_system(sys_path)
+        except InputError as exc:
+            problems += str(exc).splitlines()  # each names the system file and its field
+    if "algorithm" in data and data["algorithm"] not in ("gauss-seidel", "jacobi"):
+        problems.append(f"{where}: algorithm {data['algorithm']!r} is not gauss-seidel or jacobi")
+    elif "algorithm" in data and system is not None:
         system.algorithm = data["algorithm"]
     road = data.get("road")
     if road is not None:
         if road not in road_names():
-            raise InputError(f"{where}: road {road!r} is not a named road ({', '.join(road_names())})")
-        if "road" not in system.instances:
-            raise InputError(f"{where}: field 'road' needs an instance named 'road' in {system.source}")
-        system.instances["road"].parameters["profile"] = road
+            problems.append(f"{where}: road {road!r} is not a named road ({', '.join(road_names())})")
+            road = None
+        elif system is not None and "road" not in system.instances:
+            problems.append(f"{where}: field 'road' needs an instance named 'road' in {system.source}")
+        elif system is not None:
+            system.instances["road"].parameters["profile"] = road
     params = {}
     for ref, value in data.get("parameters", {}).items():
         inst, _, var = str(ref).partition(".")
+        if system is None:
+            continue
         if inst not in system.instances or not var:
-            raise InputError(f"{where}: parameters: {ref!r} is not instance.parameter of {system.source}")
+            problems.append(f"{where}: parameters: {ref!r} is not instance.parameter of {system.source}")
+            continue
         params[(inst, var)] = value
         system.instances[inst].parameters[var] = value
     inputs = {}
     for ref, value in data.get("inputs", {}).items():
         inst, _, var = str(ref).partition(".")
+        try:
+            time_function(value, f"{where}: inputs.{ref}")  # check the form now
+        except InputError as exc:
+            problems.append(str(exc))
+            continue
+        if system is None:
+            continue
         if inst not in system.instances or not var:
-            raise InputError(f"{where}: inputs: {ref!r} is not instance.input of {system.source}")
-        time_function(value, f"{where}: inputs.{ref}")  # check the form now
+            problems.append(f"{where}: inputs: {ref!r} is not instance.input of {system.source}")
+            continue
         inputs[(inst, var)] = value
         system.inputs[(inst, var)] = value
     stop = data.get("stop_time")
+    if stop is not None and (isinstance(stop, bool) or not (isinstance(stop, (int, float)) and math.isfinite(stop)
+                                                            and stop > 0)):
+        problems.append(f"{where}: stop_time {stop!r} must be a positive number of seconds")
+    elif stop is None and road is None and "road" not in data:
+        problems.append(f"{where}: give 'stop_time' (no named road to take it from)")
+    if problems:
+        raise InputError("\n".join(problems))
+    assert system is not None
     if stop is None:
-        if road is None:
-            raise InputError(f"{where}: give 'stop_time' (no named road to take it from)")
         stop = load_road(road, system.step).duration
-    if isinstance(stop, bool) or not (isinstance(stop, (int, float)) and math.isfinite(stop) and stop > 0):
-        raise InputError(f"{where}: stop_time {stop!r} must be a positive number of seconds")
     return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where)
 
 
