@@ -48,6 +48,18 @@ def fmu_dirs() -> list[Path]:
 FMU_DIR = fmu_dirs()[-2]
 
 
+class MissingFMUError(InputError):
+    """An FMU file a system names is not there (:func:`fmu_not_found` says where it was looked for)."""
+
+
+def fmu_not_found(fmu: Path | str, source: str = "", instance: str = "") -> str:
+    """The one message for an FMU file that is not there, on every path that needs one: where
+    it was looked for and how to get it (``SUSPENSION_FMU_DIR``, ``suspension build-fmus --dest``)."""
+    where = f"{source}: instances.{instance}: " if source and instance else f"{source}: " if source else ""
+    return (f"{where}FMU file {fmu} not found (also looked in {', '.join(str(d) for d in fmu_dirs())}; run from "
+            "the project folder, set SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
+
+
 class _StepRefused(Exception):
     def __init__(self, instance: str, call: str, status: int = 3):
         label = ["ok", "warning", "discard", "error", "fatal"][min(status, 4)]
@@ -313,12 +325,17 @@ def parse_setting(text: str, fmi_type: str, where: str) -> Any:
 
 
 def variable_type(system: System, instance: str, name: str, where: str) -> str:
-    """The FMI type of ``instance.name`` in ``system`` (a parameter or an input), read from its FMU."""
+    """The FMI type of ``instance.name`` in ``system`` (a parameter or an input), read from its FMU.
+
+    Raises :class:`MissingFMUError` (naming the system and the instance, not ``where``) if
+    the FMU file is not there."""
     from fmpy import read_model_description
 
     if instance not in system.instances:
         raise InputError(f"{where}: no instance {instance!r} (instances: {', '.join(system.instances)})")
     fmu = system.instances[instance].fmu
+    if not Path(fmu).is_file():
+        raise MissingFMUError(fmu_not_found(fmu, system.source, instance))
     try:
         md = read_model_description(str(fmu))
     except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
@@ -433,9 +450,7 @@ def check_system(system: System) -> tuple[list[str], dict]:
     src = system.source
     for name, inst in system.instances.items():
         if not inst.fmu.is_file():
-            problems.append(f"{src}: instances.{name}: FMU file {inst.fmu} not found (also looked in "
-                            f"{', '.join(str(d) for d in fmu_dirs())}; run from the project folder, set "
-                            "SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
+            problems.append(fmu_not_found(inst.fmu, src, name))
             continue
         try:
             mds[name] = read_model_description(str(inst.fmu))

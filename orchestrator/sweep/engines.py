@@ -84,19 +84,44 @@ def _values(defaults_of: str, params: Mapping[str, Any]) -> dict[str, Any]:
 _DEFAULTS: dict[str, dict[str, Any]] = {}
 
 
+def _declared(kind: str) -> tuple:
+    """The parameter declarations of the bundle's FMU ``kind`` (road, plant, actuator, controller), from its slave."""
+    if kind == "road":
+        from plant_fmu.slaves.road_profile import _PARAMS
+    elif kind == "plant":
+        from plant_fmu.slaves.quarter_car_plant import _PARAMS
+    elif kind == "actuator":
+        from plant_fmu.slaves.linear_motor_actuator import _PARAMS
+    else:
+        from controller_fmu.slaves.adaptive_suspension_controller import _PARAMS
+    return _PARAMS
+
+
 def _fmu_defaults(kind: str) -> dict[str, Any]:
     """Start values of the parameters of the FMU ``kind`` (road, plant, actuator, controller), from the model code."""
     if kind not in _DEFAULTS:
-        if kind == "road":
-            from plant_fmu.slaves.road_profile import _PARAMS
-        elif kind == "plant":
-            from plant_fmu.slaves.quarter_car_plant import _PARAMS
-        elif kind == "actuator":
-            from plant_fmu.slaves.linear_motor_actuator import _PARAMS
-        else:
-            from controller_fmu.slaves.adaptive_suspension_controller import _PARAMS
-        _DEFAULTS[kind] = {v.name: v.start for v in _PARAMS}
+        _DEFAULTS[kind] = {v.name: v.start for v in _declared(kind)}
     return _DEFAULTS[kind]
+
+
+def reference_variable_type(instance: str, name: str, where: str) -> str:
+    """The FMI type of a parameter of the reference engine, from the model code (no FMU file needed).
+
+    The engines that run the reference simulator map road, plant, actuator and controller
+    parameters as the bundle's FMUs declare them, so their settings are typed as those
+    declare them, on a machine without the FMU files too.
+    """
+    import difflib
+
+    if instance not in REFERENCE_PARAMETERS:
+        raise InputError(f"{where}: the reference engine has no instance {instance!r} "
+                         f"(it runs {', '.join(REFERENCE_PARAMETERS)})")
+    declared = {v.name: v for v in _declared(instance) if v.causality == "parameter"}
+    if name not in declared:
+        close = difflib.get_close_matches(name, list(declared), n=5, cutoff=0.6)
+        hint = f"; did you mean {', '.join(close)}?" if close else ""
+        raise InputError(f"{where}: {instance} has no parameter {name!r}{hint}")
+    return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[declared[name].kind]
 
 
 def _floats(text: Any, name: str) -> list[float]:

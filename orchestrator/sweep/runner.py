@@ -65,8 +65,9 @@ def upload_payload(scenario_ref: str) -> dict[str, bytes]:
     for name, inst in sc.system.instances.items():
         fmu = Path(inst.fmu)
         if not fmu.is_file():
-            raise InputError(f"--upload: FMU {fmu} of instance {name!r} not found here; build it "
-                             "('suspension build-fmus') or set SUSPENSION_FMU_DIR")
+            from orchestrator.cosim.master import MissingFMUError, fmu_not_found
+
+            raise MissingFMUError("--upload: " + fmu_not_found(fmu, sc.system.source, name))
         system["instances"][name]["fmu"] = fmu.name
         files[fmu.name] = fmu.read_bytes()
     files["scenario.json"] = json.dumps(scenario, indent=1).encode("utf-8")

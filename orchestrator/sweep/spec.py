@@ -229,10 +229,11 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
 
     types: dict[str, str] = {}
     bad_refs: set[str] = set()
+    missing_fmus: dict[str, str] = {}
 
     def typed(field_: str, ref: Any, value: Any) -> tuple[bool, Any]:
         """Check ``ref`` names a settable variable and type ``value`` as it; record problems."""
-        from orchestrator.cosim.master import fmi_value, variable_type
+        from orchestrator.cosim.master import MissingFMUError, fmi_value, variable_type
 
         if not isinstance(ref, str) or "." not in ref or ref.startswith(".") or ref.endswith("."):
             bad(field_, f"{ref!r} is not instance.parameter")
@@ -267,7 +268,16 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
         if scenario is None or ref in bad_refs:
             return False, None
         try:
-            t = types.get(ref) or variable_type(scenario.system, inst, var, f"{ref}")
+            if engine in ("reference", "front", "ordering"):  # typed from the model code: no FMU files needed
+                from orchestrator.sweep.engines import reference_variable_type
+
+                t = types.get(ref) or reference_variable_type(inst, var, f"{ref}")
+            else:
+                t = types.get(ref) or variable_type(scenario.system, inst, var, f"{ref}")
+        except MissingFMUError as exc:  # not the spec's fault: said once per FMU, naming the system
+            missing_fmus.setdefault(inst, str(exc))
+            bad_refs.add(ref)
+            return False, None
         except InputError as exc:
             bad(field_.split("[")[0], str(exc))
             bad_refs.add(ref)
@@ -411,6 +421,7 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
         refs = (set(fixed) | set(grid) | set(case_refs)) - bad_refs
         for msg in reference_problems(scenario.system, refs):
             bad("engine", msg)
+    problems += [f"{msg}; its variables type the settings of {where}" for msg in missing_fmus.values()]
     if problems:
         raise InputError("\n".join(problems))
     assert scenario_ref is not None and stop is not None
