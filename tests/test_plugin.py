@@ -81,6 +81,25 @@ def test_a_fresh_pytest_process_finds_the_plugin_by_its_entry_point(pytester):
     result.stdout.fnmatch_lines(["cannot: F_dyn_rms = * N > max 10 N"])
 
 
+@pytest.mark.slow
+def test_the_plugin_runs_under_xdist_with_two_workers(pytester):
+    pytest.importorskip("xdist")
+    _scenario(pytester, "within", {**PASSIVE, "stop_time": 1.0, "expect": {"x_cw_max_abs": {"max": 0.05}}})
+    _scenario(pytester, "cannot", {**PASSIVE, "stop_time": 1.0, "expect": {"F_dyn_rms": {"max": 10.0}}})
+    pytester.makepyfile(test_mine="""
+        import os
+
+        def test_each_worker_runs_in_its_own_workspace(cosim):
+            worker = os.environ["PYTEST_XDIST_WORKER"]
+            assert worker.startswith("gw") and worker in cosim.workspace.root.name
+            res = cosim.run("passive-bump", set={"plant.m_c": "100"}, stop_time=0.5)
+            assert res.meta["set"] == {"plant.m_c": 100.0} and len(res.data) == 501
+    """)
+    result = pytester.runpytest_subprocess("-n", "2", "-p", "no:cacheprovider", "--strict-markers")
+    result.assert_outcomes(passed=2, failed=1)
+    result.stdout.fnmatch_lines(["*2 workers*", "*cannot: F_dyn_rms = * N > max 10 N*"])
+
+
 @pytest.mark.parametrize(("change", "field"), [
     ({"expect": {"F_dyn_rmss": {"max": 1}}}, "expect.F_dyn_rmss: unknown KPI 'F_dyn_rmss'; did you mean 'F_dyn_rms'?"),
     ({"expect": {"F_dyn_rms": {"maximum": 1}}}, "expect.F_dyn_rms.maximum: unknown key 'maximum'"),
