@@ -43,7 +43,8 @@ def test_report_cli_refuses_an_unknown_controller(capsys):
 
 def _table(values: dict[tuple[str, str], dict[str, float]]) -> pd.DataFrame:
     """Synthetic runs: unspecified KPIs take harmless values within every bound."""
-    base = {k: 1.0 for k in KPI_NAMES} | {"F_dyn_min": -100.0, "x_cw_min": -0.01, "x_cw_max_abs": 0.02}
+    base = {k: 1.0 for k in KPI_NAMES} | {"F_dyn_min": -100.0, "x_cw_min": -0.01, "x_cw_max_abs": 0.02,
+                                          "x_cw_std": 0.005}
     results = [{"road": r, "controller": c, "kpis": base | v} for (r, c), v in values.items()]
     return kpi_frame(results)
 
@@ -70,6 +71,28 @@ def test_adaptive_finding_names_the_violated_bound():
     f = [x for x in findings(_table(vals)) if x.paper.startswith("adaptive: comfort +31.41")]
     assert [x.agrees for x in f] == [True, False]
     assert "‖F_dyn‖_rms = 420" in f[1].reason and "Pareto front" in f[1].reason
+
+
+def test_on_gaussian_roads_min_F_dyn_reads_no_more_lift_off_than_passive():
+    from orchestrator.report.section5 import comparison_markdown
+
+    lifted = {"F_dyn_min": -F_STAT_DEFAULT}
+    vals = {("P1", "passive"): {**lifted, "xdd_c_comf_rms": 1.0, "lift_off_share": 0.004},
+            ("P1", "adaptive/paper"): {**lifted, "xdd_c_comf_rms": 0.7, "lift_off_share": 0.003},
+            ("P1", "adaptive/redesigned"): {**lifted, "xdd_c_comf_rms": 0.8, "lift_off_share": 0.006},
+            ("bump", "passive"): {**lifted, "lift_off_share": 0.0},
+            ("bump", "adaptive/paper"): {"lift_off_share": 0.0}}
+    t = _table(vals)
+    within = t[t.kpi == "F_dyn_min"].set_index(["road", "run"])["within"]
+    assert within[("P1", "passive")] is True and within[("P1", "adaptive/paper")] is True
+    assert within[("P1", "adaptive/redesigned")] is False
+    assert within[("bump", "passive")] is False  # the bump keeps the strict bound
+    f = [x for x in findings(t) if x.topic == "P1" and x.paper.startswith("adaptive: by far")]
+    assert [x.agrees for x in f] == [True, False]
+    assert "min F_dyn (lift-off 0.60 % of the time, passive 0.40 %)" in f[1].reason
+    md = comparison_markdown(t, "P1")
+    row = next(line for line in md.splitlines() if line.startswith("| lift-off [% of time]"))
+    assert row == "| lift-off [% of time] | 0.40 | 0.30 | 0.60 ⚠ | ≤ passive |"
 
 
 @pytest.mark.slow

@@ -247,9 +247,9 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
 
     Columns: ``run, kpi, symbol, unit, value, gain`` (41, against the run named
     ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
-    (True/False, NA if no bound; :func:`kept_bounds`). With ``lift_off`` (a Gaussian
-    surrogate road) and runs that carry ``lift_off_share``, min F_dyn is judged as "no more
-    lift-off than passive".
+    (True/False, NA if no bound; :func:`kept_bounds`). A run that carries ``lift_off_share``
+    gets a row of it too. With ``lift_off`` (a Gaussian surrogate road), min F_dyn is judged
+    as "no more lift-off than passive" (that row's ``bound`` is then passive's share).
     """
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
@@ -266,6 +266,11 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
                 "gain": performance_gain(v, ref) if passive is not None else np.nan,
                 "bound": lim.get(k.name, (None, np.nan))[1], "within": kept.get(k.name, pd.NA),
             })
+        if "lift_off_share" in values:  # reported beside the KPIs: the reading of min F_dyn on Gaussian roads
+            rows.append({"run": run, "kpi": "lift_off_share", "symbol": "lift-off share", "unit": "-",
+                         "value": float(values["lift_off_share"]), "gain": np.nan,
+                         "bound": float(ref_lift) if ref_lift is not None else np.nan,
+                         "within": kept.get("F_dyn_min", pd.NA) if ref_lift is not None else pd.NA})
     return pd.DataFrame(rows)
 
 

@@ -195,7 +195,7 @@ def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, l
         bars = ax.bar(x + i * width, heights, width)
         bad = [j for j, k in enumerate(kpis) if sub.loc[k.name, "within"] is False]
         mark_broken(ax, x[bad] + i * width, np.nan_to_num(heights[bad]), size=8)
-        every = [k for k in sub.index if sub.loc[k, "within"] is False]
+        every = [k for k in sub.index if sub.loc[k, "within"] is False and k in symbol]
         handles.append(bars)
         labels.append(run + (f" ✗ {', '.join(symbol.get(b, b) for b in every)}" if every else ""))
     ax.set_xticks(x + 0.4 - width / 2, [k.symbol for k in kpis], rotation=20)

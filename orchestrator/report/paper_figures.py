@@ -234,7 +234,10 @@ def spider_figure(table: pd.DataFrame, title: str = "Performance gains against p
     radii = spider_radii(axes_rows, floor, top).drop(index="passive", errors="ignore")
     symbols = list(radii.columns)
     kpi_of = dict(zip(axes_rows["symbol"], axes_rows["kpi"]))
-    broken = {run: [r.kpi for r in g.itertuples() if r.within is False]
+    from orchestrator.analysis.kpis import KPI_NAMES
+
+    # a bound per KPI (the lift-off share row repeats min F_dyn's verdict on the Gaussian roads)
+    broken = {run: [r.kpi for r in g.itertuples() if r.within is False and r.kpi in KPI_NAMES]
               for run, g in table.groupby("run", sort=False)} if "within" in table else {}
     theta = np.linspace(0.0, 2 * np.pi, len(symbols), endpoint=False)
     closed = np.append(theta, theta[0])

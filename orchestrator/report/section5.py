@@ -189,8 +189,16 @@ def _g(t: pd.DataFrame, road: str, run: str, kpi: str = "xdd_c_comf_rms") -> flo
 
 
 def _broken(t: pd.DataFrame, road: str, run: str) -> list[str]:
-    rows = t[(t["road"] == road) & (t["run"] == run) & t["within"].eq(False)]
-    return [f"{r.symbol} = {r.value:.4g} {r.unit}" for r in rows.itertuples()]
+    rows = t[(t["road"] == road) & (t["run"] == run) & t["within"].eq(False) & (t["kpi"] != "lift_off_share")]
+    lift = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == "lift_off_share")]
+    out = []
+    for r in rows.itertuples():
+        if r.kpi == "F_dyn_min" and gaussian_road(road) and len(lift) and np.isfinite(lift["bound"].iloc[0]):
+            out.append(f"min F_dyn (lift-off {100 * lift['value'].iloc[0]:.2f} % of the time, passive "
+                       f"{100 * lift['bound'].iloc[0]:.2f} %)")
+        else:
+            out.append(f"{r.symbol} = {r.value:.4g} {r.unit}")
+    return out
 
 
 def _has(t: pd.DataFrame, road: str, *runs: str) -> bool:
@@ -321,6 +329,15 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
         cells["bound"] = "" if not np.isfinite(b["bound"]) else f"{rel} {b['bound']:.4g}"
         if k.name == "F_dyn_min" and gaussian_road(road):
             cells["bound"] = "lift-off ≤ passive"
+        rows.append(cells)
+    lift = sub[sub["kpi"] == "lift_off_share"]
+    if len(lift):
+        cells = {"KPI": "lift-off [% of time]"}
+        for r in runs:
+            x = lift[lift["run"] == r]
+            flag = " ⚠" if len(x) and x["within"].iloc[0] is False else ""
+            cells[r] = "" if x.empty else f"{100 * x['value'].iloc[0]:.2f}{flag}"
+        cells["bound"] = "≤ passive" if gaussian_road(road) else ""
         rows.append(cells)
     return _md_table(pd.DataFrame(rows))
 
