@@ -106,9 +106,12 @@ def gaussian_road(name: str | None) -> bool:
     return False
 
 
-def lift_off_share(F_dyn: np.ndarray, F_stat: float = F_STAT_DEFAULT) -> np.ndarray:
-    """Share of the samples (along the last axis) with the tire lifted off, F_dyn = −F_stat."""
-    return np.mean(np.asarray(F_dyn, dtype=float) <= -F_stat * (1 - 1e-9), axis=-1)
+def lift_off_share(F_dyn: np.ndarray, F_stat: Any = F_STAT_DEFAULT) -> np.ndarray:
+    """Share of the samples (along the last axis) with the tire lifted off, F_dyn = −F_stat.
+
+    ``F_stat`` is one value or one per run (the leading axes of ``F_dyn``), N."""
+    f_stat = np.asarray(F_stat, dtype=float)[..., None]
+    return np.mean(np.asarray(F_dyn, dtype=float) <= -f_stat * (1 - 1e-9), axis=-1)
 
 
 def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,

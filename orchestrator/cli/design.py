@@ -139,6 +139,11 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
         n_ok = int(study[f"ok_{name}"].sum())
         col = study[name]
         extra = ""
+        if name == "F_dyn_min" and "passive_lift_off_share" in study:  # a Gaussian road: SPEC's reading
+            lift = study["lift_off_share"]
+            print(f"  {'lift-off':<13} <= passive's {100 * study['passive_lift_off_share'].iloc[0]:.3g} % of the time: "
+                  f"{n_ok}/{len(study)} keep it (range {100 * lift.min():.3g} … {100 * lift.max():.3g} %)")
+            continue
         if passive is not None:
             keeps = passive[name] <= limit if rel == "<=" else passive[name] > limit
             extra = f"; passive {passive[name]:.4g} ({'keeps' if keeps else 'violates'} it)"

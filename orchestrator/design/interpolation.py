@@ -30,7 +30,9 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
     """KPIs of ``k_adp(q_fdyn, q_susp)`` on a ``levels × levels`` grid; one row per grid point.
 
     Columns: ``q_fdyn, q_susp, edge`` (``comf-safe``, ``comf-susp``, ``safe-susp`` or empty for
-    the interior), the four gains ``k1..k4``, every KPI and ``within_bounds``.
+    the interior), the four gains ``k1..k4``, every KPI, ``lift_off_share``, ``ok_<bound>`` per
+    bound and ``within_bounds``; on a Gaussian road also ``passive_lift_off_share``, against
+    which min F_dyn is judged there (SPEC, "Road inputs").
     """
     from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
@@ -51,15 +53,19 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
             rows.append({"q_fdyn": qf, "q_susp": qs, "edge": edge,
                          "k": adaptive_gain(gains["k_comf"], gains["k_safe"], gains["k_susp"], qf, qs)})
     K = np.array([r.pop("k") for r in rows])
-    kpis = simulate_batch(load_road(road), K, plants=plant, progress=progress)
+    rd = load_road(road)
+    kpis = simulate_batch(rd, K, plants=plant, progress=progress)
     out = pd.DataFrame(rows)
     for i in range(4):
         out[f"k{i + 1}"] = K[:, i]
     out = pd.concat([out, kpis.reset_index(drop=True)], axis=1)
-    from orchestrator.analysis.kpis import kept_bounds
+    from orchestrator.analysis.kpis import gaussian_road, kept_bounds
 
+    if gaussian_road(road):  # min F_dyn reads "no more lift-off than passive" there
+        passive = simulate_batch(rd, np.zeros((1, 4)), plants=plant)
+        out["passive_lift_off_share"] = float(passive["lift_off_share"].iloc[0])
     ok = np.ones(len(out), dtype=bool)
-    for name, kept in kept_bounds(out, plant.F_stat).items():
+    for name, kept in kept_bounds(out, plant.F_stat, out.get("passive_lift_off_share")).items():
         out[f"ok_{name}"] = kept
         ok &= kept
     out["within_bounds"] = ok

@@ -26,12 +26,15 @@ def pareto_figure(design: dict, title: str = "Pareto front of the LQR weights"):
     fig, axes = plt.subplots(1, 2 if check else 1, figsize=(14 if check else 7.5, 6.0), squeeze=False)
 
     def panel(ax, points: pd.DataFrame, passive: dict, gains: dict, label: str, road: str) -> None:
-        # on a Gaussian road min F_dyn reads "no more lift-off than passive"; a design file holds no
-        # lift-off shares, so that bound is left out there (the legend says so)
-        skip = {"F_dyn_min"} if gaussian_road(road) else set()
+        # on a Gaussian road min F_dyn reads "no more lift-off than passive": judged where the design
+        # file holds the lift-off shares, else left out there (the legend says so)
+        gaussian = gaussian_road(road)
+        ref = passive.get("lift_off_share") if gaussian else None
+        skip = {"F_dyn_min"} if gaussian and (ref is None or "lift_off_share" not in points) else set()
 
         def breaks(kp) -> bool:
-            return bool(broken_bounds({k: v for k, v in kp.items() if k not in skip}, F_stat))
+            values = {k: v for k, v in kp.items() if k not in skip}
+            return bool(broken_bounds(values, F_stat, ref if "lift_off_share" in values else None))
 
         bad = np.array([breaks(r) for r in points.to_dict("records")], dtype=bool)
         ax.plot(points["F_dyn_rms"][~bad], points["xdd_c_comf_rms"][~bad], ".", color="0.45", ms=4, label=label)
@@ -91,7 +94,7 @@ _EDGES = {"comf-safe": "tab:green", "comf-susp": "tab:purple", "safe-susp": "tab
 def interpolation_figure(study: pd.DataFrame, design: dict | None, F_stat: float,
                          title: str = "Interpolated gains (17) on P1"):
     """The conflict diagrams as a matplotlib figure (see :func:`plot_interpolation`)."""
-    from orchestrator.analysis.kpis import X_CW_STD_LIMIT, broken_bounds
+    from orchestrator.analysis.kpis import X_CW_STD_LIMIT, kept_bounds
     from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_broken
 
     plt = pyplot()
@@ -102,7 +105,9 @@ def interpolation_figure(study: pd.DataFrame, design: dict | None, F_stat: float
     limits = {"F_dyn_rms": F_stat / 3.0, "x_cw_std": 100 * X_CW_STD_LIMIT}
     fig, axes = plt.subplots(1, 3, figsize=(16, 5.6))
     front = pd.DataFrame(design["front"]) if design else None
-    bad = np.array([bool(broken_bounds(r, F_stat)) for r in study.to_dict("records")], dtype=bool)
+    kept = kept_bounds(study, F_stat, study.get("passive_lift_off_share"))
+    bad = ~np.logical_and.reduce([np.asarray(v, dtype=bool) for v in kept.values()])
+    lift_off = "passive_lift_off_share" in study
     for ax, (xk, yk) in zip(axes, pairs):
         inner = study[study["edge"] == ""]
         ax.plot(inner[xk] * scale[xk], inner[yk] * scale[yk], ".", color="0.7", ms=4, label="interior of the grid")
@@ -123,7 +128,7 @@ def interpolation_figure(study: pd.DataFrame, design: dict | None, F_stat: float
         ax.grid(alpha=0.3)
     handles, texts = axes[0].get_legend_handles_labels()
     handles.append(bound_mark_handle("", size=7))
-    texts.append(bound_mark_label(F_stat, width=44) + " (interpolated gains)")
+    texts.append(bound_mark_label(F_stat, lift_off, width=44) + " (interpolated gains)")
     axes[0].legend(handles, texts, fontsize=7)
     fig.suptitle(title + f"; red dashed: the bounds F_stat/3 = {F_stat / 3:.1f} N, x̄_cw/3 = "
                  f"{100 * X_CW_STD_LIMIT:.2f} cm")

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from orchestrator.analysis.kpis import KPI_SIGNALS, compute_kpis
+from orchestrator.analysis.kpis import KPI_SIGNALS, compute_kpis, lift_off_share
 from orchestrator.reference import _jit
 from plant_fmu import model
 from plant_fmu.errors import InputError
@@ -404,7 +404,7 @@ def simulate_batch(
     run in parallel on the cores, ``chunk`` at a time so that memory stays bounded
     (about 2.4 MB per member per minute simulated). Returns one row of KPIs per member
     (columns of :data:`orchestrator.performance.KPIS`), identical to running
-    :func:`simulate` member by member.
+    :func:`simulate` member by member, and its ``lift_off_share`` (samples with F_dyn = −F_stat).
     """
     actuator = actuator or ActuatorParameters()
     mode = _check_setup(road, n_sub, coupling)
@@ -432,6 +432,8 @@ def simulate_batch(
         out = _run_batch(road, K[start:stop], members, actuator, scale[start:stop], n_sub, mode,
                          None, rec_idx)
         kp = compute_kpis({s: out[:, j, :] for j, s in enumerate(KPI_SIGNALS)}, road.dt)
+        f_stat = np.array([p.F_stat for p in members] if len(members) == stop - start else [members[0].F_stat])
+        kp["lift_off_share"] = lift_off_share(out[:, KPI_SIGNALS.index("F_dyn"), :], f_stat)
         rows.append(pd.DataFrame(kp))
         if progress is not None:
             progress(stop, n)

@@ -28,6 +28,8 @@ def pyplot():
 BOUND_MARK_GID = "bound-mark"
 #: The mark: a red cross with a thin black edge, visible on light, dark and coloured ground.
 BOUND_MARK_STYLE = {"marker": "X", "markerfacecolor": "#e8101e", "markeredgecolor": "black", "linestyle": "none"}
+#: The background of a limit line's label, so that it reads over the signals.
+LIMIT_LABEL_BOX = {"boxstyle": "round,pad=0.15", "fc": "white", "ec": "none", "alpha": 0.85}
 #: What the mark says in a legend; :func:`bound_mark_label` adds which bounds.
 BOUND_MARK_TEXT = "✗ breaks a bound"
 
@@ -147,14 +149,16 @@ def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: flo
     axes[2].set_ylabel("F_dyn [N]")
     axes[2].axhline(-F_stat, color="r", ls="--", lw=0.8)
     axes[2].annotate(f"−F_stat = −{F_stat:.1f} N (lift-off)", (1.0, -F_stat), xycoords=("axes fraction", "data"),
-                     xytext=(-4, 3), textcoords="offset points", ha="right", fontsize=7.5, color="r")
+                     xytext=(-4, 3), textcoords="offset points", ha="right", fontsize=7.5, color="r", zorder=10,
+                     bbox=LIMIT_LABEL_BOX)
     axes[3].set_ylabel("x_cw [cm]")
     for lim in (-5, 5):
         axes[3].axhline(lim, color="r", ls="--", lw=0.8)
         sign = "+" if lim > 0 else "−"
         axes[3].annotate(f"{sign}x̄_cw = {sign}5 cm (deflection limit)", (1.0, lim), xycoords=("axes fraction", "data"),
                          xytext=(-4, -3 if lim > 0 else 3), textcoords="offset points", ha="right",
-                         va="top" if lim > 0 else "bottom", fontsize=7.5, color="r")
+                         va="top" if lim > 0 else "bottom", fontsize=7.5, color="r", zorder=10,
+                         bbox=LIMIT_LABEL_BOX)
     axes[4].set_ylabel("F [N]")
     axes[4].set_xlabel("time [s]")
     handles.append(bound_mark_handle(""))

@@ -132,7 +132,7 @@ def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float 
                 broken: Mapping[str, Sequence[str]] | None = None):
     """The bump figure as a matplotlib figure (see :func:`plot_bump_signals`)."""
     from orchestrator.analysis.kpis import KPIS
-    from orchestrator.report.figures import bound_mark_handle, bound_mark_label, mark_signal_breaks
+    from orchestrator.report.figures import LIMIT_LABEL_BOX, bound_mark_handle, bound_mark_label, mark_signal_breaks
 
     plt = pyplot()
     has_q = [q for q in ("q_fdyn", "q_susp") if any(q in df for df in runs.values())]
@@ -156,14 +156,15 @@ def bump_figure(runs: Mapping[str, pd.DataFrame], F_stat: float, x_limit: float 
     ax_f, ax_x = by_col["F_dyn"], by_col["x_cw"]
     ax_f.axhline(-F_stat, color="r", ls="--", lw=0.9)
     ax_f.annotate(f"−F_stat = −{F_stat:.1f} N (lift-off)", (1.0, -F_stat), xycoords=("axes fraction", "data"),
-                  xytext=(-4, 3), textcoords="offset points", ha="right", va="bottom", fontsize=7.5, color="r")
+                  xytext=(-4, 3), textcoords="offset points", ha="right", va="bottom", fontsize=7.5, color="r",
+                  zorder=10, bbox=LIMIT_LABEL_BOX)
     for lim in (-x_limit, x_limit):
         ax_x.axhline(100 * lim, color="r", ls="--", lw=0.9)
         sign = "+" if lim > 0 else "−"
         ax_x.annotate(f"{sign}x̄_cw = {sign}{100 * abs(lim):g} cm (deflection limit)", (1.0, 100 * lim),
                       xycoords=("axes fraction", "data"), xytext=(-4, -3 if lim > 0 else 3),
                       textcoords="offset points", ha="right", va="top" if lim > 0 else "bottom", fontsize=7.5,
-                      color="r")
+                      color="r", zorder=10, bbox=LIMIT_LABEL_BOX)
     ax_x.set_ylim(-100 * x_limit * 1.15, 100 * x_limit * 1.15)
     unscheduled = [n for n in runs if n not in scheduled]
     for q in has_q:
