@@ -196,8 +196,18 @@ def cmd_plot(args: argparse.Namespace) -> int:
     from orchestrator.results import check_output, claim
 
     cols = args.columns.split(",") if args.columns else None
+    units = {}
+    try:  # the units of the signals, from the FMUs the sidecar names (a plot without them is less helpful)
+        import json
+
+        from orchestrator.checks.golden import signal_units
+
+        side = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
+        units = signal_units(side.get("fmus", {}), [c for c in data.columns if c != "time"])
+    except (OSError, ValueError, AttributeError):
+        pass
     with claim(check_output(path.with_suffix(".png"), [path])):
-        png = plot_columns(data, cols, path.with_suffix(".png"), path.stem)
+        png = plot_columns(data, cols, path.with_suffix(".png"), path.stem, units=units)
     print(f"wrote {png}")
     return 0
 

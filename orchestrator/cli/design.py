@@ -60,7 +60,8 @@ def _design(args: argparse.Namespace, out: Path) -> int:
     design = design_gain_set(search=search, progress=say)
     if args.check_road:
         say(f"simulating the front's gains on {args.check_road} ...")
-        chk = design["check_road"] = front_on_road(design["front"], args.check_road)
+        chk = design["check_road"] = front_on_road(design["front"], args.check_road,
+                                                   gains={n: g["k"] for n, g in design["gains"].items()})
         p, b = chk["passive"], chk["best_within_bound"]
         verdict = ("no gain of the front keeps the bound" if b is None else
                    f"the most comfortable gain of the front within the bound: {b['xdd_c_comf_rms']:.4f} m/s² "
@@ -155,6 +156,11 @@ def _interpolation(args: argparse.Namespace, out: Path) -> int:
         n_ok = int(study[f"ok_{name}"].sum())
         col = study[name]
         extra = ""
+        if name == "F_dyn_min" and "passive_lift_off_share" in study:  # a Gaussian road: SPEC's reading
+            lift = study["lift_off_share"]
+            print(f"  {'lift-off':<13} <= passive's {100 * study['passive_lift_off_share'].iloc[0]:.3g} % of the time: "
+                  f"{n_ok}/{len(study)} keep it (range {100 * lift.min():.3g} … {100 * lift.max():.3g} %)")
+            continue
         if passive is not None:
             keeps = passive[name] <= limit if rel == "<=" else passive[name] > limit
             extra = f"; passive {passive[name]:.4g} ({'keeps' if keeps else 'violates'} it)"

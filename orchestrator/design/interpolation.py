@@ -13,18 +13,16 @@ import numpy as np
 import pandas as pd
 
 from controller_fmu.controller import adaptive_gain
+from orchestrator.analysis.kpis import X_CW_STD_LIMIT  # noqa: F401 - the ‖x_cw‖_std bound of Fig. 11, re-exported
 from plant_fmu.errors import InputError
-
-#: ‖x_cw‖_std bound of Fig. 11 (1.67 cm: the 5 cm deflection limit as 3σ).
-X_CW_STD_LIMIT = 0.05 / 3.0
 
 
 def interpolation_bounds(F_stat: float) -> dict[str, tuple[str, float]]:
-    """The requirement bounds on the wheel load and the deflection, plus ‖x_cw‖_std ≤ x̄/3 of Fig. 11."""
+    """The bounds every interpolated gain is checked against: those of requirements 2–4
+    (:func:`orchestrator.analysis.kpis.bounds`, ‖x_cw‖_std ≤ x̄_cw/3 of Fig. 11 among them)."""
     from orchestrator.analysis.kpis import bounds
 
-    keep = ("F_dyn_rms", "F_dyn_min", "x_cw_max_abs")
-    return {**{k: v for k, v in bounds(F_stat).items() if k in keep}, "x_cw_std": ("<=", X_CW_STD_LIMIT)}
+    return bounds(F_stat)
 
 
 def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=None,
@@ -32,7 +30,9 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
     """KPIs of ``k_adp(q_fdyn, q_susp)`` on a ``levels × levels`` grid; one row per grid point.
 
     Columns: ``q_fdyn, q_susp, edge`` (``comf-safe``, ``comf-susp``, ``safe-susp`` or empty for
-    the interior), the four gains ``k1..k4``, every KPI and ``within_bounds``.
+    the interior), the four gains ``k1..k4``, every KPI, ``lift_off_share``, ``ok_<bound>`` per
+    bound and ``within_bounds``; on a Gaussian road also ``passive_lift_off_share``, against
+    which min F_dyn is judged there (SPEC, "Road inputs").
     """
     from orchestrator.reference.simulator import simulate_batch
     from plant_fmu.parameters import QuarterCarParameters
@@ -53,14 +53,20 @@ def interpolation_study(gains: dict, road: str = "P1", levels: int = 11, plant=N
             rows.append({"q_fdyn": qf, "q_susp": qs, "edge": edge,
                          "k": adaptive_gain(gains["k_comf"], gains["k_safe"], gains["k_susp"], qf, qs)})
     K = np.array([r.pop("k") for r in rows])
-    kpis = simulate_batch(load_road(road), K, plants=plant, progress=progress)
+    rd = load_road(road)
+    kpis = simulate_batch(rd, K, plants=plant, progress=progress)
     out = pd.DataFrame(rows)
     for i in range(4):
         out[f"k{i + 1}"] = K[:, i]
     out = pd.concat([out, kpis.reset_index(drop=True)], axis=1)
+    from orchestrator.analysis.kpis import gaussian_road, kept_bounds
+
+    if gaussian_road(road):  # min F_dyn reads "no more lift-off than passive" there
+        passive = simulate_batch(rd, np.zeros((1, 4)), plants=plant)
+        out["passive_lift_off_share"] = float(passive["lift_off_share"].iloc[0])
     ok = np.ones(len(out), dtype=bool)
-    for name, (rel, limit) in interpolation_bounds(plant.F_stat).items():
-        out[f"ok_{name}"] = (out[name] <= limit) if rel == "<=" else (out[name] > limit)
-        ok &= out[f"ok_{name}"]
+    for name, kept in kept_bounds(out, plant.F_stat, out.get("passive_lift_off_share")).items():
+        out[f"ok_{name}"] = kept
+        ok &= kept
     out["within_bounds"] = ok
     return out

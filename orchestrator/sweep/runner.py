@@ -69,8 +69,9 @@ def upload_payload(scenario_ref: str) -> dict[str, bytes]:
     for name, inst in sc.system.instances.items():
         fmu = Path(inst.fmu)
         if not fmu.is_file():
-            raise InputError(f"--upload: FMU {fmu} of instance {name!r} not found here; build it "
-                             "('suspension build-fmus') or set SUSPENSION_FMU_DIR")
+            from orchestrator.cosim.master import MissingFMUError, fmu_not_found
+
+            raise MissingFMUError("--upload: " + fmu_not_found(fmu, sc.system.source, name))
         system["instances"][name]["fmu"] = fmu.name
         files[fmu.name] = fmu.read_bytes()
     files["scenario.json"] = json.dumps(scenario, indent=1).encode("utf-8")
@@ -91,29 +92,76 @@ except ImportError:  # distributed missing: run_sweep says so
     _WorkerPlugin = object  # type: ignore[assignment,misc]
 
 
+#: Upload folders are ``<tmp>/suspension-sweep-<digest>-<random>``, with a file naming their worker.
+UPLOAD_PREFIX = "suspension-sweep-"
+UPLOAD_OWNER = ".owner.json"
+
+
+def remove_stale_uploads(before: float | None = None, tmp: str | Path | None = None) -> list[Path]:
+    """Remove the upload folders (in ``tmp``, default the temporary directory) whose worker is gone.
+
+    A folder is stale when the worker process that wrote it (same host, its pid) no longer
+    runs, e.g. a worker killed with SIGKILL, whose plugin never tore down. With ``before``
+    (a time stamp, s since the epoch), only folders created before it are removed: the stale
+    ones older than a sweep that starts at ``before``. Returns the folders removed.
+    """
+    import socket
+
+    from orchestrator.results import _alive
+
+    removed = []
+    for folder in Path(tmp or tempfile.gettempdir()).glob(f"{UPLOAD_PREFIX}*"):
+        try:
+            owner = json.loads((folder / UPLOAD_OWNER).read_text(encoding="utf-8"))
+            host, pid, created = str(owner["host"]), int(owner["pid"]), float(owner["created"])
+        except (OSError, ValueError, KeyError, TypeError):
+            continue  # not one of ours, or being written: leave it
+        if host != socket.gethostname() or _alive(pid) or (before is not None and created >= before):
+            continue
+        shutil.rmtree(folder, ignore_errors=True)
+        removed.append(folder)
+    return removed
+
+
 class FMUUpload(_WorkerPlugin):  # type: ignore[misc,valid-type]
     """Worker plugin: writes the scenario, system and FMU bytes into a temporary folder of each worker.
 
     Registered once on the scheduler, it is set up on every worker that joins later too (a
-    worker restarted after a crash gets the files again).
+    worker restarted after a crash gets the files again). Its folder goes when the sweep
+    unregisters it at the end (:meth:`teardown`); a folder whose worker was killed goes then
+    too, or when the next sweep starts on that machine (the stale ones older than that sweep).
     """
 
-    def __init__(self, files: dict[str, bytes]):
+    def __init__(self, files: dict[str, bytes], started: float | None = None):
         self.files = files
         self.digest = payload_digest(files)
         self.name = f"suspension-fmus-{self.digest}"
+        self.started = time.time() if started is None else float(started)
+        self._env: str | None = None
 
     def setup(self, worker=None) -> None:
-        folder = Path(tempfile.mkdtemp(prefix=f"suspension-sweep-{self.digest}-"))
+        import socket
+
+        remove_stale_uploads(before=self.started)
+        folder = Path(tempfile.mkdtemp(prefix=f"{UPLOAD_PREFIX}{self.digest}-"))
+        (folder / UPLOAD_OWNER).write_text(json.dumps({"host": socket.gethostname(), "pid": os.getpid(),
+                                                       "created": time.time()}), encoding="utf-8")
         for name, data in self.files.items():
             (folder / name).write_bytes(data)
         UPLOADS[self.digest] = folder
+        self._env = os.environ.get("SUSPENSION_FMU_DIR")
         os.environ["SUSPENSION_FMU_DIR"] = str(folder)
 
     def teardown(self, worker=None) -> None:
         folder = UPLOADS.pop(self.digest, None)
         if folder is not None:
             shutil.rmtree(folder, ignore_errors=True)
+            if os.environ.get("SUSPENSION_FMU_DIR") == str(folder):  # the worker reads the bundle's FMUs again
+                if self._env is None:
+                    os.environ.pop("SUSPENSION_FMU_DIR", None)
+                else:
+                    os.environ["SUSPENSION_FMU_DIR"] = self._env
+        remove_stale_uploads()  # the folders of workers killed during the sweep, on this machine
 
 
 def uploaded_scenario(digest: str) -> str:
@@ -144,8 +192,24 @@ class SweepOutcome:
         return self.points - len(self.results)
 
 
+def terminal_columns(stream) -> int:
+    """Width of the terminal ``stream`` writes to, in columns (``$COLUMNS`` or 80 when it cannot tell)."""
+    try:
+        return os.get_terminal_size(stream.fileno()).columns
+    except (AttributeError, ValueError, OSError):
+        try:
+            return int(os.environ.get("COLUMNS", "80"))
+        except ValueError:
+            return 80
+
+
 class Progress:
-    """Runs done, failed and left: a tqdm bar on a terminal, else a line every few seconds."""
+    """Runs done, failed and left: a tqdm bar on a terminal, else a line every few seconds.
+
+    The bar is drawn once per finished point, with that point counted (done, failed, left);
+    on a stream that is not a terminal, or a terminal without width (zero columns, where a
+    bar shows nothing), progress is a line every 5 s and at the end.
+    """
 
     def __init__(self, total: int, done_before: int, enabled: bool | None = None, stream=None):
         self.stream = stream or sys.stderr
@@ -153,21 +217,24 @@ class Progress:
         self.enabled = True if enabled is None else enabled
         self.bar = None
         self._last = 0.0
-        if self.enabled and self.stream.isatty():
+        if self.enabled and self.stream.isatty() and terminal_columns(self.stream) > 0:
             with contextlib.suppress(ImportError):
                 from tqdm import tqdm
 
-                self.bar = tqdm(total=total, initial=done_before, unit="run", file=self.stream, dynamic_ncols=True)
-        self._show(force=True)
+                # mininterval 0: a point takes far longer than a redraw, and each one is shown with its counts
+                self.bar = tqdm(total=total, initial=done_before, unit="run", file=self.stream, dynamic_ncols=True,
+                                mininterval=0, postfix=self._postfix())
+        if self.bar is None:
+            self._show(force=True)
+
+    def _postfix(self) -> str:
+        return f"failed {self.failed}, left {self.total - self.done}"
 
     def _text(self) -> str:
         return f"{self.done}/{self.total} runs done, {self.failed} failed, {self.total - self.done} left"
 
     def _show(self, force: bool = False) -> None:
         if not self.enabled:
-            return
-        if self.bar is not None:
-            self.bar.set_postfix_str(f"failed {self.failed}, left {self.total - self.done}", refresh=True)
             return
         now = time.monotonic()
         if force or now - self._last >= 5.0:
@@ -178,8 +245,10 @@ class Progress:
         self.done += 1
         self.failed += 0 if ok else 1
         if self.bar is not None:
+            self.bar.set_postfix_str(self._postfix(), refresh=False)  # drawn by the update, with the new counts
             self.bar.update(1)
-        self._show(force=self.done == self.total)
+        else:
+            self._show(force=self.done == self.total)
 
     def close(self) -> None:
         if self.bar is not None:
@@ -284,6 +353,7 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
     """
     out = Path(out)
     t_start = time.perf_counter()
+    t_wall = time.time()
     out.mkdir(parents=True, exist_ok=True)
     points = spec.points()
     by_id = {p.point_id: p for p in points}
@@ -308,11 +378,14 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
                     c = client if client is not None else stack.enter_context(dask_client(workers, scheduler))
                     digest = None
                     if upload_flag:
-                        plugin = FMUUpload(upload_payload(spec.scenario))
+                        plugin = FMUUpload(upload_payload(spec.scenario), started=t_wall)
                         c.register_plugin(plugin)
+                        stack.callback(_unregister, c, plugin.name)
                         digest = plugin.digest
                     ran, failed, stopped = _submit_and_collect(c, spec, pending, digest, out, bar, n_flush,
                                                                flush_seconds, stop_after, on_row)
+                if upload_flag and not scheduler:
+                    remove_stale_uploads()  # local workers share this machine: what a killed one left
         except KeyboardInterrupt:
             bar.close()
             results = store.consolidate(out, [p.point_id for p in points], _columns(spec))
@@ -325,6 +398,12 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
                               command, interrupted=stopped, foreign=foreign)
     return SweepOutcome(out, results, len(points), len(done), ran, failed, time.perf_counter() - t_start, stopped,
                         side)
+
+
+def _unregister(client, name: str) -> None:
+    """Remove the upload plugin from the workers (each tears its folder down); a closing cluster may refuse."""
+    with contextlib.suppress(Exception):
+        client.unregister_worker_plugin(name)
 
 
 def _submit_and_collect(client, spec: SweepSpec, pending: list[Point], digest: str | None, out: Path,
