@@ -778,8 +778,9 @@ def test_a_lock_file_without_a_live_positive_pid_is_stale(tmp_path, capsys, cont
 
 def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_path):
     out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--out",
-                             str(out)], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--set",
+                             "road.end=repeat", "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     deadline = time.monotonic() + 120
     while not list(out.glob(".est-P1.csv.*.tmp")) and time.monotonic() < deadline:  # streaming into it
         time.sleep(0.05)
