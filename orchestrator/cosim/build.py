@@ -231,6 +231,10 @@ def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
     if problem:
         print(f"warning: {problem}: the FMUs carry their plain Python model modules only (slower, same results)",
               file=sys.stderr)
+    runtime = runtime_problem()
+    if runtime:
+        print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (README, \"Which runtime\")",
+              file=sys.stderr)
     return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
 
 
@@ -276,8 +280,91 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0 or not partial.is_file():
             raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")
+        runtime = runtime_binary()
+        if runtime is not None:
+            install_runtime(partial, slave.model, runtime)
         shutil.move(str(partial), str(target))
     return target
+
+
+# --- the bundle's own FMI runtime (the linux64 binary) ------------------------------------
+
+#: The FMI 2.0 runtime in C that replaces pythonfmu's linux64 binary, and the probe it runs on a Python.
+RUNTIME_SOURCE = Path(__file__).with_name("fmi2_runtime.c")
+RUNTIME_PROBE = Path(__file__).with_name("fmu_python_probe.py")
+#: Folder in an FMU's ``resources/`` with the probe and the record of the building interpreter.
+RUNTIME_DIR = "native-runtime"
+#: What the runtime's binary carries to say which source it was compiled from.
+RUNTIME_MARK = b"suspension-fmi2-runtime "
+_RUNTIME: dict[str, bytes | None] = {}
+
+
+def runtime_version(source: Path = RUNTIME_SOURCE) -> str:
+    """The runtime's version: a digest of its C source."""
+    return hashlib.sha256(source.read_bytes()).hexdigest()[:12]
+
+
+def runtime_problem() -> str | None:
+    """Why the runtime cannot be compiled here (not Linux x86-64, no C compiler), or None."""
+    import platform
+
+    if not sys.platform.startswith("linux") or platform.machine() not in ("x86_64", "AMD64"):
+        return f"the bundle's FMI runtime is built for linux64 only (this is {sys.platform} {platform.machine()})"
+    if shutil.which("cc") is None:
+        return "no C compiler (cc) on the PATH"
+    return None
+
+
+def runtime_binary() -> bytes | None:
+    """The compiled runtime (once per process), or None when :func:`runtime_problem` finds one;
+    a failing compiler is a :class:`BuildError`."""
+    version = runtime_version()
+    if version not in _RUNTIME:
+        _RUNTIME[version] = None if runtime_problem() else _compile_runtime(version)
+    return _RUNTIME[version]
+
+
+def _compile_runtime(version: str) -> bytes:
+    with tempfile.TemporaryDirectory(prefix="suspension-runtime-") as tmp:
+        out = Path(tmp) / "runtime.so"
+        cmd = ["cc", "-std=c99", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
+               "-Werror", f'-DFMI2_RUNTIME_VERSION="{version}"', "-Wl,-Bsymbolic", "-Wl,-z,defs", "-o", str(out),
+               str(RUNTIME_SOURCE), "-ldl", "-lpthread"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not out.is_file():
+            raise BuildError(f"compiling {RUNTIME_SOURCE.name} failed:\n{proc.stderr.strip()}")
+        return out.read_bytes()
+
+
+def build_python_record() -> str:
+    """``KEY=VALUE`` lines on the building interpreter (:data:`RUNTIME_PROBE` run by it)."""
+    proc = subprocess.run([sys.executable, str(RUNTIME_PROBE)], capture_output=True, text=True)
+    if proc.returncode != 0:
+        raise BuildError(f"{RUNTIME_PROBE.name} failed under {sys.executable}:\n{proc.stderr.strip()}")
+    return proc.stdout
+
+
+def install_runtime(fmu: Path, model: str, binary: bytes) -> None:
+    """Put the runtime in place of pythonfmu's linux64 binary in ``fmu`` (rewritten whole), with
+    the probe and the building interpreter's record (and the FMU's guid) in ``resources/``."""
+    with zipfile.ZipFile(fmu) as z:
+        entries = [(info, z.read(info)) for info in z.infolist()]
+        guid = re.search(rb'\sguid="([^"]*)"', z.read("modelDescription.xml")).group(1).decode()
+    record = f"guid={guid}\n{build_python_record()}".encode()
+    so = f"binaries/linux64/{model}.so"
+    extra = {f"resources/{RUNTIME_DIR}/build.txt": record,
+             f"resources/{RUNTIME_DIR}/python-probe.py": RUNTIME_PROBE.read_bytes()}
+    partial = fmu.with_suffix(".runtime")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
+        for info, data in entries:
+            if info.filename in extra:
+                continue
+            out.writestr(info, binary if info.filename == so else data, zipfile.ZIP_DEFLATED)
+        if so not in (info.filename for info, _ in entries):
+            out.writestr(so, binary)
+        for name, data in extra.items():
+            out.writestr(name, data)
+    partial.replace(fmu)
 
 
 def native_platform() -> str:
@@ -366,8 +453,8 @@ def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
         if not name.startswith("resources/") or name.endswith("/"):
             continue
         rel = name[len("resources/"):]
-        if rel.startswith("pythonfmu/") or rel == "slavemodule.txt":
-            continue  # pythonfmu's own copy and loader note
+        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt":
+            continue  # pythonfmu's own copy and loader note, the runtime's probe and record
         out[rel] = z.read(name)
     return out
 

@@ -9,12 +9,15 @@ start, physical range). This base class then
   (none: an output changes only in ``doStep`` and ``exitInitializationMode``, never when an
   input is set, so no output depends directly on an input);
 * guards every FMI entry point. No Python exception ever leaves a slave method (pythonfmu
-  turns one into fmi2Fatal and the instance, and after a few the process, breaks). pythonfmu
-  can answer only OK, Discard (``doStep`` returning False) or Fatal, so a refused call other
-  than ``doStep`` logs an fmi2Error message naming the call, changes nothing, and the next
-  ``doStep`` answers Discard with the same message;
-* escapes ``%`` in every logged message: pythonfmu hands the text to the host's logger as a
-  printf format;
+  turns one into fmi2Fatal and the instance, and after a few the process, breaks). pythonfmu's
+  binary can answer only OK, Discard (``doStep`` returning False) or Fatal, so there a refused
+  call other than ``doStep`` logs an fmi2Error message naming the call, changes nothing, and
+  the next ``doStep`` answers Discard with the same message. The bundle's own runtime
+  (``orchestrator/cosim/fmi2_runtime.c``) says so when it makes the slave (keyword
+  ``native_runtime=1``): it answers fmi2Error for a call during which the slave logged an error,
+  so a refused call is only logged, and only a failed initialisation still refuses every step;
+* escapes ``%`` in every logged message under pythonfmu's binary, which hands the text to the
+  host's logger as a printf format (the native runtime passes it as data);
 * checks the lifecycle (doStep before initialisation, setters after terminate, a fixed
   parameter set after initialisation), every parameter against its declared range (finite,
   within ``min``/``max``), every input against NaN, infinity and a plausibility bound per
@@ -134,6 +137,8 @@ class RigSlave(Fmi2Slave):
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
+        #: driven by the bundle's native runtime (a refused call answers fmi2Error there, messages go as data)
+        self._native = kwargs.get("native_runtime", 0) >= 1
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1e-3)
         self._step_size = None
         self._problem = None  # message of an invalid set-up or refused call, reported at the next step
@@ -233,16 +238,17 @@ class RigSlave(Fmi2Slave):
 
     # --- logging -----------------------------------------------------------------------
     def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None, debug=None):
-        super().log(_escape(msg), status, category)
+        super().log(msg if self._native else _escape(msg), status, category)
 
     def refuse(self, message: str) -> bool:
         """Log ``message`` as an error and return False (doStep answers Discard)."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
         return False
 
-    def invalid(self, message: str) -> None:
-        """Record an invalid set-up or a refused call (logged now, Discard at the next doStep)."""
-        if self._problem is None:
+    def invalid(self, message: str, lasting: bool = False) -> None:
+        """Record an invalid set-up or a refused call: logged now as an error, and a Discard at the
+        next doStep under pythonfmu's binary, or always when ``lasting`` (the instance cannot step)."""
+        if self._problem is None and (lasting or not self._native):
             self._problem = message
         self._port.fast = False
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
@@ -284,14 +290,14 @@ class RigSlave(Fmi2Slave):
         try:
             problem = self._check_parameters()
             if problem is not None:
-                self.invalid(f"invalid parameter: {problem}")
+                self.invalid(f"invalid parameter: {problem}", lasting=True)
                 return
             self.initialize()
             code = model_code()
             if code:
                 self.log(f"{self.instance_name}: model code: {code}")
         except BaseException as exc:  # noqa: BLE001 - nothing may escape into pythonfmu
-            self.invalid(f"fmi2ExitInitializationMode: {_describe(exc)}")
+            self.invalid(f"fmi2ExitInitializationMode: {_describe(exc)}", lasting=True)
 
     def terminate(self):
         self._phase = "terminated"

@@ -1,5 +1,6 @@
 # Static types for compiling _port.py with Cython (pure-Python mode); see plant_fmu/model.pxd.
 import cython
+from cpython.pycapsule cimport PyCapsule_New
 
 
 cdef class Port:
@@ -24,6 +25,16 @@ cdef class Port:
     @cython.locals(h=double, acc=double, value=double, scale=double, k=Py_ssize_t, args=list, d=dict, fn_in=tuple, scale_in=tuple,
                    names=tuple, scales=tuple, fn_out=tuple)
     cpdef do_step(self, double current_time, double step_size)
+
+
+# the C entry points handed out by Port.c_api
+@cython.locals(names=list, d=dict, m=size_t, k=size_t, i=size_t)
+cdef int _c_set_real(Port port, const unsigned int* vr, size_t n, const double* value) except -1
+
+@cython.locals(names=list, d=dict, m=size_t, k=size_t, i=size_t, out=list)
+cdef int _c_get_real(Port port, const unsigned int* vr, size_t n, double* value) except -1
+
+cdef int _c_do_step(Port port, double current_time, double step_size) except -1
 
 
 cdef class NoiseStream:

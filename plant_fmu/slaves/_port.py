@@ -24,6 +24,13 @@ from __future__ import annotations
 
 from typing import Any
 
+try:  # Cython reads this import when it compiles the module; the plain module inside an FMU needs no Cython
+    import cython
+
+    _COMPILED = cython.compiled
+except ImportError:
+    _COMPILED = False
+
 
 class Port:
     """Fast path of one slave's per-step FMI calls; every other case goes to the slave."""
@@ -43,6 +50,23 @@ class Port:
         self.settable = True  # fmi2SetReal of inputs may take the fast path (until fmi2Terminate)
         self.fn = None
         self.attach(None, (), ())
+
+    def c_api(self):
+        """The C entry points of this port for an FMI runtime written in C, as a tuple of three
+        capsules named by :data:`C_API_NAMES`, or None (the plain module: call the methods).
+
+        ``set_real(port, vr, n, value)`` and ``get_real(port, vr, n, value)`` take C arrays
+        (``const unsigned int *``, ``size_t``, ``const double *`` / ``double *``) and return 0;
+        ``do_step(port, t, h)`` returns 1 (the step is done) or 0 (refused: fmi2Discard); each
+        returns -1 with a Python exception set. They answer exactly as :meth:`set_real`,
+        :meth:`get_real` and :meth:`do_step` with lists, which they call for every case but the
+        common one. The caller holds the GIL and a reference to the port.
+        """
+        if _COMPILED:
+            return (PyCapsule_New(cython.cast(cython.p_void, _c_set_real), C_API_NAMES[0], cython.NULL),  # noqa: F821
+                    PyCapsule_New(cython.cast(cython.p_void, _c_get_real), C_API_NAMES[1], cython.NULL),  # noqa: F821
+                    PyCapsule_New(cython.cast(cython.p_void, _c_do_step), C_API_NAMES[2], cython.NULL))  # noqa: F821
+        return None
 
     def attach(self, fn, fn_in, fn_out):
         """Make ``fn(*values of fn_in) -> values of fn_out`` the step function."""
@@ -151,6 +175,55 @@ class Port:
         if acc <= 1.0:
             return True
         return slave._check_outputs(current_time, step_size)
+
+
+#: Capsule names of :meth:`Port.c_api` (a changed signature gets a new version in the name).
+C_API_NAMES = (b"suspension.Port.set_real.v1", b"suspension.Port.get_real.v1", b"suspension.Port.do_step.v1")
+
+
+def _c_set_real(port, vr, n, value):
+    """fmi2SetReal from C arrays (compiled: ``vr``, ``value`` are pointers); see :meth:`Port.c_api`."""
+    if port.settable:
+        names, d = port.set_names, port.d
+        m = len(names)
+        k = 0
+        while k < n:
+            i = vr[k]
+            if i >= m or names[i] is None:
+                break
+            k += 1
+        if k == n:
+            for k in range(n):
+                d[names[vr[k]]] = value[k]
+            return 0
+    port.set_real([vr[k] for k in range(n)], [value[k] for k in range(n)])
+    return 0
+
+
+def _c_get_real(port, vr, n, value):
+    """fmi2GetReal into a C array; see :meth:`Port.c_api`."""
+    names, d = port.get_names, port.d
+    m = len(names)
+    try:
+        for k in range(n):
+            i = vr[k]
+            if i >= m or names[i] is None:
+                break
+            item = d[names[i]]
+            value[k] = item if type(item) is float else float(item)
+        else:
+            return 0
+    except Exception:  # noqa: BLE001 - not a number: the guarded path says so
+        pass
+    out = port.get_real([vr[k] for k in range(n)])
+    for k in range(n):
+        value[k] = out[k]
+    return 0
+
+
+def _c_do_step(port, current_time, step_size):
+    """fmi2DoStep; 1 when the step is done, 0 when refused; see :meth:`Port.c_api`."""
+    return 1 if port.do_step(current_time, step_size) else 0
 
 
 class NoiseStream:
