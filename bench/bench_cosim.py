@@ -10,7 +10,12 @@
   ``suspension run`` with every output recorded, the wall time as its sidecar reports it;
   then once more with the time inside each FMU's calls measured, for the split, and once
   with no-op FMI functions (a C stub compiled on the fly) for the master's own share;
-* **libcosim** on the same system exported as SSP (Jacobi), as a ratio.
+* **libcosim** on the same system exported as SSP (Jacobi), as a ratio;
+* **the two runtimes** of the same FMUs: the bundle's own (``fmi2_runtime.c``, in ``fmus/``)
+  and pythonfmu 0.7's binary put in its place (:func:`orchestrator.cosim.build.with_pythonfmu_binary`):
+  the cost of each FMI call made from C (a timing loop compiled on the fly; an empty
+  ``fmi2GetReal`` is the runtime's own cost per call), each FMU's step, the five-FMU step
+  against the model arithmetic inside it, and est-P1/passive-P1 through ``suspension run``.
 
 Every measurement is repeated ``--rounds`` times, interleaved, and the best kept. Prints µs
 per macro step and the ratios; asserts nothing (these machines are noisy: compare numbers
@@ -163,6 +168,82 @@ int get_real(void* c, const unsigned int* vr, unsigned long n, double* v) { retu
 """
 
 
+TIMING_C = r"""
+#include <stddef.h>
+#include <time.h>
+typedef int (*set_fn)(void *, const unsigned *, size_t, const double *);
+typedef int (*step_fn)(void *, double, double, int);
+typedef int (*get_fn)(void *, const unsigned *, size_t, double *);
+static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+/* n rounds of fmi2SetReal, fmi2DoStep, fmi2GetReal and an empty fmi2GetReal on one instance:
+   seconds in each kind of call into out[0..3] (each call clocked; out[4]: the clock's own cost). */
+int time_calls(void *set, void *step, void *get, void *c, const unsigned *in_vr, size_t n_in, const double *in_val,
+               const unsigned *out_vr, size_t n_out, double *out_val, double h, long n, double *out)
+{
+    long k;
+    int worst = 0, s;
+    double t0, t1;
+    for (k = 0; k < 5; k++) out[k] = 0.0;
+#define CLOCKED(slot, call) do { t0 = now(); s = (call); t1 = now(); out[slot] += t1 - t0; \
+                                     if (s > worst) worst = s; } while (0)
+    for (k = 0; k < n; k++) {
+        CLOCKED(0, ((set_fn)set)(c, in_vr, n_in, in_val));
+        CLOCKED(1, ((step_fn)step)(c, k * h, h, 1));
+        CLOCKED(2, ((get_fn)get)(c, out_vr, n_out, out_val));
+        CLOCKED(3, ((get_fn)get)(c, out_vr, 0, out_val));
+        t0 = now(); t1 = now(); out[4] += t1 - t0;
+    }
+    return worst;
+}
+"""
+
+
+def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float]]:
+    """Per FMU of ``fmu_dir``: µs per fmi2SetReal (every Real input), fmi2DoStep, fmi2GetReal
+    (every Real output) and empty fmi2GetReal, called from C on one instance with its start
+    values and zero inputs (the model does its arithmetic on them all the same)."""
+    import shutil
+    import subprocess
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from orchestrator.cosim.build import SLAVES
+
+    work.mkdir(parents=True, exist_ok=True)
+    lib_path = work / "libtiming.so"
+    if not lib_path.exists():
+        (work / "timing.c").write_text(TIMING_C)
+        subprocess.run([shutil.which("cc") or "cc", "-O2", "-shared", "-fPIC", "-o", str(lib_path),
+                        str(work / "timing.c")], check=True)
+    lib = ctypes.CDLL(str(lib_path))
+    lib.time_calls.restype = ctypes.c_int
+    found = {}
+    for slave in SLAVES:
+        fmu = fmu_dir / f"{slave.model}.fmu"
+        md = read_model_description(str(fmu))
+        ins = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+        outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(work / f"{fmu_dir.name}-{slave.model}")),
+                      modelIdentifier=slave.model, instanceName=slave.model)
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        vi, vo = (ctypes.c_uint * max(1, len(ins)))(*ins), (ctypes.c_uint * len(outs))(*outs)
+        xi, xo, res = (ctypes.c_double * max(1, len(ins)))(), (ctypes.c_double * len(outs))(), (ctypes.c_double * 5)()
+        fn = [ctypes.cast(f, ctypes.c_void_p) for f in (s.dll.fmi2SetReal, s.dll.fmi2DoStep, s.dll.fmi2GetReal)]
+        worst = lib.time_calls(*fn, ctypes.c_void_p(s.component), vi, ctypes.c_size_t(len(ins)), xi, vo,
+                               ctypes.c_size_t(len(outs)), xo, ctypes.c_double(1e-3), ctypes.c_long(steps), res)
+        if worst > 1:
+            raise RuntimeError(f"{fmu}: an FMI call returned status {worst} in the timing loop")
+        clock = res[4]
+        found[slave.model] = [1e6 * max(0.0, res[k] - clock) / steps for k in range(4)]
+        s.terminate()
+        s.freeInstance()
+    return found
+
+
 def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] | None:
     """µs per step of the master's own work and which loop ran: its macro-step loop (copies,
     unit conversions, recording, progress) run once more with every FMI call replaced by a C
@@ -280,6 +361,27 @@ def main() -> None:
                 finally:
                     del os.environ[PYTHON_LOOP_ENV]
                 python_loop[scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
+        # the two runtimes of the same FMUs: per call from C, and through suspension run
+        from orchestrator.cosim.build import ROOT, carries_runtime, with_pythonfmu_binary
+
+        ours = ROOT / "fmus"
+        theirs = work / "pythonfmu-binary"
+        for f in sorted(ours.glob("*.fmu")):
+            with_pythonfmu_binary(f, theirs)
+        native = all(carries_runtime(f) for f in ours.glob("*.fmu"))
+        per_call: dict[str, list[dict]] = {"native": [], "pythonfmu": []}
+        via_cli: dict[str, dict[str, list[float]]] = {"native": {"est-P1": [], "passive-P1": []},
+                                                      "pythonfmu": {"est-P1": [], "passive-P1": []}}
+        for r in range(rounds):
+            for kind, folder in (("native", ours), ("pythonfmu", theirs)):
+                per_call[kind].append(runtime_calls(folder, max(2000, int(stop * 1000) // 2), work / "calls"))
+                os.environ["SUSPENSION_FMU_DIR"] = str(folder)
+                try:
+                    for scenario in via_cli[kind]:
+                        side = through_cli(scenario, stop, work / f"{kind}-{scenario}-{r}")
+                        via_cli[kind][scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
+                finally:
+                    del os.environ["SUSPENSION_FMU_DIR"]
         floor = {n: min(f for f, _ in v) for n, v in floors.items()}
         same_caller = {n: min((c for _, c in v if c is not None), default=None) for n, v in floors.items()}
         for n, f in floor.items():
@@ -312,6 +414,23 @@ def main() -> None:
                 lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
                 if lc is not None:
                     print(f"    libcosim, same system from SSP: {lc:.1f} us per step, {lc / us:.1f}x ours")
+        print(f"runtimes (fmus/ {'carry the bundle' + chr(39) + 's runtime' if native else 'carry another binary'}; "
+              f"the same FMUs with pythonfmu's binary; best of {rounds}):")
+        best = {k: {m: [min(r[m][i] for r in v) for i in range(4)] for m in v[0]} for k, v in per_call.items()}
+        for kind in ("native", "pythonfmu"):
+            empty = min(v[3] for v in best[kind].values())
+            print(f"    {kind}: an empty fmi2GetReal (the runtime's own cost per call) {empty:.2f} us; per FMU "
+                  "setReal/doStep/getReal: " + ", ".join(f"{m} {a:.2f}/{b:.2f}/{c:.2f}"
+                                                          for m, (a, b, c, _) in best[kind].items()))
+        for kind in ("native", "pythonfmu"):
+            step = sum(a + b + c for a, b, c, _ in best[kind].values())
+            model = sum(max(0.0, b - e) for _, b, _, e in best[kind].values())
+            print(f"    {kind}: five-FMU step called from C {step:.1f} us, of which the model arithmetic (doStep less "
+                  f"an empty call) {model:.1f} us and the runtime {step - model:.1f} us")
+        for scenario in ("est-P1", "passive-P1"):
+            a, b = min(via_cli["native"][scenario]), min(via_cli["pythonfmu"][scenario])
+            print(f"    {scenario} through suspension run: native {a:.1f} us per step ({1e3 / a:.1f}x real time), "
+                  f"pythonfmu's binary {b:.1f} us ({1e3 / b:.1f}x real time): {b / a:.2f}x faster")
 
 if __name__ == "__main__":
     main()

@@ -7,7 +7,8 @@ files, CSV roads, output folders). Each case ends in one outcome:
 
 * ``ok``: it ran, and every number it produced is finite;
 * ``refused``: it was refused with a message (a Discard or a one-line CLI error);
-* ``fatal``: an FMI call returned fmi2Error/fmi2Fatal (an exception escaped a slave);
+* ``fatal``: doStep returned fmi2Error, or any call fmi2Fatal (an exception escaped a slave; a
+  refused setter, lifecycle or FMU-state call answers fmi2Error and counts as refused);
 * ``traceback``: the CLI printed a traceback or exited with another code than 0, 1, 2;
 * ``silent_nonfinite``: a call or a run reported success with a non-finite result;
 * ``lost_file``: a failed run changed a result or an input that existed before;
@@ -124,7 +125,8 @@ class FmuFuzzer:
                         if bad:
                             return "silent_nonfinite", f"{model} ops {ops}: {bad} after an OK step"
                 except FMICallException as exc:
-                    if exc.status >= 3:
+                    # the bundle's runtime answers a refused call other than doStep with fmi2Error
+                    if exc.status >= 4 or (exc.status == 3 and op == "step"):
                         return "fatal", f"{model} {op} returned status {exc.status} (ops {ops})"
                     refused = True
         finally:
@@ -348,6 +350,4 @@ def main(argv: list[str]) -> int:
 
 if __name__ == "__main__":
     sys.path.insert(0, str(ROOT))
-    from orchestrator.cosim.master import exit_process
-
-    exit_process(main(sys.argv[1:]), fmus_loaded=True)  # past pythonfmu's teardown (README "Known limits")
+    sys.exit(main(sys.argv[1:]))  # the committed FMUs' runtime leaves the process clean

@@ -284,11 +284,11 @@ def test_many_refused_calls_leave_the_instance_usable(tmp_path):
     inst, vr, _ = _instance("RoadProfile", tmp_path)
     assert _status(inst.doStep, 0.0, 1e-3) == 2  # doStep before initialisation: Discard, not Fatal
     for _ in range(20):
-        assert _status(inst.setReal, [9999], [1.0]) == 0  # unknown value reference: logged, ignored
+        assert _status(inst.setReal, [9999], [1.0]) == 3  # unknown value reference: fmi2Error, ignored
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
     inst.setInteger([vr["seed"]], [-5])  # a negative seed used to raise in numpy
-    inst.exitInitializationMode()
+    assert _status(inst.exitInitializationMode) == 3
     assert _status(inst.doStep, 0.0, 1e-3) == 2
     inst.terminate()
     inst.freeInstance()
@@ -317,7 +317,7 @@ def test_invalid_parameters_are_refused_by_name_never_replaced(tmp_path, model, 
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
     (inst.setReal if kind == "real" else inst.setInteger)([vr[name]], [value])
-    inst.exitInitializationMode()
+    assert _status(inst.exitInitializationMode) == 3  # fmi2Error, and no step after it
     assert _status(inst.doStep, 0.0, 1e-3) == 2
     inst.terminate()
     inst.freeInstance()
@@ -339,14 +339,14 @@ def test_implausible_inputs_are_refused_like_nan(tmp_path):
     inst.freeInstance()
 
 
-def test_a_fixed_parameter_set_after_initialisation_is_an_error_at_the_next_step(tmp_path):
+def test_a_fixed_parameter_set_after_initialisation_is_an_error_at_that_call(tmp_path):
     inst, vr, _ = _instance("QuarterCarPlant", tmp_path)
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
     inst.exitInitializationMode()
     assert _status(inst.doStep, 0.0, 1e-3) == 0
-    inst.setReal([vr["m_c"]], [200.0])
-    assert _status(inst.doStep, 1e-3, 1e-3) == 2
+    assert _status(inst.setReal, [vr["m_c"]], [200.0]) == 3  # refused, the value ignored
+    assert _status(inst.doStep, 1e-3, 1e-3) == 0
     inst.terminate()
     inst.freeInstance()
 
@@ -366,11 +366,10 @@ def test_garbage_fmu_state_is_refused_before_use(tmp_path):
                     good.replace(b'"_x": {"__tuple__": [', b'"_x": {"__tuple__": [NaN, ') if b'"_x"' in good else b"{}",
                     good.replace(b'"__version__": %d' % STATE_VERSION, b'"__version__": %d' % (STATE_VERSION - 1))):
         state = inst.deSerializeFMUstate(garbage)
-        inst.setFMUstate(state)
+        assert _status(inst.setFMUstate, state) == 3, garbage[:40]
         inst.freeFMUstate(state)
-        assert _status(inst.doStep, 10e-3, 1e-3) == 2, garbage[:40]
         assert inst.getReal([vr["x_cw"]]) == x_before  # unchanged
-    state = inst.deSerializeFMUstate(good)  # a good state clears the refusal
+    state = inst.deSerializeFMUstate(good)  # a good state is taken
     inst.setFMUstate(state)
     inst.freeFMUstate(state)
     assert _status(inst.doStep, 10e-3, 1e-3) == 0

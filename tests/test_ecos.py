@@ -11,8 +11,9 @@ What ecos needs here (ecospy 0.7.2, Linux x86_64):
 * In-process (plain ``resources/X.fmu`` sources) the pythonfmu FMUs run in the runner's own
   interpreter, so numpy comes from there. Proxy mode (``proxyfmu://localhost?file=...`` sources,
   one ``proxyfmu`` process per FMU) needs an executable ``proxyfmu`` (the wheel installs it
-  without the execute bit) and, in those processes, ``LD_PRELOAD`` of libpython, ``PYTHONHOME``
-  and a ``PYTHONPATH`` with numpy.
+  without the execute bit); in those processes the FMUs' own runtime starts the interpreter
+  that built them (pythonfmu's binary needed ``LD_PRELOAD`` of libpython, ``PYTHONHOME`` and a
+  ``PYTHONPATH`` with numpy there).
 * Values are read with ``get_real`` after each ``step(1)``: the CSV writer prints 6 decimals.
 """
 
@@ -26,7 +27,6 @@ import shutil
 import stat
 import subprocess
 import sys
-import sysconfig
 import zipfile
 from pathlib import Path
 from xml.etree import ElementTree as ET
@@ -71,8 +71,6 @@ sim.terminate()
 np.save(out, rows)
 sim.free()
 sys.stdout.flush()
-import os
-os._exit(0)  # skip interpreter shutdown, where pythonfmu's binary can corrupt the heap (README "Known limits")
 """
 
 
@@ -169,17 +167,12 @@ def _proxy_ssp(ssp: Path, dest: Path) -> Path:
 def test_ecos_runs_our_ssp_with_each_fmu_in_a_proxy_process(tmp_path, ecos_env):
     if not sys.platform.startswith("linux"):
         pytest.skip("the proxy recipe here is for Linux")
-    libpython = Path(sysconfig.get_config_var("LIBDIR") or "") / (sysconfig.get_config_var("LDLIBRARY") or "")
-    if not sysconfig.get_config_var("Py_ENABLE_SHARED") or not libpython.is_file():
-        pytest.skip("proxyfmu processes load the pythonfmu FMUs through a shared libpython; this Python has none")
     # ecos starts ./proxyfmu when the working folder has one: an executable copy of the wheel's
     binaries = Path(importlib.util.find_spec("ecospy").submodule_search_locations[0]) / "binaries"
     proxyfmu = tmp_path / "proxyfmu"
     shutil.copy2(binaries / "proxyfmu", proxyfmu)
     proxyfmu.chmod(proxyfmu.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
-    numpy_path = str(Path(np.__file__).resolve().parent.parent)
-    env = dict(ecos_env, LD_PRELOAD=str(libpython), PYTHONHOME=sys.base_prefix,
-               PYTHONPATH=os.pathsep.join(p for p in (numpy_path, ecos_env.get("PYTHONPATH")) if p))
+    env = {k: v for k, v in ecos_env.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
 
     sc, ours = _jacobi("passive-bump")
     ssp = write_ssp(sc.system, tmp_path / "ssp", name="passive-bump", stop_time=sc.stop_time)

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -108,8 +109,6 @@ for name in sys.argv[1:]:
                      start_values={"F": 500.0} if name.endswith("QuarterCarPlant.fmu") else {})
     out.append((len(r), float(r[r.dtype.names[1]][-1])))
 print(out, flush=True)
-import os
-os._exit(0)  # past pythonfmu's teardown (README "Known limits")
 """
 
 
@@ -298,7 +297,8 @@ def test_incompatible_units_are_refused_naming_both(foreign, tmp_path):
 
 
 def test_c_host_runs_the_plant_and_the_controller(foreign, tmp_path):
-    """A non-Python host: LD_PRELOAD libpython, PYTHONHOME and PYTHONPATH (README recipe)."""
+    """A non-Python host with the old recipe (LD_PRELOAD libpython, PYTHONHOME, PYTHONPATH), which
+    pythonfmu's binary needs: the bundle's runtime starts the preloaded libpython."""
     build, _, out = foreign
     host = build.compile_host(out)
     env = build.python_host_env()
@@ -317,7 +317,8 @@ def test_a_refused_step_in_a_swapped_system_names_the_slave(foreign):
     _, gain, _ = foreign
     rig = _gain_rig(gain, 1.0)
     rig["instances"]["plant"]["parameters"] = {"m_c": -1.0}
-    with pytest.raises(CoSimulationError, match="plant: fmi2DoStep returned discard.*m_c = -1.0 kg: must be > 0"):
+    with pytest.raises(CoSimulationError,
+                       match="plant: fmi2ExitInitializationMode returned error.*m_c = -1.0 kg: must be > 0"):
         Execution(system_from_dict(rig, "bad.json")).run(0.01)
 
 
@@ -337,15 +338,14 @@ for i in range(10):
     s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu, tempfile.mkdtemp()), modelIdentifier="RoadProfile",
                   instanceName="x")
     s.instantiate(loggingOn=True); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
-    s.setReal([vr["gd_n0"]], [math.nan]); s.exitInitializationMode()
-    try:
-        s.doStep(0.0, 1e-3)
-    except FMICallException:
-        pass
+    s.setReal([vr["gd_n0"]], [math.nan])
+    for call, args in ((s.exitInitializationMode, ()), (s.doStep, (0.0, 1e-3))):
+        try:  # the bundle's runtime refuses the first (fmi2Error), pythonfmu's the second (Discard)
+            call(*args)
+        except FMICallException:
+            pass
     s.terminate(); s.freeInstance()
 print("done", flush=True)
-import os
-os._exit(0)  # past pythonfmu's teardown (README "Known limits")
 """
 
 
@@ -360,18 +360,30 @@ def test_fmus_logging_with_fmpy_defaults_after_our_runs_do_not_crash(tmp_path):
 
 
 RELEASE_SCRIPT = """
-from orchestrator.cosim.master import release_pythonfmu_state
+from orchestrator.cosim.master import pythonfmu_binaries_loaded, release_pythonfmu_state
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
 sc = load_scenario("est-bump"); sc.stop_time = 0.05; run_scenario(sc)
-print(release_pythonfmu_state(), release_pythonfmu_state(), flush=True)
+print(pythonfmu_binaries_loaded(), release_pythonfmu_state(), release_pythonfmu_state(), flush=True)
 """
 
 
-def test_the_fmu_libraries_teardown_is_emptied_before_exit(tmp_path):
+@pytest.mark.parametrize("runtime", ["native", "pythonfmu"])
+def test_the_fmu_libraries_teardown_is_emptied_before_exit(tmp_path, runtime):
     """pythonfmu's exit-time teardown writes into freed memory; emptying it first is harmless
-    and repeatable, and the process then ends normally (no os._exit in this script)."""
+    and repeatable, and the process then ends normally (no os._exit in this script). The
+    bundle's own runtime has no such teardown: nothing to empty."""
+    from orchestrator.cosim.build import with_pythonfmu_binary
+
+    env = dict(os.environ)
+    if runtime == "pythonfmu":
+        for s in SLAVES:
+            with_pythonfmu_binary(FMUS / f"{s.model}.fmu", tmp_path / "fmus")
+        env["SUSPENSION_FMU_DIR"] = str(tmp_path / "fmus")
     proc = subprocess.run([sys.executable, "-c", RELEASE_SCRIPT], capture_output=True, text=True, timeout=300,
-                          cwd=tmp_path)
+                          cwd=tmp_path, env=env)
     assert proc.returncode == 0, proc.stderr[-2000:]
-    first, second = (int(x) for x in proc.stdout.split())
-    assert first >= 1 and second == first  # the libraries still mapped (dlclose unmaps most of them)
+    loaded, first, second = (int(x) for x in proc.stdout.split())
+    if runtime == "native":
+        assert loaded == first == second == 0
+    else:  # the libraries still mapped (dlclose unmaps most of them)
+        assert loaded == first >= 1 and second == first

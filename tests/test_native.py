@@ -32,13 +32,11 @@ RUN = """
 import sys
 import numpy as np
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
-from orchestrator.cosim.master import exit_process
 sc = load_scenario(sys.argv[1], stop_time=float(sys.argv[2]))
 res = run_scenario(sc)
 np.save(sys.argv[3], res.data.to_numpy())
 codes = sorted({m for _, _, m in res.meta["log"] if "model code" in m})
 open(sys.argv[3] + ".log", "w").write("\\n".join(codes))
-exit_process(0)
 """
 
 

@@ -445,6 +445,47 @@ FmuBuilder.build_FMU(script, dest=out, project_files=[package], **json.loads(opt
 """
 
 
+def pythonfmu_binary() -> bytes:
+    """pythonfmu's own linux64 binary (the one ``pythonfmu build`` puts in an FMU)."""
+    import pythonfmu
+
+    return (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
+            / "libpythonfmu-export.so").read_bytes()
+
+
+def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:
+    """A copy of ``fmu`` in folder ``dest`` that carries pythonfmu's linux64 binary instead of the
+    bundle's runtime (to compare the two runtimes on the same FMU); returns its path."""
+    fmu, dest = Path(fmu), Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    target = dest / fmu.name
+    shutil.copyfile(fmu, target)
+    binary = pythonfmu_binary()
+    so = f"binaries/linux64/{fmu.stem}.so"
+    with zipfile.ZipFile(fmu) as z:
+        entries = [(info, z.read(info)) for info in z.infolist()]
+    partial = target.with_suffix(".partial")
+    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
+        for info, data in entries:
+            if not info.filename.startswith(f"resources/{RUNTIME_DIR}/"):
+                out.writestr(info, binary if info.filename == so else data, zipfile.ZIP_DEFLATED)
+    partial.replace(target)
+    return target
+
+
+def carries_runtime(fmu: Path) -> str | None:
+    """The version of the bundle's runtime that ``fmu``'s linux64 binary is, or None (another binary)."""
+    with zipfile.ZipFile(fmu) as z:
+        try:
+            data = z.read(f"binaries/linux64/{Path(fmu).stem}.so")
+        except KeyError:
+            return None
+    at = data.find(RUNTIME_MARK)
+    if at < 0:
+        return None
+    return data[at + len(RUNTIME_MARK):data.index(b"\0", at)].decode("ascii", "replace")
+
+
 # --- checks of built FMUs ----------------------------------------------------------------
 
 def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
@@ -474,6 +515,10 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
     binaries = {k: v for k, v in have.items() if k.startswith(native_prefix) and k not in expected.files}
     have = {k: v for k, v in have.items() if k not in binaries}
     problems += _native_problems(fmu, expected, binaries)
+    version = carries_runtime(fmu)
+    if version is not None and version != runtime_version():
+        problems.append(f"{fmu.name}: its linux64 binary was compiled from another {RUNTIME_SOURCE.name} "
+                        f"(version {version}, the source gives {runtime_version()})")
     if module != expected.module:
         problems.append(f"{fmu.name}: built from other sources (slave module {module}, the sources give "
                         f"{expected.module})")

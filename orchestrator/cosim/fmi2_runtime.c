@@ -1140,8 +1140,8 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
             in->cls = res;
             if (make_slave(in) == 0) {
                 drain(in);
-                logf_(in, fmi2OK, "%s: runtime %s, Python %.20s from %s; %s", in->name, FMI2_RUNTIME_VERSION,
-                      py.GetVersion(), py_origin,
+                logf_(in, fmi2OK, "%s: runtime %s, Python %.*s from %s; %s", in->name, FMI2_RUNTIME_VERSION,
+                      (int)strcspn(py.GetVersion(), " "), py.GetVersion(), py_origin,
                       in->c_do_step ? "compiled port" : "the slave's Python methods");
             }
         }

@@ -15,6 +15,7 @@ Observers record; manipulators drive inputs (time functions); the algorithm does
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import math
@@ -612,15 +613,17 @@ class Execution:
 
             # initialisation: parameters, fixed inputs, then exit in dependency order
             for name, s in slaves.items():
-                s.fmu.setupExperiment(startTime=0.0)
-                s.fmu.enterInitializationMode()
-                for pname, value in system.instances[name].parameters.items():
-                    s.set_parameter(pname, value, f"{system.source}: parameters")
-                for var, value in fixed[name]:
-                    s.set_parameter(var, value, f"{system.source}: inputs")
+                with _refusal_names(name):
+                    s.fmu.setupExperiment(startTime=0.0)
+                    s.fmu.enterInitializationMode()
+                    for pname, value in system.instances[name].parameters.items():
+                        s.set_parameter(pname, value, f"{system.source}: parameters")
+                    for var, value in fixed[name]:
+                        s.set_parameter(var, value, f"{system.source}: inputs")
             for name in self._init_order(feeds):
                 set_inputs(name, 0.0)
-                slaves[name].fmu.exitInitializationMode()
+                with _refusal_names(name):
+                    slaves[name].fmu.exitInitializationMode()
                 slaves[name].pull()
             for name in slaves:  # inputs at t_0 as every slave sees them
                 set_inputs(name, 0.0)
@@ -851,17 +854,33 @@ _FMU_LIBRARIES_LOADED: list[bool] = []
 def release_pythonfmu_state() -> int:
     """Empty the static interpreter state of every loaded pythonfmu FMU library, now (Linux).
 
-    pythonfmu 0.7 libraries stay mapped after dlclose. At ``exit()`` a library's static
-    ``std::shared_ptr<PyState>`` is destroyed by its C++ static destructor, and *then* its
-    ``__attribute__((destructor))`` ``finalizePythonInterpreter()`` assigns to that destroyed
+    Only FMUs that carry pythonfmu's own binary have one (a user's FMU built with plain
+    ``pythonfmu build``, a bundle FMU built without a C compiler); the bundle's own runtime
+    has no such state and is not touched. pythonfmu 0.7 libraries stay mapped after dlclose.
+    At ``exit()`` a library's static ``std::shared_ptr<PyState>`` is destroyed by its C++ static
+    destructor, and *then* its ``__attribute__((destructor))`` ``finalizePythonInterpreter()`` assigns to that destroyed
     pointer: a write into freed memory (valgrind shows it in every such process), which now and
     then aborts the process ("corrupted double-linked list"). Calling
     ``finalizePythonInterpreter()`` before exit empties the pointer properly, so both exit-time
     destructors find nothing to do. In a Python host the state holds no interpreter of its own,
     so this is safe with instances still alive. Returns how many libraries it reached.
     """
+    done = 0
+    for fin in _pythonfmu_finalizers():
+        fin()
+        done += 1
+    return done
+
+
+def pythonfmu_binaries_loaded() -> int:
+    """How many libraries mapped in this process are pythonfmu 0.7 FMU binaries (Linux)."""
+    return len(_pythonfmu_finalizers())
+
+
+def _pythonfmu_finalizers() -> list:
+    """``finalizePythonInterpreter`` of every pythonfmu FMU library mapped in this process."""
     if not sys.platform.startswith("linux"):
-        return 0
+        return []
     import ctypes
 
     class _Info(ctypes.Structure):
@@ -879,8 +898,8 @@ def release_pythonfmu_state() -> int:
     try:
         ctypes.CDLL(None).dl_iterate_phdr(collect, None)
     except (OSError, AttributeError):
-        return 0
-    done = 0
+        return []
+    found = []
     for name in names:
         if not name.endswith(b".so"):
             continue
@@ -891,9 +910,8 @@ def release_pythonfmu_state() -> int:
         except (OSError, AttributeError):
             continue
         fin.restype, fin.argtypes = None, []
-        fin()
-        done += 1
-    return done
+        found.append(fin)
+    return found
 
 
 def _loaded_fmus() -> None:
@@ -905,12 +923,15 @@ def _loaded_fmus() -> None:
 
 
 def exit_process(code: int, fmus_loaded: bool = False) -> None:
-    """End the process with ``code``, skipping interpreter shutdown once FMUs were loaded.
+    """End the process with ``code``: ``sys.exit``, unless a pythonfmu 0.7 binary was loaded.
 
-    In a few per cent of processes that loaded pythonfmu 0.7 FMUs, the FMU library's teardown
-    at interpreter exit corrupts the heap and the process aborts ("corrupted double-linked
-    list"): after the results were written, but with exit status 134 instead of ours. So once
-    FMUs were loaded, flush and leave with ``os._exit``; our files are closed by then.
+    The bundle's FMUs carry their own runtime, which leaves the process clean. An FMU with
+    pythonfmu's own binary (a user's FMU built with plain ``pythonfmu build``, given to
+    ``--controller`` or the plugin) is different: in a few per cent of processes its library's
+    teardown at interpreter exit corrupts the heap and the process aborts ("corrupted
+    double-linked list") after the results were written, with exit status 134 instead of ours.
+    Only when such a library is mapped (``fmus_loaded`` or the master loaded FMUs, and
+    :func:`pythonfmu_binaries_loaded`) flush and leave with ``os._exit``; our files are closed by then.
     """
     import logging
 
@@ -919,10 +940,21 @@ def exit_process(code: int, fmus_loaded: bool = False) -> None:
             stream.flush()
         except Exception:  # noqa: BLE001 - a closed pipe must not change the exit status
             pass
-    if not (_FMU_LIBRARIES_LOADED or fmus_loaded):
+    if not (_FMU_LIBRARIES_LOADED or fmus_loaded) or not pythonfmu_binaries_loaded():
         sys.exit(code)
     logging.shutdown()
     os._exit(code if isinstance(code, int) else 1)
+
+
+@contextlib.contextmanager
+def _refusal_names(instance: str):
+    """An FMI call refused inside (fmpy's FMICallException) becomes one that names ``instance``."""
+    from fmpy.fmi1 import FMICallException
+
+    try:
+        yield
+    except FMICallException as exc:
+        raise _StepRefused(instance, exc.function, exc.status) from None
 
 
 def _sigint_as_flag(flag: list) -> Callable[[], None]:

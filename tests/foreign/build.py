@@ -3,7 +3,8 @@
 * :func:`compile_gain_fmu` -- ``gain_controller.c`` + ``GainController_modelDescription.xml``
   -> ``GainController.fmu`` (a hand-written C FMU, not pythonfmu).
 * :func:`compile_host` -- ``host.c`` -> ``host``, a tiny C co-simulation master.
-* :func:`python_host_env` -- the environment variables a C host needs to run a pythonfmu FMU.
+* :func:`python_host_env` -- the environment variables a C host needs to run an FMU that
+  carries pythonfmu's own binary (the bundle's FMUs carry their own runtime and need none).
 * :func:`run_host` -- run ``host`` on an FMU, value references looked up with fmpy; returns a
   pandas DataFrame of its CSV.
 
@@ -194,7 +195,7 @@ def _real(md, name: str, causalities: Sequence[str] | None, what: str) -> int:
 def host_command(host: str | os.PathLike, unzipdir: str | os.PathLike, md, stop_time: float, step: float, *,
                  outputs: Sequence[str], inputs: Mapping[str, float] | None = None,
                  parameters: Mapping[str, float] | None = None, log: bool = False,
-                 resources: str | None = None, exit_normally: bool = False) -> list[str]:
+                 resources: str | None = None, exit_fast: bool = False, extra: Sequence[str] = ()) -> list[str]:
     """The argv of ``host`` for an FMU extracted to ``unzipdir`` whose model description
     (fmpy) is ``md``.  See :func:`run_host` for the arguments."""
     if md.coSimulation is None:
@@ -213,26 +214,31 @@ def host_command(host: str | os.PathLike, unzipdir: str | os.PathLike, md, stop_
         cmd.append("--log")
     if resources is not None:
         cmd += ["--resources", resources]
-    if exit_normally:
-        cmd.append("--exit-normally")
-    return cmd
+    if exit_fast:
+        cmd.append("--exit-fast")
+    return [*cmd, *extra]
 
 
 def run_host(host: str | os.PathLike, fmu_path: str | os.PathLike, stop_time: float, step: float, *,
              outputs: Sequence[str], inputs: Mapping[str, float] | None = None,
              parameters: Mapping[str, float] | None = None, env: Mapping[str, str | None] | None = None,
-             log: bool = True, resources: str | None = None, exit_normally: bool = False,
-             unzipdir: str | os.PathLike | None = None, timeout: float = 300.0):
+             log: bool = True, resources: str | None = None, exit_fast: bool = False,
+             unzipdir: str | os.PathLike | None = None, timeout: float = 300.0, bare_env: bool = False,
+             extra: Sequence[str] = ()):
     """Run the C ``host`` on ``fmu_path`` from 0 to ``stop_time`` with constant ``step``.
 
     outputs     Real variables to record, by name (columns of the result after ``time``)
     inputs      constant Real inputs {name: value}, set before initialization and before every step
     parameters  Real start values {name: value}, set before fmi2EnterInitializationMode
     env         changes to os.environ for the host: ``{**os.environ, **env}``, a value of None
-                removing that variable (pass :func:`python_host_env` for a pythonfmu FMU)
+                removing that variable (pass :func:`python_host_env` for an FMU with pythonfmu's
+                own binary; the bundle's runtime needs nothing)
+    bare_env    start from an empty environment instead of os.environ (``env -i``)
     log         instantiate with loggingOn (pythonfmu 0.7 reports even fatal errors only then)
     resources   override the resource URI (default file:///<abs unzipdir>/resources)
+    exit_fast   end the host with ``_Exit`` (for pythonfmu's binary, which aborts at exit)
     unzipdir    extract here and keep it (default: a temporary directory, removed afterwards)
+    extra       more host options (``--instances``, ``--cycles``, ``--also``)
 
     Returns a pandas DataFrame with columns time, *outputs (``attrs['stderr']`` holds the
     host's stderr); raises :class:`HostError` when the host exits non-zero.
@@ -242,7 +248,7 @@ def run_host(host: str | os.PathLike, fmu_path: str | os.PathLike, stop_time: fl
     from fmpy import read_model_description
 
     md = read_model_description(str(fmu_path))
-    full_env = dict(os.environ)
+    full_env = {} if bare_env else dict(os.environ)
     for key, value in (env or {}).items():
         if value is None:
             full_env.pop(key, None)
@@ -252,7 +258,8 @@ def run_host(host: str | os.PathLike, fmu_path: str | os.PathLike, stop_time: fl
         target = Path(unzipdir) if unzipdir is not None else Path(tmp)
         fmpy.extract(str(fmu_path), unzipdir=str(target))
         cmd = host_command(host, target, md, stop_time, step, outputs=outputs, inputs=inputs,
-                           parameters=parameters, log=log, resources=resources, exit_normally=exit_normally)
+                           parameters=parameters, log=log, resources=resources, exit_fast=exit_fast,
+                           extra=extra)
         proc = subprocess.run(cmd, capture_output=True, text=True, env=full_env, timeout=timeout)
     if proc.returncode != 0:
         raise HostError(proc.returncode, cmd, proc.stdout, proc.stderr)

@@ -1,0 +1,350 @@
+"""The bundle's own FMI runtime (``orchestrator/cosim/fmi2_runtime.c``, the linux64 binary of every FMU).
+
+Run from a plain C host with nothing set up, from fmpy, loaded and unloaded many times, with
+refused calls, bad resource URIs and FMU-state pointers; compared with pythonfmu's own binary
+on the same FMUs (README "Which runtime").
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cosim.build import (
+    ROOT,
+    RUNTIME_DIR,
+    SLAVES,
+    carries_runtime,
+    runtime_version,
+    with_pythonfmu_binary,
+)
+
+pytestmark = [pytest.mark.fmu, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 runtime")]
+
+FMUS = ROOT / "fmus"
+#: Each FMU's constant inputs for the runs below (a plant pushed by the actuator, a controller fed estimates).
+INPUTS = {
+    "QuarterCarPlant": {"F": 500.0, "x_g": 0.01, "xd_g": 0.0},
+    "LinearMotorActuator": {"u_v": 2.0},
+    "RoadProfile": {},
+    "SuspensionEstimator": {"xdd_c_meas": 0.3, "xdd_w_meas": -1.0, "x_cw_meas": 0.01, "i_act_meas": 0.5},
+    "AdaptiveSuspensionController": {"x_cw_hat": 0.01, "xd_c_hat": 0.0, "x_wg_hat": 0.0, "xd_w_hat": 0.0,
+                                     "F_dyn_hat": 200.0, "v_d_hat": 0.0, "x_cw_meas": 0.01},
+}
+#: ``env -i PATH=/usr/bin:/bin``: on this kind of machine /usr/bin/python3 has no numpy.
+BARE = {"PATH": "/usr/bin:/bin"}
+
+
+@pytest.fixture(scope="module")
+def foreign(tmp_path_factory):
+    sys.path.insert(0, str(ROOT / "tests"))
+    try:
+        from foreign import build
+    finally:
+        sys.path.remove(str(ROOT / "tests"))
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    out = tmp_path_factory.mktemp("host")
+    return build, build.compile_host(out)
+
+
+@pytest.fixture(scope="module")
+def unzipped(tmp_path_factory):
+    """Every FMU extracted once: model -> (folder, model description)."""
+    from fmpy import extract, read_model_description
+
+    base = tmp_path_factory.mktemp("unzipped")
+    return {s.model: (Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model))),
+                      read_model_description(str(FMUS / f"{s.model}.fmu"))) for s in SLAVES}
+
+
+def _outputs(md) -> list[str]:
+    return [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+
+def _host(build, host, folder: Path, md, stop: float, *, env=None, bare=True, outputs=None, inputs=None,
+          log=False, resources=None, extra=()):
+    cmd = build.host_command(host, folder, md, stop, 1e-3, outputs=outputs if outputs is not None else _outputs(md),
+                             inputs=inputs if inputs is not None else INPUTS[md.coSimulation.modelIdentifier],
+                             log=log, resources=resources, extra=extra)
+    full = {**BARE, **(env or {})} if bare else {**os.environ, **(env or {})}
+    return subprocess.run(cmd, capture_output=True, text=True, env=full, timeout=600)
+
+
+def _fmpy_same_calls(folder: Path, md, stop: float, inputs: dict) -> np.ndarray:
+    """The C host's calls made through fmpy's FMU2Slave: rows of time and every Real output."""
+    from fmpy.fmi2 import FMU2Slave
+
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [vr[n] for n in _outputs(md)]
+    ins = [vr[n] for n in inputs]
+    s = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=md.coSimulation.modelIdentifier)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0, stopTime=stop)
+    if ins:
+        s.setReal(ins, list(inputs.values()))
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    n_steps = round(stop / 1e-3)
+    rows = np.empty((n_steps + 1, len(outs) + 1))
+    for n in range(n_steps + 1):
+        t = n * 1e-3
+        rows[n, 0], rows[n, 1:] = t, s.getReal(outs)
+        if n == n_steps:
+            break
+        if ins:
+            s.setReal(ins, list(inputs.values()))
+        s.doStep(t, 1e-3)
+    s.terminate()
+    s.freeInstance()
+    return rows
+
+
+def _csv(text: str) -> np.ndarray:
+    return np.loadtxt(text.splitlines()[1:], delimiter=",", ndmin=2)
+
+
+def test_the_committed_fmus_carry_this_runtime():
+    for s in SLAVES:
+        assert carries_runtime(FMUS / f"{s.model}.fmu") == runtime_version(), s.model
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", [s.model for s in SLAVES])
+def test_a_c_host_with_an_empty_environment_runs_each_fmu_for_60_s_as_fmpy_does(foreign, unzipped, model):
+    """``env -i PATH=/usr/bin:/bin host ...``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH, and the
+    first python3 on PATH has no numpy; the FMU starts the interpreter that built it. Its
+    numbers equal fmpy's making the same calls, bit for bit."""
+    build, host = foreign
+    folder, md = unzipped[model]
+    proc = _host(build, host, folder, md, 60.0)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ours = _csv(proc.stdout)
+    assert ours.shape == (60001, len(_outputs(md)) + 1)
+    theirs = _fmpy_same_calls(folder, md, 60.0, INPUTS[model])
+    assert np.isfinite(ours).all()
+    np.testing.assert_array_equal(ours, theirs)
+    assert np.ptp(ours[:, 1:], axis=0).max() > 0.0  # something moved: not a run of start values
+
+
+def test_without_any_usable_python_instantiate_says_what_it_tried_and_what_to_set(foreign, unzipped, tmp_path):
+    """No build record, and only a numpy-less python3 on PATH: fmi2Instantiate returns NULL and
+    logs one message, even with loggingOn false."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    copy = tmp_path / "road"
+    shutil.copytree(folder, copy)
+    (copy / "resources" / RUNTIME_DIR / "build.txt").unlink()
+    proc = _host(build, host, copy, md, 0.01)
+    assert proc.returncode == 1, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error]")]
+    assert len(errors) == 1, proc.stderr
+    assert "no usable Python found" in errors[0] and "/usr/bin/python3 on PATH (no numpy)" in errors[0]
+    assert "Set SUSPENSION_FMU_PYTHON to a python3 executable or a libpython3.x.so" in errors[0]
+    # the variable, naming an executable or a libpython, or a python3 with numpy on PATH: each works
+    expected = _fmpy_same_calls(folder, md, 0.01, {})
+    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"SUSPENSION_FMU_PYTHON": str(build.libpython())},
+                {"PATH": f"/usr/bin:{Path(sys.executable).parent}"}):
+        proc = _host(build, host, copy, md, 0.01, env=env, log=True)
+        assert proc.returncode == 0, (env, proc.stderr[-2000:])
+        np.testing.assert_array_equal(_csv(proc.stdout), expected)
+    proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": "/nonexistent/python3"})
+    assert proc.returncode == 1 and "SUSPENSION_FMU_PYTHON=/nonexistent/python3 (not an executable file)" in proc.stderr
+
+
+def _uri(path: Path) -> str:
+    return "file://" + str(path).replace("%", "%25").replace(" ", "%20")
+
+
+def test_every_file_uri_form_is_accepted_and_anything_else_is_a_logged_error(foreign, unzipped, tmp_path):
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    odd = tmp_path / "a dir%with Ä"
+    shutil.copytree(folder, odd)
+    res = odd / "resources"
+    good = [_uri(res), _uri(res).replace("file://", "file:"), _uri(res).replace("file://", "file://localhost"),
+            _uri(res).replace("file://", "FILE://LocalHost") + "/",
+            "file://" + "".join(f"%{b:02X}" for b in str(res).encode())]
+    expected = None
+    for uri in good:
+        proc = _host(build, host, odd, md, 0.01, resources=uri)
+        assert proc.returncode == 0, (uri, proc.stderr[-2000:])
+        expected = proc.stdout if expected is None else expected
+        assert proc.stdout == expected
+    bad = {str(res): "is not a file: URI", "http://example.org/resources": "is not a file: URI",
+           "file://otherhost" + str(res): "names host 'otherhost', not this machine",
+           "file:relative/resources": "is not an absolute file: URI",
+           _uri(res) + "%2": "not followed by two hex digits", _uri(res) + "%00": "encodes a NUL byte",
+           _uri(tmp_path / "missing"): "is not this FMU's resources folder"}
+    for uri, said in bad.items():
+        proc = _host(build, host, odd, md, 0.01, resources=uri)
+        assert proc.returncode == 1, (uri, proc.returncode, proc.stderr[-2000:])  # an answer, never a crash
+        assert "[fmi2Error]" in proc.stderr and said in proc.stderr, (uri, proc.stderr)
+
+
+@pytest.mark.slow
+def test_fifty_c_host_processes_load_several_fmus_and_two_instances_and_return_from_main(foreign, unzipped):
+    """Each process loads an FMU (two instances of it, in lockstep and equal) and the road beside
+    it, twice (dlclose in between), and returns from main: every exit status is 0."""
+    build, host = foreign
+    road_dir, road_md = unzipped["RoadProfile"]
+    also = ["--also", f"{road_dir},RoadProfile,{road_md.guid}"]
+    codes = []
+    for k in range(50):
+        model = SLAVES[k % len(SLAVES)].model
+        folder, md = unzipped[model]
+        proc = _host(build, host, folder, md, 0.05, extra=["--instances", "2", "--cycles", "2", *also])
+        codes.append(proc.returncode)
+        assert len(proc.stdout.splitlines()) == 52, proc.stderr[-2000:]
+    assert codes == [0] * 50
+
+
+LOAD_UNLOAD = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+folder = extract(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+first = None
+for k in range(50):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="QuarterCarPlant", instanceName=f"p{k}")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.setReal([vr["F"]], [500.0])
+    s.enterInitializationMode(); s.exitInitializationMode()
+    for n in range(10):
+        s.doStep(n * 1e-3, 1e-3)
+    x = s.getReal([vr["x_cw"]])[0]
+    first = x if first is None else first
+    assert x == first and x > 0, (k, x, first)
+    s.terminate()
+    s.freeInstance()  # fmi2FreeInstance, then fmpy unloads the library (dlclose)
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+sc = load_scenario("est-bump", stop_time=0.2)
+res = run_scenario(sc)
+print(len(res.data), float(res.data["plant.x_cw"].abs().max()), flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_the_plant_loads_and_unloads_50_times_in_fmpy_then_all_five_run_and_the_process_exits_normally(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", LOAD_UNLOAD, str(FMUS / "QuarterCarPlant.fmu")],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]  # no os._exit: the interpreter shuts down as usual
+    rows, peak = proc.stdout.split()
+    assert int(rows) == 201 and 0 < float(peak) < 0.1
+
+
+# --- refused calls: fmi2Error at the call (this runtime) or Discard at the next doStep (pythonfmu's) ----
+
+@pytest.fixture(scope="module")
+def pythonfmu_fmus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pythonfmu-binary")
+    return {s.model: with_pythonfmu_binary(FMUS / f"{s.model}.fmu", out) for s in SLAVES}
+
+
+def _instance(fmu: Path, tmp_path: Path, name: str):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / name)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("runtime", ["native", "pythonfmu"])
+def test_a_refused_setter_or_lifecycle_call_answers_error_at_that_call(runtime, pythonfmu_fmus, tmp_path):
+    fmu = FMUS / "QuarterCarPlant.fmu" if runtime == "native" else pythonfmu_fmus["QuarterCarPlant"]
+    s, vr = _instance(fmu, tmp_path, runtime)
+    c, dll = s.component, s.dll
+    one = (ctypes.c_uint * 1)
+
+    def set_real(ref, value):
+        return dll.fmi2SetReal(c, one(ref), 1, (ctypes.c_double * 1)(value))
+
+    def step(n):
+        return dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1)
+
+    at_call, at_step = (3, 0) if runtime == "native" else (0, 2)
+    assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
+    assert dll.fmi2EnterInitializationMode(c) == 0
+    assert dll.fmi2ExitInitializationMode(c) == 0
+    assert step(0) == 0
+    assert set_real(vr["m_c"], 200.0) == at_call  # a fixed parameter after initialisation
+    assert step(1) == at_step
+    assert set_real(9999, 1.0) == at_call  # no such value reference
+    assert step(2) == at_step
+    assert dll.fmi2EnterInitializationMode(c) == at_call  # out of lifecycle
+    assert step(3) == at_step
+    assert set_real(vr["F"], 100.0) == 0 and step(4 if runtime == "native" else 3) == 0  # the instance goes on
+    s.terminate()
+    s.freeInstance()
+
+
+def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_path):
+    s, vr = _instance(FMUS / "QuarterCarPlant.fmu", tmp_path, "bad")
+    c, dll = s.component, s.dll
+    assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
+    assert dll.fmi2EnterInitializationMode(c) == 0
+    assert dll.fmi2SetReal(c, (ctypes.c_uint * 1)(vr["m_c"]), 1, (ctypes.c_double * 1)(-1.0)) == 0
+    assert dll.fmi2ExitInitializationMode(c) == 3
+    assert [dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1) for n in range(3)] == [2, 2, 2]
+    s.freeInstance()
+
+
+def test_fmu_state_calls_with_null_or_foreign_pointers_answer_error(tmp_path):
+    s, vr = _instance(FMUS / "RoadProfile.fmu", tmp_path, "state")
+    other, _ = _instance(FMUS / "RoadProfile.fmu", tmp_path, "other")
+    c, dll = s.component, s.dll
+    dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    dll.fmi2EnterInitializationMode(c)
+    dll.fmi2ExitInitializationMode(c)
+    state, foreign_state, size = ctypes.c_void_p(), ctypes.c_void_p(), ctypes.c_size_t()
+    buf = ctypes.create_string_buffer(1 << 16)
+    assert dll.fmi2SetFMUstate(c, None) == 3
+    assert dll.fmi2SerializedFMUstateSize(c, None, ctypes.byref(size)) == 3
+    assert dll.fmi2SerializeFMUstate(c, None, buf, len(buf)) == 3
+    assert dll.fmi2FreeFMUstate(c, None) == 3
+    assert dll.fmi2GetFMUstate(c, None) == 3
+    assert dll.fmi2GetFMUstate(c, ctypes.byref(state)) == 0 and state.value
+    assert other.dll.fmi2GetFMUstate(other.component, ctypes.byref(foreign_state)) == 0
+    assert dll.fmi2SetFMUstate(c, foreign_state) == 3  # a state of another instance
+    assert dll.fmi2SetFMUstate(c, ctypes.c_void_p(ctypes.addressof(buf))) == 3  # not a state at all
+    assert dll.fmi2SerializedFMUstateSize(c, state, ctypes.byref(size)) == 0 and size.value > 0
+    assert dll.fmi2SerializeFMUstate(c, state, buf, size.value - 1) == 3  # buffer too small
+    assert dll.fmi2SerializeFMUstate(c, state, buf, len(buf)) == 0
+    assert dll.fmi2SetFMUstate(c, state) == 0
+    assert dll.fmi2FreeFMUstate(c, ctypes.byref(state)) == 0 and state.value is None
+    assert dll.fmi2FreeFMUstate(c, ctypes.byref(state)) == 0  # NULL: nothing to free
+    garbage = (ctypes.c_char * 4)(*b"{no ")
+    assert dll.fmi2DeSerializeFMUstate(c, garbage, 4, ctypes.byref(state)) == 0  # refused when it is set
+    assert dll.fmi2SetFMUstate(c, state) == 3
+    assert dll.fmi2DoStep(c, 0.0, 1e-3, 1) == 0  # the instance is unchanged and goes on
+    other.freeInstance()
+    s.freeInstance()
+
+
+def test_messages_reach_the_logger_as_data_and_errors_even_with_logging_off(foreign, unzipped):
+    """A ``%`` in a message (here a refused String parameter, quoted back) is text, never a
+    format; the host's logger formats ``message`` as FMI 2 says, so a format would show here."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    weird = "%s%n%x%%"
+    proc = _host(build, host, folder, md, 0.01, extra=["--set-string", f"{vr['profile']}={weird}"])
+    assert proc.returncode == 1, proc.stderr  # fmi2ExitInitializationMode answers fmi2Error
+    assert "fmi2ExitInitializationMode (RoadProfile #1) returned fmi2Error" in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error] RoadProfile")]
+    assert len(errors) == 1 and f"road '{weird}' is not defined" in errors[0], proc.stderr
