@@ -172,7 +172,7 @@ def test_every_file_uri_form_is_accepted_and_anything_else_is_a_logged_error(for
     res = odd / "resources"
     good = [_uri(res), _uri(res).replace("file://", "file:"), _uri(res).replace("file://", "file://localhost"),
             _uri(res).replace("file://", "FILE://LocalHost") + "/",
-            "file://" + "".join(f"%{b:02X}" for b in str(res).encode())]
+            "file://" + "".join("/" if b == 47 else f"%{b:02X}" for b in str(res).encode())]
     expected = None
     for uri in good:
         proc = _host(build, host, odd, md, 0.01, resources=uri)
@@ -230,7 +230,8 @@ for k in range(50):
     s.terminate()
     s.freeInstance()  # fmi2FreeInstance, then fmpy unloads the library (dlclose)
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
-sc = load_scenario("est-bump", stop_time=0.2)
+sc = load_scenario("est-bump")
+sc.stop_time = 0.2
 res = run_scenario(sc)
 print(len(res.data), float(res.data["plant.x_cw"].abs().max()), flush=True)
 """
@@ -277,6 +278,7 @@ def test_a_refused_setter_or_lifecycle_call_answers_error_at_that_call(runtime, 
     def step(n):
         return dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1)
 
+    # pythonfmu's binary: OK at the call, and from the next doStep on every step is a Discard
     at_call, at_step = (3, 0) if runtime == "native" else (0, 2)
     assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
     assert dll.fmi2EnterInitializationMode(c) == 0
@@ -288,7 +290,7 @@ def test_a_refused_setter_or_lifecycle_call_answers_error_at_that_call(runtime, 
     assert step(2) == at_step
     assert dll.fmi2EnterInitializationMode(c) == at_call  # out of lifecycle
     assert step(3) == at_step
-    assert set_real(vr["F"], 100.0) == 0 and step(4 if runtime == "native" else 3) == 0  # the instance goes on
+    assert set_real(vr["F"], 100.0) == 0 and step(4) == at_step  # native: the instance goes on
     s.terminate()
     s.freeInstance()
 

@@ -446,11 +446,17 @@ FmuBuilder.build_FMU(script, dest=out, project_files=[package], **json.loads(opt
 
 
 def pythonfmu_binary() -> bytes:
-    """pythonfmu's own linux64 binary (the one ``pythonfmu build`` puts in an FMU)."""
-    import pythonfmu
+    """pythonfmu's own linux64 binary (the one ``pythonfmu build`` puts in an FMU), from the installed
+    distribution: in a process that loaded FMUs, ``import pythonfmu`` may find an FMU's copy, which
+    has no binaries."""
+    import importlib.metadata
 
-    return (Path(pythonfmu.__file__).parent / "resources" / "binaries" / "linux64"
-            / "libpythonfmu-export.so").read_bytes()
+    dist = importlib.metadata.distribution("pythonfmu")
+    rel = "pythonfmu/resources/binaries/linux64/libpythonfmu-export.so"
+    found = [f for f in dist.files or () if f.as_posix() == rel]
+    if not found:
+        raise BuildError(f"the installed pythonfmu {dist.version} has no {rel}")
+    return Path(dist.locate_file(found[0])).read_bytes()
 
 
 def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:

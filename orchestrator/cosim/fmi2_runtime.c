@@ -107,6 +107,8 @@ typedef ssize_t Py_ssize_t;
 
 static struct {
     int (*IsInitialized)(void);
+    int (*IsFinalizing)(void);
+    int (*IsFinalizingPrivate)(void);
     void (*InitializeEx)(int);
     void (*SetPythonHome)(const wchar_t *);
     void (*SetProgramName)(const wchar_t *);
@@ -157,7 +159,8 @@ static struct {
 static const struct { const char *name; size_t offset; int optional; } PY_SYMBOLS[] = {
 #define SYM(field, name) {name, offsetof(__typeof__(py), field), 0}
 #define OPT(field, name) {name, offsetof(__typeof__(py), field), 1}
-    SYM(IsInitialized, "Py_IsInitialized"), SYM(InitializeEx, "Py_InitializeEx"),
+    SYM(IsInitialized, "Py_IsInitialized"), OPT(IsFinalizing, "Py_IsFinalizing"),
+    OPT(IsFinalizingPrivate, "_Py_IsFinalizing"), SYM(InitializeEx, "Py_InitializeEx"),
     OPT(SetPythonHome, "Py_SetPythonHome"), OPT(SetProgramName, "Py_SetProgramName"),
     SYM(DecodeLocale, "Py_DecodeLocale"), SYM(SaveThread, "PyEval_SaveThread"),
     SYM(GILEnsure, "PyGILState_Ensure"), SYM(GILRelease, "PyGILState_Release"),
@@ -523,7 +526,7 @@ static int start_candidate(const Candidate *c, char *why, size_t cap)
     void *lib = dlopen(c->library, RTLD_NOW | RTLD_GLOBAL);
     wchar_t *home = NULL, *program = NULL;
     char *old_home = NULL;
-    int used_env = 0;
+    int used_env = 0, used_utf8_env = 0, *utf8;
     PyObject *dirs, *res;
     Py_ssize_t k = 0;
     const char *s;
@@ -545,7 +548,19 @@ static int start_candidate(const Candidate *c, char *why, size_t cap)
             program = py.DecodeLocale(c->executable, NULL);
             if (program) py.SetProgramName(program);
         }
+        /* UTF-8 mode, as the python3 command has it in a C or POSIX locale (the usual one of a
+         * host started with an empty environment): paths are UTF-8 whatever the locale says */
+        utf8 = dlsym(lib, "Py_UTF8Mode");
+        if (!getenv("PYTHONUTF8")) {
+            if (utf8) {
+                *utf8 = 1;
+            } else {
+                setenv("PYTHONUTF8", "1", 1);
+                used_utf8_env = 1;
+            }
+        }
         py.InitializeEx(0); /* no signal handlers: the host keeps its own */
+        if (used_utf8_env) unsetenv("PYTHONUTF8");
         if (used_env) {
             if (old_home) setenv("PYTHONHOME", old_home, 1);
             else unsetenv("PYTHONHOME");
@@ -929,6 +944,16 @@ static void report_exception(Instance *in, const char *call)
     XDECREF(tb);
 }
 
+/* Whether Python may be called: initialised and not shutting down (a host that frees its
+ * instances in its own exit handlers, after its interpreter's finalisation began). */
+static int python_alive(void)
+{
+    if (!py.IsInitialized()) return 0;
+    if (py.IsFinalizing) return !py.IsFinalizing();
+    if (py.IsFinalizingPrivate) return !py.IsFinalizingPrivate();
+    return 1;
+}
+
 static Instance *checked(fmi2Component c, const char *call)
 {
     Instance *in = (Instance *)c;
@@ -954,8 +979,10 @@ static fmi2Status finish_call(Instance *in, fmi2Status status)
     int gil_;                                                                                        \
     fmi2Status status_ = fmi2OK;                                                                     \
     if (!in) return fmi2Error;                                                                       \
-    if (in->broken) {                                                                                \
-        logf_(in, fmi2Error, "%s: %s: the instance cannot go on after an earlier fatal error", in->name, call); \
+    if (in->broken || !python_alive()) {                                                             \
+        logf_(in, fmi2Error, "%s: %s: %s", in->name, call, in->broken ?                              \
+              "the instance cannot go on after an earlier fatal error" :                             \
+              "the process's Python interpreter has been shut down");                                \
         return fmi2Error;                                                                            \
     }                                                                                                \
     gil_ = py.GILEnsure();                                                                           \
@@ -978,18 +1005,24 @@ static PyObject *call_method(Instance *in, PyObject *obj, const char *name, PyOb
     return res;
 }
 
+/* A tuple of the n new references given (stolen), or NULL when one of them is NULL. */
 static PyObject *tuple_of(int n, ...)
 {
     va_list ap;
-    int i;
+    int i, missing = 0;
     PyObject *t = py.TupleNew(n);
     va_start(ap, n);
     for (i = 0; i < n; i++) {
         PyObject *item = va_arg(ap, PyObject *);
+        if (!item) missing = 1;
         if (t && item) py.TupleSetItem(t, i, item);
         else if (item) py.DecRef(item);
     }
     va_end(ap);
+    if (missing && t) {
+        py.DecRef(t); /* the NULL slots are skipped by the tuple's deallocator */
+        t = NULL;
+    }
     return t;
 }
 
@@ -1166,22 +1199,27 @@ fail:
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
     Instance *in = checked(c, "fmi2FreeInstance");
-    int gil;
+    int gil = 0, alive;
     State *s;
     if (!in) return;
-    gil = py.GILEnsure();
+    alive = python_alive(); /* else the Python objects are left to the dead interpreter */
+    if (alive) gil = py.GILEnsure();
     for (s = in->states; s;) {
         State *next = s->next;
-        XDECREF(s->obj);
-        XDECREF(s->bytes);
+        if (alive) {
+            XDECREF(s->obj);
+            XDECREF(s->bytes);
+        }
         s->magic = 0;
         free(s);
         s = next;
     }
     in->states = NULL;
-    if (in->slave) drain(in);
-    XDECREF(in->slave); XDECREF(in->queue); XDECREF(in->port); XDECREF(in->cls);
-    py.GILRelease(gil);
+    if (alive) {
+        if (in->slave) drain(in);
+        XDECREF(in->slave); XDECREF(in->queue); XDECREF(in->port); XDECREF(in->cls);
+        py.GILRelease(gil);
+    }
     free_instance(in);
 }
 
