@@ -25,10 +25,12 @@ def pytest_sessionfinish(session, exitstatus):
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config):
-    """The suite loads pythonfmu FMUs in this process; in a few per cent of such processes the
-    FMU library's teardown at interpreter exit aborts the process (README "Known limits"),
-    after every test passed. Leave with the session's status before that teardown."""
+    """Some tests load FMUs with pythonfmu's own binary in this process (the two runtimes compared,
+    the benchmark's trivial FMUs); in a few per cent of such processes that library's teardown at
+    interpreter exit aborts the process (README "Which runtime"), after every test passed. Then
+    leave with the session's status before that teardown; otherwise exit as usual."""
     if _EXIT_STATUS and not hasattr(config, "workerinput"):
-        from orchestrator.cosim.master import exit_process
+        from orchestrator.cosim.master import exit_process, pythonfmu_binaries_loaded
 
-        exit_process(_EXIT_STATUS[-1], fmus_loaded=True)  # tests load FMUs through fmpy directly too
+        if pythonfmu_binaries_loaded():
+            exit_process(_EXIT_STATUS[-1], fmus_loaded=True)

@@ -295,7 +295,7 @@ def test_a_refused_setter_or_lifecycle_call_answers_error_at_that_call(runtime, 
     s.freeInstance()
 
 
-def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_path):
+def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_path, capsys):
     s, vr = _instance(FMUS / "QuarterCarPlant.fmu", tmp_path, "bad")
     c, dll = s.component, s.dll
     assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
@@ -304,6 +304,90 @@ def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_p
     assert dll.fmi2ExitInitializationMode(c) == 3
     assert [dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1) for n in range(3)] == [2, 2, 2]
     s.freeInstance()
+    said = capsys.readouterr().out  # fmpy's default logger prints every message
+    assert said.count("invalid parameter: m_c = -1.0 kg: must be > 0") == 4, said  # at the exit, then each step
+
+
+def test_the_runtime_asks_for_the_capsules_the_compiled_port_hands_out():
+    import re
+
+    pxd = (ROOT / "plant_fmu" / "slaves" / "_port.pxd").read_text()
+    c = (ROOT / "orchestrator" / "cosim" / "fmi2_runtime.c").read_text()
+    wanted = re.search(r"PORT_CAPSULES\[3\] = \{([^}]*)\}", c).group(1)
+    assert re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted) == re.findall(
+        r'b"(suspension\.Port\.[a-z_]+\.v\d+)"', pxd)
+
+
+def test_the_plain_python_port_gives_the_same_numbers_through_the_python_methods(foreign, unzipped):
+    build, host = foreign
+    folder, md = unzipped["QuarterCarPlant"]
+    runs = {}
+    for pure in ("0", "1"):
+        proc = _host(build, host, folder, md, 1.0, env={"SUSPENSION_FMU_PURE_PYTHON": pure}, log=True)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        runs[pure] = (proc.stdout, proc.stderr)
+    assert "; compiled port" in runs["0"][1] and "; the slave's Python methods" in runs["1"][1]
+    np.testing.assert_allclose(_csv(runs["1"][0]), _csv(runs["0"][0]), rtol=1e-12, atol=1e-15)
+
+
+CTYPES_HOST = """
+import ctypes, pathlib, re, sys
+d, model = pathlib.Path(sys.argv[1]), sys.argv[2]
+guid = re.search(r'\\sguid="([^"]*)"', (d / "modelDescription.xml").read_text()).group(1)
+lib = ctypes.CDLL(str(d / "binaries" / "linux64" / f"{model}.so"))
+LOG = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                       ctypes.c_char_p)
+said = []
+logger = LOG(lambda env, name, status, cat, fmt, arg: said.append((arg or fmt).decode()))
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOG), ("alloc", ctypes.c_void_p), ("free", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("env", ctypes.c_void_p)]
+cb = Callbacks(logger, None, None, None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+c = ctypes.c_void_p(lib.fmi2Instantiate(b"p", 1, guid.encode(), (d / "resources").as_uri().encode(),
+                                        ctypes.byref(cb), 0, 1))
+lib.fmi2SetupExperiment(c, 0, ctypes.c_double(0), ctypes.c_double(0), 0, ctypes.c_double(0))
+lib.fmi2EnterInitializationMode(c)
+lib.fmi2ExitInitializationMode(c)
+vr, val = (ctypes.c_uint * 1)(int(sys.argv[3])), (ctypes.c_double * 1)(500.0)
+out, x = (ctypes.c_uint * 1)(int(sys.argv[4])), (ctypes.c_double * 1)()
+for n in range(1000):
+    lib.fmi2SetReal(c, vr, 1, val)
+    assert lib.fmi2DoStep(c, ctypes.c_double(n * 1e-3), ctypes.c_double(1e-3), 1) == 0
+lib.fmi2GetReal(c, out, 1, x)
+lib.fmi2FreeInstance(c)
+print(repr(x[0]))
+print("\\n".join(said))
+"""
+
+
+def _other_pythons() -> list[str]:
+    """CPython executables of another minor version (>= 3.10) on this machine that have numpy."""
+    found = []
+    for minor in range(10, 16):
+        if minor == sys.version_info.minor:
+            continue
+        exe = shutil.which(f"python3.{minor}")
+        if exe is None:
+            continue
+        probe = subprocess.run([exe, "-c", "import numpy"], capture_output=True, timeout=120)
+        if probe.returncode == 0:
+            found.append(exe)
+    return found
+
+
+@pytest.mark.parametrize("python", _other_pythons() or [None])
+def test_a_python_host_of_another_version_runs_the_fmu_with_its_abi3_modules(unzipped, python):
+    if python is None:
+        pytest.skip("no other CPython >= 3.10 with numpy on PATH")
+    folder, md = unzipped["QuarterCarPlant"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    runs = [subprocess.run([exe, "-c", CTYPES_HOST, str(folder), "QuarterCarPlant", str(vr["F"]), str(vr["x_cw"])],
+                           capture_output=True, text=True, timeout=300) for exe in (sys.executable, python)]
+    for proc in runs:
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    assert runs[0].stdout.splitlines()[0] == runs[1].stdout.splitlines()[0]  # the same number, bit for bit
+    assert "from the running interpreter" in runs[1].stdout and "abi3" in runs[1].stdout
 
 
 def test_fmu_state_calls_with_null_or_foreign_pointers_answer_error(tmp_path):
@@ -350,3 +434,17 @@ def test_messages_reach_the_logger_as_data_and_errors_even_with_logging_off(fore
     assert "fmi2ExitInitializationMode (RoadProfile #1) returned fmi2Error" in proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error] RoadProfile")]
     assert len(errors) == 1 and f"road '{weird}' is not defined" in errors[0], proc.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_valgrind_finds_no_invalid_read_or_write_through_exit(foreign, unzipped):
+    """Two instances of the road, loaded and unloaded twice, then a normal return from main."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    cmd = build.host_command(host, folder, md, 0.02, 1e-3, outputs=["x_g"], extra=["--instances", "2", "--cycles", "2"])
+    proc = subprocess.run(["valgrind", "--error-exitcode=9", "--errors-for-leak-kinds=none",
+                           f"--suppressions={ROOT / 'tests' / 'foreign' / 'valgrind.supp'}", *cmd],
+                          capture_output=True, text=True, env=BARE, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in proc.stderr and len(proc.stdout.splitlines()) == 22

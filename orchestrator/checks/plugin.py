@@ -75,17 +75,17 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
 
 @pytest.hookimpl(trylast=True)
 def pytest_unconfigure(config: pytest.Config) -> None:
-    """Remove this process's workspace; then, when this session ran FMUs, leave with its status
-    before interpreter shutdown: in a few per cent of processes that loaded pythonfmu FMUs the FMU
-    library's teardown aborts the process (README "Known limits") after every check passed. Only
-    for the outermost session of the process, and not on xdist workers."""
+    """Remove this process's workspace; then, when this session loaded an FMU with pythonfmu's own
+    binary (a user's FMU built with plain pythonfmu), leave with its status before interpreter
+    shutdown: that library's teardown can abort the process (README "Which runtime") after every
+    check passed. Only for the outermost session of the process, and not on xdist workers."""
     ws = config.stash.get(_WORKSPACE, None)
     if ws is not None:
         ws.cleanup()
     _OPEN_CONFIGS[0] -= 1
     master = sys.modules.get("orchestrator.cosim.master")
     if (_OPEN_CONFIGS[0] > 0 or master is None or not master._FMU_LIBRARIES_LOADED or not _SESSION_STATUS
-            or hasattr(config, "workerinput")):
+            or hasattr(config, "workerinput") or not master.pythonfmu_binaries_loaded()):
         return
     master.exit_process(_SESSION_STATUS[-1])
 

@@ -183,7 +183,7 @@ static const struct { const char *name; size_t offset; int optional; } PY_SYMBOL
 #undef OPT
 };
 
-/* The capsule names of Port.c_api() (plant_fmu/slaves/_port.py, C_API_NAMES). */
+/* The capsule names of Port.c_api() (plant_fmu/slaves/_port.pxd, _capsules). */
 static const char *const PORT_CAPSULES[3] = {"suspension.Port.set_real.v1", "suspension.Port.get_real.v1",
                                              "suspension.Port.do_step.v1"};
 typedef int (*port_set_real_fn)(PyObject *, const fmi2ValueReference *, size_t, const fmi2Real *);

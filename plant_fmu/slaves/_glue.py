@@ -134,6 +134,8 @@ class RigSlave(Fmi2Slave):
     calculated_outputs: ClassVar[tuple[str, ...] | None] = None
     author = "adaptive-suspension"
     license = "MIT"
+    #: while ``initialize()`` runs: what it refuses leaves the instance unable to step
+    _lasting = False
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
@@ -248,7 +250,7 @@ class RigSlave(Fmi2Slave):
     def invalid(self, message: str, lasting: bool = False) -> None:
         """Record an invalid set-up or a refused call: logged now as an error, and a Discard at the
         next doStep under pythonfmu's binary, or always when ``lasting`` (the instance cannot step)."""
-        if self._problem is None and (lasting or not self._native):
+        if self._problem is None and (lasting or self._lasting or not self._native):
             self._problem = message
         self._port.fast = False
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
@@ -292,7 +294,11 @@ class RigSlave(Fmi2Slave):
             if problem is not None:
                 self.invalid(f"invalid parameter: {problem}", lasting=True)
                 return
-            self.initialize()
+            self._lasting = True
+            try:
+                self.initialize()
+            finally:
+                self._lasting = False
             code = model_code()
             if code:
                 self.log(f"{self.instance_name}: model code: {code}")

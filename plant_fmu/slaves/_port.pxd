@@ -37,6 +37,13 @@ cdef int _c_get_real(Port port, const unsigned int* vr, size_t n, double* value)
 cdef int _c_do_step(Port port, double current_time, double step_size) except -1
 
 
+cdef inline tuple _capsules():
+    # the names the FMI runtime asks for (PORT_CAPSULES in orchestrator/cosim/fmi2_runtime.c)
+    return (PyCapsule_New(<void *>_c_set_real, b"suspension.Port.set_real.v1", NULL),
+            PyCapsule_New(<void *>_c_get_real, b"suspension.Port.get_real.v1", NULL),
+            PyCapsule_New(<void *>_c_do_step, b"suspension.Port.do_step.v1", NULL))
+
+
 cdef class NoiseStream:
     cdef public object _rng, _start
     cdef public list _block

@@ -24,12 +24,14 @@ from __future__ import annotations
 
 from typing import Any
 
-try:  # Cython reads this import when it compiles the module; the plain module inside an FMU needs no Cython
-    import cython
 
-    _COMPILED = cython.compiled
-except ImportError:
-    _COMPILED = False
+def _probe():
+    pass
+
+
+#: Whether this is the compiled module (Cython's functions are not Python functions); the plain
+#: module never imports Cython, which an FMU does not carry.
+_COMPILED = type(_probe).__name__ != "function"
 
 
 class Port:
@@ -53,7 +55,8 @@ class Port:
 
     def c_api(self):
         """The C entry points of this port for an FMI runtime written in C, as a tuple of three
-        capsules named by :data:`C_API_NAMES`, or None (the plain module: call the methods).
+        capsules, or None (the plain module: call the methods). Their names, in ``_port.pxd``, end in
+        a version that a changed signature changes (``suspension.Port.set_real.v1`` and so on).
 
         ``set_real(port, vr, n, value)`` and ``get_real(port, vr, n, value)`` take C arrays
         (``const unsigned int *``, ``size_t``, ``const double *`` / ``double *``) and return 0;
@@ -63,9 +66,7 @@ class Port:
         common one. The caller holds the GIL and a reference to the port.
         """
         if _COMPILED:
-            return (PyCapsule_New(cython.cast(cython.p_void, _c_set_real), C_API_NAMES[0], cython.NULL),  # noqa: F821
-                    PyCapsule_New(cython.cast(cython.p_void, _c_get_real), C_API_NAMES[1], cython.NULL),  # noqa: F821
-                    PyCapsule_New(cython.cast(cython.p_void, _c_do_step), C_API_NAMES[2], cython.NULL))  # noqa: F821
+            return _capsules()  # noqa: F821 - defined in the .pxd, for the compiled module only
         return None
 
     def attach(self, fn, fn_in, fn_out):
@@ -175,10 +176,6 @@ class Port:
         if acc <= 1.0:
             return True
         return slave._check_outputs(current_time, step_size)
-
-
-#: Capsule names of :meth:`Port.c_api` (a changed signature gets a new version in the name).
-C_API_NAMES = (b"suspension.Port.set_real.v1", b"suspension.Port.get_real.v1", b"suspension.Port.do_step.v1")
 
 
 def _c_set_real(port, vr, n, value):
