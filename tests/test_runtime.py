@@ -448,3 +448,21 @@ def test_valgrind_finds_no_invalid_read_or_write_through_exit(foreign, unzipped)
                           capture_output=True, text=True, env=BARE, timeout=900)
     assert proc.returncode == 0, proc.stderr[-4000:]
     assert "ERROR SUMMARY: 0 errors" in proc.stderr and len(proc.stdout.splitlines()) == 22
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", [s.model for s in SLAVES])
+def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pythonfmu_fmus, tmp_path, model):
+    """The same FMU with either binary, 10 s in the C host: equal bit for bit (pythonfmu's binary
+    with the environment it needs, ending with _Exit)."""
+    from fmpy import extract
+
+    build, host = foreign
+    folder, md = unzipped[model]
+    theirs_dir = Path(extract(str(pythonfmu_fmus[model]), str(tmp_path / "theirs")))
+    ours = _host(build, host, folder, md, 10.0)
+    cmd = build.host_command(host, theirs_dir, md, 10.0, 1e-3, outputs=_outputs(md), inputs=INPUTS[model],
+                             exit_fast=True)
+    theirs = subprocess.run(cmd, capture_output=True, text=True, env={**BARE, **build.python_host_env()}, timeout=600)
+    assert ours.returncode == 0 and theirs.returncode == 0, (ours.stderr[-1000:], theirs.stderr[-1000:])
+    assert ours.stdout == theirs.stdout and len(ours.stdout.splitlines()) == 10002
