@@ -175,24 +175,37 @@ typedef int (*set_fn)(void *, const unsigned *, size_t, const double *);
 typedef int (*step_fn)(void *, double, double, int);
 typedef int (*get_fn)(void *, const unsigned *, size_t, double *);
 static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
-/* n rounds of fmi2SetReal, fmi2DoStep, fmi2GetReal and an empty fmi2GetReal on one instance:
-   seconds in each kind of call into out[0..3] (each call clocked; out[4]: the clock's own cost). */
+/* On one instance, n calls in a row of each: fmi2SetReal, fmi2DoStep (from t = t0), fmi2GetReal and an
+   empty fmi2GetReal; the seconds of each block into out[0..3]. Returns the worst status. */
 int time_calls(void *set, void *step, void *get, void *c, const unsigned *in_vr, size_t n_in, const double *in_val,
-               const unsigned *out_vr, size_t n_out, double *out_val, double h, long n, double *out)
+               const unsigned *out_vr, size_t n_out, double *out_val, double t0, double h, long n, double *out)
 {
     long k;
     int worst = 0, s;
-    double t0, t1;
-    for (k = 0; k < 5; k++) out[k] = 0.0;
-#define CLOCKED(slot, call) do { t0 = now(); s = (call); t1 = now(); out[slot] += t1 - t0; \
-                                     if (s > worst) worst = s; } while (0)
-    for (k = 0; k < n; k++) {
-        CLOCKED(0, ((set_fn)set)(c, in_vr, n_in, in_val));
-        CLOCKED(1, ((step_fn)step)(c, k * h, h, 1));
-        CLOCKED(2, ((get_fn)get)(c, out_vr, n_out, out_val));
-        CLOCKED(3, ((get_fn)get)(c, out_vr, 0, out_val));
-        t0 = now(); t1 = now(); out[4] += t1 - t0;
-    }
+    double start;
+#define BLOCK(slot, call) start = now(); \
+    for (k = 0; k < n; k++) { s = (call); if (s > worst) worst = s; } out[slot] = now() - start
+    BLOCK(0, ((set_fn)set)(c, in_vr, n_in, in_val));
+    BLOCK(1, ((step_fn)step)(c, t0 + k * h, h, 1));
+    BLOCK(2, ((get_fn)get)(c, out_vr, n_out, out_val));
+    BLOCK(3, ((get_fn)get)(c, out_vr, 0, out_val));
+    return worst;
+}
+/* n macro steps of m instances called in turn (setReal, doStep, getReal each): seconds into *out. */
+int time_alternating(int m, void **set, void **step, void **get, void **c, const unsigned **in_vr, const size_t *n_in,
+                     const double **in_val, const unsigned **out_vr, const size_t *n_out, double **out_val, double t0,
+                     double h, long n, double *out)
+{
+    long k;
+    int j, worst = 0, s;
+    double start = now();
+    for (k = 0; k < n; k++)
+        for (j = 0; j < m; j++) {
+            s = ((set_fn)set[j])(c[j], in_vr[j], n_in[j], in_val[j]); if (s > worst) worst = s;
+            s = ((step_fn)step[j])(c[j], t0 + k * h, h, 1); if (s > worst) worst = s;
+            s = ((get_fn)get[j])(c[j], out_vr[j], n_out[j], out_val[j]); if (s > worst) worst = s;
+        }
+    *out = now() - start;
     return worst;
 }
 """
@@ -201,7 +214,7 @@ int time_calls(void *set, void *step, void *get, void *c, const unsigned *in_vr,
 def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float]]:
     """Per FMU of ``fmu_dir``: µs per fmi2SetReal (every Real input), fmi2DoStep, fmi2GetReal
     (every Real output) and empty fmi2GetReal, called from C on one instance with its start
-    values and zero inputs (the model does its arithmetic on them all the same)."""
+    values and every input 1e-3 (a moving road: the plant's common path), after 100 steps."""
     import shutil
     import subprocess
 
@@ -217,8 +230,9 @@ def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float
         subprocess.run([shutil.which("cc") or "cc", "-O2", "-shared", "-fPIC", "-o", str(lib_path),
                         str(work / "timing.c")], check=True)
     lib = ctypes.CDLL(str(lib_path))
-    lib.time_calls.restype = ctypes.c_int
+    lib.time_calls.restype = lib.time_alternating.restype = ctypes.c_int
     found = {}
+    live = []
     for slave in SLAVES:
         fmu = fmu_dir / f"{slave.model}.fmu"
         md = read_model_description(str(fmu))
@@ -231,14 +245,34 @@ def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float
         s.enterInitializationMode()
         s.exitInitializationMode()
         vi, vo = (ctypes.c_uint * max(1, len(ins)))(*ins), (ctypes.c_uint * len(outs))(*outs)
-        xi, xo, res = (ctypes.c_double * max(1, len(ins)))(), (ctypes.c_double * len(outs))(), (ctypes.c_double * 5)()
+        xi = (ctypes.c_double * max(1, len(ins)))(*([1e-3] * len(ins)))
+        xo, res = (ctypes.c_double * len(outs))(), (ctypes.c_double * 4)()
         fn = [ctypes.cast(f, ctypes.c_void_p) for f in (s.dll.fmi2SetReal, s.dll.fmi2DoStep, s.dll.fmi2GetReal)]
-        worst = lib.time_calls(*fn, ctypes.c_void_p(s.component), vi, ctypes.c_size_t(len(ins)), xi, vo,
-                               ctypes.c_size_t(len(outs)), xo, ctypes.c_double(1e-3), ctypes.c_long(steps), res)
-        if worst > 1:
-            raise RuntimeError(f"{fmu}: an FMI call returned status {worst} in the timing loop")
-        clock = res[4]
-        found[slave.model] = [1e6 * max(0.0, res[k] - clock) / steps for k in range(4)]
+        args = (ctypes.c_void_p(s.component), vi, ctypes.c_size_t(len(ins)), xi, vo, ctypes.c_size_t(len(outs)), xo)
+        for t0, n in ((0.0, 100), (0.1, steps)):  # warm up (the first steps take the guarded path), then time
+            worst = lib.time_calls(*fn, *args, ctypes.c_double(t0), ctypes.c_double(1e-3), ctypes.c_long(n), res)
+            if worst > 1:
+                raise RuntimeError(f"{fmu}: an FMI call returned status {worst} in the timing loop")
+        found[slave.model] = [1e6 * res[k] / steps for k in range(4)]
+        live.append((s, fn, vi, len(ins), xi, vo, len(outs), xo))
+    # the five in turn, as a master calls them (each its own code: caches and predictors see five FMUs)
+    m = len(live)
+
+    def arr(kind, items):
+        return (kind * m)(*items)
+
+    vp = ctypes.c_void_p
+    worst = lib.time_alternating(
+        m, arr(vp, [x[1][0] for x in live]), arr(vp, [x[1][1] for x in live]), arr(vp, [x[1][2] for x in live]),
+        arr(vp, [x[0].component for x in live]), arr(ctypes.POINTER(ctypes.c_uint), [x[2] for x in live]),
+        arr(ctypes.c_size_t, [x[3] for x in live]), arr(ctypes.POINTER(ctypes.c_double), [x[4] for x in live]),
+        arr(ctypes.POINTER(ctypes.c_uint), [x[5] for x in live]), arr(ctypes.c_size_t, [x[6] for x in live]),
+        arr(ctypes.POINTER(ctypes.c_double), [x[7] for x in live]), ctypes.c_double(1.0), ctypes.c_double(1e-3),
+        ctypes.c_long(steps), res)
+    if worst > 1:
+        raise RuntimeError(f"{fmu_dir}: an FMI call returned status {worst} in the alternating loop")
+    found["alternating"] = [1e6 * res[0] / steps, 0.0, 0.0, 0.0]
+    for s, *_ in live:
         s.terminate()
         s.freeInstance()
     return found
@@ -374,7 +408,9 @@ def main() -> None:
                                                       "pythonfmu": {"est-P1": [], "passive-P1": []}}
         for r in range(rounds):
             for kind, folder in (("native", ours), ("pythonfmu", theirs)):
-                per_call[kind].append(runtime_calls(folder, max(2000, int(stop * 1000) // 2), work / "calls"))
+                # a folder per call: a process must not overwrite the compiled modules it has loaded
+                per_call[kind].append(runtime_calls(folder, max(2000, int(stop * 1000) // 2),
+                                                    work / f"calls-{kind}-{r}"))
                 os.environ["SUSPENSION_FMU_DIR"] = str(folder)
                 try:
                     for scenario in via_cli[kind]:
@@ -417,6 +453,7 @@ def main() -> None:
         print(f"runtimes (fmus/ {'carry the bundle' + chr(39) + 's runtime' if native else 'carry another binary'}; "
               f"the same FMUs with pythonfmu's binary; best of {rounds}):")
         best = {k: {m: [min(r[m][i] for r in v) for i in range(4)] for m in v[0]} for k, v in per_call.items()}
+        turns = {k: v.pop("alternating")[0] for k, v in best.items()}
         for kind in ("native", "pythonfmu"):
             empty = min(v[3] for v in best[kind].values())
             print(f"    {kind}: an empty fmi2GetReal (the runtime's own cost per call) {empty:.2f} us; per FMU "
@@ -425,8 +462,9 @@ def main() -> None:
         for kind in ("native", "pythonfmu"):
             step = sum(a + b + c for a, b, c, _ in best[kind].values())
             model = sum(max(0.0, b - e) for _, b, _, e in best[kind].values())
-            print(f"    {kind}: five-FMU step called from C {step:.1f} us, of which the model arithmetic (doStep less "
-                  f"an empty call) {model:.1f} us and the runtime {step - model:.1f} us")
+            print(f"    {kind}: five-FMU step called from C {step:.1f} us (each FMU in a loop of its own; "
+                  f"{turns[kind]:.1f} us with the five in turn), of which the model arithmetic (doStep less an empty "
+                  f"call) {model:.1f} us and the runtime {step - model:.1f} us")
         for scenario in ("est-P1", "passive-P1"):
             a, b = min(via_cli["native"][scenario]), min(via_cli["pythonfmu"][scenario])
             print(f"    {scenario} through suspension run: native {a:.1f} us per step ({1e3 / a:.1f}x real time), "
