@@ -32,3 +32,10 @@ def test_bench_cosim_prints_every_measurement(tmp_path):
     for name in ("road", "plant", "actuator", "estimator", "controller"):
         assert re.search(rf"\b{name} [0-9.]+", out), name
     assert "libcosim, same system from SSP" in out
+    for kind in ("native", "pythonfmu"):  # the two runtimes of the same FMUs
+        m = re.search(rf"{kind}: an empty fmi2GetReal \(the runtime's own cost per call\) ([0-9.]+) us", out)
+        assert m and float(m.group(1)) > 0, out
+        m = re.search(rf"{kind}: five-FMU step called from C ([0-9.]+) us .*?([0-9.]+) us with the five in turn", out)
+        assert m and float(m.group(1)) > 0 and float(m.group(2)) > 0, out
+    m = re.search(r"est-P1 through suspension run: native ([0-9.]+) us per step .* pythonfmu's binary ([0-9.]+)", out)
+    assert m and float(m.group(1)) > 0 and float(m.group(2)) > 0, out
