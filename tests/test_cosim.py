@@ -12,6 +12,7 @@ import copy
 import json
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from orchestrator.analysis.kpis import KPI_NAMES
@@ -150,9 +151,19 @@ def test_cli_run_failure_is_one_line_and_keeps_the_partial_result(tmp_path, caps
     assert main(["run", str(bad), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "c_c = -3.0 N/m" in err and "Traceback" not in err and err.strip().count("\n") == 0
-    assert not (out / "bad.csv").exists() and (out / "bad.partial.csv").is_file()
-    side = json.loads((out / "bad.partial.json").read_text())
-    assert side["partial"] is True and side["failed_at_s"] == 0.0 and "c_c = -3.0" in side["error"]
+    # refused at initialisation (fmi2ExitInitializationMode answers fmi2Error): no tick was computed
+    assert "plant: fmi2ExitInitializationMode returned error" in err
+    assert not (out / "bad.csv").exists() and not (out / "bad.partial.csv").exists()
+    diverging = tmp_path / "diverging.json"  # a valid mass so small that the plant diverges at 0.5 s
+    diverging.write_text(json.dumps({"system": str(SYSTEM_DIR / "passive_rig.json"), "road": "bump",
+                                     "parameters": {"plant.m_c": 1e-6}}))
+    assert main(["run", str(diverging), "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "the model diverged" in err and "Traceback" not in err and err.strip().count("\n") == 0
+    assert not (out / "diverging.csv").exists() and (out / "diverging.partial.csv").is_file()
+    side = json.loads((out / "diverging.partial.json").read_text())
+    assert side["partial"] is True and side["failed_at_s"] == 0.5 and "the model diverged" in side["error"]
+    assert len(pd.read_csv(out / "diverging.partial.csv")) == 501
 
 
 def test_unknown_scenario_lists_the_known_ones(capsys):
