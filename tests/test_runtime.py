@@ -466,3 +466,38 @@ def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pyt
     theirs = subprocess.run(cmd, capture_output=True, text=True, env={**BARE, **build.python_host_env()}, timeout=600)
     assert ours.returncode == 0 and theirs.returncode == 0, (ours.stderr[-1000:], theirs.stderr[-1000:])
     assert ours.stdout == theirs.stdout and len(ours.stdout.splitlines()) == 10002
+
+
+@pytest.mark.slow
+def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
+    from orchestrator.cosim import build
+
+    monkeypatch.setattr(build, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
+    monkeypatch.setattr(build, "native_toolchain_problem", lambda: None)
+    monkeypatch.setattr(build, "_RUNTIME", {})
+    monkeypatch.setattr(build, "compile_native", lambda *a: [])  # the model modules are not the point here
+    built = build.build_all(tmp_path)
+    lines = [x for x in capsys.readouterr().err.splitlines() if "linux64" in x]
+    assert lines == ["warning: no C compiler (cc) on the PATH: the FMUs keep pythonfmu's linux64 binary "
+                     '(README, "Which runtime")']
+    for fmu in built:
+        assert build.carries_runtime(fmu) is None
+        import zipfile
+
+        with zipfile.ZipFile(fmu) as z:
+            assert z.read(f"binaries/linux64/{fmu.stem}.so") == build.pythonfmu_binary()
+            assert not [n for n in z.namelist() if n.startswith(f"resources/{RUNTIME_DIR}/")]
+
+
+def test_the_runtime_compiles_without_a_warning(tmp_path):
+    from orchestrator.cosim.build import RUNTIME_CFLAGS, RUNTIME_SOURCE
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    out = tmp_path / "runtime.so"
+    proc = subprocess.run(["cc", *RUNTIME_CFLAGS, "-Wall", "-Wextra", "-pedantic", "-Werror", "-o", str(out),
+                           str(RUNTIME_SOURCE), "-ldl", "-lpthread"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(out)], capture_output=True, text=True).stdout
+    names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
+    assert len(names) == 34 and all(n.startswith("fmi2") for n in names), names  # every FMI 2 CS function, only those

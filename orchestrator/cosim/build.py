@@ -315,24 +315,31 @@ def runtime_problem() -> str | None:
     return None
 
 
+#: How the runtime is compiled: C99, only the FMI functions exported, bound to its own symbols (five
+#: copies in one process never call each other's), every symbol resolved but Python's (looked up at run time).
+RUNTIME_CFLAGS = ("-std=c99", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,defs")
+
+
 def runtime_binary() -> bytes | None:
-    """The compiled runtime (once per process), or None when :func:`runtime_problem` finds one;
-    a failing compiler is a :class:`BuildError`."""
+    """The compiled runtime (once per process), or None when :func:`runtime_problem` finds one or
+    the compiler fails (a one-line warning: the FMUs keep pythonfmu's binary)."""
     version = runtime_version()
     if version not in _RUNTIME:
         _RUNTIME[version] = None if runtime_problem() else _compile_runtime(version)
     return _RUNTIME[version]
 
 
-def _compile_runtime(version: str) -> bytes:
+def _compile_runtime(version: str) -> bytes | None:
     with tempfile.TemporaryDirectory(prefix="suspension-runtime-") as tmp:
         out = Path(tmp) / "runtime.so"
-        cmd = ["cc", "-std=c99", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wall", "-Wextra",
-               "-Werror", f'-DFMI2_RUNTIME_VERSION="{version}"', "-Wl,-Bsymbolic", "-Wl,-z,defs", "-o", str(out),
-               str(RUNTIME_SOURCE), "-ldl", "-lpthread"]
+        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(RUNTIME_SOURCE),
+               "-ldl", "-lpthread"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not out.is_file():
-            raise BuildError(f"compiling {RUNTIME_SOURCE.name} failed:\n{proc.stderr.strip()}")
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            print(f"warning: compiling {RUNTIME_SOURCE.name} failed ({last}): the FMUs keep pythonfmu's linux64 "
+                  "binary", file=sys.stderr)
+            return None
         return out.read_bytes()
 
 
