@@ -57,12 +57,24 @@ def foreign(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory):
-    """Every FMU extracted once: model -> (folder, model description)."""
+    """Every FMU extracted once: model -> (folder, model description). Where the interpreter that
+    built the FMUs is gone (FMUs built on another machine), the record names this one instead, as a
+    build here would."""
     from fmpy import extract, read_model_description
 
+    from orchestrator.cosim.build import build_python_record
+
     base = tmp_path_factory.mktemp("unzipped")
-    return {s.model: (Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model))),
-                      read_model_description(str(FMUS / f"{s.model}.fmu"))) for s in SLAVES}
+    out = {}
+    for s in SLAVES:
+        folder = Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model)))
+        md = read_model_description(str(FMUS / f"{s.model}.fmu"))
+        record = folder / "resources" / RUNTIME_DIR / "build.txt"
+        exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
+        if not exe or not Path(exe[0]).is_file():
+            record.write_text(f"guid={md.guid}\n{build_python_record()}")
+        out[s.model] = (folder, md)
+    return out
 
 
 def _outputs(md) -> list[str]:
@@ -143,19 +155,30 @@ def test_without_any_usable_python_instantiate_says_what_it_tried_and_what_to_se
     copy = tmp_path / "road"
     shutil.copytree(folder, copy)
     (copy / "resources" / RUNTIME_DIR / "build.txt").unlink()
-    proc = _host(build, host, copy, md, 0.01)
+    bare = tmp_path / "bin"  # a python3 without numpy: this interpreter without its site-packages
+    bare.mkdir()
+    (bare / "python3").write_text(f'#!/bin/sh\nexec "{sys.executable}" -S "$@"\n')
+    (bare / "python3").chmod(0o755)
+    proc = _host(build, host, copy, md, 0.01, env={"PATH": str(bare)})
     assert proc.returncode == 1, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error]")]
     assert len(errors) == 1, proc.stderr
-    assert "no usable Python found" in errors[0] and "/usr/bin/python3 on PATH (no numpy)" in errors[0]
+    assert "no usable Python found" in errors[0] and f"{bare}/python3 on PATH (no numpy)" in errors[0]
+    assert "the build's interpreter (no native-runtime/build.txt)" in errors[0]
     assert "Set SUSPENSION_FMU_PYTHON to a python3 executable or a libpython3.x.so" in errors[0]
     # the variable, naming an executable or a libpython, or a python3 with numpy on PATH: each works
     expected = _fmpy_same_calls(folder, md, 0.01, {})
-    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"SUSPENSION_FMU_PYTHON": str(build.libpython())},
-                {"PATH": f"/usr/bin:{Path(sys.executable).parent}"}):
+    lib = build.libpython()
+    base_has_numpy = (Path(sys.base_prefix) / "lib" / f"python3.{sys.version_info.minor}" / "site-packages"
+                      / "numpy").is_dir()
+    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"PATH": f"{bare}:{Path(sys.executable).parent}"},
+                *([{"SUSPENSION_FMU_PYTHON": str(lib)}] if base_has_numpy else [])):
         proc = _host(build, host, copy, md, 0.01, env=env, log=True)
         assert proc.returncode == 0, (env, proc.stderr[-2000:])
         np.testing.assert_array_equal(_csv(proc.stdout), expected)
+    if not base_has_numpy:  # a libpython whose own site-packages lack numpy is named as such
+        proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": str(lib)})
+        assert proc.returncode == 1 and f"SUSPENSION_FMU_PYTHON={lib} (no numpy)" in proc.stderr
     proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": "/nonexistent/python3"})
     assert proc.returncode == 1 and "SUSPENSION_FMU_PYTHON=/nonexistent/python3 (not an executable file)" in proc.stderr
 
