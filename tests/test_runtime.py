@@ -524,3 +524,62 @@ def test_the_runtime_compiles_without_a_warning(tmp_path):
     exported = subprocess.run(["nm", "-D", "--defined-only", str(out)], capture_output=True, text=True).stdout
     names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
     assert len(names) == 34 and all(n.startswith("fmi2") for n in names), names  # every FMI 2 CS function, only those
+
+
+def test_instantiate_refuses_another_guid_or_model_exchange_and_null_components_are_errors(unzipped, capsys):
+    from fmpy.fmi2 import FMU2Slave
+
+    folder, md = unzipped["RoadProfile"]
+    s = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="RoadProfile", instanceName="r")
+    dll, uri = s.dll, (folder / "resources").as_uri().encode()
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(printLogMessage)
+    from fmpy.logging import addLoggerProxy
+
+    addLoggerProxy(ctypes.byref(callbacks))
+    assert dll.fmi2Instantiate(b"r", 1, b"not-the-guid", uri, ctypes.byref(callbacks), 0, 0) is None
+    assert dll.fmi2Instantiate(b"r", 0, md.guid.encode(), uri, ctypes.byref(callbacks), 0, 0) is None  # ModelExchange
+    assert dll.fmi2Instantiate(b"", 1, md.guid.encode(), uri, ctypes.byref(callbacks), 0, 0) is None
+    said = capsys.readouterr().out
+    assert "fmuGUID 'not-the-guid' is not this FMU's guid" in said and "Co-Simulation only" in said
+    assert "instanceName is empty" in said
+    assert dll.fmi2DoStep(None, 0.0, 1e-3, 1) == 3 and dll.fmi2SetupExperiment(None, 0, 0.0, 0.0, 0, 0.0) == 3
+    dll.fmi2FreeInstance(None)  # nothing to free, no crash
+
+
+def test_strings_reset_and_status_queries(tmp_path):
+    s, vr = _instance(FMUS / "RoadProfile.fmu", tmp_path, "reset")
+    c, dll = s.component, s.dll
+    def profile() -> str:
+        (value,) = s.getString([vr["profile"]])
+        return value.decode() if isinstance(value, bytes) else value
+
+    assert profile() == "bump"
+    null = (ctypes.c_char_p * 1)(None)
+    assert dll.fmi2SetString(c, (ctypes.c_uint * 1)(vr["profile"]), 1, null) == 3  # a NULL string
+    s.setString([vr["profile"]], ["P1"])
+    assert profile() == "P1"
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    out = [vr["x_g"]]
+    for n in range(50):
+        s.doStep(n * 1e-3, 1e-3)
+    x_50 = s.getReal(out)[0]
+    when, done = ctypes.c_double(), ctypes.c_int(7)
+    assert dll.fmi2GetRealStatus(c, 2, ctypes.byref(when)) == 0 and when.value == pytest.approx(0.05)
+    assert dll.fmi2GetBooleanStatus(c, 3, ctypes.byref(done)) == 0 and done.value == 0
+    assert dll.fmi2GetStatus(c, 0, ctypes.byref(done)) == 3  # no asynchronous step to ask about
+    s.reset()  # a new slave: start values again, initialisation again
+    assert profile() == "bump"
+    s.setString([vr["profile"]], ["P1"])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    for n in range(50):
+        s.doStep(n * 1e-3, 1e-3)
+    assert s.getReal(out)[0] == x_50
+    s.terminate()
+    s.freeInstance()
