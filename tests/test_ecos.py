@@ -34,6 +34,7 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
+from orchestrator.cosim.build import ROOT
 from orchestrator.cosim.master import Execution
 from orchestrator.cosim.scenarios import load_scenario
 from orchestrator.cosim.ssp import SSD, SSV, write_ssp
@@ -173,6 +174,12 @@ def test_ecos_runs_our_ssp_with_each_fmu_in_a_proxy_process(tmp_path, ecos_env):
     shutil.copy2(binaries / "proxyfmu", proxyfmu)
     proxyfmu.chmod(proxyfmu.stat().st_mode | stat.S_IXUSR | stat.S_IXGRP | stat.S_IXOTH)
     env = {k: v for k, v in ecos_env.items() if k not in ("LD_PRELOAD", "PYTHONHOME", "PYTHONPATH")}
+    with zipfile.ZipFile(ROOT / "fmus" / "RoadProfile.fmu") as z:  # FMUs built on another machine: say which Python
+        record = z.read("resources/native-runtime/build.txt").decode() if any(
+            n == "resources/native-runtime/build.txt" for n in z.namelist()) else ""
+    built_with = [line[11:] for line in record.splitlines() if line.startswith("executable=")]
+    if not (built_with and Path(built_with[0]).is_file()):
+        env["SUSPENSION_FMU_PYTHON"] = sys.executable
 
     sc, ours = _jacobi("passive-bump")
     ssp = write_ssp(sc.system, tmp_path / "ssp", name="passive-bump", stop_time=sc.stop_time)
