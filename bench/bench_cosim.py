@@ -10,7 +10,12 @@
   ``suspension run`` with every output recorded, the wall time as its sidecar reports it;
   then once more with the time inside each FMU's calls measured, for the split, and once
   with no-op FMI functions (a C stub compiled on the fly) for the master's own share;
-* **libcosim** on the same system exported as SSP (Jacobi), as a ratio.
+* **libcosim** on the same system exported as SSP (Jacobi), as a ratio;
+* **the two runtimes** of the same FMUs: the bundle's own (``fmi2_runtime.c``, in ``fmus/``)
+  and pythonfmu 0.7's binary put in its place (:func:`orchestrator.cosim.build.with_pythonfmu_binary`):
+  the cost of each FMI call made from C (a timing loop compiled on the fly; an empty
+  ``fmi2GetReal`` is the runtime's own cost per call), each FMU's step, the five-FMU step
+  against the model arithmetic inside it, and est-P1/passive-P1 through ``suspension run``.
 
 Every measurement is repeated ``--rounds`` times, interleaved, and the best kept. Prints µs
 per macro step and the ratios; asserts nothing (these machines are noisy: compare numbers
@@ -163,6 +168,116 @@ int get_real(void* c, const unsigned int* vr, unsigned long n, double* v) { retu
 """
 
 
+TIMING_C = r"""
+#include <stddef.h>
+#include <time.h>
+typedef int (*set_fn)(void *, const unsigned *, size_t, const double *);
+typedef int (*step_fn)(void *, double, double, int);
+typedef int (*get_fn)(void *, const unsigned *, size_t, double *);
+static double now(void) { struct timespec t; clock_gettime(CLOCK_MONOTONIC, &t); return t.tv_sec + 1e-9 * t.tv_nsec; }
+/* On one instance, n calls in a row of each: fmi2SetReal, fmi2DoStep (from t = t0), fmi2GetReal and an
+   empty fmi2GetReal; the seconds of each block into out[0..3]. Returns the worst status. */
+int time_calls(void *set, void *step, void *get, void *c, const unsigned *in_vr, size_t n_in, const double *in_val,
+               const unsigned *out_vr, size_t n_out, double *out_val, double t0, double h, long n, double *out)
+{
+    long k;
+    int worst = 0, s;
+    double start;
+#define BLOCK(slot, call) start = now(); \
+    for (k = 0; k < n; k++) { s = (call); if (s > worst) worst = s; } out[slot] = now() - start
+    BLOCK(0, ((set_fn)set)(c, in_vr, n_in, in_val));
+    BLOCK(1, ((step_fn)step)(c, t0 + k * h, h, 1));
+    BLOCK(2, ((get_fn)get)(c, out_vr, n_out, out_val));
+    BLOCK(3, ((get_fn)get)(c, out_vr, 0, out_val));
+    return worst;
+}
+/* n macro steps of m instances called in turn (setReal, doStep, getReal each): seconds into *out. */
+int time_alternating(int m, void **set, void **step, void **get, void **c, const unsigned **in_vr, const size_t *n_in,
+                     const double **in_val, const unsigned **out_vr, const size_t *n_out, double **out_val, double t0,
+                     double h, long n, double *out)
+{
+    long k;
+    int j, worst = 0, s;
+    double start = now();
+    for (k = 0; k < n; k++)
+        for (j = 0; j < m; j++) {
+            s = ((set_fn)set[j])(c[j], in_vr[j], n_in[j], in_val[j]); if (s > worst) worst = s;
+            s = ((step_fn)step[j])(c[j], t0 + k * h, h, 1); if (s > worst) worst = s;
+            s = ((get_fn)get[j])(c[j], out_vr[j], n_out[j], out_val[j]); if (s > worst) worst = s;
+        }
+    *out = now() - start;
+    return worst;
+}
+"""
+
+
+def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float]]:
+    """Per FMU of ``fmu_dir``: µs per fmi2SetReal (every Real input), fmi2DoStep, fmi2GetReal
+    (every Real output) and empty fmi2GetReal, called from C on one instance with its start
+    values and every input 1e-3 (a moving road: the plant's common path), after 100 steps."""
+    import shutil
+    import subprocess
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    from orchestrator.cosim.build import SLAVES
+
+    work.mkdir(parents=True, exist_ok=True)
+    lib_path = work / "libtiming.so"
+    if not lib_path.exists():
+        (work / "timing.c").write_text(TIMING_C)
+        subprocess.run([shutil.which("cc") or "cc", "-O2", "-shared", "-fPIC", "-o", str(lib_path),
+                        str(work / "timing.c")], check=True)
+    lib = ctypes.CDLL(str(lib_path))
+    lib.time_calls.restype = lib.time_alternating.restype = ctypes.c_int
+    found = {}
+    live = []
+    for slave in SLAVES:
+        fmu = fmu_dir / f"{slave.model}.fmu"
+        md = read_model_description(str(fmu))
+        ins = [v.valueReference for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+        outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+        s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(work / f"{fmu_dir.name}-{slave.model}")),
+                      modelIdentifier=slave.model, instanceName=slave.model)
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        vi, vo = (ctypes.c_uint * max(1, len(ins)))(*ins), (ctypes.c_uint * len(outs))(*outs)
+        xi = (ctypes.c_double * max(1, len(ins)))(*([1e-3] * len(ins)))
+        xo, res = (ctypes.c_double * len(outs))(), (ctypes.c_double * 4)()
+        fn = [ctypes.cast(f, ctypes.c_void_p) for f in (s.dll.fmi2SetReal, s.dll.fmi2DoStep, s.dll.fmi2GetReal)]
+        args = (ctypes.c_void_p(s.component), vi, ctypes.c_size_t(len(ins)), xi, vo, ctypes.c_size_t(len(outs)), xo)
+        for t0, n in ((0.0, 100), (0.1, steps)):  # warm up (the first steps take the guarded path), then time
+            worst = lib.time_calls(*fn, *args, ctypes.c_double(t0), ctypes.c_double(1e-3), ctypes.c_long(n), res)
+            if worst > 1:
+                raise RuntimeError(f"{fmu}: an FMI call returned status {worst} in the timing loop")
+        found[slave.model] = [1e6 * res[k] / steps for k in range(4)]
+        live.append((s, fn, vi, len(ins), xi, vo, len(outs), xo))
+    # the five in turn, as a master calls them (each its own code: caches and predictors see five FMUs)
+    m = len(live)
+
+    def arr(kind, items):
+        return (kind * m)(*items)
+
+    vp = ctypes.c_void_p
+    worst = lib.time_alternating(
+        m, arr(vp, [x[1][0] for x in live]), arr(vp, [x[1][1] for x in live]), arr(vp, [x[1][2] for x in live]),
+        arr(vp, [x[0].component for x in live]), arr(ctypes.POINTER(ctypes.c_uint), [x[2] for x in live]),
+        arr(ctypes.c_size_t, [x[3] for x in live]), arr(ctypes.POINTER(ctypes.c_double), [x[4] for x in live]),
+        arr(ctypes.POINTER(ctypes.c_uint), [x[5] for x in live]), arr(ctypes.c_size_t, [x[6] for x in live]),
+        arr(ctypes.POINTER(ctypes.c_double), [x[7] for x in live]), ctypes.c_double(1.0), ctypes.c_double(1e-3),
+        ctypes.c_long(steps), res)
+    if worst > 1:
+        raise RuntimeError(f"{fmu_dir}: an FMI call returned status {worst} in the alternating loop")
+    found["alternating"] = [1e6 * res[0] / steps, 0.0, 0.0, 0.0]
+    for s, *_ in live:
+        s.terminate()
+        s.freeInstance()
+    return found
+
+
 def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] | None:
     """µs per step of the master's own work and which loop ran: its macro-step loop (copies,
     unit conversions, recording, progress) run once more with every FMI call replaced by a C
@@ -280,6 +395,29 @@ def main() -> None:
                 finally:
                     del os.environ[PYTHON_LOOP_ENV]
                 python_loop[scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
+        # the two runtimes of the same FMUs: per call from C, and through suspension run
+        from orchestrator.cosim.build import ROOT, carries_runtime, with_pythonfmu_binary
+
+        ours = ROOT / "fmus"
+        theirs = work / "pythonfmu-binary"
+        for f in sorted(ours.glob("*.fmu")):
+            with_pythonfmu_binary(f, theirs)
+        native = all(carries_runtime(f) for f in ours.glob("*.fmu"))
+        per_call: dict[str, list[dict]] = {"native": [], "pythonfmu": []}
+        via_cli: dict[str, dict[str, list[float]]] = {"native": {"est-P1": [], "passive-P1": []},
+                                                      "pythonfmu": {"est-P1": [], "passive-P1": []}}
+        for r in range(rounds):
+            for kind, folder in (("native", ours), ("pythonfmu", theirs)):
+                # a folder per call: a process must not overwrite the compiled modules it has loaded
+                per_call[kind].append(runtime_calls(folder, max(2000, int(stop * 1000) // 2),
+                                                    work / f"calls-{kind}-{r}"))
+                os.environ["SUSPENSION_FMU_DIR"] = str(folder)
+                try:
+                    for scenario in via_cli[kind]:
+                        side = through_cli(scenario, stop, work / f"{kind}-{scenario}-{r}")
+                        via_cli[kind][scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
+                finally:
+                    del os.environ["SUSPENSION_FMU_DIR"]
         floor = {n: min(f for f, _ in v) for n, v in floors.items()}
         same_caller = {n: min((c for _, c in v if c is not None), default=None) for n, v in floors.items()}
         for n, f in floor.items():
@@ -312,6 +450,25 @@ def main() -> None:
                 lc = libcosim_us(scenario, stop, work / f"lc-{scenario}")
                 if lc is not None:
                     print(f"    libcosim, same system from SSP: {lc:.1f} us per step, {lc / us:.1f}x ours")
+        print(f"runtimes (fmus/ {'carry the bundle' + chr(39) + 's runtime' if native else 'carry another binary'}; "
+              f"the same FMUs with pythonfmu's binary; best of {rounds}):")
+        best = {k: {m: [min(r[m][i] for r in v) for i in range(4)] for m in v[0]} for k, v in per_call.items()}
+        turns = {k: v.pop("alternating")[0] for k, v in best.items()}
+        for kind in ("native", "pythonfmu"):
+            empty = min(v[3] for v in best[kind].values())
+            print(f"    {kind}: an empty fmi2GetReal (the runtime's own cost per call) {empty:.2f} us; per FMU "
+                  "setReal/doStep/getReal: " + ", ".join(f"{m} {a:.2f}/{b:.2f}/{c:.2f}"
+                                                          for m, (a, b, c, _) in best[kind].items()))
+        for kind in ("native", "pythonfmu"):
+            step = sum(a + b + c for a, b, c, _ in best[kind].values())
+            model = sum(max(0.0, b - e) for _, b, _, e in best[kind].values())
+            print(f"    {kind}: five-FMU step called from C {step:.1f} us (each FMU in a loop of its own; "
+                  f"{turns[kind]:.1f} us with the five in turn), of which the model arithmetic (doStep less an empty "
+                  f"call) {model:.1f} us and the runtime {step - model:.1f} us")
+        for scenario in ("est-P1", "passive-P1"):
+            a, b = min(via_cli["native"][scenario]), min(via_cli["pythonfmu"][scenario])
+            print(f"    {scenario} through suspension run: native {a:.1f} us per step ({1e3 / a:.1f}x real time), "
+                  f"pythonfmu's binary {b:.1f} us ({1e3 / b:.1f}x real time): {b / a:.2f}x faster")
 
 if __name__ == "__main__":
     main()

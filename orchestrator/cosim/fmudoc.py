@@ -229,22 +229,29 @@ the same numbers.</p>
 _SHARED_BAD_INPUT = """
 <ul>
 <li>A parameter outside its <em>min</em>/<em>max</em>, not finite, or not of its type is refused by name at
-initialisation: the call logs an fmi2Error message and the first <code>fmi2DoStep</code> answers
-<code>fmi2Discard</code> with it. No parameter is replaced by a default.</li>
+initialisation: <code>fmi2ExitInitializationMode</code> logs the message and answers <code>fmi2Error</code>,
+and every <code>fmi2DoStep</code> after it answers <code>fmi2Discard</code> with it. No parameter is replaced by
+a default.</li>
 <li>An input that is NaN, infinite or beyond its plausibility bound (in the variables' table) makes that step answer
 <code>fmi2Discard</code>, naming the input; the next plausible sample runs normally.</li>
 <li>An output that leaves the finite or plausible range after a step (a diverged model) refuses the step:
 "output … at t = … s: the model diverged".</li>
 <li>A call out of order (a step before initialisation, a setter after <code>fmi2Terminate</code>, a fixed
-parameter set after initialisation, an unknown value reference) is logged as fmi2Error naming the call and
-changes nothing; the next <code>fmi2DoStep</code> answers <code>fmi2Discard</code> with that message.</li>
+parameter set after initialisation, an unknown value reference or a wrong type) is logged naming the call,
+changes nothing and answers <code>fmi2Error</code>; the instance goes on. A NULL or foreign FMU state pointer
+answers <code>fmi2Error</code> too.</li>
 <li>A communication step that is not a whole multiple of <code>dt</code>, or differs from the first one, is
 refused, naming the steps allowed; a <code>fmi2DoStep</code> whose time does not continue from the previous one is
 refused, naming the time expected.</li>
-<li>An FMU state that is damaged, truncated, of another version or holds non-finite values is refused before use;
-the instance stays as it was.</li>
+<li>An FMU state that is damaged, truncated, of another version or holds non-finite values is refused before use
+(<code>fmi2Error</code>); the instance stays as it was.</li>
 <li>Any other error inside the model is caught, logged with its type and message, and answered with
-<code>fmi2Discard</code>; the instance stays usable. A <code>%</code> in any text reaches the log as typed.</li>
+<code>fmi2Discard</code>; the instance stays usable. Messages reach the host's logger as data (a <code>%</code>
+in any text arrives as typed); errors and warnings reach it even with <code>loggingOn</code> false.</li>
+<li>These answers are those of the linux64 binary, the bundle's own FMI runtime. The win64 binary is
+pythonfmu's, which can answer only OK, Discard or Fatal: there a refused call other than
+<code>fmi2DoStep</code> is logged and answers OK, and every later <code>fmi2DoStep</code> answers
+<code>fmi2Discard</code> with its message.</li>
 </ul>
 """
 
@@ -445,7 +452,10 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
          if has_plot else "<p>None for this FMU.</p>"),
         '<h2 id="use">Using it</h2>',
         f"<p>Capabilities: {html.escape(caps)}. The model code is Python, bundled in <code>resources/</code> under "
-        "names private to this build; the host process needs a Python 3 interpreter with numpy.</p>",
+        "names private to this build and run by CPython 3.10 or later with numpy. The linux64 binary finds one "
+        "itself: the interpreter already in the host's process (fmpy, libcosimpy), else the one named by "
+        "<code>SUSPENSION_FMU_PYTHON</code> (a <code>python3</code> or a libpython), else the one that built the FMU, "
+        "else the first <code>python3</code> on <code>PATH</code> with numpy; a C host needs nothing set.</p>",
         f"<pre>import fmpy\nresult = fmpy.simulate_fmu(\"{model}.fmu\", stop_time=3.0, "
         f"output_interval={default_step:g})   # without output_interval fmpy picks a coarser step</pre>",
         "</body>", "</html>", ""]

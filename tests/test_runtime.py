@@ -1,0 +1,585 @@
+"""The bundle's own FMI runtime (``orchestrator/cosim/fmi2_runtime.c``, the linux64 binary of every FMU).
+
+Run from a plain C host with nothing set up, from fmpy, loaded and unloaded many times, with
+refused calls, bad resource URIs and FMU-state pointers; compared with pythonfmu's own binary
+on the same FMUs (README "Which runtime").
+"""
+
+from __future__ import annotations
+
+import ctypes
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from orchestrator.cosim.build import (
+    ROOT,
+    RUNTIME_DIR,
+    SLAVES,
+    carries_runtime,
+    runtime_version,
+    with_pythonfmu_binary,
+)
+
+pytestmark = [pytest.mark.fmu, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 runtime")]
+
+FMUS = ROOT / "fmus"
+#: Each FMU's constant inputs for the runs below (a plant pushed by the actuator, a controller fed estimates).
+INPUTS = {
+    "QuarterCarPlant": {"F": 500.0, "x_g": 0.01, "xd_g": 0.0},
+    "LinearMotorActuator": {"u_v": 2.0},
+    "RoadProfile": {},
+    "SuspensionEstimator": {"xdd_c_meas": 0.3, "xdd_w_meas": -1.0, "x_cw_meas": 0.01, "i_act_meas": 0.5},
+    "AdaptiveSuspensionController": {"x_cw_hat": 0.01, "xd_c_hat": 0.0, "x_wg_hat": 0.0, "xd_w_hat": 0.0,
+                                     "F_dyn_hat": 200.0, "v_d_hat": 0.0, "x_cw_meas": 0.01},
+}
+#: ``env -i PATH=/usr/bin:/bin``: on this kind of machine /usr/bin/python3 has no numpy.
+BARE = {"PATH": "/usr/bin:/bin"}
+
+
+@pytest.fixture(scope="module")
+def foreign(tmp_path_factory):
+    sys.path.insert(0, str(ROOT / "tests"))
+    try:
+        from foreign import build
+    finally:
+        sys.path.remove(str(ROOT / "tests"))
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    out = tmp_path_factory.mktemp("host")
+    return build, build.compile_host(out)
+
+
+@pytest.fixture(scope="module")
+def unzipped(tmp_path_factory):
+    """Every FMU extracted once: model -> (folder, model description). Where the interpreter that
+    built the FMUs is gone (FMUs built on another machine), the record names this one instead, as a
+    build here would."""
+    from fmpy import extract, read_model_description
+
+    from orchestrator.cosim.build import build_python_record
+
+    base = tmp_path_factory.mktemp("unzipped")
+    out = {}
+    for s in SLAVES:
+        folder = Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model)))
+        md = read_model_description(str(FMUS / f"{s.model}.fmu"))
+        record = folder / "resources" / RUNTIME_DIR / "build.txt"
+        exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
+        if not exe or not Path(exe[0]).is_file():
+            record.write_text(f"guid={md.guid}\n{build_python_record()}")
+        out[s.model] = (folder, md)
+    return out
+
+
+def _outputs(md) -> list[str]:
+    return [v.name for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+
+
+def _host(build, host, folder: Path, md, stop: float, *, env=None, bare=True, outputs=None, inputs=None,
+          log=False, resources=None, extra=()):
+    cmd = build.host_command(host, folder, md, stop, 1e-3, outputs=outputs if outputs is not None else _outputs(md),
+                             inputs=inputs if inputs is not None else INPUTS[md.coSimulation.modelIdentifier],
+                             log=log, resources=resources, extra=extra)
+    full = {**BARE, **(env or {})} if bare else {**os.environ, **(env or {})}
+    return subprocess.run(cmd, capture_output=True, text=True, env=full, timeout=600)
+
+
+def _fmpy_same_calls(folder: Path, md, stop: float, inputs: dict) -> np.ndarray:
+    """The C host's calls made through fmpy's FMU2Slave: rows of time and every Real output."""
+    from fmpy.fmi2 import FMU2Slave
+
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    outs = [vr[n] for n in _outputs(md)]
+    ins = [vr[n] for n in inputs]
+    s = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier=md.coSimulation.modelIdentifier,
+                  instanceName=md.coSimulation.modelIdentifier)
+    s.instantiate()
+    s.setupExperiment(startTime=0.0, stopTime=stop)
+    if ins:
+        s.setReal(ins, list(inputs.values()))
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    n_steps = round(stop / 1e-3)
+    rows = np.empty((n_steps + 1, len(outs) + 1))
+    for n in range(n_steps + 1):
+        t = n * 1e-3
+        rows[n, 0], rows[n, 1:] = t, s.getReal(outs)
+        if n == n_steps:
+            break
+        if ins:
+            s.setReal(ins, list(inputs.values()))
+        s.doStep(t, 1e-3)
+    s.terminate()
+    s.freeInstance()
+    return rows
+
+
+def _csv(text: str) -> np.ndarray:
+    return np.loadtxt(text.splitlines()[1:], delimiter=",", ndmin=2)
+
+
+def test_the_committed_fmus_carry_this_runtime():
+    for s in SLAVES:
+        assert carries_runtime(FMUS / f"{s.model}.fmu") == runtime_version(), s.model
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", [s.model for s in SLAVES])
+def test_a_c_host_with_an_empty_environment_runs_each_fmu_for_60_s_as_fmpy_does(foreign, unzipped, model):
+    """``env -i PATH=/usr/bin:/bin host ...``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH, and the
+    first python3 on PATH has no numpy; the FMU starts the interpreter that built it. Its
+    numbers equal fmpy's making the same calls, bit for bit."""
+    build, host = foreign
+    folder, md = unzipped[model]
+    proc = _host(build, host, folder, md, 60.0)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    ours = _csv(proc.stdout)
+    assert ours.shape == (60001, len(_outputs(md)) + 1)
+    theirs = _fmpy_same_calls(folder, md, 60.0, INPUTS[model])
+    assert np.isfinite(ours).all()
+    np.testing.assert_array_equal(ours, theirs)
+    assert np.ptp(ours[:, 1:], axis=0).max() > 0.0  # something moved: not a run of start values
+
+
+def test_without_any_usable_python_instantiate_says_what_it_tried_and_what_to_set(foreign, unzipped, tmp_path):
+    """No build record, and only a numpy-less python3 on PATH: fmi2Instantiate returns NULL and
+    logs one message, even with loggingOn false."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    copy = tmp_path / "road"
+    shutil.copytree(folder, copy)
+    (copy / "resources" / RUNTIME_DIR / "build.txt").unlink()
+    bare = tmp_path / "bin"  # a python3 without numpy: this interpreter without its site-packages
+    bare.mkdir()
+    (bare / "python3").write_text(f'#!/bin/sh\nexec "{sys.executable}" -S "$@"\n')
+    (bare / "python3").chmod(0o755)
+    proc = _host(build, host, copy, md, 0.01, env={"PATH": str(bare)})
+    assert proc.returncode == 1, proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error]")]
+    assert len(errors) == 1, proc.stderr
+    assert "no usable Python found" in errors[0] and f"{bare}/python3 on PATH (no numpy)" in errors[0]
+    assert "the build's interpreter (no native-runtime/build.txt)" in errors[0]
+    assert "Set SUSPENSION_FMU_PYTHON to a python3 executable or a libpython3.x.so" in errors[0]
+    # the variable, naming an executable or a libpython, or a python3 with numpy on PATH: each works
+    expected = _fmpy_same_calls(folder, md, 0.01, {})
+    lib = build.libpython()
+    base_has_numpy = (Path(sys.base_prefix) / "lib" / f"python3.{sys.version_info.minor}" / "site-packages"
+                      / "numpy").is_dir()
+    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"PATH": f"{bare}:{Path(sys.executable).parent}"},
+                *([{"SUSPENSION_FMU_PYTHON": str(lib)}] if base_has_numpy else [])):
+        proc = _host(build, host, copy, md, 0.01, env=env, log=True)
+        assert proc.returncode == 0, (env, proc.stderr[-2000:])
+        np.testing.assert_array_equal(_csv(proc.stdout), expected)
+    if not base_has_numpy:  # a libpython whose own site-packages lack numpy is named as such
+        proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": str(lib)})
+        assert proc.returncode == 1 and f"SUSPENSION_FMU_PYTHON={lib} (no numpy)" in proc.stderr
+    proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": "/nonexistent/python3"})
+    assert proc.returncode == 1 and "SUSPENSION_FMU_PYTHON=/nonexistent/python3 (not an executable file)" in proc.stderr
+
+
+def _uri(path: Path) -> str:
+    return "file://" + str(path).replace("%", "%25").replace(" ", "%20")
+
+
+def test_every_file_uri_form_is_accepted_and_anything_else_is_a_logged_error(foreign, unzipped, tmp_path):
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    odd = tmp_path / "a dir%with Ä"
+    shutil.copytree(folder, odd)
+    res = odd / "resources"
+    good = [_uri(res), _uri(res).replace("file://", "file:"), _uri(res).replace("file://", "file://localhost"),
+            _uri(res).replace("file://", "FILE://LocalHost") + "/",
+            "file://" + "".join("/" if b == 47 else f"%{b:02X}" for b in str(res).encode())]
+    expected = None
+    for uri in good:
+        proc = _host(build, host, odd, md, 0.01, resources=uri)
+        assert proc.returncode == 0, (uri, proc.stderr[-2000:])
+        expected = proc.stdout if expected is None else expected
+        assert proc.stdout == expected
+    bad = {str(res): "is not a file: URI", "http://example.org/resources": "is not a file: URI",
+           "file://otherhost" + str(res): "names host 'otherhost', not this machine",
+           "file:relative/resources": "is not an absolute file: URI",
+           _uri(res) + "%2": "not followed by two hex digits", _uri(res) + "%00": "encodes a NUL byte",
+           _uri(tmp_path / "missing"): "is not this FMU's resources folder"}
+    for uri, said in bad.items():
+        proc = _host(build, host, odd, md, 0.01, resources=uri)
+        assert proc.returncode == 1, (uri, proc.returncode, proc.stderr[-2000:])  # an answer, never a crash
+        assert "[fmi2Error]" in proc.stderr and said in proc.stderr, (uri, proc.stderr)
+
+
+@pytest.mark.slow
+def test_fifty_c_host_processes_load_several_fmus_and_two_instances_and_return_from_main(foreign, unzipped):
+    """Each process loads an FMU (two instances of it, in lockstep and equal) and the road beside
+    it, twice (dlclose in between), and returns from main: every exit status is 0."""
+    build, host = foreign
+    road_dir, road_md = unzipped["RoadProfile"]
+    also = ["--also", f"{road_dir},RoadProfile,{road_md.guid}"]
+    codes = []
+    for k in range(50):
+        model = SLAVES[k % len(SLAVES)].model
+        folder, md = unzipped[model]
+        proc = _host(build, host, folder, md, 0.05, extra=["--instances", "2", "--cycles", "2", *also])
+        codes.append(proc.returncode)
+        assert len(proc.stdout.splitlines()) == 52, proc.stderr[-2000:]
+    assert codes == [0] * 50
+
+
+LOAD_UNLOAD = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+folder = extract(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+first = None
+for k in range(50):
+    s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier="QuarterCarPlant", instanceName=f"p{k}")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0)
+    s.setReal([vr["F"]], [500.0])
+    s.enterInitializationMode(); s.exitInitializationMode()
+    for n in range(10):
+        s.doStep(n * 1e-3, 1e-3)
+    x = s.getReal([vr["x_cw"]])[0]
+    first = x if first is None else first
+    assert x == first and x > 0, (k, x, first)
+    s.terminate()
+    s.freeInstance()  # fmi2FreeInstance, then fmpy unloads the library (dlclose)
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+sc = load_scenario("est-bump")
+sc.stop_time = 0.2
+res = run_scenario(sc)
+print(len(res.data), float(res.data["plant.x_cw"].abs().max()), flush=True)
+"""
+
+
+@pytest.mark.slow
+def test_the_plant_loads_and_unloads_50_times_in_fmpy_then_all_five_run_and_the_process_exits_normally(tmp_path):
+    proc = subprocess.run([sys.executable, "-c", LOAD_UNLOAD, str(FMUS / "QuarterCarPlant.fmu")],
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]  # no os._exit: the interpreter shuts down as usual
+    rows, peak = proc.stdout.split()
+    assert int(rows) == 201 and 0 < float(peak) < 0.1
+
+
+# --- refused calls: fmi2Error at the call (this runtime) or Discard at the next doStep (pythonfmu's) ----
+
+@pytest.fixture(scope="module")
+def pythonfmu_fmus(tmp_path_factory):
+    out = tmp_path_factory.mktemp("pythonfmu-binary")
+    return {s.model: with_pythonfmu_binary(FMUS / f"{s.model}.fmu", out) for s in SLAVES}
+
+
+def _instance(fmu: Path, tmp_path: Path, name: str):
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+
+    md = read_model_description(str(fmu))
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(str(fmu), str(tmp_path / name)),
+                  modelIdentifier=md.coSimulation.modelIdentifier, instanceName=name)
+    s.instantiate()
+    return s, {v.name: v.valueReference for v in md.modelVariables}
+
+
+@pytest.mark.parametrize("runtime", ["native", "pythonfmu"])
+def test_a_refused_setter_or_lifecycle_call_answers_error_at_that_call(runtime, pythonfmu_fmus, tmp_path):
+    fmu = FMUS / "QuarterCarPlant.fmu" if runtime == "native" else pythonfmu_fmus["QuarterCarPlant"]
+    s, vr = _instance(fmu, tmp_path, runtime)
+    c, dll = s.component, s.dll
+    one = (ctypes.c_uint * 1)
+
+    def set_real(ref, value):
+        return dll.fmi2SetReal(c, one(ref), 1, (ctypes.c_double * 1)(value))
+
+    def step(n):
+        return dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1)
+
+    # pythonfmu's binary: OK at the call, and from the next doStep on every step is a Discard
+    at_call, at_step = (3, 0) if runtime == "native" else (0, 2)
+    assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
+    assert dll.fmi2EnterInitializationMode(c) == 0
+    assert dll.fmi2ExitInitializationMode(c) == 0
+    assert step(0) == 0
+    assert set_real(vr["m_c"], 200.0) == at_call  # a fixed parameter after initialisation
+    assert step(1) == at_step
+    assert set_real(9999, 1.0) == at_call  # no such value reference
+    assert step(2) == at_step
+    assert dll.fmi2EnterInitializationMode(c) == at_call  # out of lifecycle
+    assert step(3) == at_step
+    assert set_real(vr["F"], 100.0) == 0 and step(4) == at_step  # native: the instance goes on
+    s.terminate()
+    s.freeInstance()
+
+
+def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_path, capsys):
+    s, vr = _instance(FMUS / "QuarterCarPlant.fmu", tmp_path, "bad")
+    c, dll = s.component, s.dll
+    assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0
+    assert dll.fmi2EnterInitializationMode(c) == 0
+    assert dll.fmi2SetReal(c, (ctypes.c_uint * 1)(vr["m_c"]), 1, (ctypes.c_double * 1)(-1.0)) == 0
+    assert dll.fmi2ExitInitializationMode(c) == 3
+    assert [dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1) for n in range(3)] == [2, 2, 2]
+    s.freeInstance()
+    said = capsys.readouterr().out  # fmpy's default logger prints every message
+    assert said.count("invalid parameter: m_c = -1.0 kg: must be > 0") == 4, said  # at the exit, then each step
+
+
+def test_the_runtime_asks_for_the_capsules_the_compiled_port_hands_out():
+    import re
+
+    pxd = (ROOT / "plant_fmu" / "slaves" / "_port.pxd").read_text()
+    c = (ROOT / "orchestrator" / "cosim" / "fmi2_runtime.c").read_text()
+    wanted = re.search(r"PORT_CAPSULES\[3\] = \{([^}]*)\}", c).group(1)
+    assert re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted) == re.findall(
+        r'b"(suspension\.Port\.[a-z_]+\.v\d+)"', pxd)
+
+
+def test_the_plain_python_port_gives_the_same_numbers_through_the_python_methods(foreign, unzipped):
+    build, host = foreign
+    folder, md = unzipped["QuarterCarPlant"]
+    runs = {}
+    for pure in ("0", "1"):
+        proc = _host(build, host, folder, md, 1.0, env={"SUSPENSION_FMU_PURE_PYTHON": pure}, log=True)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        runs[pure] = (proc.stdout, proc.stderr)
+    assert "; compiled port" in runs["0"][1] and "; the slave's Python methods" in runs["1"][1]
+    np.testing.assert_allclose(_csv(runs["1"][0]), _csv(runs["0"][0]), rtol=1e-12, atol=1e-15)
+
+
+CTYPES_HOST = """
+import ctypes, pathlib, re, sys
+d, model = pathlib.Path(sys.argv[1]), sys.argv[2]
+guid = re.search(r'\\sguid="([^"]*)"', (d / "modelDescription.xml").read_text()).group(1)
+lib = ctypes.CDLL(str(d / "binaries" / "linux64" / f"{model}.so"))
+LOG = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                       ctypes.c_char_p)
+said = []
+logger = LOG(lambda env, name, status, cat, fmt, arg: said.append((arg or fmt).decode()))
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOG), ("alloc", ctypes.c_void_p), ("free", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("env", ctypes.c_void_p)]
+cb = Callbacks(logger, None, None, None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+c = ctypes.c_void_p(lib.fmi2Instantiate(b"p", 1, guid.encode(), (d / "resources").as_uri().encode(),
+                                        ctypes.byref(cb), 0, 1))
+lib.fmi2SetupExperiment(c, 0, ctypes.c_double(0), ctypes.c_double(0), 0, ctypes.c_double(0))
+lib.fmi2EnterInitializationMode(c)
+lib.fmi2ExitInitializationMode(c)
+vr, val = (ctypes.c_uint * 1)(int(sys.argv[3])), (ctypes.c_double * 1)(500.0)
+out, x = (ctypes.c_uint * 1)(int(sys.argv[4])), (ctypes.c_double * 1)()
+for n in range(1000):
+    lib.fmi2SetReal(c, vr, 1, val)
+    assert lib.fmi2DoStep(c, ctypes.c_double(n * 1e-3), ctypes.c_double(1e-3), 1) == 0
+lib.fmi2GetReal(c, out, 1, x)
+lib.fmi2FreeInstance(c)
+print(repr(x[0]))
+print("\\n".join(said))
+"""
+
+
+def _other_pythons() -> list[str]:
+    """CPython executables of another minor version (>= 3.10) on this machine that have numpy."""
+    found = []
+    for minor in range(10, 16):
+        if minor == sys.version_info.minor:
+            continue
+        exe = shutil.which(f"python3.{minor}")
+        if exe is None:
+            continue
+        probe = subprocess.run([exe, "-c", "import numpy"], capture_output=True, timeout=120)
+        if probe.returncode == 0:
+            found.append(exe)
+    return found
+
+
+@pytest.mark.parametrize("python", _other_pythons() or [None])
+def test_a_python_host_of_another_version_runs_the_fmu_with_its_abi3_modules(unzipped, python):
+    if python is None:
+        pytest.skip("no other CPython >= 3.10 with numpy on PATH")
+    folder, md = unzipped["QuarterCarPlant"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    runs = [subprocess.run([exe, "-c", CTYPES_HOST, str(folder), "QuarterCarPlant", str(vr["F"]), str(vr["x_cw"])],
+                           capture_output=True, text=True, timeout=300) for exe in (sys.executable, python)]
+    for proc in runs:
+        assert proc.returncode == 0, proc.stderr[-2000:]
+    assert runs[0].stdout.splitlines()[0] == runs[1].stdout.splitlines()[0]  # the same number, bit for bit
+    assert "from the running interpreter" in runs[1].stdout and "abi3" in runs[1].stdout
+
+
+def test_fmu_state_calls_with_null_or_foreign_pointers_answer_error(tmp_path):
+    s, vr = _instance(FMUS / "RoadProfile.fmu", tmp_path, "state")
+    other, _ = _instance(FMUS / "RoadProfile.fmu", tmp_path, "other")
+    c, dll = s.component, s.dll
+    dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0)
+    dll.fmi2EnterInitializationMode(c)
+    dll.fmi2ExitInitializationMode(c)
+    state, foreign_state, size = ctypes.c_void_p(), ctypes.c_void_p(), ctypes.c_size_t()
+    buf = ctypes.create_string_buffer(1 << 16)
+    assert dll.fmi2SetFMUstate(c, None) == 3
+    assert dll.fmi2SerializedFMUstateSize(c, None, ctypes.byref(size)) == 3
+    assert dll.fmi2SerializeFMUstate(c, None, buf, len(buf)) == 3
+    assert dll.fmi2FreeFMUstate(c, None) == 3
+    assert dll.fmi2GetFMUstate(c, None) == 3
+    assert dll.fmi2GetFMUstate(c, ctypes.byref(state)) == 0 and state.value
+    assert other.dll.fmi2GetFMUstate(other.component, ctypes.byref(foreign_state)) == 0
+    assert dll.fmi2SetFMUstate(c, foreign_state) == 3  # a state of another instance
+    assert dll.fmi2SetFMUstate(c, ctypes.c_void_p(ctypes.addressof(buf))) == 3  # not a state at all
+    assert dll.fmi2SerializedFMUstateSize(c, state, ctypes.byref(size)) == 0 and size.value > 0
+    assert dll.fmi2SerializeFMUstate(c, state, buf, size.value - 1) == 3  # buffer too small
+    assert dll.fmi2SerializeFMUstate(c, state, buf, len(buf)) == 0
+    assert dll.fmi2SetFMUstate(c, state) == 0
+    assert dll.fmi2FreeFMUstate(c, ctypes.byref(state)) == 0 and state.value is None
+    assert dll.fmi2FreeFMUstate(c, ctypes.byref(state)) == 0  # NULL: nothing to free
+    garbage = (ctypes.c_char * 4)(*b"{no ")
+    assert dll.fmi2DeSerializeFMUstate(c, garbage, 4, ctypes.byref(state)) == 0  # refused when it is set
+    assert dll.fmi2SetFMUstate(c, state) == 3
+    assert dll.fmi2DoStep(c, 0.0, 1e-3, 1) == 0  # the instance is unchanged and goes on
+    other.freeInstance()
+    s.freeInstance()
+
+
+def test_messages_reach_the_logger_as_data_and_errors_even_with_logging_off(foreign, unzipped):
+    """A ``%`` in a message (here a refused String parameter, quoted back) is text, never a
+    format; the host's logger formats ``message`` as FMI 2 says, so a format would show here."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    vr = {v.name: v.valueReference for v in md.modelVariables}
+    weird = "%s%n%x%%"
+    proc = _host(build, host, folder, md, 0.01, extra=["--set-string", f"{vr['profile']}={weird}"])
+    assert proc.returncode == 1, proc.stderr  # fmi2ExitInitializationMode answers fmi2Error
+    assert "fmi2ExitInitializationMode (RoadProfile #1) returned fmi2Error" in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error] RoadProfile")]
+    assert len(errors) == 1 and f"road '{weird}' is not defined" in errors[0], proc.stderr
+
+
+@pytest.mark.slow
+@pytest.mark.skipif(shutil.which("valgrind") is None, reason="valgrind is not installed")
+def test_valgrind_finds_no_invalid_read_or_write_through_exit(foreign, unzipped):
+    """Two instances of the road, loaded and unloaded twice, then a normal return from main."""
+    build, host = foreign
+    folder, md = unzipped["RoadProfile"]
+    cmd = build.host_command(host, folder, md, 0.02, 1e-3, outputs=["x_g"], extra=["--instances", "2", "--cycles", "2"])
+    proc = subprocess.run(["valgrind", "--error-exitcode=9", "--errors-for-leak-kinds=none",
+                           f"--suppressions={ROOT / 'tests' / 'foreign' / 'valgrind.supp'}", *cmd],
+                          capture_output=True, text=True, env=BARE, timeout=900)
+    assert proc.returncode == 0, proc.stderr[-4000:]
+    assert "ERROR SUMMARY: 0 errors" in proc.stderr and len(proc.stdout.splitlines()) == 22
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", [s.model for s in SLAVES])
+def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pythonfmu_fmus, tmp_path, model):
+    """The same FMU with either binary, 10 s in the C host: equal bit for bit (pythonfmu's binary
+    with the environment it needs, ending with _Exit)."""
+    from fmpy import extract
+
+    build, host = foreign
+    folder, md = unzipped[model]
+    theirs_dir = Path(extract(str(pythonfmu_fmus[model]), str(tmp_path / "theirs")))
+    ours = _host(build, host, folder, md, 10.0)
+    cmd = build.host_command(host, theirs_dir, md, 10.0, 1e-3, outputs=_outputs(md), inputs=INPUTS[model],
+                             exit_fast=True)
+    theirs = subprocess.run(cmd, capture_output=True, text=True, env={**BARE, **build.python_host_env()}, timeout=600)
+    assert ours.returncode == 0 and theirs.returncode == 0, (ours.stderr[-1000:], theirs.stderr[-1000:])
+    assert ours.stdout == theirs.stdout and len(ours.stdout.splitlines()) == 10002
+
+
+@pytest.mark.slow
+def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
+    from orchestrator.cosim import build
+
+    monkeypatch.setattr(build, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
+    monkeypatch.setattr(build, "native_toolchain_problem", lambda: None)
+    monkeypatch.setattr(build, "_RUNTIME", {})
+    monkeypatch.setattr(build, "compile_native", lambda *a: [])  # the model modules are not the point here
+    built = build.build_all(tmp_path)
+    lines = [x for x in capsys.readouterr().err.splitlines() if "linux64" in x]
+    assert lines == ["warning: no C compiler (cc) on the PATH: the FMUs keep pythonfmu's linux64 binary "
+                     '(README, "Which runtime")']
+    for fmu in built:
+        assert build.carries_runtime(fmu) is None
+        import zipfile
+
+        with zipfile.ZipFile(fmu) as z:
+            assert z.read(f"binaries/linux64/{fmu.stem}.so") == build.pythonfmu_binary()
+            assert not [n for n in z.namelist() if n.startswith(f"resources/{RUNTIME_DIR}/")]
+
+
+def test_the_runtime_compiles_without_a_warning(tmp_path):
+    from orchestrator.cosim.build import RUNTIME_CFLAGS, RUNTIME_SOURCE
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    out = tmp_path / "runtime.so"
+    proc = subprocess.run(["cc", *RUNTIME_CFLAGS, "-Wall", "-Wextra", "-pedantic", "-Werror", "-o", str(out),
+                           str(RUNTIME_SOURCE), "-ldl", "-lpthread"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    exported = subprocess.run(["nm", "-D", "--defined-only", str(out)], capture_output=True, text=True).stdout
+    names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
+    assert len(names) == 34 and all(n.startswith("fmi2") for n in names), names  # every FMI 2 CS function, only those
+
+
+def test_instantiate_refuses_another_guid_or_model_exchange_and_null_components_are_errors(unzipped, capsys):
+    from fmpy.fmi2 import FMU2Slave
+
+    folder, md = unzipped["RoadProfile"]
+    s = FMU2Slave(guid=md.guid, unzipDirectory=str(folder), modelIdentifier="RoadProfile", instanceName="r")
+    dll, uri = s.dll, (folder / "resources").as_uri().encode()
+    from fmpy.fmi2 import fmi2CallbackFunctions, fmi2CallbackLoggerTYPE, printLogMessage
+
+    callbacks = fmi2CallbackFunctions()
+    callbacks.logger = fmi2CallbackLoggerTYPE(printLogMessage)
+    from fmpy.logging import addLoggerProxy
+
+    addLoggerProxy(ctypes.byref(callbacks))
+    assert dll.fmi2Instantiate(b"r", 1, b"not-the-guid", uri, ctypes.byref(callbacks), 0, 0) is None
+    assert dll.fmi2Instantiate(b"r", 0, md.guid.encode(), uri, ctypes.byref(callbacks), 0, 0) is None  # ModelExchange
+    assert dll.fmi2Instantiate(b"", 1, md.guid.encode(), uri, ctypes.byref(callbacks), 0, 0) is None
+    said = capsys.readouterr().out
+    assert "fmuGUID 'not-the-guid' is not this FMU's guid" in said and "Co-Simulation only" in said
+    assert "instanceName is empty" in said
+    assert dll.fmi2DoStep(None, 0.0, 1e-3, 1) == 3 and dll.fmi2SetupExperiment(None, 0, 0.0, 0.0, 0, 0.0) == 3
+    dll.fmi2FreeInstance(None)  # nothing to free, no crash
+
+
+def test_strings_reset_and_status_queries(tmp_path):
+    s, vr = _instance(FMUS / "RoadProfile.fmu", tmp_path, "reset")
+    c, dll = s.component, s.dll
+    def profile() -> str:
+        (value,) = s.getString([vr["profile"]])
+        return value.decode() if isinstance(value, bytes) else value
+
+    assert profile() == "bump"
+    null = (ctypes.c_char_p * 1)(None)
+    assert dll.fmi2SetString(c, (ctypes.c_uint * 1)(vr["profile"]), 1, null) == 3  # a NULL string
+    s.setString([vr["profile"]], ["P1"])
+    assert profile() == "P1"
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    out = [vr["x_g"]]
+    for n in range(50):
+        s.doStep(n * 1e-3, 1e-3)
+    x_50 = s.getReal(out)[0]
+    when, done = ctypes.c_double(), ctypes.c_int(7)
+    assert dll.fmi2GetRealStatus(c, 2, ctypes.byref(when)) == 0 and when.value == pytest.approx(0.05)
+    assert dll.fmi2GetBooleanStatus(c, 3, ctypes.byref(done)) == 0 and done.value == 0
+    assert dll.fmi2GetStatus(c, 0, ctypes.byref(done)) == 3  # no asynchronous step to ask about
+    s.reset()  # a new slave: start values again, initialisation again
+    assert profile() == "bump"
+    s.setString([vr["profile"]], ["P1"])
+    s.setupExperiment(startTime=0.0)
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    for n in range(50):
+        s.doStep(n * 1e-3, 1e-3)
+    assert s.getReal(out)[0] == x_50
+    s.terminate()
+    s.freeInstance()
