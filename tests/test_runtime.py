@@ -556,11 +556,11 @@ def test_strings_reset_and_status_queries(tmp_path):
         (value,) = s.getString([vr["profile"]])
         return value.decode() if isinstance(value, bytes) else value
 
-    assert profile() == "bump"
+    assert profile() == "P1"
     null = (ctypes.c_char_p * 1)(None)
     assert dll.fmi2SetString(c, (ctypes.c_uint * 1)(vr["profile"]), 1, null) == 3  # a NULL string
-    s.setString([vr["profile"]], ["P1"])
-    assert profile() == "P1"
+    s.setString([vr["profile"]], ["bump"])
+    assert profile() == "bump"
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
@@ -573,8 +573,8 @@ def test_strings_reset_and_status_queries(tmp_path):
     assert dll.fmi2GetBooleanStatus(c, 3, ctypes.byref(done)) == 0 and done.value == 0
     assert dll.fmi2GetStatus(c, 0, ctypes.byref(done)) == 3  # no asynchronous step to ask about
     s.reset()  # a new slave: start values again, initialisation again
-    assert profile() == "bump"
-    s.setString([vr["profile"]], ["P1"])
+    assert profile() == "P1"
+    s.setString([vr["profile"]], ["bump"])
     s.setupExperiment(startTime=0.0)
     s.enterInitializationMode()
     s.exitInitializationMode()
