@@ -90,7 +90,9 @@ def report(skyhook, tmp_path_factory):
     save = pf.save_figure
 
     def watching(fig, path):
-        texts = {t.get_text() for ax in fig.axes if ax.get_legend() for t in ax.get_legend().get_texts()}
+        legends = [ax.get_legend() for ax in fig.axes if ax.get_legend()] + list(fig.legends)
+        # a legend entry is the run's name, followed by " ✗ <bounds>" where it breaks one
+        texts = {t.get_text().split(" ✗ ")[0] for lg in legends for t in lg.get_texts()}
         labels[Path(path).name] = texts | {ln.get_label() for ax in fig.axes for ln in ax.get_lines()}
         return save(fig, path)
 
@@ -114,7 +116,7 @@ def test_the_report_kpis_of_a_c_fmu_equal_its_direct_run_to_the_last_digit(repor
     side = json.loads((out / "est-bump+CSkyhook.json").read_text(encoding="utf-8"))
     table = pd.read_csv(report["dir"] / "kpis.csv", dtype=str)
     row = table[(table["road"] == "bump") & (table["run"] == "CSkyhook")].set_index("kpi")["value"]
-    assert set(row.index) == set(side["kpis"])
+    assert set(row.index) - {"lift_off_share"} == set(side["kpis"])  # the report adds the lift-off share
     for kpi, value in side["kpis"].items():
         assert row[kpi] == f"{value:.10g}", kpi  # kpis.csv writes %.10g
     assert side["controller"]["output_as"] == "force"
