@@ -671,6 +671,9 @@ class MoreFuzzer:
             return "ok", ""
         if code == -signal.SIGTERM and not (out.exists() and any(out.iterdir())):
             return "ok", ""  # before the command started (interpreter start-up): nothing begun, nothing left
+        done = {f"passive-P1.{fmt}", "passive-P1.json"}
+        if code == -signal.SIGTERM and out.is_dir() and {p.name for p in out.iterdir()} == done:
+            return "ok", ""  # after the result was written whole (interpreter shut-down restores the default action)
         if code != 143:
             return "unclear", f"SIGTERM after {delay:.2f} s: exit {code}: {err[-300:]}"
         part = out / f"passive-P1.partial.{fmt}"
