@@ -380,7 +380,7 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
     from orchestrator.analysis.kpis import compute_kpis
     from orchestrator.cosim.scenarios import load_scenario
     from orchestrator.reference.simulator import Passive, simulate
-    from orchestrator.report.studies import write_study_report
+    from orchestrator.studies.operating_map import write_study_report
     from orchestrator.sweep.engines import apply as apply_settings
     from orchestrator.sweep.engines import reference_setup
     from orchestrator.sweep.runner import run_sweep
@@ -422,7 +422,7 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
 
 
 def test_study_report_of_a_small_operating_map(tmp_path, client):
-    from orchestrator.report.studies import write_study_report
+    from orchestrator.studies.operating_map import write_study_report
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 

@@ -63,7 +63,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print("stopped early (--stop-after); run the same command again to resume")
         return 1 if n_failed else 0
     if args.report:
-        from orchestrator.report.studies import write_study_report
+        from orchestrator.studies.operating_map import write_study_report
 
         files = write_study_report(spec, res.results, out)
         print(f"wrote {files['report']}")

@@ -6,8 +6,8 @@
   simulator, the front study) and the row it returns;
 * :mod:`orchestrator.sweep.store`: Parquet parts as points finish, the consolidated table;
 * :mod:`orchestrator.sweep.runner`: the Dask loop (:func:`run_sweep`), resume, upload, progress;
-* :mod:`orchestrator.sweep.front`: the front engine of study 2 (what puts passive on the front);
-* :mod:`orchestrator.sweep.ordering`: the ordering engine of study 2 (which rig variant reproduces
+* :mod:`orchestrator.studies.passive_front`: the front engine of study 2 (what puts passive on the front);
+* :mod:`orchestrator.studies.ordering`: the ordering engine of study 2 (which rig variant reproduces
   the paper's Section V ordering).
 
 ``suspension sweep SPEC.json --out DIR`` is the command (:mod:`orchestrator.cli.sweep`).

@@ -10,9 +10,9 @@ divergence, a bad value), it returns the tidy row with the error instead. Engine
   the FMUs; every FMU parameter of the road, plant, actuator and controller is mapped to the
   simulator's parameter objects exactly as the FMUs read them (:func:`reference_setup`);
 * ``front``: the Pareto front's LQR gains against passive on a recalibrated road
-  (:mod:`orchestrator.sweep.front`);
+  (:mod:`orchestrator.studies.passive_front`);
 * ``ordering``: the Section V controllers on P1, P2 and P1+25 %, recalibrated per variant,
-  against the paper's findings (:mod:`orchestrator.sweep.ordering`).
+  against the paper's findings (:mod:`orchestrator.studies.ordering`).
 
 Besides the KPIs a row has the bound flags of :func:`orchestrator.analysis.kpis.bounds` for
 the point's own static wheel load, ``x_cw_mean`` (the sag), ``lift_off_share`` (share of
@@ -317,13 +317,13 @@ def run_cosim(system, stop_time: float) -> tuple[dict[str, float], float]:
 
 
 def _front(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[str, float], float | None]:
-    from orchestrator.sweep.front import run_front
+    from orchestrator.studies.passive_front import run_front
 
     return run_front(system, stop_time, options), None
 
 
 def _ordering(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[str, Any], float | None]:
-    from orchestrator.sweep.ordering import run_ordering
+    from orchestrator.studies.ordering import run_ordering
 
     return run_ordering(system, stop_time, options), None
 

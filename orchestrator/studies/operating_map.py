@@ -507,7 +507,7 @@ def sag_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None,
         show[f"mean q_susp, {d}"] = piv_q[d].round(3).to_numpy()
     rem = remedy.copy()
     from orchestrator.cosim.master import read_json
-    from orchestrator.sweep.front import DESIGN_FILE
+    from orchestrator.studies.passive_front import DESIGN_FILE
 
     front = read_json(DESIGN_FILE)["front"]
     f_dyn, comf = np.asarray(front["F_dyn_rms"]), np.asarray(front["xdd_c_comf_rms"])
@@ -550,7 +550,7 @@ _ORDERING_NOT_AXES = {"point_id", "index", "wall_time_s", "worker", "error", "se
 
 def ordering_table(rows: pd.DataFrame) -> pd.DataFrame:
     """One row per variant, the most findings reproduced first (ties: the adaptive gain on P1+25 %)."""
-    from orchestrator.sweep.ordering import ORDERING_MEASURES
+    from orchestrator.studies.ordering import ORDERING_MEASURES
 
     axes = [c for c in rows.columns if c not in _ORDERING_NOT_AXES and c not in ORDERING_MEASURES]
     ok = rows[rows["error"].isna()] if "error" in rows else rows

@@ -45,7 +45,7 @@ def run_ordering(system, stop_time: float, options: Mapping[str, Any]) -> dict[s
     from orchestrator.report.section5 import CONTROLLERS, kpi_frame
     from orchestrator.report.section5 import findings as section5_findings
     from orchestrator.sweep.engines import reference_setup, run_reference
-    from orchestrator.sweep.front import _single_thread, calibrate_scale
+    from orchestrator.studies.passive_front import _single_thread, calibrate_scale
     from orchestrator.sweep.spec import ORDERING_OPTIONS
     from plant_fmu.roads import road_spec
 
