@@ -18,16 +18,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from importlib import resources
 from pathlib import Path
 from typing import Any
 
+from orchestrator.cosim.bundled import SCENARIO_DIR, SYSTEM_DIR
 from orchestrator.cosim.master import Execution, RunResult, System, load_system, read_json, time_function
 from plant_fmu.errors import InputError
 from plant_fmu.roads import DEFAULT_PROFILE, ROAD_ENDS, load_road, road_names
-
-SCENARIO_DIR = Path(str(resources.files("orchestrator") / "data" / "scenarios"))
-SYSTEM_DIR = Path(str(resources.files("orchestrator") / "data" / "systems"))
 
 
 @dataclass
