@@ -41,7 +41,7 @@ def _spec(engine: str, n: int):
 
 
 def _loop(spec) -> float:
-    from orchestrator.sweep.engines import run_point
+    from orchestrator.sweep.point import run_point
     from orchestrator.sweep.runner import _task
 
     t0 = time.perf_counter()

@@ -278,7 +278,7 @@ def test_who_keeps_marks_every_breaking_cell_and_its_title_names_its_colours():
 # --- study 2 ------------------------------------------------------------------------------------
 
 def test_sag_bars_carry_the_mark_where_a_run_breaks_a_bound():
-    from orchestrator.studies.operating_map import sag_figure
+    from orchestrator.studies.sag import sag_figure
 
     rows = pd.DataFrame([
         {"road.scale": 1.0, "damper": "asym", "controller": c, **_kpis(F_dyn_rms=f, F_dyn_min=-F_STAT_DEFAULT),
@@ -299,7 +299,7 @@ def test_sag_bars_carry_the_mark_where_a_run_breaks_a_bound():
 
 
 def test_ordering_marks_the_adaptive_points_beyond_the_wheel_load_bound():
-    from orchestrator.studies.operating_map import ordering_figure
+    from orchestrator.studies.ordering import ordering_figure
 
     t = pd.DataFrame({"variant": ["a", "b", "c"], "agree": [3, 2, 1], "checked": [5, 5, 5]})
     for road in ("P1", "P2", "P1+25%"):
@@ -318,7 +318,7 @@ def test_ordering_marks_the_adaptive_points_beyond_the_wheel_load_bound():
 
 
 def test_tornado_axes_name_their_unit():
-    from orchestrator.studies.operating_map import tornado_figure
+    from orchestrator.studies.passive_front import tornado_figure
 
     t = pd.DataFrame({"variant": ["default", "x", "y"], "gap_pct": [3.0, 5.0, 1.0],
                       "gap_check_pct": [-6.0, -1.0, -7.0]})

@@ -324,9 +324,9 @@ def test_a_placed_controller_travels_through_ssp_and_osp(skyhook, tmp_path):
 
 def test_a_sweep_runs_the_spec_with_its_controller_replaced(skyhook, tmp_path):
     from orchestrator.cli.sweep import spec_with_controller
-    from orchestrator.sweep.engines import run_point
-    from orchestrator.sweep.runner import upload_payload
+    from orchestrator.sweep.point import run_point
     from orchestrator.sweep.spec import load_spec
+    from orchestrator.sweep.upload import upload_payload
 
     spec_file = _write(tmp_path / "sweep.json", {"scenario": "est-bump", "stop_time": 1.0,
                                                  "grid": {"controller.F_max": [100.0, 3000.0]}})

@@ -147,7 +147,7 @@ def test_a_sweep_with_a_failed_point_exits_1_and_keeps_the_other_rows(tmp_path, 
 
 
 def test_a_study_with_a_failed_point_reports_the_rest_and_exits_1(tmp_path, monkeypatch, capsys):
-    from orchestrator.cli import sweep as cli_sweep
+    from orchestrator import studies
 
     specs = tmp_path / "specs"
     specs.mkdir()
@@ -159,7 +159,7 @@ def test_a_study_with_a_failed_point_reports_the_rest_and_exits_1(tmp_path, monk
         "cases": {"controller": {"passive": {"controller.law": "passive"},
                                  "adaptive/paper": {"controller.law": "adaptive-lqr",
                                                     "controller.gain_set": "paper"}}}})
-    monkeypatch.setattr(cli_sweep, "SPEC_DIR", specs)
+    monkeypatch.setattr(studies, "SPEC_DIR", specs)
     out = tmp_path / "study1"
     assert _cli(["operating-map", "--out", str(out), "--workers", "1", "--quiet"], command="study") == 1
     report = (out / "operating-map" / "operating_map.md").read_text()
@@ -217,7 +217,7 @@ def test_upload_folders_of_killed_workers_are_removed(tmp_path, monkeypatch):
     import socket
     import tempfile
 
-    from orchestrator.sweep.runner import UPLOAD_OWNER, UPLOAD_PREFIX, UPLOADS, FMUUpload
+    from orchestrator.sweep.upload import UPLOAD_OWNER, UPLOAD_PREFIX, UPLOADS, FMUUpload
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path))
     monkeypatch.delenv("SUSPENSION_FMU_DIR", raising=False)
@@ -380,9 +380,9 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
     from orchestrator.analysis.kpis import compute_kpis
     from orchestrator.cosim.scenarios import load_scenario
     from orchestrator.reference.simulator import Passive, simulate
-    from orchestrator.studies.operating_map import write_study_report
-    from orchestrator.sweep.engines import apply as apply_settings
+    from orchestrator.studies import write_study_report
     from orchestrator.sweep.engines import reference_setup
+    from orchestrator.sweep.point import apply as apply_settings
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 
@@ -422,7 +422,7 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
 
 
 def test_study_report_of_a_small_operating_map(tmp_path, client):
-    from orchestrator.studies.operating_map import write_study_report
+    from orchestrator.studies import write_study_report
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 
@@ -492,7 +492,7 @@ def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
 def test_study_2_runs_its_three_sweeps_from_one_command(tmp_path, monkeypatch):
     """``suspension study passive-front``: the front table, the sag and the ordering search, each with its
     report, and an index linking them (small specs of the same names stand in for the shipped ones)."""
-    from orchestrator.cli import sweep as cli_sweep
+    from orchestrator import studies
 
     base = {"road.profile": "iso8608", "road.gd_n0": 0.0001115371, "road.duration": 60.0}
     specs = tmp_path / "specs"
@@ -508,7 +508,7 @@ def test_study_2_runs_its_three_sweeps_from_one_command(tmp_path, monkeypatch):
     _write(specs / "ordering.json", {
         "study": "ordering", "scenario": "ideal-P1", "engine": "ordering", "stop_time": 3.0, "set": base,
         "cases": {"variant": {"default": {}}}})
-    monkeypatch.setattr(cli_sweep, "SPEC_DIR", specs)
+    monkeypatch.setattr(studies, "SPEC_DIR", specs)
     out = tmp_path / "study2"
     assert _cli(["passive-front", "--out", str(out), "--workers", "2", "--quiet"], command="study") == 0
     index = (out / "README.md").read_text()

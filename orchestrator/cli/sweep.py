@@ -17,8 +17,9 @@ from plant_fmu.errors import InputError
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``suspension sweep SPEC.json --out DIR``: run every point not yet done, then (``--report``) the study report."""
+    from orchestrator.sweep.registry import study_names
     from orchestrator.sweep.runner import run_sweep
-    from orchestrator.sweep.spec import STUDIES, load_spec
+    from orchestrator.sweep.spec import load_spec
 
     if args.workers is not None and args.workers < 1:
         raise InputError(f"--workers {args.workers}: needs at least 1")
@@ -35,7 +36,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     check_output(out / "results.parquet", [args.spec])  # before any work (the run takes its lock)
     spec = spec_with_controller(Path(args.spec), own[0], out) if own else load_spec(args.spec)
     if args.report and spec.study is None:
-        raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(STUDIES)})")
+        raise InputError(f"{args.spec}: --report needs the spec's field 'study' ({', '.join(study_names())})")
     n = len(spec.points())
     where = f"scheduler {args.scheduler}" if args.scheduler else f"{args.workers or 2} local worker(s)"
     print(f"{spec.source}: {n} point(s), engine {spec.engine}, scenario {spec.scenario}, {spec.stop_time:g} s each; "
@@ -63,7 +64,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
         print("stopped early (--stop-after); run the same command again to resume")
         return 1 if n_failed else 0
     if args.report:
-        from orchestrator.studies.operating_map import write_study_report
+        from orchestrator.studies import write_study_report
 
         files = write_study_report(spec, res.results, out)
         print(f"wrote {files['report']}")
@@ -124,15 +125,6 @@ def failure_summary(failed: pd.DataFrame, points: int, out: Path, show: int = 5)
     return "\n".join(lines)
 
 
-#: Where the studies' specs are.
-SPEC_DIR = Path(__file__).resolve().parents[1] / "data" / "sweeps"
-#: The studies, each the specs it runs (in :data:`SPEC_DIR`) and what it asks.
-STUDY_SPECS: dict[str, tuple[str, tuple[str, ...]]] = {
-    "operating-map": ("Study 1: where adaptive control wins (the operating map)", ("operating_map",)),
-    "passive-front": ("Study 2: what puts passive on the front", ("passive_front", "sag", "ordering")),
-}
-
-
 def cmd_study(args: argparse.Namespace) -> int:
     """``suspension study NAME --out DIR``: every sweep of the study with its report, then ``DIR/README.md``."""
     from orchestrator.results import writing
@@ -145,13 +137,14 @@ def cmd_study(args: argparse.Namespace) -> int:
 
 
 def _study(args: argparse.Namespace, out: Path) -> int:
+    from orchestrator import studies
     from orchestrator.results import write_text
 
-    title, specs = STUDY_SPECS[args.name]
+    title, specs = studies.COMMANDS[args.name]
     parts = []
     failing = []
     for stem in specs:
-        ns = argparse.Namespace(spec=str(SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),
+        ns = argparse.Namespace(spec=str(studies.SPEC_DIR / f"{stem}.json"), out=str(out / stem.replace("_", "-")),
                                 workers=args.workers, scheduler=args.scheduler, upload=args.upload,
                                 retry_failed=args.retry_failed, report=True, quiet=args.quiet, stop_after=None)
         code = cmd_sweep(ns)
@@ -181,7 +174,9 @@ def _study(args: argparse.Namespace, out: Path) -> int:
 
 
 def add_commands(sub) -> None:
-    """Register ``sweep`` on the ``suspension`` subcommand parser ``sub``."""
+    """Register ``sweep`` and ``study`` on the ``suspension`` subcommand parser ``sub``."""
+    from orchestrator.studies import COMMANDS
+
     p = sub.add_parser("sweep", help="run a grid of scenario settings on Dask: one Parquet row per run, resumable",
                        description="Run every point of a sweep spec (a scenario or the reference engine, a grid of "
                                    "instance.parameter values) on Dask workers; rows go to DIR/parts/*.parquet as "
@@ -200,9 +195,9 @@ def add_commands(sub) -> None:
 
     q = sub.add_parser("study", help="run one of the studies (its sweeps and reports) into DIR",
                        description="; ".join(f"{name}: {title} ({', '.join(f'{s}.json' for s in specs)})"
-                                             for name, (title, specs) in STUDY_SPECS.items())
+                                             for name, (title, specs) in COMMANDS.items())
                        + ". Every sweep resumes like 'suspension sweep'; DIR/README.md links the reports.")
-    q.add_argument("name", choices=sorted(STUDY_SPECS))
+    q.add_argument("name", choices=sorted(COMMANDS))
     q.add_argument("--out", required=True, help="study folder (one subfolder per sweep)")
     _run_options(q)
     q.set_defaults(func=cmd_study)

@@ -241,8 +241,8 @@ def _close(name: str, names: list[str]) -> str:
 
 def _true_states() -> dict[str, str]:
     """Estimator signal -> the true state the ideal rig feeds our controller in its place."""
+    from orchestrator.cosim.bundled import SYSTEM_DIR
     from orchestrator.cosim.master import read_json
-    from orchestrator.cosim.scenarios import SYSTEM_DIR
 
     def feeds(name: str) -> dict[str, str]:
         return {dst: src for src, dst, *_ in read_json(SYSTEM_DIR / name)["connections"]
@@ -260,7 +260,7 @@ def _measured(ref: str) -> bool:
 
 def dc_gain_of(system, mds: Mapping[str, Any]) -> float:
     """The DC gain (N/V) of the system's actuator, from its FMU's start values and the system's parameters."""
-    from orchestrator.sweep.engines import actuator_of
+    from orchestrator.cosim.fmu_parameters import actuator_of
 
     inst = ACTUATOR_INPUT[0]
     values = {v.name: v.start for v in mds[inst].modelVariables if v.causality == "parameter"}

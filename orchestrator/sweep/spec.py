@@ -4,7 +4,7 @@ A spec is a JSON object::
 
     {"description": "...",
      "scenario": "ideal-bump",               # a scenario name or a scenario file (relative to the spec)
-     "engine": "cosim",                      # cosim (the FMUs, default), reference, front or ordering
+     "engine": "cosim",                      # a registered engine: cosim (the FMUs, default), reference, ...
      "stop_time": 3.0,                       # optional: the scenario's own by default
      "set": {"controller.gain_set": "redesigned"},   # optional: fixed settings of every point
      "grid": {"controller.law": ["passive", "skyhook"], "plant.m_c": [94.38, 120], "plant.m_w": [23.92, 30]},
@@ -12,12 +12,15 @@ A spec is a JSON object::
      "cases": {"controller": {"k_comf": {"controller.law": "lqr", ...}}},   # optional: named bundles
      "seeds": [1, 2],                        # optional: values of seed_parameter
      "seed_parameter": "road.seed",          # optional: default road.seed
-     "study": "operating-map"}               # optional: the report --report writes (STUDIES)
+     "study": "operating-map"}               # optional: the report --report writes (a registered study)
 
 Every grid axis, ``set`` entry and case setting is ``instance.parameter`` of the scenario's
-system, typed as its FMU variable (:func:`orchestrator.cosim.master.variable_type`); the
-front and ordering engines also take their own options ``front.*`` (:data:`FRONT_OPTIONS`)
-and ``ordering.*`` (:data:`ORDERING_OPTIONS`). Points are the
+system, typed as its FMU variable (:func:`orchestrator.cosim.master.variable_type`) or as
+the engine types it (:attr:`~orchestrator.sweep.registry.Engine.variable_type`); an engine
+with options of its own takes them as ``<engine>.<option>`` (e.g. ``front.stride``,
+:attr:`~orchestrator.sweep.registry.Engine.options`). Engines and studies are those of the
+registry (:mod:`orchestrator.sweep.registry`); importing this module registers the bundle's
+(:mod:`orchestrator.studies`). Points are the
 Cartesian product of the grid's dimensions (a zip group is one dimension), the case axes
 and the seeds; ``set`` holds the base values of every point, which a case may override (a
 grid axis may not: give it in one place). :func:`load_spec` reports every problem of a file in one
@@ -43,33 +46,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import orchestrator.studies  # noqa: F401 - every engine and study of the bundle joins the registry
+from orchestrator.sweep import registry
 from plant_fmu.errors import InputError
 from plant_fmu.roads import DEFAULT_PROFILE
 
-ENGINES = ("cosim", "reference", "front", "ordering")
 #: Most points a sweep may have (counted from the axis lengths before anything is expanded).
 MAX_POINTS = 10**6
 KNOWN_FIELDS = ("description", "scenario", "engine", "stop_time", "set", "grid", "zip", "cases", "seeds",
                 "seed_parameter", "study")
-#: Studies whose report ``suspension sweep SPEC --report`` writes (:mod:`orchestrator.report.studies`).
-STUDIES = ("operating-map", "passive-front", "sag", "ordering")
-
-#: Options of the front engine (pseudo-instance ``front``): name → (type, default, description).
-FRONT_OPTIONS: dict[str, tuple[type, Any, str]] = {
-    "gains": (str, "shipped", "'shipped': the front's gains as shipped; 'redesigned': the LQR of each of the "
-                              "front's weights recomputed on the variant's plant"),
-    "comfort": (str, "filtered", "'filtered': ‖ẍ_c,comf‖_rms (6); 'unfiltered': ‖ẍ_c‖_rms"),
-    "target_F_dyn_rms": (float, 320.0, "passive ‖F_dyn‖_rms the road is recalibrated to, N"),
-    "check_scale": (float, 1.25, "the road scale of the second check (P1+25 %)"),
-    "stride": (int, 4, "every stride-th gain of the front is simulated (1: all 1733)"),
-}
-FRONT_CHOICES = {"gains": ("shipped", "redesigned"), "comfort": ("filtered", "unfiltered")}
-#: Options of the ordering engine (pseudo-instance ``ordering``): name → (type, default, description).
-ORDERING_OPTIONS: dict[str, tuple[type, Any, str]] = {
-    "friction_compensation": (bool, False, "every controller adds the estimated friction forces to its demand"),
-}
-
-
 @dataclass(frozen=True)
 class Point:
     """One run of a sweep.
@@ -228,12 +213,13 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
         raise InputError(f"{where}: the sweep has {count[0]:,} points ({count[1]}), more than the {MAX_POINTS:,} "
                          "a sweep may hold; split it into several sweeps or use fewer values per axis")
     engine = data.get("engine", "cosim")
-    if engine not in ENGINES:
-        bad("engine", f"{engine!r} is not one of {', '.join(ENGINES)}")
+    if engine not in registry.engine_names():
+        bad("engine", f"{engine!r} is not one of {', '.join(registry.engine_names())}")
         engine = "cosim"
+    runs_on = registry.engine(engine)
     study = data.get("study")
-    if study is not None and study not in STUDIES:
-        bad("study", f"{study!r} is not one of {', '.join(STUDIES)}")
+    if study is not None and study not in registry.study_names():
+        bad("study", f"{study!r} is not one of {', '.join(registry.study_names())}")
         study = None
     description = data.get("description", "")
     if not isinstance(description, str):
@@ -268,6 +254,29 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
     bad_refs: set[str] = set()
     missing_fmus: dict[str, str] = {}
 
+    def typed_option(field_: str, ref: str, name: str, value: Any) -> tuple[bool, Any]:
+        """Check ``name`` is an option of the engine and ``value`` of its kind; record problems."""
+        if name not in runs_on.options:
+            bad(field_, f"{engine} has no option {name!r}; options: {', '.join(runs_on.options)}")
+            return False, None
+        option = runs_on.options[name]
+        kind = option.kind
+        if kind is bool and not isinstance(value, bool):
+            bad(field_, f"{ref} = {value!r}: needs true or false")
+            return False, None
+        if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))
+                              or not math.isfinite(value) or value <= 0):
+            bad(field_, f"{ref} = {value!r}: needs a positive number")
+            return False, None
+        if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
+            bad(field_, f"{ref} = {value!r}: needs a whole number >= 1")
+            return False, None
+        if kind is str and value not in option.choices:
+            bad(field_, f"{ref} = {value!r}: needs one of {', '.join(option.choices)}")
+            return False, None
+        types[ref] = registry.OPTION_TYPES[kind]
+        return True, kind(value)
+
     def typed(field_: str, ref: Any, value: Any) -> tuple[bool, Any]:
         """Check ``ref`` names a settable variable and type ``value`` as it; record problems."""
         from orchestrator.cosim.master import MissingFMUError, fmi_value, variable_type
@@ -276,39 +285,13 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
             bad(field_, f"{ref!r} is not instance.parameter")
             return False, None
         inst, _, var = ref.partition(".")
-        if inst == "front" and engine == "front":
-            if var not in FRONT_OPTIONS:
-                bad(field_, f"front has no option {var!r}; options: {', '.join(FRONT_OPTIONS)}")
-                return False, None
-            kind = FRONT_OPTIONS[var][0]
-            if kind is float and (isinstance(value, bool) or not isinstance(value, (int, float))
-                                  or not math.isfinite(value) or value <= 0):
-                bad(field_, f"{ref} = {value!r}: needs a positive number")
-                return False, None
-            if kind is int and (isinstance(value, bool) or not isinstance(value, int) or value < 1):
-                bad(field_, f"{ref} = {value!r}: needs a whole number >= 1")
-                return False, None
-            if kind is str and value not in FRONT_CHOICES.get(var, ()):
-                bad(field_, f"{ref} = {value!r}: needs one of {', '.join(FRONT_CHOICES[var])}")
-                return False, None
-            types[ref] = {float: "Real", int: "Integer", str: "String"}[kind]
-            return True, kind(value)
-        if inst == "ordering" and engine == "ordering":
-            if var not in ORDERING_OPTIONS:
-                bad(field_, f"ordering has no option {var!r}; options: {', '.join(ORDERING_OPTIONS)}")
-                return False, None
-            if not isinstance(value, bool):
-                bad(field_, f"{ref} = {value!r}: needs true or false")
-                return False, None
-            types[ref] = "Boolean"
-            return True, value
+        if inst == engine and runs_on.options:
+            return typed_option(field_, ref, var, value)
         if scenario is None or ref in bad_refs:
             return False, None
         try:
-            if engine in ("reference", "front", "ordering"):  # typed from the model code: no FMU files needed
-                from orchestrator.sweep.engines import reference_variable_type
-
-                t = types.get(ref) or reference_variable_type(inst, var, f"{ref}")
+            if runs_on.variable_type is not None:  # e.g. from the model code: no FMU files needed
+                t = types.get(ref) or runs_on.variable_type(scenario.system, inst, var, f"{ref}")
             else:
                 t = types.get(ref) or variable_type(scenario.system, inst, var, f"{ref}")
         except MissingFMUError as exc:  # not the spec's fault: said once per FMU, naming the system
@@ -446,18 +429,10 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
 
     if not raw_grid and not raw_cases:
         problems.append(f"{where}: field 'grid': empty; a sweep needs at least one axis in 'grid' or 'cases'")
-    if engine == "front" and scenario is not None and "controller" in scenario.system.instances:
-        bad("scenario", "the front engine simulates the front's LQR gains and passive itself; give a passive "
-                        "scenario (e.g. passive-P1)")
-    if engine == "ordering" and scenario is not None and "controller" not in scenario.system.instances:
-        bad("scenario", "the ordering engine runs the Section V controllers; give a scenario with a controller "
-                        "on the true states (e.g. ideal-P1)")
-    if engine in ("reference", "front", "ordering") and scenario is not None:
-        from orchestrator.sweep.engines import reference_problems
-
+    if runs_on.problems is not None and scenario is not None:
         refs = (set(fixed) | set(grid) | set(case_refs)) - bad_refs
-        for msg in reference_problems(scenario.system, refs):
-            bad("engine", msg)
+        for field_, msg in runs_on.problems(scenario.system, refs):
+            bad(field_, msg)
     problems += [f"{msg}; its variables type the settings of {where}" for msg in missing_fmus.values()]
     if problems:
         raise InputError("\n".join(problems))
