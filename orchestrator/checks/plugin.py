@@ -165,7 +165,8 @@ class Cosim:
         ``pytest.raises(CoSimulationError)``.
         """
         __tracebackhide__ = True
-        from orchestrator.checks.runner import apply_builds, apply_overrides, load_check_scenario, resolve_scenario
+        from orchestrator.checks.parse import resolve_scenario
+        from orchestrator.checks.runner import apply_builds, apply_overrides, load_check_scenario
         from orchestrator.checks.runner import run as run_checked
         from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
         from orchestrator.cosim.scenarios import Scenario

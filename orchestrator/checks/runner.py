@@ -20,16 +20,8 @@ from typing import Any
 
 import pandas as pd
 
-from orchestrator.checks.spec import (
-    PLUGIN_FIELDS,
-    SUFFIX,
-    BuildSpec,
-    ScenarioFileError,
-    ScenarioSpec,
-    parse_spec,
-    read_scenario_file,
-    scenario_name,
-)
+from orchestrator.checks.parse import parse_spec, read_scenario_file
+from orchestrator.checks.spec import PLUGIN_FIELDS, BuildSpec, ScenarioFileError, ScenarioSpec, scenario_name
 from orchestrator.checks.workspace import Workspace
 from orchestrator.cosim.master import fmi_value, parse_setting, time_function, variable_type
 from orchestrator.cosim.scenarios import (
@@ -38,7 +30,6 @@ from orchestrator.cosim.scenarios import (
     load_scenario,
     result_kpis,
     run_scenario,
-    scenario_names,
 )
 from plant_fmu.errors import InputError
 
@@ -71,39 +62,6 @@ class CosimResult:
     scenario: Scenario = field(repr=False)
 
 
-def resolve_scenario(ref: str | Path, base_dir: Path) -> str | Path:
-    """Where the scenario ``ref`` is: a file (relative to ``base_dir`` first) or a bundle scenario name.
-
-    In order: ``base_dir / ref`` if that is a file; for a bare name also
-    ``base_dir / "<ref>.scenario.json"``; then a scenario of the bundle (``ref`` or
-    ``<ref>.json`` in its scenario folder). An absolute path is taken as it is.
-
-    Raises
-    ------
-    InputError
-        Naming where it looked and the bundle's scenarios.
-    """
-    path = Path(ref)
-    if path.is_absolute():
-        if not path.is_file():
-            raise InputError(f"scenario file {path} not found")
-        return path
-    looked = [base_dir / path]
-    if (base_dir / path).is_file():
-        return (base_dir / path).resolve()
-    if not path.suffix and len(path.parts) == 1:
-        local = base_dir / f"{ref}{SUFFIX}"
-        looked.append(local)
-        if local.is_file():
-            return local.resolve()
-        if (SCENARIO_DIR / f"{ref}.json").is_file():
-            return str(ref)
-    elif len(path.parts) == 1 and (SCENARIO_DIR / path.name).is_file():
-        return str(path.stem)
-    raise InputError(f"scenario {str(ref)!r} not found: looked for {', '.join(str(p) for p in looked)} and among the "
-                     f"bundle's scenarios ({', '.join(scenario_names())})")
-
-
 def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
                         stop_time: float | None = None) -> tuple[Scenario, ScenarioSpec | None]:
     """The scenario ``ref`` (resolved already) and, for a file, its plugin fields.
@@ -115,7 +73,7 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
     Parameters
     ----------
     ref : str or Path
-        A bundle scenario name or a scenario file (see :func:`resolve_scenario`).
+        A bundle scenario name or a scenario file (see :func:`orchestrator.checks.parse.resolve_scenario`).
     workspace : Workspace, optional
         Where the stripped copy goes (default: a system temporary folder).
     stop_time : float, optional
