@@ -14,7 +14,7 @@ damper table) follow the variant's plant. On the reference simulator with the tr
    road's own calibration target; P1+25 % is the rescaled P1 × 1.25;
 2. the seven controllers of the Section V report run on the three roads;
 3. the paper's Section V findings on P1, P2 and P1+25 %
-   (:func:`orchestrator.report.section5.findings`) are checked on these KPIs.
+   (:func:`orchestrator.report.findings.findings`) are checked on these KPIs.
 
 Measures: per road the findings that agree (``agree_P1`` …) and that could be checked
 (``checked_P1`` …), the totals, the road scales, the adaptive controllers' comfort gains and
@@ -60,8 +60,8 @@ _SHARED = ("m_c", "m_w", "c_c", "c_w", "friction_chassis_force", "friction_chass
 
 def run_ordering(system, stop_time: float, options: Mapping[str, Any]) -> dict[str, Any]:
     """The measures of one variant (:data:`ORDERING_MEASURES` and ``differs``); see the module docstring."""
-    from orchestrator.report.section5 import CONTROLLERS, kpi_frame
-    from orchestrator.report.section5 import findings as section5_findings
+    from orchestrator.report.findings import findings as section5_findings
+    from orchestrator.report.runs import CONTROLLERS, kpi_frame
     from plant_fmu.roads import road_spec
 
     opt = ORDERING.option_values(options)

@@ -31,6 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from orchestrator.cosim.bundled import DESIGN_FILE
 from orchestrator.results import write_csv, write_text
 from orchestrator.studies.common import md_table
 from orchestrator.sweep.engines import reference_engine_problems, reference_setup, reference_type
@@ -39,7 +40,6 @@ from plant_fmu.errors import InputError
 
 #: The study's spec, in :data:`orchestrator.studies.SPEC_DIR` (without ``.json``).
 SPEC = "passive_front"
-DESIGN_FILE = Path(__file__).resolve().parents[1] / "data" / "redesign.json"
 
 #: Options of the front engine (pseudo-instance ``front``).
 FRONT_OPTIONS: dict[str, Option] = {
