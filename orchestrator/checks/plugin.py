@@ -24,6 +24,11 @@ The plugin writes into a temporary folder of its own per pytest process, so per 
 (:class:`~orchestrator.checks.workspace.Workspace`): built FMUs, stripped scenario copies. An
 item writes only its own files (a reference, ``<name>.diff.png`` beside its scenario file),
 and each item runs on one worker. Nothing uses pytest's cache: ``-p no:cacheprovider`` is fine.
+
+Why this module is over 400 lines: it is the plugin pytest loads by its entry point, and holds
+only what pytest calls (its hooks, the fixture, the collector and items of scenario files),
+each a few dozen lines; what a file asks is read by :mod:`orchestrator.checks.parse` and what
+runs is :mod:`orchestrator.checks.runner`'s.
 """
 
 from __future__ import annotations

@@ -33,6 +33,11 @@ Seeds go to ``road.seed`` by default: the phases of an ISO 8608 road, which act 
 A point's id (:func:`point_id`) is a hash of its typed settings and of the spec's scenario,
 engine and stop time: the same point in another spec, or after the spec's other points
 changed, has the same id, which is what lets a sweep resume.
+
+Why this module is over 400 lines: :func:`spec_from_dict` checks the fields of one file against
+its scenario in one pass, so that every problem of the file is said at once; its checks share
+what they found (the problems, the typed settings, the settings already refused), which a
+split would pass around instead.
 """
 
 from __future__ import annotations
