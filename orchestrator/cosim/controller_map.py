@@ -36,6 +36,11 @@ file and entry.
 
 :func:`place_controller` returns an ordinary :class:`~orchestrator.cosim.master.System`: every
 host, export and check path runs it as it runs ours.
+
+Why this module is over 400 lines: :func:`place_controller` checks a map against the FMU's
+model description and the rig in one pass, so that every problem of a map is refused at once,
+and its wiring reads what those checks found; the map's reading (:func:`read_map`,
+:func:`own_controller`) is the smaller rest.
 """
 
 from __future__ import annotations
