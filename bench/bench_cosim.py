@@ -122,14 +122,14 @@ def through_cli(scenario: str, stop: float, out: Path) -> dict:
 def clock_overhead(n: int = 200_000) -> float:
     """Seconds per call that the timing wrapper adds inside its clocked region, from a no-op
     ctypes call wrapped the same way (``Execution(timing=True)``)."""
-    from orchestrator.cosim.master import _timed
+    from orchestrator.cosim.slave import timed
 
     libc = ctypes.CDLL(None)
     noop = libc.memccpy  # four arguments like fmi2SetReal, fmi2DoStep, fmi2GetReal; copies 0 bytes
     noop.argtypes = [ctypes.c_void_p, ctypes.c_void_p, ctypes.c_int, ctypes.c_size_t]
     buf = ctypes.create_string_buffer(8)
     probe = type("Probe", (), {})()
-    wrapped = _timed(probe, noop)
+    wrapped = timed(probe, noop)
     best = float("inf")
     for _ in range(5):
         t0 = time.perf_counter()
@@ -286,8 +286,9 @@ def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] |
     own). None without a C compiler."""
     import shutil
     import subprocess
+    from dataclasses import replace
 
-    from orchestrator.cosim import master
+    from orchestrator.cosim import execution
     from orchestrator.cosim.scenarios import load_scenario
 
     cc = shutil.which("cc") or shutil.which("gcc")
@@ -301,20 +302,23 @@ def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] |
     for fn, args in ((lib.set_real, ptr), (lib.get_real, ptr),
                      (lib.do_step, [ctypes.c_void_p, ctypes.c_double, ctypes.c_double, ctypes.c_int])):
         fn.argtypes, fn.restype = args, ctypes.c_int
-    loop = master.Execution._loop
+    step = execution.Execution._step
     found: dict[str, float] = {}
 
-    def measuring(self, plan, rec, n_steps, h, *rest):
-        noop = [(lib.set_real, *e[1:8], lib.do_step, lib.get_real, *e[10:]) for e in plan]
+    def measuring(self, n_steps, stop_requested):
+        real = self._records
+        self._records = {n: replace(r, set_real=lib.set_real, do_step=lib.do_step, get_real=lib.get_real)
+                         for n, r in real.items()}
         t0 = time.perf_counter()
-        loop(self, noop, rec, n_steps, h, *rest)
+        step(self, n_steps, stop_requested)
         found["loop"] = time.perf_counter() - t0
         found["steps"] = n_steps
         found["kind"] = self.loop_kind
+        self._records = real
         if self.loop_kind == "compiled":  # C calling C: the calls themselves cost nanoseconds, all the master's
             found["calls"] = 0.0
-            return loop(self, plan, rec, min(n_steps, 1), h, *rest)
-        calls = [(e[1], e[2], e[3], e[4], e[10], e[11], e[12]) for e in plan]
+            return step(self, min(n_steps, 1), stop_requested)
+        calls = [(r.component, r.in_vr, r.n_in, r.in_val, r.out_vr, r.n_out, r.out_val) for r in real.values()]
         set_real, do_step, get_real = lib.set_real, lib.do_step, lib.get_real
         t0 = time.perf_counter()
         for n in range(n_steps):
@@ -326,13 +330,15 @@ def master_own_us(scenario: str, stop: float, work: Path) -> tuple[float, str] |
                 if n_out:
                     get_real(comp, out_vr, n_out, out_val)
         found["calls"] = time.perf_counter() - t0
-        return loop(self, plan, rec, min(n_steps, 1), h, *rest)
+        return step(self, min(n_steps, 1), stop_requested)
 
-    master.Execution._loop = measuring
+    sc = load_scenario(scenario)
+    h = sc.system.step
+    execution.Execution._step = measuring
     try:
-        master.Execution(load_scenario(scenario).system).run(stop)
+        execution.Execution(sc.system).run(stop)
     finally:
-        master.Execution._loop = loop
+        execution.Execution._step = step
     return 1e6 * (found["loop"] - found["calls"]) / found["steps"], found["kind"]
 
 

@@ -11,7 +11,7 @@ def _fmpy_logger_stays_valid():
     given; ``simulate_fmu`` leaves it at a logger freed on return. Point it back at the
     master's permanent logger after every test, as the master does for its own runs."""
     yield
-    from orchestrator.cosim.master import heal_fmpy_logger
+    from orchestrator.cosim.workarounds import heal_fmpy_logger
 
     heal_fmpy_logger()
 
@@ -30,7 +30,7 @@ def pytest_unconfigure(config):
     interpreter exit aborts the process (README "Which runtime"), after every test passed. Then
     leave with the session's status before that teardown; otherwise exit as usual."""
     if _EXIT_STATUS and not hasattr(config, "workerinput"):
-        from orchestrator.cosim.master import exit_process, pythonfmu_binaries_loaded
+        from orchestrator.cosim.workarounds import exit_process, pythonfmu_binaries_loaded
 
         if pythonfmu_binaries_loaded():
-            exit_process(_EXIT_STATUS[-1], fmus_loaded=True)
+            exit_process(_EXIT_STATUS[-1])

@@ -5,13 +5,17 @@ from __future__ import annotations
 
 import math
 from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 
 from orchestrator.cosim import cloop
-from orchestrator.cosim.master import CoSimulationError, Execution, _Blocks, _StepRefused
+from orchestrator.cosim.execution import CoSimulationError, Execution
+from orchestrator.cosim.loop import StepRecord
+from orchestrator.cosim.recording import Blocks
 from orchestrator.cosim.scenarios import load_scenario
+from orchestrator.cosim.slave import StepRefused
 
 pytestmark = pytest.mark.skipif(not cloop.available(), reason="the compiled loop is not built (no C compiler at "
                                 "install time): the master runs its Python loop")
@@ -99,8 +103,10 @@ class _Fake:
         return 0
 
     def entry(self, copies=(), conv=()):
-        return (self.set_fn, None, self.in_vr, self.n_in, self.in_val, list(copies), list(conv), [], self.step_fn,
-                self.get_fn, self.out_vr, self.n_out, self.out_val, self.name)
+        """The loop's record of this FMU; ``copies`` and ``conv`` name their source FMUs."""
+        return StepRecord(self.name, None, self.set_fn, self.step_fn, self.get_fn, self.in_vr, self.n_in, self.in_val,
+                          self.out_vr, self.n_out, self.out_val, tuple((k, f.out_val, j) for k, f, j in copies),
+                          tuple((k, f.out_val, j, a, b) for k, f, j, a, b in conv))
 
 
 class _Keep:
@@ -118,27 +124,31 @@ def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50, block=None)
     mid = _Fake("mid", 2, 2, fail_at=fail_at, status=status)
     dst = _Fake("dst", 3, 1)
     # copies, and conversions a * v + b with values where a fused multiply-add would round differently
-    plan = [src.entry(), mid.entry(copies=[(0, src, 2)], conv=[(1, src, 1, 1 / 3.6, 0.1)]),
-            dst.entry(copies=[(0, mid, 1), (2, src, 0)], conv=[(1, mid, 0, 1e5 + 1 / 7, -273.15)])]
-    col_src = [(src, 0), (src, 1), (src, 2), (mid, 0), (mid, 1), (dst, 0)]
+    records = {"src": src.entry(), "mid": mid.entry(copies=[(0, src, 2)], conv=[(1, src, 1, 1 / 3.6, 0.1)]),
+               "dst": dst.entry(copies=[(0, mid, 1), (2, src, 0)], conv=[(1, mid, 0, 1e5 + 1 / 7, -273.15)])}
+    col_src = [(src.out_val, 0), (src.out_val, 1), (src.out_val, 2), (mid.out_val, 0), (mid.out_val, 1),
+               (dst.out_val, 0)]
     keep = _Keep()
-    rec = _Blocks(block or steps + 1, col_src, [keep] if block else [])
+    rec = Blocks(block or steps + 1, col_src, [keep] if block else [])
     rec.rows[0] = 0.0  # the master records row 0 before the loop
-    ex = Execution.__new__(Execution)
-    ex.progress, ex.timing, ex._n_done = None, kind == "python", 0  # the timing mode runs the Python loop
+    rec.done = 0
+    ex = Execution.__new__(Execution)  # the step phase alone, over the records
+    ex.progress, ex.timing = None, kind == "python"  # the timing mode runs the Python loop
+    ex.system = SimpleNamespace(order=["src", "mid", "dst"], step=1e-3, algorithm="jacobi" if jacobi else "gs")
+    ex._rec, ex._records, ex._stop_time = rec, records, steps * 1e-3
     error = None
     try:
-        ex._loop(plan, rec, steps, 1e-3, jacobi, [], 10, steps * 1e-3)
-    except _StepRefused as exc:
+        ex._step(steps, [])
+    except StepRefused as exc:
         error = str(exc)
     assert ex.loop_kind == kind
     if block:
-        rec.hand_over(ex._n_done)
+        rec.hand_over(rec.done)
         rows = np.concatenate([b for _, b in keep.blocks])
         assert [f for f, _ in keep.blocks] == list(range(0, len(rows), block))  # consecutive blocks
     else:
         rows = rec.rows
-    return rows, ex._n_done, error, [f.calls for f in (src, mid, dst)]
+    return rows, rec.done, error, [f.calls for f in (src, mid, dst)]
 
 
 @pytest.mark.parametrize("jacobi", [False, True], ids=["gauss-seidel", "jacobi"])

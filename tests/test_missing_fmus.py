@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cosim import master
+from orchestrator.cosim import fmu_lookup, master
 from plant_fmu.errors import InputError
 
 HINT = ("run from the project folder, set SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR'")
@@ -19,8 +19,8 @@ def no_fmus(tmp_path, monkeypatch):
     """A machine where the bundle's FMU files are nowhere to be found."""
     empty = tmp_path / "no-fmus"
     empty.mkdir()
-    monkeypatch.setattr(master, "fmu_dirs", lambda: [empty])
-    monkeypatch.setattr(master, "FMU_DIR", empty)
+    monkeypatch.setattr(fmu_lookup, "fmu_dirs", lambda: [empty])
+    monkeypatch.setattr(fmu_lookup, "FMU_DIR", empty)
     return empty
 
 

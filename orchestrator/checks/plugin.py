@@ -83,11 +83,11 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     if ws is not None:
         ws.cleanup()
     _OPEN_CONFIGS[0] -= 1
-    master = sys.modules.get("orchestrator.cosim.master")
-    if (_OPEN_CONFIGS[0] > 0 or master is None or not master._FMU_LIBRARIES_LOADED or not _SESSION_STATUS
-            or hasattr(config, "workerinput") or not master.pythonfmu_binaries_loaded()):
+    workarounds = sys.modules.get("orchestrator.cosim.workarounds")  # imported by every co-simulation
+    if (_OPEN_CONFIGS[0] > 0 or workarounds is None or not _SESSION_STATUS
+            or hasattr(config, "workerinput") or not workarounds.pythonfmu_binaries_loaded()):
         return
-    master.exit_process(_SESSION_STATUS[-1])
+    workarounds.exit_process(_SESSION_STATUS[-1])
 
 
 def _workspace(config: pytest.Config) -> Workspace:

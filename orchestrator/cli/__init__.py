@@ -27,7 +27,7 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from orchestrator.cosim.master import Terminated, terminate_as_interrupt
+    from orchestrator.cosim.workarounds import Terminated, terminate_as_interrupt
 
     args = build_parser().parse_args(argv)
     terminate_as_interrupt()  # SIGTERM cleans up like Ctrl-C: partial result kept, temporaries and lock removed
@@ -63,7 +63,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def console() -> None:
     """The ``suspension`` command: :func:`main`, then an exit that pythonfmu cannot spoil."""
-    from orchestrator.cosim.master import exit_process
+    from orchestrator.cosim.workarounds import exit_process
 
     exit_process(main())
 

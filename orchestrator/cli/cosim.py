@@ -14,7 +14,7 @@ def apply_settings(system, items: list[str] | None) -> dict[str, object]:
 
     A parameter is set on its instance; an input no connection feeds is given that fixed value
     (as a system's ``inputs``); a connected input is refused, naming its connection."""
-    from orchestrator.cosim.master import parse_setting, variable_type
+    from orchestrator.cosim.values import parse_setting, variable_type
 
     done: dict[str, object] = {}
     for item in items or []:
@@ -91,7 +91,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     import math
 
     from orchestrator.analysis.kpis import MAX_COMFORT_DT, comfort_filter_valid
-    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted, Execution
+    from orchestrator.cosim.execution import CoSimulationError, CoSimulationInterrupted, Execution
     from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, replace_controller, run_scenario
     from orchestrator.results import FORMATS, ResultWriter, check_output, check_space, claim
 

@@ -33,7 +33,7 @@ def cmd_report(args: argparse.Namespace) -> int:
 
 
 def _report(args: argparse.Namespace, roads: list[str], ctrls: list[str], own: list, out: Path) -> int:
-    from orchestrator.cosim.master import CoSimulationError
+    from orchestrator.cosim.execution import CoSimulationError
     from orchestrator.report.section5 import run_all, write_report
 
     n = len(ctrls) + len(own)

@@ -24,10 +24,13 @@ from __future__ import annotations
 import ctypes
 import importlib.util
 import os
+from collections.abc import Sequence
 from ctypes import addressof, c_double, c_int, c_longlong, c_void_p
 from typing import Any
 
 import numpy as np
+
+from .loop import StepRecord
 
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
@@ -86,41 +89,43 @@ def _pointer(obj: Any) -> int:
 
 
 class CompiledPlan:
-    """The master's plan (one entry per FMU, in stepping order) as the C loop's arrays."""
+    """The loop's records (:class:`~orchestrator.cosim.loop.StepRecord`, one per FMU, in stepping
+    order) as the C loop's arrays."""
 
-    def __init__(self, fn, plan, rows: np.ndarray, col_src, h: float, jacobi: bool):
+    def __init__(self, fn, records: Sequence[StepRecord], rows: np.ndarray, col_src, h: float, jacobi: bool):
         self._fn = fn
-        self.names = [e[13] for e in plan]
+        self.names = [r.name for r in records]
         ptrs = lambda xs: np.array(xs, dtype=np.uintp)  # noqa: E731
         ints = lambda xs: np.array(xs, dtype=np.int64)  # noqa: E731
         comps, sets, steps, gets = [], [], [], []
         in_vr, n_in, in_val, out_vr, n_out, out_val = [], [], [], [], [], []
         cp_start, cp_dst, cp_src = [0], [], []
         cv_start, cv_dst, cv_src, cv_a, cv_b = [0], [], [], [], []
-        for (set_fn, comp, ivr, ni, ival, copies, conv, manips, step_fn, get_fn, ovr, no, oval, _) in plan:
-            if manips:
+        for r in records:
+            if r.manipulators:
                 raise ValueError("an input is a function of time")
-            addrs = [_function_address(f) for f in (set_fn, step_fn, get_fn)]
+            addrs = [_function_address(f) for f in (r.set_real, r.do_step, r.get_real)]
             if None in addrs:
                 raise ValueError("an FMI function is not a C function")
+            ni, no = r.n_in, r.n_out
             sets.append(addrs[0])
             steps.append(addrs[1])
             gets.append(addrs[2])
-            comps.append(_pointer(comp))
-            in_vr.append(_pointer(ivr) if ni else 0)
+            comps.append(_pointer(r.component))
+            in_vr.append(_pointer(r.in_vr) if ni else 0)
             n_in.append(ni)
-            in_val.append(_pointer(ival) if ni else 0)
-            out_vr.append(_pointer(ovr) if no else 0)
+            in_val.append(_pointer(r.in_val) if ni else 0)
+            out_vr.append(_pointer(r.out_vr) if no else 0)
             n_out.append(no)
-            out_val.append(_pointer(oval) if no else 0)
-            base = _pointer(ival) if ni else 0
-            for k, src, j in copies:
+            out_val.append(_pointer(r.out_val) if no else 0)
+            base = _pointer(r.in_val) if ni else 0
+            for k, src, j in r.copies:
                 cp_dst.append(base + 8 * k)
-                cp_src.append(addressof(src.out_val) + 8 * j)
+                cp_src.append(addressof(src) + 8 * j)
             cp_start.append(len(cp_dst))
-            for k, src, j, a, b in conv:
+            for k, src, j, a, b in r.conversions:
                 cv_dst.append(base + 8 * k)
-                cv_src.append(addressof(src.out_val) + 8 * j)
+                cv_src.append(addressof(src) + 8 * j)
                 cv_a.append(float(a))
                 cv_b.append(float(b))
             cv_start.append(len(cv_dst))
@@ -131,9 +136,9 @@ class CompiledPlan:
                         ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst), ptrs(cp_src),
                         ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
                         np.array(cv_b, dtype=np.float64)]
-        self._cols = ptrs([addressof(s.out_val) + 8 * j for s, j in col_src])
+        self._cols = ptrs([addressof(buf) + 8 * j for buf, j in col_src])
         self._fail = np.zeros(3, dtype=np.int64)
-        self._args = (float(h), int(bool(jacobi)), len(plan), *(a.ctypes.data for a in self._arrays),
+        self._args = (float(h), int(bool(jacobi)), len(records), *(a.ctypes.data for a in self._arrays),
                       rows.ctypes.data)
         self._tail = (rows.shape[1], self._cols.ctypes.data, self._fail.ctypes.data)
 
@@ -150,12 +155,13 @@ class CompiledPlan:
         return int(done), None
 
 
-def compile_plan(plan, rows: np.ndarray, col_src, h: float, jacobi: bool) -> CompiledPlan | None:
-    """The plan for the C loop, or None where the Python loop must run it (see the module)."""
+def compile_plan(records: Sequence[StepRecord], rows: np.ndarray, col_src, h: float,
+                 jacobi: bool) -> CompiledPlan | None:
+    """The records for the C loop, or None where the Python loop must run them (see the module)."""
     fn = steps_function()
     if fn is None:
         return None
     try:
-        return CompiledPlan(fn, plan, rows, col_src, h, jacobi)
+        return CompiledPlan(fn, records, rows, col_src, h, jacobi)
     except ValueError:
         return None

@@ -51,7 +51,9 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
-from orchestrator.cosim.master import System, check_system, coupling, fmi_value
+from orchestrator.cosim.system import System
+from orchestrator.cosim.system_check import check_system
+from orchestrator.cosim.values import coupling, fmi_value
 from plant_fmu.errors import InputError
 
 #: FMI versions of the container interface the toolbox builds.

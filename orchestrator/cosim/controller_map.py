@@ -105,7 +105,7 @@ class OwnController:
 
 def read_map(path: str | Path) -> dict[str, Any]:
     """A map file's JSON object; errors name the file."""
-    from orchestrator.cosim.master import read_json
+    from orchestrator.cosim.json_files import read_json
 
     data = read_json(Path(path))
     if not isinstance(data, dict):
@@ -241,7 +241,7 @@ def _close(name: str, names: list[str]) -> str:
 
 def _true_states() -> dict[str, str]:
     """Estimator signal -> the true state the ideal rig feeds our controller in its place."""
-    from orchestrator.cosim.master import read_json
+    from orchestrator.cosim.json_files import read_json
     from orchestrator.cosim.scenarios import SYSTEM_DIR
 
     def feeds(name: str) -> dict[str, str]:
@@ -299,7 +299,8 @@ def place_controller(system, own: OwnController):
     """
     import copy
 
-    from orchestrator.cosim.master import Connection, InstanceSpec, fmi_value, unit_conversion
+    from orchestrator.cosim.system import Connection, InstanceSpec
+    from orchestrator.cosim.values import fmi_value, unit_conversion
 
     where = own.map_source
     if CONTROLLER not in system.instances:

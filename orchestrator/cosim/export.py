@@ -15,7 +15,9 @@ from pathlib import Path
 from typing import Any
 from xml.etree.ElementTree import Element, SubElement, indent, tostring
 
-from orchestrator.cosim.master import System, check_system, coupling
+from orchestrator.cosim.system import System
+from orchestrator.cosim.system_check import check_system
+from orchestrator.cosim.values import coupling
 from plant_fmu.errors import InputError
 
 OSP_NS = "http://opensimulationplatform.com/MSMI/OSPSystemStructure"

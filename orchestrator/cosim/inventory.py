@@ -14,7 +14,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from orchestrator.cosim.build import SLAVES
-from orchestrator.cosim.master import fmu_dirs, fmu_origin
+from orchestrator.cosim.fmu_lookup import fmu_dirs, fmu_origin
 from orchestrator.results import atomic_write
 from plant_fmu.errors import InputError
 

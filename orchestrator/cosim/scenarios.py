@@ -22,7 +22,11 @@ from importlib import resources
 from pathlib import Path
 from typing import Any
 
-from orchestrator.cosim.master import Execution, RunResult, System, load_system, read_json, time_function
+from orchestrator.cosim.execution import Execution, RunResult
+from orchestrator.cosim.json_files import read_json
+from orchestrator.cosim.loaders import load_system
+from orchestrator.cosim.system import System
+from orchestrator.cosim.values import time_function
 from plant_fmu.errors import InputError
 from plant_fmu.roads import DEFAULT_PROFILE, ROAD_ENDS, load_road, road_names
 

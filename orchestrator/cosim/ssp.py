@@ -48,7 +48,9 @@ from typing import Any
 from urllib.parse import quote, unquote, urlsplit
 from xml.etree import ElementTree as ET
 
-from orchestrator.cosim.master import Connection, InstanceSpec, System, check_system, coupling, fmi_value
+from orchestrator.cosim.system import Connection, InstanceSpec, System
+from orchestrator.cosim.system_check import check_system
+from orchestrator.cosim.values import coupling, fmi_value
 from plant_fmu.errors import InputError
 
 SSD = "http://ssp-standard.org/SSP1/SystemStructureDescription"

@@ -1,0 +1,60 @@
+"""Where a system's FMU files are found, and the one message for one that is not there.
+
+A system names its FMUs by file name; relative names are looked for beside the system file,
+then in :func:`fmu_dirs`: ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own) and the bundle's
+(:func:`bundled_fmu_dir`). The sidecar of a run records which of them each FMU came from
+(:func:`fmu_origin`).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+from plant_fmu.errors import InputError
+
+
+def bundled_fmu_dir() -> Path:
+    """The bundle's own FMUs: ``orchestrator/fmus/`` of an installed wheel (package data), else
+    the checkout's ``fmus/`` (a checkout or an editable install: the folder beside the packages)."""
+    installed = Path(__file__).resolve().parents[1] / "fmus"
+    if installed.is_dir():
+        return installed
+    return Path(__file__).resolve().parents[2] / "fmus"
+
+
+def fmu_dirs() -> list[Path]:
+    """Where systems look for their FMUs (after the system file's own folder), in order:
+    ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own), then the bundle's (:func:`bundled_fmu_dir`)."""
+    env = os.environ.get("SUSPENSION_FMU_DIR")
+    dirs = [Path(env)] if env else []
+    return [*dirs, Path.cwd() / "fmus", bundled_fmu_dir()]
+
+
+def fmu_origin(path: Path) -> str:
+    """Which place of :func:`fmu_dirs` (or else) an FMU file comes from, in words (for the sidecar)."""
+    folder = Path(path).resolve().parent
+    env = os.environ.get("SUSPENSION_FMU_DIR")
+    if env and folder == Path(env).resolve():
+        return "SUSPENSION_FMU_DIR"
+    if folder == bundled_fmu_dir().resolve():  # also when ./fmus is the checkout's
+        return "installed package" if folder.parent.name == "orchestrator" else "checkout"
+    if folder == (Path.cwd() / "fmus").resolve():
+        return "./fmus"
+    return "the system's own path"
+
+
+#: The bundle's FMU folder (:func:`bundled_fmu_dir`), where a system without a folder of its own looks first.
+FMU_DIR = bundled_fmu_dir()
+
+
+class MissingFMUError(InputError):
+    """An FMU file a system names is not there (:func:`fmu_not_found` says where it was looked for)."""
+
+
+def fmu_not_found(fmu: Path | str, source: str = "", instance: str = "") -> str:
+    """The one message for an FMU file that is not there, on every path that needs one: where
+    it was looked for and how to get it (``SUSPENSION_FMU_DIR``, ``suspension build-fmus --dest``)."""
+    where = f"{source}: instances.{instance}: " if source and instance else f"{source}: " if source else ""
+    return (f"{where}FMU file {fmu} not found (also looked in {', '.join(str(d) for d in fmu_dirs())}; run from "
+            "the project folder, set SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")

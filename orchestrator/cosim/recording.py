@@ -1,0 +1,94 @@
+"""Observers of a run: the recording buffer (:class:`Blocks`) and what a streamed run hands its
+blocks to (:class:`Recorder`); a run held in memory becomes a DataFrame (:func:`frame`).
+
+The loops write one row per tick into the buffer; nothing that records lives in the algorithm
+beyond that row. A buffer holds ``size`` ticks: the whole run, or for a streamed run
+:data:`BLOCK_TICKS` at a time, each full block handed to the recorders as the run goes.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+#: Ticks per recording block of a streamed run: the master holds this many rows of the recorded
+#: signals (2**15 x 8 B per signal: 10.7 MB for the 41 outputs of est-P1) and hands each full
+#: block to its recorders, so memory stays flat in the run length.
+BLOCK_TICKS = 2**15
+
+
+class Recorder:
+    """What a streamed run hands its recorded signals to (:meth:`~orchestrator.cosim.execution.Execution.run`,
+    ``recorders``).
+
+    :meth:`open` is called once before tick 0 with the column names (``instance.variable``)
+    and the step (s); :meth:`block` with consecutive blocks of ticks, ``rows[k]`` being tick
+    ``first + k`` (one value per column; the array is reused after the call returns).
+    """
+
+    def open(self, columns: Sequence[str], step: float) -> None:  # pragma: no cover - interface
+        pass
+
+    def block(self, first: int, rows: np.ndarray) -> None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+class Blocks:
+    """The recording buffer: ``size`` ticks of the recorded signals, tick ``m`` in row ``m - first``.
+
+    Held whole (a run in memory: one block for the run) or handed to ``sinks`` block by block.
+    ``col_src`` gives each column's source: ``(output buffer, index)`` of a slave; ``done`` is
+    the last tick recorded (-1 before tick 0)."""
+
+    def __init__(self, size: int, col_src: list, sinks: Sequence[Recorder]):
+        self.rows = np.full((size, len(col_src)), np.nan)
+        self.first = 0
+        self.done = -1
+        self.col_src = col_src
+        self.copies = None  # (column offset, source array, bytes) per slave, see block_copies
+        self.sinks = list(sinks)
+
+    @property
+    def last(self) -> int:
+        """The last tick that fits in the buffer."""
+        return self.first + len(self.rows) - 1
+
+    def record(self, n: int) -> None:
+        """Tick ``n``: every column's value, read from its source now."""
+        row = self.rows[n - self.first]
+        for k, (buf, j) in enumerate(self.col_src):
+            row[k] = buf[j]
+        self.done = n
+
+    def hand_over(self, upto: int) -> None:
+        """Give ticks ``first .. upto`` to the sinks; the buffer then starts at ``upto + 1``."""
+        k = upto - self.first + 1
+        if k > 0 and self.sinks:
+            for sink in self.sinks:
+                sink.block(self.first, self.rows[:k])
+            self.first = upto + 1
+
+
+def block_copies(slaves: Mapping[str, Any], columns: list[tuple[str, str]], rows: np.ndarray):
+    """(column offset, source array, bytes) per slave when each slave's recorded columns are
+    its first outputs in buffer order (every output recorded), else None (copy one by one)."""
+    blocks, k = [], 0
+    for name, s in slaves.items():
+        mine = [v for i, v in columns if i == name]
+        if not mine:
+            continue
+        if columns[k:k + len(mine)] != [(name, v) for v in mine] or s.outputs[:len(mine)] != mine:
+            return None
+        blocks.append((8 * k, s.out_val, 8 * len(mine)))
+        k += len(mine)
+    return blocks if k == len(columns) and rows.flags.c_contiguous else None
+
+
+def frame(rows: np.ndarray, h: float, columns: list[tuple[str, str]]) -> pd.DataFrame:
+    """The recorded ticks as a DataFrame: ``time`` (tick x ``h``, s) and one ``instance.variable`` column each."""
+    df = pd.DataFrame(rows, columns=[f"{i}.{v}" for i, v in columns])
+    df.insert(0, "time", np.arange(len(df)) * h)
+    return df

@@ -1,0 +1,197 @@
+"""Values and units: what a value typed or written for a variable becomes, how an input is driven
+over time, and how a value crosses a connection between two units.
+
+* :func:`fmi_value` and :func:`parse_setting`: a value (from a file) or a text (from the command
+  line, ``--set instance.name=TEXT``) as the FMI type of its variable, refusing what would be
+  silently changed; :func:`variable_type` reads that type from the instance's FMU;
+* :func:`time_function`: an input given as a number (set once) or as a function of time (a
+  manipulator the master evaluates every step);
+* :func:`unit_conversion` and :func:`coupling`: ``v_target = a * v_source + b`` per connection
+  from the FMUs' UnitDefinitions (or the connection's own transformation), with the warnings
+  and problems a system's connections give.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping
+from pathlib import Path
+from typing import Any
+
+from plant_fmu.errors import InputError
+
+from .fmu_lookup import MissingFMUError, fmu_not_found
+from .system import Connection, System
+
+BOOLEAN_WORDS = {"true": True, "false": False, "1": True, "0": False, "yes": True, "no": False, "on": True,
+                 "off": False}
+
+
+def parse_setting(text: str, fmi_type: str, where: str) -> Any:
+    """A value typed on the command line (``--set instance.name=TEXT``) as the variable's FMI type."""
+    t = text.strip()
+    if fmi_type == "Real":
+        try:
+            value = float(t)
+        except ValueError:
+            raise InputError(f"{where} = {text!r}: needs a number") from None
+        if not math.isfinite(value):
+            raise InputError(f"{where} = {text!r}: needs a finite number")
+        return value
+    if fmi_type == "Integer":
+        try:
+            value = float(t)
+        except ValueError:
+            raise InputError(f"{where} = {text!r}: needs a whole number") from None
+        return fmi_value("Integer", value, where)
+    if fmi_type == "Boolean":
+        return fmi_value("Boolean", t, where)
+    return fmi_value(fmi_type, text, where)
+
+
+def variable_type(system: System, instance: str, name: str, where: str) -> str:
+    """The FMI type of ``instance.name`` in ``system`` (a parameter or an input), read from its FMU.
+
+    Raises :class:`MissingFMUError` (naming the system and the instance, not ``where``) if
+    the FMU file is not there."""
+    from fmpy import read_model_description
+
+    if instance not in system.instances:
+        raise InputError(f"{where}: no instance {instance!r} (instances: {', '.join(system.instances)})")
+    fmu = system.instances[instance].fmu
+    if not Path(fmu).is_file():
+        raise MissingFMUError(fmu_not_found(fmu, system.source, instance))
+    try:
+        md = read_model_description(str(fmu))
+    except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
+        raise InputError(f"{where}: cannot read {fmu} ({exc})") from None
+    v = next((x for x in md.modelVariables if x.name == name), None)
+    if v is None:
+        import difflib
+
+        close = difflib.get_close_matches(name, [x.name for x in md.modelVariables
+                                                 if x.causality in ("parameter", "input")], n=5, cutoff=0.6)
+        hint = f"; did you mean {', '.join(close[:5])}?" if close else ""
+        raise InputError(f"{where}: {fmu.name} has no variable {name!r}{hint}")
+    if v.causality not in ("parameter", "input"):
+        raise InputError(f"{where}: {instance}.{name} is an {v.causality}, not a parameter")
+    return v.type
+
+
+def fmi_value(fmi_type: str, value: Any, where: str) -> Any:
+    """``value`` as the FMI type of a variable; refuses what would be silently changed
+    (2.7 for an Integer, "off" for a Boolean, a string for a Real)."""
+    if fmi_type == "Real":
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise InputError(f"{where} = {value!r}: needs a number")
+        return float(value)
+    if fmi_type == "Integer":
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not float(value).is_integer():
+            raise InputError(f"{where} = {value!r}: needs a whole number")
+        if not -2**31 <= value < 2**31:
+            raise InputError(f"{where} = {value!r}: outside the 32-bit integer range")
+        return int(value)
+    if fmi_type == "Boolean":
+        if isinstance(value, bool):
+            return value
+        if isinstance(value, int) and value in (0, 1):
+            return bool(value)
+        if isinstance(value, str) and value.strip().lower() in BOOLEAN_WORDS:
+            return BOOLEAN_WORDS[value.strip().lower()]
+        raise InputError(f"{where} = {value!r}: needs true or false ({'/'.join(BOOLEAN_WORDS)})")
+    if fmi_type == "String":
+        if not isinstance(value, str):
+            raise InputError(f"{where} = {value!r}: needs a string")
+        return value
+    raise InputError(f"{where}: variables of type {fmi_type} cannot be set")
+
+
+def _base_unit(md, unit: str):
+    """(exponents, factor, offset) of ``unit`` from ``md``'s UnitDefinitions, or None."""
+    for u in getattr(md, "unitDefinitions", None) or []:
+        if u.name == unit and u.baseUnit is not None:
+            b = u.baseUnit
+            return (b.kg, b.m, b.s, b.A, b.K, b.mol, b.cd, b.rad), float(b.factor), float(b.offset)
+    return None
+
+
+def unit_conversion(src_md, src_var, dst_md, dst_var) -> tuple[float, float] | str:
+    """How a value crosses a connection: ``(a, b)`` with ``v_target = a * v_source + b``, or a
+    warning (one side has no unit: passed unchanged). Raises InputError for units that do not
+    convert (different base units, or a unit without a definition)."""
+    su, tu = src_var.unit or "", dst_var.unit or ""
+    if su == tu:
+        return 1.0, 0.0
+    if not su or not tu:
+        side = "source" if not su else "target"
+        return f"{side} has no unit ({su or 'none'} -> {tu or 'none'}): value passed unchanged"
+    s, t = _base_unit(src_md, su), _base_unit(dst_md, tu)
+    if s is None or t is None:
+        raise InputError(f"units {su} -> {tu} differ and {su if s is None else tu} has no definition in its FMU's "
+                         "UnitDefinitions, so they cannot be converted")
+    if s[0] != t[0]:
+        raise InputError(f"units {su} -> {tu} are incompatible (different base units)")
+    (_, fs, os_), (_, ft, ot) = s, t
+    return fs / ft, (os_ - ot) / ft
+
+
+def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[str], dict[Connection, tuple]]:
+    """Per connection the unit conversion (identity ones left out), the warnings (units on one
+    side only, inputs left to their start values) and the problems (incompatible units)."""
+    problems: list[str] = []
+    warnings: list[str] = []
+    conversions: dict[Connection, tuple[float, float]] = {}
+    src = system.source
+    fed = {c.target for c in system.connections}
+    for c in system.connections:
+        (si, sv), (ti, tv) = c.source, c.target
+        svar = next(v for v in mds[si].modelVariables if v.name == sv)
+        tvar = next(v for v in mds[ti].modelVariables if v.name == tv)
+        if c.transform is not None:  # stated by the system: it replaces the conversion by units
+            conversions[c] = c.transform
+            warnings.append(f"{src}: connection {c}: transformed x {c.transform[0]:.10g}"
+                            f"{f' + {c.transform[1]:.10g}' if c.transform[1] else ''} "
+                            f"({svar.unit or 'no unit'} -> {tvar.unit or 'no unit'}, as the system states)")
+            continue
+        try:
+            conv = unit_conversion(mds[si], svar, mds[ti], tvar)
+        except InputError as exc:
+            problems.append(f"{src}: connection {c}: {exc}")
+            continue
+        if isinstance(conv, str):
+            warnings.append(f"{src}: connection {c}: {conv}")
+        elif conv != (1.0, 0.0):
+            conversions[c] = conv
+            warnings.append(f"{src}: connection {c}: converted {svar.unit} -> {tvar.unit} "
+                            f"(x {conv[0]:.10g}{f' + {conv[1]:.10g}' if conv[1] else ''})")
+    for name, md in mds.items():
+        for v in md.modelVariables:
+            if v.causality == "input" and (name, v.name) not in fed and (name, v.name) not in system.inputs:
+                warnings.append(f"{src}: input {name}.{v.name} is neither connected nor given a value: it keeps its "
+                                f"start value {v.start if v.start is not None else 'of the FMU'}")
+    return problems, warnings, conversions
+
+
+# --- time functions (manipulators of inputs) ------------------------------------------
+
+def time_function(spec: Any, where: str) -> Callable[[float], float] | None:
+    """A fixed value (None returned, set once) or a time function for an input.
+
+    Forms: a number; ``{"kind": "step", "value": v, "time": t0}``;
+    ``{"kind": "sine", "amplitude": a, "frequency": f, "start": t0, "offset": c}``.
+    """
+    if isinstance(spec, (int, float, bool, str)):
+        return None
+    if not isinstance(spec, dict) or spec.get("kind") not in ("step", "sine"):
+        raise InputError(f"{where}: expected a number or {{\"kind\": \"step\"|\"sine\", ...}}, got {spec!r}")
+    try:
+        if spec["kind"] == "step":
+            v, t0, before = float(spec["value"]), float(spec.get("time", 0.0)), float(spec.get("before", 0.0))
+            return lambda t: v if t >= t0 - 1e-12 else before
+        a, f = float(spec["amplitude"]), float(spec["frequency"])
+        t0, c = float(spec.get("start", 0.0)), float(spec.get("offset", 0.0))
+        return lambda t: c + (a * math.sin(2 * math.pi * f * (t - t0)) if t >= t0 else 0.0)
+    except KeyError as exc:
+        raise InputError(f"{where}: time function {spec['kind']!r} needs field {exc.args[0]!r}") from None
+    except (TypeError, ValueError):
+        raise InputError(f"{where}: time function fields must be numbers, got {spec!r}") from None
