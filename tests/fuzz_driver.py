@@ -579,7 +579,8 @@ class MoreFuzzer:
     def _ssp(self, folder: Path) -> tuple[str, str]:
         import tempfile
 
-        from orchestrator.cosim import ssp as ssp_mod
+        from orchestrator.cosim.ssp import archive as ssp_archive
+        from orchestrator.cosim.ssp import load_ssp
 
         rng = self.rng
         good = self._ssp_file()
@@ -617,7 +618,7 @@ class MoreFuzzer:
         else:
             target.write_bytes(bytes(data))
         if kind == "cache":  # a cached member damaged (or removed) after an earlier extraction
-            ssp_mod.load_ssp(target)
+            load_ssp(target)
             cached = Path(tempfile.gettempdir()) / "suspension-ssp" / hashlib.sha256(bytes(data)).hexdigest()
             member = rng.choice([p for p in cached.rglob("*") if p.is_file()])
             if rng.random() < 0.5:
@@ -625,14 +626,14 @@ class MoreFuzzer:
                 member.write_bytes(bytes(b ^ 0x01 for b in raw[:16]) + raw[16:])
             else:
                 member.unlink()
-        bomb_limit = getattr(ssp_mod, "MAX_SSP_BYTES", None)
+        bomb_limit = getattr(ssp_archive, "MAX_SSP_BYTES", None)
         if kind == "bomb":
-            ssp_mod.MAX_SSP_BYTES = 1 << 20  # a small bound, so the bomb stays cheap to build
+            ssp_archive.MAX_SSP_BYTES = 1 << 20  # a small bound, so the bomb stays cheap to build
         try:
             code, err, _ = self._main(["run", str(target), "--stop-time", "0.05", "--out", str(folder / "o")])
         finally:
             if bomb_limit is not None:
-                ssp_mod.MAX_SSP_BYTES = bomb_limit
+                ssp_archive.MAX_SSP_BYTES = bomb_limit
         half = [p for p in (Path(tempfile.gettempdir()) / "suspension-ssp").glob(".*") if p.is_dir()]
         if kind in ("good", "cache"):
             if code != 0:

@@ -717,31 +717,31 @@ def test_an_ssp_with_a_corrupt_deflate_stream_is_a_broken_archive(tmp_path, ssp_
 def test_the_ssp_cache_bounds_checks_and_prunes(tmp_path, ssp_cache, monkeypatch):
     import os as _os
 
-    from orchestrator.cosim import ssp as ssp_mod
     from orchestrator.cosim.scenarios import load_scenario
-    from orchestrator.cosim.ssp import write_ssp
+    from orchestrator.cosim.ssp import archive as ssp_archive
+    from orchestrator.cosim.ssp import load_ssp, write_ssp
 
     # a zip bomb: 8 MiB of zeros in a few kB, refused over a 4 MiB bound before anything is extracted
     bomb = tmp_path / "bomb.ssp"
     with zipfile.ZipFile(bomb, "w", zipfile.ZIP_DEFLATED) as zf:
         zf.writestr("SystemStructure.ssd", "<x/>")
         zf.writestr("resources/big.bin", b"\0" * (8 << 20))
-    monkeypatch.setattr(ssp_mod, "MAX_SSP_BYTES", 4 << 20)
+    monkeypatch.setattr(ssp_archive, "MAX_SSP_BYTES", 4 << 20)
     with pytest.raises(InputError, match=r"bomb.ssp: its members unpack to 8 MiB, more than the 4 MiB allowed"):
-        ssp_mod.load_ssp(bomb)
+        load_ssp(bomb)
     assert not ssp_cache.exists() or not any(ssp_cache.iterdir())
-    monkeypatch.setattr(ssp_mod, "MAX_SSP_BYTES", 512 << 20)
+    monkeypatch.setattr(ssp_archive, "MAX_SSP_BYTES", 512 << 20)
     # a damaged cached FMU (same size, other bytes) is extracted again from the archive
     good = _ssp(tmp_path)
-    system = ssp_mod.load_ssp(good)
+    system = load_ssp(good)
     fmu = system.instances["plant"].fmu
     original = fmu.read_bytes()
     fmu.write_bytes(bytes(b ^ 0xFF for b in original[:64]) + original[64:])
-    again = ssp_mod.load_ssp(good)
+    again = load_ssp(good)
     assert again.instances["plant"].fmu == fmu and fmu.read_bytes() == original
     # old entries are pruned: at most CACHE_ENTRIES, none older than CACHE_MAX_AGE_S; fresh ones stay
     now = time.time()
-    for i in range(ssp_mod.CACHE_ENTRIES + 5):
+    for i in range(ssp_archive.CACHE_ENTRIES + 5):
         d = ssp_cache / f"{i:064x}"
         d.mkdir()
         _os.utime(d, (now - 7200 - i, now - 7200 - i))
@@ -751,9 +751,9 @@ def test_the_ssp_cache_bounds_checks_and_prunes(tmp_path, ssp_cache, monkeypatch
     fresh = ssp_cache / ("e" * 64)
     fresh.mkdir()
     second = write_ssp(load_scenario("passive-bump").system, tmp_path, name="rig2", stop_time=2.0)
-    ssp_mod.load_ssp(second)  # a new archive: extracted, then the cache pruned
+    load_ssp(second)  # a new archive: extracted, then the cache pruned
     left = {p.name for p in ssp_cache.iterdir()}
-    assert len(left) == ssp_mod.CACHE_ENTRIES  # the 16 used last (among them the fresh one and the two archives)
+    assert len(left) == ssp_archive.CACHE_ENTRIES  # the 16 used last (among them the fresh one and the two archives)
     assert "f" * 64 not in left and "e" * 64 in left
     assert {_sha(good), _sha(second)} <= left  # the archives just used
 

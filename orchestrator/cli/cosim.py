@@ -260,7 +260,7 @@ def _export(args: argparse.Namespace, sc, out: Path) -> int:
               f"{sc.system.algorithm}, step {sc.system.step:g} s, {sc.stop_time:g} s; "
               f"fmpy.simulate_fmu('{path}', stop_time={sc.stop_time:g}))")
     elif args.format == "ssp":
-        from orchestrator.cosim.ssp import write_ssp
+        from orchestrator.cosim.ssp.writer import write_ssp
 
         path = write_ssp(sc.system, out, name=sc.name, stop_time=sc.stop_time)
         print(f"wrote {path} (SystemStructure.ssd, the FMUs, the parameter set; {sc.stop_time:g} s; "
