@@ -359,7 +359,7 @@ def test_a_fixed_parameter_set_after_initialisation_is_an_error_at_that_call(tmp
 
 
 def test_garbage_fmu_state_is_refused_before_use(tmp_path):
-    from plant_fmu.slaves._glue import STATE_VERSION
+    from fmu_glue.slave import STATE_VERSION
 
     inst, vr, _ = _instance("QuarterCarPlant", tmp_path)
     inst.setupExperiment(startTime=0.0)

@@ -1,4 +1,4 @@
-"""The port (plant_fmu/slaves/_port.py): the per-step FMI calls on their fast path answer
+"""The port (fmu_glue/port.py): the per-step FMI calls on their fast path answer
 exactly as the guarded Python methods would, and hand every other case to them."""
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""The bundle's own FMI runtime (``orchestrator/cosim/fmi2_runtime.c``, the linux64 binary of every FMU).
+"""The bundle's own FMI runtime (``fmu_glue/fmi2_runtime.c``, the linux64 binary of every FMU).
 
 Run from a plain C host with nothing set up, from fmpy, loaded and unloaded many times, with
 refused calls, bad resource URIs and FMU-state pointers; compared with pythonfmu's own binary
@@ -334,8 +334,8 @@ def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_p
 def test_the_runtime_asks_for_the_capsules_the_compiled_port_hands_out():
     import re
 
-    pxd = (ROOT / "plant_fmu" / "slaves" / "_port.pxd").read_text()
-    c = (ROOT / "orchestrator" / "cosim" / "fmi2_runtime.c").read_text()
+    pxd = (ROOT / "fmu_glue" / "port.pxd").read_text()
+    c = (ROOT / "fmu_glue" / "fmi2_runtime.c").read_text()
     wanted = re.search(r"PORT_CAPSULES\[3\] = \{([^}]*)\}", c).group(1)
     assert re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted) == re.findall(
         r'b"(suspension\.Port\.[a-z_]+\.v\d+)"', pxd)

@@ -14,9 +14,9 @@ from dataclasses import replace
 from controller_fmu.adaptation import deflection_branch, wheel_load_branch
 from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
 from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
+from fmu_glue.slave import RigSlave, Var
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import ActuatorParameters
-from plant_fmu.slaves._glue import RigSlave, Var
 from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
 
 _C = ControllerParameters()

@@ -17,8 +17,8 @@ from controller_fmu.estimator import (
     KalmanTuning,
 )
 from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
+from fmu_glue.slave import RigSlave, Var
 from plant_fmu.errors import InputError
-from plant_fmu.slaves._glue import RigSlave, Var
 from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
 
 _TUNING_NAMES = ("q_road", "q_x_cw", "q_xd_c", "q_x_wg", "q_xd_w", "r_xdd_c", "r_xdd_w", "r_x_cw")

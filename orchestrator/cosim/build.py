@@ -16,7 +16,7 @@ What an FMU carries is derived from its slave script, not from a hand list:
   is also compiled into ``_native/<platform>/`` of the private package, twice: for the
   building CPython's own ABI (fastest) and for the limited API (``abi3``: every CPython
   from 3.9 on). The FMU imports the binary
-  where it loads and the plain ``.py`` everywhere else (:mod:`.fmu_package_init`); the
+  where it loads and the plain ``.py`` everywhere else (``fmu_glue/package_init.py``); the
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
 * :func:`stale_files` compares a built FMU with what a build from the current sources
@@ -42,7 +42,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[2]
 
 #: The packages that run inside FMUs; nothing else of the project is ever bundled.
-FMU_PACKAGES = ("plant_fmu", "controller_fmu")
+FMU_PACKAGES = ("plant_fmu", "controller_fmu", "fmu_glue")
 #: What a bundled module may import besides its own bundle and the standard library.
 RUNTIME_DEPENDENCIES = ("numpy", "pythonfmu")
 
@@ -72,7 +72,7 @@ OPTIONS = {
 #: Oldest CPython the compiled modules load in (the limited API they are built against).
 LIMITED_API = (3, 9)
 #: Text of every FMU's private top-level ``__init__.py``: the loader of compiled modules.
-PACKAGE_INIT = Path(__file__).with_name("fmu_package_init.py")
+PACKAGE_INIT = ROOT / "fmu_glue" / "package_init.py"
 
 
 class BuildError(RuntimeError):
@@ -294,8 +294,8 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
 # --- the bundle's own FMI runtime (the linux64 binary) ------------------------------------
 
 #: The FMI 2.0 runtime in C that replaces pythonfmu's linux64 binary, and the probe it runs on a Python.
-RUNTIME_SOURCE = Path(__file__).with_name("fmi2_runtime.c")
-RUNTIME_PROBE = Path(__file__).with_name("fmu_python_probe.py")
+RUNTIME_SOURCE = ROOT / "fmu_glue" / "fmi2_runtime.c"
+RUNTIME_PROBE = ROOT / "fmu_glue" / "python_probe.py"
 #: Folder in an FMU's ``resources/`` with the probe and the record of the building interpreter.
 RUNTIME_DIR = "native-runtime"
 #: What the runtime's binary carries to say which source it was compiled from.

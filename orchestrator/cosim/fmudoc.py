@@ -4,7 +4,7 @@ An FMU lands in tools whose users have never seen this repository; FMI 2.0 gives
 ``documentation/`` folder (``index.html`` its entry point) and a ``model.png`` icon. Both are
 generated at build time (:func:`add_documentation`, called by
 :func:`orchestrator.cosim.build.build_one`) from what the model description is generated
-from: the slave class and its :class:`~plant_fmu.slaves._glue.Var` declarations, through
+from: the slave class and its :class:`~fmu_glue.declarations.Var` declarations, through
 the very ``to_xml()`` that pythonfmu writes ``modelDescription.xml`` with (so a parameter
 added to a slave appears in its documentation with no edit here). The page says
 
@@ -545,9 +545,9 @@ def generate(module_name: str, class_name: str, sources: str) -> dict[str, bytes
     """The documentation files of one FMU, by path inside the FMU (runs in the generating interpreter)."""
     import importlib
 
+    from fmu_glue import slave as _glue
     from orchestrator.cosim.build import OPTIONS
     from plant_fmu import __version__
-    from plant_fmu.slaves import _glue
 
     module = importlib.import_module(module_name)
     cls = getattr(module, class_name)

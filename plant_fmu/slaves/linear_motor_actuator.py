@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
+from fmu_glue.slave import NoiseStream, RigSlave, Var
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters
-from plant_fmu.slaves._glue import NoiseStream, RigSlave, Var
 
 _A = ActuatorParameters()
 _PARAMS = (

@@ -12,11 +12,11 @@ import math
 
 from pythonfmu.enums import Fmi2Status
 
+from fmu_glue.slave import NoiseStream, RigSlave, Var, parse_floats
 from plant_fmu import model
 from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import QuarterCarParameters
-from plant_fmu.slaves._glue import NoiseStream, RigSlave, Var, parse_floats
 
 _P = QuarterCarParameters()
 #: Plant parameters as FMU variables (the controller FMU reuses the ones it needs).

@@ -10,9 +10,9 @@ the road's end it does what ``end`` says (:meth:`plant_fmu.roads.RoadSignal.wind
 
 from __future__ import annotations
 
+from fmu_glue.slave import MODEL_STEP, RigSlave, Samples, Var
 from plant_fmu import roads
 from plant_fmu.errors import InputError
-from plant_fmu.slaves._glue import MODEL_STEP, RigSlave, Samples, Var
 
 _PARAMS = (
     Var("profile", "parameter", "named road (bump, P1, P2, P1+25%), 'iso8608' or 'csv'", "", roads.DEFAULT_PROFILE,

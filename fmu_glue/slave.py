@@ -15,7 +15,7 @@ start, physical range). This base class then
   binary can answer only OK, Discard (``doStep`` returning False) or Fatal, so there a refused
   call other than ``doStep`` logs an fmi2Error message naming the call, changes nothing, and
   the next ``doStep`` answers Discard with the same message. The bundle's own runtime
-  (``orchestrator/cosim/fmi2_runtime.c``) says so when it makes the slave (keyword
+  (``fmu_glue/fmi2_runtime.c``) says so when it makes the slave (keyword
   ``native_runtime=1``): it answers fmi2Error for a call during which the slave logged an error,
   so a refused call is only logged, and only a failed initialisation still refuses every step;
 * escapes ``%`` in every logged message under pythonfmu's binary, which hands the text to the
@@ -36,7 +36,7 @@ start, physical range). This base class then
   as a versioned blob that is checked (model, version, fields, finite values) before use.
 
 The three calls of every communication step (fmi2SetReal, fmi2DoStep, fmi2GetReal) go to the
-slave's :class:`~plant_fmu.slaves._port.Port` (compiled where the build could): on the common
+slave's :class:`~fmu_glue.port.Port` (compiled where the build could): on the common
 path it does in C what the guarded methods here would do, over the slave's own attributes, and
 hands every other case to them (``_set_real``, ``_do_step``, ``_get_real``).
 
@@ -61,8 +61,9 @@ from pythonfmu import String as FmiString
 from pythonfmu.default_experiment import DefaultExperiment
 from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
-from .. import __version__
-from ._port import NoiseStream, Port, Samples  # noqa: F401 - NoiseStream and Samples: for the slaves
+from plant_fmu import __version__
+
+from .port import NoiseStream, Port, Samples  # noqa: F401 - NoiseStream and Samples: for the slaves
 
 #: SI base-unit exponents of the units the bundle uses (FMI 2 BaseUnit attributes).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {

@@ -29,7 +29,7 @@
  * cannot go on (its slave object is lost).  Errors and warnings are logged even
  * with loggingOn false; other messages only with it (and the categories set).
  *
- * Speed.  Where the slave's Port is compiled (plant_fmu/slaves/_port.py) and the
+ * Speed.  Where the slave's Port is compiled (fmu_glue/port.py) and the
  * slave's set_real/get_real/do_step are the port's, fmi2SetReal/DoStep/GetReal call
  * the port's C entry points with the host's arrays (capsules from Port.c_api());
  * otherwise the slave's Python methods, with lists, as pythonfmu does.
@@ -183,7 +183,7 @@ static const struct { const char *name; size_t offset; int optional; } PY_SYMBOL
 #undef OPT
 };
 
-/* The capsule names of Port.c_api() (plant_fmu/slaves/_port.pxd, _capsules). */
+/* The capsule names of Port.c_api() (fmu_glue/port.pxd, _capsules). */
 static const char *const PORT_CAPSULES[3] = {"suspension.Port.set_real.v1", "suspension.Port.get_real.v1",
                                              "suspension.Port.do_step.v1"};
 typedef int (*port_set_real_fn)(PyObject *, const fmi2ValueReference *, size_t, const fmi2Real *);

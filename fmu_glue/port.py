@@ -19,7 +19,7 @@ A step also has to start where the previous one ended (:attr:`Port.t_next`, FMI'
 ``currentCommunicationPoint``): one that jumps or goes back goes the guarded way, which
 refuses it.
 
-This module is compiled with Cython (pure-Python mode, ``_port.pxd``) where the build can;
+This module is compiled with Cython (pure-Python mode, ``port.pxd``) where the build can;
 the plain module gives the same answers.
 
 :class:`NoiseStream` and :class:`Samples` are the small stateful pieces the slaves' step
@@ -63,7 +63,7 @@ class Port:
 
     def c_api(self):
         """The C entry points of this port for an FMI runtime written in C, as a tuple of three
-        capsules, or None (the plain module: call the methods). Their names, in ``_port.pxd``, end in
+        capsules, or None (the plain module: call the methods). Their names, in ``port.pxd``, end in
         a version that a changed signature changes (``suspension.Port.set_real.v1`` and so on).
 
         ``set_real(port, vr, n, value)`` and ``get_real(port, vr, n, value)`` take C arrays

@@ -1,4 +1,4 @@
-# Static types for compiling _port.py with Cython (pure-Python mode); see plant_fmu/model.pxd.
+# Static types for compiling port.py with Cython (pure-Python mode); see plant_fmu/model.pxd.
 import cython
 from cpython.pycapsule cimport PyCapsule_New
 
@@ -40,7 +40,7 @@ cdef int _c_do_step(Port port, double current_time, double step_size) except -1
 
 
 cdef inline tuple _capsules():
-    # the names the FMI runtime asks for (PORT_CAPSULES in orchestrator/cosim/fmi2_runtime.c)
+    # the names the FMI runtime asks for (PORT_CAPSULES in fmu_glue/fmi2_runtime.c)
     return (PyCapsule_New(<void *>_c_set_real, b"suspension.Port.set_real.v1", NULL),
             PyCapsule_New(<void *>_c_get_real, b"suspension.Port.get_real.v1", NULL),
             PyCapsule_New(<void *>_c_do_step, b"suspension.Port.do_step.v1", NULL))
