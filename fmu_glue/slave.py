@@ -1,7 +1,7 @@
-"""FMI glue written once for every slave of the bundle (pythonfmu 0.7).
+"""FMI glue written once for every slave of the bundle (pythonfmu 0.7): :class:`RigSlave`.
 
-A slave declares its variables as data (:class:`Var`: name, causality, unit, description,
-start, physical range). This base class then
+A slave declares its variables as data (:class:`~fmu_glue.declarations.Var`: name, causality,
+unit, description, start, physical range). This base class then
 
 * registers them with pythonfmu with explicit variability and initial, and writes what
   pythonfmu cannot: ``unit``, ``min``/``max`` and ``UnitDefinitions``, ``initial="calculated"``
@@ -45,13 +45,16 @@ Slaves stay thin: they build the model's parameter object from their parameters 
 ``fn(*inputs) -> outputs``) and call ``self._port.advance()`` in ``step(t, h)``; ``fast_ok``
 says when the port may call the step function without ``step``, ``capture``/``restored``
 move the step function's internal state in and out of the FMU state.
+
+Longer than 400 lines because it is one class: every FMI entry point of every slave with the
+guards above, which share the lifecycle, the pending refusal and the state they check; the
+declarations it reads are in :mod:`.declarations`, the per-step path in :mod:`.port`.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from operator import attrgetter, mul
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -63,41 +66,9 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from plant_fmu import __version__
 
-from .port import NoiseStream, Port, Samples  # noqa: F401 - NoiseStream and Samples: for the slaves
+from .declarations import DEFAULT_INPUT_LIMIT, INPUT_LIMITS, MODEL_STEP, STEP_RTOL, UNIT_DEFINITIONS, UNIT_FACTOR, Var
+from .port import Port
 
-#: SI base-unit exponents of the units the bundle uses (FMI 2 BaseUnit attributes).
-UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
-    "m": {"m": 1},
-    "m/s": {"m": 1, "s": -1},
-    "m/s2": {"m": 1, "s": -2},
-    "m3": {"m": 3},
-    "kg": {"kg": 1},
-    "s": {"s": 1},
-    "s/m": {"s": 1, "m": -1},
-    "N": {"kg": 1, "m": 1, "s": -2},
-    "N/m": {"kg": 1, "s": -2},
-    "N.s/m": {"kg": 1, "s": -1},
-    "N/A": {"kg": 1, "m": 1, "s": -2, "A": -1},
-    "A": {"A": 1},
-    "V": {"kg": 1, "m": 2, "s": -3, "A": -1},
-    "1/s": {"s": -1},
-    "A/V": {"kg": -1, "m": -2, "s": 3, "A": 2},
-    "km/h": {"m": 1, "s": -1},  # factor 1/3.6
-    "m2": {"m": 2},
-    "m2/s2": {"m": 2, "s": -2},
-    "m2/s4": {"m": 2, "s": -4},
-    "1": {},
-}
-_UNIT_FACTOR = {"km/h": 1 / 3.6}
-
-
-#: Plausibility bound on the magnitude of an input or output, by unit: orders of magnitude beyond anything a
-#: quarter-car rig produces (a 100 m road step, 10 000 g, 10 MN), so that only garbage (1e300, a
-#: unit mix-up by 1e6) is refused. Inputs of other units: 1e9.
-INPUT_LIMITS: dict[str, float] = {"m": 100.0, "m/s": 1e3, "m/s2": 1e5, "N": 1e7, "V": 1e5, "A": 1e5}
-DEFAULT_INPUT_LIMIT = 1e9
-#: Relative tolerance on a constant communication step.
-STEP_RTOL = 1e-9
 #: Most model steps in one communication step (a dt far too small for the step would hang the host).
 MAX_MODEL_STEPS = 100_000
 #: Version of the FMU state blob; a blob of another version is refused.
@@ -105,32 +76,6 @@ STATE_VERSION = 4
 #: Largest serialised state accepted (bytes).
 MAX_STATE_BYTES = 64 * 2**20
 
-
-@dataclass(frozen=True)
-class Var:
-    """One FMI variable of a slave: ``kind`` is ``real``, ``integer``, ``boolean`` or ``string``.
-
-    ``min``/``max`` are the physical range (written to the model description and checked at
-    initialisation for parameters); ``min_exclusive`` refuses the bound itself (a mass of 0).
-    """
-
-    name: str
-    causality: str  # parameter, input, output
-    description: str
-    unit: str = ""
-    start: Any = None
-    kind: str = "real"
-    variability: str | None = None  # default: fixed parameters, continuous reals, discrete others
-    min: float | None = None
-    max: float | None = None
-    min_exclusive: bool = False
-
-
-#: The model step of every slave (the one declaration; a slave that lists it places it among its
-#: parameters, else it comes last): the models are discretised for it, the communication step is a
-#: whole multiple of it.
-MODEL_STEP = Var("dt", "parameter", "model step: the FMU advances in steps of dt with its inputs held; the "
-                 "communication step must be a whole multiple of it", "s", 1e-3, min=0.0, min_exclusive=True)
 
 _KINDS = {"real": Real, "integer": Integer, "boolean": Boolean, "string": FmiString}
 _CALLS = {"real": "fmi2SetReal", "integer": "fmi2SetInteger", "boolean": "fmi2SetBoolean", "string": "fmi2SetString"}
@@ -239,8 +184,8 @@ class RigSlave(Fmi2Slave):
             for unit in used:
                 u = Element("Unit", {"name": unit})
                 base = {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()}
-                if unit in _UNIT_FACTOR:
-                    base["factor"] = repr(_UNIT_FACTOR[unit])
+                if unit in UNIT_FACTOR:
+                    base["factor"] = repr(UNIT_FACTOR[unit])
                 u.append(Element("BaseUnit", base))
                 defs.append(u)
             # FMI 2 order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
@@ -670,16 +615,6 @@ def _all_finite(value: Any) -> bool:
     if isinstance(value, (list, tuple)):
         return all(_all_finite(v) for v in value)
     return True
-
-
-def parse_floats(text: str, name: str) -> list[float]:
-    """Numbers from a String parameter (space or comma separated); errors name the parameter."""
-    from plant_fmu.errors import InputError
-
-    try:
-        return [float(t) for t in str(text).replace(",", " ").split()]
-    except ValueError:
-        raise InputError(f"{name}: {text!r} is not a list of numbers") from None
 
 
 def _plain(value: Any) -> Any:

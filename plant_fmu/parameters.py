@@ -7,6 +7,10 @@ the field.
 
 The model functions in :mod:`plant_fmu.model` take the parameters as flat float vectors
 (``to_vector()``) so that the same code runs as plain Python and compiled.
+
+:data:`PLANT_PARAMETERS` declares the plant's parameters as FMU variables (plain data,
+:class:`fmu_glue.declarations.Var`), their start values from these defaults: the plant FMU
+has them all, the estimator and controller FMUs the ones they need.
 """
 
 from __future__ import annotations
@@ -16,6 +20,8 @@ from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
+
+from fmu_glue.declarations import Var, parse_floats
 
 from .damper import DamperTable
 from .errors import ParameterError
@@ -192,3 +198,51 @@ class ActuatorParameters:
         v[A_FMAX] = self.force_limit
         v[A_DCGAIN] = self.dc_gain
         return v
+
+
+# --- the plant's parameters as FMU variables -------------------------------------------------
+
+_P = QuarterCarParameters()
+#: The QuarterCarPlant FMU's parameters, start values from :class:`QuarterCarParameters` (the estimator and
+#: controller FMUs declare the ones they need of these, by name). The first 11 are the parameter object's fields
+#: and the damper table; then the plant FMU's own: RK4 sub-steps and measurement noise.
+PLANT_PARAMETERS = (
+    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c, min=0.0, min_exclusive=True),
+    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w, min=0.0, min_exclusive=True),
+    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c, min=0.0),
+    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w, min=0.0, min_exclusive=True),
+    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w, min=0.0),
+    Var("friction_chassis_force", "parameter", "friction force on the chassis velocity, F_f1", "N",
+        _P.friction_chassis_force, min=0.0),
+    Var("friction_chassis_scaling", "parameter", "tanh scaling of the chassis friction, k_f1", "s/m",
+        _P.friction_chassis_scaling, min=0.0),
+    Var("friction_relative_force", "parameter", "friction force on the relative velocity, F_f2", "N",
+        _P.friction_relative_force, min=0.0),
+    Var("friction_relative_scaling", "parameter", "tanh scaling of the relative friction, k_f2", "s/m",
+        _P.friction_relative_scaling, min=0.0),
+    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0),
+    Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
+    Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
+        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
+    Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
+        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
+    Var("n_sub", "parameter", "RK4 sub-steps per model step dt", "", 3, "integer", min=1, max=1000),
+    Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
+    Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
+    Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
+        min=0.0),
+    Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2,
+        min=0.0),
+    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
+)
+
+
+def plant_parameters_of(slave: Any, names: tuple[str, ...]) -> QuarterCarParameters:
+    """The plant parameter object from the attributes ``names`` of ``slave`` (an FMU slave holding
+    :data:`PLANT_PARAMETERS` as variables) and its damper table strings.
+
+    Raises the model's :class:`~plant_fmu.errors.InputError` naming the field.
+    """
+    damper = DamperTable(parse_floats(slave.damper_velocity, "damper_velocity"),
+                         parse_floats(slave.damper_force, "damper_force"))
+    return QuarterCarParameters(**{n: getattr(slave, n) for n in names}, damper=damper)

@@ -14,10 +14,10 @@ from dataclasses import replace
 from controller_fmu.adaptation import deflection_branch, wheel_load_branch
 from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
 from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
-from fmu_glue.slave import RigSlave, Var
+from fmu_glue.declarations import Var
+from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import ActuatorParameters
-from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
+from plant_fmu.parameters import PLANT_PARAMETERS, ActuatorParameters, plant_parameters_of
 
 _C = ControllerParameters()
 _PAPER = gain_set("paper")

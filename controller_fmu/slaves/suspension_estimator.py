@@ -17,9 +17,10 @@ from controller_fmu.estimator import (
     KalmanTuning,
 )
 from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
-from fmu_glue.slave import RigSlave, Var
+from fmu_glue.declarations import Var
+from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
-from plant_fmu.slaves.quarter_car_plant import PLANT_PARAMETERS, plant_parameters_of
+from plant_fmu.parameters import PLANT_PARAMETERS, plant_parameters_of
 
 _TUNING_NAMES = ("q_road", "q_x_cw", "q_xd_c", "q_x_wg", "q_xd_w", "r_xdd_c", "r_xdd_w", "r_x_cw")
 _TUNING_UNITS = ("m2/s2", "m2", "m2/s2", "m2", "m2/s2", "m2/s4", "m2/s4", "m2")

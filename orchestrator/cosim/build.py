@@ -39,6 +39,8 @@ import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from fmu_glue.declarations import CAPABILITIES
+
 ROOT = Path(__file__).resolve().parents[2]
 
 #: The packages that run inside FMUs; nothing else of the project is ever bundled.
@@ -61,12 +63,8 @@ SLAVES = (
     SlaveScript("controller_fmu/slaves/suspension_estimator.py", "SuspensionEstimator"),
 )
 
-#: Capability flags: full state get/set and serialisation, constant step only.
-OPTIONS = {
-    "canGetAndSetFMUstate": True,
-    "canSerializeFMUstate": True,
-    "canHandleVariableCommunicationStepSize": False,
-}
+#: Capability flags of every FMU (pythonfmu's build options), declared with the glue that implements them.
+OPTIONS = CAPABILITIES
 
 
 #: Oldest CPython the compiled modules load in (the limited API they are built against).

@@ -545,8 +545,7 @@ def generate(module_name: str, class_name: str, sources: str) -> dict[str, bytes
     """The documentation files of one FMU, by path inside the FMU (runs in the generating interpreter)."""
     import importlib
 
-    from fmu_glue import slave as _glue
-    from orchestrator.cosim.build import OPTIONS
+    from fmu_glue.declarations import CAPABILITIES, DEFAULT_INPUT_LIMIT, INPUT_LIMITS, STEP_RTOL
     from plant_fmu import __version__
 
     module = importlib.import_module(module_name)
@@ -557,13 +556,17 @@ def generate(module_name: str, class_name: str, sources: str) -> dict[str, bytes
     if run is not None:
         for _, series in run["panels"]:
             assert all(math.isfinite(x) for values in series.values() for x in values), class_name
-    page = render_page(cls, xml, __version__, sources, doc, run is not None, OPTIONS, _glue.INPUT_LIMITS,
-                       _glue.DEFAULT_INPUT_LIMIT, _glue.STEP_RTOL, run["caption"] if run else "")
+    page = render_page(cls, xml, __version__, sources, doc, run is not None, CAPABILITIES, INPUT_LIMITS,
+                       DEFAULT_INPUT_LIMIT, STEP_RTOL, run["caption"] if run else "")
     counts = [sum(1 for sv in xml.iter("ScalarVariable") if sv.get("causality") == c) for c in ("input", "output")]
     files = {INDEX: page.encode("utf-8"), ICON: plot_icon(class_name, *counts)}
     if run is not None:
         files[PLOT] = plot_run(class_name, run)
     return files
+
+
+class DocumentationError(RuntimeError):
+    """The documentation of an FMU could not be generated (the generating interpreter's error follows)."""
 
 
 _GENERATE = """
@@ -587,9 +590,7 @@ def documentation_files(script: str, model: str, root: Path, sources: str) -> di
         proc = subprocess.run([sys.executable, "-I", "-c", _GENERATE, str(root), module, model, sources, tmp],
                               capture_output=True, text=True, cwd=tmp, env={**os.environ, "MPLBACKEND": "Agg"})
         if proc.returncode != 0:
-            from orchestrator.cosim.build import BuildError
-
-            raise BuildError(f"documentation of {model} failed:\n{proc.stderr.strip()[-2000:]}")
+            raise DocumentationError(f"documentation of {model} failed:\n{proc.stderr.strip()[-2000:]}")
         return {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(Path(tmp).rglob("*")) if p.is_file()}
 
 

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
-from fmu_glue.slave import NoiseStream, RigSlave, Var
+from fmu_glue.declarations import Var
+from fmu_glue.port import NoiseStream
+from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh

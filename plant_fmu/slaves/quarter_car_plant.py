@@ -12,43 +12,14 @@ import math
 
 from pythonfmu.enums import Fmi2Status
 
-from fmu_glue.slave import NoiseStream, RigSlave, Var, parse_floats
+from fmu_glue.declarations import Var
+from fmu_glue.port import NoiseStream
+from fmu_glue.slave import RigSlave
 from plant_fmu import model
-from plant_fmu.damper import DamperTable
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import QuarterCarParameters
+from plant_fmu.parameters import PLANT_PARAMETERS, plant_parameters_of
 
-_P = QuarterCarParameters()
-#: Plant parameters as FMU variables (the controller FMU reuses the ones it needs).
-PLANT_PARAMETERS = _PARAMS = (
-    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c, min=0.0, min_exclusive=True),
-    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w, min=0.0, min_exclusive=True),
-    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c, min=0.0),
-    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w, min=0.0, min_exclusive=True),
-    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w, min=0.0),
-    Var("friction_chassis_force", "parameter", "friction force on the chassis velocity, F_f1", "N",
-        _P.friction_chassis_force, min=0.0),
-    Var("friction_chassis_scaling", "parameter", "tanh scaling of the chassis friction, k_f1", "s/m",
-        _P.friction_chassis_scaling, min=0.0),
-    Var("friction_relative_force", "parameter", "friction force on the relative velocity, F_f2", "N",
-        _P.friction_relative_force, min=0.0),
-    Var("friction_relative_scaling", "parameter", "tanh scaling of the relative friction, k_f2", "s/m",
-        _P.friction_relative_scaling, min=0.0),
-    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0),
-    Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
-    Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
-        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
-    Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
-        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
-    Var("n_sub", "parameter", "RK4 sub-steps per model step dt", "", 3, "integer", min=1, max=1000),
-    Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
-    Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
-    Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
-        min=0.0),
-    Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2,
-        min=0.0),
-    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
-)
+_PARAMS = PLANT_PARAMETERS
 _INPUTS = (
     Var("x_g", "input", "road displacement (for the absolute positions x_c, x_w; the dynamics run on xd_g)", "m",
         0.0),
@@ -72,16 +43,6 @@ _OUTPUTS = (
     Var("x_c", "output", "chassis position from static equilibrium", "m", 0.0),
     Var("x_w", "output", "wheel position from static equilibrium", "m", 0.0),
 )
-def plant_parameters_of(slave, names: tuple[str, ...]) -> QuarterCarParameters:
-    """The plant parameter object from a slave's variables ``names`` and its damper table strings.
-
-    Raises the model's :class:`~plant_fmu.errors.InputError` naming the field.
-    """
-    damper = DamperTable(parse_floats(slave.damper_velocity, "damper_velocity"),
-                         parse_floats(slave.damper_force, "damper_force"))
-    return QuarterCarParameters(**{n: getattr(slave, n) for n in names}, damper=damper)
-
-
 #: Largest RK4 sub-step times the fastest rate: 1 ms / 3 gives 0.05; RK4 is unstable beyond 2.8.
 MAX_RK4_STEP = 1.0
 _OUTPUT_NAMES = tuple(v.name for v in _OUTPUTS)  # the order of model.PlantStep's outputs

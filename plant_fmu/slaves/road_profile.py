@@ -10,7 +10,9 @@ the road's end it does what ``end`` says (:meth:`plant_fmu.roads.RoadSignal.wind
 
 from __future__ import annotations
 
-from fmu_glue.slave import MODEL_STEP, RigSlave, Samples, Var
+from fmu_glue.declarations import MODEL_STEP, Var
+from fmu_glue.port import Samples
+from fmu_glue.slave import RigSlave
 from plant_fmu import roads
 from plant_fmu.errors import InputError
 
