@@ -36,6 +36,11 @@
  *
  * Build: cc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -o X.so fmi2_runtime.c -ldl -lpthread
  * (orchestrator/cosim/build.py, which defines FMI2_RUNTIME_VERSION).
+ *
+ * One file of about 1800 lines on purpose: the binary is one translation unit with every symbol
+ * but the FMI functions hidden, compiled by a user's `suspension build-fmus` with one cc call
+ * and no build system; its sections (types, Python discovery, the helpers in Python, the FMI
+ * functions) follow each other in that order.
  */
 #define _GNU_SOURCE /* RTLD_DEFAULT, dladdr */
 /* every snprintf here may cut a message or a path on purpose (a cut path then fails its check) */

@@ -1,7 +1,7 @@
 /* The master's macro-step loop in C (orchestrator/cosim/cloop.py calls it through ctypes).
  *
- * It does what Execution._loop_python does, in the same order and with the same arithmetic:
- * per macro step and per FMU (in the system's order) copy the connected outputs into the
+ * It does what loop.PythonLoop does (both fed from the same StepRecords), in the same order and
+ * with the same arithmetic: per macro step and per FMU (in the system's order) copy the connected outputs into the
  * inputs (converted ones as a * v + b), fmi2SetReal, fmi2DoStep, fmi2GetReal (Jacobi: every
  * fmi2DoStep, then every fmi2GetReal), then record one row. It only saves the interpreter's
  * and ctypes' cost per call. Built by pip as an optional extension: without a C compiler the
