@@ -14,6 +14,9 @@ Results are data a user keeps, so every file is written whole or not at all:
   input files, or a folder that cannot be written;
 * a failed run writes its partial result under ``<name>.partial.csv`` (``.partial.parquet``)
   and never replaces a good result (:func:`partial_path`).
+
+Over 400 lines because these are one job, keeping a result file whole: the writers, the
+readers of what they wrote, the sidecar and the lock share the temporary-file discipline.
 """
 
 from __future__ import annotations

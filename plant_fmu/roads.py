@@ -12,6 +12,10 @@ is the road's *end behaviour* (:data:`ROAD_ENDS`, :meth:`RoadSignal.window`): ``
 (nothing does; a run or step past the end is refused, naming the length), ``hold`` (the
 last height, velocity 0) or ``repeat`` (the record again, shifted to go on from where it
 ended: continuous in position, each lap with the same velocities).
+
+Over 400 lines because it is every kind of road in one place (the RoadProfile FMU bundles it
+whole): the signal and its end behaviour, the bump, ISO 8608, CSV profiles with their checks,
+and the named roads' data.
 """
 
 from __future__ import annotations

@@ -24,6 +24,10 @@ compares the page byte for byte and the images by that digest.
 
 Generation runs in a fresh interpreter with the sources' root first on ``sys.path``: the
 slaves import pythonfmu, which must not meet the FMUs a build process may have loaded.
+
+Over 400 lines because about 150 of them are the pages' text (:data:`MODELS`: each model's
+equations and what bad input gets), kept beside the renderer and the reference runs it
+describes.
 """
 
 from __future__ import annotations

@@ -20,6 +20,9 @@ Time is an integer tick count ``n`` with ``t_n = n h``; ``h`` is the road's samp
 Controllers are either built in and compiled (:class:`StateFeedback`, :class:`Passive`;
 batchable over thousands of gain sets) or any Python callable ``controller(t, sample)``
 called once per tick (slower, see README).
+
+Over 400 lines because the compiled kernel, the callback and batch paths and their shared
+set-up must hold one sampling and hold semantics; splitting them would spread it.
 """
 
 from __future__ import annotations
