@@ -11,7 +11,8 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, fmu_path, stale_files
+from orchestrator.cosim.build import ROOT, SLAVES, fmu_path
+from orchestrator.cosim.fmu_checks import stale_files
 from orchestrator.cosim.fmudoc import ICON, INDEX, PLOT, documentation_files, png_comment
 
 pytestmark = pytest.mark.fmu

@@ -9,7 +9,8 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, fmu_path, foreign_imports, stale_files
+from orchestrator.cosim.build import ROOT, SLAVES, fmu_path
+from orchestrator.cosim.fmu_checks import foreign_imports, stale_files
 from plant_fmu import model
 from plant_fmu.parameters import QuarterCarParameters
 

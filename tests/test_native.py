@@ -125,7 +125,7 @@ def test_the_abi3_binary_serves_where_the_own_abi_one_is_absent(tmp_path):
 
 
 def test_without_the_tool_chain_the_build_warns_once_and_ships_plain_modules(tmp_path, monkeypatch, capsys):
-    from orchestrator.cosim import build
+    from orchestrator.cosim import build, fmu_checks
 
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: "Cython is not installed (pip install '.[build]')")
     monkeypatch.setattr(build, "SLAVES", tuple(s for s in SLAVES if s.model == "LinearMotorActuator"))
@@ -134,4 +134,4 @@ def test_without_the_tool_chain_the_build_warns_once_and_ships_plain_modules(tmp
     assert err.count("warning: Cython is not installed") == 1 and "plain Python model modules only" in err
     with zipfile.ZipFile(fmu) as z:
         assert not [n for n in z.namelist() if n.endswith((".so", ".pyd")) and "/_native/" in n]
-    assert any("no compiled modules" in p for p in build.stale_files(fmu))
+    assert any("no compiled modules" in p for p in fmu_checks.stale_files(fmu))

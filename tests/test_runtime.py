@@ -493,11 +493,12 @@ def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pyt
 
 @pytest.mark.slow
 def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
-    from orchestrator.cosim import build
+    from orchestrator.cosim import build, fmu_runtime
 
-    monkeypatch.setattr(build, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
+    for module in (build, fmu_runtime):  # the build's warning, and the runtime it would compile
+        monkeypatch.setattr(module, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: None)
-    monkeypatch.setattr(build, "_RUNTIME", {})
+    monkeypatch.setattr(fmu_runtime, "_RUNTIME", {})
     monkeypatch.setattr(build, "compile_native", lambda *a: [])  # the model modules are not the point here
     built = build.build_all(tmp_path)
     lines = [x for x in capsys.readouterr().err.splitlines() if "linux64" in x]

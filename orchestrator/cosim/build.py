@@ -19,10 +19,10 @@ What an FMU carries is derived from its slave script, not from a hand list:
   where it loads and the plain ``.py`` everywhere else (``fmu_glue/package_init.py``); the
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
-* :func:`stale_files` compares a built FMU with what a build from the current sources
-  would bundle, its generated documentation included (:mod:`.fmudoc`);
-  :func:`foreign_imports` lists every import of a bundled module that is
-  neither the standard library, numpy, pythonfmu nor the FMU's own bundle.
+* the bundle's own FMI runtime replaces pythonfmu's linux64 binary where a C compiler is at
+  hand (:mod:`.fmu_runtime`), and the FMU's documentation is generated (:mod:`.fmudoc`);
+* :mod:`.fmu_checks` compares a built FMU with what a build from the current sources would
+  bundle (:func:`~orchestrator.cosim.fmu_checks.stale_files`) and lists its foreign imports.
 """
 
 from __future__ import annotations
@@ -35,11 +35,25 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 
 from fmu_glue.declarations import CAPABILITIES
+
+from .fmu_runtime import (  # noqa: F401 - the runtime's names, also the build's
+    RUNTIME_CFLAGS,
+    RUNTIME_DIR,
+    RUNTIME_PROBE,
+    RUNTIME_SOURCE,
+    build_python_record,
+    carries_runtime,
+    install_runtime,
+    pythonfmu_binary,
+    runtime_binary,
+    runtime_problem,
+    runtime_version,
+    with_pythonfmu_binary,
+)
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -289,93 +303,6 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
     return target
 
 
-# --- the bundle's own FMI runtime (the linux64 binary) ------------------------------------
-
-#: The FMI 2.0 runtime in C that replaces pythonfmu's linux64 binary, and the probe it runs on a Python.
-RUNTIME_SOURCE = ROOT / "fmu_glue" / "fmi2_runtime.c"
-RUNTIME_PROBE = ROOT / "fmu_glue" / "python_probe.py"
-#: Folder in an FMU's ``resources/`` with the probe and the record of the building interpreter.
-RUNTIME_DIR = "native-runtime"
-#: What the runtime's binary carries to say which source it was compiled from.
-RUNTIME_MARK = b"suspension-fmi2-runtime "
-_RUNTIME: dict[str, bytes | None] = {}
-
-
-def runtime_version(source: Path = RUNTIME_SOURCE) -> str:
-    """The runtime's version: a digest of its C source."""
-    return hashlib.sha256(source.read_bytes()).hexdigest()[:12]
-
-
-def runtime_problem() -> str | None:
-    """Why the runtime cannot be compiled here (not Linux x86-64, no C compiler), or None."""
-    import platform
-
-    if not sys.platform.startswith("linux") or platform.machine() not in ("x86_64", "AMD64"):
-        return f"the bundle's FMI runtime is built for linux64 only (this is {sys.platform} {platform.machine()})"
-    if shutil.which("cc") is None:
-        return "no C compiler (cc) on the PATH"
-    return None
-
-
-#: How the runtime is compiled: C99, only the FMI functions exported, bound to its own symbols (five
-#: copies in one process never call each other's), every symbol resolved but Python's (looked up at run time).
-RUNTIME_CFLAGS = ("-std=c99", "-O2", "-g0", "-fPIC", "-shared", "-fvisibility=hidden", "-Wl,-Bsymbolic", "-Wl,-z,defs")
-
-
-def runtime_binary() -> bytes | None:
-    """The compiled runtime (once per process), or None when :func:`runtime_problem` finds one or
-    the compiler fails (a one-line warning: the FMUs keep pythonfmu's binary)."""
-    version = runtime_version()
-    if version not in _RUNTIME:
-        _RUNTIME[version] = None if runtime_problem() else _compile_runtime(version)
-    return _RUNTIME[version]
-
-
-def _compile_runtime(version: str) -> bytes | None:
-    with tempfile.TemporaryDirectory(prefix="suspension-runtime-") as tmp:
-        out = Path(tmp) / "runtime.so"
-        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(RUNTIME_SOURCE),
-               "-ldl", "-lpthread"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or not out.is_file():
-            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
-            print(f"warning: compiling {RUNTIME_SOURCE.name} failed ({last}): the FMUs keep pythonfmu's linux64 "
-                  "binary", file=sys.stderr)
-            return None
-        return out.read_bytes()
-
-
-def build_python_record() -> str:
-    """``KEY=VALUE`` lines on the building interpreter (:data:`RUNTIME_PROBE` run by it)."""
-    proc = subprocess.run([sys.executable, str(RUNTIME_PROBE)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise BuildError(f"{RUNTIME_PROBE.name} failed under {sys.executable}:\n{proc.stderr.strip()}")
-    return proc.stdout
-
-
-def install_runtime(fmu: Path, model: str, binary: bytes) -> None:
-    """Put the runtime in place of pythonfmu's linux64 binary in ``fmu`` (rewritten whole), with
-    the probe and the building interpreter's record (and the FMU's guid) in ``resources/``."""
-    with zipfile.ZipFile(fmu) as z:
-        entries = [(info, z.read(info)) for info in z.infolist()]
-        guid = re.search(rb'\sguid="([^"]*)"', z.read("modelDescription.xml")).group(1).decode()
-    record = f"guid={guid}\n{build_python_record()}".encode()
-    so = f"binaries/linux64/{model}.so"
-    extra = {f"resources/{RUNTIME_DIR}/build.txt": record,
-             f"resources/{RUNTIME_DIR}/python-probe.py": RUNTIME_PROBE.read_bytes()}
-    partial = fmu.with_suffix(".runtime")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
-        for info, data in entries:
-            if info.filename in extra:
-                continue
-            out.writestr(info, binary if info.filename == so else data, zipfile.ZIP_DEFLATED)
-        if so not in (info.filename for info, _ in entries):
-            out.writestr(so, binary)
-        for name, data in extra.items():
-            out.writestr(name, data)
-    partial.replace(fmu)
-
-
 def native_platform() -> str:
     """Name of this platform's folder of compiled modules (``sysconfig.get_platform()``)."""
     import sysconfig
@@ -454,156 +381,6 @@ FmuBuilder.build_FMU(script, dest=out, project_files=[package], **json.loads(opt
 """
 
 
-def pythonfmu_binary() -> bytes:
-    """pythonfmu's own linux64 binary (the one ``pythonfmu build`` puts in an FMU), from the installed
-    distribution: in a process that loaded FMUs, ``import pythonfmu`` may find an FMU's copy, which
-    has no binaries."""
-    import importlib.metadata
-
-    dist = importlib.metadata.distribution("pythonfmu")
-    rel = "pythonfmu/resources/binaries/linux64/libpythonfmu-export.so"
-    found = [f for f in dist.files or () if f.as_posix() == rel]
-    if not found:
-        raise BuildError(f"the installed pythonfmu {dist.version} has no {rel}")
-    return Path(dist.locate_file(found[0])).read_bytes()
-
-
-def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:
-    """A copy of ``fmu`` in folder ``dest`` that carries pythonfmu's linux64 binary instead of the
-    bundle's runtime (to compare the two runtimes on the same FMU); returns its path."""
-    fmu, dest = Path(fmu), Path(dest)
-    dest.mkdir(parents=True, exist_ok=True)
-    target = dest / fmu.name
-    shutil.copyfile(fmu, target)
-    binary = pythonfmu_binary()
-    so = f"binaries/linux64/{fmu.stem}.so"
-    with zipfile.ZipFile(fmu) as z:
-        entries = [(info, z.read(info)) for info in z.infolist()]
-    partial = target.with_suffix(".partial")
-    with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
-        for info, data in entries:
-            if not info.filename.startswith(f"resources/{RUNTIME_DIR}/"):
-                out.writestr(info, binary if info.filename == so else data, zipfile.ZIP_DEFLATED)
-    partial.replace(target)
-    return target
-
-
-def carries_runtime(fmu: Path) -> str | None:
-    """The version of the bundle's runtime that ``fmu``'s linux64 binary is, or None (another binary)."""
-    with zipfile.ZipFile(fmu) as z:
-        try:
-            data = z.read(f"binaries/linux64/{Path(fmu).stem}.so")
-        except KeyError:
-            return None
-    at = data.find(RUNTIME_MARK)
-    if at < 0:
-        return None
-    return data[at + len(RUNTIME_MARK):data.index(b"\0", at)].decode("ascii", "replace")
-
-
-# --- checks of built FMUs ----------------------------------------------------------------
-
-def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
-    out = {}
-    for name in z.namelist():
-        if not name.startswith("resources/") or name.endswith("/"):
-            continue
-        rel = name[len("resources/"):]
-        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt":
-            continue  # pythonfmu's own copy and loader note, the runtime's probe and record
-        out[rel] = z.read(name)
-    return out
-
-
-def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
-    """How ``fmu`` differs from a build of the current sources (empty: up to date)."""
-    model = Path(fmu).stem
-    slave = next((s for s in SLAVES if s.model == model), None)
-    if slave is None:
-        return [f"{fmu}: not an FMU of this bundle"]
-    expected = plan(slave, root)
-    with zipfile.ZipFile(fmu) as z:
-        have = _our_resources(z)
-        module = z.read("resources/slavemodule.txt").decode().strip()
-    problems = []
-    native_prefix = f"{expected.private}/_native/"
-    binaries = {k: v for k, v in have.items() if k.startswith(native_prefix) and k not in expected.files}
-    have = {k: v for k, v in have.items() if k not in binaries}
-    problems += _native_problems(fmu, expected, binaries)
-    version = carries_runtime(fmu)
-    if version is not None and version != runtime_version():
-        problems.append(f"{fmu.name}: its linux64 binary was compiled from another {RUNTIME_SOURCE.name} "
-                        f"(version {version}, the source gives {runtime_version()})")
-    if module != expected.module:
-        problems.append(f"{fmu.name}: built from other sources (slave module {module}, the sources give "
-                        f"{expected.module})")
-    for rel, data in expected.files.items():
-        if rel not in have:
-            problems.append(f"{rel}: missing in {fmu.name}")
-        elif have[rel] != data:
-            problems.append(f"{rel}: differs from the source")
-    for rel in sorted(set(have) - set(expected.files)):
-        problems.append(f"{rel}: bundled in {fmu.name} but not needed by its slave")
-    from orchestrator.cosim.fmudoc import documentation_problems
-
-    return problems + documentation_problems(fmu, slave.script, slave.model, root, _digest_of(expected))
-
-
 def _digest_of(bundle: Bundle) -> str:
     """The digest of what ``bundle`` carries: the tag of its private package name."""
     return bundle.private.rpartition("_")[2]
-
-
-def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) -> list[str]:
-    """How the compiled modules of ``fmu`` differ from what the sources would compile."""
-    prefix = f"{expected.private}/_native/"
-    by_platform: dict[str, dict[str, bytes]] = {}
-    for rel, data in binaries.items():
-        platform, _, rest = rel[len(prefix):].partition("/")
-        by_platform.setdefault(platform, {})[rest] = data
-    if not expected.native:
-        return [f"{prefix}{p}: compiled modules in {fmu.name}, whose sources have none" for p in by_platform]
-    if not by_platform:
-        return [f"{fmu.name}: no compiled modules ({', '.join(expected.native)}); rebuild with Cython installed"]
-    problems = []
-    for platform, files in sorted(by_platform.items()):
-        try:
-            info = json.loads(files.get("BUILD.json", b"{}"))
-        except ValueError:
-            info = {}
-        built = info.get("modules", {})
-        for name, pxd in expected.native.items():
-            stem = "/".join(name.split("."))
-            if not any(f.startswith(stem + ".") for f in files):
-                problems.append(f"{prefix}{platform}/{stem}: compiled module missing in {fmu.name}")
-                continue
-            py = expected.files[f"{expected.private}/{stem}.py"]
-            rec = built.get(name, {})
-            if (rec.get("py_sha256") != hashlib.sha256(py).hexdigest()
-                    or rec.get("pxd_sha256") != hashlib.sha256(pxd).hexdigest()):
-                problems.append(f"{prefix}{platform}/{stem}: compiled from other sources than the bundled .py/.pxd")
-    return problems
-
-
-def foreign_imports(fmu: Path) -> list[str]:
-    """Imports in ``fmu``'s bundled modules of anything but the standard library, numpy,
-    pythonfmu and the FMU's own private packages: ``file: module``."""
-    allowed = set(sys.stdlib_module_names) | set(RUNTIME_DEPENDENCIES) | {"__future__"}
-    out = []
-    with tempfile.TemporaryDirectory() as tmp:
-        with zipfile.ZipFile(fmu) as z:
-            files = {k: v for k, v in _our_resources(z).items() if k.endswith(".py")}
-        private = {k.split("/")[0] for k in files if "/" in k}
-        for rel, data in files.items():
-            path = Path(tmp) / rel
-            path.parent.mkdir(parents=True, exist_ok=True)
-            path.write_bytes(data)
-            for node in ast.walk(ast.parse(data)):
-                if isinstance(node, ast.Import):
-                    mods = [a.name for a in node.names]
-                elif isinstance(node, ast.ImportFrom) and not node.level:
-                    mods = [node.module or ""]
-                else:
-                    continue
-                out.extend(f"{rel}: {m}" for m in mods if m.split(".")[0] not in allowed | private)
-    return out
