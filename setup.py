@@ -3,7 +3,7 @@
 Everything else about the build is in ``pyproject.toml``. ``fmus/`` stays at the top of the
 repository (hosts and users take the FMUs from there); in a wheel (``pip install .``,
 ``python -m build``) they are installed as ``orchestrator/fmus/*.fmu``, where
-:func:`orchestrator.cosim.master.fmu_dirs` finds them. An editable install copies nothing:
+:func:`orchestrator.cosim.fmu_lookup.fmu_dirs` finds them. An editable install copies nothing:
 it runs from the checkout and finds the checkout's ``fmus/``. ``MANIFEST.in`` puts them into
 the sdist, so that a wheel built from the sdist carries them too.
 """

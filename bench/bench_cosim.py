@@ -98,10 +98,12 @@ def floor_us(n_fmus: int, steps: int, work: Path) -> tuple[float, float | None]:
     wall = time.perf_counter() - t0
     compiled = None
     if cloop.available():
-        plan = [(st, c, vr_in, 3, val_in, [], [], [], do, get, vr_out, 3, val_out, f"t{k}")
-                for k, (st, do, get, c) in enumerate(calls)]
+        from orchestrator.cosim.loop import StepRecord
+
+        records = [StepRecord(f"t{k}", c, st, do, get, vr_in, 3, val_in, vr_out, 3, val_out)
+                   for k, (st, do, get, c) in enumerate(calls)]
         rows = np.zeros((steps + 1, 0))
-        loop = cloop.compile_plan(plan, rows, [], h, False)
+        loop = cloop.compile_plan(records, rows, [], h, False)
         t0 = time.perf_counter()
         loop.run(steps, 2 * steps)
         compiled = 1e6 * (time.perf_counter() - t0) / steps

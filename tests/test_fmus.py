@@ -127,9 +127,9 @@ def test_bundle_follows_the_slave_imports(tmp_path):
     """A module the slave script stops importing leaves the bundle; one it starts importing joins it."""
     import shutil
 
-    from orchestrator.cosim.build import SlaveScript, bundle_modules, plan
+    from orchestrator.cosim.build import FMU_PACKAGES, SlaveScript, bundle_modules, plan
 
-    for pkg in ("plant_fmu", "controller_fmu"):
+    for pkg in FMU_PACKAGES:
         shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
     script = tmp_path / "plant_fmu" / "slaves" / "quarter_car_plant.py"
     base = {p.relative_to(tmp_path).as_posix() for p in bundle_modules(script, tmp_path)}
@@ -148,7 +148,10 @@ def test_bundle_follows_the_slave_imports(tmp_path):
 def test_fmu_side_packages_never_import_the_orchestrator():
     import ast
 
-    for path in [*(ROOT / "plant_fmu").rglob("*.py"), *(ROOT / "controller_fmu").rglob("*.py")]:
+    from orchestrator.cosim.build import FMU_PACKAGES
+
+    assert "fmu_glue" in FMU_PACKAGES
+    for path in [p for pkg in FMU_PACKAGES for p in (ROOT / pkg).rglob("*.py")]:
         for node in ast.walk(ast.parse(path.read_text(encoding="utf-8"))):
             mods = ([a.name for a in node.names] if isinstance(node, ast.Import) else
                     [node.module or ""] if isinstance(node, ast.ImportFrom) and not node.level else [])

@@ -16,7 +16,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, build_one, fmu_path
+from orchestrator.cosim.build import FMU_PACKAGES, ROOT, SLAVES, build_one, fmu_path
 from orchestrator.cosim.master import CoSimulationError, Execution, system_from_dict
 from plant_fmu.errors import InputError
 
@@ -127,7 +127,7 @@ def test_two_builds_with_different_code_each_run_their_own_code(tmp_path):
     built = {}
     for tag, factor in (("a", 1.0), ("b", 2.0)):
         root = tmp_path / tag
-        for pkg in ("plant_fmu", "controller_fmu"):
+        for pkg in FMU_PACKAGES:
             shutil.copytree(ROOT / pkg, root / pkg, ignore=shutil.ignore_patterns("__pycache__"))
         model = root / "plant_fmu" / "model.py"
         if factor != 1.0:

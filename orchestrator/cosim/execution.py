@@ -18,7 +18,6 @@ does neither. The process-wide work-arounds a run needs of fmpy and pythonfmu ar
 
 from __future__ import annotations
 
-import contextlib
 import hashlib
 import math
 import os
@@ -39,7 +38,7 @@ from . import cloop
 from .fmu_lookup import fmu_origin
 from .loop import PythonLoop, StepRecord
 from .recording import BLOCK_TICKS, Blocks, Recorder, block_copies, frame
-from .slave import Slave, StepRefused, timed
+from .slave import Slave, StepRefused, refusal_names, timed
 from .system import Connection, System, split_ref
 from .system_check import check_system
 from .values import coupling, time_function
@@ -249,7 +248,7 @@ class Execution:
         for r in recorders:
             r.open([f"{i}.{v}" for i, v in columns], h)
         for name, s in slaves.items():
-            with _refusal_names(name):
+            with refusal_names(name):
                 s.fmu.setupExperiment(startTime=0.0)
                 s.fmu.enterInitializationMode()
                 for pname, value in system.instances[name].parameters.items():
@@ -258,7 +257,7 @@ class Execution:
                     s.set_parameter(var, value, f"{system.source}: inputs")
         for name in self._init_order():
             self._set_inputs(name, 0.0)
-            with _refusal_names(name):
+            with refusal_names(name):
                 slaves[name].fmu.exitInitializationMode()
             slaves[name].pull()
         for name in slaves:  # inputs at t_0 as every slave sees them
@@ -394,17 +393,6 @@ class Execution:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in self._slaves.items()}
             meta["fmi_calls"] = {n: s.fmi_calls for n, s in self._slaves.items()}
         return meta
-
-
-@contextlib.contextmanager
-def _refusal_names(instance: str):
-    """An FMI call refused inside (fmpy's FMICallException) becomes one that names ``instance``."""
-    from fmpy.fmi1 import FMICallException
-
-    try:
-        yield
-    except FMICallException as exc:
-        raise StepRefused(instance, exc.function, exc.status) from None
 
 
 def _sha256(path: Path) -> str:

@@ -5,6 +5,7 @@ and value arrays for the macro steps.
 
 from __future__ import annotations
 
+import contextlib
 import time as _time
 from collections.abc import Callable, Sequence
 from ctypes import c_double, c_uint
@@ -20,6 +21,17 @@ class StepRefused(Exception):
     def __init__(self, instance: str, call: str, status: int = 3):
         label = ["ok", "warning", "discard", "error", "fatal"][min(status, 4)]
         super().__init__(f"{instance}: {call} returned {label}")
+
+
+@contextlib.contextmanager
+def refusal_names(instance: str):
+    """An FMI call refused inside (fmpy's FMICallException) becomes one that names ``instance``."""
+    from fmpy.fmi1 import FMICallException
+
+    try:
+        yield
+    except FMICallException as exc:
+        raise StepRefused(instance, exc.function, exc.status) from None
 
 
 class Slave:
