@@ -1,4 +1,4 @@
-"""The bundle's own FMI runtime (``orchestrator/cosim/fmi2_runtime.c``, the linux64 binary of every FMU).
+"""The bundle's own FMI runtime (``fmu_glue/fmi2_runtime.c``, the linux64 binary of every FMU).
 
 Run from a plain C host with nothing set up, from fmpy, loaded and unloaded many times, with
 refused calls, bad resource URIs and FMU-state pointers; compared with pythonfmu's own binary
@@ -334,8 +334,8 @@ def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_p
 def test_the_runtime_asks_for_the_capsules_the_compiled_port_hands_out():
     import re
 
-    pxd = (ROOT / "plant_fmu" / "slaves" / "_port.pxd").read_text()
-    c = (ROOT / "orchestrator" / "cosim" / "fmi2_runtime.c").read_text()
+    pxd = (ROOT / "fmu_glue" / "port.pxd").read_text()
+    c = (ROOT / "fmu_glue" / "fmi2_runtime.c").read_text()
     wanted = re.search(r"PORT_CAPSULES\[3\] = \{([^}]*)\}", c).group(1)
     assert re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted) == re.findall(
         r'b"(suspension\.Port\.[a-z_]+\.v\d+)"', pxd)
@@ -493,11 +493,12 @@ def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pyt
 
 @pytest.mark.slow
 def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
-    from orchestrator.cosim import build
+    from orchestrator.cosim import build, fmu_runtime
 
-    monkeypatch.setattr(build, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
+    for module in (build, fmu_runtime):  # the build's warning, and the runtime it would compile
+        monkeypatch.setattr(module, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: None)
-    monkeypatch.setattr(build, "_RUNTIME", {})
+    monkeypatch.setattr(fmu_runtime, "_RUNTIME", {})
     monkeypatch.setattr(build, "compile_native", lambda *a: [])  # the model modules are not the point here
     built = build.build_all(tmp_path)
     lines = [x for x in capsys.readouterr().err.splitlines() if "linux64" in x]

@@ -22,7 +22,11 @@ from pathlib import Path
 from typing import Any
 
 from orchestrator.cosim.bundled import SCENARIO_DIR, SYSTEM_DIR
-from orchestrator.cosim.master import Execution, RunResult, System, load_system, read_json, time_function
+from orchestrator.cosim.execution import Execution, RunResult
+from orchestrator.cosim.json_files import read_json
+from orchestrator.cosim.loaders import load_system
+from orchestrator.cosim.system import System
+from orchestrator.cosim.values import time_function
 from plant_fmu.errors import InputError
 from plant_fmu.roads import DEFAULT_PROFILE, ROAD_ENDS, load_road, road_names
 
@@ -64,7 +68,7 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
     DefaultExperiment's ``stopTime`` (or ``stop_time``, which a scenario file ignores)."""
     path = Path(name_or_path)
     if path.suffix.lower() in (".ssp", ".ssd"):
-        from orchestrator.cosim.ssp import ssp_stop_time
+        from orchestrator.cosim.ssp.reader import ssp_stop_time
 
         system = load_system(path)
         stop = stop_time if stop_time is not None else ssp_stop_time(path)

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from fmu_glue.declarations import Var
+from fmu_glue.port import NoiseStream
+from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
 from plant_fmu.parameters import ActuatorParameters
-from plant_fmu.slaves._glue import NoiseStream, RigSlave, Var
 
 _A = ActuatorParameters()
 _PARAMS = (

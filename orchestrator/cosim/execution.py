@@ -1,0 +1,399 @@
+"""The execution: one run of a system, with Gauss-Seidel (in a stated order) or Jacobi at integer
+ticks of a fixed step, in four phases: instantiate, initialise, step, finish.
+
+Semantics of one macro step n → n+1 (README "Timing"): every slave's outputs at ``t_n``
+are what its last ``doStep`` (or initialisation) left. *Jacobi*: all inputs are set from
+the outputs at ``t_n``, then every slave steps. *Gauss-Seidel*: slaves step one after the
+other in ``order``; before its step a slave's inputs are set from the newest outputs, which
+are already at ``t_{n+1}`` for the slaves earlier in the order. With the order
+``controller, plant, actuator, road`` this is exactly the reference simulator's ``held``
+coupling: the controller's demand acts over the step in which it was computed, the plant
+feels the actuator force and the road sampled at ``t_n``.
+
+Observers record (:mod:`.recording`); manipulators drive inputs (time functions,
+:func:`~orchestrator.cosim.values.time_function`); the algorithm (:mod:`.loop`, :mod:`.cloop`)
+does neither. The process-wide work-arounds a run needs of fmpy and pythonfmu are in
+:mod:`.workarounds`.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import os
+import shutil
+import tempfile
+import time as _time
+from collections.abc import Callable, Sequence
+from ctypes import byref
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import pandas as pd
+
+from plant_fmu.errors import InputError
+
+from . import cloop
+from .fmu_lookup import fmu_origin
+from .loop import PythonLoop, StepRecord
+from .recording import BLOCK_TICKS, Blocks, Recorder, block_copies, frame
+from .slave import Slave, StepRefused, refusal_names, timed
+from .system import Connection, System, split_ref
+from .system_check import check_system
+from .values import coupling, time_function
+from .workarounds import (
+    Terminated,
+    forget_stale_modules,
+    process_logger,
+    release_at_exit,
+    route_log,
+    sigint_as_flag,
+    stop_routing,
+)
+
+#: Largest table of recorded signals a run held in memory may allocate (bytes); longer runs are
+#: refused up front (a run streamed to recorders holds one block, whatever its length).
+MAX_RESULT_BYTES = int(float(os.environ.get("SUSPENSION_MAX_RESULT_GB", "4")) * 2**30)
+
+
+class CoSimulationError(RuntimeError):
+    """A slave refused a call (Discard, Error, Fatal): the run stopped at ``time``.
+
+    ``result`` holds the signals recorded up to the last completed tick (a run held in memory;
+    None for a run streamed to recorders, which received those ticks); ``ticks`` counts them.
+    """
+
+    def __init__(self, message: str, time: float, result: pd.DataFrame | None, ticks: int = 0):
+        super().__init__(message)
+        self.time = time
+        self.result = result
+        self.ticks = ticks if result is None else len(result)
+
+    def __reduce__(self):  # picklable from a worker process (the partial result stays there)
+        return type(self), (str(self), self.time, None)
+
+
+class CoSimulationInterrupted(CoSimulationError):
+    """Ctrl-C (or SIGTERM, ``signum``) during a run: ``result`` holds the ticks completed so far."""
+
+    def __init__(self, message: str, time: float, result: pd.DataFrame | None, ticks: int = 0, signum: int = 2):
+        super().__init__(message, time, result, ticks)
+        self.signum = signum
+
+
+@dataclass
+class RunResult:
+    """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
+    None for a run streamed to recorders; ``meta``: what the sidecar records."""
+
+    data: pd.DataFrame | None
+    meta: dict
+
+
+class Execution:
+    """Slaves, one algorithm, observers: ``Execution(system).run(stop_time)``.
+
+    :meth:`run` goes through the phases :meth:`_instantiate` (the FMUs extracted and
+    instantiated, their inputs wired), :meth:`_initialise` (parameters and fixed inputs, the
+    initialisation left in dependency order, tick 0 recorded), :meth:`_step` (the macro steps,
+    compiled where it can) and :meth:`_finish` (every slave terminated and freed, whatever
+    happened before).
+    """
+
+    def __init__(self, system: System, record: Sequence[str] | None = None,
+                 progress: Callable[[float, float], None] | None = None, timing: bool = False,
+                 block_ticks: int = BLOCK_TICKS):
+        problems, self._mds = check_system(system)
+        if problems:
+            raise InputError("\n".join(problems))
+        _, self.warnings, self._conversions = coupling(system, self._mds)
+        self.system = system
+        self.record = record
+        self.progress = progress
+        self.timing = timing  # accumulate wall time inside each slave's FMI calls (benchmarks)
+        self.loop_kind: str | None = None  # "compiled" or "python": which macro-step loop ran
+        self.log: list[tuple[str, int, str]] = []
+        self.block_ticks = int(block_ticks)
+        self._slaves: dict[str, Slave] = {}
+        self._rec: Blocks | None = None
+
+    # the process-wide logger hands this the messages of this run's FMUs
+    def _logger(self, instance, status, category, message):
+        text = message.decode("utf-8", "replace") if message else ""
+        self.log.append((instance.decode("utf-8", "replace") if instance else "?", int(status), text))
+
+    def columns(self) -> list[str]:
+        """The recorded signals' names (``instance.variable``), in the order of the result's columns."""
+        return [f"{i}.{v}" for i, v in self._recorded()]
+
+    def run(self, stop_time: float, recorders: Sequence[Recorder] = ()) -> RunResult:
+        """Co-simulate from 0 to ``stop_time`` (s).
+
+        Without ``recorders`` the signals are held in memory and returned as ``data`` (a short
+        run). With them, the run is streamed: the signals go to the recorders in blocks of
+        ``block_ticks`` ticks as the run goes (memory flat in the run length) and ``data`` is None.
+        """
+        from fmpy.fmi1 import FMICallException
+
+        n_steps = self._ticks(stop_time)
+        streamed = bool(recorders)
+        if not streamed:
+            self._check_memory(stop_time, n_steps)
+        self._stop_time = stop_time
+        self._slaves, self._rec, self._records = {}, None, {}
+        self._log_key = self._tmp = None
+        stop_requested: list[int] = []
+        restore_signals = sigint_as_flag(stop_requested)
+        t_wall = _time.perf_counter()
+        try:
+            self._instantiate()
+            self._initialise(n_steps, recorders)
+            self._step(n_steps, stop_requested)
+            self._rec.hand_over(n_steps)
+        except KeyboardInterrupt as exc:
+            signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
+            raise self._interrupted(signum) from None
+        except (FMICallException, StepRefused) as exc:
+            msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
+            msgs = msgs or "no message from the slave"
+            if "interrupted (KeyboardInterrupt)" in msgs:  # the signal landed inside a slave
+                raise self._interrupted(15 if stop_requested[-1:] == [15] else 2) from None
+            t_fail, (partial, ticks) = self._t_done(), self._partial()
+            raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
+                                    partial, ticks) from None
+        finally:
+            restore_signals()
+            self._finish()
+        return RunResult(None if streamed else frame(self._rec.rows, self.system.step, self._recorded()),
+                         self._meta(stop_time, n_steps, streamed, _time.perf_counter() - t_wall))
+
+    # --- the phases ------------------------------------------------------------------------
+
+    def _instantiate(self) -> None:
+        """Every FMU extracted once and instantiated with this run's callbacks; the inputs each
+        slave sets every step wired to their sources (:class:`~orchestrator.cosim.loop.StepRecord`)."""
+        from fmpy import calloc, extract, free
+        from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE, fmi2CallbackFunctions
+        from fmpy.logging import addLoggerProxy
+
+        system = self.system
+        callbacks = fmi2CallbackFunctions()
+        callbacks.logger = process_logger()
+        callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._log_key = route_log(self._logger)
+        callbacks.componentEnvironment = self._log_key  # routes this run's messages to self._logger
+        addLoggerProxy(byref(callbacks))
+        self._callbacks = callbacks  # keep alive while the slaves live
+        self._tmp = Path(tempfile.mkdtemp(prefix="suspension-cosim-"))
+        self.log.extend(("master", 1, w) for w in self.warnings)
+        unzipped: dict[Path, str] = {}
+        for name, spec in system.instances.items():
+            if spec.fmu not in unzipped:
+                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"))
+                forget_stale_modules(Path(unzipped[spec.fmu]))
+            release_at_exit()
+            self._slaves[name] = Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
+        self._wire()
+
+    def _wire(self) -> None:
+        """Which inputs each slave sets every step (connected ones, then time functions) and which
+        outputs it reads (recorded or connected); where each input comes from."""
+        system, slaves = self.system, self._slaves
+        self._feeds: dict[str, list[tuple[str, Connection]]] = {n: [] for n in slaves}
+        for c in system.connections:
+            self._feeds[c.target[0]].append((c.target[1], c))
+        manip: dict[str, list[tuple[str, Callable[[float], float]]]] = {n: [] for n in slaves}
+        self._fixed: dict[str, list[tuple[str, Any]]] = {n: [] for n in slaves}
+        for (inst, var), value in system.inputs.items():
+            fn = time_function(value, f"{system.source}: inputs.{inst}.{var}")
+            (manip[inst].append((var, fn)) if fn else self._fixed[inst].append((var, value)))
+        columns = self._recorded()
+        for name, s in slaves.items():
+            ins = [v for v, _ in self._feeds[name]] + [v for v, _ in manip[name]]
+            outs = [c[1] for c in columns if c[0] == name]
+            outs += [c.source[1] for c in system.connections if c.source[0] == name and c.source[1] not in outs]
+            s.prepare(ins, outs)
+        self._records: dict[str, StepRecord] = {}
+        for name, s in slaves.items():
+            # per fed input: (input slot, source output array, index in it), and for connections whose
+            # units convert also (a, b) of v_in = a * v_out + b
+            copies, conversions = [], []
+            for k, (_, c) in enumerate(self._feeds[name]):
+                src = slaves[c.source[0]]
+                hop = (k, src.out_val, src.outputs.index(c.source[1]))
+                if c in self._conversions:
+                    conversions.append((*hop, *self._conversions[c]))
+                else:
+                    copies.append(hop)
+            first = len(self._feeds[name])  # time functions come after the connected inputs
+            calls = ((timed(s, s.raw_set), timed(s, s.raw_step), timed(s, s.raw_get)) if self.timing
+                     else (s.raw_set, s.raw_step, s.raw_get))  # with timing, each raw FMI call in a clock
+            self._records[name] = StepRecord(
+                name, s.fmu.component, calls[0], calls[1], calls[2], s.in_vr, s.n_in, s.in_val, s.out_vr, s.n_out,
+                s.out_val, tuple(copies), tuple(conversions),
+                tuple((first + k, fn) for k, (_, fn) in enumerate(manip[name])))
+
+    def _initialise(self, n_steps: int, recorders: Sequence[Recorder]) -> None:
+        """The recording buffer (recorders opened); parameters and fixed inputs set in initialisation
+        mode; initialisation left in dependency order, each slave's inputs set from its sources
+        first; the inputs at t_0 set as every slave sees them; tick 0 recorded."""
+        system, slaves, h = self.system, self._slaves, self.system.step
+        columns = self._recorded()
+        col_src = [(slaves[i].out_val, slaves[i].outputs.index(v)) for i, v in columns]
+        size = min(max(self.block_ticks, 2), n_steps + 1) if recorders else n_steps + 1
+        rec = self._rec = Blocks(size, col_src, recorders)
+        rec.copies = block_copies(slaves, columns, rec.rows)
+        for r in recorders:
+            r.open([f"{i}.{v}" for i, v in columns], h)
+        for name, s in slaves.items():
+            with refusal_names(name):
+                s.fmu.setupExperiment(startTime=0.0)
+                s.fmu.enterInitializationMode()
+                for pname, value in system.instances[name].parameters.items():
+                    s.set_parameter(pname, value, f"{system.source}: parameters")
+                for var, value in self._fixed[name]:
+                    s.set_parameter(var, value, f"{system.source}: inputs")
+        for name in self._init_order():
+            self._set_inputs(name, 0.0)
+            with refusal_names(name):
+                slaves[name].fmu.exitInitializationMode()
+            slaves[name].pull()
+        for name in slaves:  # inputs at t_0 as every slave sees them
+            self._set_inputs(name, 0.0)
+        rec.record(0)
+
+    def _step(self, n_steps: int, stop_requested: list[int]) -> None:
+        """The macro steps 1 … n_steps (README "Timing"). The compiled loop
+        (:mod:`orchestrator.cosim.cloop`) runs them where it can, else the Python loop
+        (:class:`~orchestrator.cosim.loop.PythonLoop`; the results are the same), both from the
+        same records, in stretches that end at every progress tick, when the recording block is
+        full (it is handed to the recorders) and after at most ``cloop.STRETCH`` steps (Ctrl-C
+        and SIGTERM are taken between them)."""
+        rec, h, jacobi = self._rec, self.system.step, self.system.algorithm == "jacobi"
+        records = [self._records[n] for n in self.system.order]
+        compiled = None if self.timing else cloop.compile_plan(records, rec.rows, rec.col_src, h, jacobi)
+        self.loop_kind = "compiled" if compiled is not None else "python"
+        loop = compiled or PythonLoop(records, rec, h, jacobi)
+        progress, report_every = self.progress, max(1, n_steps // 100)
+        n = 0
+        while n < n_steps:
+            end = min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH, rec.last)
+            n, refused = loop.run(n, end, rec.first)
+            rec.done = n
+            if refused is not None:
+                name, call, status = refused
+                raise StepRefused(name, call, status) if call == "fmi2DoStep" else StepRefused(name, call)
+            if n == rec.last and n < n_steps:
+                rec.hand_over(n)
+            if stop_requested:  # Ctrl-C or SIGTERM, taken between stretches (see workarounds.sigint_as_flag)
+                raise Terminated if stop_requested[0] == 15 else KeyboardInterrupt
+            if progress is not None and n % report_every == 0:
+                progress(n * h, self._stop_time)
+
+    def _finish(self) -> None:
+        """Every slave terminated and freed (each tried, whatever the others did); the run's
+        messages no longer routed to it; the extracted FMUs removed."""
+        for s in self._slaves.values():
+            try:
+                s.fmu.terminate()
+            except Exception:  # noqa: BLE001 - freeing must go on for every slave
+                pass
+            try:
+                s.fmu.freeInstance()
+            except Exception:  # noqa: BLE001
+                pass
+        stop_routing(self._log_key)  # after freeing: what an FMU logs then is this run's, not stdout's
+        if self._tmp is not None:
+            shutil.rmtree(self._tmp, ignore_errors=True)
+
+    # --- helpers of the phases ---------------------------------------------------------------
+
+    def _ticks(self, stop_time: float) -> int:
+        """The number of macro steps to ``stop_time``; InputError for a stop time that is not a
+        whole number of steps, or a run held in memory that would not fit."""
+        h = self.system.step
+        if isinstance(stop_time, bool) or not isinstance(stop_time, (int, float)) or not math.isfinite(stop_time):
+            raise InputError(f"stop time {stop_time!r} s is not a finite number")
+        n_steps = round(stop_time / h)
+        if not stop_time > 0 or abs(n_steps * h - stop_time) > 1e-9 * stop_time or n_steps < 1:
+            raise InputError(f"stop time {stop_time!r} s is not a positive whole number of {h} s steps")
+        return n_steps
+
+    def _check_memory(self, stop_time: float, n_steps: int) -> None:
+        """InputError for a run held in memory whose table would exceed :data:`MAX_RESULT_BYTES`."""
+        n_cols = len(self._recorded())
+        need = (n_steps + 1) * max(n_cols, 1) * 8
+        if need > MAX_RESULT_BYTES:
+            raise InputError(f"stop time {stop_time:g} s: {n_steps + 1} ticks x {n_cols} recorded signals need "
+                             f"{need / 2**30:.1f} GiB, more than the {MAX_RESULT_BYTES / 2**30:.1f} GiB allowed "
+                             "(SUSPENSION_MAX_RESULT_GB); record fewer signals, run shorter or stream the run to "
+                             "a file ('suspension run' does)")
+
+    def _set_inputs(self, name: str, t: float) -> None:
+        """A slave's inputs from their sources (and time functions at ``t``), set by ``fmi2SetReal``."""
+        r = self._records[name]
+        for k, src, j in r.copies:
+            r.in_val[k] = src[j]
+        for k, src, j, a, b in r.conversions:
+            r.in_val[k] = a * src[j] + b
+        for k, fn in r.manipulators:
+            r.in_val[k] = fn(t)
+        self._slaves[name].push()
+
+    def _init_order(self) -> list[str]:
+        """Sources first; a cycle is broken in the order the instances are listed."""
+        deps = {n: {c.source[0] for _, c in f} - {n} for n, f in self._feeds.items()}
+        done: list[str] = []
+        remaining = list(self.system.instances)
+        while remaining:
+            ready = [n for n in remaining if deps[n] <= set(done)] or remaining[:1]
+            done.append(ready[0])
+            remaining.remove(ready[0])
+        return done
+
+    def _recorded(self) -> list[tuple[str, str]]:
+        """``(instance, variable)`` of every recorded signal: ``record``, or every Real output."""
+        if self.record is not None:
+            return [split_ref(r, "record") for r in self.record]
+        return [(name, v.name) for name, md in self._mds.items() for v in md.modelVariables
+                if v.causality == "output" and v.type == "Real"]
+
+    def _t_done(self) -> float:
+        """The time of the last tick completed (0 before tick 0)."""
+        done = -1 if self._rec is None else self._rec.done
+        return max(done, 0) * self.system.step
+
+    def _partial(self) -> tuple[pd.DataFrame | None, int]:
+        """After a failure: (the ticks 0 .. done as a frame, or None once they went to the recorders; their count)."""
+        rec = self._rec
+        if rec is None or rec.done < 0:
+            return None, 0
+        if rec.sinks:
+            rec.hand_over(rec.done)
+            return None, rec.done + 1
+        return frame(rec.rows[: rec.done + 1], self.system.step, self._recorded()), rec.done + 1
+
+    def _interrupted(self, signum: int) -> CoSimulationInterrupted:
+        t_fail, (partial, ticks) = self._t_done(), self._partial()
+        return CoSimulationInterrupted(f"{'terminated' if signum == 15 else 'interrupted'} at t = {t_fail:.6g} s",
+                                       t_fail, partial, ticks, signum)
+
+    def _meta(self, stop_time: float, n_steps: int, streamed: bool, wall: float) -> dict:
+        """What the sidecar records of a completed run."""
+        system = self.system
+        meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": system.step,
+                "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
+                "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu), "guid": self._mds[n].guid,
+                             "found_in": fmu_origin(s.fmu)} for n, s in system.instances.items()},
+                "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log],
+                "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(self._rec.rows)}}
+        if self.timing:
+            meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in self._slaves.items()}
+            meta["fmi_calls"] = {n: s.fmi_calls for n, s in self._slaves.items()}
+        return meta
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
