@@ -267,8 +267,8 @@ def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float
         arr(vp, [x[0].component for x in live]), arr(ctypes.POINTER(ctypes.c_uint), [x[2] for x in live]),
         arr(ctypes.c_size_t, [x[3] for x in live]), arr(ctypes.POINTER(ctypes.c_double), [x[4] for x in live]),
         arr(ctypes.POINTER(ctypes.c_uint), [x[5] for x in live]), arr(ctypes.c_size_t, [x[6] for x in live]),
-        arr(ctypes.POINTER(ctypes.c_double), [x[7] for x in live]), ctypes.c_double(1.0), ctypes.c_double(1e-3),
-        ctypes.c_long(steps), res)
+        arr(ctypes.POINTER(ctypes.c_double), [x[7] for x in live]), ctypes.c_double(0.1 + steps * 1e-3),
+        ctypes.c_double(1e-3), ctypes.c_long(steps), res)  # on from where the loops above ended
     if worst > 1:
         raise RuntimeError(f"{fmu_dir}: an FMI call returned status {worst} in the alternating loop")
     found["alternating"] = [1e6 * res[0] / steps, 0.0, 0.0, 0.0]

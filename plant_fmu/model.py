@@ -31,6 +31,15 @@ A_A11, A_A12, A_A21, A_A22, A_B1, A_B2, A_C1, A_C2, A_KF, A_FMAX, A_DCGAIN = ran
 N_PLANT_OUTPUTS = 10
 
 
+def _probe():
+    pass
+
+
+#: Whether this is the compiled module (Cython's functions are not Python functions): its step objects
+#: then hand the FMU's port a C entry of their step (``c_entry``, typed in ``model.pxd``).
+_COMPILED = type(_probe).__name__ != "function"
+
+
 def damper_force(v_d, v_tab, f_tab):
     """F_d(v_d) in N by linear interpolation in the table, extrapolated linearly.
 
@@ -278,6 +287,11 @@ class PlantStep:
                           self.n_sub)
         return self.outputs(x_g, xd_g, F)
 
+    def c_entry(self, name):
+        """:meth:`step` as a C entry for the FMU's port, ``(capsule, 3 inputs, 15 outputs)``
+        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        return _plant_entry() if _COMPILED and name == "step" else None  # noqa: F821 - in model.pxd
+
 
 class ActuatorStep:
     """The actuator FMU's communication step: the exact step :func:`actuator_step` of the
@@ -305,3 +319,7 @@ class ActuatorStep:
     def step(self, u_v):
         self.z1, self.z2 = actuator_step(self.z1, self.z2, u_v, self.phi)
         return self.outputs()
+
+    def c_entry(self, name):
+        """:meth:`step` as a C entry for the FMU's port, ``(capsule, 1 input, 5 outputs)``, or None."""
+        return _actuator_entry() if _COMPILED and name == "step" else None  # noqa: F821 - in model.pxd

@@ -336,7 +336,9 @@ def test_the_runtime_asks_for_the_capsules_the_compiled_port_hands_out():
 
     pxd = (ROOT / "plant_fmu" / "slaves" / "_port.pxd").read_text()
     c = (ROOT / "orchestrator" / "cosim" / "fmi2_runtime.c").read_text()
-    wanted = re.search(r"PORT_CAPSULES\[3\] = \{([^}]*)\}", c).group(1)
+    wanted = re.search(r"PORT_CAPSULES\[(\d+)\] = \{([^}]*)\}", c)
+    assert int(wanted.group(1)) == len(re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted.group(2))) == 4
+    wanted = wanted.group(2)
     assert re.findall(r'"(suspension\.Port\.[a-z_]+\.v\d+)"', wanted) == re.findall(
         r'b"(suspension\.Port\.[a-z_]+\.v\d+)"', pxd)
 

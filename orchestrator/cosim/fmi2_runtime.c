@@ -32,7 +32,9 @@
  * Speed.  Where the slave's Port is compiled (plant_fmu/slaves/_port.py) and the
  * slave's set_real/get_real/do_step are the port's, fmi2SetReal/DoStep/GetReal call
  * the port's C entry points with the host's arrays (capsules from Port.c_api());
- * otherwise the slave's Python methods, with lists, as pythonfmu does.
+ * otherwise the slave's Python methods, with lists, as pythonfmu does.  The port may
+ * keep the values of those calls in C: before any other call into the slave the
+ * runtime has it store them into the slave's attributes (its fourth entry, sync).
  *
  * Build: cc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -o X.so fmi2_runtime.c -ldl -lpthread
  * (orchestrator/cosim/build.py, which defines FMI2_RUNTIME_VERSION).
@@ -184,11 +186,12 @@ static const struct { const char *name; size_t offset; int optional; } PY_SYMBOL
 };
 
 /* The capsule names of Port.c_api() (plant_fmu/slaves/_port.pxd, _capsules). */
-static const char *const PORT_CAPSULES[3] = {"suspension.Port.set_real.v1", "suspension.Port.get_real.v1",
-                                             "suspension.Port.do_step.v1"};
+static const char *const PORT_CAPSULES[4] = {"suspension.Port.set_real.v2", "suspension.Port.get_real.v2",
+                                             "suspension.Port.do_step.v2", "suspension.Port.sync.v2"};
 typedef int (*port_set_real_fn)(PyObject *, const fmi2ValueReference *, size_t, const fmi2Real *);
 typedef int (*port_get_real_fn)(PyObject *, const fmi2ValueReference *, size_t, fmi2Real *);
 typedef int (*port_do_step_fn)(PyObject *, double, double);
+typedef int (*port_sync_fn)(PyObject *);
 
 /* The environment variable naming the Python to use, and the build's record in resources/. */
 #define PYTHON_ENV "SUSPENSION_FMU_PYTHON"
@@ -243,7 +246,7 @@ static const char HELPER_SOURCE[] =
     "    caps = api() if callable(api) else None\n"
     "    if caps is not None:\n"
     "        caps = tuple(c if getattr(slave, m, None) == getattr(port, m, 0) else None\n"
-    "                     for c, m in zip(caps, ('set_real', 'get_real', 'do_step')))\n"
+    "                     for c, m in zip(caps, ('set_real', 'get_real', 'do_step'))) + tuple(caps[3:4])\n"
     "    return slave, queue, port, caps\n"
     "def drain(queue):\n"
     "    out = []\n"
@@ -840,6 +843,7 @@ struct Instance {
     port_set_real_fn c_set_real;
     port_get_real_fn c_get_real;
     port_do_step_fn c_do_step;
+    port_sync_fn c_sync; /* NULL: the port keeps nothing in C (and none of the three is used) */
     State *states;
     char **strings; /* what the last fmi2GetString returned */
     size_t n_strings;
@@ -997,7 +1001,13 @@ static fmi2Status finish_call(Instance *in, fmi2Status status)
 /* slave.<name>(*args); NULL (and the exception logged) on failure. GIL held; steals args. */
 static PyObject *call_method(Instance *in, PyObject *obj, const char *name, PyObject *args, const char *call)
 {
-    PyObject *f = py.GetAttrString(obj, name), *res = NULL;
+    PyObject *f, *res = NULL;
+    if (obj == in->slave && in->c_sync && in->c_sync(in->port) != 0) { /* what the port kept in C, first */
+        XDECREF(args);
+        report_exception(in, call);
+        return NULL;
+    }
+    f = py.GetAttrString(obj, name);
     if (f) res = args ? py.CallObject(f, args) : NULL;
     XDECREF(f);
     XDECREF(args);
@@ -1035,6 +1045,7 @@ static int make_slave(Instance *in)
     in->c_set_real = NULL;
     in->c_get_real = NULL;
     in->c_do_step = NULL;
+    in->c_sync = NULL;
     py.IncRef(in->cls);
     res = helper_call("make", tuple_of(4, in->cls, py.UnicodeFromString(in->name), py.UnicodeFromString(in->resources),
                                        py.BoolFromLong(in->visible)));
@@ -1047,17 +1058,20 @@ static int make_slave(Instance *in)
     in->port = py.SequenceGetItem(res, 2);
     item = py.SequenceGetItem(res, 3);
     if (item && item != py.None && in->port && in->port != py.None) {
-        PyObject *cap[3];
+        PyObject *cap[4];
         int k;
-        for (k = 0; k < 3; k++) {
+        for (k = 0; k < 4; k++) {
             void *f = NULL;
             cap[k] = py.SequenceGetItem(item, k);
             if (cap[k] && py.CapsuleIsValid(cap[k], PORT_CAPSULES[k])) f = py.CapsuleGetPointer(cap[k], PORT_CAPSULES[k]);
             if (k == 0) memcpy(&in->c_set_real, &f, sizeof f);
             if (k == 1) memcpy(&in->c_get_real, &f, sizeof f);
             if (k == 2) memcpy(&in->c_do_step, &f, sizeof f);
+            if (k == 3) memcpy(&in->c_sync, &f, sizeof f);
             XDECREF(cap[k]);
         }
+        if (!in->c_sync) /* a port without sync may not keep values in C: none of its entries is used */
+            in->c_set_real = NULL, in->c_get_real = NULL, in->c_do_step = NULL;
     }
     if (py.ErrOccurred()) py.ErrClear();
     XDECREF(item);
