@@ -8,4 +8,4 @@ cpdef double scaling(double r, double dead_zone) noexcept
 
 @cython.locals(scale=double, gamma=double, a_f=double, a_s=double, hg=double, bound=double, r=double, q_f=double,
                sigma2=double, e_s=double, q_s=double, q=double)
-cpdef tuple branch_step(branch3 state, double signal, tuple d)
+cpdef (branch3, double, double) branch_step(branch3 state, double signal, tuple d) except *

@@ -29,7 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from plant_fmu import model
+from plant_fmu.model import damper_force, demand_to_voltage, friction_forces
 from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.parameters import A_FMAX, ActuatorParameters, QuarterCarParameters
 
@@ -37,6 +37,15 @@ from .adaptation import BRANCH_REST, BranchParameters, branch_step, deflection_b
 from .gains import PAPER_GAINS, gain_set
 
 LAWS = ("passive", "skyhook", "sa-skyhook", "sa-adaptive", "lqr", "adaptive-lqr")
+
+
+def _probe():
+    pass
+
+
+#: Whether this is the compiled module: the controller then hands the FMU's port a C entry of its sample
+#: (``c_entry``, typed in ``controller.pxd``).
+_COMPILED = type(_probe).__name__ != "function"
 
 
 def _gain(owner: str, name: str, value: Any) -> np.ndarray:
@@ -149,21 +158,29 @@ class SuspensionController:
         """:meth:`step` over the estimate's four components, as a plain tuple in the order of
         :class:`ControllerOutput`'s fields."""
         x_hat = (x_cw, xd_c, x_wg, xd_w)
-        for name, v in (("x_hat", x_hat[0] + x_hat[1] + x_hat[2] + x_hat[3]), ("F_dyn_hat", F_dyn_hat),
-                        ("v_d_hat", v_d_hat), ("x_cw_meas", x_cw_meas)):
-            if not math.isfinite(v):
-                raise InputError(f"controller input {name} is not finite ({v!r})")
+        x_sum = x_hat[0] + x_hat[1] + x_hat[2] + x_hat[3]
+        if not (math.isfinite(x_sum) and math.isfinite(F_dyn_hat) and math.isfinite(v_d_hat)
+                and math.isfinite(x_cw_meas)):
+            for name, v in (("x_hat", x_sum), ("F_dyn_hat", F_dyn_hat), ("v_d_hat", v_d_hat),
+                            ("x_cw_meas", x_cw_meas)):
+                if not math.isfinite(v):
+                    raise InputError(f"controller input {name} is not finite ({v!r})")
         wl, q_fdyn, e_s_f = branch_step(self.state[0], F_dyn_hat, self._dw)
         df, q_susp, e_s_d = branch_step(self.state[1], x_cw_meas, self._dd)
         self.state = (wl, df)
         f = self._law_force(x_hat, v_d_hat, q_fdyn, q_susp)
         if self._fc and self._law != 0:
-            f1, f2 = model.friction_forces(x_hat[1], x_hat[3], self._pv)
+            f1, f2 = friction_forces(x_hat[1], x_hat[3], self._pv)
             f += f1 + f2
         f_max = self._av[A_FMAX]
         f_sat = f_max if f > f_max else (-f_max if f < -f_max else f)
-        return (f_sat, model.demand_to_voltage(f_sat, self._av), q_fdyn, q_susp, wl[0], wl[2], e_s_f, df[0], df[2],
+        return (f_sat, demand_to_voltage(f_sat, self._av), q_fdyn, q_susp, wl[0], wl[2], e_s_f, df[0], df[2],
                 e_s_d)
+
+    def c_entry(self, name):
+        """:meth:`step_values` as a C entry for the FMU's port, ``(capsule, 7 inputs, 10 outputs)``
+        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        return _controller_entry() if _COMPILED and name == "step_values" else None  # noqa: F821 - in the .pxd
 
     def _law_force(self, x, v_d, q_fdyn, q_susp) -> float:
         law = self._law
@@ -177,7 +194,7 @@ class SuspensionController:
             f_total = -self._d_cp * v_rel - d_sky * x[1]
             if law >= 2 and f_total * v_rel > 0.0:
                 f_total = 0.0
-            return f_total - model.damper_force(v_d, self._vt, self._ft)
+            return f_total - damper_force(v_d, self._vt, self._ft)
         if law == 4:
             k = self._kl
         else:

@@ -31,6 +31,15 @@ from plant_fmu.model import damper_force, friction_forces
 from plant_fmu.parameters import P_C_W, P_D_W, QuarterCarParameters
 
 STATES = ("x_cw", "xd_c", "x_wg", "xd_w")
+
+
+def _probe():
+    pass
+
+
+#: Whether this is the compiled module: the estimator then hands the FMU's port a C entry of its sample
+#: (``c_entry``, typed in ``estimator.pxd``).
+_COMPILED = type(_probe).__name__ != "function"
 MEASUREMENTS = ("xdd_c", "xdd_w", "x_cw")
 
 
@@ -308,3 +317,8 @@ class SuspensionEstimator:
             self.state = ((xc, uc), (xw, uw))
         f_dyn = -pv[P_C_W] * xw[2] - pv[P_D_W] * xw[3]  # ẋ_g unknown: taken as 0
         return (xc[0], xc[1], xw[2], xw[3], f_dyn, xw[3] - xc[1], ec[0], ew[1], ec[2])
+
+    def c_entry(self, name):
+        """:meth:`step_values` as a C entry for the FMU's port, ``(capsule, 4 inputs, 9 outputs)``
+        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        return _estimator_entry() if _COMPILED and name == "step_values" else None  # noqa: F821 - in the .pxd
