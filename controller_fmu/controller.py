@@ -29,8 +29,8 @@ from typing import Any
 
 import numpy as np
 
-from plant_fmu.model import damper_force, demand_to_voltage, friction_forces
 from plant_fmu.errors import InputError, ParameterError
+from plant_fmu.model import damper_force, demand_to_voltage, friction_forces
 from plant_fmu.parameters import A_FMAX, ActuatorParameters, QuarterCarParameters
 
 from .adaptation import BRANCH_REST, BranchParameters, branch_step, deflection_branch, wheel_load_branch
