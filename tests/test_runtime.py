@@ -8,6 +8,7 @@ on the same FMUs (README "Which runtime").
 from __future__ import annotations
 
 import ctypes
+import json
 import os
 import shutil
 import subprocess
@@ -585,3 +586,73 @@ def test_strings_reset_and_status_queries(tmp_path):
     assert s.getReal(out)[0] == x_50
     s.terminate()
     s.freeInstance()
+
+
+LAZY_HOST = """
+import json, math, sys
+from fmpy import read_model_description
+from fmpy.fmi1 import FMICallException
+from fmpy.fmi2 import FMU2Slave
+folder, model = sys.argv[1], sys.argv[2]
+md = read_model_description(folder)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+reals = [v.valueReference for v in md.modelVariables if v.type == "Real"]
+ins = [v.name for v in md.modelVariables if v.causality == "input" and v.type == "Real"]
+outs = [v.valueReference for v in md.modelVariables if v.causality == "output" and v.type == "Real"]
+scale = {"F": 100.0, "F_dyn_hat": 300.0, "xdd_c_meas": 2.0, "xdd_w_meas": 5.0, "i_act_meas": 0.5, "u_v": 0.5}
+s = FMU2Slave(guid=md.guid, unzipDirectory=folder, modelIdentifier=model, instanceName=model)
+s.instantiate()
+s.setupExperiment(startTime=0.0)
+s.enterInitializationMode()
+if "sensor_noise" in vr:
+    s.setBoolean([vr["sensor_noise"]], [True])
+s.exitInitializationMode()
+def step(n):
+    if ins:  # every input moves (the plant's road velocity too: its common path)
+        s.setReal([vr[k] for k in ins],
+                  [scale.get(k, 0.01) * math.sin(0.013 * (n + 1) * (i + 1)) for i, k in enumerate(ins)])
+    s.doStep(n * 1e-3, 1e-3)
+    return s.getReal(outs)
+rows, said = [], []
+for n in range(400):
+    rows.append(step(n))
+    if n == 200:  # the state after steps taken in C: every value set or computed there is in it
+        state = s.getFMUstate()
+        blob = bytes(s.serializeFMUstate(state)).hex()
+    if n == 250:  # a refused setter (an output) between fast steps, then every Real, parameters too
+        try:
+            s.setReal([outs[0]], [1.0])
+            said.append("accepted")
+        except FMICallException as exc:
+            said.append(f"refused {exc.status}")
+        said.append(s.getReal(reals))
+        said.append(s.getInteger([v.valueReference for v in md.modelVariables if v.type == "Integer"]))
+s.setFMUstate(state)
+replay = [step(n) for n in range(201, 400)]
+s.terminate()
+s.freeInstance()
+native = [m.NATIVE for k, m in sys.modules.items() if k.startswith(f"_{model}_") and "." not in k]
+port = native[0]["plant_fmu.slaves._port"]
+print(json.dumps({"rows": rows, "replay": replay, "blob": blob, "said": said, "port": port}))
+"""
+
+
+@pytest.mark.parametrize("model", [s.model for s in SLAVES])
+def test_the_values_kept_in_c_reach_every_python_call_as_the_plain_port_gives_them(unzipped, model):
+    """The compiled port keeps the common path's values in C and brings the slave's attributes up to date
+    only when Python code looks: the FMU state, a refused setter, every Real and Integer read between
+    steps taken in C, a restored state replayed, are bit for bit those of the plain Python port (and
+    models), which keeps every value in the attributes."""
+    folder, _ = unzipped[model]
+    runs = {}
+    for pure in ("0", "1"):
+        proc = subprocess.run([sys.executable, "-c", LAZY_HOST, str(folder), model], capture_output=True, text=True,
+                              env={**os.environ, "SUSPENSION_FMU_PURE_PYTHON": pure}, timeout=600)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        runs[pure] = json.loads(proc.stdout.splitlines()[-1])
+    fast, plain = runs["0"], runs["1"]
+    assert fast.pop("port").startswith("compiled") and plain.pop("port").startswith("plain Python")
+    assert fast == plain
+    assert fast["replay"] == fast["rows"][201:]  # the restored state replays the steps after it exactly
+    if model != "RoadProfile":  # it has no input, so no output can be set either way: the refusal
+        assert fast["said"][0] == "refused 3"  # fmi2Error at that call
