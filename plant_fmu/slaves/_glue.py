@@ -37,12 +37,14 @@ start, physical range). This base class then
 
 The three calls of every communication step (fmi2SetReal, fmi2DoStep, fmi2GetReal) go to the
 slave's :class:`~plant_fmu.slaves._port.Port` (compiled where the build could): on the common
-path it does in C what the guarded methods here would do, over the slave's own attributes, and
+path it does in C what the guarded methods here would do, over the slave's own attributes (called
+from C, over C arrays that it stores into the attributes before any Python code reads them), and
 hands every other case to them (``_set_real``, ``_do_step``, ``_get_real``).
 
 Slaves stay thin: they build the model's parameter object from their parameters in
 ``initialize()``, attach their step function to the port (a model object's method:
-``fn(*inputs) -> outputs``) and call ``self._port.advance()`` in ``step(t, h)``; ``fast_ok``
+``fn(*inputs) -> outputs``; a compiled model object also hands the port a C entry of it,
+``c_entry(name)``) and call ``self._port.advance()`` in ``step(t, h)``; ``fast_ok``
 says when the port may call the step function without ``step``, ``capture``/``restored``
 move the step function's internal state in and out of the FMU state.
 """
