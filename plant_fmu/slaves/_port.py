@@ -3,10 +3,11 @@
 A :class:`Port` serves them for one slave on the common path: inputs set by value
 reference, a step of the constant size, Real values read back. It reads and writes the
 slave's own attributes (its ``__dict__``), so the slave's variables are where the values
-live (from C, the compiled port may hold them a while longer in C arrays; see below). Whatever is not the common path (any other value reference, a step before or
-after the stepping phase, a changed step size, an input beyond its plausibility bound, an
-output beyond its bound after the step, a failing step, a pending refusal) goes to the
-slave's guarded Python methods, which answer exactly as before: the port only skips work
+live (called from C, the compiled port may hold them a while longer in C arrays; see below).
+Whatever is not the common path (any other value reference, a step before or after the
+stepping phase, a changed step size, an input beyond its plausibility bound, an output
+beyond its bound after the step, a failing step, a pending refusal) goes to the slave's
+guarded Python methods, which answer exactly as before: the port only skips work
 that those methods would find has nothing to report.
 
 The step itself is the slave's ``step function``: ``fn(*inputs) -> outputs`` with the
