@@ -246,7 +246,7 @@ def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
               file=sys.stderr)
     runtime = runtime_problem()
     if runtime:
-        print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (README, \"Which runtime\")",
+        print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (docs/hosts.md, \"Which runtime\")",
               file=sys.stderr)
     return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
 
