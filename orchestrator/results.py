@@ -113,7 +113,7 @@ def result_format(path: Path) -> str:
     return "parquet" if Path(path).suffix.lower() == ".parquet" else "csv"
 
 
-#: Bytes per value of a result file, as measured on est-P1 (README "Results"), for the space check.
+#: Bytes per value of a result file, as measured on est-P1 (docs/results.md), for the space check.
 BYTES_PER_VALUE = {"csv": 19, "parquet": 8}
 
 
@@ -162,6 +162,12 @@ class ResultWriter:
     formatter; ``pandas.read_csv`` reads them back bit for bit), ``time`` as ``tick * step``.
     Parquet holds float64 columns, one row group per block, and the sidecar's JSON in the
     file's key-value metadata (:data:`PARQUET_META_KEY`).
+
+    The blocks are formatted and written by a thread of the writer's own, while the run goes on
+    (Arrow's formatter and file writer let go of the GIL, so on a machine with a second core the
+    run does not wait for its file); at most two blocks wait for it. A failed write is raised at
+    the next :meth:`block` or at :meth:`commit`; :meth:`commit`, :meth:`keep_partial` and
+    :meth:`discard` wait for every block handed over before they touch the file.
     """
 
     def __init__(self, path: Path, fmt: str | None = None):
@@ -177,6 +183,10 @@ class ResultWriter:
         self._file = None
         self._writer = None
         self._has_time = False
+        self._queue = None  # blocks waiting for the write thread (None: no thread)
+        self._thread = None
+        self._error: BaseException | None = None  # the write thread's failure, raised in this thread
+        self._thread_time_s = 0.0  # the write thread's share of write_time_s
 
     # --- the recorder ------------------------------------------------------------------
     def open(self, columns: Sequence[str], step: float | None = None) -> None:
@@ -209,20 +219,59 @@ class ResultWriter:
 
         import pyarrow as pa
 
+        self._raise_failed()
         t0 = time.perf_counter()
         rows = np.asarray(rows, dtype=np.float64)
-        arrays = [np.ascontiguousarray(rows[:, k]) for k in range(rows.shape[1])]
+        arrays = [np.ascontiguousarray(rows[:, k]) for k in range(rows.shape[1])]  # copies: rows is reused
         if self._has_time:
             arrays.insert(0, np.arange(first, first + len(rows)) * self.step)
         table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._schema)
-        if self.format == "csv":
-            import pyarrow.csv as pcsv
-
-            pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
-        else:
-            self._writer.write_table(table, row_group_size=max(len(rows), 1))
-        self.ticks += len(rows)
         self.write_time_s += time.perf_counter() - t0
+        if self._thread is None:
+            import queue
+            import threading
+
+            self._queue = queue.Queue(maxsize=2)
+            self._thread = threading.Thread(target=self._write_blocks, name=f"write {self.path.name}", daemon=True)
+            self._thread.start()
+        self._queue.put(table)
+        self.ticks += len(rows)
+
+    def flush(self) -> None:
+        """Return when every block handed over is in the file (a failed write raised here)."""
+        self._drain()
+        self._raise_failed()
+
+    def _write_blocks(self) -> None:
+        """The write thread: each table handed over, in order, until None (after a failure, the
+        rest are dropped: the file is not committed)."""
+        import time
+
+        while (table := self._queue.get()) is not None:
+            if self._error is not None:
+                continue
+            t0 = time.perf_counter()
+            try:
+                if self.format == "csv":
+                    import pyarrow.csv as pcsv
+
+                    pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
+                else:
+                    self._writer.write_table(table, row_group_size=max(table.num_rows, 1))
+            except BaseException as exc:  # noqa: BLE001 - raised in the run's thread
+                self._error = exc
+            self._thread_time_s += time.perf_counter() - t0
+
+    def _raise_failed(self) -> None:
+        if self._error is not None:
+            raise OSError(f"{self.path}: writing the result failed: {self._error}") from self._error
+
+    def _drain(self) -> None:
+        """Wait until every block handed over is written (or the write thread failed)."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = self._queue = None
 
     def write_frame(self, frame: pd.DataFrame, block_ticks: int = 2**15) -> None:
         """A whole table (numeric columns, ``time`` among them) written in blocks."""
@@ -234,6 +283,8 @@ class ResultWriter:
 
     # --- the end -----------------------------------------------------------------------
     def _close(self, meta: Mapping[str, Any] | None) -> None:
+        self._drain()
+        self._raise_failed()
         if self._writer is not None:
             if meta is not None:
                 self._writer.add_key_value_metadata({PARQUET_META_KEY: _sidecar_text(meta)})
@@ -251,8 +302,9 @@ class ResultWriter:
     def _publish(self, target: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
         if self.tmp is None:
             self.open([])
+        self._drain()
         meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks,
-                "write_time_s": self.write_time_s}  # the blocks' formatting and writing, while the run went
+                "write_time_s": self.write_time_s + self._thread_time_s}  # the blocks' formatting and writing, while the run went
         text = _sidecar_text(meta)
         self._close(meta)
         os.replace(self.tmp, target)
@@ -270,6 +322,7 @@ class ResultWriter:
 
     def discard(self) -> None:
         """Remove the temporary file (nothing is renamed)."""
+        self._drain()
         with contextlib.suppress(Exception):
             if self._writer is not None:
                 self._writer.close()

@@ -1,7 +1,7 @@
 """The execution: one run of a system, with Gauss-Seidel (in a stated order) or Jacobi at integer
 ticks of a fixed step, in four phases: instantiate, initialise, step, finish.
 
-Semantics of one macro step n → n+1 (README "Timing"): every slave's outputs at ``t_n``
+Semantics of one macro step n → n+1 (docs/timing.md): every slave's outputs at ``t_n``
 are what its last ``doStep`` (or initialisation) left. *Jacobi*: all inputs are set from
 the outputs at ``t_n``, then every slave steps. *Gauss-Seidel*: slaves step one after the
 other in ``order``; before its step a slave's inputs are set from the newest outputs, which
@@ -151,6 +151,9 @@ class Execution:
             self._initialise(n_steps, recorders)
             self._step(n_steps, stop_requested)
             self._rec.hand_over(n_steps)
+            for sink in recorders:  # done when every recorder has what it was given (a file written)
+                if callable(getattr(sink, "flush", None)):
+                    sink.flush()
         except KeyboardInterrupt as exc:
             signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
             raise self._interrupted(signum) from None
@@ -265,7 +268,7 @@ class Execution:
         rec.record(0)
 
     def _step(self, n_steps: int, stop_requested: list[int]) -> None:
-        """The macro steps 1 … n_steps (README "Timing"). The compiled loop
+        """The macro steps 1 … n_steps (docs/timing.md). The compiled loop
         (:mod:`orchestrator.cosim.cloop`) runs them where it can, else the Python loop
         (:class:`~orchestrator.cosim.loop.PythonLoop`; the results are the same), both from the
         same records, in stretches that end at every progress tick, when the recording block is

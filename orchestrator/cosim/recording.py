@@ -15,9 +15,11 @@ import numpy as np
 import pandas as pd
 
 #: Ticks per recording block of a streamed run: the master holds this many rows of the recorded
-#: signals (2**15 x 8 B per signal: 10.7 MB for the 41 outputs of est-P1) and hands each full
-#: block to its recorders, so memory stays flat in the run length.
-BLOCK_TICKS = 2**15
+#: signals (2**12 x 8 B per signal: 1.3 MB for the 41 outputs of est-P1) and hands each full
+#: block to its recorders, so memory stays flat in the run length; small enough that a result
+#: file is written while the run goes on (a block every 4.1 s simulated at 1 ms), large enough
+#: that handing over costs nothing (bench/bench_results.py).
+BLOCK_TICKS = 2**12
 
 
 class Recorder:
@@ -26,7 +28,8 @@ class Recorder:
 
     :meth:`open` is called once before tick 0 with the column names (``instance.variable``)
     and the step (s); :meth:`block` with consecutive blocks of ticks, ``rows[k]`` being tick
-    ``first + k`` (one value per column; the array is reused after the call returns).
+    ``first + k`` (one value per column; the array is reused after the call returns); then,
+    where the recorder has it, :meth:`flush` once, inside the run's wall time.
     """
 
     def open(self, columns: Sequence[str], step: float) -> None:  # pragma: no cover - interface
@@ -34,6 +37,9 @@ class Recorder:
 
     def block(self, first: int, rows: np.ndarray) -> None:  # pragma: no cover - interface
         raise NotImplementedError
+
+    def flush(self) -> None:  # pragma: no cover - interface
+        """After the last block: return when everything handed over is done with (optional)."""
 
 
 class Blocks:
