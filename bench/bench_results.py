@@ -12,8 +12,8 @@ costs the FMUs the same per step). It runs, once per round and interleaved, as
 
 each in a process of its own (its peak resident memory from ``wait4``). Prints per format the
 wall time of the process, the time the writer spent inside the run (the sidecar's
-``write_time_s``), the writing's share against ``none`` and the file size. Targets (README
-"Results"): writing adds at most 20 % (Parquet) and 100 % (CSV) to the simulation time; peak
+``write_time_s``), the writing's share against ``none`` and the file size. Targets (docs/results.md):
+writing adds at most 20 % (Parquet) and 100 % (CSV) to the simulation time; peak
 memory under 300 MB. Asserts nothing (compare numbers measured in the same run).
 """
 

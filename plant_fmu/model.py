@@ -193,7 +193,7 @@ def rig_step(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab, h, n_sub):
     """Advance the six states over one communication step ``h`` with held inputs.
 
     Classical fourth-order Runge-Kutta with ``n_sub`` equal sub-steps (the count is chosen
-    by the convergence study documented in the README). Returns the new state tuple.
+    by the convergence study in docs/model.md). Returns the new state tuple.
     ``mode`` is ``COUPLED`` or ``PLANT_ONLY``.
     """
     dt = h / n_sub

@@ -27,7 +27,7 @@ def pytest_sessionfinish(session, exitstatus):
 def pytest_unconfigure(config):
     """Some tests load FMUs with pythonfmu's own binary in this process (the two runtimes compared,
     the benchmark's trivial FMUs); in a few per cent of such processes that library's teardown at
-    interpreter exit aborts the process (README "Which runtime"), after every test passed. Then
+    interpreter exit aborts the process (docs/hosts.md, "Which runtime"), after every test passed. Then
     leave with the session's status before that teardown; otherwise exit as usual."""
     if _EXIT_STATUS and not hasattr(config, "workerinput"):
         from orchestrator.cosim.workarounds import exit_process, pythonfmu_binaries_loaded

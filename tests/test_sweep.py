@@ -454,7 +454,7 @@ def test_study_report_of_a_small_operating_map(tmp_path, client):
 
 @pytest.mark.slow
 def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
-    """The README's cluster recipe on this machine: ``dask scheduler`` and ``dask worker`` processes."""
+    """The cluster recipe of docs/sweeps.md on this machine: ``dask scheduler`` and ``dask worker`` processes."""
     dask_cli = Path(sys.executable).with_name("dask")
     if not dask_cli.exists():
         pytest.skip("the dask command is not installed beside this Python")

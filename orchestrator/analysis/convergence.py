@@ -1,4 +1,4 @@
-"""Convergence study of the RK4 sub-step count against solve_ivp (README "Integration").
+"""Convergence study of the RK4 sub-step count against solve_ivp (docs/model.md, "Integration").
 
 Both integrators see the same sampled inputs held over every 1 ms step, so the study
 measures only the integration error inside a step.

@@ -82,7 +82,7 @@ def pytest_sessionfinish(session: pytest.Session, exitstatus: int) -> None:
 def pytest_unconfigure(config: pytest.Config) -> None:
     """Remove this process's workspace; then, when this session loaded an FMU with pythonfmu's own
     binary (a user's FMU built with plain pythonfmu), leave with its status before interpreter
-    shutdown: that library's teardown can abort the process (README "Which runtime") after every
+    shutdown: that library's teardown can abort the process (docs/hosts.md, "Which runtime") after every
     check passed. Only for the outermost session of the process, and not on xdist workers."""
     ws = config.stash.get(_WORKSPACE, None)
     if ws is not None:

@@ -202,7 +202,7 @@ def _run_controller(module) -> dict[str, Any]:
     p = plant.start(x_g=r["x_g"], xd_g=r["xd_g"], F=a["F"])
     c = ctrl.start(**seen(p))
     rows = [(p, c)]
-    for n in range(1500):  # Gauss-Seidel: controller, plant, actuator, road (README "Timing")
+    for n in range(1500):  # Gauss-Seidel: controller, plant, actuator, road (docs/timing.md)
         c = ctrl.step(n, **seen(p))
         p = plant.step(n, x_g=r["x_g"], xd_g=r["xd_g"], F=a["F"])
         a = act.step(n, u_v=c["u_v"])

@@ -273,7 +273,7 @@ def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=N
 
 
 def reference_run(scenario: Scenario, coupling: str = "held"):
-    """The scenario in the reference simulator with the master's semantics (README "Timing").
+    """The scenario in the reference simulator with the master's semantics (docs/timing.md).
 
     Supports the systems of ``orchestrator/systems``: plant parameters from the scenario;
     either the controller (its ``law`` and ``gain_set``, with the ideal or the Kalman

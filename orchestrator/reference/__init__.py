@@ -1,5 +1,5 @@
 """The monolithic reference simulator: the rig in one loop, compiled with numba, with the
-co-simulation master's sampling and hold semantics (README "Timing")."""
+co-simulation master's sampling and hold semantics (docs/timing.md)."""
 
 from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
 from orchestrator.reference.simulator import (

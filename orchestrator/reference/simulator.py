@@ -19,7 +19,7 @@ Time is an integer tick count ``n`` with ``t_n = n h``; ``h`` is the road's samp
 
 Controllers are either built in and compiled (:class:`StateFeedback`, :class:`Passive`;
 batchable over thousands of gain sets) or any Python callable ``controller(t, sample)``
-called once per tick (slower, see README).
+called once per tick (slower, see docs/speed.md).
 
 Over 400 lines because the compiled kernel, the callback and batch paths and their shared
 set-up must hold one sampling and hold semantics; splitting them would spread it.
@@ -47,7 +47,7 @@ from plant_fmu.roads import RoadSignal
 #: Communication step of the rig (the real-time board's 1 kHz).
 STEP = 1e-3
 
-#: RK4 sub-steps per 1 ms step, chosen by the convergence study (README, ``suspension
+#: RK4 sub-steps per 1 ms step, chosen by the convergence study (docs/model.md, ``suspension
 #: convergence``): the smallest count that keeps every KPI of the studied runs (bump and
 #: P1; passive, k_comf, k_safe) within 1e-5 relative of solve_ivp, a tenth of the
 #: accepted 1e-4. The damper table's kinks limit the order, so more sub-steps gain slowly.

@@ -66,7 +66,7 @@ LIFT_OFF = ("the P1/P2 surrogates are ISO 8608 roads calibrated on rms values wh
             "the passive rig, so min F_dyn > −F_stat is read there as no more lift-off than passive: this "
             "controller lifts the tire more often than passive")
 FRONT = ("on this model no LQR of the Pareto front keeps ‖F_dyn‖_rms ≤ F_stat/3 on P1+25 % with better comfort "
-         "than passive (README, Design tools), so the adaptive controller cannot either")
+         "than passive (docs/design.md), so the adaptive controller cannot either")
 
 
 def own_findings(t: pd.DataFrame, own: Sequence[str]) -> list[Finding]:

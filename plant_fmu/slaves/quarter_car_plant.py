@@ -3,7 +3,7 @@
 Inputs are held over each communication step (``k`` model steps of ``dt``, each ``n_sub``
 RK4 sub-steps); outputs at a communication point come from the state there and the inputs
 of the step just taken, at t = 0 from the initial state and the inputs' start values
-(README "Timing").
+(docs/timing.md).
 """
 
 from __future__ import annotations
