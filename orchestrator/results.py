@@ -303,8 +303,9 @@ class ResultWriter:
         if self.tmp is None:
             self.open([])
         self._drain()
+        # write_time_s: the blocks' conversion in the run's thread and their writing in the writer's
         meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks,
-                "write_time_s": self.write_time_s + self._thread_time_s}  # the blocks' formatting and writing, while the run went
+                "write_time_s": self.write_time_s + self._thread_time_s}
         text = _sidecar_text(meta)
         self._close(meta)
         os.replace(self.tmp, target)

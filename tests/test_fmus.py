@@ -110,6 +110,55 @@ def test_committed_fmu_is_fresh(slave):
     assert stale_files(fmu) == [], "stale FMU: run 'suspension build-fmus' and commit fmus/"
 
 
+def test_loading_an_fmu_compiles_nothing_and_an_edited_source_still_takes_effect(tmp_path):
+    """Every .py in the FMU's resources carries a checked-hash pyc: a fresh interpreter
+    that loads the FMU, writing bytecode, writes none and rewrites none; a .py edited after the
+    build is compiled from the edit (its pyc no longer matches), and the check names the pyc."""
+    import os
+    import subprocess
+    import sys
+
+    from orchestrator.cosim.fmu_bytecode import bytecode_problems
+
+    fmu = fmu_path("RoadProfile")
+    with zipfile.ZipFile(fmu) as z:
+        z.extractall(tmp_path / "fmu")
+        resources = {n[len("resources/"):]: z.read(n) for n in z.namelist()
+                     if n.startswith("resources/") and not n.endswith("/")}
+    private = next(k.split("/")[0] for k in resources if k.startswith("_RoadProfile_"))
+    sources = [k for k in resources if k.endswith(".py")]
+    pycs = {k: v for k, v in resources.items() if k.endswith(".pyc")}
+    assert len(pycs) == len(sources) > 5 and bytecode_problems(fmu.name, resources) == []
+    code = f"""
+import sys
+from fmpy import read_model_description
+from fmpy.fmi2 import FMU2Slave
+d = {str(tmp_path / "fmu")!r}
+md = read_model_description(d + "/modelDescription.xml")
+s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="RoadProfile", instanceName="road")
+s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+s.doStep(0.0, 1e-3)
+print(sorted(m.__cached__ for k, m in sys.modules.items() if k.startswith("{private}.") and
+             getattr(m, "__file__", "").endswith(".py")))
+"""
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    before = {p: p.read_bytes() for p in (tmp_path / "fmu").rglob("*.pyc")}
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True, check=True).stdout
+    after = {p: p.read_bytes() for p in (tmp_path / "fmu").rglob("*.pyc")}
+    assert after == before  # nothing compiled, nothing rewritten
+    assert "__pycache__" in out
+    edited = tmp_path / "fmu" / "resources" / private / "fmu_glue" / "declarations.py"
+    edited.write_text(edited.read_text() + "\nEDITED_AFTER_THE_BUILD = 1\n")
+    resources[f"{private}/fmu_glue/declarations.py"] = edited.read_bytes()
+    assert bytecode_problems(fmu.name, resources) == [
+        f"{private}/fmu_glue/__pycache__/declarations.{sys.implementation.cache_tag}.pyc: compiled from another "
+        f"source than the bundled {private}/fmu_glue/declarations.py"]
+    probe = code.replace("print(sorted(", "print(sys.modules['" + private + ".fmu_glue.declarations']"
+                         ".EDITED_AFTER_THE_BUILD, sorted(")
+    out = subprocess.run([sys.executable, "-c", probe], env=env, capture_output=True, text=True, check=True).stdout
+    assert out.startswith("1 ")
+
+
 @pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
 def test_fmu_bundles_only_numpy_and_standard_library_code(slave):
     fmu = fmu_path(slave.model)

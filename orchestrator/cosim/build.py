@@ -299,6 +299,9 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
         runtime = runtime_binary()
         if runtime is not None:
             install_runtime(partial, slave.model, runtime)
+        from orchestrator.cosim.fmu_bytecode import add_bytecode  # loading the FMU compiles nothing
+
+        add_bytecode(partial)  # last: every .py is in place
         shutil.move(str(partial), str(target))
     return target
 

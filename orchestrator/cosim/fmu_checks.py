@@ -15,6 +15,7 @@ import zipfile
 from pathlib import Path
 
 from .build import ROOT, RUNTIME_DEPENDENCIES, SLAVES, Bundle, _digest_of, plan
+from .fmu_bytecode import bytecode_problems
 from .fmu_runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 from .fmudoc import documentation_problems
 
@@ -25,8 +26,8 @@ def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
         if not name.startswith("resources/") or name.endswith("/"):
             continue
         rel = name[len("resources/"):]
-        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt":
-            continue  # pythonfmu's own copy and loader note, the runtime's probe and record
+        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt" or "__pycache__/" in rel:
+            continue  # pythonfmu's own copy and loader note, the runtime's probe and record, bytecode
         out[rel] = z.read(name)
     return out
 
@@ -41,7 +42,9 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
     with zipfile.ZipFile(fmu) as z:
         have = _our_resources(z)
         module = z.read("resources/slavemodule.txt").decode().strip()
-    problems = []
+        python = {n[len("resources/"):]: z.read(n) for n in z.namelist()
+                  if n.startswith("resources/") and n.endswith((".py", ".pyc"))}
+    problems = bytecode_problems(fmu.name, python)
     native_prefix = f"{expected.private}/_native/"
     binaries = {k: v for k, v in have.items() if k.startswith(native_prefix) and k not in expected.files}
     have = {k: v for k, v in have.items() if k not in binaries}
