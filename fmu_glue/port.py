@@ -33,6 +33,11 @@ numbers: a double kept in C is the double a Python float holds.
 
 :class:`NoiseStream` and :class:`Samples` are the small stateful pieces the slaves' step
 functions draw on: measurement noise and a sampled signal.
+
+Longer than 400 lines because it is one compiled module: the port's Python path and the C path
+(its C arrays and C entries, declared in ``port.pxd``) must give the same answers and are kept
+side by side, and the port calls :class:`Samples` as a C type of the same module (a module of
+its own would make that a Python call per step).
 """
 
 from __future__ import annotations

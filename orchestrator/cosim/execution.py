@@ -150,10 +150,7 @@ class Execution:
             self._instantiate()
             self._initialise(n_steps, recorders)
             self._step(n_steps, stop_requested)
-            self._rec.hand_over(n_steps)
-            for sink in recorders:  # done when every recorder has what it was given (a file written)
-                if callable(getattr(sink, "flush", None)):
-                    sink.flush()
+            self._rec.finish(n_steps)
         except KeyboardInterrupt as exc:
             signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
             raise self._interrupted(signum) from None

@@ -77,6 +77,14 @@ class Blocks:
                 sink.block(self.first, self.rows[:k])
             self.first = upto + 1
 
+    def finish(self, upto: int) -> None:
+        """The last ticks handed over, then each sink's ``flush`` where it has one: the run is
+        done when every recorder is done with what it was given (a result file written)."""
+        self.hand_over(upto)
+        for sink in self.sinks:
+            if callable(getattr(sink, "flush", None)):
+                sink.flush()
+
 
 def block_copies(slaves: Mapping[str, Any], columns: list[tuple[str, str]], rows: np.ndarray):
     """(column offset, source array, bytes) per slave when each slave's recorded columns are
