@@ -807,6 +807,31 @@ def test_sigterm_outside_a_run_is_exit_143_and_removes_the_temporary_file(tmp_pa
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGINT"])
+def test_a_signal_while_a_finished_run_is_written_keeps_its_result_whole(tmp_path, monkeypatch, capsys, signame):
+    """The signal lands inside the commit, just before the rename: it waits until the result and
+    its sidecar are written whole, then ends the command as it would have (143 or 130)."""
+    import os
+    import signal
+
+    from orchestrator.cli import main
+    from orchestrator.results import ResultWriter
+
+    commit = ResultWriter.commit
+
+    def signalled(self, meta):
+        os.kill(os.getpid(), getattr(signal, signame))
+        return commit(self, meta)
+
+    monkeypatch.setattr(ResultWriter, "commit", signalled)
+    code = main(["run", "passive-bump", "--stop-time", "0.5", "--out", str(tmp_path)])
+    err = capsys.readouterr().err
+    assert code == {"SIGTERM": 143, "SIGINT": 130}[signame], err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["passive-bump.csv", "passive-bump.json"]
+    meta = json.loads((tmp_path / "passive-bump.json").read_text())
+    assert len(pd.read_csv(tmp_path / "passive-bump.csv")) == meta["ticks"] == 501 and "kpis" in meta
+
+
 def test_set_on_an_input_names_the_set_item_not_the_system_file(tmp_path, capsys):
     from orchestrator.cli import main
 

@@ -93,6 +93,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.analysis.kpis import MAX_COMFORT_DT, comfort_filter_valid
     from orchestrator.cosim.execution import CoSimulationError, CoSimulationInterrupted, Execution
     from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, replace_controller, run_scenario
+    from orchestrator.cosim.workarounds import signals_deferred
     from orchestrator.results import FORMATS, ResultWriter, check_output, check_space, claim
 
     own = own_controllers(args, repeatable=False)
@@ -133,33 +134,35 @@ def cmd_run(args: argparse.Namespace) -> int:
         try:
             res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
         except CoSimulationError as exc:
-            print(file=sys.stderr)
-            kept = ""
-            if writer.ticks:
-                part, _ = writer.keep_partial({**reproduce, "error": str(exc), "failed_at_s": exc.time,
-                                               "warnings": notes})
-                kept = f"; kept the {writer.ticks} ticks recorded until then in {part}"
-            print(f"suspension: {exc}{kept}", file=sys.stderr)
-            if isinstance(exc, CoSimulationInterrupted):
-                return 128 + exc.signum
-            return 1
-        print(file=sys.stderr)
-        kp = kpis.kpis
-        res.meta.update(reproduce)
-        res.meta["warnings"] = [*res.meta.get("warnings", []), *notes]
-        for w in res.meta["warnings"][: len(res.meta["warnings"]) - len(notes)]:
-            print(f"suspension: warning: {w}", file=sys.stderr)
-        if kp is not None:
-            bad = [k for k, v in kp.items() if not math.isfinite(v)]
-            if bad:
-                part, _ = writer.keep_partial({**res.meta, "error": f"non-finite KPIs {bad}"})
-                print(f"suspension: the run diverged: KPIs {', '.join(bad)} are not finite; kept the signals in {part}",
-                      file=sys.stderr)
+            with signals_deferred():  # a second signal waits until the partial result is whole
+                print(file=sys.stderr)
+                kept = ""
+                if writer.ticks:
+                    part, _ = writer.keep_partial({**reproduce, "error": str(exc), "failed_at_s": exc.time,
+                                                   "warnings": notes})
+                    kept = f"; kept the {writer.ticks} ticks recorded until then in {part}"
+                print(f"suspension: {exc}{kept}", file=sys.stderr)
+                if isinstance(exc, CoSimulationInterrupted):
+                    return 128 + exc.signum
                 return 1
-            res.meta["kpis"] = kp
-            for k, v in kp.items():
-                print(f"{k:<16}{v:.6g}")
-        path, side = writer.commit(res.meta)
+        with signals_deferred():  # the run is done: a signal now waits until its result is whole
+            print(file=sys.stderr)
+            kp = kpis.kpis
+            res.meta.update(reproduce)
+            res.meta["warnings"] = [*res.meta.get("warnings", []), *notes]
+            for w in res.meta["warnings"][: len(res.meta["warnings"]) - len(notes)]:
+                print(f"suspension: warning: {w}", file=sys.stderr)
+            if kp is not None:
+                bad = [k for k, v in kp.items() if not math.isfinite(v)]
+                if bad:
+                    part, _ = writer.keep_partial({**res.meta, "error": f"non-finite KPIs {bad}"})
+                    print(f"suspension: the run diverged: KPIs {', '.join(bad)} are not finite; "
+                          f"kept the signals in {part}", file=sys.stderr)
+                    return 1
+                res.meta["kpis"] = kp
+                for k, v in kp.items():
+                    print(f"{k:<16}{v:.6g}")
+            path, side = writer.commit(res.meta)
     print(f"wrote {path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0

@@ -29,10 +29,11 @@ when its cause does. Every one is still needed; why, and what the bundle's own F
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import os
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from ctypes import byref
 from pathlib import Path
 
@@ -232,6 +233,33 @@ def sigint_as_flag(flag: list) -> Callable[[], None]:
             signal.signal(sig, h if h is not None else signal.SIG_DFL)
 
     return restore
+
+
+@contextlib.contextmanager
+def signals_deferred() -> Iterator[None]:
+    """Ctrl-C and SIGTERM wait while a finished run's result is published, then are taken as
+    they would have been (the command's: exit 130 or 143), so that a signal in those moments
+    leaves the result whole, not lost. Only the first signal is kept; off the main thread the
+    signals are not touched. If the section raises, the signal is dropped (the error goes on)."""
+    import signal
+    import threading
+
+    got: list[int] = []
+    previous = {}
+    if threading.current_thread() is threading.main_thread():
+        try:
+            for sig in (signal.SIGINT, signal.SIGTERM):
+                previous[sig] = signal.getsignal(sig)
+                signal.signal(sig, lambda signum, frame: got.append(int(signum)))
+        except ValueError:  # not the main interpreter
+            pass
+    try:
+        yield
+    finally:
+        for sig, h in previous.items():
+            signal.signal(sig, h if h is not None else signal.SIG_DFL)
+    if got:
+        signal.raise_signal(got[0])
 
 
 def _raise_terminated(signum, frame):
