@@ -232,6 +232,46 @@ def test_a_force_output_through_the_dc_gain_equals_the_controllers_own_voltage()
         assert scale > 0 and np.abs(b[col] - a[col]).max() <= 1e-12 * scale, col
 
 
+def test_a_force_output_follows_the_actuator_gain_set_after_placement(skyhook, tmp_path):
+    """An actuator setting made after the controller is placed (``--set``, a sweep axis) changes the
+    DC gain: the force link follows it, so the actuator still delivers the commanded force (its
+    static force per volt times the voltage the link gives). Stale, the force would double."""
+    from orchestrator.cli import main
+    from orchestrator.cosim.scenarios import follow_actuator
+
+    dc0, dc = ActuatorParameters().dc_gain, ActuatorParameters(force_per_current=200.0).dc_gain
+    assert dc == pytest.approx(2 * dc0, rel=1e-12)
+    sc = replace_controller(load_scenario("est-bump"), OwnController("sky", skyhook, None, SKYHOOK_MAP))
+    sc.system.instances["actuator"].parameters["force_per_current"] = 200.0
+    follow_actuator(sc)
+    assert sc.system.connections[-1].transform == pytest.approx((1 / dc, 0.0), rel=1e-15)
+    assert sc.controller[1].dc_gain == dc
+    map_file = _write(tmp_path / "sky.map.json", SKYHOOK_MAP)
+    ratio = {}
+    for name, extra in (("default", []), ("doubled", ["--set", "actuator.force_per_current=200"])):
+        out = tmp_path / name
+        assert main(["run", "est-bump", "--stop-time", "3", "--controller", str(skyhook), "--map", str(map_file),
+                     *extra, "--out", str(out)]) == 0
+        side = json.loads(next(out.glob("*.json")).read_text())
+        assert side["controller"]["dc_gain_N_per_V"] == pytest.approx(dc if extra else dc0, rel=1e-12)
+        data = pd.read_csv(next(out.glob("*.csv")))
+        cmd, force = data["controller.F_cmd"].to_numpy(), data["actuator.F"].to_numpy()
+        ratio[name] = float(np.dot(force, cmd) / np.dot(cmd, cmd))  # the actuator's force per commanded newton
+    assert 0.8 < ratio["default"] < 1.2 and ratio["doubled"] == pytest.approx(ratio["default"], rel=0.05)
+    # a sweep's actuator axis: the point runs what the command line ran
+    from orchestrator.cli.sweep import spec_with_controller
+    from orchestrator.sweep.point import run_point
+
+    spec_file = _write(tmp_path / "sweep.json", {"scenario": "est-bump", "stop_time": 3.0,
+                                                 "grid": {"actuator.force_per_current": [200.0]}})
+    spec = spec_with_controller(spec_file, OwnController("sky", skyhook, None, SKYHOOK_MAP), tmp_path / "sweep")
+    p = spec.points()[0]
+    row = run_point({"engine": "cosim", "scenario": spec.scenario, "stop_time": 3.0, "settings": p.settings,
+                     "coords": p.coords, "point_id": p.point_id, "index": p.index})
+    side = json.loads(next((tmp_path / "doubled").glob("*.json")).read_text())
+    assert row["error"] is None and row["F_rms"] == side["kpis"]["F_rms"]
+
+
 def test_with_true_states_the_estimator_signals_come_from_the_plant(tmp_path):
     sc = load_scenario("ideal-bump")
     feeds = {"x_cw_hat": "estimator.x_cw_hat", "xd_c_hat": "estimator.xd_c_hat", "x_wg_hat": "estimator.x_wg_hat",
