@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
+from helpers import started_slave
 
 from orchestrator.cosim.build import ROOT
 from orchestrator.cosim.scenarios import SYSTEM_DIR
@@ -489,13 +490,7 @@ def test_a_kalman_covariance_that_breaks_the_filter_design_is_named(tmp_path):
 def _road_slave(**params):
     from plant_fmu.slaves.road_profile import RoadProfile
 
-    s = RoadProfile(instance_name="road")
-    for k, v in params.items():
-        setattr(s, k, v)
-    s.setup_experiment(0.0)
-    s.enter_initialization_mode()
-    s.exit_initialization_mode()
-    return s
+    return started_slave(RoadProfile, "road", **params)
 
 
 def test_road_errors_name_the_file_the_user_gave_never_the_fmus_folder(tmp_path):

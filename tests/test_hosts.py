@@ -15,6 +15,7 @@ from xml.etree import ElementTree
 
 import numpy as np
 import pytest
+from helpers import foreign_build
 
 from orchestrator.cosim.build import FMU_PACKAGES, ROOT, SLAVES, build_one, fmu_path
 from orchestrator.cosim.master import CoSimulationError, Execution, system_from_dict
@@ -209,13 +210,7 @@ def test_model_structure_has_no_direct_feedthrough_and_physical_ranges(slave):
 
 @pytest.fixture(scope="module")
 def foreign(tmp_path_factory):
-    sys.path.insert(0, str(ROOT / "tests"))
-    try:
-        from foreign import build
-    finally:
-        sys.path.remove(str(ROOT / "tests"))
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
+    build = foreign_build()
     out = tmp_path_factory.mktemp("foreign")
     return build, build.compile_gain_fmu(out), out
 

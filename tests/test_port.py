@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 import pytest
+from helpers import started_slave
 
 from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
 from controller_fmu.slaves.suspension_estimator import SuspensionEstimator
@@ -19,14 +20,7 @@ pytestmark = pytest.mark.fmu
 H = 1e-3
 
 
-def _slave(cls, **params):
-    s = cls(instance_name=cls.__name__)
-    for k, v in params.items():
-        setattr(s, k, v)
-    s.setup_experiment(0.0)
-    s.enter_initialization_mode()
-    s.exit_initialization_mode()
-    return s
+_slave = started_slave
 
 
 def _vr(slave, name: str) -> int:

@@ -17,6 +17,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import foreign_build
 
 from orchestrator.cosim.build import (
     ROOT,
@@ -45,13 +46,7 @@ BARE = {"PATH": "/usr/bin:/bin"}
 
 @pytest.fixture(scope="module")
 def foreign(tmp_path_factory):
-    sys.path.insert(0, str(ROOT / "tests"))
-    try:
-        from foreign import build
-    finally:
-        sys.path.remove(str(ROOT / "tests"))
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
+    build = foreign_build()
     out = tmp_path_factory.mktemp("host")
     return build, build.compile_host(out)
 

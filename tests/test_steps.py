@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from helpers import started_slave
 
 from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
 from controller_fmu.slaves.suspension_estimator import SuspensionEstimator
@@ -155,14 +156,7 @@ def test_the_model_step_is_a_parameter(tmp_path):
 
 # --- refusals, slave classes called directly --------------------------------------------------
 
-def _slave(cls, **params):
-    s = cls(instance_name=cls.__name__)
-    for k, v in params.items():
-        setattr(s, k, v)
-    s.setup_experiment(0.0)
-    s.enter_initialization_mode()
-    s.exit_initialization_mode()
-    return s
+_slave = started_slave
 
 
 def _last(slave) -> str:
