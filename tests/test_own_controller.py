@@ -237,15 +237,15 @@ def test_a_force_output_follows_the_actuator_gain_set_after_placement(skyhook, t
     DC gain: the force link follows it, so the actuator still delivers the commanded force (its
     static force per volt times the voltage the link gives). Stale, the force would double."""
     from orchestrator.cli import main
-    from orchestrator.cosim.scenarios import follow_actuator
+    from orchestrator.cosim.system_check import check_system
+    from orchestrator.cosim.values import coupling
 
     dc0, dc = ActuatorParameters().dc_gain, ActuatorParameters(force_per_current=200.0).dc_gain
     assert dc == pytest.approx(2 * dc0, rel=1e-12)
     sc = replace_controller(load_scenario("est-bump"), OwnController("sky", skyhook, None, SKYHOOK_MAP))
     sc.system.instances["actuator"].parameters["force_per_current"] = 200.0
-    follow_actuator(sc)
-    assert sc.system.connections[-1].transform == pytest.approx((1 / dc, 0.0), rel=1e-15)
-    assert sc.controller[1].dc_gain == dc
+    link = sc.system.connections[-1]  # the factor that runs: the one every run and export takes
+    assert coupling(sc.system, check_system(sc.system)[1])[2][link] == pytest.approx((1 / dc, 0.0), rel=1e-15)
     map_file = _write(tmp_path / "sky.map.json", SKYHOOK_MAP)
     ratio = {}
     for name, extra in (("default", []), ("doubled", ["--set", "actuator.force_per_current=200"])):

@@ -235,7 +235,7 @@ def cmd_fmus(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.scenarios import follow_actuator, load_scenario, replace_controller
+    from orchestrator.cosim.scenarios import load_scenario, replace_controller
     from orchestrator.results import writing
 
     own = own_controllers(args, repeatable=False)
@@ -244,7 +244,6 @@ def cmd_export(args: argparse.Namespace) -> int:
         replace_controller(sc, own[0])
         sc.name = f"{sc.name}-{own[0].name}"  # an SSP name: no '+'
     apply_settings(sc.system, args.set)
-    follow_actuator(sc)
     if args.algorithm:
         sc.system.algorithm = args.algorithm
     out = Path(args.out or args.dest or f"results/{args.format}")

@@ -265,19 +265,9 @@ def _measured(ref: str) -> bool:
 
 def dc_gain_of(system, mds: Mapping[str, Any]) -> float:
     """The DC gain (N/V) of the system's actuator, from its FMU's start values and the system's parameters."""
-    from orchestrator.cosim.fmu_parameters import actuator_of
+    from orchestrator.cosim.fmu_parameters import actuator_dc_gain
 
-    inst = ACTUATOR_INPUT[0]
-    values = {v.name: v.start for v in mds[inst].modelVariables if v.causality == "parameter"}
-    values.update(system.instances[inst].parameters)
-    try:
-        return float(actuator_of({k: float(values[k]) for k in
-                                  ("a11", "a12", "a21", "a22", "b1", "b2", "c1", "c2", "force_per_current")}).dc_gain)
-    except KeyError as exc:
-        raise InputError(f"the actuator FMU {system.instances[inst].fmu.name} has no parameter {exc.args[0]}, so its "
-                         "DC gain is unknown") from None
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"the actuator's DC gain cannot be computed ({exc})") from None
+    return actuator_dc_gain(system, mds, ACTUATOR_INPUT[0])
 
 
 def place_controller(system, own: OwnController):
@@ -491,7 +481,8 @@ def place_controller(system, own: OwnController):
         raise InputError("\n".join(problems))
 
     assert out is not None and kind is not None
-    connections.append(Connection((CONTROLLER, out), ACTUATOR_INPUT, transform))
+    connections.append(Connection((CONTROLLER, out), ACTUATOR_INPUT, transform,
+                                  (ACTUATOR_INPUT[0], dc) if kind == "force" else None))
     instances = {n: copy.deepcopy(i) for n, i in system.instances.items()}
     instances[CONTROLLER] = InstanceSpec(CONTROLLER, own.fmu, params)
     placed = copy.copy(system)

@@ -77,6 +77,21 @@ def actuator_of(params: Mapping[str, Any]):
                               c_lm=[p["c1"], p["c2"]], force_per_current=p["force_per_current"])
 
 
+def actuator_dc_gain(system, mds: Mapping[str, Any], inst: str) -> float:
+    """The DC gain (N/V) of actuator instance ``inst`` of ``system``: its FMU's start values (``mds``)
+    with the system's parameters over them."""
+    values = {v.name: v.start for v in mds[inst].modelVariables if v.causality == "parameter"}
+    values.update(system.instances[inst].parameters)
+    try:
+        return float(actuator_of({k: float(values[k]) for k in
+                                  ("a11", "a12", "a21", "a22", "b1", "b2", "c1", "c2", "force_per_current")}).dc_gain)
+    except KeyError as exc:
+        raise InputError(f"the actuator FMU {system.instances[inst].fmu.name} has no parameter {exc.args[0]}, so its "
+                         "DC gain is unknown") from None
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"the actuator's DC gain cannot be computed ({exc})") from None
+
+
 def road_of(params: Mapping[str, Any], base_dir: Path | None = None):
     """The :class:`~plant_fmu.roads.RoadSignal` the road FMU builds from these parameters."""
     from plant_fmu.roads import road_from_parameters

@@ -57,33 +57,6 @@ def replace_controller(scenario: Scenario, own) -> Scenario:
     return scenario
 
 
-def follow_actuator(scenario: Scenario) -> Scenario:
-    """After settings on a scenario whose placed controller drives the actuator with a force: its
-    force → voltage link (the connection's factor 1/DC gain) follows the actuator's DC gain as the
-    actuator's parameters are now (an actuator sweep axis, ``--set actuator.…``); the placement's
-    ``dc_gain`` says which gain ran. Nothing to do for a voltage output or our own controller."""
-    if scenario.controller is None:
-        return scenario
-    from dataclasses import replace
-
-    from fmpy import read_model_description
-
-    from orchestrator.cosim.controller_map import ACTUATOR_INPUT, CONTROLLER, dc_gain_of
-
-    own, placement = scenario.controller
-    system = scenario.system
-    if placement.kind != "force" or not placement.dc_gain:
-        return scenario
-    dc = dc_gain_of(system, {ACTUATOR_INPUT[0]: read_model_description(str(system.instances[ACTUATOR_INPUT[0]].fmu))})
-    if dc != placement.dc_gain:
-        scale = placement.dc_gain / dc
-        system.connections = [replace(c, transform=(c.transform[0] * scale, c.transform[1] * scale))
-                              if c.source == (CONTROLLER, placement.output) and c.target == ACTUATOR_INPUT
-                              and c.transform is not None else c for c in system.connections]
-        scenario.controller = (own, replace(placement, dc_gain=dc))
-    return scenario
-
-
 def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.json"))
 
@@ -288,15 +261,17 @@ def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=N
     """Co-simulate ``scenario``: its signals held in memory as ``data`` (a short run), or streamed
     to ``recorders`` (e.g. :class:`~orchestrator.results.ResultWriter`, :class:`KpiRecorder`)."""
     roads = road_ends(scenario.system, scenario.stop_time)
-    follow_actuator(scenario)
-    res = Execution(scenario.system, record=record, progress=progress).run(scenario.stop_time, recorders)
+    ex = Execution(scenario.system, record=record, progress=progress)
+    res = ex.run(scenario.stop_time, recorders)
     res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
                      "description": scenario.description, "roads": roads})
     if scenario.controller is not None:
+        from orchestrator.cosim.controller_map import dc_gain_of
+
         own, placement = scenario.controller
+        ran = dc_gain_of(scenario.system, ex._mds) if placement.kind == "force" else None  # as the run set it
         res.meta["controller"] = {**own.describe(), "inputs": placement.inputs, "output": placement.output,
-                                  "output_as": placement.kind, "dc_gain_N_per_V": placement.dc_gain,
-                                  "notes": placement.notes}
+                                  "output_as": placement.kind, "dc_gain_N_per_V": ran, "notes": placement.notes}
     return res
 
 

@@ -26,6 +26,11 @@ class Connection:
     source: tuple[str, str]  # (instance, output)
     target: tuple[str, str]  # (instance, input)
     transform: tuple[float, float] | None = None
+    #: ``(actuator instance, DC gain in N/V the transform was stated with)``: the transform follows
+    #: that actuator's DC gain as the system's parameters set it when a run or export starts (a
+    #: placed controller's force output, :func:`~orchestrator.cosim.controller_map.place_controller`);
+    #: not part of the connection's identity (an exported SSP states the factor, read back equal)
+    follows_dc_gain: tuple[str, float] | None = field(default=None, compare=False)
 
     def __str__(self) -> str:
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"

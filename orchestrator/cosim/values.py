@@ -148,9 +148,21 @@ def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[st
         svar = next(v for v in mds[si].modelVariables if v.name == sv)
         tvar = next(v for v in mds[ti].modelVariables if v.name == tv)
         if c.transform is not None:  # stated by the system: it replaces the conversion by units
-            conversions[c] = c.transform
-            warnings.append(f"{src}: connection {c}: transformed x {c.transform[0]:.10g}"
-                            f"{f' + {c.transform[1]:.10g}' if c.transform[1] else ''} "
+            a, b = c.transform
+            if c.follows_dc_gain is not None:  # a force by the actuator's DC gain, as the parameters are now
+                from .fmu_parameters import actuator_dc_gain
+
+                inst, stated = c.follows_dc_gain
+                try:
+                    dc = actuator_dc_gain(system, mds, inst)
+                except InputError as exc:
+                    problems.append(f"{src}: connection {c}: {exc}")
+                    continue
+                if dc != stated:
+                    a, b = a * stated / dc, b * stated / dc
+            conversions[c] = (a, b)
+            warnings.append(f"{src}: connection {c}: transformed x {a:.10g}"
+                            f"{f' + {b:.10g}' if b else ''} "
                             f"({svar.unit or 'no unit'} -> {tvar.unit or 'no unit'}, as the system states)")
             continue
         try:

@@ -62,7 +62,7 @@ def run_point(task: Mapping[str, Any], engine: Engine | None = None) -> dict[str
     ``stop_time``, ``settings``, ``coords``, ``point_id`` and ``index``; ``engine`` is the
     registered engine of that name (default: looked up in this process's registry).
     """
-    from orchestrator.cosim.scenarios import follow_actuator, load_scenario
+    from orchestrator.cosim.scenarios import load_scenario
 
     t0 = time.perf_counter()
     row: dict[str, Any] = {"point_id": task["point_id"], "index": int(task["index"]), **task["coords"]}
@@ -79,7 +79,6 @@ def run_point(task: Mapping[str, Any], engine: Engine | None = None) -> dict[str
         else:
             sc = load_scenario(task["scenario"])
         options = apply(sc.system, task["settings"])
-        follow_actuator(sc)  # a placed force controller keeps the actuator's DC gain as set
         measures, F_stat = engine.run(sc.system, float(task["stop_time"]), options)
         if engine.extras is not None:
             bad = [k for k, v in measures.items() if k not in engine.extras and not math.isfinite(v)]
