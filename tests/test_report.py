@@ -121,3 +121,25 @@ def test_bump_report_equals_the_scenarios_run_one_by_one(tmp_path):
     row = table.query("run == 'act-skyhook' and kpi == 'F_dyn_rms'").iloc[0]
     assert f"{row['value']:.4g}" in text
     assert np.isclose(F_STAT_DEFAULT / 3, 386.8, atol=0.05)
+
+
+def test_own_findings_compare_broken_bounds_by_kpi_not_by_their_text():
+    """On a Gaussian road min F_dyn is said with each run's own lift-off share; a bound the paper's
+    controller breaks too is no reason against yours, whatever the numbers in the text."""
+    from orchestrator.report.findings import own_findings
+
+    def rows(run, lift, comf, f_min_kept):
+        base = {"road": "P1", "run": run, "unit": "", "gain": 0.0}
+        return [{**base, "kpi": "xdd_c_comf_rms", "symbol": "c", "value": comf, "bound": np.nan, "within": pd.NA,
+                 "gain": 1 - comf},
+                {**base, "kpi": "F_dyn_min", "symbol": "min F_dyn", "value": -5000.0, "bound": -3000.0,
+                 "within": f_min_kept},
+                {**base, "kpi": "lift_off_share", "symbol": "l", "value": lift, "bound": 0.001, "within": pd.NA}]
+
+    t = pd.DataFrame(rows("passive", 0.001, 1.0, True) + rows("adaptive/paper", 0.004, 0.9, False)
+                     + rows("mine", 0.005, 0.8, False))
+    (f,) = own_findings(t, ["mine"])
+    assert f.verdict == "beats it" and "violates min F_dyn (lift-off 0.50 %" in f.ours, f
+    t.loc[(t["run"] == "adaptive/paper") & (t["kpi"] == "F_dyn_min"), "within"] = True  # now the paper's keeps it
+    (f,) = own_findings(t, ["mine"])
+    assert f.verdict == "does not beat it" and "which adaptive/paper keeps" in f.reason, f

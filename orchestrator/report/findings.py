@@ -44,17 +44,22 @@ def _g(t: pd.DataFrame, road: str, run: str, kpi: str = "xdd_c_comf_rms") -> flo
     return _pick(t, road, run, kpi, "gain")
 
 
-def _broken(t: pd.DataFrame, road: str, run: str) -> list[str]:
+def _broken_bounds(t: pd.DataFrame, road: str, run: str) -> dict[str, str]:
+    """KPI -> how ``run`` breaks its bound on ``road``, as the findings say it."""
     rows = t[(t["road"] == road) & (t["run"] == run) & t["within"].eq(False) & (t["kpi"] != "lift_off_share")]
     lift = t[(t["road"] == road) & (t["run"] == run) & (t["kpi"] == "lift_off_share")]
-    out = []
+    out = {}
     for r in rows.itertuples():
         if r.kpi == "F_dyn_min" and gaussian_road(road) and len(lift) and np.isfinite(lift["bound"].iloc[0]):
-            out.append(f"min F_dyn (lift-off {100 * lift['value'].iloc[0]:.2f} % of the time, passive "
-                       f"{100 * lift['bound'].iloc[0]:.2f} %)")
+            out[r.kpi] = (f"min F_dyn (lift-off {100 * lift['value'].iloc[0]:.2f} % of the time, passive "
+                          f"{100 * lift['bound'].iloc[0]:.2f} %)")
         else:
-            out.append(f"{r.symbol} = {r.value:.4g} {r.unit}")
+            out[r.kpi] = f"{r.symbol} = {r.value:.4g} {r.unit}"
     return out
+
+
+def _broken(t: pd.DataFrame, road: str, run: str) -> list[str]:
+    return list(_broken_bounds(t, road, run).values())
 
 
 def _has(t: pd.DataFrame, road: str, *runs: str) -> bool:
@@ -85,7 +90,8 @@ def own_findings(t: pd.DataFrame, own: Sequence[str]) -> list[Finding]:
                 min(ours, key=lambda r: _v(t, road, r, "xdd_c_comf_rms")) if ours else None)
             c = _v(t, road, run, "xdd_c_comf_rms")
             g = _g(t, road, run)
-            broken = _broken(t, road, run)
+            broken_by = _broken_bounds(t, road, run)
+            broken = list(broken_by.values())
             gain = f" ({100 * g:+.1f} % against passive)" if np.isfinite(g) else ""
             text = f"{run}: ‖ẍ_c,comf‖_rms {c:.3f} m/s²{gain}; " + (
                 f"violates {', '.join(broken)}" if broken else "all bounds kept")
@@ -94,8 +100,7 @@ def own_findings(t: pd.DataFrame, own: Sequence[str]) -> list[Finding]:
                                    "no controller of the paper ran on this road", verdict="not compared"))
                 continue
             rc = _v(t, road, rival, "xdd_c_comf_rms")
-            kept = {b.split(" = ")[0] for b in _broken(t, road, rival)}
-            worse = [b for b in broken if b.split(" = ")[0] not in kept]
+            worse = [b for kpi, b in broken_by.items() if kpi not in _broken_bounds(t, road, rival)]
             text += f"; {rival} {rc:.3f} m/s² ({100 * _g(t, road, rival):+.1f} %)"
             reason = ([] if c < rc else [f"less comfortable than {rival} ({c:.3f} against {rc:.3f} m/s²)"]) + (
                 [f"violates {', '.join(worse)}, which {rival} keeps"] if worse else [])
