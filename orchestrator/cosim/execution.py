@@ -213,7 +213,8 @@ class Execution:
         for name, s in slaves.items():
             ins = [v for v, _ in self._feeds[name]] + [v for v, _ in manip[name]]
             outs = [c[1] for c in columns if c[0] == name]
-            outs += [c.source[1] for c in system.connections if c.source[0] == name and c.source[1] not in outs]
+            outs += dict.fromkeys(c.source[1] for c in system.connections if c.source[0] == name  # each once
+                                  and c.source[1] not in outs)
             s.prepare(ins, outs)
         self._records: dict[str, StepRecord] = {}
         for name, s in slaves.items():
