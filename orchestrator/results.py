@@ -277,9 +277,8 @@ class ResultWriter:
         """A whole table (numeric columns, ``time`` among them) written in blocks."""
         values = frame.to_numpy(dtype=np.float64)
         self.open([str(c) for c in frame.columns])
-        for i in range(0, max(len(values), 1), block_ticks):
-            if len(values):
-                self.block(i, values[i:i + block_ticks])
+        for i in range(0, len(values), block_ticks):
+            self.block(i, values[i:i + block_ticks])
 
     # --- the end -----------------------------------------------------------------------
     def _close(self, meta: Mapping[str, Any] | None) -> None:

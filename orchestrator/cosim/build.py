@@ -77,10 +77,6 @@ SLAVES = (
     SlaveScript("controller_fmu/slaves/suspension_estimator.py", "SuspensionEstimator"),
 )
 
-#: Capability flags of every FMU (pythonfmu's build options), declared with the glue that implements them.
-OPTIONS = CAPABILITIES
-
-
 #: Oldest CPython the compiled modules load in (the limited API they are built against).
 LIMITED_API = (3, 9)
 #: Text of every FMU's private top-level ``__init__.py``: the loader of compiled modules.
@@ -289,7 +285,7 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
             compile_native(bundle, stage, Path(tmp) / "native")
         partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
         proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),
-                               str(stage / bundle.private), str(partial), json.dumps(OPTIONS)],
+                               str(stage / bundle.private), str(partial), json.dumps(CAPABILITIES)],
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0 or not partial.is_file():
             raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")

@@ -14,9 +14,9 @@ the actuator's DC gain from them.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from pathlib import Path
 from typing import Any
 
+from fmu_glue.declarations import parse_floats
 from plant_fmu.errors import InputError
 
 #: Start values by FMU kind, read once.
@@ -50,11 +50,6 @@ def fmu_values(kind: str, params: Mapping[str, Any]) -> dict[str, Any]:
     return out
 
 
-def _floats(text: Any, name: str) -> list[float]:
-    try:
-        return [float(t) for t in str(text).replace(",", " ").split()]
-    except ValueError:
-        raise InputError(f"{name}: {text!r} is not a list of numbers") from None
 
 
 def plant_of(params: Mapping[str, Any]):
@@ -63,8 +58,8 @@ def plant_of(params: Mapping[str, Any]):
     from plant_fmu.parameters import QuarterCarParameters
 
     names = set(QuarterCarParameters.field_names()) - {"damper"}
-    damper = DamperTable(_floats(params["damper_velocity"], "damper_velocity"),
-                         _floats(params["damper_force"], "damper_force"))
+    damper = DamperTable(parse_floats(params["damper_velocity"], "damper_velocity"),
+                         parse_floats(params["damper_force"], "damper_force"))
     return QuarterCarParameters(**{n: params[n] for n in names if n in params}, damper=damper)
 
 
@@ -92,7 +87,7 @@ def actuator_dc_gain(system, mds: Mapping[str, Any], inst: str) -> float:
         raise InputError(f"the actuator's DC gain cannot be computed ({exc})") from None
 
 
-def road_of(params: Mapping[str, Any], base_dir: Path | None = None):
+def road_of(params: Mapping[str, Any]):
     """The :class:`~plant_fmu.roads.RoadSignal` the road FMU builds from these parameters."""
     from plant_fmu.roads import road_from_parameters
 

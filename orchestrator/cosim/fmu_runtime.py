@@ -128,7 +128,6 @@ def with_pythonfmu_binary(fmu: Path, dest: Path) -> Path:
     fmu, dest = Path(fmu), Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     target = dest / fmu.name
-    shutil.copyfile(fmu, target)
     binary = pythonfmu_binary()
     so = f"binaries/linux64/{fmu.stem}.so"
     with zipfile.ZipFile(fmu) as z:

@@ -27,7 +27,7 @@ from .loaders import load_system
 from .recording import BLOCK_TICKS, Recorder
 from .system import Connection, InstanceSpec, System
 from .system_check import check_system
-from .system_json import connection_item, system_from_dict
+from .system_json import system_from_dict
 from .values import BOOLEAN_WORDS, coupling, fmi_value, parse_setting, time_function, unit_conversion, variable_type
 from .workarounds import (
     Terminated,
@@ -42,7 +42,7 @@ from .workarounds import (
 __all__ = [
     "BLOCK_TICKS", "BOOLEAN_WORDS", "FMU_DIR", "MAX_JSON_BYTES", "MAX_RESULT_BYTES", "CoSimulationError",
     "CoSimulationInterrupted", "Connection", "Execution", "InstanceSpec", "MissingFMUError", "Recorder", "RunResult",
-    "System", "Terminated", "bundled_fmu_dir", "check_system", "connection_item", "coupling", "exit_process",
+    "System", "Terminated", "bundled_fmu_dir", "check_system", "coupling", "exit_process",
     "fmi_value", "fmu_dirs", "fmu_not_found", "fmu_origin", "heal_fmpy_logger", "load_system", "parse_setting",
     "process_logger", "pythonfmu_binaries_loaded", "read_json", "release_pythonfmu_state", "system_from_dict",
     "terminate_as_interrupt", "time_function", "unit_conversion", "variable_type",

@@ -41,7 +41,6 @@ class Slave:
         from fmpy.fmi2 import FMU2Slave
 
         self.name = spec.name
-        self.md = md
         self.vars = {v.name: v for v in md.modelVariables}
         self.fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip_dir,
                              modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)

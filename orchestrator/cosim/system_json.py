@@ -37,14 +37,6 @@ def _transform(spec: Mapping[str, Any], where: str) -> tuple[float, float]:
     return values[0], values[1]
 
 
-def connection_item(c: Connection) -> list[Any]:
-    """A connection in the JSON form of a system file (the inverse of :func:`system_from_dict`'s reading)."""
-    item: list[Any] = [".".join(c.source), ".".join(c.target)]
-    if c.transform is not None:
-        item.append({"factor": c.transform[0], "offset": c.transform[1]})
-    return item
-
-
 def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Path | None = None) -> System:
     """Build a :class:`System` from its JSON form; every problem is reported at once."""
     if not isinstance(data, Mapping):
