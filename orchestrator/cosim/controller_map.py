@@ -55,6 +55,8 @@ from typing import Any
 
 from plant_fmu.errors import InputError
 
+from .fmu_lookup import file_sha256
+
 #: The instance whose place a user's controller takes.
 CONTROLLER = "controller"
 #: The input that the controller's output drives.
@@ -98,7 +100,7 @@ class OwnController:
     def describe(self) -> dict[str, Any]:
         """What a sidecar records to reproduce a run: the FMU with its checksum, the map and its content."""
         return {"name": self.name, "fmu": str(self.fmu),
-                "fmu_sha256": _sha256(self.fmu) if self.fmu.is_file() else None,
+                "fmu_sha256": file_sha256(self.fmu) if self.fmu.is_file() else None,
                 "map_file": str(self.map_file) if self.map_file else None, "map": self.map_data}
 
     def digest(self) -> str:
@@ -493,7 +495,3 @@ def place_controller(system, own: OwnController):
     placed.name = f"{system.name}+{own.name}"
     placed.source = f"{system.source} with {own.fmu.name} as the controller"
     return Placement(placed, inputs, out, kind, dc, notes, system.source)
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

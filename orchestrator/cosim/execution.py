@@ -18,10 +18,10 @@ does neither. The process-wide work-arounds a run needs of fmpy and pythonfmu ar
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import shutil
+import sys
 import tempfile
 import time as _time
 from collections.abc import Callable, Sequence
@@ -35,7 +35,7 @@ import pandas as pd
 from plant_fmu.errors import InputError
 
 from . import cloop
-from .fmu_lookup import fmu_origin
+from .fmu_lookup import file_sha256, fmu_origin
 from .loop import PythonLoop, StepRecord
 from .recording import BLOCK_TICKS, Blocks, Recorder, block_copies, frame
 from .slave import Slave, StepRefused, refusal_names, timed
@@ -295,7 +295,7 @@ class Execution:
 
     def _finish(self) -> None:
         """Every slave terminated and freed (each tried, whatever the others did); the run's
-        messages no longer routed to it; the extracted FMUs removed."""
+        messages no longer routed to it; the extracted FMUs removed, from ``sys.path`` too."""
         for s in self._slaves.values():
             try:
                 s.fmu.terminate()
@@ -306,8 +306,9 @@ class Execution:
             except Exception:  # noqa: BLE001
                 pass
         stop_routing(self._log_key)  # after freeing: what an FMU logs then is this run's, not stdout's
-        if self._tmp is not None:
+        if self._tmp is not None:  # the runtime puts each FMU's resources on sys.path: a process runs many
             shutil.rmtree(self._tmp, ignore_errors=True)
+            sys.path[:] = [p for p in sys.path if not p.startswith(str(self._tmp))]
 
     # --- helpers of the phases ---------------------------------------------------------------
 
@@ -386,7 +387,7 @@ class Execution:
         system = self.system
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": system.step,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
-                "fmus": {n: {"file": str(s.fmu), "sha256": _sha256(s.fmu), "guid": self._mds[n].guid,
+                "fmus": {n: {"file": str(s.fmu), "sha256": file_sha256(s.fmu), "guid": self._mds[n].guid,
                              "found_in": fmu_origin(s.fmu)} for n, s in system.instances.items()},
                 "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log],
                 "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(self._rec.rows)}}
@@ -394,7 +395,3 @@ class Execution:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in self._slaves.items()}
             meta["fmi_calls"] = {n: s.fmi_calls for n, s in self._slaves.items()}
         return meta
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -8,6 +8,7 @@ then in :func:`fmu_dirs`: ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own) and
 
 from __future__ import annotations
 
+import hashlib
 import os
 from pathlib import Path
 
@@ -58,3 +59,8 @@ def fmu_not_found(fmu: Path | str, source: str = "", instance: str = "") -> str:
     where = f"{source}: instances.{instance}: " if source and instance else f"{source}: " if source else ""
     return (f"{where}FMU file {fmu} not found (also looked in {', '.join(str(d) for d in fmu_dirs())}; run from "
             "the project folder, set SUSPENSION_FMU_DIR, or 'suspension build-fmus --dest DIR')")
+
+
+def file_sha256(path: Path | str) -> str:
+    """The SHA-256 of a file's bytes, as the sidecars record an FMU."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()

@@ -19,8 +19,6 @@ samples with the tire lifted, F_dyn = -F_stat), and the mean scheduling paramete
 from __future__ import annotations
 
 import math
-import os
-import sys
 from collections.abc import Mapping
 from typing import Any
 
@@ -198,13 +196,7 @@ def run_cosim(system, stop_time: float, options: Mapping[str, Any] | None = None
         scheduled = {"q_fdyn", "q_susp"} <= {v.name for v in md.modelVariables if v.causality == "output"}
         if scheduled:
             record += ["controller.q_fdyn", "controller.q_susp"]
-    before = list(sys.path)
-    try:
-        res = Execution(system, record=record).run(stop_time)
-    finally:
-        # each run puts its (deleted) FMU extraction folders on sys.path; a worker runs many
-        sys.path[:] = [p for p in sys.path if p in before or os.path.exists(p)]
-    d = res.data
+    d = Execution(system, record=record).run(stop_time).data
     kp = result_kpis(d, system.step)
     if kp is None:
         raise InputError(f"{system.source}: the system lacks the plant and actuator signals the KPIs need")

@@ -31,7 +31,6 @@ the same way, and read back as such.
 
 from __future__ import annotations
 
-import hashlib
 import math
 import os
 import tempfile
@@ -42,6 +41,7 @@ from typing import Any
 from urllib.parse import quote
 from xml.etree import ElementTree as ET
 
+from orchestrator.cosim.fmu_lookup import file_sha256
 from orchestrator.cosim.system import InstanceSpec, System
 from orchestrator.cosim.system_check import check_system
 from orchestrator.cosim.values import coupling, fmi_value
@@ -125,7 +125,7 @@ def _export_problems(system: System, mds: Mapping[str, Any], name: str, stop_tim
     by_name: dict[str, Path] = {}
     for inst in system.instances.values():
         other = by_name.setdefault(inst.fmu.name, inst.fmu)
-        if other.resolve() != inst.fmu.resolve() and _sha256(other) != _sha256(inst.fmu):
+        if other.resolve() != inst.fmu.resolve() and file_sha256(other) != file_sha256(inst.fmu):
             problems.append(f"{src}: instances.{inst.name}: {inst.fmu} and {other} differ but share the name "
                             f"{inst.fmu.name}; resources/ needs distinct file names")
     return problems
@@ -298,7 +298,3 @@ def _write_zip(path: Path, members: Mapping[str, bytes | Path]) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
