@@ -4,7 +4,6 @@ our master's run of the same scenario."""
 
 from __future__ import annotations
 
-import shutil
 import subprocess
 import sys
 import zipfile
@@ -12,6 +11,7 @@ import zipfile
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
+from helpers import foreign_build
 
 from orchestrator.cosim.build import ROOT
 from orchestrator.cosim.container import write_container
@@ -127,13 +127,7 @@ def test_the_fmi3_container_in_fmpy_equals_our_run(tmp_path):
 def test_the_c_host_runs_the_container(est_bump, tmp_path):
     """The C host (tests/foreign/host.c) with the environment it needs for the bundle's FMUs today
     (``python_host_env``: whatever the embedded FMUs' runtime needs, the container passes on)."""
-    if shutil.which("cc") is None:
-        pytest.skip("no C compiler")
-    sys.path.insert(0, str(ROOT / "tests"))
-    try:
-        from foreign import build
-    finally:
-        sys.path.remove(str(ROOT / "tests"))
+    build = foreign_build()
     host = build.compile_host(tmp_path)
     result = build.run_host(host, est_bump / "gauss-seidel" / "est-bump.fmu", 3.0, 1e-3, outputs=KEY_SIGNALS,
                             env=build.python_host_env())

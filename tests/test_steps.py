@@ -57,7 +57,8 @@ def test_fmpy_with_its_defaults_gets_60_s_from_every_fmu(model, inputs):
     for name in coarse.dtype.names[1:]:
         np.testing.assert_array_equal(coarse[name], fine[name][at], err_msg=f"{model}.{name}")
         moved += bool(np.ptp(coarse[name]) > 0)
-    assert moved >= (1 if model == "RoadProfile" or inputs == "constant inputs" else 0)
+    if model == "RoadProfile" or inputs == "constant inputs":  # not a run at rest: something must move
+        assert moved >= 1
 
 
 # --- inputs that change at every communication point, through the built FMUs ----------------------
