@@ -30,7 +30,7 @@ cdef class SuspensionController:
     cpdef double _law_force(self, vec4 x, double v_d, double q_fdyn, double q_susp) except? -1.0
 
 
-# The C entry of step_values for the FMU's port (plant_fmu/slaves/_port.pxd, step_fn).
+# The C entry of step_values for the FMU's port (fmu_glue/port.pxd, step_fn).
 cdef inline int _controller_c_step(object ctrl, const double *u, double *out) except -1:
     cdef out10 y = (<SuspensionController>ctrl).step_values(u[0], u[1], u[2], u[3], u[4], u[5], u[6])
     out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8], out[9] = y

@@ -179,7 +179,7 @@ class SuspensionController:
 
     def c_entry(self, name):
         """:meth:`step_values` as a C entry for the FMU's port, ``(capsule, 7 inputs, 10 outputs)``
-        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        (``fmu_glue.port``), or None (the plain module)."""
         return _controller_entry() if _COMPILED and name == "step_values" else None  # noqa: F821 - in the .pxd
 
     def _law_force(self, x, v_d, q_fdyn, q_susp) -> float:

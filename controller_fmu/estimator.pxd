@@ -38,7 +38,7 @@ cdef class SuspensionEstimator:
     cpdef out9 step_values(self, double xdd_c, double xdd_w, double x_cw, double i_act) except *
 
 
-# The C entry of step_values for the FMU's port (plant_fmu/slaves/_port.pxd, step_fn).
+# The C entry of step_values for the FMU's port (fmu_glue/port.pxd, step_fn).
 cdef inline int _estimator_c_step(object est, const double *u, double *out) except -1:
     cdef out9 y = (<SuspensionEstimator>est).step_values(u[0], u[1], u[2], u[3])
     out[0], out[1], out[2], out[3], out[4], out[5], out[6], out[7], out[8] = y

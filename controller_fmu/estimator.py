@@ -320,5 +320,5 @@ class SuspensionEstimator:
 
     def c_entry(self, name):
         """:meth:`step_values` as a C entry for the FMU's port, ``(capsule, 4 inputs, 9 outputs)``
-        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        (``fmu_glue.port``), or None (the plain module)."""
         return _estimator_entry() if _COMPILED and name == "step_values" else None  # noqa: F821 - in the .pxd

@@ -85,7 +85,7 @@ cdef class ActuatorStep:
     cpdef out5 step(self, double u_v) except *
 
 
-# The C entries of the steps for the FMU's port (plant_fmu/slaves/_port.pxd, step_fn): typed calls of the
+# The C entries of the steps for the FMU's port (fmu_glue/port.pxd, step_fn): typed calls of the
 # methods above, their outputs written to out.
 cdef inline int _plant_c_step(object stepper, const double *u, double *out) except -1:
     cdef out15 y = (<PlantStep>stepper).step(u[0], u[1], u[2])

@@ -289,7 +289,7 @@ class PlantStep:
 
     def c_entry(self, name):
         """:meth:`step` as a C entry for the FMU's port, ``(capsule, 3 inputs, 15 outputs)``
-        (``plant_fmu.slaves._port``), or None (the plain module)."""
+        (``fmu_glue.port``), or None (the plain module)."""
         return _plant_entry() if _COMPILED and name == "step" else None  # noqa: F821 - in model.pxd
 
 
