@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import shutil
+import signal
 import sys
 from pathlib import Path
 
@@ -20,6 +21,13 @@ def started_slave(cls, instance_name: str | None = None, **params):
     s.enter_initialization_mode()
     s.exit_initialization_mode()
     return s
+
+
+def sigint_as_at_a_terminal() -> None:
+    """Ctrl-C as a terminal gives it: the default action in this process (and, for ``preexec_fn``, in
+    a child). A shell that starts pytest in the background starts it with SIGINT ignored, which
+    Python then keeps ignored."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
 
 
 def foreign_build():

@@ -819,7 +819,11 @@ def test_a_signal_while_a_finished_run_is_written_keeps_its_result_whole(tmp_pat
         return commit(self, meta)
 
     monkeypatch.setattr(ResultWriter, "commit", signalled)
-    code = main(["run", "passive-bump", "--stop-time", "0.5", "--out", str(tmp_path)])
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C as at a terminal
+    try:
+        code = main(["run", "passive-bump", "--stop-time", "0.5", "--out", str(tmp_path)])
+    finally:
+        signal.signal(signal.SIGINT, previous)
     err = capsys.readouterr().err
     assert code == {"SIGTERM": 143, "SIGINT": 130}[signame], err
     assert sorted(p.name for p in tmp_path.iterdir()) == ["passive-bump.csv", "passive-bump.json"]

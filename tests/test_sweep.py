@@ -14,6 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
+from helpers import sigint_as_at_a_terminal
 
 from orchestrator.analysis.kpis import KPI_NAMES
 from plant_fmu.errors import InputError
@@ -331,7 +332,8 @@ def test_interrupted_sweep_in_a_process_resumes(tmp_path):
     script = tmp_path / "run_sweep.py"
     script.write_text(code, encoding="utf-8")
     proc = subprocess.Popen([sys.executable, str(script), "sweep", str(spec), "--out", str(out), "--workers", "2",
-                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            preexec_fn=sigint_as_at_a_terminal)
     try:
         deadline = time.monotonic() + 90
         while time.monotonic() < deadline and len(list((out / "parts").glob("part-*.parquet"))) < 1:
