@@ -12,7 +12,7 @@
   with no-op FMI functions (a C stub compiled on the fly) for the master's own share;
 * **libcosim** on the same system exported as SSP (Jacobi), as a ratio;
 * **the two runtimes** of the same FMUs: the bundle's own (``fmi2_runtime.c``, in ``fmus/``)
-  and pythonfmu 0.7's binary put in its place (:func:`orchestrator.cosim.build.with_pythonfmu_binary`):
+  and pythonfmu 0.7's binary put in its place (:func:`orchestrator.fmubuild.build.with_pythonfmu_binary`):
   the cost of each FMI call made from C (a timing loop compiled on the fly; an empty
   ``fmi2GetReal`` is the runtime's own cost per call), each FMU's step, the five-FMU step
   against the model arithmetic inside it, and est-P1/passive-P1 through ``suspension run``.
@@ -223,7 +223,7 @@ def runtime_calls(fmu_dir: Path, steps: int, work: Path) -> dict[str, list[float
     from fmpy import extract, read_model_description
     from fmpy.fmi2 import FMU2Slave
 
-    from orchestrator.cosim.build import SLAVES
+    from orchestrator.fmubuild.build import SLAVES
 
     work.mkdir(parents=True, exist_ok=True)
     lib_path = work / "libtiming.so"
@@ -350,8 +350,8 @@ def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
         from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
     except ImportError:
         return None
+    from orchestrator.cosim.exchange.ssp import write_ssp
     from orchestrator.cosim.scenarios import load_scenario
-    from orchestrator.cosim.ssp import write_ssp
 
     sc = load_scenario(scenario)
     path = write_ssp(sc.system, work / "ssp", stop_time=stop)
@@ -404,7 +404,7 @@ def main() -> None:
                     del os.environ[PYTHON_LOOP_ENV]
                 python_loop[scenario].append(1e6 * side["wall_time_s"] / round(stop / 1e-3))
         # the two runtimes of the same FMUs: per call from C, and through suspension run
-        from orchestrator.cosim.build import ROOT, carries_runtime, with_pythonfmu_binary
+        from orchestrator.fmubuild.build import ROOT, carries_runtime, with_pythonfmu_binary
 
         ours = ROOT / "fmus"
         theirs = work / "pythonfmu-binary"

@@ -36,7 +36,7 @@ def main(argv: list[str] | None = None) -> int:
     from fmpy import extract, read_model_description
     from foreign import build as host_build
 
-    from orchestrator.cosim.build import SLAVES, with_pythonfmu_binary
+    from orchestrator.fmubuild.build import SLAVES, with_pythonfmu_binary
 
     with tempfile.TemporaryDirectory(prefix="bench-exits-") as tmp:
         work = Path(tmp)

@@ -390,8 +390,8 @@ class MoreFuzzer:
 
     def _ssp_file(self) -> Path:
         if self._ssp_path is None:
+            from orchestrator.cosim.exchange.ssp import write_ssp
             from orchestrator.cosim.scenarios import load_scenario
-            from orchestrator.cosim.ssp import write_ssp
 
             system = load_scenario("passive-bump").system
             self._ssp_path = write_ssp(system, self.work / "ssp", name="rig", stop_time=0.1)
@@ -579,8 +579,8 @@ class MoreFuzzer:
     def _ssp(self, folder: Path) -> tuple[str, str]:
         import tempfile
 
-        from orchestrator.cosim.ssp import archive as ssp_archive
-        from orchestrator.cosim.ssp import load_ssp
+        from orchestrator.cosim.exchange.ssp import archive as ssp_archive
+        from orchestrator.cosim.exchange.ssp import load_ssp
 
         rng = self.rng
         good = self._ssp_file()

@@ -19,8 +19,8 @@ import pandas as pd
 import pytest
 from helpers import started_slave
 
-from orchestrator.cosim.build import ROOT
 from orchestrator.cosim.scenarios import SYSTEM_DIR
+from orchestrator.fmubuild.build import ROOT
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu
@@ -673,8 +673,8 @@ def test_a_sweep_of_ten_million_points_is_refused_from_its_axis_lengths(tmp_path
 
 
 def _ssp(tmp_path: Path) -> Path:
+    from orchestrator.cosim.exchange.ssp import write_ssp
     from orchestrator.cosim.scenarios import load_scenario
-    from orchestrator.cosim.ssp import write_ssp
 
     sc = load_scenario("passive-bump")
     return write_ssp(sc.system, tmp_path, name="rig", stop_time=1.0)
@@ -686,13 +686,13 @@ def ssp_cache(tmp_path, monkeypatch):
 
     monkeypatch.setattr(tempfile, "tempdir", str(tmp_path / "tmp"))
     (tmp_path / "tmp").mkdir()
-    from orchestrator.cosim.ssp import ssp_cache
+    from orchestrator.cosim.exchange.ssp import ssp_cache
 
     return ssp_cache()
 
 
 def test_an_ssp_with_a_corrupt_deflate_stream_is_a_broken_archive(tmp_path, ssp_cache):
-    from orchestrator.cosim.ssp import load_ssp
+    from orchestrator.cosim.exchange.ssp import load_ssp
 
     good = _ssp(tmp_path)
     with zipfile.ZipFile(good) as zf:
@@ -712,9 +712,9 @@ def test_an_ssp_with_a_corrupt_deflate_stream_is_a_broken_archive(tmp_path, ssp_
 def test_the_ssp_cache_bounds_checks_and_prunes(tmp_path, ssp_cache, monkeypatch):
     import os as _os
 
+    from orchestrator.cosim.exchange.ssp import archive as ssp_archive
+    from orchestrator.cosim.exchange.ssp import load_ssp, write_ssp
     from orchestrator.cosim.scenarios import load_scenario
-    from orchestrator.cosim.ssp import archive as ssp_archive
-    from orchestrator.cosim.ssp import load_ssp, write_ssp
 
     # a zip bomb: 8 MiB of zeros in a few kB, refused over a 4 MiB bound before anything is extracted
     bomb = tmp_path / "bomb.ssp"

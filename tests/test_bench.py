@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from orchestrator.cosim.build import ROOT
+from orchestrator.fmubuild.build import ROOT
 
 pytestmark = pytest.mark.slow
 

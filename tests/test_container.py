@@ -13,9 +13,9 @@ import pytest
 from fmpy import read_model_description, simulate_fmu
 from helpers import foreign_build
 
-from orchestrator.cosim.build import ROOT
-from orchestrator.cosim.container import write_container
+from orchestrator.cosim.exchange.container import write_container
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
+from orchestrator.fmubuild.build import ROOT
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu

@@ -34,10 +34,10 @@ from xml.etree import ElementTree as ET
 import numpy as np
 import pytest
 
-from orchestrator.cosim.build import ROOT
+from orchestrator.cosim.exchange.ssp import SSD, SSV, write_ssp
 from orchestrator.cosim.master import Execution
 from orchestrator.cosim.scenarios import load_scenario
-from orchestrator.cosim.ssp import SSD, SSV, write_ssp
+from orchestrator.fmubuild.build import ROOT
 
 pytestmark = pytest.mark.fmu
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from orchestrator.cosim.export import write_osp_structure
+from orchestrator.cosim.exchange.osp import write_osp_structure
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
 from plant_fmu.errors import InputError
 

@@ -18,7 +18,7 @@ def _mode(path) -> int:
 
 @pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o027, 0o640), (0o077, 0o600)])
 def test_every_result_writer_follows_the_umask(tmp_path, umask, mode):
-    from orchestrator.cosim.ssp.writer import _write_zip
+    from orchestrator.cosim.exchange.ssp.writer import _write_zip
     from orchestrator.report.figures import pyplot, save_figure
 
     data = pd.DataFrame({"time": np.arange(3) * 1e-3, "plant.x_cw": [0.0, 1e-3, 2e-3]})

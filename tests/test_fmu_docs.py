@@ -11,9 +11,9 @@ from xml.etree import ElementTree as ET
 
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, fmu_path
-from orchestrator.cosim.fmu_checks import stale_files
-from orchestrator.cosim.fmudoc import ICON, INDEX, PLOT, documentation_files, png_comment
+from orchestrator.fmubuild.build import ROOT, SLAVES, fmu_path
+from orchestrator.fmubuild.documentation import ICON, INDEX, PLOT, documentation_files, png_comment
+from orchestrator.fmubuild.freshness import stale_files
 
 pytestmark = pytest.mark.fmu
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 from fmpy import read_model_description
 
-from orchestrator.cosim.build import ROOT, SLAVES, plan
 from orchestrator.cosim.master import bundled_fmu_dir, fmu_dirs
 from orchestrator.cosim.scenarios import load_scenario, run_scenario
+from orchestrator.fmubuild.build import ROOT, SLAVES, plan
 from plant_fmu import __version__
 
 pytestmark = pytest.mark.fmu

@@ -9,8 +9,8 @@ from xml.etree import ElementTree
 import numpy as np
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, fmu_path
-from orchestrator.cosim.fmu_checks import foreign_imports, stale_files
+from orchestrator.fmubuild.build import ROOT, SLAVES, fmu_path
+from orchestrator.fmubuild.freshness import foreign_imports, stale_files
 from plant_fmu import model
 from plant_fmu.parameters import QuarterCarParameters
 
@@ -118,7 +118,7 @@ def test_loading_an_fmu_compiles_nothing_and_an_edited_source_still_takes_effect
     import subprocess
     import sys
 
-    from orchestrator.cosim.fmu_bytecode import bytecode_problems
+    from orchestrator.fmubuild.bytecode import bytecode_problems
 
     fmu = fmu_path("RoadProfile")
     with zipfile.ZipFile(fmu) as z:
@@ -176,7 +176,7 @@ def test_bundle_follows_the_slave_imports(tmp_path):
     """A module the slave script stops importing leaves the bundle; one it starts importing joins it."""
     import shutil
 
-    from orchestrator.cosim.build import FMU_PACKAGES, SlaveScript, bundle_modules, plan
+    from orchestrator.fmubuild.build import FMU_PACKAGES, SlaveScript, bundle_modules, plan
 
     for pkg in FMU_PACKAGES:
         shutil.copytree(ROOT / pkg, tmp_path / pkg, ignore=shutil.ignore_patterns("__pycache__"))
@@ -197,7 +197,7 @@ def test_bundle_follows_the_slave_imports(tmp_path):
 def test_fmu_side_packages_never_import_the_orchestrator():
     import ast
 
-    from orchestrator.cosim.build import FMU_PACKAGES
+    from orchestrator.fmubuild.build import FMU_PACKAGES
 
     assert "fmu_glue" in FMU_PACKAGES
     for path in [p for pkg in FMU_PACKAGES for p in (ROOT / pkg).rglob("*.py")]:

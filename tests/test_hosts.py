@@ -17,8 +17,8 @@ import numpy as np
 import pytest
 from helpers import foreign_build
 
-from orchestrator.cosim.build import FMU_PACKAGES, ROOT, SLAVES, build_one, fmu_path
 from orchestrator.cosim.master import CoSimulationError, Execution, system_from_dict
+from orchestrator.fmubuild.build import FMU_PACKAGES, ROOT, SLAVES, build_one, fmu_path
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu
@@ -370,7 +370,7 @@ def test_the_fmu_libraries_teardown_is_emptied_before_exit(tmp_path, runtime):
     """pythonfmu's exit-time teardown writes into freed memory; emptying it first is harmless
     and repeatable, and the process then ends normally (no os._exit in this script). The
     bundle's own runtime has no such teardown: nothing to empty."""
-    from orchestrator.cosim.build import with_pythonfmu_binary
+    from orchestrator.fmubuild.build import with_pythonfmu_binary
 
     env = dict(os.environ)
     if runtime == "pythonfmu":

@@ -122,7 +122,8 @@ def test_the_orchestrator_and_the_fmu_side_have_no_import_cycle():
     graph = import_graph(ROOT, PACKAGES)
     files = module_files(ROOT, PACKAGES)
     assert {m.split(".")[0] for m in graph} == set(PACKAGES)
-    assert "orchestrator.cosim.ssp.reader" in graph["orchestrator.cosim.scenarios"]  # an import inside a function
+    # an import inside a function
+    assert "orchestrator.cosim.exchange.ssp.reader" in graph["orchestrator.cosim.scenarios"]
     found = [describe(graph, files, c, ROOT) for c in cycles(graph)]
     assert not found, "\n".join(found)
 
@@ -170,3 +171,19 @@ def test_a_cycle_is_found_and_named_at_module_and_function_level(tmp_path, level
                     f"pkg.c; pkg/c.py:{line} imports pkg.a)")
     (pkg / "c.py").write_text("")  # the cycle broken
     assert cycles(import_graph(tmp_path, ("pkg",))) == []
+
+
+def test_the_master_never_imports_the_fmu_build_and_the_build_uses_only_the_fmu_lookup_of_the_master():
+    """Making FMUs (``orchestrator.fmubuild``) is a room of its own: nothing in the master's folder
+    (``orchestrator.cosim``, its exchange with other tools included) imports it, and of the master it
+    uses only where FMUs are found (``orchestrator.cosim.fmu_lookup``)."""
+    graph = import_graph(ROOT, PACKAGES)
+    files = module_files(ROOT, PACKAGES)
+    into_build = [f"{files[m].relative_to(ROOT)}:{line} imports {t}" for m, targets in graph.items()
+                  if m.startswith("orchestrator.cosim") for t, line in targets.items()
+                  if t.startswith("orchestrator.fmubuild")]
+    assert not into_build, "\n".join(into_build)
+    of_master = {t for m, targets in graph.items() if m.startswith("orchestrator.fmubuild")
+                 for t in targets if t.startswith("orchestrator.cosim")}
+    assert of_master <= {"orchestrator.cosim", "orchestrator.cosim.fmu_lookup"}, sorted(of_master)
+    assert "orchestrator.cosim.fmu_lookup" in graph["orchestrator.fmubuild.inventory"]

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES
+from orchestrator.fmubuild.build import ROOT, SLAVES
 
 pytestmark = [pytest.mark.slow, pytest.mark.fmu]
 TIMEOUT = 900

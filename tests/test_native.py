@@ -19,7 +19,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from orchestrator.cosim.build import ROOT, SLAVES, fmu_path, native_platform, plan
+from orchestrator.fmubuild.build import ROOT, SLAVES, fmu_path, native_platform, plan
 
 pytestmark = pytest.mark.fmu
 
@@ -125,7 +125,8 @@ def test_the_abi3_binary_serves_where_the_own_abi_one_is_absent(tmp_path):
 
 
 def test_without_the_tool_chain_the_build_warns_once_and_ships_plain_modules(tmp_path, monkeypatch, capsys):
-    from orchestrator.cosim import build, fmu_checks
+    from orchestrator.fmubuild import build
+    from orchestrator.fmubuild import freshness as fmu_checks
 
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: "Cython is not installed (pip install '.[build]')")
     monkeypatch.setattr(build, "SLAVES", tuple(s for s in SLAVES if s.model == "LinearMotorActuator"))

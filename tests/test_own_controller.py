@@ -329,8 +329,8 @@ def test_a_system_file_states_a_transformation_and_bad_ones_are_named():
 def test_a_placed_controller_travels_through_ssp_and_osp(skyhook, tmp_path):
     """The force-to-voltage connection is an ssc:LinearTransformation in the .ssp (read back the same) and an OSP
     LinearTransformation function; libcosim runs both as our master does in Jacobi mode."""
-    from orchestrator.cosim.export import write_osp_structure
-    from orchestrator.cosim.ssp import load_ssp, write_ssp
+    from orchestrator.cosim.exchange.osp import write_osp_structure
+    from orchestrator.cosim.exchange.ssp import load_ssp, write_ssp
 
     sc = replace_controller(load_scenario("est-bump"), OwnController("s", skyhook, None, SKYHOOK_MAP))
     sc.system.algorithm = "jacobi"

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 from helpers import foreign_build
 
-from orchestrator.cosim.build import (
+from orchestrator.fmubuild.build import (
     ROOT,
     RUNTIME_DIR,
     SLAVES,
@@ -58,7 +58,7 @@ def unzipped(tmp_path_factory):
     build here would."""
     from fmpy import extract, read_model_description
 
-    from orchestrator.cosim.build import build_python_record
+    from orchestrator.fmubuild.build import build_python_record
 
     base = tmp_path_factory.mktemp("unzipped")
     out = {}
@@ -491,7 +491,8 @@ def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pyt
 
 @pytest.mark.slow
 def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
-    from orchestrator.cosim import build, fmu_runtime
+    from orchestrator.fmubuild import build
+    from orchestrator.fmubuild import runtime as fmu_runtime
 
     for module in (build, fmu_runtime):  # the build's warning, and the runtime it would compile
         monkeypatch.setattr(module, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
@@ -512,7 +513,7 @@ def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once
 
 
 def test_the_runtime_compiles_without_a_warning(tmp_path):
-    from orchestrator.cosim.build import RUNTIME_CFLAGS, RUNTIME_SOURCE
+    from orchestrator.fmubuild.build import RUNTIME_CFLAGS, RUNTIME_SOURCE
 
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")

@@ -12,9 +12,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
+from orchestrator.cosim.exchange.ssp import OSP, SSC, SSD, SSV, load_ssp, write_ssp
 from orchestrator.cosim.master import Execution
 from orchestrator.cosim.scenarios import load_scenario
-from orchestrator.cosim.ssp import OSP, SSC, SSD, SSV, load_ssp, write_ssp
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu

@@ -16,7 +16,7 @@ from helpers import started_slave
 
 from controller_fmu.slaves.adaptive_suspension_controller import AdaptiveSuspensionController
 from controller_fmu.slaves.suspension_estimator import SuspensionEstimator
-from orchestrator.cosim.build import SLAVES, fmu_path
+from orchestrator.fmubuild.build import SLAVES, fmu_path
 from plant_fmu import roads
 from plant_fmu.slaves.linear_motor_actuator import LinearMotorActuator
 from plant_fmu.slaves.quarter_car_plant import QuarterCarPlant

@@ -188,7 +188,7 @@ def build_fmu(spec: BuildSpec, workspace: Workspace) -> Path:
 
     Built once per session and content: a changed script (or project file) is built again.
     pythonfmu runs in a fresh interpreter (``-B``: no ``.pyc`` beside the script), as
-    :func:`orchestrator.cosim.build.build_one` does: in a process that has loaded FMUs the
+    :func:`orchestrator.fmubuild.build.build_one` does: in a process that has loaded FMUs the
     name ``pythonfmu`` may resolve to an FMU's embedded copy, which lacks the binaries.
 
     Raises

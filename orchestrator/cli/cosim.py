@@ -216,7 +216,7 @@ def cmd_plot(args: argparse.Namespace) -> int:
 
 
 def cmd_build_fmus(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.build import build_all
+    from orchestrator.fmubuild.build import build_all
 
     for p in build_all(Path(args.dest) if args.dest else None):
         print(f"built {p}")
@@ -224,7 +224,7 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
 
 
 def cmd_fmus(args: argparse.Namespace) -> int:
-    from orchestrator.cosim.inventory import bundled_fmus, copy_fmus, format_fmus
+    from orchestrator.fmubuild.inventory import bundled_fmus, copy_fmus, format_fmus
 
     entries = bundled_fmus()
     print(format_fmus(entries))
@@ -256,20 +256,20 @@ def cmd_export(args: argparse.Namespace) -> int:
 
 def _export(args: argparse.Namespace, sc, out: Path) -> int:
     if args.format == "fmu":
-        from orchestrator.cosim.container import write_container
+        from orchestrator.cosim.exchange.container import write_container
 
         path = write_container(sc.system, out, name=sc.name, stop_time=sc.stop_time, fmi_version=args.fmi)
         print(f"wrote {path} (FMI {args.fmi}.0 container of {len(sc.system.instances)} FMUs, "
               f"{sc.system.algorithm}, step {sc.system.step:g} s, {sc.stop_time:g} s; "
               f"fmpy.simulate_fmu('{path}', stop_time={sc.stop_time:g}))")
     elif args.format == "ssp":
-        from orchestrator.cosim.ssp.writer import write_ssp
+        from orchestrator.cosim.exchange.ssp.writer import write_ssp
 
         path = write_ssp(sc.system, out, name=sc.name, stop_time=sc.stop_time)
         print(f"wrote {path} (SystemStructure.ssd, the FMUs, the parameter set; {sc.stop_time:g} s; "
               "libcosim: CosimExecution.from_ssp_file)")
     else:
-        from orchestrator.cosim.export import write_osp_structure
+        from orchestrator.cosim.exchange.osp import write_osp_structure
 
         path = write_osp_structure(sc.system, out)
         print(f"wrote {path} and the FMUs beside it (run {sc.stop_time:g} s; libcosim steps as Jacobi)")

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from .ssp.reader import load_ssp
+from .exchange.ssp.reader import load_ssp
 from .system import System
 from .system_json import load_json_system
 

@@ -68,7 +68,7 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
     DefaultExperiment's ``stopTime`` (or ``stop_time``, which a scenario file ignores)."""
     path = Path(name_or_path)
     if path.suffix.lower() in (".ssp", ".ssd"):
-        from orchestrator.cosim.ssp.reader import ssp_stop_time
+        from orchestrator.cosim.exchange.ssp.reader import ssp_stop_time
 
         system = load_system(path)
         stop = stop_time if stop_time is not None else ssp_stop_time(path)

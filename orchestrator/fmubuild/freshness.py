@@ -15,9 +15,9 @@ import zipfile
 from pathlib import Path
 
 from .build import ROOT, RUNTIME_DEPENDENCIES, SLAVES, Bundle, _digest_of, plan
-from .fmu_bytecode import bytecode_problems
-from .fmu_runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
-from .fmudoc import documentation_problems
+from .bytecode import bytecode_problems
+from .documentation import documentation_problems
+from .runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 
 
 def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:

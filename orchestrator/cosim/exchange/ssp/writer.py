@@ -205,7 +205,8 @@ def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | N
          values: Mapping[str, Mapping[str, Any]]) -> ET.Element:
     """The ``ssd:SystemStructureDescription`` element (schema order of children kept)."""
     root = ET.Element(q(SSD, "SystemStructureDescription"),
-                      {"name": name, "version": "1.0", "generationTool": "adaptive-suspension orchestrator.cosim.ssp"})
+                      {"name": name, "version": "1.0",
+                       "generationTool": "adaptive-suspension orchestrator.cosim.exchange.ssp"})
     sys_el = ET.SubElement(root, q(SSD, "System"), {"name": system.name})
     bindings = ET.SubElement(sys_el, q(SSD, "ParameterBindings"))  # before Elements: TElement's part first
     ET.SubElement(bindings, q(SSD, "ParameterBinding"), {"source": f"resources/{name}.ssv"})

@@ -3,7 +3,7 @@
 An FMU lands in tools whose users have never seen this repository; FMI 2.0 gives it a
 ``documentation/`` folder (``index.html`` its entry point) and a ``model.png`` icon. Both are
 generated at build time (:func:`add_documentation`, called by
-:func:`orchestrator.cosim.build.build_one`) from what the model description is generated
+:func:`orchestrator.fmubuild.build.build_one`) from what the model description is generated
 from: the slave class and its :class:`~fmu_glue.declarations.Var` declarations, through
 the very ``to_xml()`` that pythonfmu writes ``modelDescription.xml`` with (so a parameter
 added to a slave appears in its documentation with no edit here). The page says
@@ -19,7 +19,7 @@ added to a slave appears in its documentation with no edit here). The page says
 Builds stay reproducible: no dates in the page, the PNGs written with matplotlib's metadata
 off. What a PNG's pixels are depends on the matplotlib release; each PNG therefore carries a
 digest of the data it plots and of this module (a ``Comment`` text chunk), and
-:func:`documentation_problems` (part of :func:`~orchestrator.cosim.build.stale_files`)
+:func:`documentation_problems` (part of :func:`~orchestrator.fmubuild.build.stale_files`)
 compares the page byte for byte and the images by that digest.
 
 Generation runs in a fresh interpreter with the sources' root first on ``sys.path``: the
@@ -417,7 +417,7 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
         try:
             return text.format(**starts)
         except KeyError as exc:  # the text names a parameter the slave no longer declares
-            raise KeyError(f"the documentation of {slave_cls.__name__} (orchestrator/cosim/fmudoc.py MODELS) "
+            raise KeyError(f"the documentation of {slave_cls.__name__} (orchestrator/fmubuild/documentation.py MODELS) "
                            f"names {exc}, which the slave does not declare") from None
     model = slave_cls.__name__
     default_step = float(xml.find("DefaultExperiment").get("stepSize"))
@@ -578,8 +578,8 @@ import json, sys
 root, module, cls, sources, out = sys.argv[1:6]
 sys.path.insert(0, root)
 from pathlib import Path
-from orchestrator.cosim import fmudoc
-for rel, data in fmudoc.generate(module, cls, sources).items():
+from orchestrator.fmubuild import documentation
+for rel, data in documentation.generate(module, cls, sources).items():
     target = Path(out) / rel
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_bytes(data)

@@ -20,9 +20,9 @@ What an FMU carries is derived from its slave script, not from a hand list:
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
 * the bundle's own FMI runtime replaces pythonfmu's linux64 binary where a C compiler is at
-  hand (:mod:`.fmu_runtime`), and the FMU's documentation is generated (:mod:`.fmudoc`);
-* :mod:`.fmu_checks` compares a built FMU with what a build from the current sources would
-  bundle (:func:`~orchestrator.cosim.fmu_checks.stale_files`) and lists its foreign imports.
+  hand (:mod:`.runtime`), and the FMU's documentation is generated (:mod:`.documentation`);
+* :mod:`.freshness` compares a built FMU with what a build from the current sources would
+  bundle (:func:`~orchestrator.fmubuild.freshness.stale_files`) and lists its foreign imports.
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ from pathlib import Path
 
 from fmu_glue.declarations import CAPABILITIES
 
-from .fmu_runtime import (  # noqa: F401 - the runtime's names, also the build's
+from .runtime import (  # noqa: F401 - the runtime's names, also the build's
     RUNTIME_CFLAGS,
     RUNTIME_DIR,
     RUNTIME_PROBE,
@@ -289,13 +289,13 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0 or not partial.is_file():
             raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")
-        from orchestrator.cosim.fmudoc import add_documentation  # documentation/ and model.png, generated
+        from orchestrator.fmubuild.documentation import add_documentation  # documentation/ and model.png, generated
 
         add_documentation(partial, slave.script, slave.model, root, _digest_of(bundle))
         runtime = runtime_binary()
         if runtime is not None:
             install_runtime(partial, slave.model, runtime)
-        from orchestrator.cosim.fmu_bytecode import add_bytecode  # loading the FMU compiles nothing
+        from orchestrator.fmubuild.bytecode import add_bytecode  # loading the FMU compiles nothing
 
         add_bytecode(partial)  # last: every .py is in place
         shutil.move(str(partial), str(target))

@@ -29,7 +29,7 @@ import tempfile
 import zipfile
 from pathlib import Path
 
-from .fmudoc import ZIP_TIME  # the zip entries' time: a build's bytes do not depend on the clock
+from .documentation import ZIP_TIME  # the zip entries' time: a build's bytes do not depend on the clock
 
 _COMPILE = """
 import json, py_compile, sys

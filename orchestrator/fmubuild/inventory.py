@@ -1,6 +1,6 @@
 """Which FMUs of the bundle a system would load, and from where (``suspension fmus``).
 
-Each bundled model (:data:`orchestrator.cosim.build.SLAVES`) resolves like an FMU named in a
+Each bundled model (:data:`orchestrator.fmubuild.build.SLAVES`) resolves like an FMU named in a
 system file: the first of :func:`~orchestrator.cosim.master.fmu_dirs` that holds
 ``<Model>.fmu`` (``$SUSPENSION_FMU_DIR``, ``./fmus``, then the bundle's own: the installed
 package's ``orchestrator/fmus/`` or the checkout's ``fmus/``).
@@ -13,8 +13,8 @@ import zipfile
 from dataclasses import dataclass
 from pathlib import Path
 
-from orchestrator.cosim.build import SLAVES
 from orchestrator.cosim.fmu_lookup import fmu_dirs, fmu_origin
+from orchestrator.fmubuild.build import SLAVES
 from orchestrator.results import atomic_write
 from plant_fmu.errors import InputError
 
