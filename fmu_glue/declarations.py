@@ -1,7 +1,8 @@
 """What a slave of the bundle declares, as plain data (no FMI library imported): its variables
 (:class:`Var`), the model step every slave has (:data:`MODEL_STEP`), the units the bundle uses
 with their SI base units (:data:`UNIT_DEFINITIONS`) and plausibility bounds (:data:`INPUT_LIMITS`),
-and the capability flags every FMU is built with (:data:`CAPABILITIES`).
+the capability flags every FMU is built with (:data:`CAPABILITIES`), and the FMI 3 arrays made of a
+slave's variables (:class:`Array`).
 
 The model packages declare their parameters as FMU variables with these (the plant's in
 :data:`plant_fmu.parameters.PLANT_PARAMETERS`), the glue (:mod:`.slave`) turns them into
@@ -74,6 +75,22 @@ class Var:
     min: float | None = None
     max: float | None = None
     min_exclusive: bool = False
+
+
+@dataclass(frozen=True)
+class Array:
+    """An FMI 3 array variable made of variables of a slave (the FMI 2 model description keeps them as
+    they are): the Real ``members``, in element order (a gain vector), or the numbers of the one String
+    parameter ``numbers_of`` (a column of a table, space separated in FMI 2; the start value gives the
+    length). The array takes the value reference of its first member (of ``numbers_of``); ``unit`` is
+    its elements' unit ("" where they differ).
+    """
+
+    name: str
+    description: str
+    members: tuple[str, ...] = ()
+    numbers_of: str = ""
+    unit: str = ""
 
 
 #: The model step of every slave (the one declaration; a slave that lists it places it among its

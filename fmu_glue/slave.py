@@ -68,7 +68,17 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from plant_fmu import __version__
 
-from .declarations import DEFAULT_INPUT_LIMIT, INPUT_LIMITS, MODEL_STEP, STEP_RTOL, UNIT_DEFINITIONS, UNIT_FACTOR, Var
+from . import fmi3
+from .declarations import (
+    DEFAULT_INPUT_LIMIT,
+    INPUT_LIMITS,
+    MODEL_STEP,
+    STEP_RTOL,
+    UNIT_DEFINITIONS,
+    UNIT_FACTOR,
+    Array,
+    Var,
+)
 from .port import Port
 
 #: Most model steps in one communication step (a dt far too small for the step would hang the host).
@@ -92,6 +102,8 @@ class RigSlave(Fmi2Slave):
 
     #: Variables of the slave, in value-reference order.
     variables: ClassVar[tuple[Var, ...]] = ()
+    #: Variables that the FMI 3 model description shows as one array each (:mod:`.fmi3`).
+    arrays: ClassVar[tuple[Array, ...]] = ()
     #: Names of the attributes that make up the internal state (beyond the variables).
     _state_names: ClassVar[tuple[str, ...]] = ()
     #: Outputs that ``initialize`` computes (``initial="calculated"``); None: every output.
@@ -469,6 +481,24 @@ class RigSlave(Fmi2Slave):
 
     def get_string(self, vrs):
         return self._getter("string", vrs, str, "")
+
+    # --- the FMI 3 face of the runtime (fmu_glue/fmi3_runtime.c) -------------------------
+    def _fmi3_table(self) -> list:
+        """The FMI 3 variables as the runtime checks calls against them (:func:`.fmi3.table`)."""
+        return fmi3.table(type(self))
+
+    def _fmi3_set_array(self, vr: int, values) -> None:
+        try:
+            fmi3.set_array(self, vr, values)
+        except BaseException as exc:  # noqa: BLE001
+            self.invalid(f"fmi3SetFloat64: {_describe(exc)}")
+
+    def _fmi3_get_array(self, vr: int) -> list:
+        try:
+            return fmi3.get_array(self, vr)
+        except BaseException as exc:  # noqa: BLE001
+            self.invalid(f"fmi3GetFloat64: {_describe(exc)}")
+            return []
 
     # --- FMU state -----------------------------------------------------------------------
     def _get_fmu_state(self) -> dict[str, Any]:

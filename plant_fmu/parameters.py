@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from fmu_glue.declarations import Var, parse_floats
+from fmu_glue.declarations import Array, Var, parse_floats
 
 from .damper import DamperTable
 from .errors import ParameterError
@@ -234,6 +234,11 @@ PLANT_PARAMETERS = (
     Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2,
         min=0.0),
     Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
+)
+#: The damper table as FMI 3 arrays (the FMI 2 model description has the two space-separated strings).
+DAMPER_ARRAYS = (
+    Array("damper_velocity", "damper table breakpoints v_d", numbers_of="damper_velocity", unit="m/s"),
+    Array("damper_force", "damper table forces F_d", numbers_of="damper_force", unit="N"),
 )
 
 

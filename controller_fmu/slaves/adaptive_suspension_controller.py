@@ -14,10 +14,10 @@ from dataclasses import replace
 from controller_fmu.adaptation import deflection_branch, wheel_load_branch
 from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
 from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
-from fmu_glue.declarations import Var
+from fmu_glue.declarations import Array, Var
 from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import PLANT_PARAMETERS, ActuatorParameters, plant_parameters_of
+from plant_fmu.parameters import DAMPER_ARRAYS, PLANT_PARAMETERS, ActuatorParameters, plant_parameters_of
 
 _C = ControllerParameters()
 _PAPER = gain_set("paper")
@@ -32,6 +32,10 @@ def _gain_vars(name: str, k) -> tuple[Var, ...]:
     return tuple(Var(f"{name}_{i + 1}", "parameter", f"{name}: gain on {_STATE[i]}", units[i], float(k[i]))
                  for i in range(4))
 
+
+#: The gain vectors as FMI 3 arrays (k_lqr[1] is k_lqr_1 of the FMI 2 model description); their elements' units differ.
+_GAIN_ARRAYS = tuple(Array(n, f"{n}: gains on {', '.join(_STATE)} (N/m, N.s/m, N/m, N.s/m)",
+                           members=tuple(f"{n}_{i + 1}" for i in range(4))) for n in GAIN_NAMES)
 
 _PARAMS = (
     Var("law", "parameter", f"control law: {', '.join(LAWS)}", "", _C.law, "string"),
@@ -83,6 +87,7 @@ class AdaptiveSuspensionController(RigSlave):
 
     description = "Adaptive suspension controller (Koch & Kloiber, (16)-(17), Fig. 7) and benchmark laws"
     variables = _PARAMS + _INPUTS + _OUTPUTS
+    arrays = DAMPER_ARRAYS + _GAIN_ARRAYS
     _state_names = ("_branches",)
     calculated_outputs = ()  # the outputs keep their start values until the first step
 

@@ -20,7 +20,7 @@ from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
 from fmu_glue.declarations import Var
 from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import PLANT_PARAMETERS, plant_parameters_of
+from plant_fmu.parameters import DAMPER_ARRAYS, PLANT_PARAMETERS, plant_parameters_of
 
 _TUNING_NAMES = ("q_road", "q_x_cw", "q_xd_c", "q_x_wg", "q_xd_w", "r_xdd_c", "r_xdd_w", "r_x_cw")
 _TUNING_UNITS = ("m2/s2", "m2", "m2/s2", "m2", "m2/s2", "m2/s4", "m2/s4", "m2")
@@ -76,6 +76,7 @@ class SuspensionEstimator(RigSlave):
 
     description = "Two parallel Kalman filters with the damper force as known input (Koch & Kloiber, [43])"
     variables = _PARAMS + _INPUTS + _OUTPUTS
+    arrays = DAMPER_ARRAYS
     _state_names = ("_filters_state",)
     calculated_outputs = ("x_cw_hat", "xd_c_hat", "x_wg_hat", "xd_w_hat")  # the initial estimate
 

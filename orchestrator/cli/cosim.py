@@ -218,7 +218,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.build import build_all
 
-    for p in build_all(Path(args.dest) if args.dest else None):
+    fmi = {"2": (2,), "3": (3,), "all": (2, 3)}[args.fmi]
+    for p in build_all(Path(args.dest) if args.dest else None, fmi=fmi):
         print(f"built {p}")
     return 0
 
@@ -315,7 +316,9 @@ def add_commands(sub) -> None:
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
-    p.add_argument("--dest", help="output folder, default fmus/ of the project")
+    p.add_argument("--dest", help="output folder, default fmus/ of the project (FMI 3: its fmi3/)")
+    p.add_argument("--fmi", choices=("2", "3", "all"), default="all",
+                   help="FMI versions to build: 2 (DEST), 3 (DEST/fmi3), all (default)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "

@@ -234,8 +234,10 @@ def fmu_path(model: str, dest: Path | None = None) -> Path:
     return (dest or ROOT / "fmus") / f"{model}.fmu"
 
 
-def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
-    """Rebuild every FMU of :data:`SLAVES` into ``dest`` (default ``fmus/``)."""
+def build_all(dest: Path | None = None, root: Path = ROOT, fmi: tuple[int, ...] = (2, 3)) -> list[Path]:
+    """Rebuild every FMU of :data:`SLAVES` into ``dest`` (default ``fmus/``) for the FMI versions ``fmi``:
+    FMI 2 into ``dest``, FMI 3 into ``dest/fmi3/`` (made from an FMI 2 build of the same sources,
+    :mod:`.fmi3`)."""
     problem = native_toolchain_problem()
     if problem:
         print(f"warning: {problem}: the FMUs carry their plain Python model modules only (slower, same results)",
@@ -244,7 +246,21 @@ def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
     if runtime:
         print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (docs/hosts.md, \"Which runtime\")",
               file=sys.stderr)
-    return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
+    if 3 not in fmi:
+        return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
+    from .fmi3 import FMI3_DIR, fmi3_from_fmi2, runtime3_binary
+
+    binary = runtime3_binary()
+    if binary is None:
+        raise BuildError("the FMI 3 runtime cannot be compiled here (see the warning): no FMI 3 FMUs")
+    dest3 = Path(dest or root / "fmus") / FMI3_DIR
+    out = []
+    with tempfile.TemporaryDirectory(prefix="suspension-fmi2-") as tmp:
+        for slave in SLAVES:
+            fmu2 = build_one(slave, dest if 2 in fmi else Path(tmp), root, native=problem is None)
+            out += [fmu2] if 2 in fmi else []
+            out.append(fmi3_from_fmi2(fmu2, slave.script, slave.model, dest3, binary, root))
+    return out
 
 
 def native_toolchain_problem() -> str | None:

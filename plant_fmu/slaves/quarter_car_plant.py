@@ -17,7 +17,7 @@ from fmu_glue.port import NoiseStream
 from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import PLANT_PARAMETERS, plant_parameters_of
+from plant_fmu.parameters import DAMPER_ARRAYS, PLANT_PARAMETERS, plant_parameters_of
 
 _PARAMS = PLANT_PARAMETERS
 _INPUTS = (
@@ -53,6 +53,7 @@ class QuarterCarPlant(RigSlave):
 
     description = "Nonlinear quarter-car test rig (Koch & Kloiber, Table I) with tabulated damper"
     variables = _PARAMS + _INPUTS + _OUTPUTS
+    arrays = DAMPER_ARRAYS
     _state_names = ("_x",)
 
     def __init__(self, **kwargs):

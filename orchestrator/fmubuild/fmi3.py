@@ -1,0 +1,272 @@
+"""The FMI 3.0 co-simulation FMUs of the bundle (``fmus/fmi3/``), made from the FMI 2 build of the same sources.
+
+An FMI 3 FMU carries what its FMI 2 twin carries (the private package, the compiled modules, the
+bytecode, the runtime's probe and build record, ``documentation/``) with
+
+* ``modelDescription.xml`` written here from the slave's declarations (:func:`fmu_glue.fmi3.layout`:
+  the same names, units, ranges, start values and descriptions as the FMI 2 one; the damper table
+  and the gain vectors as Float64 arrays; ``fixedInternalStepSize`` the model step), its
+  ``instantiationToken`` the FMI 2 build's guid (the runtime checks it against the build record);
+* ``binaries/x86_64-linux/<model>.so``: the FMI 3 face of the bundle's runtime
+  (``fmu_glue/fmi3_runtime.c``, which includes ``fmi2_runtime.c``), compiled once per build.
+
+:func:`fmi3_problems` is the freshness check of such an FMU beyond what :func:`.freshness.stale_files`
+checks of the resources: its binary and its model description against the current sources.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import shutil
+import subprocess
+import sys
+import tempfile
+import zipfile
+from pathlib import Path
+from xml.etree.ElementTree import Element, SubElement, fromstring, indent, tostring
+
+from fmu_glue.declarations import CAPABILITIES, MODEL_STEP, UNIT_DEFINITIONS, UNIT_FACTOR
+from fmu_glue.fmi3 import layout
+
+from .runtime import RUNTIME_CFLAGS, RUNTIME_SOURCE, runtime_problem
+
+ROOT = Path(__file__).resolve().parents[2]
+
+#: Folder of the FMI 3 FMUs inside an FMU folder (``fmus/fmi3/``).
+FMI3_DIR = "fmi3"
+#: The FMI 3 platform tuple of the binary.
+PLATFORM = "x86_64-linux"
+#: The FMI 3 face of the runtime.
+RUNTIME3_SOURCE = ROOT / "fmu_glue" / "fmi3_runtime.c"
+#: What the FMI 3 binary carries to say which sources it was compiled from.
+RUNTIME3_MARK = b"suspension-fmi3-runtime "
+GENERATOR = "adaptive-suspension (orchestrator.fmubuild.fmi3)"
+_BINARY: dict[str, bytes | None] = {}
+
+
+class Fmi3BuildError(RuntimeError):
+    """An FMI 3 FMU cannot be made (its FMI 2 twin does not match the declarations, no runtime)."""
+
+
+# --- the runtime ------------------------------------------------------------------------
+
+def runtime3_version() -> str:
+    """The FMI 3 runtime's version: a digest of both C files it is compiled from."""
+    h = hashlib.sha256()
+    for source in (RUNTIME_SOURCE, RUNTIME3_SOURCE):
+        h.update(source.read_bytes() + b"\0")
+    return h.hexdigest()[:12]
+
+
+def runtime3_binary() -> bytes | None:
+    """The compiled FMI 3 runtime (once per process), or None where it cannot be compiled (a warning says why)."""
+    version = runtime3_version()
+    if version not in _BINARY:
+        problem = runtime_problem()
+        if problem:
+            print(f"warning: {problem}: no FMI 3 FMUs are built", file=sys.stderr)
+            _BINARY[version] = None
+        else:
+            _BINARY[version] = _compile(version)
+    return _BINARY[version]
+
+
+def _compile(version: str) -> bytes | None:
+    with tempfile.TemporaryDirectory(prefix="suspension-runtime3-") as tmp:
+        out = Path(tmp) / "runtime3.so"
+        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(RUNTIME3_SOURCE),
+               "-ldl", "-lpthread"]
+        proc = subprocess.run(cmd, capture_output=True, text=True)
+        if proc.returncode != 0 or not out.is_file():
+            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
+            print(f"warning: compiling {RUNTIME3_SOURCE.name} failed ({last}): no FMI 3 FMUs are built",
+                  file=sys.stderr)
+            return None
+        return out.read_bytes()
+
+
+def carries_runtime3(fmu: Path) -> str | None:
+    """The version of the FMI 3 runtime that ``fmu``'s x86_64-linux binary is, or None (another binary, or none)."""
+    with zipfile.ZipFile(fmu) as z:
+        try:
+            data = z.read(f"binaries/{PLATFORM}/{Path(fmu).stem}.so")
+        except KeyError:
+            return None
+    at = data.find(RUNTIME3_MARK)
+    if at < 0:
+        return None
+    return data[at + len(RUNTIME3_MARK):data.index(b"\0", at)].decode("ascii", "replace")
+
+
+# --- the model description ----------------------------------------------------------------
+
+def _text(value) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value)
+    return str(value)
+
+
+def _start(var) -> str:
+    if var.size:
+        return " ".join(repr(float(x)) for x in var.start)
+    if var.type == "Float64":
+        return repr(float(var.start))
+    if var.type == "Int32":
+        return str(int(var.start))
+    if var.type == "Boolean":
+        return "true" if var.start else "false"
+    return str(var.start)
+
+
+def model_description(cls, token: str, date: str) -> bytes:
+    """The FMI 3.0 ``modelDescription.xml`` of slave class ``cls`` (its declarations), with ``token``
+    as instantiationToken and ``date`` as generationDateAndTime."""
+    from plant_fmu import __version__
+
+    model = cls.__name__
+    variables = layout(cls)
+    dt = float(MODEL_STEP.start if all(v.name != "dt" for v in cls.variables)
+               else next(v.start for v in cls.variables if v.name == "dt"))
+    root = Element("fmiModelDescription", {
+        "fmiVersion": "3.0", "modelName": model, "instantiationToken": token,
+        "description": getattr(cls, "description", "") or "", "author": getattr(cls, "author", "") or "",
+        "version": getattr(cls, "version", __version__), "license": getattr(cls, "license", "") or "",
+        "generationTool": GENERATOR, "generationDateAndTime": date, "variableNamingConvention": "structured"})
+    SubElement(root, "CoSimulation", {
+        "modelIdentifier": model, "needsExecutionTool": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "canGetAndSetFMUState": _text(CAPABILITIES["canGetAndSetFMUstate"]),
+        "canSerializeFMUState": _text(CAPABILITIES["canSerializeFMUstate"]),
+        "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
+        "providesPerElementDependencies": "false",
+        "canHandleVariableCommunicationStepSize": _text(CAPABILITIES["canHandleVariableCommunicationStepSize"]),
+        "fixedInternalStepSize": repr(dt), "maxOutputDerivativeOrder": "0",
+        "providesIntermediateUpdate": "false", "mightReturnEarlyFromDoStep": "false",
+        "canReturnEarlyAfterIntermediateUpdate": "false", "hasEventMode": "false",
+        "providesEvaluateDiscreteStates": "false"})
+    used = list(dict.fromkeys(v.unit for v in variables if v.unit and v.type == "Float64"))
+    if used:
+        defs = SubElement(root, "UnitDefinitions")
+        for unit in used:
+            base = {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()}
+            if unit in UNIT_FACTOR:
+                base["factor"] = repr(UNIT_FACTOR[unit])
+            SubElement(SubElement(defs, "Unit", {"name": unit}), "BaseUnit", base)
+    cats = SubElement(root, "LogCategories")
+    for name, what in (("logStatusWarning", "warnings"), ("logStatusDiscard", "refused steps"),
+                       ("logStatusError", "errors"), ("logStatusFatal", "fatal errors"),
+                       ("logAll", "every message")):
+        SubElement(cats, "Category", {"name": name, "description": f"Log {what}."})
+    SubElement(root, "DefaultExperiment", {"startTime": "0.0", "stepSize": repr(dt)})
+    mv = SubElement(root, "ModelVariables")
+    for v in variables:
+        attrs = {"name": v.name, "valueReference": str(v.vr)}
+        if v.description:
+            attrs["description"] = v.description
+        attrs["causality"] = v.causality
+        attrs["variability"] = v.variability
+        if v.initial:
+            attrs["initial"] = v.initial
+        if v.type == "Float64" and v.unit:
+            attrs["unit"] = v.unit
+        for bound in ("min", "max"):
+            value = getattr(v, bound)
+            if value is not None and v.type in ("Float64", "Int32"):
+                attrs[bound] = repr(float(value)) if v.type == "Float64" else str(int(value))
+        has_start = v.causality in ("parameter", "input") or v.initial == "exact"
+        if has_start and v.type != "String":
+            attrs["start"] = _start(v)
+        node = SubElement(mv, v.type, attrs)
+        if has_start and v.type == "String":
+            SubElement(node, "Start", {"value": _start(v)})
+        if v.size:
+            SubElement(node, "Dimension", {"start": str(v.size)})
+    ms = SubElement(root, "ModelStructure")
+    outputs = [v for v in variables if v.causality == "output"]
+    for v in outputs:  # no direct feedthrough: outputs change only when the FMU steps
+        SubElement(ms, "Output", {"valueReference": str(v.vr), "dependencies": ""})
+    knowns = " ".join(str(v.vr) for v in variables if v.causality == "parameter")
+    for v in outputs:  # the initial outputs come from the parameters alone (as in FMI 2)
+        if v.initial == "calculated":
+            SubElement(ms, "InitialUnknown", {"valueReference": str(v.vr), "dependencies": knowns})
+    indent(root, "\t")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + tostring(root, encoding="utf-8") + b"\n"
+
+
+def slave_class(script: str, model: str, root: Path = ROOT):
+    """The slave class ``model`` of slave script ``script`` (a path from the project root), from the sources."""
+    module = ".".join(Path(script).with_suffix("").parts)
+    if str(root) not in sys.path:
+        sys.path.insert(0, str(root))
+    return getattr(importlib.import_module(module), model)
+
+
+def _fmi2_facts(xml: bytes) -> tuple[str, str, dict[str, int]]:
+    md = fromstring(xml)
+    vrs = {sv.get("name"): int(sv.get("valueReference")) for sv in md.iter("ScalarVariable")}
+    return md.get("guid"), md.get("generationDateAndTime") or "", vrs
+
+
+def check_value_references(cls, fmi2_vrs: dict[str, int]) -> None:
+    """Fmi3BuildError unless the FMI 2 model description gives every declared variable the value
+    reference :func:`fmu_glue.fmi3.layout` gives it (its place in the declarations)."""
+    for i, v in enumerate(cls.variables):
+        if fmi2_vrs.get(v.name) != i:
+            raise Fmi3BuildError(f"{cls.__name__}: {v.name} has value reference {fmi2_vrs.get(v.name)} in the FMI 2 "
+                                 f"model description, {i} in the FMI 3 layout")
+
+
+def fmi3_from_fmi2(fmu2: Path, script: str, model: str, dest: Path, binary: bytes, root: Path = ROOT) -> Path:
+    """The FMI 3 FMU ``dest/<model>.fmu`` made from the FMI 2 FMU ``fmu2`` of the same build (written whole, then
+    moved into place); returns its path."""
+    cls = slave_class(script, model, root)
+    with zipfile.ZipFile(fmu2) as z:
+        entries = [(info, z.read(info)) for info in z.infolist()]
+    xml2 = dict((i.filename, d) for i, d in entries)["modelDescription.xml"]
+    guid, date, vrs = _fmi2_facts(xml2)
+    check_value_references(cls, vrs)
+    xml3 = model_description(cls, guid, date)
+    dest = Path(dest)
+    dest.mkdir(parents=True, exist_ok=True)
+    target = dest / f"{model}.fmu"
+    with tempfile.TemporaryDirectory(prefix="suspension-fmi3-") as tmp:
+        partial = Path(tmp) / target.name
+        with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
+            out.writestr(zipfile.ZipInfo("modelDescription.xml", entries[0][0].date_time), xml3, zipfile.ZIP_DEFLATED)
+            out.writestr(f"binaries/{PLATFORM}/{model}.so", binary, zipfile.ZIP_DEFLATED)
+            for info, data in entries:
+                if info.filename == "modelDescription.xml" or info.filename.startswith("binaries/"):
+                    continue
+                out.writestr(info, data, zipfile.ZIP_DEFLATED)
+        shutil.move(str(partial), str(target))
+    return target
+
+
+# --- freshness --------------------------------------------------------------------------------
+
+def fmi3_problems(fmu: Path, root: Path = ROOT) -> list[str]:
+    """How the FMI 3 parts of ``fmu`` differ from a build of the current sources: its binary (the FMI 3
+    runtime of these C files) and its model description (what the declarations give)."""
+    from .build import SLAVES
+
+    fmu = Path(fmu)
+    slave = next((s for s in SLAVES if s.model == fmu.stem), None)
+    if slave is None:
+        return [f"{fmu}: not an FMU of this bundle"]
+    problems = []
+    version = carries_runtime3(fmu)
+    if version is None:
+        problems.append(f"{fmu.name}: binaries/{PLATFORM}/{fmu.stem}.so is not the bundle's FMI 3 runtime")
+    elif version != runtime3_version():
+        problems.append(f"{fmu.name}: its {PLATFORM} binary was compiled from other runtime sources (version "
+                        f"{version}, the sources give {runtime3_version()})")
+    with zipfile.ZipFile(fmu) as z:
+        have = z.read("modelDescription.xml")
+    md = fromstring(have)
+    expected = model_description(slave_class(slave.script, slave.model, root), md.get("instantiationToken") or "",
+                                 md.get("generationDateAndTime") or "")
+    if have != expected:
+        problems.append(f"{fmu.name}: modelDescription.xml differs from what the declarations give")
+    return problems
