@@ -8,6 +8,8 @@ from pathlib import Path
 
 from plant_fmu.errors import InputError
 
+from .fmi import add_fmi_option
+
 
 def apply_settings(system, items: list[str] | None) -> dict[str, object]:
     """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``.
@@ -296,6 +298,7 @@ def cmd_coupling(args: argparse.Namespace) -> int:
 def add_commands(sub) -> None:
     p = sub.add_parser("run", help="co-simulate a scenario with the FMUs: signals CSV + JSON sidecar")
     p.add_argument("scenario", help="scenario name (see 'suspension scenarios') or a scenario JSON file")
+    add_fmi_option(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the system's algorithm")
     p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE",
                    help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
@@ -324,6 +327,7 @@ def add_commands(sub) -> None:
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
                                     "digest); --copy DIR copies them out")
     p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
+    add_fmi_option(p)
     p.set_defaults(func=cmd_fmus)
 
     p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp), an OSP "

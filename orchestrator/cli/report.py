@@ -9,6 +9,8 @@ from pathlib import Path
 
 from plant_fmu.errors import InputError
 
+from .fmi import add_fmi_option
+
 
 def cmd_report(args: argparse.Namespace) -> int:
     from orchestrator.cli.cosim import own_controllers
@@ -62,6 +64,7 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("report", help="Section V: every controller on the roads through the full co-simulation, "
                                       "a Markdown report with figures (bump: about 1 min; --roads all: several)")
+    add_fmi_option(p)
     p.add_argument("--roads", default="bump", help="comma-separated: bump, P1, P2, P1+25%%, or all (default bump)")
     p.add_argument("--controllers", default="all",
                    help="comma-separated: passive, act-skyhook, sa-skyhook, sa-adaptive, lqr, adaptive/paper, "

@@ -14,6 +14,8 @@ if TYPE_CHECKING:
 
 from plant_fmu.errors import InputError
 
+from .fmi import add_fmi_option
+
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``suspension sweep SPEC.json --out DIR``: run every point not yet done, then (``--report``) the study report."""
@@ -182,6 +184,7 @@ def add_commands(sub) -> None:
                                    "instance.parameter values) on Dask workers; rows go to DIR/parts/*.parquet as "
                                    "points finish and DIR/results.parquet at the end. Running the same command "
                                    "again skips the points DIR holds.")
+    add_fmi_option(p)
     p.add_argument("spec", help="sweep spec (JSON), e.g. orchestrator/data/sweeps/operating_map.json")
     p.add_argument("--out", required=True, help="sweep folder (created; what it holds is kept and resumed)")
     _run_options(p)

@@ -35,11 +35,9 @@ from .loop import StepRecord
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
 #: The version of ``_cloop.c`` this module calls (``suspension_cloop_version()``).
-VERSION = 2
+VERSION = 3
 #: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
 STRETCH = 1000
-#: Names of the calls by the code the C loop reports a refusal with.
-CALLS = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
 _FN: list = []  # [the C function or None], resolved once per process
 
@@ -59,7 +57,7 @@ def steps_function():
                     raise ImportError("compiled loop of another version")
                 fn = lib.suspension_steps
                 fn.restype = c_longlong
-                fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 19
+                fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 20
                                + [c_longlong, c_longlong, c_void_p, c_void_p])
         except (OSError, AttributeError, ImportError):
             fn = None
@@ -95,18 +93,20 @@ class CompiledPlan:
     def __init__(self, fn, records: Sequence[StepRecord], rows: np.ndarray, col_src, h: float, jacobi: bool):
         self._fn = fn
         self.names = [r.name for r in records]
+        self.calls = [r.calls for r in records]
         ptrs = lambda xs: np.array(xs, dtype=np.uintp)  # noqa: E731
         ints = lambda xs: np.array(xs, dtype=np.int64)  # noqa: E731
-        comps, sets, steps, gets = [], [], [], []
+        comps, sets, steps, gets, kinds = [], [], [], [], []
         in_vr, n_in, in_val, out_vr, n_out, out_val = [], [], [], [], [], []
         cp_start, cp_dst, cp_src = [0], [], []
         cv_start, cv_dst, cv_src, cv_a, cv_b = [0], [], [], [], []
         for r in records:
             if r.manipulators:
                 raise ValueError("an input is a function of time")
-            addrs = [_function_address(f) for f in (r.set_real, r.do_step, r.get_real)]
-            if None in addrs:
+            addrs = [_function_address(f) for f in (r.c_calls or (r.set_real, r.do_step, r.get_real))]
+            if None in addrs or r.fmi not in (2, 3):
                 raise ValueError("an FMI function is not a C function")
+            kinds.append(r.fmi)
             ni, no = r.n_in, r.n_out
             sets.append(addrs[0])
             steps.append(addrs[1])
@@ -132,9 +132,9 @@ class CompiledPlan:
         if not (rows.flags.c_contiguous and rows.dtype == np.float64):
             raise ValueError("the result table is not a C-contiguous float64 array")
         self._rows = rows
-        self._arrays = [ptrs(comps), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in), ptrs(in_val),
-                        ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst), ptrs(cp_src),
-                        ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
+        self._arrays = [ptrs(comps), ints(kinds), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in),
+                        ptrs(in_val), ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst),
+                        ptrs(cp_src), ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
                         np.array(cv_b, dtype=np.float64)]
         self._cols = ptrs([addressof(buf) + 8 * j for buf, j in col_src])
         self._fail = np.zeros(3, dtype=np.int64)
@@ -151,7 +151,7 @@ class CompiledPlan:
         done = self._fn(n0, n1, h, jacobi, nf, *rest, row0, *self._tail)
         if done < n1:
             i, call, status = (int(v) for v in self._fail)
-            return int(done), (self.names[i], CALLS[call], status)
+            return int(done), (self.names[i], self.calls[i][call], status)
         return int(done), None
 
 

@@ -38,7 +38,7 @@ from . import cloop
 from .fmu_lookup import file_sha256, fmu_origin
 from .loop import PythonLoop, StepRecord
 from .recording import BLOCK_TICKS, Blocks, Recorder, block_copies, frame
-from .slave import Slave, StepRefused, refusal_names, timed
+from .slave import Slave, StepRefused, make_slave, refusal_names, timed
 from .system import Connection, System, split_ref
 from .system_check import check_system
 from .values import coupling, time_function
@@ -194,7 +194,7 @@ class Execution:
                 unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"))
                 forget_stale_modules(Path(unzipped[spec.fmu]))
             release_at_exit()
-            self._slaves[name] = Slave(spec, self._mds[name], unzipped[spec.fmu], callbacks)
+            self._slaves[name] = make_slave(spec, self._mds[name], unzipped[spec.fmu], callbacks, self._logger)
         self._wire()
 
     def _wire(self) -> None:
@@ -229,12 +229,14 @@ class Execution:
                 else:
                     copies.append(hop)
             first = len(self._feeds[name])  # time functions come after the connected inputs
-            calls = ((timed(s, s.raw_set), timed(s, s.raw_step), timed(s, s.raw_get)) if self.timing
-                     else (s.raw_set, s.raw_step, s.raw_get))  # with timing, each raw FMI call in a clock
+            raw = (s.raw_set, s.raw_step, s.raw_get)
+            own = (s.set_real3, s.do_step3, s.get_real3) if s.fmi == 3 else raw  # FMI 3 in the FMI 2 form
+            calls = tuple(timed(s, f) for f in own) if self.timing else own  # with timing, each call in a clock
             self._records[name] = StepRecord(
                 name, s.fmu.component, calls[0], calls[1], calls[2], s.in_vr, s.n_in, s.in_val, s.out_vr, s.n_out,
                 s.out_val, tuple(copies), tuple(conversions),
-                tuple((first + k, fn) for k, (_, fn) in enumerate(manip[name])))
+                tuple((first + k, fn) for k, (_, fn) in enumerate(manip[name])), s.fmi,
+                raw if s.fmi == 3 else None, s.calls)
 
     def _initialise(self, n_steps: int, recorders: Sequence[Recorder]) -> None:
         """The recording buffer (recorders opened); parameters and fixed inputs set in initialisation
@@ -250,8 +252,7 @@ class Execution:
             r.open([f"{i}.{v}" for i, v in columns], h)
         for name, s in slaves.items():
             with refusal_names(name):
-                s.fmu.setupExperiment(startTime=0.0)
-                s.fmu.enterInitializationMode()
+                s.begin_initialisation(0.0)
                 for pname, value in system.instances[name].parameters.items():
                     s.set_parameter(pname, value, f"{system.source}: parameters")
                 for var, value in self._fixed[name]:
@@ -285,7 +286,7 @@ class Execution:
             rec.done = n
             if refused is not None:
                 name, call, status = refused
-                raise StepRefused(name, call, status) if call == "fmi2DoStep" else StepRefused(name, call)
+                raise StepRefused(name, call, status) if call.endswith("DoStep") else StepRefused(name, call)
             if n == rec.last and n < n_steps:
                 rec.hand_over(n)
             if stop_requested:  # Ctrl-C or SIGTERM, taken between stretches (see workarounds.sigint_as_flag)

@@ -3,7 +3,8 @@
 A system names its FMUs by file name; relative names are looked for beside the system file,
 then in :func:`fmu_dirs`: ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own) and the bundle's
 (:func:`bundled_fmu_dir`). The sidecar of a run records which of them each FMU came from
-(:func:`fmu_origin`).
+(:func:`fmu_origin`). With ``SUSPENSION_FMI=3`` (``--fmi 3``) each of these folders is searched
+in its ``fmi3/`` subfolder: the FMI 3 build of the bundle (``suspension build-fmus`` writes both).
 """
 
 from __future__ import annotations
@@ -14,33 +15,54 @@ from pathlib import Path
 
 from plant_fmu.errors import InputError
 
+#: Environment variable that picks the FMI version of the bundle's FMUs a run looks for (2, or 3: ``fmi3/``).
+FMI_ENV = "SUSPENSION_FMI"
+#: Subfolder of an FMU folder that holds the FMI 3 FMUs.
+FMI3_SUBDIR = "fmi3"
+
+
+def fmi_version() -> int:
+    """The FMI version of the FMUs systems look for: ``$SUSPENSION_FMI`` (2 or 3), default 2."""
+    text = os.environ.get(FMI_ENV, "").strip()
+    if text in ("", "2", "2.0"):
+        return 2
+    if text in ("3", "3.0"):
+        return 3
+    raise InputError(f"{FMI_ENV}={text!r}: the FMI version must be 2 or 3")
+
+
+def _fmi_dir(folder: Path) -> Path:
+    return folder / FMI3_SUBDIR if fmi_version() == 3 else folder
+
 
 def bundled_fmu_dir() -> Path:
     """The bundle's own FMUs: ``orchestrator/fmus/`` of an installed wheel (package data), else
-    the checkout's ``fmus/`` (a checkout or an editable install: the folder beside the packages)."""
+    the checkout's ``fmus/`` (a checkout or an editable install: the folder beside the packages);
+    their ``fmi3/`` with ``SUSPENSION_FMI=3``."""
     installed = Path(__file__).resolve().parents[1] / "fmus"
     if installed.is_dir():
-        return installed
-    return Path(__file__).resolve().parents[2] / "fmus"
+        return _fmi_dir(installed)
+    return _fmi_dir(Path(__file__).resolve().parents[2] / "fmus")
 
 
 def fmu_dirs() -> list[Path]:
     """Where systems look for their FMUs (after the system file's own folder), in order:
     ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own), then the bundle's (:func:`bundled_fmu_dir`)."""
     env = os.environ.get("SUSPENSION_FMU_DIR")
-    dirs = [Path(env)] if env else []
-    return [*dirs, Path.cwd() / "fmus", bundled_fmu_dir()]
+    dirs = [_fmi_dir(Path(env))] if env else []
+    return [*dirs, _fmi_dir(Path.cwd() / "fmus"), bundled_fmu_dir()]
 
 
 def fmu_origin(path: Path) -> str:
     """Which place of :func:`fmu_dirs` (or else) an FMU file comes from, in words (for the sidecar)."""
     folder = Path(path).resolve().parent
     env = os.environ.get("SUSPENSION_FMU_DIR")
-    if env and folder == Path(env).resolve():
+    if env and folder == _fmi_dir(Path(env)).resolve():
         return "SUSPENSION_FMU_DIR"
     if folder == bundled_fmu_dir().resolve():  # also when ./fmus is the checkout's
-        return "installed package" if folder.parent.name == "orchestrator" else "checkout"
-    if folder == (Path.cwd() / "fmus").resolve():
+        top = folder.parent if folder.name == FMI3_SUBDIR else folder
+        return "installed package" if top.parent.name == "orchestrator" else "checkout"
+    if folder == _fmi_dir(Path.cwd() / "fmus").resolve():
         return "./fmus"
     return "the system's own path"
 

@@ -1,7 +1,7 @@
 """The macro-step loop's data and its Python form.
 
 :class:`StepRecord` is what the loop needs of one slave, resolved before the first step: its
-component, its three per-step FMI functions, its value arrays, where each of its inputs comes
+component, its three per-step FMI functions (FMI 2 or FMI 3), its value arrays, where each of its inputs comes
 from (a copy of a source output, a unit conversion ``a * v + b`` of one, or a time function)
 and its name for messages. The same records feed both loops: the compiled one
 (:mod:`.cloop`, ``_cloop.c``) and :class:`PythonLoop` here, which do the same copies, FMI
@@ -39,6 +39,12 @@ class StepRecord:
     conversions: Sequence[tuple[int, Any, int, float, float]] = ()
     #: (input slot, time function): v_in = fn(t_n)
     manipulators: Sequence[tuple[int, Callable[[float], float]]] = ()
+    #: the FMI version of the calls; an FMI 3 slave's three callables above take the FMI 2 arguments
+    #: (:class:`~orchestrator.cosim.slave.Slave3`), ``c_calls`` are its raw fmi3 functions for the compiled loop
+    fmi: int = 2
+    c_calls: tuple | None = None
+    #: the names of the three calls, for messages
+    calls: tuple[str, str, str] = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
 
 class PythonLoop:
@@ -64,21 +70,21 @@ class PythonLoop:
                 for k, fn in r.manipulators:
                     in_val[k] = fn(t)
                 if r.n_in and (status := r.set_real(comp, r.in_vr, r.n_in, in_val)) > 1:
-                    return n, (r.name, "fmi2SetReal", status)
+                    return n, (r.name, r.calls[0], status)
                 if not jacobi:
                     status = r.do_step(comp, t, h, 1)
                     if status > 1:
-                        return n, (r.name, "fmi2DoStep", status)
+                        return n, (r.name, r.calls[1], status)
                     if r.n_out and (status := r.get_real(comp, r.out_vr, r.n_out, r.out_val)) > 1:
-                        return n, (r.name, "fmi2GetReal", status)
+                        return n, (r.name, r.calls[2], status)
             if jacobi:
                 for r in records:
                     status = r.do_step(r.component, t, h, 1)
                     if status > 1:
-                        return n, (r.name, "fmi2DoStep", status)
+                        return n, (r.name, r.calls[1], status)
                 for r in records:
                     if r.n_out and (status := r.get_real(r.component, r.out_vr, r.n_out, r.out_val)) > 1:
-                        return n, (r.name, "fmi2GetReal", status)
+                        return n, (r.name, r.calls[2], status)
             i = n + 1 - row0
             if blocks is not None:
                 row = base + i * stride

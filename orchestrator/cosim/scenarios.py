@@ -198,8 +198,7 @@ def road_ends(system: System, stop_time: float) -> dict[str, dict[str, Any]]:
     ``stop_time`` before a run: a stop time past a road with ``end = error`` is refused
     naming the road's length and the parameter (SPEC "Road inputs"). Errors in the road
     itself (a bad CSV, an unknown named road) are raised here too, naming the user's file."""
-    from fmpy import read_model_description
-
+    from orchestrator.cosim.fmi3 import read_model_description  # FMI 3 types named as in FMI 2
     from plant_fmu.roads import ROAD_ENDS, road_from_parameters
 
     found: dict[str, dict[str, Any]] = {}

@@ -1,6 +1,7 @@
 """One instantiated FMU as the master drives it: fmpy's ``FMU2Slave`` for the lifecycle calls,
 the library's raw ``fmi2SetReal``/``fmi2DoStep``/``fmi2GetReal`` with preallocated value-reference
-and value arrays for the macro steps.
+and value arrays for the macro steps; an FMI 3 FMU likewise (:class:`Slave3`: ``FMU3Slave``, the raw
+``fmi3SetFloat64``/``fmi3DoStep``/``fmi3GetFloat64``). :func:`make_slave` picks by the model description.
 """
 
 from __future__ import annotations
@@ -8,9 +9,10 @@ from __future__ import annotations
 import contextlib
 import time as _time
 from collections.abc import Callable, Sequence
-from ctypes import c_double, c_uint
+from ctypes import byref, c_bool, c_double, c_uint
 from typing import Any
 
+from .fmi3 import array_size, array_values, is_element, is_fmi3
 from .system import InstanceSpec
 from .values import fmi_value
 
@@ -36,6 +38,11 @@ def refusal_names(instance: str):
 
 class Slave:
     """One instantiated FMU with preallocated value-reference arrays (raw fmi2 calls)."""
+
+    #: The FMI version of its calls (the loops call FMI 3 functions with their own arguments).
+    fmi = 2
+    #: The names of its three per-step calls, for messages.
+    calls = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
 
     def __init__(self, spec: InstanceSpec, md, unzip_dir: str, callbacks):
         from fmpy.fmi2 import FMU2Slave
@@ -70,6 +77,11 @@ class Slave:
         {"Real": self.fmu.setReal, "Integer": self.fmu.setInteger, "Boolean": self.fmu.setBoolean,
          "String": self.fmu.setString}[var.type](vr, [converted])
 
+    def begin_initialisation(self, start_time: float = 0.0) -> None:
+        """``fmi2SetupExperiment`` at ``start_time`` and ``fmi2EnterInitializationMode``."""
+        self.fmu.setupExperiment(startTime=start_time)
+        self.fmu.enterInitializationMode()
+
     def push(self) -> None:
         """``fmi2SetReal`` of the input array."""
         if self.n_in and self.raw_set(self.fmu.component, self.in_vr, self.n_in, self.in_val) > 1:
@@ -79,6 +91,91 @@ class Slave:
         """``fmi2GetReal`` into the output array."""
         if self.n_out and self.raw_get(self.fmu.component, self.out_vr, self.n_out, self.out_val) > 1:
             raise StepRefused(self.name, "fmi2GetReal")
+
+
+class Slave3(Slave):
+    """One instantiated FMI 3 co-simulation FMU: fmpy's ``FMU3Slave`` for the lifecycle calls, the raw
+    ``fmi3SetFloat64``/``fmi3DoStep``/``fmi3GetFloat64`` for the macro steps. Its messages go to
+    ``log(instance, status, category, message)`` (bytes, as the FMI 2 logger hands them on)."""
+
+    fmi = 3
+    calls = ("fmi3SetFloat64", "fmi3DoStep", "fmi3GetFloat64")
+
+    def __init__(self, spec: InstanceSpec, md, unzip_dir: str, log: Callable):
+        from fmpy.fmi3 import FMU3Slave
+
+        self.name = spec.name
+        self.vars = {v.name: v for v in md.modelVariables}
+        self.fmu = FMU3Slave(guid=md.guid, unzipDirectory=unzip_dir,
+                             modelIdentifier=md.coSimulation.modelIdentifier, instanceName=spec.name)
+        name = spec.name.encode("utf-8")
+
+        def message(env, status, category, text):  # FMI 3 hands no instance name: this slave's own
+            log(name, status, category, text)
+
+        try:
+            self.fmu.instantiate(loggingOn=True, logMessage=message)
+        except Exception:  # fmpy raises a bare Exception; the slave's log says why
+            raise StepRefused(self.name, "fmi3InstantiateCoSimulation") from None
+        self.in_vr = self.in_val = self.out_vr = self.out_val = None
+        dll = self.fmu.dll
+        self.raw_set, self.raw_get, self.raw_step = dll.fmi3SetFloat64, dll.fmi3GetFloat64, dll.fmi3DoStep
+        self._flags = (c_bool * 3)()  # fmi3DoStep's eventHandlingNeeded, terminateSimulation, earlyReturn
+        self._last = c_double()  # and lastSuccessfulTime
+        self._out_args = (byref(self._flags, 0), byref(self._flags, 1), byref(self._flags, 2), byref(self._last))
+
+    def begin_initialisation(self, start_time: float = 0.0) -> None:
+        """``fmi3EnterInitializationMode`` at ``start_time``."""
+        self.fmu.enterInitializationMode(startTime=start_time)
+
+    def set_parameter(self, name: str, value: Any, where: str) -> None:
+        """Set a parameter (or a fixed input): a scalar of any FMI 3 type the master sets, a whole Float64
+        array (a list, or numbers in a string), or one element of one by its FMI 2 name (``k_lqr_1``)."""
+        var = self.vars[name]
+        label = f"{where}: {self.name}.{name}"
+        if is_element(var):
+            size = var.size
+            values = list(self.fmu.getFloat64([var.valueReference], nValues=size))
+            values[var.index] = fmi_value("Real", value, label)
+            self.fmu.setFloat64([var.valueReference], values)
+            return
+        size = array_size(var)
+        if size is not None:
+            self.fmu.setFloat64([var.valueReference], array_values(value, size, label))
+            return
+        converted = fmi_value(var.type, value, label)
+        {"Real": self.fmu.setFloat64, "Integer": self.fmu.setInt32, "Boolean": self.fmu.setBoolean,
+         "String": self.fmu.setString}[var.type]([var.valueReference], [converted])
+
+    def set_real3(self, component, vr, n, values) -> int:
+        """``fmi3SetFloat64`` in the FMI 2 form ``(component, vr, n, values)`` (the Python loop's)."""
+        return self.raw_set(component, vr, n, values, n)
+
+    def get_real3(self, component, vr, n, values) -> int:
+        """``fmi3GetFloat64`` in the FMI 2 form (the Python loop's)."""
+        return self.raw_get(component, vr, n, values, n)
+
+    def do_step3(self, component, t, h, no_set_prior) -> int:
+        """``fmi3DoStep`` in the FMI 2 form ``(component, t, h, noSetFMUStatePriorToCurrentPoint)``."""
+        return self.raw_step(component, t, h, no_set_prior, *self._out_args)
+
+    def push(self) -> None:
+        """``fmi3SetFloat64`` of the input array."""
+        if self.n_in and self.raw_set(self.fmu.component, self.in_vr, self.n_in, self.in_val, self.n_in) > 1:
+            raise StepRefused(self.name, "fmi3SetFloat64")
+
+    def pull(self) -> None:
+        """``fmi3GetFloat64`` into the output array."""
+        if self.n_out and self.raw_get(self.fmu.component, self.out_vr, self.n_out, self.out_val, self.n_out) > 1:
+            raise StepRefused(self.name, "fmi3GetFloat64")
+
+
+def make_slave(spec: InstanceSpec, md, unzip_dir: str, callbacks, log: Callable) -> Slave:
+    """The slave of an FMU by its model description's FMI version: :class:`Slave` (FMI 2, ``callbacks``)
+    or :class:`Slave3` (FMI 3, ``log``)."""
+    if is_fmi3(md):
+        return Slave3(spec, md, unzip_dir, log)
+    return Slave(spec, md, unzip_dir, callbacks)
 
 
 def timed(slave: Any, fn: Callable) -> Callable:

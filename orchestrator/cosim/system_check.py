@@ -19,7 +19,7 @@ def _article(word: str) -> str:
 
 def check_system(system: System) -> tuple[list[str], dict]:
     """Every problem of a system (load-time checks), and the model descriptions read."""
-    from fmpy import read_model_description
+    from .fmi3 import read_model_description
 
     problems: list[str] = []
     mds = {}

@@ -52,7 +52,7 @@ def system_from_dict(data: Mapping[str, Any], source: str = "<system>", base: Pa
             return kind()
         return data[key]
 
-    base = base or fmu_lookup.FMU_DIR
+    base = base or (fmu_lookup.FMU_DIR if fmu_lookup.fmi_version() == 2 else fmu_lookup.bundled_fmu_dir())
     instances = {}
     for name, spec in need("instances", dict).items():
         if not isinstance(spec, dict) or "fmu" not in spec:

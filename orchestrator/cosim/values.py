@@ -54,7 +54,7 @@ def variable_type(system: System, instance: str, name: str, where: str) -> str:
 
     Raises :class:`MissingFMUError` (naming the system and the instance, not ``where``) if
     the FMU file is not there."""
-    from fmpy import read_model_description
+    from .fmi3 import read_model_description
 
     if instance not in system.instances:
         raise InputError(f"{where}: no instance {instance!r} (instances: {', '.join(system.instances)})")
