@@ -5,7 +5,8 @@ repository (hosts and users take the FMUs from there); in a wheel (``pip install
 ``python -m build``) they are installed as ``orchestrator/fmus/*.fmu``, where
 :func:`orchestrator.cosim.fmu_lookup.fmu_dirs` finds them. An editable install copies nothing:
 it runs from the checkout and finds the checkout's ``fmus/``. ``MANIFEST.in`` puts them into
-the sdist, so that a wheel built from the sdist carries them too.
+the sdist, so that a wheel built from the sdist carries them too. The FMI 3 FMUs of ``fmus/fmi3/``
+go the same way, to ``orchestrator/fmus/fmi3/``.
 """
 
 from pathlib import Path
@@ -15,6 +16,7 @@ from setuptools.command.build_py import build_py
 
 FMU_SOURCE = "fmus"  # folder of the repository, relative to this file
 FMU_PACKAGE = "orchestrator"  # installed as orchestrator/fmus/
+FMU_SUBDIRS = ("", "fmi3")  # the FMI 2 FMUs, and the FMI 3 ones in fmus/fmi3/
 
 
 class build_py_with_fmus(build_py):
@@ -28,11 +30,13 @@ class build_py_with_fmus(build_py):
         return [*super().get_data_files_without_manifest(), *self._fmu_data_files()]
 
     def _fmu_data_files(self):
-        source = Path(FMU_SOURCE)
-        fmus = sorted(p.name for p in source.glob("*.fmu"))
-        if not fmus:
-            return []
-        return [(FMU_PACKAGE, str(source), str(Path(self.build_lib, FMU_PACKAGE, "fmus")), fmus)]
+        out = []
+        for sub in FMU_SUBDIRS:
+            source = Path(FMU_SOURCE, sub)
+            fmus = sorted(p.name for p in source.glob("*.fmu"))
+            if fmus:
+                out.append((FMU_PACKAGE, str(source), str(Path(self.build_lib, FMU_PACKAGE, "fmus", sub)), fmus))
+        return out
 
 
 setup(cmdclass={"build_py": build_py_with_fmus})

@@ -1,12 +1,13 @@
 """sha256 of every recorded value of the six baseline scenarios, to compare FMU builds bit for bit.
 
-    python bench/baseline_digests.py [--fmu-dir DIR] [--stop-time S]
+    python bench/baseline_digests.py [--fmu-dir DIR] [--stop-time S] [--fmi 2|3]
 
 Runs passive/ideal/est on the bump and on P1 through the master (the whole road unless
 ``--stop-time``) with the FMUs of ``--fmu-dir`` (default: the usual lookup, ``fmus/``) and
 prints one line per scenario: its name, the number of rows and the sha256 of the result's
 ``time`` and value columns as float64 bytes, column by column in name order. Two builds (or the
-two runtimes of one build) give the same results exactly when every line is the same.
+two runtimes of one build, or the FMI 2 and the FMI 3 FMUs: ``--fmi 3``) give the same results exactly
+when every line is the same.
 """
 
 from __future__ import annotations
@@ -33,7 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--fmu-dir", help="folder of the FMUs to run (sets SUSPENSION_FMU_DIR)")
     ap.add_argument("--stop-time", type=float, default=None, help="seconds (default: each road's length)")
+    ap.add_argument("--fmi", choices=("2", "3"), default="2", help="FMI version of the FMUs (3: their fmi3/ folder)")
     args = ap.parse_args(argv)
+    os.environ["SUSPENSION_FMI"] = args.fmi
     if args.fmu_dir:
         os.environ["SUSPENSION_FMU_DIR"] = os.path.abspath(args.fmu_dir)
     from orchestrator.cosim.master import Execution

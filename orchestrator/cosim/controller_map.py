@@ -227,7 +227,7 @@ class Placement:
 
 
 def _md(path: Path, where: str):
-    from fmpy import read_model_description
+    from .fmi3 import read_model_description
 
     try:
         md = read_model_description(str(path))
@@ -235,9 +235,11 @@ def _md(path: Path, where: str):
         raise InputError(f"{where}: {path} is not a readable FMU ({str(exc).splitlines()[0] if str(exc) else exc})"
                          ) from None
     if md.coSimulation is None:
-        raise InputError(f"{where}: {path.name} has no co-simulation interface (FMI 2.0 co-simulation needed)")
-    if not str(md.fmiVersion).startswith("2."):
-        raise InputError(f"{where}: {path.name} is FMI {md.fmiVersion}; the rig runs FMI 2.0 co-simulation FMUs")
+        raise InputError(f"{where}: {path.name} has no co-simulation interface (FMI 2.0 or 3.0 co-simulation "
+                         "needed)")
+    if not str(md.fmiVersion).startswith(("2.", "3.")):
+        raise InputError(f"{where}: {path.name} is FMI {md.fmiVersion}; the rig runs FMI 2.0 and 3.0 co-simulation "
+                         "FMUs")
     return md
 
 

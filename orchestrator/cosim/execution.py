@@ -389,6 +389,7 @@ class Execution:
         meta = {"system": system.name, "algorithm": system.algorithm, "order": system.order, "step": system.step,
                 "stop_time": stop_time, "wall_time_s": wall, "realtime_factor": stop_time / wall if wall else None,
                 "fmus": {n: {"file": str(s.fmu), "sha256": file_sha256(s.fmu), "guid": self._mds[n].guid,
+                             "fmi_version": str(self._mds[n].fmiVersion),
                              "found_in": fmu_origin(s.fmu)} for n, s in system.instances.items()},
                 "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log],
                 "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(self._rec.rows)}}
