@@ -40,3 +40,70 @@ def foreign_build():
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
     return build
+
+
+class Fmi3Library:
+    """An FMI 3 FMU's binary driven through ctypes with the standard's signatures (fmpy's ``fmi3``
+    types), for the calls a host may get wrong: ``call(name, *args)`` returns the status, ``messages``
+    holds what the FMU logged as ``(status, category, text)``."""
+
+    def __init__(self, folder: Path, model: str):
+        import ctypes
+
+        from fmpy import fmi3
+
+        self.ct, self.f3 = ctypes, fmi3
+        self.folder = Path(folder)
+        self.lib = ctypes.CDLL(str(self.folder / "binaries" / "x86_64-linux" / f"{model}.so"))
+        self.model = model
+        self.messages: list[tuple[int, str, str]] = []
+
+        def log(env, status, category, message):
+            self.messages.append((int(status), (category or b"").decode(), (message or b"").decode()))
+
+        self._log = fmi3.fmi3LogMessageCallback(log)
+        f = self.lib.fmi3InstantiateCoSimulation
+        f.restype = ctypes.c_void_p
+        f.argtypes = [ctypes.c_char_p, ctypes.c_char_p, ctypes.c_char_p, fmi3.fmi3Boolean, fmi3.fmi3Boolean,
+                      fmi3.fmi3Boolean, fmi3.fmi3Boolean, ctypes.POINTER(fmi3.fmi3ValueReference), ctypes.c_size_t,
+                      ctypes.c_void_p, fmi3.fmi3LogMessageCallback, ctypes.c_void_p]
+
+    def instantiate(self, token: str, resources: str | None = "default", event_mode: bool = False,
+                    name: str = "probe"):
+        """``fmi3InstantiateCoSimulation``: the instance (an int) or None; ``resources`` default: the
+        folder's ``resources/`` with its trailing separator."""
+        path = str(self.folder / "resources") + "/" if resources == "default" else resources
+        return self.lib.fmi3InstantiateCoSimulation(name.encode(), token.encode(),
+                                                    None if path is None else path.encode(), False, False,
+                                                    event_mode, False, None, 0, None, self._log, None)
+
+    def call(self, name: str, *args) -> int:
+        f = getattr(self.lib, name)
+        f.restype = self.ct.c_int
+        return int(f(*args))
+
+    def float64(self, values):
+        return (self.ct.c_double * len(values))(*values)
+
+    def vrs(self, values):
+        return (self.ct.c_uint32 * len(values))(*values)
+
+    def inst(self, instance):
+        return self.ct.c_void_p(instance)
+
+    def do_step(self, instance, t: float, h: float) -> tuple[int, bool, bool, bool, float]:
+        """``fmi3DoStep``: (status, eventHandlingNeeded, terminateSimulation, earlyReturn, lastSuccessfulTime)."""
+        b = [self.f3.fmi3Boolean(True) for _ in range(3)]
+        last = self.ct.c_double(-1.0)
+        f = self.lib.fmi3DoStep
+        f.restype = self.ct.c_int
+        f.argtypes = [self.ct.c_void_p, self.ct.c_double, self.ct.c_double, self.f3.fmi3Boolean,
+                      *[self.ct.POINTER(self.f3.fmi3Boolean)] * 3, self.ct.POINTER(self.ct.c_double)]
+        st = f(instance, t, h, True, *[self.ct.byref(x) for x in b], self.ct.byref(last))
+        return int(st), b[0].value, b[1].value, b[2].value, last.value
+
+    def errors(self) -> str:
+        """The messages of status error or worse, one a line, and forget them."""
+        out = "\n".join(m for st, _, m in self.messages if st >= 3)
+        self.messages.clear()
+        return out
