@@ -1,6 +1,6 @@
 """Speed of the co-simulation against the floor of any pythonfmu loop, measured in one run.
 
-    python bench/bench_cosim.py [--stop-time 20] [--rounds 3] [--no-libcosim]
+    python bench/bench_cosim.py [--stop-time 20] [--rounds 3] [--no-libcosim] [--fmi-only]
 
 * **floor**: trivial pythonfmu FMUs (3 inputs, 3 outputs, an empty ``do_step``), built on the
   fly, stepped through raw ctypes (``fmi2SetReal`` + ``fmi2DoStep`` + ``fmi2GetReal``): the
@@ -15,7 +15,10 @@
   and pythonfmu 0.7's binary put in its place (:func:`orchestrator.fmubuild.build.with_pythonfmu_binary`):
   the cost of each FMI call made from C (a timing loop compiled on the fly; an empty
   ``fmi2GetReal`` is the runtime's own cost per call), each FMU's step, the five-FMU step
-  against the model arithmetic inside it, and est-P1/passive-P1 through ``suspension run``.
+  against the model arithmetic inside it, and est-P1/passive-P1 through ``suspension run``;
+* **FMI 2 and FMI 3**: est-P1 and passive-P1 through ``suspension run`` with the FMUs of ``fmus/``
+  and with those of ``fmus/fmi3/`` (``--fmi 3``), interleaved; their results are equal bit for bit
+  (checked here too). ``--fmi-only`` measures only this.
 
 Every measurement is repeated ``--rounds`` times, interleaved, and the best kept. Prints µs
 per macro step and the ratios; asserts nothing (these machines are noisy: compare numbers
@@ -362,13 +365,44 @@ def libcosim_us(scenario: str, stop: float, work: Path) -> float | None:
     return 1e6 * (time.perf_counter() - t0) / round(stop / sc.system.step)
 
 
+def fmi_versions(stop: float, rounds: int, work: Path) -> None:
+    """est-P1 and passive-P1 through ``suspension run`` on the FMI 2 and the FMI 3 FMUs, interleaved: µs per step
+    of each and the ratio (best of ``rounds``); the two CSVs of a scenario must be equal byte for byte."""
+    from orchestrator.cosim.fmu_lookup import FMI_ENV
+
+    best: dict[tuple[str, str], float] = {}
+    for r in range(rounds):
+        for scenario in ("est-P1", "passive-P1"):
+            csv = {}
+            for fmi in ("2", "3"):
+                os.environ[FMI_ENV] = fmi
+                try:
+                    side = through_cli(scenario, stop, work / f"fmi{fmi}-{scenario}-{r}")
+                finally:
+                    del os.environ[FMI_ENV]
+                us = 1e6 * side["wall_time_s"] / round(stop / 1e-3)
+                best[scenario, fmi] = min(us, best.get((scenario, fmi), us))
+                csv[fmi] = (work / f"fmi{fmi}-{scenario}-{r}" / f"{scenario}.csv").read_bytes()
+            assert csv["2"] == csv["3"], f"{scenario}: the FMI 3 result differs from the FMI 2 one"
+    for scenario in ("est-P1", "passive-P1"):
+        a, b = best[scenario, "2"], best[scenario, "3"]
+        print(f"{scenario} through suspension run: FMI 2 {a:.1f} us per step ({1e3 / a:.1f}x real time), FMI 3 "
+              f"{b:.1f} us ({1e3 / b:.1f}x real time): FMI 3 takes {b / a:.3f}x the time; results equal byte for "
+              f"byte (best of {rounds}, {stop:g} s each)")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--stop-time", type=float, default=20.0)
     ap.add_argument("--rounds", type=int, default=3, help="repeat every measurement, keep the best (default 3)")
     ap.add_argument("--no-libcosim", action="store_true")
+    ap.add_argument("--fmi-only", action="store_true", help="only the FMI 2 against FMI 3 runs")
     args = ap.parse_args()
     stop, rounds = args.stop_time, max(1, args.rounds)
+    if args.fmi_only:
+        with tempfile.TemporaryDirectory(prefix="bench-cosim-") as tmp:
+            fmi_versions(stop, rounds, Path(tmp))
+        return
     with tempfile.TemporaryDirectory(prefix="bench-cosim-") as tmp:
         work = Path(tmp)
         t0 = time.perf_counter()
@@ -477,6 +511,7 @@ def main() -> None:
             a, b = min(via_cli["native"][scenario]), min(via_cli["pythonfmu"][scenario])
             print(f"    {scenario} through suspension run: native {a:.1f} us per step ({1e3 / a:.1f}x real time), "
                   f"pythonfmu's binary {b:.1f} us ({1e3 / b:.1f}x real time): {b / a:.2f}x faster")
+        fmi_versions(stop, rounds, work)
 
 if __name__ == "__main__":
     main()

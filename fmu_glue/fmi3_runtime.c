@@ -431,7 +431,7 @@ static size_t values_of(Face *f, const char *call, int type, const fmi3ValueRefe
             return (size_t)-1;
         }
         if (f->type[r] != type) {
-            face_log(f, fmi3Error, "%s: %s: %s (value reference %u) is a %s variable, not a %s one", f->name, call,
+            face_log(f, fmi3Error, "%s: %s: %s (value reference %u) is of type %s, not %s", f->name, call,
                      f->names[r], (unsigned)r, TYPE_NAMES[(int)f->type[r]], TYPE_NAMES[type]);
             return (size_t)-1;
         }

@@ -80,7 +80,8 @@ class Fmi3Library:
     def call(self, name: str, *args) -> int:
         f = getattr(self.lib, name)
         f.restype = self.ct.c_int
-        return int(f(*args))
+        conv = {bool: self.f3.fmi3Boolean, float: self.ct.c_double}  # what ctypes cannot pass as they are
+        return int(f(*[conv[type(a)](a) if type(a) in conv else a for a in args]))
 
     def float64(self, values):
         return (self.ct.c_double * len(values))(*values)

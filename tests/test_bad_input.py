@@ -851,3 +851,164 @@ def test_a_missing_fmu_gets_the_hint_with_set_too(tmp_path, capsys):
         assert main(["run", str(tmp_path / "sc.json"), *extra, "--out", str(tmp_path / "o")]) == 2
         err = capsys.readouterr().err
         assert "QuarterCarPlant.fmu not found" in err and "SUSPENSION_FMU_DIR" in err and "build-fmus --dest" in err
+
+
+# --- the FMI 3 face of the runtime (fmu_glue/fmi3_runtime.c), called as a C host would ---------------
+
+@pytest.fixture(scope="module")
+def plant3(tmp_path_factory):
+    """The FMI 3 plant extracted, driven through ctypes (tests/helpers.py Fmi3Library): (library, token, vrs)."""
+    import xml.etree.ElementTree as ET
+
+    from helpers import Fmi3Library
+
+    from orchestrator.fmubuild.build import RUNTIME_DIR, build_python_record
+
+    folder = tmp_path_factory.mktemp("plant3")
+    with zipfile.ZipFile(FMUS / "fmi3" / "QuarterCarPlant.fmu") as z:
+        z.extractall(folder)
+    md = ET.parse(folder / "modelDescription.xml").getroot()
+    token = md.get("instantiationToken")
+    record = folder / "resources" / RUNTIME_DIR / "build.txt"
+    exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
+    if not exe or not Path(exe[0]).is_file():
+        record.write_text(f"guid={token}\n{build_python_record()}")
+    vrs = {v.get("name"): int(v.get("valueReference")) for v in md.find("ModelVariables")}
+    return Fmi3Library(folder, "QuarterCarPlant"), token, vrs
+
+
+def _started3(lib, token):
+    inst = lib.instantiate(token)
+    assert inst, lib.errors()
+    assert lib.call("fmi3EnterInitializationMode", lib.inst(inst), False, 0.0, 0.0, False, 0.0) == 0
+    assert lib.call("fmi3ExitInitializationMode", lib.inst(inst)) == 0
+    return inst
+
+
+def test_fmi3_instantiation_refuses_what_it_cannot_serve_and_takes_either_resource_path(plant3):
+    lib, token, _ = plant3
+    assert lib.instantiate(token, resources=None) is None
+    assert "resourcePath is NULL" in lib.errors()
+    assert lib.instantiate("not-the-token") is None
+    assert "instantiationToken 'not-the-token' is not this FMU's" in lib.errors()
+    assert lib.instantiate(token, event_mode=True) is None
+    assert "no event mode" in lib.errors()
+    for path in (str(lib.folder / "resources"), str(lib.folder / "resources") + "/"):
+        inst = lib.instantiate(token, resources=path)
+        assert inst, lib.errors()
+        lib.call("fmi3FreeInstance", lib.inst(inst))
+    f = lib.lib.fmi3InstantiateModelExchange
+    f.restype = lib.ct.c_void_p
+    f.argtypes = [lib.ct.c_char_p] * 3 + [lib.f3.fmi3Boolean] * 2 + [lib.ct.c_void_p, lib.f3.fmi3LogMessageCallback]
+    assert f(b"me", token.encode(), str(lib.folder / "resources").encode(), False, False, None, lib._log) is None
+    assert "co-simulation only" in lib.errors()
+
+
+def test_fmi3_null_and_foreign_instances_and_out_of_order_calls_answer_error_with_the_fmi3_names(plant3):
+    lib, token, vrs = plant3
+    foreign = lib.ct.create_string_buffer(256)
+    values = lib.float64([0.0])
+    for instance in (None, lib.ct.addressof(foreign)):
+        assert lib.do_step(instance, 0.0, 1e-3)[0] == 3
+        assert lib.call("fmi3GetFloat64", lib.inst(instance), lib.vrs([vrs["x_cw"]]), 1, values, 1) == 3
+        assert lib.call("fmi3ExitInitializationMode", lib.inst(instance)) == 3
+        lib.call("fmi3FreeInstance", lib.inst(instance))  # nothing to free, nothing crashes
+    inst = lib.instantiate(token)
+    assert lib.call("fmi3ExitInitializationMode", lib.inst(inst)) == 3
+    text = lib.errors()
+    assert "fmi3ExitInitializationMode: called in the instantiated phase" in text and "fmi2" not in text
+    st, event, terminate, early, last = lib.do_step(inst, 0.0, 1e-3)
+    assert (st, event, terminate, early, last) == (2, False, True, False, 0.0)
+    assert "fmi3DoStep at t = 0.0 s: called in the instantiated phase" in lib.errors()
+    lib.call("fmi3FreeInstance", lib.inst(inst))
+
+
+def test_fmi3_getters_and_setters_check_each_value_reference_its_type_and_n_values(plant3):
+    lib, token, vrs = plant3
+    inst = _started3(lib, token)
+    i = lib.inst(inst)
+    out = lib.float64([0.0] * 11)
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([vrs["x_cw"]]), 1, out, 2) == 3
+    assert "nValues is 2, but the 1 value references hold 1 values" in lib.errors()
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([vrs["damper_force"]]), 1, out, 1) == 3
+    assert "hold 11 values" in lib.errors()
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([vrs["damper_force"]]), 1, out, 11) == 0
+    assert list(out)[:2] == [-720.0, -450.0]
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([9999]), 1, out, 1) == 3
+    assert "no variable has value reference 9999" in lib.errors()
+    ints = (lib.ct.c_int32 * 1)()
+    assert lib.call("fmi3GetInt32", i, lib.vrs([vrs["x_cw"]]), 1, ints, 1) == 3
+    assert "x_cw (value reference" in lib.errors()
+    assert lib.call("fmi3GetInt32", i, lib.vrs([vrs["n_sub"]]), 1, ints, 1) == 0 and ints[0] == 3
+    for name in ("fmi3GetFloat32", "fmi3GetInt8", "fmi3GetUInt64", "fmi3SetInt16"):
+        assert lib.call(name, i, lib.vrs([vrs["n_sub"]]), 1, out, 1) == 3
+        assert "is of type Int32, not" in lib.errors()
+        assert lib.call(name, i, lib.vrs([]), 0, out, 0) == 0  # nothing asked, nothing wrong
+    sizes = (lib.ct.c_size_t * 1)()
+    assert lib.call("fmi3GetBinary", i, lib.vrs([vrs["x_cw"]]), 1, sizes, out, 1) == 3
+    assert "not Binary" in lib.errors()
+    assert lib.call("fmi3SetFloat64", i, lib.vrs([vrs["time"]]), 1, out, 1) == 3
+    assert "independent variable" in lib.errors()
+    # the damper table is fixed once initialised: refused at that call, and the table stays
+    assert lib.call("fmi3SetFloat64", i, lib.vrs([vrs["damper_force"]]), 1, lib.float64([1.0] * 11), 11) == 3
+    assert "damper_force is a fixed parameter" in lib.errors()
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([vrs["damper_force"]]), 1, out, 11) == 0 and out[0] == -720.0
+    lib.call("fmi3FreeInstance", i)
+
+
+def test_fmi3_arrays_are_set_and_read_back_exactly_before_initialisation(plant3):
+    lib, token, vrs = plant3
+    inst = lib.instantiate(token)
+    i = lib.inst(inst)
+    table = [-800.0, -450.0, -225.0, -90.0, -45.0, 0.0, 40.0, 75.0, 160.0, 300.0, 0.1 + 0.2]
+    assert lib.call("fmi3SetFloat64", i, lib.vrs([vrs["damper_force"], vrs["m_c"]]), 2,
+                    lib.float64([*table, 100.0]), 12) == 0, lib.errors()
+    out = lib.float64([0.0] * 12)
+    assert lib.call("fmi3GetFloat64", i, lib.vrs([vrs["m_c"], vrs["damper_force"]]), 2, out, 12) == 0
+    assert list(out) == [100.0, *table]
+    assert lib.call("fmi3SetFloat64", i, lib.vrs([vrs["damper_force"]]), 1,
+                    lib.float64([*table[:10], float("nan")]), 11) == 3
+    assert "nan is not a finite number" in lib.errors()
+    lib.call("fmi3FreeInstance", i)
+
+
+def test_fmi3_a_step_that_is_not_a_whole_multiple_of_1_ms_is_refused_and_a_right_one_goes_on(plant3):
+    lib, token, vrs = plant3
+    inst = _started3(lib, token)
+    st, event, terminate, early, last = lib.do_step(inst, 0.0, 1.5e-3)
+    assert (st, event, terminate, early, last) == (2, False, True, False, 0.0)
+    assert "is not a whole multiple of the model step dt = 0.001 s" in lib.errors()
+    assert lib.do_step(inst, 0.0, 1e-3) == (0, False, False, False, 1e-3)
+    t = lib.float64([0.0])
+    assert lib.call("fmi3GetFloat64", lib.inst(inst), lib.vrs([vrs["time"]]), 1, t, 1) == 0 and t[0] == 1e-3
+    lib.call("fmi3FreeInstance", lib.inst(inst))
+
+
+def test_fmi3_unsupported_calls_dependencies_and_fmu_state(plant3):
+    lib, token, vrs = plant3
+    inst = _started3(lib, token)
+    i = lib.inst(inst)
+    for name in ("fmi3EnterEventMode", "fmi3EnterStepMode", "fmi3EnterConfigurationMode", "fmi3EvaluateDiscreteStates"):
+        assert lib.call(name, i) == 3
+        assert f"{name}: not supported by a co-simulation FMU without event mode" in lib.errors()
+    n = lib.ct.c_size_t(7)
+    assert lib.call("fmi3GetNumberOfVariableDependencies", i, vrs["F_dyn"], lib.ct.byref(n)) == 0 and n.value == 0
+    assert lib.call("fmi3GetNumberOfVariableDependencies", i, vrs["m_c"], lib.ct.byref(n)) == 3
+    assert "m_c (value reference 0) is not an output" in lib.errors()
+    state = lib.ct.c_void_p()
+    assert lib.call("fmi3GetFMUState", i, lib.ct.byref(state)) == 0
+    size = lib.ct.c_size_t()
+    assert lib.call("fmi3SerializedFMUStateSize", i, state, lib.ct.byref(size)) == 0 and size.value > 100
+    blob = (lib.ct.c_uint8 * size.value)()
+    assert lib.call("fmi3SerializeFMUState", i, state, blob, size) == 0
+    assert lib.do_step(inst, 0.0, 1e-3)[0] == 0
+    again = lib.ct.c_void_p()
+    assert lib.call("fmi3DeserializeFMUState", i, blob, size, lib.ct.byref(again)) == 0
+    assert lib.call("fmi3SetFMUState", i, again) == 0
+    assert lib.do_step(inst, 0.0, 1e-3)[0] == 0  # back at t = 0: the step from 0 is the next one again
+    foreign = lib.ct.create_string_buffer(64)
+    assert lib.call("fmi3SetFMUState", i, lib.ct.c_void_p(lib.ct.addressof(foreign))) == 3
+    assert "is not an FMU state of this instance" in lib.errors()
+    for s in (state, again):
+        assert lib.call("fmi3FreeFMUState", i, lib.ct.byref(s)) == 0
+    lib.call("fmi3FreeInstance", i)

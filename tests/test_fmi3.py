@@ -160,7 +160,9 @@ def test_fmpy_runs_each_fmi3_fmu_60_s_as_the_fmi2_one_with_its_defaults_and_at_1
         r3 = _fmpy(FMUS3 / f"{model}.fmu", stop_time=60.0, start_values=starts, **kw)
         r2 = _fmpy(FMUS2 / f"{model}.fmu", stop_time=60.0, start_values=starts, **kw)
         assert r3.dtype.names == r2.dtype.names
-        assert len(r3) == len(r2) and r3["time"][-1] == pytest.approx(60.0)
+        assert len(r3) == len(r2) > 900  # fmpy's default interval: 938 rows to 59.968 s, for FMI 2 alike
+        if kw:
+            assert len(r3) == 60001 and r3["time"][-1] == pytest.approx(60.0)
         for name in r2.dtype.names:
             np.testing.assert_array_equal(r3[name], r2[name], err_msg=f"{model}.{name} {kw}")
     if starts:
@@ -235,7 +237,7 @@ def test_a_plain_c_host_with_an_empty_environment_runs_each_fmi3_fmu_as_the_fmi2
 
         record.write_text(f"guid={md2.guid}\n{build_python_record()}")
     theirs = build.host_command(host2, f2, md2, 60.0, 1e-3, outputs=outs, inputs=INPUTS[model])
-    proc2 = subprocess.run(theirs, capture_output=True, text=True, timeout=600)
+    proc2 = subprocess.run(theirs, capture_output=True, text=True, timeout=600, env=BARE)  # the same BLAS kernel
     assert proc2.returncode == 0, proc2.stderr[-3000:]
     ref = pd.read_csv(io.StringIO(proc2.stdout))
     assert ours.shape == (60001, len(outs) + 1)
