@@ -103,11 +103,12 @@ def test_road_slave_reports_a_bad_csv(tmp_path):
 
 # --- the built FMUs -------------------------------------------------------------------
 
+@pytest.mark.parametrize("fmi", ["2", "3"])
 @pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
-def test_committed_fmu_is_fresh(slave):
-    fmu = fmu_path(slave.model)
+def test_committed_fmu_is_fresh(slave, fmi):
+    fmu = fmu_path(slave.model, ROOT / "fmus" / "fmi3" if fmi == "3" else None)
     assert fmu.is_file(), f"{fmu} missing: run 'suspension build-fmus'"
-    assert stale_files(fmu) == [], "stale FMU: run 'suspension build-fmus' and commit fmus/"
+    assert stale_files(fmu) == [], "stale FMU: run 'suspension build-fmus' and commit fmus/ and fmus/fmi3/"
 
 
 def test_loading_an_fmu_compiles_nothing_and_an_edited_source_still_takes_effect(tmp_path):

@@ -1,6 +1,7 @@
 """Checks of a built FMU against the sources: :func:`stale_files` (what a build of the current
 sources would bundle differently, the compiled modules, the runtime and the generated
-documentation included) and :func:`foreign_imports` (an import of anything but the standard
+documentation included; for an FMI 3 FMU of ``fmus/fmi3/`` also its binary and model description,
+:func:`.fmi3.fmi3_problems`) and :func:`foreign_imports` (an import of anything but the standard
 library, numpy, pythonfmu and the FMU's own bundle).
 """
 
@@ -63,7 +64,14 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
             problems.append(f"{rel}: differs from the source")
     for rel in sorted(set(have) - set(expected.files)):
         problems.append(f"{rel}: bundled in {fmu.name} but not needed by its slave")
-    return problems + documentation_problems(fmu, slave.script, slave.model, root, _digest_of(expected))
+    problems += documentation_problems(fmu, slave.script, slave.model, root, _digest_of(expected))
+    with zipfile.ZipFile(fmu) as z:
+        fmi3 = b'fmiVersion="3.0"' in z.read("modelDescription.xml")[:400]
+    if fmi3:
+        from .fmi3 import fmi3_problems
+
+        problems += fmi3_problems(fmu, root)
+    return problems
 
 
 def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) -> list[str]:
