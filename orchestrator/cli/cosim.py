@@ -8,6 +8,8 @@ from pathlib import Path
 
 from plant_fmu.errors import InputError
 
+from .fmi import add_fmi_option
+
 
 def apply_settings(system, items: list[str] | None) -> dict[str, object]:
     """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``.
@@ -218,7 +220,8 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.build import build_all
 
-    for p in build_all(Path(args.dest) if args.dest else None):
+    fmi = {"2": (2,), "3": (3,), "all": (2, 3)}[args.fmi]
+    for p in build_all(Path(args.dest) if args.dest else None, fmi=fmi):
         print(f"built {p}")
     return 0
 
@@ -295,6 +298,7 @@ def cmd_coupling(args: argparse.Namespace) -> int:
 def add_commands(sub) -> None:
     p = sub.add_parser("run", help="co-simulate a scenario with the FMUs: signals CSV + JSON sidecar")
     p.add_argument("scenario", help="scenario name (see 'suspension scenarios') or a scenario JSON file")
+    add_fmi_option(p)
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"), help="override the system's algorithm")
     p.add_argument("--set", action="append", metavar="INSTANCE.PARAM=VALUE",
                    help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
@@ -315,12 +319,15 @@ def add_commands(sub) -> None:
     p.set_defaults(func=cmd_plot)
 
     p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
-    p.add_argument("--dest", help="output folder, default fmus/ of the project")
+    p.add_argument("--dest", help="output folder, default fmus/ of the project (FMI 3: its fmi3/)")
+    p.add_argument("--fmi", choices=("2", "3", "all"), default="all",
+                   help="FMI versions to build: 2 (DEST), 3 (DEST/fmi3), all (default)")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
                                     "digest); --copy DIR copies them out")
     p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
+    add_fmi_option(p)
     p.set_defaults(func=cmd_fmus)
 
     p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp), an OSP "
