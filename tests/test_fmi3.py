@@ -24,11 +24,11 @@ from orchestrator.fmubuild.build import ROOT, RUNTIME_DIR, SLAVES
 from orchestrator.fmubuild.fmi3 import (
     PLATFORM,
     carries_runtime3,
-    fmi3_problems,
     model_description,
     runtime3_version,
     slave_class,
 )
+from orchestrator.fmubuild.freshness import fmi3_problems
 
 pytestmark = [pytest.mark.fmu, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="x86_64-linux runtime")]
 

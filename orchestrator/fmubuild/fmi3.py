@@ -10,8 +10,9 @@ bytecode, the runtime's probe and build record, ``documentation/``) with
 * ``binaries/x86_64-linux/<model>.so``: the FMI 3 face of the bundle's runtime
   (``fmu_glue/fmi3_runtime.c``, which includes ``fmi2_runtime.c``), compiled once per build.
 
-:func:`fmi3_problems` is the freshness check of such an FMU beyond what :func:`.freshness.stale_files`
-checks of the resources: its binary and its model description against the current sources.
+:func:`~orchestrator.fmubuild.freshness.fmi3_problems` is the freshness check of such an FMU beyond
+what :func:`~orchestrator.fmubuild.freshness.stale_files` checks of the resources: its binary and its
+model description against the current sources.
 """
 
 from __future__ import annotations
@@ -242,31 +243,3 @@ def fmi3_from_fmi2(fmu2: Path, script: str, model: str, dest: Path, binary: byte
                 out.writestr(info, data, zipfile.ZIP_DEFLATED)
         shutil.move(str(partial), str(target))
     return target
-
-
-# --- freshness --------------------------------------------------------------------------------
-
-def fmi3_problems(fmu: Path, root: Path = ROOT) -> list[str]:
-    """How the FMI 3 parts of ``fmu`` differ from a build of the current sources: its binary (the FMI 3
-    runtime of these C files) and its model description (what the declarations give)."""
-    from .build import SLAVES
-
-    fmu = Path(fmu)
-    slave = next((s for s in SLAVES if s.model == fmu.stem), None)
-    if slave is None:
-        return [f"{fmu}: not an FMU of this bundle"]
-    problems = []
-    version = carries_runtime3(fmu)
-    if version is None:
-        problems.append(f"{fmu.name}: binaries/{PLATFORM}/{fmu.stem}.so is not the bundle's FMI 3 runtime")
-    elif version != runtime3_version():
-        problems.append(f"{fmu.name}: its {PLATFORM} binary was compiled from other runtime sources (version "
-                        f"{version}, the sources give {runtime3_version()})")
-    with zipfile.ZipFile(fmu) as z:
-        have = z.read("modelDescription.xml")
-    md = fromstring(have)
-    expected = model_description(slave_class(slave.script, slave.model, root), md.get("instantiationToken") or "",
-                                 md.get("generationDateAndTime") or "")
-    if have != expected:
-        problems.append(f"{fmu.name}: modelDescription.xml differs from what the declarations give")
-    return problems

@@ -1,7 +1,7 @@
 """Checks of a built FMU against the sources: :func:`stale_files` (what a build of the current
 sources would bundle differently, the compiled modules, the runtime and the generated
 documentation included; for an FMI 3 FMU of ``fmus/fmi3/`` also its binary and model description,
-:func:`.fmi3.fmi3_problems`) and :func:`foreign_imports` (an import of anything but the standard
+:func:`fmi3_problems`) and :func:`foreign_imports` (an import of anything but the standard
 library, numpy, pythonfmu and the FMU's own bundle).
 """
 
@@ -14,10 +14,12 @@ import sys
 import tempfile
 import zipfile
 from pathlib import Path
+from xml.etree.ElementTree import fromstring
 
 from .build import ROOT, RUNTIME_DEPENDENCIES, SLAVES, Bundle, _digest_of, plan
 from .bytecode import bytecode_problems
 from .documentation import documentation_problems
+from .fmi3 import PLATFORM, carries_runtime3, model_description, runtime3_version, slave_class
 from .runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 
 
@@ -68,8 +70,6 @@ def stale_files(fmu: Path, root: Path = ROOT) -> list[str]:
     with zipfile.ZipFile(fmu) as z:
         fmi3 = b'fmiVersion="3.0"' in z.read("modelDescription.xml")[:400]
     if fmi3:
-        from .fmi3 import fmi3_problems
-
         problems += fmi3_problems(fmu, root)
     return problems
 
@@ -127,3 +127,29 @@ def foreign_imports(fmu: Path) -> list[str]:
                     continue
                 out.extend(f"{rel}: {m}" for m in mods if m.split(".")[0] not in allowed | private)
     return out
+
+
+# --- freshness --------------------------------------------------------------------------------
+
+def fmi3_problems(fmu: Path, root: Path = ROOT) -> list[str]:
+    """How the FMI 3 parts of ``fmu`` differ from a build of the current sources: its binary (the FMI 3
+    runtime of these C files) and its model description (what the declarations give)."""
+    fmu = Path(fmu)
+    slave = next((s for s in SLAVES if s.model == fmu.stem), None)
+    if slave is None:
+        return [f"{fmu}: not an FMU of this bundle"]
+    problems = []
+    version = carries_runtime3(fmu)
+    if version is None:
+        problems.append(f"{fmu.name}: binaries/{PLATFORM}/{fmu.stem}.so is not the bundle's FMI 3 runtime")
+    elif version != runtime3_version():
+        problems.append(f"{fmu.name}: its {PLATFORM} binary was compiled from other runtime sources (version "
+                        f"{version}, the sources give {runtime3_version()})")
+    with zipfile.ZipFile(fmu) as z:
+        have = z.read("modelDescription.xml")
+    md = fromstring(have)
+    expected = model_description(slave_class(slave.script, slave.model, root), md.get("instantiationToken") or "",
+                                 md.get("generationDateAndTime") or "")
+    if have != expected:
+        problems.append(f"{fmu.name}: modelDescription.xml differs from what the declarations give")
+    return problems
