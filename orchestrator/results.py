@@ -130,8 +130,47 @@ def check_space(path: Path, ticks: int, columns: int, fmt: str) -> None:
     if need > free:
         raise InputError(f"{path}: {ticks} ticks x {columns + 1} columns of {fmt} make about {need / 2**30:.3g} GiB, "
                          f"more than the {free / 2**30:.1f} GiB free on {Path(path).parent}; run shorter, record "
-                         "fewer signals"
+                         "fewer signals (--record) or fewer ticks (--every)"
                          f"{' or write --format parquet' if fmt == 'csv' else ''}")
+
+
+def select_columns(columns: Sequence[str], patterns: Sequence[str] | str | None, where: str = "--record"
+                   ) -> list[str]:
+    """The ``columns`` (``instance.variable``) that the glob ``patterns`` match, in the columns' order.
+
+    ``patterns``: shell-style globs (``plant.*``, ``controller.u_v``, ``*.F_dyn*``; case-sensitive),
+    a list or one comma-separated text; None or empty: every column. ``time`` is not among the
+    columns: a result always has it. A pattern that matches no column is refused, naming it and
+    the columns it could have meant.
+    """
+    import difflib
+    import fnmatch
+
+    if patterns is None:
+        return list(columns)
+    if isinstance(patterns, str):
+        patterns = patterns.split(",")
+    pats = [p.strip() for p in patterns if p.strip()]
+    if not pats:
+        raise InputError(f"{where}: give glob patterns over instance.variable, e.g. 'plant.*,controller.u_v'")
+    pats = [p for p in pats if p != "time"]  # always written
+    hit = set()
+    for pat in pats:
+        found = [c for c in columns if fnmatch.fnmatchcase(c, pat)]
+        if not found:
+            close = difflib.get_close_matches(pat, list(columns), n=3, cutoff=0.5)
+            hint = f"; did you mean {', '.join(close)}?" if close else ""
+            raise InputError(f"{where} {pat!r}: matches no recorded signal{hint} (the signals: "
+                             f"{', '.join(list(columns)[:6])}{', ...' if len(columns) > 6 else ''})")
+        hit.update(found)
+    return [c for c in columns if c in hit]
+
+
+def check_every(every: int, where: str = "--every") -> int:
+    """``every`` (record every N-th tick) as a whole number of at least 1."""
+    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
+        raise InputError(f"{where} {every!r}: needs a whole number of ticks, at least 1 (1: every tick)")
+    return int(every)
 
 
 def _temp_beside(path: Path) -> Path:
@@ -160,6 +199,12 @@ class ResultWriter:
 
     CSV values are the shortest decimal text that reads back as the same double (Arrow's
     formatter; ``pandas.read_csv`` reads them back bit for bit), ``time`` as ``tick * step``.
+
+    ``record``: glob patterns over the column names (:func:`select_columns`): only the columns
+    they match are written (``time`` always); ``every``: only every N-th tick, from tick 0
+    (ticks 0, N, 2N, ...; ``time`` still ``tick * step``). The other recorders of the run (the
+    KPIs) see every tick and column all the same. The sidecar's ``recorded`` says what was
+    written: the signals, ``every`` and the interval in s.
     Parquet holds float64 columns, one row group per block, and the sidecar's JSON in the
     file's key-value metadata (:data:`PARQUET_META_KEY`).
 
@@ -170,11 +215,15 @@ class ResultWriter:
     :meth:`discard` wait for every block handed over before they touch the file.
     """
 
-    def __init__(self, path: Path, fmt: str | None = None):
+    def __init__(self, path: Path, fmt: str | None = None, record: Sequence[str] | str | None = None,
+                 every: int = 1):
         self.path = Path(path)
         self.format = fmt or result_format(self.path)
         if self.format not in FORMATS:
             raise InputError(f"format {self.format!r} is not one of {', '.join(FORMATS)}")
+        self.record = record
+        self.every = check_every(every)
+        self._pick: list[int] | None = None  # indices of the columns of a block that are written (None: all)
         self.tmp: Path | None = None
         self.ticks = 0
         self.write_time_s = 0.0  # wall time spent formatting and writing (s)
@@ -194,10 +243,17 @@ class ResultWriter:
         ``tick * step`` goes first (the blocks then hold the other columns only)."""
         import pyarrow as pa
 
+        columns = list(columns)
+        keep = [c for c in columns if c != "time"]
+        if self.record:
+            keep = select_columns(keep, self.record)
+        if step is None and "time" in columns:
+            keep.insert(0, "time")
+        self._pick = None if keep == columns else [columns.index(c) for c in keep]
         self.tmp = _temp_beside(self.path)
         self._has_time = step is not None
-        self.step = float(step) if step is not None else 0.0
-        self.columns = (["time"] if self._has_time else []) + list(columns)
+        self.step = float(step) if step is not None else self.step
+        self.columns = (["time"] if self._has_time else []) + keep
         self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
         if self.format == "csv":
             import csv
@@ -222,9 +278,17 @@ class ResultWriter:
         self._raise_failed()
         t0 = time.perf_counter()
         rows = np.asarray(rows, dtype=np.float64)
-        arrays = [np.ascontiguousarray(rows[:, k]) for k in range(rows.shape[1])]  # copies: rows is reused
+        ticks = np.arange(first, first + len(rows))
+        if self.every > 1:  # ticks 0, N, 2N, ... of the run
+            skip = (-first) % self.every
+            rows, ticks = rows[skip::self.every], ticks[skip::self.every]
+            if len(rows) == 0:
+                self.write_time_s += time.perf_counter() - t0
+                return
+        picks = range(rows.shape[1]) if self._pick is None else self._pick
+        arrays = [np.ascontiguousarray(rows[:, k]) for k in picks]  # copies: rows is reused
         if self._has_time:
-            arrays.insert(0, np.arange(first, first + len(rows)) * self.step)
+            arrays.insert(0, ticks * self.step)
         table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._schema)
         self.write_time_s += time.perf_counter() - t0
         if self._thread is None:
@@ -274,8 +338,11 @@ class ResultWriter:
             self._thread = self._queue = None
 
     def write_frame(self, frame: pd.DataFrame, block_ticks: int = 2**15) -> None:
-        """A whole table (numeric columns, ``time`` among them) written in blocks."""
+        """A whole table (numeric columns, ``time`` among them, row ``m`` being tick ``m``) written in blocks."""
         values = frame.to_numpy(dtype=np.float64)
+        if "time" in frame.columns and len(frame) > 1:  # the interval the sidecar names
+            t = frame["time"].to_numpy(dtype=np.float64)
+            self.step = float(t[1] - t[0])
         self.open([str(c) for c in frame.columns])
         for i in range(0, len(values), block_ticks):
             self.block(i, values[i:i + block_ticks])
@@ -303,7 +370,10 @@ class ResultWriter:
             self.open([])
         self._drain()
         # write_time_s: the blocks' conversion in the run's thread and their writing in the writer's
+        signals = [c for c in self.columns if c != "time"]
         meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks,
+                "recorded": {"signals": signals, "patterns": _pattern_list(self.record), "every": self.every,
+                             "interval_s": self.every * self.step if self.step else None},
                 "write_time_s": self.write_time_s + self._thread_time_s}
         text = _sidecar_text(meta)
         self._close(meta)
@@ -339,6 +409,12 @@ class ResultWriter:
 
     def __exit__(self, *exc) -> None:
         self.discard()
+
+
+def _pattern_list(record: Sequence[str] | str | None) -> list[str] | None:
+    if not record:
+        return None
+    return [p.strip() for p in (record.split(",") if isinstance(record, str) else record) if p.strip()]
 
 
 def read_result(path: Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
@@ -392,13 +468,14 @@ def partial_path(path: Path) -> Path:
     return path.with_name(f"{path.stem}.partial{path.suffix}")
 
 
-def write_result(data: pd.DataFrame, path: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+def write_result(data: pd.DataFrame, path: Path, meta: Mapping[str, Any], record: Sequence[str] | str | None = None,
+                 every: int = 1) -> tuple[Path, Path]:
     """Write signals (CSV, or Parquet for a ``.parquet`` path) at full precision and ``<path>.json``
     beside it (meta, versions), each atomically (:class:`ResultWriter`).
 
     Both are prepared completely before the first rename, so a failure leaves the previous
-    pair in place."""
-    with ResultWriter(path) as w:
+    pair in place. ``record``, ``every``: the columns and ticks written (:class:`ResultWriter`)."""
+    with ResultWriter(path, record=record, every=every) as w:
         w.write_frame(data)
         return w.commit(meta)
 

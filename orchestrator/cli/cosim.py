@@ -94,7 +94,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     from orchestrator.cosim.execution import CoSimulationError, CoSimulationInterrupted, Execution
     from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, replace_controller, run_scenario
     from orchestrator.cosim.workarounds import signals_deferred
-    from orchestrator.results import FORMATS, ResultWriter, check_output, check_space, claim
+    from orchestrator.results import (
+        FORMATS,
+        ResultWriter,
+        check_every,
+        check_output,
+        check_space,
+        claim,
+        select_columns,
+    )
 
     own = own_controllers(args, repeatable=False)
     sc = load_scenario(args.scenario, stop_time=args.stop_time)
@@ -116,7 +124,9 @@ def cmd_run(args: argparse.Namespace) -> int:
               *(str(o.map_file) for o in own if o.map_file is not None)]
     check_output(out, inputs)
     n_steps = round(sc.stop_time / sc.system.step)
-    check_space(out, n_steps + 1, len(Execution(sc.system).columns()), fmt)
+    every = check_every(args.every)
+    recorded = select_columns(Execution(sc.system).columns(), args.record)  # before the run: a pattern matching nothing
+    check_space(out, n_steps // every + 1, len(recorded), fmt)
     reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
                  "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
     notes: list[str] = []
@@ -129,7 +139,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     def progress(t: float, stop: float) -> None:
         print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
 
-    with claim(out), ResultWriter(out, fmt) as writer:
+    with claim(out), ResultWriter(out, fmt, record=args.record, every=every) as writer:
         kpis = KpiRecorder(comfort=comfort)
         try:
             res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
@@ -160,12 +170,30 @@ def cmd_run(args: argparse.Namespace) -> int:
                           f"kept the signals in {part}", file=sys.stderr)
                     return 1
                 res.meta["kpis"] = kp
-                for k, v in kp.items():
-                    print(f"{k:<16}{v:.6g}")
+                print(format_kpis(kp))
             path, side = writer.commit(res.meta)
     print(f"wrote {path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0
+
+
+def format_kpis(kpis: dict[str, float]) -> str:
+    """The KPIs of a run, one a line: name, value (6 significant digits) and unit."""
+    from orchestrator.analysis.kpis import KPIS
+
+    units = {k.name: k.unit.replace("s2", "s²") for k in KPIS}
+    units["lift_off_share"] = "(share of the samples)"
+    return "\n".join(f"{k:<16}{v:<12.6g}{units.get(k, '')}".rstrip() for k, v in kpis.items())
+
+
+def add_record_options(p: argparse.ArgumentParser) -> None:
+    """``--record PATTERNS`` and ``--every N`` on ``p``: which signals and ticks go into the result file."""
+    p.add_argument("--record", metavar="PATTERNS",
+                   help="write only the signals these comma-separated glob patterns match, e.g. "
+                        "'plant.*,controller.u_v' (time always); the KPIs are computed from every signal all the same")
+    p.add_argument("--every", type=int, default=1, metavar="N",
+                   help="write every N-th tick only (ticks 0, N, 2N, ...; default 1: every tick); the KPIs are "
+                        "computed from every tick all the same")
 
 
 def cmd_scenarios(args: argparse.Namespace) -> int:
@@ -177,37 +205,69 @@ def cmd_scenarios(args: argparse.Namespace) -> int:
     return 0
 
 
-def cmd_plot(args: argparse.Namespace) -> int:
+def _result_columns(path: Path) -> list[str]:
+    """The column names of a result file (CSV or Parquet), read without its rows."""
     import pandas as pd
 
-    from orchestrator.report.figures import plot_columns
+    from orchestrator.results import FORMATS
+
+    suffix = path.suffix.lower()
+    if suffix not in FORMATS.values():
+        raise InputError(f"{path}: plot reads result files as CSV (.csv) or Parquet (.parquet), as 'run' and "
+                         f"'simulate' write them; {path.name} is neither")
+    if suffix == ".parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        try:
+            return list(pq.read_schema(path).names)
+        except (pa.ArrowException, OSError) as exc:
+            raise InputError(f"{path}: not a Parquet result file ({str(exc).splitlines()[0]})") from None
+    try:
+        return [str(c) for c in pd.read_csv(path, nrows=0).columns]
+    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        raise InputError(f"{path}: not a result table ({str(exc).splitlines()[0]})") from None
+
+
+def cmd_plot(args: argparse.Namespace) -> int:
+    """``suspension plot RESULT``: reads the header, then only the plotted columns (a long result is not held)."""
+    import pandas as pd
+
+    from orchestrator.report.figures import default_plot_columns, plot_columns
+    from orchestrator.results import check_output, claim, read_result, read_result_meta
 
     path = Path(args.result)
     if not path.is_file():
         raise InputError(f"{path}: no such file")
+    names = _result_columns(path)
+    if "time" not in names:
+        raise InputError(f"{path}: not a result table (needs a 'time' column; columns: {names[:8]})")
+    if args.columns:
+        cols = [c.strip() for c in args.columns.split(",") if c.strip()]
+        missing = [c for c in cols if c not in names]
+        if missing:
+            raise InputError(f"{path}: --columns: no column(s) {', '.join(missing)}; columns: "
+                             f"{', '.join(c for c in names if c != 'time')}")
+    else:
+        cols = default_plot_columns(names)
+    if not cols:
+        raise InputError(f"{path}: no signal to plot besides 'time'")
     try:
-        data = pd.read_csv(path)
-    except (pd.errors.ParserError, pd.errors.EmptyDataError, UnicodeDecodeError, ValueError) as exc:
+        data = read_result(path, ["time", *[c for c in cols if c != "time"]])
+    except (pd.errors.ParserError, UnicodeDecodeError, ValueError, OSError) as exc:
         raise InputError(f"{path}: not a result table ({str(exc).splitlines()[0]})") from None
-    if "time" not in data.columns or len(data) == 0:
-        raise InputError(f"{path}: not a result table (needs a 'time' column and rows; columns: "
-                         f"{list(data.columns)[:8]})")
-    numeric = [c for c in data.columns if pd.api.types.is_numeric_dtype(data[c])]
-    if "time" not in numeric:
-        raise InputError(f"{path}: column 'time' holds text, not seconds")
-    data = data[numeric]
-    from orchestrator.results import check_output, claim
-
-    cols = args.columns.split(",") if args.columns else None
+    if len(data) == 0:
+        raise InputError(f"{path}: not a result table (no rows)")
+    text = [c for c in data.columns if not pd.api.types.is_numeric_dtype(data[c])]
+    if text:
+        raise InputError(f"{path}: column {text[0]!r} holds text, not numbers")
     units = {}
     try:  # the units of the signals, from the FMUs the sidecar names (a plot without them is less helpful)
-        import json
-
         from orchestrator.checks.golden import signal_units
 
-        side = json.loads(path.with_suffix(".json").read_text(encoding="utf-8"))
-        units = signal_units(side.get("fmus", {}), [c for c in data.columns if c != "time"])
-    except (OSError, ValueError, AttributeError):
+        side = read_result_meta(path)
+        units = signal_units(side.get("fmus", {}), [c for c in cols if c != "time"])
+    except (OSError, ValueError, AttributeError, InputError):
         pass
     with claim(check_output(path.with_suffix(".png"), [path])):
         png = plot_columns(data, cols, path.with_suffix(".png"), path.stem, units=units)
@@ -304,13 +364,14 @@ def add_commands(sub) -> None:
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="signals as CSV (default) or Parquet (one row group per block of ticks, the sidecar in "
                         "the file's metadata); both at full precision")
+    add_record_options(p)
     p.set_defaults(func=cmd_run)
 
     p = sub.add_parser("scenarios", help="list the co-simulation scenarios")
     p.set_defaults(func=cmd_scenarios)
 
-    p = sub.add_parser("plot", help="plot a result CSV (time series) to PNG beside it")
-    p.add_argument("result", help="result CSV written by 'run' or 'simulate'")
+    p = sub.add_parser("plot", help="plot a result file (CSV or Parquet, time series) to PNG beside it")
+    p.add_argument("result", help="result file written by 'run' or 'simulate': .csv or .parquet")
     p.add_argument("--columns", help="comma-separated columns (default: a few key signals)")
     p.set_defaults(func=cmd_plot)
 

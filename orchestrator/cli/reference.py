@@ -168,11 +168,13 @@ def _compare(args: argparse.Namespace, plant: QuarterCarParameters, ctrls: dict,
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    from orchestrator.cli.cosim import format_kpis
     from orchestrator.reference.simulator import StateFeedback, simulate
-    from orchestrator.results import check_output, claim, partial_path, write_result
+    from orchestrator.results import check_every, check_output, claim, partial_path, select_columns, write_result
 
     out = Path(args.out)
     check_output(out, [args.csv] if getattr(args, "csv", None) else [])
+    every = check_every(args.every)
     if args.n_sub < 1:
         raise InputError(f"--n-sub {args.n_sub}: needs at least 1 sub-step")
     road = _road(args)
@@ -183,6 +185,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ctrl, cname = next(iter(_controllers(args.controller, plant).values())), args.controller
     with claim(out):
         res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
+        select_columns([c for c in res.data.columns if c != "time"], args.record)  # a pattern matching nothing
         kp = res.kpis()
         meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
                 "parameter_overrides": args.param or [], "n_sub": args.n_sub, "coupling": args.coupling,
@@ -195,13 +198,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
             part = partial_path(out)
             t_bad = float(res.data["time"].iloc[first]) if first < len(finite) else float(res.data["time"].iloc[-1])
             write_result(res.data.iloc[:first], part,
-                         {**meta, "error": f"diverged at t = {t_bad:g} s", "partial": True})
+                         {**meta, "error": f"diverged at t = {t_bad:g} s", "partial": True}, args.record, every)
             print(f"suspension: the simulation diverged at t = {t_bad:.6g} s (states no longer finite); kept the "
                   f"{first} finite ticks in {part}", file=sys.stderr)
             return 1
-        csv_path, side = write_result(res.data, out, meta)
-    for k, v in kp.items():
-        print(f"{k:<16}{v:.6g}")
+        csv_path, side = write_result(res.data, out, meta, args.record, every)
+    print(format_kpis(kp))
     print(f"wrote {csv_path} and {side} ({res.realtime_factor:.0f}x real time)")
     return 0
 
@@ -272,7 +274,11 @@ def add_commands(sub) -> None:
     p.add_argument("--gains", help="state-feedback gains k1,k2,k3,k4 instead of --controller")
     p.add_argument("--n-sub", type=int, default=None, help="RK4 sub-steps per 1 ms step")
     p.add_argument("--coupling", default="continuous", choices=("continuous", "held"))
-    p.add_argument("--out", default="results/run.csv", help="signals CSV, default results/run.csv")
+    p.add_argument("--out", default="results/run.csv",
+                   help="signals file, default results/run.csv; a .parquet name writes Parquet")
+    from orchestrator.cli.cosim import add_record_options
+
+    add_record_options(p)
     p.set_defaults(func=cmd_simulate)
 
     p = sub.add_parser("roads", help="list the named roads")

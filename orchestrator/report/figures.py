@@ -247,6 +247,12 @@ def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
 _KEY_SIGNALS = ("x_g", "xdd_c", "F_dyn", "x_cw", "F")
 
 
+def default_plot_columns(names: list[str]) -> list[str]:
+    """The columns ``suspension plot`` draws without ``--columns``: the key rig signals, else the first five."""
+    signals = [c for c in names if c != "time"]
+    return [c for c in signals if c.split(".")[-1] in _KEY_SIGNALS] or signals[:5]
+
+
 def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, title: str,
                  units: Mapping[str, str] | None = None) -> Path:
     """Stacked time series of ``columns`` of a result table (default: key rig signals), each
@@ -254,13 +260,12 @@ def plot_columns(data: pd.DataFrame, columns: list[str] | None, path: Path, titl
     plt = pyplot()
 
     if columns is None:
-        columns = [c for c in data.columns if c != "time" and c.split(".")[-1] in _KEY_SIGNALS] or \
-            [c for c in data.columns if c != "time"][:5]
+        columns = default_plot_columns(list(data.columns))
     missing = [c for c in columns if c not in data.columns]
     if missing:
         from plant_fmu.errors import InputError
 
-        raise InputError(f"{path.with_suffix('.csv')}: no column(s) {missing}; columns: {list(data.columns)}")
+        raise InputError(f"{path}: no column(s) {missing}; columns: {list(data.columns)}")
     fig, axes = plt.subplots(len(columns), 1, figsize=(10, 2.0 * len(columns) + 1), sharex=True, squeeze=False)
     for ax, col in zip(axes[:, 0], columns):
         ax.plot(data["time"], data[col], lw=1)
