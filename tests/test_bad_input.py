@@ -234,7 +234,10 @@ def test_divergence_of_the_passive_rig_stops_with_the_time(tmp_path):
     proc = _cli("run", "passive-bump", "--set", "plant.m_c=1e-6", "--out", str(tmp_path), cwd=tmp_path)
     _no_traceback(proc)
     assert proc.returncode == 1
-    assert "the model diverged" in proc.stderr and "co-simulation stopped at t = " in proc.stderr
+    assert "the model diverged" in proc.stderr and "co-simulation stopped" in proc.stderr
+    line = next(x for x in proc.stderr.splitlines() if "the model diverged" in x)
+    assert line.count(" t = ") == 1, line  # one time: the slave's, when the state left the plausible range
+    assert "plant: plant:" not in line and line.count("plant: ") == 1, line
 
 
 def test_a_step_too_coarse_for_the_plant_is_refused(tmp_path):

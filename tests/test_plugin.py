@@ -220,8 +220,8 @@ def test_a_refused_step_fails_the_test_with_the_fmus_message_and_time(pytester):
     result.assert_outcomes(failed=4)
     out = result.stdout.str()
     result.stdout.fnmatch_lines([
-        "E *Failed: cosim.run('passive-bump', set=*): co-simulation stopped at t = 0.5 s: *input u_v = nan is not "
-        "finite*",
+        "E *Failed: cosim.run('passive-bump', set=*): co-simulation stopped: *input u_v = nan is not "
+        "finite (at t = 0.5 s)*",
         "E *Failed: cosim.run('passive-bump', set={'plant.n_sub': 2.5}): set plant.n_sub = 2.5: needs a whole number",
     ])
     # each of the two items says it (the short summary may repeat it, as it does with CI=true)

@@ -139,13 +139,15 @@ def cmd_run(args: argparse.Namespace) -> int:
     def progress(t: float, stop: float) -> None:
         print(f"\r  {sc.name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
 
+    shown_progress = sys.stderr.isatty()
     with claim(out), ResultWriter(out, fmt, record=args.record, every=every) as writer:
         kpis = KpiRecorder(comfort=comfort)
         try:
-            res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
+            res = run_scenario(sc, progress=progress if shown_progress else None, recorders=[writer, kpis])
         except CoSimulationError as exc:
             with signals_deferred():  # a second signal waits until the partial result is whole
-                print(file=sys.stderr)
+                if shown_progress:
+                    print(file=sys.stderr)
                 kept = ""
                 if writer.ticks:
                     part, _ = writer.keep_partial({**reproduce, "error": str(exc), "failed_at_s": exc.time,
@@ -156,7 +158,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                     return 128 + exc.signum
                 return 1
         with signals_deferred():  # the run is done: a signal now waits until its result is whole
-            print(file=sys.stderr)
+            if shown_progress:
+                print(file=sys.stderr)  # ends the progress line
             kp = kpis.kpis
             res.meta.update(reproduce)
             res.meta["warnings"] = [*res.meta.get("warnings", []), *notes]

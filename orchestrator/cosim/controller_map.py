@@ -21,6 +21,11 @@ A *map* is a JSON file that says how a user's FMI 2.0 co-simulation FMU sits in 
     (:class:`~orchestrator.cosim.master.Connection`), which the SSP export writes as
     ``ssc:LinearTransformation``. Without ``as`` the output's unit decides; an output without a
     unit must say.
+``units``
+    The unit of an input or output of the FMU that its model description does not declare
+    (pythonfmu declares none): ``{"xd_c_hat": "m/s", "F_act": "N"}``. A unit the rig's FMUs
+    define; the coupling then converts as for a declared unit. A unit the FMU declares and a
+    different one in the map is refused, naming both.
 ``parameters``
     Start values of the FMU's parameters, typed as its variables.
 
@@ -62,7 +67,7 @@ CONTROLLER = "controller"
 #: The input that the controller's output drives.
 ACTUATOR_INPUT = ("actuator", "u_v")
 #: Fields of a map file.
-MAP_FIELDS = ("description", "inputs", "output", "parameters")
+MAP_FIELDS = ("description", "inputs", "output", "units", "parameters")
 #: What the output that drives the actuator may be.
 OUTPUT_KINDS = ("voltage", "force")
 
@@ -265,6 +270,62 @@ def _measured(ref: str) -> bool:
     return inst == "estimator" or var.endswith("_meas")
 
 
+class _WithUnit:
+    """A model variable seen with the unit a map states for it (the FMU declares none)."""
+
+    def __init__(self, var, unit: str):
+        self._var, self.unit = var, unit
+
+    def __getattr__(self, name: str):
+        return getattr(self._var, name)
+
+
+def _stated_units(raw: Any, where: str, own: OwnController, mine: Mapping[str, Any], mds: Mapping[str, Any],
+                  system, problems: list[str]) -> dict[str, tuple[str, Any]]:
+    """The map's ``units``: FMU variable -> (unit, a rig model description that defines it); problems appended."""
+    if raw is None:
+        return {}
+    if not isinstance(raw, dict) or not all(isinstance(k, str) and isinstance(u, str) for k, u in raw.items()):
+        problems.append(f"{where}: units: must be an object of input or output: \"unit\", e.g. "
+                        f"{{\"xd_c_hat\": \"m/s\", \"F_act\": \"N\"}}, got {json.dumps(raw)}")
+        return {}
+    from fmpy import read_model_description
+
+    defining: dict[str, Any] = {}
+    descriptions = list(mds.values())
+    if CONTROLLER in system.instances:  # the units of the controller being replaced are the rig's too
+        try:
+            descriptions.append(read_model_description(str(system.instances[CONTROLLER].fmu)))
+        except Exception:  # noqa: BLE001 - without it, the other FMUs' units
+            pass
+    for d in descriptions:
+        for u in getattr(d, "unitDefinitions", None) or []:
+            if u.baseUnit is not None:
+                defining.setdefault(u.name, d)
+    ports = [n for n, v in mine.items() if v.causality in ("input", "output") and v.type == "Real"]
+    out: dict[str, tuple[str, Any]] = {}
+    for name, unit in raw.items():
+        entry = f"{where}: units.{name}"
+        v = mine.get(name)
+        if v is None or v.causality not in ("input", "output") or v.type != "Real":
+            what = f"{own.fmu.name} has no variable {name!r}{_close(name, ports)}" if v is None else \
+                f"{name} is a {v.causality} {v.type} of {own.fmu.name}"
+            problems.append(f"{entry}: {what}; the map states units of its Real inputs and outputs "
+                            f"({', '.join(ports) or 'none'})")
+            continue
+        unit = unit.strip()
+        if unit not in defining:
+            problems.append(f"{entry}: unit {unit!r} is not one the rig knows{_close(unit, sorted(defining))} "
+                            f"(its units: {', '.join(sorted(defining))})")
+            continue
+        if v.unit and v.unit != unit:
+            problems.append(f"{entry}: the map says {unit} but {own.fmu.name} declares {name} in {v.unit}; "
+                            "leave it out of the map, or make them agree")
+            continue
+        out[name] = (unit, defining[unit])
+    return out
+
+
 def dc_gain_of(system, mds: Mapping[str, Any]) -> float:
     """The DC gain (N/V) of the system's actuator, from its FMU's start values and the system's parameters."""
     from orchestrator.cosim.fmu_parameters import actuator_dc_gain
@@ -316,6 +377,17 @@ def place_controller(system, own: OwnController):
     unknown = [k for k in data if k not in MAP_FIELDS]
     for k in unknown:
         problems.append(f"{where}: unknown entry {k!r}{_close(k, list(MAP_FIELDS))} (known: {', '.join(MAP_FIELDS)})")
+    stated = _stated_units(data.get("units"), where, own, mine, mds, system, problems)
+    by = f"{own.fmu.name}" + (f" (map {own.map_file.name})" if own.map_file is not None else "")
+
+    def unit_side(name: str):
+        """(model description, variable) that the unit conversion reads for the FMU's ``name``: the map's unit
+        where it states one."""
+        if name in stated:
+            unit, md_u = stated[name]
+            return md_u, _WithUnit(mine[name], unit)
+        return md, mine[name]
+
     old_feeds = {c.target[1]: ".".join(c.source) for c in system.connections if c.target[0] == CONTROLLER}
     old_out = [c.source[1] for c in system.connections
                if c.source[0] == CONTROLLER and c.target == ACTUATOR_INPUT]
@@ -378,16 +450,19 @@ def place_controller(system, own: OwnController):
             problems.append(f"{entry}: unknown signal {ref!r}: {inst} {what} {var!r}{_close(var, outs)} "
                             f"(its outputs: {', '.join(outs)})")
             continue
+        md_v, v_u = unit_side(name)
         try:
-            unit_conversion(mds[inst], src, md, v)
+            conv = unit_conversion(mds[inst], src, md_v, v_u)
         except InputError as exc:
-            problems.append(f"{entry}: {ref} [{src.unit or 'no unit'}] cannot feed {name} [{v.unit or 'no unit'}]: "
+            problems.append(f"{entry}: {ref} [{src.unit or 'no unit'}] cannot feed {name} [{v_u.unit or 'no unit'}]: "
                             f"{exc}")
             continue
         inputs[name] = ref
         if estimated and not _measured(ref):
             notes.append(f"{name} reads {ref}, a true state that the rig does not measure")
-        connections.append(Connection((inst, var), (CONTROLLER, name)))
+        # a unit the map states: its conversion is the connection's (the FMU declares none to convert by)
+        transform = conv if name in stated and not isinstance(conv, str) else None
+        connections.append(Connection((inst, var), (CONTROLLER, name), transform, stated_by=by))
 
     # the output that drives the actuator
     fmu_outputs = [n for n, v in mine.items() if v.causality == "output" and v.type == "Real"]
@@ -415,6 +490,9 @@ def place_controller(system, own: OwnController):
     transform = None
     if out is not None:
         v = mine.get(out)
+        md_out = md
+        if v is not None and out in stated:
+            md_out, v = unit_side(out)
         act_md = mds[ACTUATOR_INPUT[0]]
         u_v = next(x for x in act_md.modelVariables if x.name == ACTUATOR_INPUT[1])
         force = next((x for x in act_md.modelVariables if x.name == "F" and x.causality == "output"), None)
@@ -428,7 +506,7 @@ def place_controller(system, own: OwnController):
                 if target is None:
                     return False
                 try:
-                    unit_conversion(md, v, act_md, target)
+                    unit_conversion(md_out, v, act_md, target)
                 except InputError:
                     return False
                 return True
@@ -459,9 +537,12 @@ def place_controller(system, own: OwnController):
                     problems.append(f"{where}: output: a force needs the actuator's DC gain: {exc}")
                     kind = None
                 else:
-                    conv = unit_conversion(md, v, act_md, force) if v.unit else (1.0, 0.0)
+                    conv = unit_conversion(md_out, v, act_md, force) if v.unit else (1.0, 0.0)
                     a, b = conv if not isinstance(conv, str) else (1.0, 0.0)
                     transform = (a / dc, b / dc)
+            elif kind == "voltage" and out in stated:
+                conv = unit_conversion(md_out, v, act_md, u_v)
+                transform = conv if not isinstance(conv, str) else None
     # parameters
     params: dict[str, Any] = {}
     raw_params = data.get("parameters", {})
@@ -484,7 +565,7 @@ def place_controller(system, own: OwnController):
 
     assert out is not None and kind is not None
     connections.append(Connection((CONTROLLER, out), ACTUATOR_INPUT, transform,
-                                  (ACTUATOR_INPUT[0], dc) if kind == "force" else None))
+                                  (ACTUATOR_INPUT[0], dc) if kind == "force" else None, stated_by=by))
     instances = {n: copy.deepcopy(i) for n, i in system.instances.items()}
     instances[CONTROLLER] = InstanceSpec(CONTROLLER, own.fmu, params)
     placed = copy.copy(system)

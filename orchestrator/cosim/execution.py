@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import shutil
 import sys
 import tempfile
@@ -55,6 +56,10 @@ from .workarounds import (
 #: Largest table of recorded signals a run held in memory may allocate (bytes); longer runs are
 #: refused up front (a run streamed to recorders holds one block, whatever its length).
 MAX_RESULT_BYTES = int(float(os.environ.get("SUSPENSION_MAX_RESULT_GB", "4")) * 2**30)
+
+
+#: A slave's message that says when it failed ("... at t = 0.002 s: the model diverged").
+_NAMES_A_TIME = re.compile(r"\bat t = [-+0-9.eE]+ s\b")
 
 
 class CoSimulationError(RuntimeError):
@@ -155,12 +160,19 @@ class Execution:
             signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
             raise self._interrupted(signum) from None
         except (FMICallException, StepRefused) as exc:
-            msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
+            # the message of a slave, once: our FMUs name their instance themselves (for any host's log)
+            msgs = "; ".join(dict.fromkeys(m if m.startswith(f"{i}: ") else f"{i}: {m}"
+                                           for i, st, m in self.log if st >= 2))
             msgs = msgs or "no message from the slave"
             if "interrupted (KeyboardInterrupt)" in msgs:  # the signal landed inside a slave
                 raise self._interrupted(15 if stop_requested[-1:] == [15] else 2) from None
             t_fail, (partial, ticks) = self._t_done(), self._partial()
-            raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
+            # one time in the message: the slave's own where it names the time it failed at
+            when = "" if _NAMES_A_TIME.search(msgs) else f" at t = {t_fail:.6g} s"
+            who = f"{str(exc).partition(':')[0]}: "
+            if msgs.startswith(who) and msgs.count(who) == 1:  # the refusing slave's own message: named once
+                msgs = msgs[len(who):]
+            raise CoSimulationError(f"co-simulation stopped{when}: {exc} ({msgs})", t_fail,
                                     partial, ticks) from None
         finally:
             restore_signals()

@@ -31,6 +31,10 @@ class Connection:
     #: placed controller's force output, :func:`~orchestrator.cosim.controller_map.place_controller`);
     #: not part of the connection's identity (an exported SSP states the factor, read back equal)
     follows_dc_gain: tuple[str, float] | None = field(default=None, compare=False)
+    #: Who stated this connection's conversion, for its warnings: a controller map (``"Mine.fmu (map
+    #: mine.map.json)"``, :func:`~orchestrator.cosim.controller_map.place_controller`). The coupling then says
+    #: nothing per connection; the variables without a unit are named once for all that it stated.
+    stated_by: str | None = field(default=None, compare=False)
 
     def __str__(self) -> str:
         return f"{'.'.join(self.source)} -> {'.'.join(self.target)}"

@@ -143,6 +143,7 @@ def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[st
     conversions: dict[Connection, tuple[float, float]] = {}
     src = system.source
     fed = {c.target for c in system.connections}
+    unitless: dict[str, list[str]] = {}  # stated_by -> the variables of its FMU without a unit
     for c in system.connections:
         (si, sv), (ti, tv) = c.source, c.target
         svar = next(v for v in mds[si].modelVariables if v.name == sv)
@@ -160,10 +161,12 @@ def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[st
                     continue
                 if dc != stated:
                     a, b = a * stated / dc, b * stated / dc
-            conversions[c] = (a, b)
-            warnings.append(f"{src}: connection {c}: transformed x {a:.10g}"
-                            f"{f' + {b:.10g}' if b else ''} "
-                            f"({svar.unit or 'no unit'} -> {tvar.unit or 'no unit'}, as the system states)")
+            if (a, b) != (1.0, 0.0):
+                conversions[c] = (a, b)
+            if c.stated_by is None:
+                warnings.append(f"{src}: connection {c}: transformed x {a:.10g}"
+                                f"{f' + {b:.10g}' if b else ''} "
+                                f"({svar.unit or 'no unit'} -> {tvar.unit or 'no unit'}, as the system states)")
             continue
         try:
             conv = unit_conversion(mds[si], svar, mds[ti], tvar)
@@ -171,11 +174,18 @@ def coupling(system: System, mds: Mapping[str, Any]) -> tuple[list[str], list[st
             problems.append(f"{src}: connection {c}: {exc}")
             continue
         if isinstance(conv, str):
-            warnings.append(f"{src}: connection {c}: {conv}")
+            if c.stated_by is not None:
+                unitless.setdefault(c.stated_by, []).append(sv if not svar.unit else tv)
+            else:
+                warnings.append(f"{src}: connection {c}: {conv}")
         elif conv != (1.0, 0.0):
             conversions[c] = conv
-            warnings.append(f"{src}: connection {c}: converted {svar.unit} -> {tvar.unit} "
-                            f"(x {conv[0]:.10g}{f' + {conv[1]:.10g}' if conv[1] else ''})")
+            if c.stated_by is None:
+                warnings.append(f"{src}: connection {c}: converted {svar.unit} -> {tvar.unit} "
+                                f"(x {conv[0]:.10g}{f' + {conv[1]:.10g}' if conv[1] else ''})")
+    for who, names in unitless.items():  # one line for a controller of one's own, not one per connection
+        warnings.append(f"{who}: no unit for {', '.join(dict.fromkeys(names))}: values passed as they are "
+                        "(state them in the map's \"units\")")
     for name, md in mds.items():
         for v in md.modelVariables:
             if v.causality == "input" and (name, v.name) not in fed and (name, v.name) not in system.inputs:
