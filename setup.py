@@ -1,11 +1,14 @@
-"""The build's one hook: the committed FMUs of ``fmus/`` become package data of ``orchestrator``.
+"""The build's one hook: the committed FMUs of ``fmus/`` and the worked examples of ``examples/``
+become package data of ``orchestrator``.
 
 Everything else about the build is in ``pyproject.toml``. ``fmus/`` stays at the top of the
 repository (hosts and users take the FMUs from there); in a wheel (``pip install .``,
 ``python -m build``) they are installed as ``orchestrator/fmus/*.fmu``, where
 :func:`orchestrator.cosim.fmu_lookup.fmu_dirs` finds them. An editable install copies nothing:
 it runs from the checkout and finds the checkout's ``fmus/``. ``MANIFEST.in`` puts them into
-the sdist, so that a wheel built from the sdist carries them too.
+the sdist, so that a wheel built from the sdist carries them too. The examples (``examples/<name>/``,
+without what a build left in them) are installed as ``orchestrator/examples/<name>/``, where
+``suspension example NAME DIR`` copies one out (:mod:`orchestrator.cli.example`).
 """
 
 from pathlib import Path
@@ -15,17 +18,32 @@ from setuptools.command.build_py import build_py
 
 FMU_SOURCE = "fmus"  # folder of the repository, relative to this file
 FMU_PACKAGE = "orchestrator"  # installed as orchestrator/fmus/
+EXAMPLE_SOURCE = "examples"  # installed as orchestrator/examples/
+#: What a build or a run leaves in an example folder: not shipped.
+EXAMPLE_SKIP = ("build", "__pycache__", "results", ".pytest_cache")
 
 
 class build_py_with_fmus(build_py):
-    """``build_py`` whose data files include ``fmus/*.fmu`` under ``orchestrator/fmus/``."""
+    """``build_py`` whose data files include ``fmus/*.fmu`` under ``orchestrator/fmus/`` and the examples
+    under ``orchestrator/examples/``."""
 
     def _get_data_files(self):
         files = super()._get_data_files()
-        return [*files, *self._fmu_data_files()]
+        return [*files, *self._fmu_data_files(), *self._example_data_files()]
 
     def get_data_files_without_manifest(self):
-        return [*super().get_data_files_without_manifest(), *self._fmu_data_files()]
+        return [*super().get_data_files_without_manifest(), *self._fmu_data_files(), *self._example_data_files()]
+
+    def _example_data_files(self):
+        out = []
+        for folder in sorted(Path(EXAMPLE_SOURCE).glob("*/")):
+            files = sorted(str(p.relative_to(folder)) for p in folder.rglob("*")
+                           if p.is_file() and not set(p.relative_to(folder).parts) & set(EXAMPLE_SKIP)
+                           and p.suffix not in (".pyc", ".fmu"))
+            if files:
+                out.append((FMU_PACKAGE, str(folder),
+                            str(Path(self.build_lib, FMU_PACKAGE, EXAMPLE_SOURCE, folder.name)), files))
+        return out
 
     def _fmu_data_files(self):
         source = Path(FMU_SOURCE)

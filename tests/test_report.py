@@ -61,7 +61,33 @@ def test_findings_say_agrees_or_differs_with_the_reason():
     # the same with the skyhook keeping the bound: differs, and says why
     vals[("P1", "act-skyhook")]["F_dyn_rms"] = 350.0
     sky = next(x for x in findings(_table(vals)) if x.paper.startswith("Act.-Skyhook"))
-    assert not sky.agrees and sky.reason == "Act.-Skyhook keeps the rms bound"
+    assert not sky.agrees and sky.reason == ("Act.-Skyhook keeps the ‖F_dyn‖_rms bound that the paper has it break "
+                                             "(350.0 N ≤ 386.8 N)")
+
+
+def test_the_stronger_reason_comes_first():
+    # as on P1: SA-Skyhook 0.4 % more comfortable, and Act.-Skyhook within the F_dyn bound the paper has it break
+    runs = ("passive", "act-skyhook", "sa-skyhook", "sa-adaptive", "lqr")
+    vals = {("P1", r): {"xdd_c_comf_rms": c, "F_dyn_rms": 300.0}
+            for r, c in zip(runs, (1.0, 0.800, 0.7968, 0.9, 0.95))}
+    vals[("P1", "act-skyhook")]["F_dyn_rms"] = 380.0
+    sky = next(x for x in findings(_table(vals)) if x.paper.startswith("Act.-Skyhook"))
+    first, second = sky.reason.split("; ")
+    assert first == "Act.-Skyhook keeps the ‖F_dyn‖_rms bound that the paper has it break (380.0 N ≤ 386.8 N)"
+    assert second == "sa-skyhook is 0.4 % more comfortable than Act.-Skyhook (0.797 against 0.800 m/s²)"
+    # a benchmark far more comfortable outweighs the bound
+    vals[("P1", "sa-skyhook")]["xdd_c_comf_rms"] = 0.6
+    sky = next(x for x in findings(_table(vals)) if x.paper.startswith("Act.-Skyhook"))
+    assert sky.reason.startswith("sa-skyhook is 25.0 % more comfortable")
+
+
+def test_the_report_says_only_what_is_true_of_the_checks():
+    from orchestrator.report.section5 import agreement_sentence
+
+    assert agreement_sentence(4, 4) == "All 4 checks agree with the paper's trends."
+    assert agreement_sentence(3, 4) == "3 of 4 checks agree with the paper's trends; the one that differs says why."
+    assert agreement_sentence(1, 4) == "1 of 4 checks agree with the paper's trends; the 3 that differ say why."
+    assert "the others" not in agreement_sentence(4, 4)
 
 
 def test_adaptive_finding_names_the_violated_bound():
@@ -93,6 +119,12 @@ def test_on_gaussian_roads_min_F_dyn_reads_no_more_lift_off_than_passive():
     md = comparison_markdown(t, "P1")
     row = next(line for line in md.splitlines() if line.startswith("| lift-off [% of time]"))
     assert row == "| lift-off [% of time] | 0.40 | 0.30 | 0.60 ⚠ | ≤ passive |"
+    # min F_dyn is −F_stat for all three: its row carries no ⚠ (the lift-off row does), and the legend says why
+    row = next(line for line in md.splitlines() if line.startswith("| min F_dyn"))
+    assert "⚠" not in row and "read as lift-off ≤ passive (row below)" in row
+    assert "min F_dyn > −F_stat is read as no more lift-off than passive" in md
+    bump = comparison_markdown(t, "bump")  # the strict bound: the ⚠ on the row itself
+    assert "⚠" in next(line for line in bump.splitlines() if line.startswith("| min F_dyn"))
 
 
 @pytest.mark.slow

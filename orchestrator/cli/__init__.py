@@ -1,4 +1,5 @@
-"""Command line: ``suspension <command>``; ``suspension -h`` lists the commands.
+"""Command line: ``suspension <command>``; ``suspension -h`` lists the commands, ``--version`` says
+which package and which FMUs run.
 
 Thin: parses arguments, calls the library, prints. Errors in user input end with a
 one-line message naming the file or field and exit status 2, never a traceback.
@@ -15,13 +16,55 @@ from collections.abc import Sequence
 
 from plant_fmu.errors import InputError
 
-from . import cosim, design, reference, report, sweep
+from . import cosim, design, example, reference, report, sweep
+
+#: What ``suspension -h`` says first (plain text: the module's docstring is for Python readers).
+DESCRIPTION = ("The adaptive quarter-car suspension bundle: the five FMUs co-simulated, the reference simulator, "
+               "the design tools, the Section V report. 'suspension COMMAND -h' tells more of a command.")
+
+
+def version_text() -> str:
+    """What ``suspension --version`` prints: the package's version and where it runs from, the FMUs'
+    version(s) and where they are found."""
+    from importlib import metadata
+
+    import orchestrator
+
+    try:
+        version = metadata.version("adaptive-suspension")
+    except metadata.PackageNotFoundError:
+        from plant_fmu import __version__ as version
+    lines = [f"adaptive-suspension {version} ({os.path.dirname(orchestrator.__file__)}, Python "
+             f"{sys.version.split()[0]})"]
+    from orchestrator.fmubuild.inventory import bundled_fmus
+
+    entries = bundled_fmus()
+    found = [e for e in entries if e.path is not None]
+    versions = sorted({e.version for e in found})
+    folders = sorted({f"{e.path.parent}{f' ({e.origin})' if e.origin else ''}" for e in found})
+    if found:
+        lines.append(f"FMUs {', '.join(versions)} ({len(found)} of {len(entries)}) in {', '.join(folders)}")
+    missing = [e.model for e in entries if e.path is None]
+    if missing:
+        lines.append(f"not found: {', '.join(missing)} (suspension fmus says where it looked)")
+    return "\n".join(lines)
+
+
+class _Version(argparse.Action):
+    def __init__(self, option_strings, dest, **kwargs):
+        super().__init__(option_strings, dest, nargs=0, default=argparse.SUPPRESS, **kwargs)
+
+    def __call__(self, parser, namespace, values, option_string=None):
+        print(version_text())
+        parser.exit(0)
 
 
 def build_parser() -> argparse.ArgumentParser:
-    ap = argparse.ArgumentParser(prog="suspension", description=__doc__.splitlines()[0])
+    ap = argparse.ArgumentParser(prog="suspension", description=DESCRIPTION)
+    ap.add_argument("--version", action=_Version,
+                    help="print the package's version, the FMUs' version and where they are found, and exit")
     sub = ap.add_subparsers(dest="command", required=True)
-    for group in (report, reference, cosim, design, sweep):
+    for group in (report, reference, cosim, design, sweep, example):
         group.add_commands(sub)
     return ap
 

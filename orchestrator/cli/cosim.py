@@ -298,8 +298,12 @@ def cmd_fmus(args: argparse.Namespace) -> int:
 
 
 def cmd_export(args: argparse.Namespace) -> int:
+    from orchestrator.cli.extras import require_extra
     from orchestrator.cosim.scenarios import load_scenario, replace_controller
     from orchestrator.results import writing
+
+    if args.format == "fmu":  # before anything is written
+        require_extra("container", "suspension export --format fmu")
 
     own = own_controllers(args, repeatable=False)
     sc = load_scenario(args.scenario)

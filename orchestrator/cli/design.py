@@ -19,7 +19,11 @@ def _write_json(path: Path, data: dict, indent: int | None = 1) -> Path:
 
 
 def cmd_design(args: argparse.Namespace) -> int:
+    from orchestrator.cli.extras import require_extra
     from orchestrator.results import writing
+
+    # NSGA-II (pymoo; not for --from-search) and the CQLF (cvxpy with Clarabel)
+    require_extra("design", "suspension design", ("cvxpy", "clarabel") if args.from_search else None)
 
     with writing(Path(args.out), "design.json", [args.from_search] if args.from_search else []) as out:
         return _design(args, out)
@@ -91,7 +95,11 @@ def _design(args: argparse.Namespace, out: Path) -> int:
 
 
 def cmd_stability(args: argparse.Namespace) -> int:
+    from orchestrator.cli.extras import require_extra
     from orchestrator.results import writing
+
+    require_extra("design", "suspension stability", ("cvxpy", "clarabel") if args.solver.upper() == "CLARABEL"
+                  else ("cvxpy",))
 
     with writing(Path(args.out), f"circle_{args.gain_set}.png"):
         return _stability(args)
@@ -181,8 +189,11 @@ def cmd_tune_estimator(args: argparse.Namespace) -> int:
 
 
 def add_commands(sub) -> None:
+    from orchestrator.cli.timings import TIMINGS
+
     p = sub.add_parser("design", help="NSGA-II Pareto front of the LQR weights, then k_comf, k_safe, k_susp, "
-                                      "the classical LQR and the CQLF (full run about 10 min)")
+                                      f"the classical LQR and the CQLF (full run {TIMINGS['design']}; needs "
+                                      "'adaptive-suspension[design]')")
     p.add_argument("--road", default="P1")
     p.add_argument("--pop", type=int, default=200, help="individuals, default 200")
     p.add_argument("--generations", type=int, default=35, help="generations, default 35")
@@ -195,7 +206,8 @@ def add_commands(sub) -> None:
     p.add_argument("--write", action="store_true", help="ship the result as the 'redesigned' gain set")
     p.set_defaults(func=cmd_design)
 
-    p = sub.add_parser("stability", help="circle criterion and common quadratic Lyapunov function of a gain set")
+    p = sub.add_parser("stability", help="circle criterion and common quadratic Lyapunov function of a gain set "
+                                         "(needs 'adaptive-suspension[design]')")
     p.add_argument("--gain-set", default="paper", choices=("paper", "redesigned"))
     p.add_argument("--solver", default="CLARABEL", help="SDP solver for cvxpy, default CLARABEL")
     p.add_argument("--out", default="results", help="output folder for the Nyquist plot")
@@ -210,7 +222,7 @@ def add_commands(sub) -> None:
     p.set_defaults(func=cmd_interpolation)
 
     p = sub.add_parser("tune-estimator", help="tune the Kalman filters' covariances by differential evolution "
-                                              "(about 4 min)")
+                                              f"({TIMINGS['tune-estimator']})")
     p.add_argument("--maxiter", type=int, default=60)
     p.add_argument("--popsize", type=int, default=15)
     p.add_argument("--out", help="output JSON (default: the estimator's defaults, controller_fmu/data/)")

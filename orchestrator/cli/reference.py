@@ -288,7 +288,10 @@ def add_commands(sub) -> None:
     p.add_argument("--write", action="store_true", help="store the values in the road data")
     p.set_defaults(func=cmd_calibrate)
 
-    p = sub.add_parser("convergence", help="RK4 sub-step study against solve_ivp (slow: about 1 min a run)")
+    from orchestrator.cli.timings import TIMINGS
+
+    p = sub.add_parser("convergence", help=f"RK4 sub-step study against solve_ivp (slow: {TIMINGS['convergence']} "
+                                           "a run)")
     p.add_argument("--road", default="P1")
     p.add_argument("--substeps", default="1,2,4,8")
     p.add_argument("--controllers", default="passive,k_safe")

@@ -59,9 +59,11 @@ def _report(args: argparse.Namespace, roads: list[str], ctrls: list[str], own: l
 
 def add_commands(sub) -> None:
     from orchestrator.cli.cosim import add_controller_options
+    from orchestrator.cli.timings import TIMINGS
 
     p = sub.add_parser("report", help="Section V: every controller on the roads through the full co-simulation, "
-                                      "a Markdown report with figures (bump: about 1 min; --roads all: several)")
+                                      f"a Markdown report with figures (bump: {TIMINGS['report']}; --roads all: "
+                                      f"{TIMINGS['report-all']} on 2 cores)")
     p.add_argument("--roads", default="bump", help="comma-separated: bump, P1, P2, P1+25%%, or all (default bump)")
     p.add_argument("--controllers", default="all",
                    help="comma-separated: passive, act-skyhook, sa-skyhook, sa-adaptive, lqr, adaptive/paper, "

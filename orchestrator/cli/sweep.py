@@ -17,6 +17,9 @@ from plant_fmu.errors import InputError
 
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``suspension sweep SPEC.json --out DIR``: run every point not yet done, then (``--report``) the study report."""
+    from orchestrator.cli.extras import require_extra
+
+    require_extra("sweep", "suspension sweep")  # before anything is printed or written
     from orchestrator.sweep.registry import study_names
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import load_spec
@@ -127,7 +130,10 @@ def failure_summary(failed: pd.DataFrame, points: int, out: Path, show: int = 5)
 
 def cmd_study(args: argparse.Namespace) -> int:
     """``suspension study NAME --out DIR``: every sweep of the study with its report, then ``DIR/README.md``."""
+    from orchestrator.cli.extras import require_extra
     from orchestrator.results import writing
+
+    require_extra("sweep", "suspension study")
 
     out = Path(args.out)
     if out.exists() and not out.is_dir():

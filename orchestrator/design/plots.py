@@ -8,10 +8,11 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from orchestrator.report.figures import pyplot, save_figure
+from orchestrator.report.figures import CONTROLLER_COLORS, controller_color, pyplot, save_figure
 
-_MARK = {"k_comf": ("tab:green", "o"), "k_safe": ("tab:red", "s"), "k_susp": ("tab:purple", "D"),
-         "k_lqr": ("tab:orange", "^")}
+#: Colour (the controller's, as in every figure) and marker of each gain of the design.
+_MARK = {name: (CONTROLLER_COLORS[name], m) for name, m in (("k_comf", "o"), ("k_safe", "s"), ("k_susp", "D"),
+                                                             ("k_lqr", "^"))}
 
 
 def pareto_figure(design: dict, title: str = "Pareto front of the LQR weights"):
@@ -43,7 +44,7 @@ def pareto_figure(design: dict, title: str = "Pareto front of the LQR weights"):
         if breaks(passive):
             mark_broken(ax, passive["F_dyn_rms"], passive["xdd_c_comf_rms"], size=8)
         for name, kp in gains.items():
-            c, m = _MARK.get(name, ("tab:blue", "o"))
+            c, m = _MARK.get(name, (controller_color(name), "o"))
             ax.plot(kp["F_dyn_rms"], kp["xdd_c_comf_rms"], m, color=c, ms=10, mec="k", label=f"{name} (chosen)")
             if breaks(kp):
                 mark_broken(ax, kp["F_dyn_rms"], kp["xdd_c_comf_rms"], size=8)
@@ -146,6 +147,12 @@ def plot_interpolation(study: pd.DataFrame, design: dict | None, path: Path, F_s
 
 def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criterion (23)") -> Path:
     """Nyquist curves G(jω) of every gain and the line Re = -1/(d_c,max - d_c,min)."""
+    return save_figure(circle_figure(gains, plant, title), path)
+
+
+def circle_figure(gains: dict, plant=None, title: str = "Circle criterion (23)"):
+    """The circle-criterion figure as a matplotlib figure (see :func:`plot_circle`); each gain in its
+    controller's colour."""
     from orchestrator.design.stability import circle_criterion, circle_response
 
     plt = pyplot()
@@ -154,7 +161,7 @@ def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criter
     for name, k in gains.items():
         res = circle_criterion(k, plant)
         w, G = circle_response(k, plant, res.sector[0])
-        c = _MARK.get(name, ("tab:blue", "o"))[0]
+        c = controller_color(name)
         ax.plot(G.real, G.imag, color=c, lw=1.2, label=f"{name} (margin {res.margin:.2e} "
                 f"{'as ω → ∞' if np.isinf(res.frequency_hz) else f'at {res.frequency_hz:.1f} Hz'})")
         ax.plot(G.real, -G.imag, color=c, lw=0.6, ls=":")
@@ -173,4 +180,4 @@ def plot_circle(gains: dict, path: Path, plant=None, title: str = "Circle criter
     axr.grid(alpha=0.3, which="both")
     fig.suptitle(title)
     fig.tight_layout()
-    return save_figure(fig, path)
+    return fig

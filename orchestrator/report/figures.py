@@ -22,6 +22,67 @@ def pyplot():
     return plt
 
 
+# --- one colour per controller: the same in every figure -------------------------------------
+
+#: The colour of each controller of the paper, by every name it goes by (the report's, ``compare``'s, the
+#: gain names of the design): fixed, so that a controller has one colour in every figure and every run.
+CONTROLLER_COLORS: dict[str, str] = {
+    "passive": "#000000",
+    "adaptive/paper": "#1f77b4", "adaptive-lqr": "#1f77b4",  # the paper's controller, gains (36)-(38)
+    "act-skyhook": "#ff7f0e", "skyhook": "#ff7f0e",
+    "sa-skyhook": "#17becf",
+    "sa-adaptive": "#8c564b",
+    "lqr": "#bcbd22", "k_lqr": "#bcbd22",  # the classical LQR: k_lqr of the front
+    "adaptive/redesigned": "#e377c2",
+    "k_comf": "#2ca02c", "k_safe": "#d62728", "k_susp": "#9467bd",
+}
+#: The colours a controller of your own draws from, none of them one of the paper's.
+OWN_COLORS = ("#393b79", "#637939", "#8c6d31", "#843c39", "#7b4173", "#3182bd", "#e6550d", "#31a354",
+              "#756bb1", "#636363")
+#: Suffix of a run with the estimator in the loop (``compare --estimator``): the law's colour, darker.
+ESTIMATED_SUFFIX = "/est"
+
+
+def _darker(color: str, f: float = 0.6) -> str:
+    from matplotlib.colors import to_hex, to_rgb
+
+    return to_hex(tuple(f * c for c in to_rgb(color)))
+
+
+def _own_slot(name: str) -> int:
+    import hashlib
+
+    return int(hashlib.sha256(name.encode()).hexdigest(), 16) % len(OWN_COLORS)
+
+
+def controller_colors(names) -> dict[str, str]:
+    """The colour of each controller of ``names``: the paper's from :data:`CONTROLLER_COLORS`, a ``/est``
+    run the law's colour darker, any other (a controller of your own) from :data:`OWN_COLORS` by a hash
+    of its name, the next free one where two of them would share it (so the same names get the same
+    colours in every figure)."""
+    names = list(dict.fromkeys(names))
+    out: dict[str, str] = {}
+    for n in names:
+        base = n[:-len(ESTIMATED_SUFFIX)] if n.endswith(ESTIMATED_SUFFIX) else n
+        if base in CONTROLLER_COLORS:
+            out[n] = CONTROLLER_COLORS[base] if base == n else _darker(CONTROLLER_COLORS[base])
+    taken = set()
+    for n in sorted(x for x in names if x not in out):
+        slot = _own_slot(n)
+        for k in range(len(OWN_COLORS)):
+            c = OWN_COLORS[(slot + k) % len(OWN_COLORS)]
+            if c not in taken or k == len(OWN_COLORS) - 1:
+                break
+        taken.add(c)
+        out[n] = c
+    return {n: out[n] for n in names}
+
+
+def controller_color(name: str) -> str:
+    """The colour of one controller (:func:`controller_colors`)."""
+    return controller_colors([name])[name]
+
+
 # --- the mark of a broken bound: one convention for every figure ---------------------------
 
 #: ``gid`` of every artist that marks a broken bound (tests and readers find the marks by it).
@@ -131,14 +192,16 @@ def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: flo
     first = next(iter(runs.values()))
     t = first["time"].to_numpy()
     dt = float(t[1] - t[0])
-    fig, axes = plt.subplots(5, 1, figsize=(10, 11.5), sharex=True)
+    fig, axes = plt.subplots(5, 1, figsize=(12.5, 11.5), sharex=True)
     axes[0].plot(t, first["x_g"] * 100, color="0.3")
     axes[0].set_ylabel("road x_g [cm]")
     by_col = {"F_dyn": axes[2], "x_cw": axes[3], "F": axes[4]}
     broken = signal_broken_bounds(runs, F_stat, lift_off)
+    colors = controller_colors(runs)
     handles, labels = [], []
     for name, df in runs.items():
-        (line,) = axes[1].plot(t, comfort_filter(df["xdd_c"].to_numpy(), dt), lw=1)
+        (line,) = axes[1].plot(t, comfort_filter(df["xdd_c"].to_numpy(), dt), lw=1, color=colors[name],
+                               label=name)
         axes[2].plot(t, df["F_dyn"], lw=1, color=line.get_color())
         axes[3].plot(t, df["x_cw"] * 100, lw=1, color=line.get_color())
         axes[4].plot(t, df["F"], lw=1, color=line.get_color())
@@ -162,12 +225,12 @@ def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: flo
     axes[4].set_ylabel("F [N]")
     axes[4].set_xlabel("time [s]")
     handles.append(bound_mark_handle(""))
-    labels.append(bound_mark_label(F_stat, lift_off, width=70))
-    axes[1].legend(handles, labels, loc="upper right", fontsize=7.5)
+    labels.append(bound_mark_label(F_stat, lift_off, width=34))
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 0.74, 1))  # the legend right of the axes, off the data
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.745, 0.95), fontsize=7.5)
     return fig
 
 
@@ -189,14 +252,15 @@ def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, l
     symbol = {k.name: k.symbol for k in KPIS}
     runs = [r for r in dict.fromkeys(table["run"]) if r != "passive"]
     kpis = [k for k in KPIS if k.name not in ("F_rms", "F_max_abs", "P_plus_rms")]
-    fig, ax = plt.subplots(figsize=(10, 5))
+    fig, ax = plt.subplots(figsize=(13, 5))
     width = 0.8 / max(1, len(runs))
     x = np.arange(len(kpis))
+    colors = controller_colors(runs)
     handles, labels = [], []
     for i, run in enumerate(runs):
         sub = table[table["run"] == run].set_index("kpi")
         heights = np.array([100 * sub.loc[k.name, "gain"] for k in kpis], dtype=float)
-        bars = ax.bar(x + i * width, heights, width)
+        bars = ax.bar(x + i * width, heights, width, color=colors[run], label=run)
         bad = [j for j, k in enumerate(kpis) if sub.loc[k.name, "within"] is False]
         mark_broken(ax, x[bad] + i * width, np.nan_to_num(heights[bad]), size=8)
         every = [k for k in sub.index if sub.loc[k, "within"] is False and k in symbol]
@@ -206,11 +270,11 @@ def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, l
     ax.axhline(0, color="k", lw=0.8)
     ax.set_ylabel("gain P_g vs passive [%]")
     handles.append(bound_mark_handle("", size=8))
-    labels.append(bound_mark_label(F_stat, lift_off, width=60) + " (at the bar's end)")
-    ax.legend(handles, labels, fontsize=7.5)
+    labels.append(bound_mark_label(F_stat, lift_off, width=34) + " (at the bar's end)")
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title)
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0, 0.75, 1))  # the legend right of the axes, off the bars
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.755, 0.93), fontsize=7.5)
     return fig
 
 
@@ -225,23 +289,49 @@ def plot_gains(table: pd.DataFrame, path: Path, title: str, F_stat: float | None
     return save_figure(gains_figure(table, title, F_stat, lift_off), path)
 
 
-def format_comparison(table: pd.DataFrame, F_stat: float) -> str:
-    """Text table: one row per KPI, value (gain %) per run, and bound violations."""
+#: Width of the console table of :func:`format_comparison` (characters): it wraps into blocks of runs.
+CONSOLE_WIDTH = 100
+
+
+def format_comparison(table: pd.DataFrame, F_stat: float, width: int = CONSOLE_WIDTH) -> str:
+    """Text table: one row per KPI with its unit and bound, value (gain %) per run, ``!`` where a bound is
+    violated; the runs in blocks of as many as fit ``width`` characters, each block with the KPI columns."""
     runs = list(dict.fromkeys(table["run"]))
     lim = bounds(F_stat)
-    head = f"{'KPI':<16}{'unit':<6}" + "".join(f"{r:>20}" for r in runs) + f"{'bound':>12}"
-    lines = [head, "-" * len(head)]
+    cells: dict[tuple[str, str], str] = {}
     for k in KPIS:
-        cells = []
         for r in runs:
             row = table[(table["run"] == r) & (table["kpi"] == k.name)].iloc[0]
-            flag = "!" if row["within"] is False else " "
-            g = "" if not np.isfinite(row["gain"]) else f" ({100 * row['gain']:+.1f}%)"
-            cells.append(f"{row['value']:.4g}{g}{flag}".rjust(20))
-        bound = f"{lim[k.name][0]} {lim[k.name][1]:.4g}" if k.name in lim else ""
-        lines.append(f"{k.symbol:<16}{k.unit:<6}" + "".join(cells) + f"{bound:>12}")
-    lines.append("(gain (41) against passive in brackets; ! = bound violated)")
-    return "\n".join(lines)
+            flag = "!" if row["within"] is False else ""
+            g = "" if r == "passive" or not np.isfinite(row["gain"]) else f" ({100 * row['gain']:+.1f}%)"
+            cells[k.name, r] = f"{row['value']:.4g}{g}{flag}"
+    label = {k.name: k.symbol for k in KPIS}
+    unit = {k.name: k.unit.replace("s2", "s²") for k in KPIS}
+    bound = {k.name: f"{lim[k.name][0]} {lim[k.name][1]:.4g}" if k.name in lim else "" for k in KPIS}
+    w_kpi = max(len(v) for v in label.values()) + 1
+    w_unit = max(len(v) for v in unit.values()) + 1
+    w_bound = max(len(v) for v in bound.values()) + 2
+    w_run = {r: max(len(r), *(len(cells[k.name, r]) for k in KPIS)) + 2 for r in runs}
+    blocks: list[list[str]] = [[]]
+    room = width - w_kpi - w_unit - w_bound
+    for r in runs:
+        if blocks[-1] and sum(w_run[x] for x in blocks[-1]) + w_run[r] > room:
+            blocks.append([])
+        blocks[-1].append(r)
+    per = -(-len(runs) // len(blocks))  # as many blocks, evenly filled where they fit
+    even = [runs[i:i + per] for i in range(0, len(runs), per)]
+    if len(even) == len(blocks) and all(sum(w_run[x] for x in b) <= room for b in even):
+        blocks = even
+    out = []
+    for block in blocks:
+        head = f"{'KPI':<{w_kpi}}{'unit':<{w_unit}}{'bound':<{w_bound}}" + "".join(f"{r:>{w_run[r]}}" for r in block)
+        out += [head, "-" * len(head)]
+        for k in KPIS:
+            out.append(f"{label[k.name]:<{w_kpi}}{unit[k.name]:<{w_unit}}{bound[k.name]:<{w_bound}}"
+                       + "".join(f"{cells[k.name, r]:>{w_run[r]}}" for r in block))
+        out.append("")
+    out.append("(gain (41) against passive in brackets; ! = bound violated)")
+    return "\n".join(out)
 
 
 _KEY_SIGNALS = ("x_g", "xdd_c", "F_dyn", "x_cw", "F")

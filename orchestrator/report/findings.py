@@ -140,11 +140,21 @@ def findings(t: pd.DataFrame, own: Sequence[str] = ()) -> list[Finding]:
         best = min(comfort, key=comfort.get)
         f_sky = _v(t, "P1", "act-skyhook", "F_dyn_rms")
         ok = best == "act-skyhook" and f_sky > F_STAT_DEFAULT / 3
+        # the reasons, the strongest first: a bound the paper has broken and we keep is a difference in kind
+        # (weight 1); a benchmark more comfortable is one of degree, weighed by its lead (10 % weighs as much)
+        reasons: list[tuple[float, str]] = []
+        if f_sky <= F_STAT_DEFAULT / 3:
+            reasons.append((1.0, f"Act.-Skyhook keeps the ‖F_dyn‖_rms bound that the paper has it break "
+                                 f"({f_sky:.1f} N ≤ {F_STAT_DEFAULT / 3:.1f} N)"))
+        if best != "act-skyhook":
+            lead = 1.0 - comfort[best] / comfort["act-skyhook"]
+            reasons.append((lead / 0.1, f"{best} is {100 * lead:.1f} % more comfortable than "
+                                                   f"Act.-Skyhook ({comfort[best]:.3f} against "
+                                                   f"{comfort['act-skyhook']:.3f} m/s²)"))
         out.append(Finding("P1", "Act.-Skyhook: best comfort of the benchmarks, but violates the ‖F_dyn‖_rms bound",
                            f"best benchmark comfort: {best}; Act.-Skyhook ‖F_dyn‖_rms = {f_sky:.1f} N "
                            f"(bound {F_STAT_DEFAULT / 3:.1f} N)", ok,
-                           "" if ok else (f"{best} is more comfortable" if best != "act-skyhook"
-                                          else "Act.-Skyhook keeps the rms bound")))
+                           "; ".join(text for _, text in sorted(reasons, key=lambda r: -r[0]))))
         power = {r: _v(t, "P1", r, "P_plus_rms") for r in (*BENCHMARKS, *ADAPTIVE) if _has(t, "P1", r)}
         most = max(power, key=power.get)
         out.append(Finding("P1", "‖P⁺‖_rms: Act.-Skyhook 46.9 W (the most), LQR 17 W, adaptive 24.8 W",

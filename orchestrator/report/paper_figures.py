@@ -37,9 +37,10 @@ def _shade_band(ax) -> None:
 
 
 def _colors(names) -> dict[str, str]:
-    """One colour per run, the same in every figure: passive black, the others C0, C1, ..."""
-    others = [n for n in names if n != "passive"]
-    return {n: "k" if n == "passive" else f"C{others.index(n)}" for n in names}
+    """One colour per run, the same in every figure and every run (:func:`.figures.controller_colors`)."""
+    from orchestrator.report.figures import controller_colors
+
+    return controller_colors(names)
 
 
 def _db(h: np.ndarray) -> np.ndarray:
@@ -264,10 +265,10 @@ def spider_figure(table: pd.DataFrame, title: str = "Performance gains against p
         mark_broken(ax, theta[where], r[where])
 
     ring = np.linspace(0.0, 2 * np.pi, 361)
-    (passive_line,) = ax.plot(ring, np.zeros_like(ring), color="k", lw=2.2, zorder=3)
+    (passive_line,) = ax.plot(ring, np.zeros_like(ring), color=_colors(["passive"])["passive"], lw=2.2, zorder=3)
     for run, r in radii.iterrows():
         values = np.append(r.to_numpy(), r.iloc[0])
-        (line,) = ax.plot(closed, values, color=colors[run], lw=1.6, marker="o", ms=4, zorder=4)
+        (line,) = ax.plot(closed, values, color=colors[run], lw=1.6, marker="o", ms=4, zorder=4, label=run)
         ax.fill(closed, values, color=colors[run], alpha=0.10, zorder=2)
         entry(line, run, run)
     if "passive" in set(table["run"]):

@@ -20,6 +20,7 @@ import pandas as pd
 
 from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, gaussian_road
 from orchestrator.cosim.bundled import DESIGN_FILE  # the shipped redesign: its figure goes into the report
+from orchestrator.cosim.fmu_lookup import file_sha256
 from orchestrator.report.findings import Finding, findings, own_findings
 from orchestrator.report.runs import (
     ADAPTIVE,
@@ -64,6 +65,33 @@ def _md_table(frame: pd.DataFrame) -> str:
     return "\n".join(lines)
 
 
+def _map_name(own: dict) -> str:
+    """A controller's map as the report names it: its file name and checksum (no path of the user's machine)."""
+    if not own.get("map_file"):
+        return "by name" if own.get("map") is None else "given as data"
+    path = Path(own["map_file"])
+    digest = file_sha256(path)[:16] + "…" if path.is_file() else "not found now"
+    return f"`{path.name}` (SHA-256 `{digest}`)"
+
+
+def agreement_sentence(n_ok: int, n: int) -> str:
+    """How many of the paper's checks agree, said only as far as it is true."""
+    if n == 0:
+        return "No finding of the paper can be checked with these roads and controllers."
+    if n_ok == n:
+        return f"All {n} checks agree with the paper's trends." if n > 1 else "The one check agrees with the paper."
+    differ = n - n_ok
+    return (f"{n_ok} of {n} checks agree with the paper's trends; "
+            + ("the one that differs says why." if differ == 1 else f"the {differ} that differ say why."))
+
+
+#: The legend under each road's KPI table.
+TABLE_LEGEND = ("⚠: the run breaks the bound of that row. Gains (41) against passive in brackets.")
+LIFT_OFF_LEGEND = ("On this road (a Gaussian surrogate) min F_dyn > −F_stat is read as no more lift-off than "
+                   "passive: min F_dyn is −F_stat for every run that lifts the tire at all, so its row carries no "
+                   "⚠; the lift-off row does.")
+
+
 def comparison_markdown(t: pd.DataFrame, road: str) -> str:
     """One road's KPI table: a row per KPI, value (gain) per controller, ⚠ where a bound is violated."""
     sub = t[t["road"] == road]
@@ -74,12 +102,14 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
         for r in runs:
             x = sub[(sub["run"] == r) & (sub["kpi"] == k.name)].iloc[0]
             g = "" if not np.isfinite(x["gain"]) or r == "passive" else f" ({100 * x['gain']:+.1f} %)"
-            cells[r] = f"{x['value']:.4g}{g}{' ⚠' if x['within'] is False else ''}"
+            # on a Gaussian road min F_dyn's bound is the lift-off one: its mark goes on the lift-off row
+            flag = x["within"] is False and not (k.name == "F_dyn_min" and gaussian_road(road))
+            cells[r] = f"{x['value']:.4g}{g}{' ⚠' if flag else ''}"
         b = sub[sub["kpi"] == k.name].iloc[0]
         rel = "≤" if k.name != "F_dyn_min" else ">"
         cells["bound"] = "" if not np.isfinite(b["bound"]) else f"{rel} {b['bound']:.4g}"
         if k.name == "F_dyn_min" and gaussian_road(road):
-            cells["bound"] = "lift-off ≤ passive"
+            cells["bound"] = "read as lift-off ≤ passive (row below)"
         rows.append(cells)
     lift = sub[sub["kpi"] == "lift_off_share"]
     if len(lift):
@@ -90,7 +120,8 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
             cells[r] = "" if x.empty else f"{100 * x['value'].iloc[0]:.2f}{flag}"
         cells["bound"] = "≤ passive" if gaussian_road(road) else ""
         rows.append(cells)
-    return _md_table(pd.DataFrame(rows))
+    legend = TABLE_LEGEND + (" " + LIFT_OFF_LEGEND if gaussian_road(road) and len(lift) else "")
+    return _md_table(pd.DataFrame(rows)) + "\n\n" + legend
 
 
 def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: float = F_STAT_DEFAULT) -> dict:
@@ -133,8 +164,8 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
             drive = (f"`{o['output']}` [N] → `actuator.u_v` through the actuator's DC gain "
                      f"{o['dc_gain_N_per_V']:.3f} N/V" if o["output_as"] == "force"
                      else f"`{o['output']}` → `actuator.u_v`")
-            lines += [f"- `{n}`: `{o['fmu']}` (SHA-256 `{(o['fmu_sha256'] or '')[:16]}…`), map "
-                      f"`{o['map_file'] or 'by name'}`; inputs {feeds}; output {drive}"
+            lines += [f"- `{n}`: `{Path(o['fmu']).name}` (SHA-256 `{(o['fmu_sha256'] or '')[:16]}…`), map "
+                      f"{_map_name(o)}; inputs {feeds}; output {drive}"
                       + (f"; parameters {json.dumps(o['map'].get('parameters'))}" if o["map"] and
                          o["map"].get("parameters") else "") + "."]
             lines += [f"  - note: {note}" for note in dict.fromkeys(o["notes"])]
@@ -157,7 +188,7 @@ def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: f
     checks = [f for f in found if not f.verdict]
     n_ok = sum(1 for f in checks if f.agrees)
     lines += ["## The paper's findings and ours", "",
-              f"{n_ok} of {len(checks)} checks agree with the paper's trends; the others say why they differ."
+              agreement_sentence(n_ok, len(checks))
               + (" Each controller of your own is set against the paper's adaptive controller on every road."
                  if own else ""), "",
               _md_table(pd.DataFrame([{"road": f.topic, "paper": f.paper, "ours": f.ours,

@@ -138,7 +138,7 @@ def dask_client(workers: int = 2, scheduler: str | None = None) -> Iterator[Any]
     try:
         from distributed import Client, LocalCluster
     except ImportError:
-        raise InputError("sweeps run on Dask: pip install 'dask[distributed]' pyarrow") from None
+        raise InputError("sweeps run on Dask: pip install 'adaptive-suspension[sweep]'") from None
     if scheduler:
         try:
             client = Client(scheduler, timeout="20s")
