@@ -4,10 +4,10 @@
 damping of the chassis velocity while the tire is loaded near its static load, none when the
 dynamic wheel load reaches ``F_ref`` (by default the rig's static wheel load, 1160.5 N): a
 crude wheel-load guard in the spirit of the paper's SA-Ad. controller. The output is a force
-in N (pythonfmu writes no units, so the map says ``"as": "force"``); the master turns it into
-the actuator's voltage.
+in N (pythonfmu writes no units, so the map states them, ``"units"``, and says ``"as": "force"``);
+the master turns it into the actuator's voltage.
 
-Build it with ``python examples/own-controller/build.py`` (``GuardedSkyhook.fmu``). The module
+Build it with ``pythonfmu build -f guarded_skyhook_slave.py -d build`` (``build/GuardedSkyhook.fmu``). The module
 name is unique on purpose: every pythonfmu FMU of a co-simulation shares one interpreter and
 imports its slave module by that name.
 """
