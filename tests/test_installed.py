@@ -137,3 +137,38 @@ def test_the_readmes_first_command_pip_install_dot_then_report(tmp_path):
     _run([bin_dir / "suspension", "report"], folder, env)
     report = (folder / "results" / "report" / "report.md").read_text(encoding="utf-8")
     assert "bump" in report and (folder / "results" / "report" / "kpis.csv").is_file()
+
+
+def test_a_pip_user_builds_the_documented_controller_and_runs_it_without_a_warning(installed, empty):
+    """docs/own-controller.md from an installed wheel: the example copied out of the package, its pythonfmu
+    controller built with the chapter's command, run with its map (which states the units): no warning;
+    then three signals every 10 ms into Parquet, plotted; ``--version`` names the installed FMUs."""
+    bin_dir, own, env = installed
+    env = {**env, "PATH": os.pathsep.join([str(bin_dir), str(Path(sys.executable).parent), env.get("PATH", "")])}
+    suspension = bin_dir / "suspension"
+    assert (own / "orchestrator" / "examples" / "own-controller" / "guarded_skyhook_slave.py").is_file()
+    chapter = (ROOT / "docs" / "own-controller.md").read_text(encoding="utf-8")
+    build = next(line.split("#")[0].strip() for line in chapter.splitlines() if line.startswith("pythonfmu build"))
+    assert build == "pythonfmu build -f guarded_skyhook_slave.py -d build"
+    _run([suspension, "example", "own-controller", "my-controller"], empty, env)
+    work = empty / "my-controller"
+    _run(["bash", "-c", build], work, env)
+    proc = _run([suspension, "run", "est-bump", "--controller", "build/GuardedSkyhook.fmu", "--map",
+                 "guarded_skyhook.map.json"], work, env)
+    assert proc.stderr.strip() == ""  # no warning: the map states the units pythonfmu cannot declare
+    meta = json.loads((work / "results" / "est-bump+GuardedSkyhook.json").read_text())
+    assert meta["warnings"] == [] and meta["controller"]["map"]["units"]["F_act"] == "N"
+    assert "m/s²" in proc.stdout and meta["kpis"]["F_rms"] > 10  # KPIs with units; the controller acts
+
+    _run([suspension, "run", "est-bump", "--controller", "build/GuardedSkyhook.fmu", "--map",
+          "guarded_skyhook.map.json", "--format", "parquet", "--record", "plant.F_dyn,plant.x_cw,controller.*",
+          "--every", "10", "--out", "rec"], work, env)
+    script = ("import pandas as pd; d = pd.read_parquet('rec/est-bump+GuardedSkyhook.parquet'); "
+              "print(list(d.columns), len(d))")
+    assert _run([bin_dir / "python", "-c", script], work, env).stdout.strip() == \
+        "['time', 'plant.x_cw', 'plant.F_dyn', 'controller.F_act'] 301"
+    _run([suspension, "plot", "rec/est-bump+GuardedSkyhook.parquet"], work, env)
+    assert (work / "rec" / "est-bump+GuardedSkyhook.png").read_bytes()[:4] == b"\x89PNG"
+
+    version = _run([suspension, "--version"], empty, env).stdout
+    assert version.startswith("adaptive-suspension ") and str(own / "orchestrator" / "fmus") in version
