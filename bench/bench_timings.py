@@ -96,6 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     for r in rows:
         wall = measure(r)
         shown = f"{wall:.1f} s" if wall < 120 else f"{wall / 60:.1f} min"
+        wall = float(shown.split()[0]) * (60 if wall >= 120 else 1)  # "said as" rounds the number shown
         print(f"| `{r}` | {ROWS[r][0]} | {shown} | {said(wall)} |", flush=True)
         if said(wall) != TIMINGS[r]:
             moved.append(f"{r}: {said(wall)} (the help says {TIMINGS[r]})")

@@ -103,3 +103,40 @@ def test_every_package_and_data_file_is_installed():
               ("orchestrator", "data/scenarios/est-bump.json"),
               ("orchestrator", "data/systems/controlled_rig_estimated.json")}
     assert needed <= data
+
+
+def test_version_names_the_package_and_where_the_fmus_are(capsys):
+    from importlib import metadata
+
+    from orchestrator.fmubuild.inventory import bundled_fmus
+
+    with pytest.raises(SystemExit) as done:
+        main(["--version"])
+    assert done.value.code == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f"adaptive-suspension {metadata.version('adaptive-suspension')} (")
+    entries = bundled_fmus()
+    folder = entries[0].path.parent
+    assert lines[1] == f"FMUs {entries[0].version} (5 of 5) in {folder} ({entries[0].origin})"
+
+
+def test_the_kpis_are_printed_with_their_units(tmp_path, capsys):
+    assert main(["simulate", "--controller", "k_safe", "--out", str(tmp_path / "r.csv")]) == 0
+    lines = {line.split()[0]: line.split()[1:] for line in capsys.readouterr().out.splitlines() if line[:1].isalpha()
+             and not line.startswith("wrote")}
+    assert lines["xdd_c_comf_rms"][1] == "m/s²" and lines["F_dyn_rms"][1] == "N" and lines["x_cw_std"][1] == "m"
+    assert lines["P_plus_rms"][1] == "W"
+
+
+def test_an_example_is_copied_out_and_never_over_a_file(tmp_path, capsys):
+    dest = tmp_path / "mine"
+    assert main(["example", "own-controller", str(dest)]) == 0
+    from orchestrator.cli.example import example_files
+
+    folder, files = example_files("own-controller")
+    assert sorted(p.relative_to(dest) for p in dest.rglob("*") if p.is_file()) == files
+    assert (dest / "guarded_skyhook_slave.py").read_bytes() == (folder / "guarded_skyhook_slave.py").read_bytes()
+    (dest / "skyhook.c").write_text("mine")
+    capsys.readouterr()
+    assert main(["example", "own-controller", str(dest)]) == 2
+    assert "already holds" in capsys.readouterr().err and (dest / "skyhook.c").read_text() == "mine"

@@ -142,6 +142,16 @@ def test_every_controller_figure_and_table_of_the_report_shows_it(report):
     assert {"CSkyhook", "ours-again"} <= set(signals["run"])
 
 
+def test_the_report_names_a_users_files_by_name_and_checksum_not_by_their_paths(report):
+    from orchestrator.cosim.fmu_lookup import file_sha256
+
+    text = (report["dir"] / "report.md").read_text(encoding="utf-8")
+    assert str(report["tmp"]) not in text and str(report["skyhook"].parent) not in text
+    line = next(x for x in text.splitlines() if x.startswith("- `CSkyhook`:"))
+    assert line.startswith(f"- `CSkyhook`: `CSkyhook.fmu` (SHA-256 `{file_sha256(report['skyhook'])[:16]}…`), map "
+                           f"`sky.map.json` (SHA-256 `{file_sha256(report['map'])[:16]}…`)")
+
+
 def test_our_controller_passed_in_as_a_user_fmu_reproduces_the_paper_row_exactly(report):
     table = pd.read_csv(report["dir"] / "kpis.csv", dtype=str)
     ours = table[table["run"] == "adaptive/paper"].set_index("kpi")[["value", "gain", "within"]]

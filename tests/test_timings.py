@@ -75,3 +75,33 @@ def test_the_help_states_the_reports_timings_from_the_table_and_no_markup():
                                                (150, "about 3 min"), (436, "about 7 min"), (780, "about 13 min")])
 def test_said_rounds_as_the_table_says(seconds, text):
     assert said(seconds) == text
+
+
+def test_the_bench_measures_a_row_and_prints_it_as_the_table_has_it(tmp_path):
+    import shutil
+    import subprocess
+    import sys
+
+    if shutil.which("cc") is None:
+        pytest.skip("no C compiler")
+    proc = subprocess.run([sys.executable, str(ROOT / "bench" / "bench_timings.py"), "cloop-compile"], cwd=tmp_path,
+                          capture_output=True, text=True, timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    row = next(line for line in proc.stdout.splitlines() if line.startswith("| `cloop-compile`"))
+    cells = [c.strip() for c in row.strip("|").split("|")]
+    number, unit = cells[2].split()
+    assert unit == "s" and 0 < float(number) < 600
+    assert cells[3] == said(float(number))
+    assert cells[1] == _table_whats()["cloop-compile"]  # the bench's row is the table's row
+
+
+def _table_whats() -> dict[str, str]:
+    text = (ROOT / "docs" / "speed.md").read_text(encoding="utf-8").split("<!-- timings -->", 1)[1]
+    lines = [x for x in text.strip().splitlines()]
+    out = {}
+    for line in lines[2:]:
+        if not line.startswith("|"):
+            break
+        cells = [c.strip() for c in line.strip("|").split("|")]
+        out[cells[0].strip("`")] = cells[1]
+    return out
