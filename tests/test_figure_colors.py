@@ -103,7 +103,8 @@ def test_compares_legends_sit_off_the_data(figures, which):
     assert legends
     for legend in legends:
         box = legend.get_window_extent(renderer)
-        assert fig.bbox.contains(box.x0, box.y0) and fig.bbox.contains(box.x1, box.y1)  # whole, in the figure
+        margin = 0.01 * fig.bbox.width  # whole, in the figure, with room to spare for another dpi's text
+        assert box.x0 > margin and box.x1 < fig.bbox.width - margin and box.y0 > 0 and box.y1 < fig.bbox.height
         for ax in fig.axes:
             assert not box.overlaps(ax.get_window_extent(renderer)), (which, ax.get_ylabel())
 

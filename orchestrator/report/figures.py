@@ -225,12 +225,12 @@ def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: flo
     axes[4].set_ylabel("F [N]")
     axes[4].set_xlabel("time [s]")
     handles.append(bound_mark_handle(""))
-    labels.append(bound_mark_label(F_stat, lift_off, width=34))
+    labels.append(bound_mark_label(F_stat, lift_off, width=32))
     for ax in axes:
         ax.grid(alpha=0.3)
     fig.suptitle(title)
-    fig.tight_layout(rect=(0, 0, 0.74, 1))  # the legend right of the axes, off the data
-    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.745, 0.95), fontsize=7.5)
+    fig.tight_layout(rect=(0, 0, 0.73, 1))  # the legend right of the axes, off the data
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.735, 0.95), fontsize=7.5)
     return fig
 
 
@@ -270,11 +270,14 @@ def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, l
     ax.axhline(0, color="k", lw=0.8)
     ax.set_ylabel("gain P_g vs passive [%]")
     handles.append(bound_mark_handle("", size=8))
-    labels.append(bound_mark_label(F_stat, lift_off, width=34) + " (at the bar's end)")
+    import textwrap
+
+    labels.append("\n".join(textwrap.wrap(bound_mark_label(F_stat, lift_off, width=None) + " (at the bar's end)",
+                                           32)))
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title)
-    fig.tight_layout(rect=(0, 0, 0.75, 1))  # the legend right of the axes, off the bars
-    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.755, 0.93), fontsize=7.5)
+    fig.tight_layout(rect=(0, 0, 0.73, 1))  # the legend right of the axes, off the bars
+    fig.legend(handles, labels, loc="upper left", bbox_to_anchor=(0.735, 0.93), fontsize=7.5)
     return fig
 
 
