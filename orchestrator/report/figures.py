@@ -130,7 +130,7 @@ def bound_mark_label(F_stat: float | None = None, lift_off: bool = False, which=
 
     labels = bound_labels(F_STAT_DEFAULT if F_stat is None else F_stat, lift_off)
     text = f"{BOUND_MARK_TEXT}: " + ", ".join(labels[k] for k in (which or labels))
-    return "\n".join(textwrap.wrap(text, width)) if width else text
+    return "\n".join(textwrap.wrap(text, width, break_on_hyphens=False)) if width else text
 
 
 #: Where a broken bound is marked on a time series: bound → (signal, how its worst sample is found).
@@ -273,7 +273,7 @@ def gains_figure(table: pd.DataFrame, title: str, F_stat: float | None = None, l
     import textwrap
 
     labels.append("\n".join(textwrap.wrap(bound_mark_label(F_stat, lift_off, width=None) + " (at the bar's end)",
-                                           32)))
+                                           32, break_on_hyphens=False)))
     ax.grid(axis="y", alpha=0.3)
     ax.set_title(title)
     fig.tight_layout(rect=(0, 0, 0.73, 1))  # the legend right of the axes, off the bars
