@@ -111,6 +111,53 @@ class ControllerParameters:
         return cls(**gain_set(name), **kwargs)
 
 
+#: The plant data among the controller FMU's parameters: time constants and F_stat, friction
+#: (compensation); with the damper table strings ``damper_velocity`` and ``damper_force``.
+CONTROLLER_PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
+                           "friction_relative_force", "friction_relative_scaling")
+
+
+def controller_gains_of(values: Any) -> dict[str, list[float]]:
+    """The gains of the controller FMU's parameters ``values`` (by name): the ``k_*_1..4`` with
+    ``gain_set = 'custom'``, else the named set; k_* values set beside a named set would be
+    silently ignored, so they are refused."""
+    from .gains import GAIN_NAMES, GAIN_SET_NAMES
+
+    paper = gain_set("paper")  # the FMU's start values of the k_* parameters
+    given = {n: [float(values[f"{n}_{i}"]) for i in range(1, 5)] for n in GAIN_NAMES}
+    name = str(values["gain_set"])
+    if name == "custom":
+        return given
+    if name not in GAIN_SET_NAMES:
+        raise InputError(f"gain_set = {name!r}: known: {', '.join(GAIN_SET_NAMES)}, custom")
+    changed = [f"{n}_{i + 1}" for n in GAIN_NAMES for i in range(4) if given[n][i] != float(paper[n][i])]
+    if changed:
+        raise InputError(f"{', '.join(changed)} set while gain_set = {name!r}; set gain_set = 'custom' "
+                         "to use your own gains")
+    return {n: k.tolist() for n, k in gain_set(name).items()}
+
+
+def controller_parameters_of(values: Any) -> ControllerParameters:
+    """The controller parameter object from the AdaptiveSuspensionController FMU's parameters
+    (``values`` by name: ``law``, ``gain_set`` and the gains, the skyhook dampings, the friction
+    compensation, ``force_limit``, the scheduling's dead zones and slow gains, ``x_bar``, the plant
+    data of :data:`CONTROLLER_PLANT_FIELDS` and the damper table), as the controller FMU builds it:
+    its slave and the reference simulator both call this.
+
+    Raises the model's :class:`~plant_fmu.errors.InputError` naming the field."""
+    from plant_fmu.parameters import plant_parameters_of
+
+    p = values
+    plant = plant_parameters_of(p, CONTROLLER_PLANT_FIELDS)
+    wheel = replace(wheel_load_branch(plant), dead_zone=p["wheel_dead_zone"], gain_slow=p["wheel_gain_slow"])
+    defl = replace(deflection_branch(plant, p["x_bar"]), dead_zone=p["deflection_dead_zone"],
+                   gain_slow=p["deflection_gain_slow"])
+    return ControllerParameters(law=str(p["law"]), d_cp=p["d_cp"], d_sky=p["d_sky"],
+                                friction_compensation=bool(p["friction_compensation"]), plant=plant,
+                                actuator=ActuatorParameters(force_limit=p["force_limit"]), wheel_load=wheel,
+                                deflection=defl, **controller_gains_of(p))
+
+
 @dataclass
 class ControllerOutput:
     F_des: float

@@ -241,6 +241,10 @@ def _designed(role: str, plant: QuarterCarParameters, tuning: KalmanTuning, defa
     return f
 
 
+#: The estimators the estimator FMU's ``kind`` selects.
+ESTIMATOR_KINDS = ("two-filter", "single")
+
+
 @dataclass(frozen=True)
 class EstimatorParameters:
     """The estimator: ``kind`` is ``two-filter`` (the paper's) or ``single`` (baseline)."""
@@ -253,7 +257,7 @@ class EstimatorParameters:
     force_per_current: float = 100.0
 
     def __post_init__(self) -> None:
-        if self.kind not in ("two-filter", "single"):
+        if self.kind not in ESTIMATOR_KINDS:
             raise ParameterError(type(self).__name__, "kind", f"{self.kind!r} is not two-filter or single")
 
 

@@ -6,7 +6,7 @@ in :mod:`plant_fmu.parameters`), with no import beyond :mod:`math`, so that
 
 * the FMU slaves call them as they are (run-time imports: numpy and this package only), and
 * the reference simulator compiles the very same functions with numba
-  (:mod:`orchestrator._jit`), vectorised over batches.
+  (:mod:`orchestrator.reference._jit`), vectorised over batches.
 
 State (12): ``x = [x_c - x_w, ẋ_c, x_w - x_g, ẋ_w, x_lm1, x_lm2]``. Conventions (SPEC):
 damper velocity ``v_d = ẋ_w - ẋ_c`` (compression positive); the damper pushes the

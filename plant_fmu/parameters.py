@@ -16,6 +16,7 @@ has them all, the estimator and controller FMUs the ones they need.
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
@@ -237,12 +238,26 @@ PLANT_PARAMETERS = (
 )
 
 
-def plant_parameters_of(slave: Any, names: tuple[str, ...]) -> QuarterCarParameters:
-    """The plant parameter object from the attributes ``names`` of ``slave`` (an FMU slave holding
-    :data:`PLANT_PARAMETERS` as variables) and its damper table strings.
+def plant_parameters_of(values: Any, names: tuple[str, ...]) -> QuarterCarParameters:
+    """The plant parameter object from the parameters ``names`` and the damper table strings of
+    ``values``: a mapping by name, or an FMU slave holding :data:`PLANT_PARAMETERS` as variables.
 
     Raises the model's :class:`~plant_fmu.errors.InputError` naming the field.
     """
-    damper = DamperTable(parse_floats(slave.damper_velocity, "damper_velocity"),
-                         parse_floats(slave.damper_force, "damper_force"))
-    return QuarterCarParameters(**{n: getattr(slave, n) for n in names}, damper=damper)
+    get = values.__getitem__ if isinstance(values, Mapping) else lambda n: getattr(values, n)
+    damper = DamperTable(parse_floats(get("damper_velocity"), "damper_velocity"),
+                         parse_floats(get("damper_force"), "damper_force"))
+    return QuarterCarParameters(**{n: get(n) for n in names}, damper=damper)
+
+
+#: The LinearMotorActuator FMU's parameters its parameter object is made of.
+ACTUATOR_FIELDS = ("a11", "a12", "a21", "a22", "b1", "b2", "c1", "c2", "force_per_current")
+
+
+def actuator_parameters_of(values: Mapping[str, Any]) -> ActuatorParameters:
+    """The actuator parameter object from the actuator FMU's parameters :data:`ACTUATOR_FIELDS`
+    (``values`` by name), as the actuator FMU builds it: its slave and the reference simulator
+    both call this. Raises the model's :class:`~plant_fmu.errors.InputError` naming the field."""
+    p = values
+    return ActuatorParameters(A_lm=[[p["a11"], p["a12"]], [p["a21"], p["a22"]]], b_lm=[p["b1"], p["b2"]],
+                              c_lm=[p["c1"], p["c2"]], force_per_current=p["force_per_current"])

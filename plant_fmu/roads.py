@@ -445,7 +445,7 @@ def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data", dt
 
 
 def load_road(name: str, dt: float = DT) -> RoadSignal:
-    """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%), sampled at ``dt``."""
+    """A named road of ``plant_fmu/data/roads.json`` (bump, P1, P2, P1+25%), sampled at ``dt``."""
     _, where = _road_data()
     return road_from_spec(name, road_spec(name), where, dt)
 

@@ -44,11 +44,18 @@ def _no_traceback(proc: subprocess.CompletedProcess) -> None:
 # --- 1. a % in any text that reaches an FMU message ------------------------------------------
 
 def test_percent_in_a_parameter_gives_a_message_not_a_crash(tmp_path):
+    # refused before anything runs: a control law is one of the laws
     proc = _cli("run", "ideal-bump", "--set", "controller.law=%s%n%d%x", "--stop-time", "0.1",
                 "--out", str(tmp_path), cwd=tmp_path)
     _no_traceback(proc)
+    assert proc.returncode == 2
+    assert "'%s%n%d%x': is not one of passive" in proc.stderr  # printed as typed, no stack values
+    # refused by the FMU: its message goes through the FMI logger
+    proc = _cli("run", "ideal-bump", "--set", "plant.damper_velocity=%s%n%d%x", "--stop-time", "0.1",
+                "--out", str(tmp_path), cwd=tmp_path)
+    _no_traceback(proc)
     assert proc.returncode == 1
-    assert "'%s%n%d%x' is not one of passive" in proc.stderr  # printed as typed, no stack values
+    assert "'%s%n%d%x' is not a list of numbers" in proc.stderr
 
 
 def test_percent_in_a_csv_road_path_runs(tmp_path):
@@ -500,7 +507,8 @@ def test_road_errors_name_the_file_the_user_gave_never_the_fmus_folder(tmp_path)
     _no_traceback(proc)
     assert proc.returncode == 2 and f"road: {missing}: no such file" in proc.stderr
     proc = _cli("run", "passive-bump", "--set", "road.profile=P3", "--out", str(tmp_path / "o"), cwd=tmp_path)
-    assert proc.returncode == 2 and "road 'P3' is not defined" in proc.stderr and "suspension-cosim" not in proc.stderr
+    assert proc.returncode == 2 and "road.profile = 'P3': is not one of bump, P1" in proc.stderr
+    assert "suspension-cosim" not in proc.stderr
     # inside an FMU (any host, here our master without its check before the run): the user's path, and the
     # FMU's own data file by name, not the folder the host extracted it to
     from orchestrator.cosim.master import CoSimulationError, Execution

@@ -17,7 +17,8 @@ import pytest
 
 from orchestrator.analysis.kpis import KPI_NAMES
 from orchestrator.cosim.master import CoSimulationError, Execution, load_system, system_from_dict
-from orchestrator.cosim.scenarios import SYSTEM_DIR, load_scenario, reference_run, run_scenario
+from orchestrator.cosim.scenarios import SYSTEM_DIR, load_scenario, run_scenario
+from orchestrator.reference.setup import reference_run
 from plant_fmu.errors import InputError
 
 pytestmark = pytest.mark.fmu

@@ -68,13 +68,13 @@ def test_a_cosim_spec_names_the_missing_fmu_not_the_spec_field(tmp_path, no_fmus
 
 
 def test_set_and_upload_give_the_same_hint(no_fmus):
-    from orchestrator.cli.cosim import apply_settings
     from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.cosim.values import apply_settings
     from orchestrator.sweep.upload import upload_payload
 
     sc = load_scenario("passive-bump")
     with pytest.raises(master.MissingFMUError) as a:
-        apply_settings(sc.system, ["plant.m_c=100"])
+        apply_settings(sc.system, {"plant.m_c": "100"})
     with pytest.raises(master.MissingFMUError) as b:
         upload_payload("passive-bump")
     problems, _ = master.check_system(sc.system)

@@ -383,7 +383,7 @@ def test_a_sweep_runs_the_spec_with_its_controller_replaced(skyhook, tmp_path):
     sc.stop_time = 1.0
     sc.system.instances["controller"].parameters["F_max"] = 3000.0
     direct = run_scenario(sc)
-    from orchestrator.cosim.scenarios import result_kpis
+    from orchestrator.analysis.kpis import result_kpis
 
     assert row["xdd_c_comf_rms"] == result_kpis(direct.data, 1e-3)["xdd_c_comf_rms"]
     # an upload carries the FMU and the map inline; the worker's copy places it the same way
@@ -437,7 +437,7 @@ def test_the_c_skyhook_on_true_states_agrees_with_the_reference_simulator(skyhoo
     """The same law as a reference-simulator callback (F_des = -d_sky xd_c, turned into volts by the simulator's
     actuator model): the C FMU, its force through the connection's DC gain and the master agree with it."""
     from orchestrator.analysis.kpis import compute_kpis
-    from orchestrator.cosim.scenarios import result_kpis
+    from orchestrator.analysis.kpis import result_kpis
     from orchestrator.reference.simulator import simulate
     from plant_fmu.roads import load_road
 

@@ -8,7 +8,8 @@ import pytest
 
 from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPI_NAMES
 from orchestrator.cli import main
-from orchestrator.cosim.scenarios import result_kpis, run_scenario
+from orchestrator.analysis.kpis import result_kpis
+from orchestrator.cosim.scenarios import run_scenario
 from orchestrator.report.paper_figures import count_ink
 from orchestrator.report.section5 import (
     CONTROLLERS,

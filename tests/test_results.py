@@ -12,7 +12,8 @@ import pytest
 
 from orchestrator.analysis.kpis import KPI_NAMES, KpiStream, compute_kpis
 from orchestrator.cosim.master import CoSimulationError, Execution, Recorder
-from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, result_kpis
+from orchestrator.analysis.kpis import KpiRecorder, result_kpis
+from orchestrator.cosim.scenarios import load_scenario
 from orchestrator.results import PARQUET_META_KEY, ResultWriter, iter_result_blocks, read_result, read_result_meta
 
 pytestmark = pytest.mark.fmu

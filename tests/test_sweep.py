@@ -44,12 +44,11 @@ def _cli(argv: list[str], command: str = "sweep") -> int:
 
 def _single_run(scenario: str, settings: dict, stop_time: float) -> dict[str, float]:
     """What ``suspension run SCENARIO --set ... --stop-time`` computes, in this process."""
-    from orchestrator.cli.cosim import apply_settings
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis, run_scenario
+    from orchestrator.analysis.kpis import result_kpis
+    from orchestrator.cli.cosim import settings_of
+    from orchestrator.cosim.scenarios import load_scenario, run_scenario
 
-    sc = load_scenario(scenario)
-    apply_settings(sc.system, [f"{k}={v}" for k, v in settings.items()])
-    sc.stop_time = stop_time
+    sc = load_scenario(scenario, stop_time, settings_of([f"{k}={v}" for k, v in settings.items()]))
     return result_kpis(run_scenario(sc).data, sc.system.step)
 
 
@@ -383,8 +382,7 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
     from orchestrator.cosim.scenarios import load_scenario
     from orchestrator.reference.simulator import Passive, simulate
     from orchestrator.studies import write_study_report
-    from orchestrator.sweep.engines import reference_setup
-    from orchestrator.sweep.point import apply as apply_settings
+    from orchestrator.reference.setup import reference_setup
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 
@@ -408,8 +406,8 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
         missed = [m for m in str(row["differs"]).split(" | ") if m]
         assert len(missed) == row["checked"] - row["agree"]
     # P1 recalibrated per variant: the passive rig of the variant gives 320 N on the scaled road
-    sc = load_scenario("ideal-P1")
-    apply_settings(sc.system, {**base, "plant.friction_chassis_force": 20.0, "plant.friction_relative_force": 115.0})
+    sc = load_scenario("ideal-P1", settings={**base, "plant.friction_chassis_force": 20.0,
+                                             "plant.friction_relative_force": 115.0})
     road, _, plant, actuator, _ = reference_setup(sc.system, 4.0)
     scale = float(rows.loc[rows["variant"] == "Table I, compensated", "p1_scale"].iloc[0])
     d = simulate(road.scaled(scale), Passive(), plant, actuator, coupling="held").data

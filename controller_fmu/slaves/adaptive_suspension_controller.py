@@ -9,21 +9,22 @@ It is a sampled-data block at the model step ``dt``: a communication step of ``k
 
 from __future__ import annotations
 
-from dataclasses import replace
-
-from controller_fmu.adaptation import deflection_branch, wheel_load_branch
-from controller_fmu.controller import LAWS, ControllerParameters, SuspensionController
+from controller_fmu.controller import (
+    CONTROLLER_PLANT_FIELDS,
+    LAWS,
+    ControllerParameters,
+    SuspensionController,
+    controller_parameters_of,
+)
 from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
 from fmu_glue.declarations import Var
 from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import PLANT_PARAMETERS, ActuatorParameters, plant_parameters_of
+from plant_fmu.parameters import PLANT_PARAMETERS
 
 _C = ControllerParameters()
 _PAPER = gain_set("paper")
-# plant data the controller needs: time constants and F_stat, friction (compensation), damper table
-_PLANT_FIELDS = ("m_c", "m_w", "c_c", "c_w", "g", "friction_chassis_force", "friction_chassis_scaling",
-                 "friction_relative_force", "friction_relative_scaling")
+_PLANT_FIELDS = CONTROLLER_PLANT_FIELDS  # plant data the controller needs (and the damper table)
 _STATE = ("x_cw", "xd_c", "x_wg", "xd_w")
 
 
@@ -93,34 +94,11 @@ class AdaptiveSuspensionController(RigSlave):
 
     def initialize(self):
         try:
-            plant = plant_parameters_of(self, _PLANT_FIELDS)
-            wheel = replace(wheel_load_branch(plant), dead_zone=self.wheel_dead_zone, gain_slow=self.wheel_gain_slow)
-            defl = replace(deflection_branch(plant, self.x_bar), dead_zone=self.deflection_dead_zone,
-                           gain_slow=self.deflection_gain_slow)
-            gains = self._gains()
-            params = ControllerParameters(law=str(self.law), d_cp=self.d_cp, d_sky=self.d_sky,
-                                          friction_compensation=bool(self.friction_compensation), plant=plant,
-                                          actuator=ActuatorParameters(force_limit=self.force_limit),
-                                          wheel_load=wheel, deflection=defl, **gains)
+            params = controller_parameters_of({v.name: getattr(self, v.name) for v in _PARAMS})
         except InputError as exc:
             self.invalid(f"invalid parameter: {exc}")
             return
         self._params = params
-
-    def _gains(self) -> dict[str, list[float]]:
-        """The k_* parameters with ``gain_set = 'custom'``, else the named set; k_* values set
-        beside a named set would be silently ignored, so they are refused."""
-        given = {n: [float(getattr(self, f"{n}_{i}")) for i in range(1, 5)] for n in GAIN_NAMES}
-        name = str(self.gain_set)
-        if name == "custom":
-            return given
-        if name not in GAIN_SET_NAMES:
-            raise InputError(f"gain_set = {name!r}: known: {', '.join(GAIN_SET_NAMES)}, custom")
-        changed = [f"{n}_{i + 1}" for n in GAIN_NAMES for i in range(4) if given[n][i] != float(_PAPER[n][i])]
-        if changed:
-            raise InputError(f"{', '.join(changed)} set while gain_set = {name!r}; set gain_set = 'custom' "
-                             "to use your own gains")
-        return {n: k.tolist() for n, k in gain_set(name).items()}
 
     def step(self, current_time, step_size):
         if self._ctrl is None:  # one sample per model step dt, the inputs held over the communication step

@@ -12,8 +12,9 @@ from collections.abc import Sequence
 
 import pandas as pd
 
-from orchestrator.analysis.kpis import KPI_NAMES
-from orchestrator.cosim.scenarios import load_scenario, reference_run, result_kpis, run_scenario
+from orchestrator.analysis.kpis import KPI_NAMES, result_kpis
+from orchestrator.cosim.scenarios import load_scenario, run_scenario
+from orchestrator.reference.setup import reference_run
 
 
 def coupling_study(scenario: str = "actuator-open-loop", steps: Sequence[float] = (1e-3, 5e-4, 1e-4)) -> pd.DataFrame:

@@ -3,7 +3,8 @@
 Every KPI is computed by :func:`compute_kpis` from sampled signals, vectorised over any
 leading axes (a batch), so single runs, batches and co-simulation results are judged by
 the same code. :func:`kpi_table` adds the gain (41) against a passive run and the bound
-checks, as a tidy pandas table.
+checks, as a tidy pandas table. A co-simulation's KPIs: :func:`result_kpis` of its result
+table, or :class:`KpiRecorder` beside a streamed run.
 """
 
 from __future__ import annotations
@@ -332,7 +333,9 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
     ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
     (True/False, NA if no bound; :func:`kept_bounds`). A run that carries ``lift_off_share``
     gets a row of it too. With ``lift_off`` (a Gaussian surrogate road), min F_dyn is judged
-    as "no more lift-off than passive" (that row's ``bound`` is then passive's share).
+    as "no more lift-off than passive" on min F_dyn's row; the lift-off row shows passive's
+    share as its ``bound`` and has no verdict of its own (``within`` NA: the bound it reads is
+    min F_dyn's, counted once).
     """
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
@@ -353,7 +356,7 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
             rows.append({"run": run, "kpi": "lift_off_share", "symbol": "lift-off share", "unit": "-",
                          "value": float(values["lift_off_share"]), "gain": np.nan,
                          "bound": float(ref_lift) if ref_lift is not None else np.nan,
-                         "within": kept.get("F_dyn_min", pd.NA) if ref_lift is not None else pd.NA})
+                         "within": pd.NA})  # a reading of min F_dyn's bound, judged on that row
     return pd.DataFrame(rows)
 
 
@@ -369,3 +372,43 @@ def comparison_frame(table: pd.DataFrame) -> pd.DataFrame:
 def violations(table: pd.DataFrame) -> pd.DataFrame:
     """Rows of a tidy KPI table whose bound is violated."""
     return table[table["within"].eq(False)]
+
+
+#: Where the KPI signals live in a co-simulation result (instance.variable columns).
+KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_cw", "F": "actuator.F",
+               "v_act": "plant.v_act"}
+
+
+def result_kpis(data: pd.DataFrame, h: float) -> dict[str, float] | None:
+    """Every KPI of a co-simulation result table (step ``h`` in s), or None if it lacks the
+    plant/actuator columns of :data:`KPI_COLUMNS`."""
+    if not set(KPI_COLUMNS.values()) <= set(data.columns):
+        return None
+    return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
+
+
+class KpiRecorder:
+    """A recorder (:class:`~orchestrator.cosim.recording.Recorder`) that computes the KPIs of a
+    streamed run as its blocks go by (:class:`KpiStream`): :attr:`kpis` after the run, None if the
+    run lacks the plant/actuator signals. ``comfort=False`` leaves the comfort KPI out (a step the
+    comfort filter cannot represent)."""
+
+    def __init__(self, comfort: bool = True):
+        self.comfort = comfort
+        self._stream: KpiStream | None = None
+        self._index: list[int] = []
+
+    def open(self, columns, step: float) -> None:
+        if set(KPI_COLUMNS.values()) <= set(columns):
+            self._index = [list(columns).index(c) for c in KPI_COLUMNS.values()]
+            self._stream = KpiStream(step, comfort=self.comfort)
+
+    def block(self, first: int, rows) -> None:
+        if self._stream is not None:
+            self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
+
+    @property
+    def kpis(self) -> dict[str, float] | None:
+        if self._stream is None:
+            return None
+        return {k: float(v) for k, v in self._stream.result().items()}

@@ -217,7 +217,7 @@ def signal_units(fmus: Mapping[str, Any], signals: Sequence[str]) -> dict[str, s
     ``fmus`` is instance → FMU file (or the sidecar's ``{"file": ...}``); a signal whose FMU
     cannot be read or whose variable has no unit is left out.
     """
-    from fmpy import read_model_description
+    from orchestrator.cosim.fmu_lookup import model_description
 
     out: dict[str, str] = {}
     cache: dict[str, dict[str, str]] = {}
@@ -229,7 +229,7 @@ def signal_units(fmus: Mapping[str, Any], signals: Sequence[str]) -> dict[str, s
             continue
         if str(file) not in cache:
             try:
-                md = read_model_description(str(file))
+                md = model_description(file)
                 cache[str(file)] = {v.name: v.unit or "" for v in md.modelVariables}
             except Exception:  # noqa: BLE001 - no units is only a less helpful label
                 cache[str(file)] = {}

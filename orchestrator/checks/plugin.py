@@ -151,7 +151,7 @@ class Cosim:
         Returns
         -------
         CosimResult
-            ``.kpis`` (dict, as :func:`~orchestrator.cosim.scenarios.result_kpis`; empty if
+            ``.kpis`` (dict, as :func:`~orchestrator.analysis.kpis.result_kpis`; empty if
             the system lacks the plant and actuator signals), ``.data`` (DataFrame: ``time``
             and ``instance.variable`` columns), ``.meta`` (dict: the master's metadata and,
             as ``suspension run`` records them, ``scenario``, ``scenario_file``, ``set`` (the
@@ -171,7 +171,7 @@ class Cosim:
         """
         __tracebackhide__ = True
         from orchestrator.checks.parse import resolve_scenario
-        from orchestrator.checks.runner import apply_builds, apply_overrides, load_check_scenario
+        from orchestrator.checks.runner import apply_builds, load_check_scenario, prepare_check
         from orchestrator.checks.runner import run as run_checked
         from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
         from orchestrator.cosim.scenarios import Scenario
@@ -188,10 +188,10 @@ class Cosim:
                                                stop_time=stop_time)
             if spec is not None and spec.builds:
                 apply_builds(sc, spec, self.workspace)
-            applied = apply_overrides(sc, set, stop_time, algorithm)
-            res = run_checked(sc)
+            prepared = prepare_check(sc, set, stop_time, algorithm)
+            res = run_checked(prepared)
             # what reproduces the run, under the keys 'suspension run' writes into its sidecar
-            res.meta.update({"scenario": sc.name, "scenario_file": sc.source, "set": applied,
+            res.meta.update({"scenario": sc.name, "scenario_file": sc.source, "set": prepared.applied,
                              "algorithm": sc.system.algorithm, "stop_time": sc.stop_time})
             return res
         except CoSimulationInterrupted:
@@ -356,7 +356,7 @@ class BoundItem(_ScenarioItem):
 def _kpi(res: CosimResult, kpi: str, scenario: str) -> float:
     __tracebackhide__ = True
     if not res.kpis:
-        from orchestrator.cosim.scenarios import KPI_COLUMNS
+        from orchestrator.analysis.kpis import KPI_COLUMNS
 
         pytest.fail(f"{scenario}: the run has no KPIs: its system records none of, or not all of, "
                     f"{', '.join(KPI_COLUMNS.values())}", pytrace=False)

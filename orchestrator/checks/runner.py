@@ -1,4 +1,5 @@
-"""Load, prepare and run the scenarios of the checks: plugin fields stripped, FMUs built, settings typed.
+"""Load and run the scenarios of the checks: plugin fields stripped, FMUs built; the run prepared as
+every run is (:func:`orchestrator.cosim.prepare.prepare`).
 
 Nothing here knows pytest; :mod:`orchestrator.checks.plugin` turns the errors into test
 failures and collection errors.
@@ -8,7 +9,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import subprocess
 import sys
@@ -20,17 +20,12 @@ from typing import Any
 
 import pandas as pd
 
+from orchestrator.analysis.kpis import result_kpis
 from orchestrator.checks.parse import parse_spec, read_scenario_file
 from orchestrator.checks.spec import PLUGIN_FIELDS, BuildSpec, ScenarioFileError, ScenarioSpec, scenario_name
 from orchestrator.checks.workspace import Workspace
-from orchestrator.cosim.master import fmi_value, parse_setting, time_function, variable_type
-from orchestrator.cosim.scenarios import (
-    SCENARIO_DIR,
-    Scenario,
-    load_scenario,
-    result_kpis,
-    run_scenario,
-)
+from orchestrator.cosim.prepare import PreparedRun, prepare
+from orchestrator.cosim.scenarios import SCENARIO_DIR, Scenario, load_scenario
 from plant_fmu.errors import InputError
 
 
@@ -45,7 +40,7 @@ class CosimResult:
     Attributes
     ----------
     kpis : dict
-        KPI name -> value (:func:`~orchestrator.cosim.scenarios.result_kpis`), empty if the
+        KPI name -> value (:func:`~orchestrator.analysis.kpis.result_kpis`), empty if the
         system lacks the plant and actuator signals the KPIs need.
     data : pandas.DataFrame
         ``time`` and one ``instance.variable`` column per recorded output, one row per tick.
@@ -53,7 +48,7 @@ class CosimResult:
         The master's run metadata (system, algorithm, step, FMU checksums, warnings, log, ...).
     scenario : Scenario
         The scenario as run, with every override applied (e.g. for
-        :func:`~orchestrator.cosim.scenarios.reference_run`).
+        :func:`~orchestrator.reference.setup.reference_run`).
     """
 
     kpis: dict[str, float]
@@ -77,13 +72,15 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
     workspace : Workspace, optional
         Where the stripped copy goes (default: a system temporary folder).
     stop_time : float, optional
-        Passed to :func:`load_scenario` (used by SSP files only).
+        The stop time of an SSP file without one (a scenario file's is set when the run is
+        prepared, after its settings).
     """
     if isinstance(ref, str) and not Path(ref).suffix and (SCENARIO_DIR / f"{ref}.json").is_file():
-        return load_scenario(ref, stop_time=stop_time), None
+        return load_scenario(ref), None
     path = Path(ref)
     if path.suffix.lower() != ".json":
-        return load_scenario(path, stop_time=stop_time), None
+        ssp = path.suffix.lower() in (".ssp", ".ssd")
+        return load_scenario(path, stop_time=stop_time if ssp else None), None
     data = read_scenario_file(path)
     problems: list[str] = []  # the plugin's fields and the scenario's, all in one message
     spec = None
@@ -97,7 +94,7 @@ def load_check_scenario(ref: str | Path, workspace: Workspace | None = None,
                         else {k: v for k, v in data.items() if k not in PLUGIN_FIELDS})
             sc = _load_stripped(path, stripped, workspace)
         else:
-            sc = load_scenario(path, stop_time=stop_time)  # no plugin fields: the file as it is
+            sc = load_scenario(path)  # no plugin fields: the file as it is
     except InputError as exc:
         problems.append(_explain_unknown(str(exc), data))
     if problems:
@@ -238,78 +235,21 @@ def apply_builds(sc: Scenario, spec: ScenarioSpec, workspace: Workspace) -> dict
     return built
 
 
-# --- settings ---------------------------------------------------------------------------------
+# --- runs ---------------------------------------------------------------------------------------
 
-def _causality(sc: Scenario, inst: str, var: str) -> str:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(sc.system.instances[inst].fmu))
-    return next(v.causality for v in md.modelVariables if v.name == var)
-
-
-def apply_settings(sc: Scenario, settings: Mapping[str, Any], where: str = "set") -> dict[str, Any]:
-    """Apply ``{"instance.variable": value}`` to ``sc``, typed with the FMU variable's type.
-
-    A string is read as the command line reads ``--set`` values (``"100"`` for a Real,
-    ``"true"`` for a Boolean); any other value must already be of the type (an int for an
-    Integer, not 2.5). A parameter becomes a start value of its instance; an input a fixed
-    value or, given as ``{"kind": "step"|"sine", ...}``, a time function.
-
-    Returns
-    -------
-    dict
-        ``"instance.variable"`` -> the typed value.
-
-    Raises
-    ------
-    InputError
-        Naming the setting: an unknown instance or variable, an output, a value of the wrong type.
-    """
-    if not isinstance(settings, Mapping):
-        raise InputError(f"{where}: must be a dict of \"instance.variable\": value, got {type(settings).__name__}")
-    applied: dict[str, Any] = {}
-    for ref, value in settings.items():
-        inst, sep, var = str(ref).partition(".")
-        if not (sep and inst and var):
-            raise InputError(f"{where}: {ref!r} is not instance.variable, e.g. plant.m_c")
-        w = f"{where} {inst}.{var}"
-        fmi_type = variable_type(sc.system, inst, var, w)
-        if hasattr(value, "item") and not isinstance(value, (str, bytes, Mapping)):
-            value = value.item()  # a numpy scalar
-        is_input = _causality(sc, inst, var) == "input"
-        if is_input and isinstance(value, Mapping):
-            time_function(dict(value), w)
-            typed: Any = dict(value)
-        elif isinstance(value, str):
-            typed = parse_setting(value, fmi_type, w)
-        else:
-            typed = fmi_value(fmi_type, value, w)
-        if is_input:
-            sc.system.inputs[(inst, var)] = typed
-        else:
-            sc.system.instances[inst].parameters[var] = typed
-        applied[f"{inst}.{var}"] = typed
-    return applied
+def prepare_check(sc: Scenario, settings: Mapping[str, Any] | None = None, stop_time: float | None = None,
+                  algorithm: str | None = None) -> PreparedRun:
+    """``set``, ``stop_time`` and ``algorithm`` of :meth:`~orchestrator.checks.plugin.Cosim.run` applied to ``sc`` and the run
+    prepared (:func:`~orchestrator.cosim.prepare.prepare`); every message names ``set``."""
+    if settings is not None and not isinstance(settings, Mapping):
+        raise InputError(f"set: must be a dict of \"instance.variable\": value, got {type(settings).__name__}")
+    return prepare(sc, settings, stop_time=stop_time, algorithm=algorithm, where="set", stop_where="stop_time")
 
 
-def apply_overrides(sc: Scenario, settings: Mapping[str, Any] | None = None, stop_time: float | None = None,
-                    algorithm: str | None = None) -> dict[str, Any]:
-    """``set``, ``stop_time`` and ``algorithm`` of :meth:`Cosim.run` applied to ``sc``; the typed settings."""
-    applied = apply_settings(sc, settings) if settings else {}
-    if algorithm is not None:
-        if algorithm not in ("gauss-seidel", "jacobi"):
-            raise InputError(f"algorithm={algorithm!r}: is not gauss-seidel or jacobi")
-        sc.system.algorithm = algorithm
-    if stop_time is not None:
-        if isinstance(stop_time, bool) or not isinstance(stop_time, (int, float)) or not math.isfinite(stop_time) \
-                or stop_time <= 0:
-            raise InputError(f"stop_time={stop_time!r}: needs a positive number of seconds")
-        sc.stop_time = float(stop_time)
-    return applied
-
-
-def run(sc: Scenario) -> CosimResult:
-    """Co-simulate ``sc``; raises :class:`~orchestrator.cosim.master.CoSimulationError` if a slave refuses."""
-    res = run_scenario(sc)
-    kpis = result_kpis(res.data, sc.system.step) or {}
-    return CosimResult(kpis, res.data, res.meta, sc)
+def run(sc: Scenario | PreparedRun) -> CosimResult:
+    """Co-simulate ``sc`` (prepared first if it is not); raises
+    :class:`~orchestrator.cosim.master.CoSimulationError` if a slave refuses."""
+    prepared = sc if isinstance(sc, PreparedRun) else prepare(sc)
+    res = prepared.run()
+    kpis = result_kpis(res.data, prepared.system.step) or {}
+    return CosimResult(kpis, res.data, res.meta, prepared.scenario)

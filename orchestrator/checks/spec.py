@@ -13,7 +13,7 @@ A scenario file for the plugin is an ordinary scenario file (``system``, ``road`
      "build": ["my_controller_slave.py"]}
 
 ``expect``
-    KPI name (the keys of :func:`~orchestrator.cosim.scenarios.result_kpis`) -> bounds:
+    KPI name (the keys of :func:`~orchestrator.analysis.kpis.result_kpis`) -> bounds:
     ``"min": a`` holds when ``value >= a``, ``"max": b`` when ``value <= b``;
     ``"better_than": "other"`` with ``"margin": m`` (0 <= m < 1, default 0) holds when
     ``|value| <= (1 - m) * |value of other|``. *Better is smaller, in magnitude*, for every
@@ -57,7 +57,7 @@ from plant_fmu.errors import InputError
 
 #: What names a scenario file for the plugin.
 SUFFIX = ".scenario.json"
-#: Fields of a scenario file that the plugin reads and removes before :func:`load_scenario`.
+#: Fields of a scenario file that the plugin reads and removes before :func:`~orchestrator.cosim.scenarios.load_scenario`.
 PLUGIN_FIELDS = ("expect", "reference", "build")
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-9
@@ -212,7 +212,7 @@ class ScenarioSpec:
     name : str
         Its scenario name (:func:`scenario_name`).
     scenario : dict
-        The ordinary scenario fields, for :func:`load_scenario`.
+        The ordinary scenario fields, for :func:`~orchestrator.cosim.scenarios.load_scenario`.
     bounds : tuple of Bound
         From ``expect``.
     reference : Reference or None

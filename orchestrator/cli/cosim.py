@@ -9,31 +9,17 @@ from pathlib import Path
 from plant_fmu.errors import InputError
 
 
-def apply_settings(system, items: list[str] | None) -> dict[str, object]:
-    """``--set instance.parameter=value`` items, each typed as its FMU variable, set on ``system``.
-
-    A parameter is set on its instance; an input no connection feeds is given that fixed value
-    (as a system's ``inputs``); a connected input is refused, naming its connection."""
-    from orchestrator.cosim.values import parse_setting, variable_type
-
-    done: dict[str, object] = {}
+def settings_of(items: list[str] | None) -> dict[str, str]:
+    """``--set instance.parameter=value`` items as ``{"instance.parameter": "value"}``, each value
+    text to be typed as its FMU variable (:func:`orchestrator.cosim.values.apply_settings`)."""
+    out: dict[str, str] = {}
     for item in items or []:
         ref, sep, text = item.partition("=")
         inst, _, var = ref.strip().partition(".")
         if not sep or not inst or not var:
             raise InputError(f"--set {item!r}: expected instance.parameter=value, e.g. plant.m_c=100")
-        where = f"--set {inst}.{var}"
-        value = parse_setting(text, variable_type(system, inst, var, where), where)
-        if _is_input(system, inst, var):
-            feed = next((c for c in system.connections if c.target == (inst, var)), None)
-            if feed is not None:
-                raise InputError(f"{where}: {inst}.{var} is an input fed by the connection {feed} of "
-                                 f"{system.source}, not a parameter; --set takes parameters and unconnected inputs")
-            system.inputs[(inst, var)] = value
-        else:
-            system.instances[inst].parameters[var] = value
-        done[f"{inst}.{var}"] = value
-    return done
+        out[f"{inst}.{var}"] = text
+    return out
 
 
 class _OwnControllerOption(argparse.Action):
@@ -80,43 +66,31 @@ def own_controllers(args: argparse.Namespace, repeatable: bool = True) -> list:
     return out
 
 
-def _is_input(system, inst: str, var: str) -> bool:
-    from fmpy import read_model_description
-
-    md = read_model_description(str(system.instances[inst].fmu))
-    return any(v.name == var and v.causality == "input" for v in md.modelVariables)
-
-
 def cmd_run(args: argparse.Namespace) -> int:
     import math
 
-    from orchestrator.analysis.kpis import MAX_COMFORT_DT, comfort_filter_valid
-    from orchestrator.cosim.execution import CoSimulationError, CoSimulationInterrupted, Execution
-    from orchestrator.cosim.scenarios import KpiRecorder, load_scenario, replace_controller, run_scenario
+    from orchestrator.analysis.kpis import MAX_COMFORT_DT, KpiRecorder, comfort_filter_valid
+    from orchestrator.cosim.execution import CoSimulationError, CoSimulationInterrupted
+    from orchestrator.cosim.prepare import prepare
+    from orchestrator.cosim.scenarios import load_scenario
     from orchestrator.cosim.workarounds import signals_deferred
     from orchestrator.results import FORMATS, ResultWriter, check_output, check_space, claim
 
     own = own_controllers(args, repeatable=False)
-    sc = load_scenario(args.scenario, stop_time=args.stop_time)
+    sc = load_scenario(args.scenario)
     system_file = sc.system.source
+    run = prepare(sc, settings_of(args.set), controller=own[0] if own else None, stop_time=args.stop_time,
+                  algorithm=args.algorithm, where="--set", stop_where="--stop-time")
+    overrides = run.applied
     if own:
-        replace_controller(sc, own[0])
         sc.name = f"{sc.name}+{own[0].name}"
-    overrides = apply_settings(sc.system, args.set)
-    if args.algorithm:
-        sc.system.algorithm = args.algorithm
-    if args.stop_time is not None:
-        if not (math.isfinite(args.stop_time) and args.stop_time > 0):
-            raise InputError(f"--stop-time {args.stop_time!r}: needs a positive number of seconds")
-        sc.stop_time = args.stop_time
     fmt = getattr(args, "format", None) or "csv"
     out = Path(args.out) / f"{sc.name}{FORMATS[fmt]}"
     inputs = [sc.source, system_file, *(str(i.fmu) for i in sc.system.instances.values()),
               *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path"),
               *(str(o.map_file) for o in own if o.map_file is not None)]
     check_output(out, inputs)
-    n_steps = round(sc.stop_time / sc.system.step)
-    check_space(out, n_steps + 1, len(Execution(sc.system).columns()), fmt)
+    check_space(out, run.n_steps + 1, len(run.columns()), fmt)
     reproduce = {"scenario": sc.name, "scenario_file": sc.source, "set": overrides,
                  "algorithm": sc.system.algorithm, "stop_time": sc.stop_time, "command": ["suspension", *sys.argv[1:]]}
     notes: list[str] = []
@@ -132,7 +106,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     with claim(out), ResultWriter(out, fmt) as writer:
         kpis = KpiRecorder(comfort=comfort)
         try:
-            res = run_scenario(sc, progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
+            res = run.run(progress=progress if sys.stderr.isatty() else None, recorders=[writer, kpis])
         except CoSimulationError as exc:
             with signals_deferred():  # a second signal waits until the partial result is whole
                 print(file=sys.stderr)
@@ -236,6 +210,7 @@ def cmd_fmus(args: argparse.Namespace) -> int:
 
 def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.cosim.scenarios import load_scenario, replace_controller
+    from orchestrator.cosim.values import apply_settings
     from orchestrator.results import writing
 
     own = own_controllers(args, repeatable=False)
@@ -243,7 +218,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     if own:  # the placed controller is an ordinary system: its force gain travels as a linear transformation
         replace_controller(sc, own[0])
         sc.name = f"{sc.name}-{own[0].name}"  # an SSP name: no '+'
-    apply_settings(sc.system, args.set)
+    apply_settings(sc.system, settings_of(args.set), "--set")
     if args.algorithm:
         sc.system.algorithm = args.algorithm
     out = Path(args.out or args.dest or f"results/{args.format}")

@@ -55,7 +55,7 @@ from typing import Any
 
 from plant_fmu.errors import InputError
 
-from .fmu_lookup import file_sha256
+from .fmu_lookup import file_sha256, model_description
 
 #: The instance whose place a user's controller takes.
 CONTROLLER = "controller"
@@ -227,10 +227,8 @@ class Placement:
 
 
 def _md(path: Path, where: str):
-    from fmpy import read_model_description
-
     try:
-        md = read_model_description(str(path))
+        md = model_description(path)
     except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
         raise InputError(f"{where}: {path} is not a readable FMU ({str(exc).splitlines()[0] if str(exc) else exc})"
                          ) from None
@@ -267,7 +265,7 @@ def _measured(ref: str) -> bool:
 
 def dc_gain_of(system, mds: Mapping[str, Any]) -> float:
     """The DC gain (N/V) of the system's actuator, from its FMU's start values and the system's parameters."""
-    from orchestrator.cosim.fmu_parameters import actuator_dc_gain
+    from orchestrator.cosim.values import actuator_dc_gain
 
     return actuator_dc_gain(system, mds, ACTUATOR_INPUT[0])
 

@@ -40,8 +40,8 @@ from .loop import PythonLoop, StepRecord
 from .recording import BLOCK_TICKS, Blocks, Recorder, block_copies, frame
 from .slave import Slave, StepRefused, refusal_names, timed
 from .system import Connection, System, split_ref
-from .system_check import check_system
-from .values import coupling, time_function
+from .system_check import SystemCheck, check
+from .values import time_function
 from .workarounds import (
     Terminated,
     forget_stale_modules,
@@ -91,6 +91,15 @@ class RunResult:
     meta: dict
 
 
+def recorded(mds: dict[str, Any], record: Sequence[str] | None = None) -> list[tuple[str, str]]:
+    """``(instance, variable)`` of every signal a run of the instances ``mds`` (model descriptions by
+    instance) records: ``record``, or every Real output, in the order of the result's columns."""
+    if record is not None:
+        return [split_ref(r, "record") for r in record]
+    return [(name, v.name) for name, md in mds.items() for v in md.modelVariables
+            if v.causality == "output" and v.type == "Real"]
+
+
 class Execution:
     """Slaves, one algorithm, observers: ``Execution(system).run(stop_time)``.
 
@@ -99,15 +108,18 @@ class Execution:
     initialisation left in dependency order, tick 0 recorded), :meth:`_step` (the macro steps,
     compiled where it can) and :meth:`_finish` (every slave terminated and freed, whatever
     happened before).
+
+    ``checked`` is what :func:`~orchestrator.cosim.system_check.check` found for ``system`` (a
+    prepared run, :mod:`.prepare`, hands it on); without it the system is checked here.
     """
 
     def __init__(self, system: System, record: Sequence[str] | None = None,
                  progress: Callable[[float, float], None] | None = None, timing: bool = False,
-                 block_ticks: int = BLOCK_TICKS):
-        problems, self._mds = check_system(system)
-        if problems:
-            raise InputError("\n".join(problems))
-        _, self.warnings, self._conversions = coupling(system, self._mds)
+                 block_ticks: int = BLOCK_TICKS, checked: SystemCheck | None = None):
+        found = checked if checked is not None else check(system)
+        if found.problems:
+            raise InputError("\n".join(found.problems))
+        self._mds, self.warnings, self._conversions = found.mds, list(found.warnings), found.conversions
         self.system = system
         self.record = record
         self.progress = progress
@@ -356,11 +368,7 @@ class Execution:
         return done
 
     def _recorded(self) -> list[tuple[str, str]]:
-        """``(instance, variable)`` of every recorded signal: ``record``, or every Real output."""
-        if self.record is not None:
-            return [split_ref(r, "record") for r in self.record]
-        return [(name, v.name) for name, md in self._mds.items() for v in md.modelVariables
-                if v.causality == "output" and v.type == "Real"]
+        return recorded(self._mds, self.record)
 
     def _t_done(self) -> float:
         """The time of the last tick completed (0 before tick 0)."""

@@ -3,7 +3,8 @@
 A system names its FMUs by file name; relative names are looked for beside the system file,
 then in :func:`fmu_dirs`: ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own) and the bundle's
 (:func:`bundled_fmu_dir`). The sidecar of a run records which of them each FMU came from
-(:func:`fmu_origin`).
+(:func:`fmu_origin`). :func:`model_description` reads an FMU's model description once per
+process and file version.
 """
 
 from __future__ import annotations
@@ -11,12 +12,13 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 from plant_fmu.errors import InputError
 
 
 def bundled_fmu_dir() -> Path:
-    """The bundle's own FMUs: ``orchestrator/fmus/`` of an installed wheel (package data), else
+    """The bundle's own FMUs: ``fmus/`` inside the installed ``orchestrator`` package (package data), else
     the checkout's ``fmus/`` (a checkout or an editable install: the folder beside the packages)."""
     installed = Path(__file__).resolve().parents[1] / "fmus"
     if installed.is_dir():
@@ -64,3 +66,26 @@ def fmu_not_found(fmu: Path | str, source: str = "", instance: str = "") -> str:
 def file_sha256(path: Path | str) -> str:
     """The SHA-256 of a file's bytes, as the sidecars record an FMU."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+#: Model descriptions read, by resolved path, with the (size, mtime) of the file they were read from.
+_DESCRIPTIONS: dict[str, tuple[tuple[int, int], Any]] = {}
+
+
+def model_description(path: Path | str) -> Any:
+    """fmpy's ``ModelDescription`` of the FMU at ``path``, read once per process while the file
+    keeps its size and modification time (every check, setting and run of a process asks for the
+    same few files; fmpy takes about 6 ms a read). The object is shared: read it, do not change it.
+
+    Raises what fmpy raises for a file that is not a readable FMU (nothing is kept for it)."""
+    from fmpy import read_model_description
+
+    key = str(Path(path).resolve())
+    st = os.stat(key)
+    stamp = (st.st_size, st.st_mtime_ns)
+    hit = _DESCRIPTIONS.get(key)
+    if hit is not None and hit[0] == stamp:
+        return hit[1]
+    md = read_model_description(key)
+    _DESCRIPTIONS[key] = (stamp, md)
+    return md

@@ -1,7 +1,7 @@
 """Loading a system from its file: :func:`load_system` picks the loader by the file's suffix.
 
 One loader per format, each building the data model of :mod:`.system`: JSON systems
-(:mod:`.system_json`) and SSP packages or bare SSDs made by any tool (:mod:`.ssp_reader`).
+(:mod:`.system_json`) and SSP packages or bare SSDs made by any tool (:mod:`.exchange.ssp.reader`).
 """
 
 from __future__ import annotations

@@ -7,7 +7,7 @@ parts, one job each:
   :class:`Connection`); :mod:`.system_check` -- :func:`check_system`, every problem of a system
   against its FMUs;
 * :mod:`.loaders` -- :func:`load_system`, one loader per file format: :mod:`.system_json`
-  (:func:`system_from_dict`) and :mod:`.ssp_reader`; :mod:`.json_files` -- :func:`read_json`;
+  (:func:`system_from_dict`) and :mod:`.exchange.ssp.reader`; :mod:`.json_files` -- :func:`read_json`;
   :mod:`.fmu_lookup` -- where FMU files are found (:func:`fmu_dirs`, :class:`MissingFMUError`);
 * :mod:`.values` -- values and units (:func:`fmi_value`, :func:`parse_setting`,
   :func:`variable_type`, :func:`time_function`, :func:`unit_conversion`, :func:`coupling`);

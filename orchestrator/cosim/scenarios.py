@@ -1,6 +1,6 @@
 """Scenarios: a system, a road, a stop time, parameter and input overrides, as data.
 
-A scenario file (``orchestrator/scenarios/*.json``, or any path) holds::
+A scenario file (``orchestrator/data/scenarios/*.json``, or any path) holds::
 
     {"description": "...", "system": "passive_rig.json", "road": "P1",
      "stop_time": 60.0, "algorithm": "jacobi",
@@ -10,62 +10,154 @@ A scenario file (``orchestrator/scenarios/*.json``, or any path) holds::
 ``stop_time`` defaults to the road's length. ``"controller": {"fmu": "Mine.fmu", "map":
 "mine.map.json"}`` puts a controller FMU of your own in the place of the system's controller
 (:mod:`orchestrator.cosim.controller_map`; paths relative to the scenario file; ``parameters``
-of ``controller.*`` then set its parameters). :func:`reference_run` simulates the same
-scenario with the monolithic reference simulator under the master's semantics.
+of ``controller.*`` then set its parameters). A scenario in Python is changed through checked
+calls only (:meth:`Scenario.set`, :attr:`Scenario.parameters`); :func:`run_scenario` prepares
+and runs it (:mod:`orchestrator.cosim.prepare`).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Mapping, MutableMapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from orchestrator.cosim.bundled import SCENARIO_DIR, SYSTEM_DIR
-from orchestrator.cosim.execution import Execution, RunResult
+from orchestrator.cosim.execution import RunResult
 from orchestrator.cosim.json_files import read_json
 from orchestrator.cosim.loaders import load_system
+from orchestrator.cosim.prepare import apply_overrides, prepare, road_ends
 from orchestrator.cosim.system import System
-from orchestrator.cosim.values import time_function
+from orchestrator.cosim.values import apply_settings, time_function
 from plant_fmu.errors import InputError
-from plant_fmu.roads import DEFAULT_PROFILE, ROAD_ENDS, load_road, road_names
+from plant_fmu.roads import load_road, road_names
+
+
+class ScenarioParameters(MutableMapping):
+    """The parameters a scenario sets, by ``"instance.parameter"`` (a ``(instance, parameter)``
+    pair is taken too); the FMUs' start values hold for the rest. A write is checked as ``--set``
+    checks it and takes effect (:meth:`Scenario.set`); deleting one gives the parameter back its
+    FMU's start value."""
+
+    def __init__(self, scenario: Scenario):
+        self._scenario = scenario
+
+    @staticmethod
+    def _ref(key: Any) -> tuple[str, str]:
+        if isinstance(key, tuple) and len(key) == 2:
+            return str(key[0]), str(key[1])
+        inst, sep, var = str(key).partition(".")
+        if not (sep and inst and var):
+            raise KeyError(key)
+        return inst, var
+
+    def _params(self) -> dict[tuple[str, str], Any]:
+        return {(i, k): v for i, inst in self._scenario.system.instances.items() for k, v in inst.parameters.items()}
+
+    def __getitem__(self, key: Any) -> Any:
+        return self._params()[self._ref(key)]
+
+    def __setitem__(self, key: Any, value: Any) -> None:
+        self._scenario.set(".".join(self._ref(key)), value)
+
+    def __delitem__(self, key: Any) -> None:
+        inst, var = self._ref(key)
+        if (inst, var) not in self._params():
+            raise KeyError(key)
+        del self._scenario.system.instances[inst].parameters[var]
+        self._scenario.settings.pop(f"{inst}.{var}", None)
+
+    def __iter__(self) -> Iterator[str]:
+        return iter([f"{i}.{k}" for i, k in self._params()])
+
+    def __len__(self) -> int:
+        return len(self._params())
+
+    def __repr__(self) -> str:
+        return f"ScenarioParameters({dict(self)!r})"
 
 
 @dataclass
 class Scenario:
+    """A loaded scenario (:func:`load_scenario`): its ``system`` (:class:`~orchestrator.cosim.system.System`),
+    named ``road``, ``stop_time`` (s), the file it came from (``source``) and a controller of your
+    own placed in it (``controller``: ``(OwnController, Placement)`` or None).
+
+    Change it through :meth:`set` (or :attr:`parameters`), checked as ``suspension run --set`` is;
+    ``settings`` keeps what was set so since loading, typed, and a run records it in its ``meta``."""
+
     name: str
     description: str
     system: System
     road: str | None
     stop_time: float
-    parameters: dict[tuple[str, str], Any] = field(default_factory=dict)
-    inputs: dict[tuple[str, str], Any] = field(default_factory=dict)
     source: str = ""
-    controller: Any = None  # (OwnController, Placement) of a controller FMU of your own (controller_map), or None
+    controller: Any = None
+    settings: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def parameters(self) -> ScenarioParameters:
+        """Every parameter the scenario sets, by ``"instance.parameter"``: a checked mapping (writes
+        go through :meth:`set`)."""
+        return ScenarioParameters(self)
+
+    @property
+    def inputs(self) -> Mapping[str, Any]:
+        """The inputs the scenario gives a value or a time function, by ``"instance.input"`` (read only:
+        set one with :meth:`set`)."""
+        return MappingProxyType({f"{i}.{v}": x for (i, v), x in self.system.inputs.items()})
+
+    def set(self, ref: str, value: Any, where: str = "set") -> Any:
+        """Set the parameter or unconnected input ``ref`` (``"plant.m_c"``) to ``value``, checked and
+        typed as ``--set`` is (:func:`~orchestrator.cosim.values.typed_setting`: unknown names with
+        "did you mean", types, ranges with their units, the values a text parameter takes); returns
+        the typed value."""
+        typed = apply_settings(self.system, {ref: value}, where)
+        self.settings.update(typed)
+        return next(iter(typed.values()))
+
+    def place(self, own) -> Scenario:
+        """This scenario with the :class:`~orchestrator.cosim.controller_map.OwnController` ``own``
+        in its controller's place (checked first: every problem of the map refused by name). The
+        settings of the replaced controller are dropped with it."""
+        from orchestrator.cosim.controller_map import place_controller
+
+        placement = place_controller(self.system, own)
+        self.system = placement.system
+        self.controller = (own, placement)
+        self.settings = {k: v for k, v in self.settings.items() if not k.startswith("controller.")}
+        return self
 
 
 def replace_controller(scenario: Scenario, own) -> Scenario:
-    """``scenario`` with the :class:`~orchestrator.cosim.controller_map.OwnController` ``own`` in its
-    controller's place (checked first: every problem of the map refused by name); returns it."""
-    from orchestrator.cosim.controller_map import place_controller
-
-    placement = place_controller(scenario.system, own)
-    scenario.system = placement.system
-    scenario.controller = (own, placement)
-    scenario.parameters = {k: v for k, v in scenario.parameters.items() if k[0] != "controller"}
-    scenario.inputs = {k: v for k, v in scenario.inputs.items() if k[0] != "controller"}
-    return scenario
+    """``scenario`` with ``own`` in its controller's place (:meth:`Scenario.place`); returns it."""
+    return scenario.place(own)
 
 
 def scenario_names() -> list[str]:
     return sorted(p.stem for p in SCENARIO_DIR.glob("*.json"))
 
 
-def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> Scenario:
+def load_scenario(name_or_path: str | Path, stop_time: float | None = None,
+                  settings: Mapping[str, Any] | None = None, *, controller=None,
+                  algorithm: str | None = None) -> Scenario:
     """A scenario by name (``suspension scenarios``) or by file path; errors name file and field.
 
     An SSP file (``.ssp``, ``.ssd``) is a scenario too: its system, run until its
-    DefaultExperiment's ``stopTime`` (or ``stop_time``, which a scenario file ignores)."""
+    DefaultExperiment's ``stopTime``. Every argument holds for every kind of scenario: a
+    ``controller`` of your own is placed first, then ``settings`` are applied as
+    :meth:`Scenario.set` applies them, then ``algorithm``; ``stop_time`` (s) replaces the
+    scenario's own, checked against the roads' ends with the settings in effect."""
+    sc = _load(name_or_path, stop_time)
+    apply_overrides(sc, settings, controller=controller, stop_time=stop_time, algorithm=algorithm)
+    if stop_time is not None:
+        road_ends(sc.system, sc.stop_time)
+    return sc
+
+
+def _load(name_or_path: str | Path, stop_time: float | None) -> Scenario:
     path = Path(name_or_path)
     if path.suffix.lower() in (".ssp", ".ssd"):
         from orchestrator.cosim.exchange.ssp.reader import ssp_stop_time
@@ -74,8 +166,8 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
         stop = stop_time if stop_time is not None else ssp_stop_time(path)
         if stop is None:
             raise InputError(f"{path}: no stopTime in its DefaultExperiment; give --stop-time")
-        return Scenario(path.stem, f"system {system.name} from {path.name}", system, None, float(stop), {}, {},
-                        str(path))
+        return Scenario(path.stem, f"system {system.name} from {path.name}", system, None, float(stop),
+                        source=str(path))
     if not path.suffix:
         path = SCENARIO_DIR / f"{name_or_path}.json"
         if not path.is_file():
@@ -171,165 +263,15 @@ def load_scenario(name_or_path: str | Path, stop_time: float | None = None) -> S
     assert system is not None
     if stop is None:
         stop = load_road(road, system.step).duration
-    return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), params, inputs, where,
-                    placed)
-
-
-#: Where the KPI signals live in a co-simulation result (instance.variable columns).
-KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_cw", "F": "actuator.F",
-               "v_act": "plant.v_act"}
-
-
-def result_kpis(data, h: float) -> dict[str, float] | None:
-    """Every KPI of a co-simulation result table, or None if it lacks the plant/actuator columns."""
-    from orchestrator.analysis.kpis import compute_kpis
-
-    if not set(KPI_COLUMNS.values()) <= set(data.columns):
-        return None
-    return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
-
-
-#: Model identifier of the bundle's road FMU (the instances whose end behaviour is checked).
-ROAD_MODEL = "RoadProfile"
-
-
-def road_ends(system: System, stop_time: float) -> dict[str, dict[str, Any]]:
-    """The end behaviour and length of every road FMU instance of ``system``, checked against
-    ``stop_time`` before a run: a stop time past a road with ``end = error`` is refused
-    naming the road's length and the parameter (SPEC "Road inputs"). Errors in the road
-    itself (a bad CSV, an unknown named road) are raised here too, naming the user's file."""
-    from fmpy import read_model_description
-
-    from plant_fmu.roads import ROAD_ENDS, road_from_parameters
-
-    found: dict[str, dict[str, Any]] = {}
-    for name, inst in system.instances.items():
-        try:
-            md = read_model_description(str(inst.fmu))
-        except Exception:  # noqa: BLE001 - not readable: the master's own checks say why
-            continue
-        if md.coSimulation is None or md.coSimulation.modelIdentifier != ROAD_MODEL:
-            continue
-        kinds = {"String": str, "Integer": int, "Boolean": bool}
-        params = {v.name: kinds.get(v.type, float)(v.start) for v in md.modelVariables
-                  if v.causality == "parameter" and v.start is not None}
-        params.update(inst.parameters)
-        end = str(params.get("end", ROAD_ENDS[0]))
-        if end not in ROAD_ENDS:
-            raise InputError(f"{name}.end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
-        try:
-            road = road_from_parameters(params)
-        except (InputError, KeyError, TypeError, ValueError) as exc:
-            raise InputError(f"{name}: {exc}") from None
-        if end == "error" and stop_time > road.duration * (1 + 1e-9):
-            raise InputError(f"stop time {stop_time:g} s: {road.end_problem(stop_time, f'--set {name}.end')}")
-        found[name] = {"road": road.name, "end": end, "length_s": road.duration}
-    return found
-
-
-class KpiRecorder:
-    """A recorder (:class:`~orchestrator.cosim.master.Recorder`) that computes the KPIs of a streamed
-    run as its blocks go by (:class:`~orchestrator.analysis.kpis.KpiStream`): :attr:`kpis` after the
-    run, None if the run lacks the plant/actuator signals. ``comfort=False`` leaves the comfort KPI
-    out (a step the comfort filter cannot represent)."""
-
-    def __init__(self, comfort: bool = True):
-        self.comfort = comfort
-        self._stream = None
-        self._index: list[int] = []
-
-    def open(self, columns, step: float) -> None:
-        from orchestrator.analysis.kpis import KpiStream
-
-        if set(KPI_COLUMNS.values()) <= set(columns):
-            self._index = [list(columns).index(c) for c in KPI_COLUMNS.values()]
-            self._stream = KpiStream(step, comfort=self.comfort)
-
-    def block(self, first: int, rows) -> None:
-        if self._stream is not None:
-            self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
-
-    @property
-    def kpis(self) -> dict[str, float] | None:
-        if self._stream is None:
-            return None
-        return {k: float(v) for k, v in self._stream.result().items()}
+    return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), source=where,
+                    controller=placed)
 
 
 def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None,
                  recorders=()) -> RunResult:
-    """Co-simulate ``scenario``: its signals held in memory as ``data`` (a short run), or streamed
-    to ``recorders`` (e.g. :class:`~orchestrator.results.ResultWriter`, :class:`KpiRecorder`)."""
-    roads = road_ends(scenario.system, scenario.stop_time)
-    ex = Execution(scenario.system, record=record, progress=progress)
-    res = ex.run(scenario.stop_time, recorders)
-    res.meta.update({"scenario": scenario.name, "scenario_file": scenario.source, "road": scenario.road,
-                     "description": scenario.description, "roads": roads})
-    if scenario.controller is not None:
-        from orchestrator.cosim.controller_map import dc_gain_of
-
-        own, placement = scenario.controller
-        ran = dc_gain_of(scenario.system, ex._mds) if placement.kind == "force" else None  # as the run set it
-        res.meta["controller"] = {**own.describe(), "inputs": placement.inputs, "output": placement.output,
-                                  "output_as": placement.kind, "dc_gain_N_per_V": ran, "notes": placement.notes}
-    return res
-
-
-def reference_run(scenario: Scenario, coupling: str = "held"):
-    """The scenario in the reference simulator with the master's semantics (docs/timing.md).
-
-    Supports the systems of ``orchestrator/systems``: plant parameters from the scenario;
-    either the controller (its ``law`` and ``gain_set``, with the ideal or the Kalman
-    estimator) or the actuator voltage as a
-    time function or a constant.
-    """
-    from orchestrator.reference.simulator import simulate
-    from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
-
-    system = scenario.system
-    plant_params = {k: v for k, v in system.instances["plant"].parameters.items()
-                    if k in QuarterCarParameters.field_names()}  # noise settings are read below
-    plant = QuarterCarParameters(**plant_params)
-    actuator = ActuatorParameters()
-    road_p = system.instances["road"].parameters
-    road = load_road(road_p.get("profile", DEFAULT_PROFILE), system.step)
-    scale = float(road_p.get("scale", 1.0))
-    if scale != 1.0:
-        road = road.scaled(scale)
-    n = round(scenario.stop_time / system.step)
-    if n != road.n_steps:
-        road = road.played(n, str(road_p.get("end", ROAD_ENDS[0])))
-    if "controller" in system.instances:
-        from controller_fmu.controller import ControllerParameters
-        from controller_fmu.estimator import EstimatorParameters
-        from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
-
-        cparams = dict(system.instances["controller"].parameters)
-        law = cparams.pop("law", "adaptive-lqr")
-        gains = cparams.pop("gain_set", "paper")
-        if cparams:
-            raise InputError(f"{scenario.source}: reference_run takes the controller's 'law' and 'gain_set' only, "
-                             f"not {sorted(cparams)}")
-        params = ControllerParameters.from_gain_set(gains, law=law, plant=plant, actuator=actuator)
-        if "estimator" not in system.instances:
-            controller = IdealEstimatorController(params, system.step)
-        else:
-            kind = system.instances["estimator"].parameters.get("kind", "two-filter")
-            pp, ap = system.instances["plant"].parameters, system.instances["actuator"].parameters
-            if bool(pp.get("sensor_noise", False)) != bool(ap.get("sensor_noise", False)):
-                raise InputError(f"{scenario.source}: reference_run needs sensor noise on both plant and actuator, "
-                                 "or on neither")
-            noise = (SensorNoise(plant_seed=int(pp.get("noise_seed", 1)), actuator_seed=int(ap.get("noise_seed", 2)))
-                     if pp.get("sensor_noise", False) else None)
-            controller = EstimatedController(params, EstimatorParameters(kind=kind, plant=plant), system.step,
-                                             noise)
-        return simulate(road, controller, plant, actuator, coupling=coupling)
-    u = system.inputs.get(("actuator", "u_v"), 0.0)
-    fn = time_function(u, "actuator.u_v")
-    gain = actuator.dc_gain
-    if fn is None:
-        value = float(u) * gain
-        controller = (lambda t, s: value)  # noqa: E731
-    else:
-        controller = (lambda t, s: fn(t) * gain)  # noqa: E731
-    return simulate(road, controller, plant, actuator, coupling=coupling)
+    """Co-simulate ``scenario`` (prepared and checked first, :func:`~orchestrator.cosim.prepare.prepare`):
+    its signals held in memory as ``data`` (a short run), or streamed to ``recorders`` (e.g.
+    :class:`~orchestrator.results.ResultWriter`, :class:`~orchestrator.analysis.kpis.KpiRecorder`).
+    The result's ``meta`` records what the run used: the settings, every parameter and input set,
+    the control law, the stop time."""
+    return prepare(scenario).run(record=record, progress=progress, recorders=recorders)

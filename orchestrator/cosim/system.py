@@ -1,7 +1,7 @@
 """The system as data: which FMUs (:class:`InstanceSpec`), which connections (:class:`Connection`),
 which fixed inputs or time functions, which algorithm, order and step (:class:`System`).
 
-Nothing here reads a file or an FMU: the loaders (:mod:`.system_json`, :mod:`.ssp_reader`,
+Nothing here reads a file or an FMU: the loaders (:mod:`.system_json`, :mod:`.exchange.ssp.reader`,
 chosen by :func:`~orchestrator.cosim.loaders.load_system`) build a :class:`System`, and
 :func:`~orchestrator.cosim.system_check.check_system` lists every problem of one against its
 FMUs' model descriptions.

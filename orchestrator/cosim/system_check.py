@@ -4,13 +4,40 @@ It reads each instance's model description and checks the FMU files, the paramet
 connection (an output into an input, Real to Real, each input fed once, units that convert)
 and every fixed input, and the stepping order; the caller decides what to do with the list
 (the execution refuses to start, the SSP writer refuses to write, a pytest check reports it).
+:func:`check` keeps what the checks found (the model descriptions, the coupling of every
+connection) for the run that follows, so that nothing is read or computed twice.
 """
 
 from __future__ import annotations
 
-from .fmu_lookup import fmu_not_found
-from .system import System
+from dataclasses import dataclass, field
+from typing import Any
+
+from .fmu_lookup import fmu_not_found, model_description
+from .system import Connection, System
 from .values import coupling
+
+
+@dataclass
+class SystemCheck:
+    """What :func:`check` found: ``problems`` (empty: the system can run), the model description of
+    each instance (``mds``), and the coupling of :func:`~orchestrator.cosim.values.coupling` --
+    its ``warnings`` and the unit ``conversions`` per connection."""
+
+    problems: list[str]
+    mds: dict[str, Any]
+    warnings: list[str] = field(default_factory=list)
+    conversions: dict[Connection, tuple[float, float]] = field(default_factory=dict)
+
+
+def check(system: System) -> SystemCheck:
+    """Every problem of ``system`` against its FMUs, with the coupling computed once."""
+    problems, mds = _problems(system)
+    if problems:
+        return SystemCheck(problems, mds)
+    coupled, warnings, conversions = coupling(system, mds)
+    order = _order_problems(system)
+    return SystemCheck([*coupled, *order], mds, warnings, conversions)
 
 
 def _article(word: str) -> str:
@@ -19,8 +46,19 @@ def _article(word: str) -> str:
 
 def check_system(system: System) -> tuple[list[str], dict]:
     """Every problem of a system (load-time checks), and the model descriptions read."""
-    from fmpy import read_model_description
+    found = check(system)
+    return found.problems, found.mds
 
+
+def _order_problems(system: System) -> list[str]:
+    if sorted(system.order) != sorted(system.instances):
+        return [f"{system.source}: order {system.order} must list every instance exactly once "
+                f"({', '.join(system.instances)})"]
+    return []
+
+
+def _problems(system: System) -> tuple[list[str], dict]:
+    """The problems of the FMU files, parameters, connections and fixed inputs (not the coupling)."""
     problems: list[str] = []
     mds = {}
     src = system.source
@@ -29,7 +67,7 @@ def check_system(system: System) -> tuple[list[str], dict]:
             problems.append(fmu_not_found(inst.fmu, src, name))
             continue
         try:
-            mds[name] = read_model_description(str(inst.fmu))
+            mds[name] = model_description(inst.fmu)
         except Exception as exc:  # fmpy raises several kinds on a broken file
             problems.append(f"{src}: instances.{name}: {inst.fmu} is not a readable FMU ({exc})")
             continue
@@ -76,9 +114,6 @@ def check_system(system: System) -> tuple[list[str], dict]:
             problems.append(f"{src}: inputs.{'.'.join(ref)}: is a {v.causality}, not an input")
         if ref in fed:
             problems.append(f"{src}: inputs.{'.'.join(ref)}: is connected already ({fed[ref]})")
-    if not problems:
-        problems.extend(coupling(system, mds)[0])
-    if sorted(system.order) != sorted(system.instances):
-        problems.append(f"{src}: order {system.order} must list every instance exactly once "
-                        f"({', '.join(system.instances)})")
+    if problems:
+        problems.extend(_order_problems(system))
     return problems, mds

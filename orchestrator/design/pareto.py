@@ -1,7 +1,7 @@
 """Optimisation-based LQR design (Section IV-C): NSGA-II over the weights η, then the gain set.
 
 1. :func:`pareto_search`: NSGA-II (pymoo) over ``log10 η`` on a grid of ``resolution``
-   decades; every individual is an LQR (:func:`controller_fmu.design.lqr_gain`) simulated
+   decades; every individual is an LQR (:func:`orchestrator.design.lqr.lqr_gain`) simulated
    with the nonlinear rig, the actuator and all nonlinearities on one road (the reference
    simulator's batch mode, one generation per batch). Objectives (33)
    ``[‖ẍ_c,comf‖_rms, ‖F_dyn‖_rms]``, constraint (35) ``max|x_cw| ≤ 0.05 m``.
@@ -11,9 +11,8 @@
    two still holds for it (27); the classical LQR midway in ‖F_dyn‖_rms between passive and
    k_comf (Section V-A).
 
-The result is plain data (:class:`DesignResult` ↔ JSON), shipped as the redesigned gain set.
-The heavy imports (pymoo, the simulator) happen inside the functions, so this module can
-sit in the controller package that the FMUs bundle.
+The result is plain data (:func:`design_gain_set` ↔ JSON), shipped as the redesigned gain set.
+The heavy imports (pymoo, the simulator) happen inside the functions.
 """
 
 from __future__ import annotations

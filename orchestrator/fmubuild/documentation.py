@@ -18,16 +18,15 @@ added to a slave appears in its documentation with no edit here). The page says
 
 Builds stay reproducible: no dates in the page, the PNGs written with matplotlib's metadata
 off. What a PNG's pixels are depends on the matplotlib release; each PNG therefore carries a
-digest of the data it plots and of this module (a ``Comment`` text chunk), and
-:func:`documentation_problems` (part of :func:`~orchestrator.fmubuild.build.stale_files`)
+digest of the data it plots, of this module and of the pages' text (a ``Comment`` text chunk), and
+:func:`documentation_problems` (part of :func:`~orchestrator.fmubuild.freshness.stale_files`)
 compares the page byte for byte and the images by that digest.
 
 Generation runs in a fresh interpreter with the sources' root first on ``sys.path``: the
 slaves import pythonfmu, which must not meet the FMUs a build process may have loaded.
 
-Over 400 lines because about 150 of them are the pages' text (:data:`MODELS`: each model's
-equations and what bad input gets), kept beside the renderer and the reference runs it
-describes.
+The pages' text (each model's equations, the steps it needs, what bad input gets) is the
+template ``orchestrator/fmubuild/documentation.html`` beside this module (:data:`TEXT_FILE`).
 """
 
 from __future__ import annotations
@@ -38,6 +37,7 @@ import io
 import json
 import math
 import os
+import re
 import struct
 import subprocess
 import sys
@@ -218,146 +218,25 @@ def _run_controller(module) -> dict[str, Any]:
                        "the estimate, Gauss-Seidel at 1 ms."}
 
 
-_SHARED_STEPS = """
-<p>A co-simulation FMU built for one model step, the parameter <code>dt</code> (default {default_step:g} s, the
-paper's 1 kHz; also the default experiment's step). It accepts any constant communication step that is a whole
-multiple k of <code>dt</code> (within {step_rtol:g} relative: hosts pass <code>next_time - time</code>, which drifts
-by about 1e-12): the first <code>fmi2DoStep</code> fixes k, and each step then advances k model steps with the
-inputs held, so the outputs at the communication points equal a run at <code>dt</code> with the same held inputs.
-Every <code>fmi2DoStep</code> starts where the previous one ended. Outputs at a communication point come from the
-state there and the inputs held over the step just taken; no output depends directly on an input, and no output
-at t = 0 depends on an input (the rig at rest before the start), so every host's order of initialisation gives
-the same numbers.</p>
-"""
+#: The pages' text, package data beside this module: the rules every FMU shares and, per model, what
+#: it models (the equations), the step it needs and what bad input gets (:func:`page_text`).
+TEXT_FILE = Path(__file__).with_name("documentation.html")
 
-_SHARED_BAD_INPUT = """
-<ul>
-<li>A parameter outside its <em>min</em>/<em>max</em>, not finite, or not of its type is refused by name at
-initialisation: <code>fmi2ExitInitializationMode</code> logs the message and answers <code>fmi2Error</code>,
-and every <code>fmi2DoStep</code> after it answers <code>fmi2Discard</code> with it. No parameter is replaced by
-a default.</li>
-<li>An input that is NaN, infinite or beyond its plausibility bound (in the variables' table) makes that step answer
-<code>fmi2Discard</code>, naming the input; the next plausible sample runs normally.</li>
-<li>An output that leaves the finite or plausible range after a step (a diverged model) refuses the step:
-"output … at t = … s: the model diverged".</li>
-<li>A call out of order (a step before initialisation, a setter after <code>fmi2Terminate</code>, a fixed
-parameter set after initialisation, an unknown value reference or a wrong type) is logged naming the call,
-changes nothing and answers <code>fmi2Error</code>; the instance goes on. A NULL or foreign FMU state pointer
-answers <code>fmi2Error</code> too.</li>
-<li>A communication step that is not a whole multiple of <code>dt</code>, or differs from the first one, is
-refused, naming the steps allowed; a <code>fmi2DoStep</code> whose time does not continue from the previous one is
-refused, naming the time expected.</li>
-<li>An FMU state that is damaged, truncated, of another version or holds non-finite values is refused before use
-(<code>fmi2Error</code>); the instance stays as it was.</li>
-<li>Any other error inside the model is caught, logged with its type and message, and answered with
-<code>fmi2Discard</code>; the instance stays usable. Messages reach the host's logger as data (a <code>%</code>
-in any text arrives as typed); errors and warnings reach it even with <code>loggingOn</code> false.</li>
-<li>These answers are those of the linux64 binary, the bundle's own FMI runtime. The win64 binary is
-pythonfmu's, which can answer only OK, Discard or Fatal: there a refused call other than
-<code>fmi2DoStep</code> is logged and answers OK, and every later <code>fmi2DoStep</code> answers
-<code>fmi2Discard</code> with its message.</li>
-</ul>
-"""
 
+def page_text(path: Path = TEXT_FILE) -> dict[str, str]:
+    """The sections of the pages' text by name (``shared.steps``, ``QuarterCarPlant.models``, ...):
+    each from its ``@@ name`` line to the newline before the next one."""
+    parts = re.split(r"^@@ (\S+)\n", path.read_text(encoding="utf-8"), flags=re.M)
+    return {parts[i]: parts[i + 1][:-1] for i in range(1, len(parts), 2)}
+
+
+_TEXT = page_text()
+_RUNS = {"QuarterCarPlant": _run_plant, "LinearMotorActuator": _run_actuator, "RoadProfile": _run_road,
+         "SuspensionEstimator": _run_estimator, "AdaptiveSuspensionController": _run_controller}
+#: What each page says beyond its variables, by model: the text of :data:`TEXT_FILE` and the reference run.
 MODELS: dict[str, ModelDoc] = {
-    "QuarterCarPlant": ModelDoc(
-        models="""
-<p>The nonlinear quarter car of the test rig (Table I): sprung mass m_c = {m_c:g} kg, unsprung mass
-m_w = {m_w:g} kg, primary spring c_c = {c_c:g} N/m, tire c_w = {c_w:g} N/m and d_w = {d_w:g} N s/m, a degressive,
-asymmetric damper table F_d(v_d), Coulomb friction and a tire that can lift off. State (1):
-x = [x_c − x_w, ẋ_c, x_w − x_g, ẋ_w], positions up from static equilibrium.</p>
-<pre>
-m_c ẍ_c = −c_c x_cw + F_d(v_d) + F − F̂_f1 tanh(k_f1 ẋ_c) − F̂_f2 tanh(k_f2 (ẋ_c − ẋ_w))
-m_w ẍ_w = +c_c x_cw − F_d(v_d) − F + F̂_f2 tanh(k_f2 (ẋ_c − ẋ_w)) + F_tire
-F_tire  = max(−F_stat, c_w (x_g − x_w) + d_w (ẋ_g − ẋ_w)),   F_stat = (m_c + m_w) g,  F_dyn = F_tire
-v_d = ẋ_w − ẋ_c (compression positive),   x_cw = x_c − x_w,   v_act = ẋ_c − ẋ_w
-</pre>
-<p>F̂_f1 = {friction_chassis_force:g} N, k_f1 = {friction_chassis_scaling:g} s/m (on the chassis velocity);
-F̂_f2 = {friction_relative_force:g} N, k_f2 = {friction_relative_scaling:g} s/m (on the relative velocity),
-following the paper's equation; g = {g:g} m/s². The damper table is piecewise linear with linear extrapolation
-(<code>damper_velocity</code>, <code>damper_force</code>). Integration: RK4 with <code>n_sub</code> =
-{n_sub} sub-steps per model step <code>dt</code>, the road velocity and F held over the step. Optional white
-measurement noise (seeded) on the <code>*_meas</code> outputs.</p>
-""",
-        steps="""<p>The RK4 sub-step must resolve the wheel mode: a model step <code>dt</code> too coarse for
-<code>n_sub</code> is refused, naming the <code>n_sub</code> that would do.</p>""",
-        bad_input="""<p>The rig is driven by the road velocity <code>xd_g</code>; <code>x_g</code> only places
-<code>x_c</code> and <code>x_w</code>. A road fed as <code>x_g</code> alone (it moves while <code>xd_g</code> stays 0)
-is warned of once. A damper table that is not strictly increasing, finite, through the origin and of equal
-lengths is refused at initialisation.</p>""",
-        run=_run_plant),
-    "LinearMotorActuator": ModelDoc(
-        models="""
-<p>The electric linear motor (10)–(11): a second-order current dynamics with a Padé delay stage,</p>
-<pre>
-ẋ_lm = A_lm x_lm + b_lm u_v,   A_lm = [[{a11:g}, {a12:g}], [{a21:g}, {a22:g}]],   b_lm = [{b1:g}, {b2:g}]
-i_act = c_lmᵀ x_lm,   c_lm = [{c1:g}, {c2:g}],   F = {force_per_current:g} N/A · i_act
-</pre>
-<p>DC gain 317.815 N/V with the defaults. The state advances by the exact zero-order-hold discretisation
-of the model step <code>dt</code> (u_v held). Optional white noise (seeded) on <code>i_act_meas</code>.</p>
-""",
-        steps="<p>The zero-order-hold matrices are computed for the model step <code>dt</code>.</p>",
-        bad_input="<p>An A_lm, b_lm, c_lm whose DC gain is zero is refused at initialisation.</p>",
-        run=_run_actuator),
-    "RoadProfile": ModelDoc(
-        models="""
-<p>The road excitation, sampled at the communication points: at t_n the outputs are x_g[n] and the velocity
-held over the next step, ẋ_g[n] = (x_g[n+1] − x_g[n]) / dt, so that the integrated velocity meets x_g at
-every tick. Roads (<code>profile</code>): the bump (5), x_g = h (1 − cos(2π v_b t / L)) with ĥ = 2h = 4.5 cm,
-L = 0.5 m, v_b = 8 km/h after 0.5 s of flat road; the surrogate ISO 8608 roads P1, P2, P1+25%;
-<code>iso8608</code> (G_d(n) = G_d(n0) (n/n0)^−w, n0 = 0.1 cycles/m, a sum of cosines with seeded phases);
-<code>csv</code>, a measured profile (distance,elevation at <code>speed_kmh</code>, or time,x_g),
-resampled linearly to <code>dt</code>. The amplitude is multiplied by <code>scale</code> = {scale:g}.</p>
-""",
-        steps="""<p>The road is sampled at <code>dt</code> = {dt:g} s; at a communication step of k model steps the
-outputs are those of the <code>dt</code> sampling at the communication points. A road of finite length ends as
-<code>end</code> says: <code>error</code> (the default: the step past the end is refused, naming the road's
-length), <code>hold</code> (last position, zero velocity) or <code>repeat</code> (the record loops, continuous in
-position).</p>""",
-        bad_input="""<p>An unknown road name, a CSV file that cannot be read (a folder, a device), with NaN, text, an
-elevation beyond ±100 m, a first column that does not increase or longer than an hour is refused at
-initialisation, naming the file and line.</p>""",
-        run=_run_road),
-    "SuspensionEstimator": ModelDoc(
-        models="""
-<p>Two Kalman filters in parallel at the model rate on the linear quarter car (19) with the damper
-taken out of A: its force F_d(v̂_d) from each filter's own estimate, the measured actuator force
-{force_per_current:g} N/A · i_act and the plant's friction forces from the estimated velocities are known
-inputs; the road velocity is process noise. Measurements: ẍ_c, ẍ_w, x_cw. The chassis filter supplies x_cw and
-ẋ_c, the wheel filter x_w − x_g, ẋ_w and F̂_dyn = −c_w x̂₃ − d_w x̂₄. Gains: steady-state Kalman gains for the
-tuned covariances (<code>chassis_*</code>, <code>wheel_*</code>); <code>kind</code> = single is the baseline,
-one filter on the model linearised at rest. Plant data: m_c = {m_c:g} kg, m_w = {m_w:g} kg, c_c = {c_c:g} N/m,
-c_w = {c_w:g} N/m, d_w = {d_w:g} N s/m.</p>
-""",
-        steps="<p>A sampled-data block: the filters are designed for the model step <code>dt</code>, one sample "
-              "per model step, the inputs held over the communication step.</p>",
-        bad_input="<p>A filter design that fails for the parameters given is refused at the first step.</p>",
-        run=_run_estimator),
-    "AdaptiveSuspensionController": ModelDoc(
-        models="""
-<p>Every control law of the bundle, selected by <code>law</code> (default {law}); per sample it takes the
-estimate x̂ = [x_cw, ẋ_c, x_w − x_g, ẋ_w], F̂_dyn, v̂_d and the measured deflection, saturates the force demand at
-±{force_limit:g} N and returns u_v = F_des / 317.815 N/V, held over the step. The adaptive LQR (16)–(17):</p>
-<pre>
-u = −k_adpᵀ x̂,   k_adp = (1 − q_susp) ((1 − q_fdyn) k_comf + q_fdyn k_safe) + q_susp k_susp
-k_comf = [{k_comf_1:g}, {k_comf_2:g}, {k_comf_3:g}, {k_comf_4:g}]
-k_safe = [{k_safe_1:g}, {k_safe_2:g}, {k_safe_3:g}, {k_safe_4:g}]
-k_susp = [{k_susp_1:g}, {k_susp_2:g}, {k_susp_3:g}, {k_susp_4:g}]
-</pre>
-<p>(the paper's gains (36)–(38) as <code>gain_set</code> = paper; <code>redesigned</code> or <code>custom</code>
-with the <code>k_*</code> parameters). Scheduling (Fig. 7): a fast branch q_f, a low pass of
-w(r) = 1 − (1 − s)⁴, s = clip((|r| − Γ)/(1 − Γ), 0, 1), and a slow branch q_s = ∫ g_s (√LP(r²) − 1/3) dt held in
-[0, 1] without wind-up; q = min(1, q_s + q_f). Wheel load: r = F̂_dyn/F_stat, Γ = {wheel_dead_zone:g},
-g_s = {wheel_gain_slow:g} 1/s; deflection: r = x_cw / {x_bar:g} m, Γ = {deflection_dead_zone:g},
-g_s = {deflection_gain_slow:g} 1/s; the time constants follow from the plant data. The benchmarks: skyhook
-(d_cp = {d_cp:g}, d_sky = {d_sky:g} N s/m), its semi-active form and its adaptive form, a fixed LQR, passive.</p>
-""",
-        steps="<p>A sampled-data block: one sample per model step <code>dt</code>, its inputs held over the "
-              "communication step; the low passes and the integrator are built for <code>dt</code>.</p>",
-        bad_input="""<p>An unknown <code>law</code> or <code>gain_set</code>, and <code>k_*</code> values set beside a
-named gain set, are refused at initialisation.</p>""",
-        run=_run_controller),
-}
+    name: ModelDoc(_TEXT[f"{name}.models"], _TEXT[f"{name}.steps"], _TEXT[f"{name}.bad_input"], run)
+    for name, run in _RUNS.items()}
 
 
 # --- the page ----------------------------------------------------------------------------
@@ -417,8 +296,8 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
         try:
             return text.format(**starts)
         except KeyError as exc:  # the text names a parameter the slave no longer declares
-            raise KeyError(f"the documentation of {slave_cls.__name__} (orchestrator/fmubuild/documentation.py MODELS) "
-                           f"names {exc}, which the slave does not declare") from None
+            raise KeyError(f"the documentation of {slave_cls.__name__} ({TEXT_FILE.name}) names {exc}, which "
+                           "the slave does not declare") from None
     model = slave_cls.__name__
     default_step = float(xml.find("DefaultExperiment").get("stepSize"))
     counts = {c: sum(v["causality"] == c for v in variables) for c in ("parameter", "input", "output")}
@@ -445,10 +324,10 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
         _table(variables, limits, default_limit,
                frozenset(v.name for v in getattr(slave_cls, "variables", ()) if v.min_exclusive)),
         '<h2 id="steps">Steps</h2>',
-        _SHARED_STEPS.format(step_rtol=step_rtol, default_step=default_step),
+        _TEXT["shared.steps"].format(step_rtol=step_rtol, default_step=default_step),
         fill(doc.steps) if doc else "",
         '<h2 id="bad-input">What bad input gets</h2>',
-        _SHARED_BAD_INPUT,
+        _TEXT["shared.bad_input"],
         fill(doc.bad_input) if doc else "",
         '<h2 id="reference">Reference run</h2>',
         (f'<p><img src="reference.png" alt="reference run of {html.escape(model)}" width="800"></p>'
@@ -491,7 +370,7 @@ def png_comment(data: bytes) -> str | None:
 
 
 def _digest(*parts: Any) -> str:
-    h = hashlib.sha256(Path(__file__).read_bytes())
+    h = hashlib.sha256(Path(__file__).read_bytes() + TEXT_FILE.read_bytes())
     h.update(json.dumps(parts, sort_keys=True, default=repr).encode())
     return f"sha256:{h.hexdigest()}"
 

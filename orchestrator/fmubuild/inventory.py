@@ -3,7 +3,7 @@
 Each bundled model (:data:`orchestrator.fmubuild.build.SLAVES`) resolves like an FMU named in a
 system file: the first of :func:`~orchestrator.cosim.master.fmu_dirs` that holds
 ``<Model>.fmu`` (``$SUSPENSION_FMU_DIR``, ``./fmus``, then the bundle's own: the installed
-package's ``orchestrator/fmus/`` or the checkout's ``fmus/``).
+package's own ``fmus/`` folder or the checkout's ``fmus/``).
 """
 
 from __future__ import annotations

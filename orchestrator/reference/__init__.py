@@ -1,7 +1,13 @@
 """The monolithic reference simulator: the rig in one loop, compiled with numba, with the
-co-simulation master's sampling and hold semantics (docs/timing.md)."""
+co-simulation master's sampling and hold semantics (docs/timing.md); a system of the bundle's
+FMUs as one of its runs (:mod:`orchestrator.reference.setup`)."""
 
-from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
+from orchestrator.reference.controllers import (
+    EstimatedController,
+    IdealEstimatorController,
+    SensorNoise,
+    TrueStateController,
+)
 from orchestrator.reference.simulator import (
     DEFAULT_SUBSTEPS,
     SIGNALS,
@@ -23,6 +29,7 @@ __all__ = [
     "SensorNoise",
     "SimulationResult",
     "StateFeedback",
+    "TrueStateController",
     "simulate",
     "simulate_batch",
 ]

@@ -1,5 +1,11 @@
 """Reference-simulator callbacks that step the controller FMU's own code: with true states
-or through the estimator with the same sensor noise the plant and actuator FMUs draw."""
+or through the estimator with the same sensor noise the plant and actuator FMUs draw.
+
+A callback returns the force demand the simulator turns into the actuator voltage (demand /
+the actuator's DC gain). Given the actuator's DC gain (``dc_gain``), it returns the controller's
+own voltage times that gain instead, so that the simulated actuator gets the voltage the
+controller FMU sends (which converts with its own static gain), whatever the actuator is set to.
+"""
 
 from __future__ import annotations
 
@@ -33,6 +39,29 @@ class IdealEstimatorController:
         return out.F_des
 
 
+class TrueStateController:
+    """The controller FMU's code on the plant's true states, its voltage into an actuator of DC gain
+    ``plant_dc_gain`` (N/V); keeps the scheduling parameters q_fdyn and q_susp of every tick."""
+
+    def __init__(self, params: ControllerParameters | None, h: float, plant_dc_gain: float):
+        self.controller = SuspensionController(params, h)
+        self.dc = plant_dc_gain
+        self.q_fdyn: list[float] = []
+        self.q_susp: list[float] = []
+
+    def reset(self) -> None:
+        self.controller.reset()
+        self.q_fdyn.clear()
+        self.q_susp.clear()
+
+    def __call__(self, t: float, sample) -> float:
+        x = (sample["x_cw"], sample["xd_c"], sample["x_wg"], sample["xd_w"])
+        out = self.controller.step(x, sample["F_dyn"], sample["v_d"], x[0])
+        self.q_fdyn.append(out.q_fdyn)
+        self.q_susp.append(out.q_susp)
+        return out.u_v * self.dc
+
+
 class SensorNoise:
     """White measurement noise as the plant and actuator FMUs draw it (same seeds, same order).
 
@@ -57,8 +86,9 @@ class EstimatedController:
     """Reference-simulator callback: measurements (optionally noisy) → estimator → controller."""
 
     def __init__(self, params: ControllerParameters | None = None, estimator=None, h: float = 1e-3,
-                 noise: SensorNoise | None = None, keep_history: bool = False):
+                 noise: SensorNoise | None = None, keep_history: bool = False, dc_gain: float | None = None):
         self.controller = SuspensionController(params, h)
+        self.dc = dc_gain
         self.estimator = SuspensionEstimator(estimator, h)
         self.noise = noise
         self.history: list | None = [] if keep_history else None
@@ -79,4 +109,4 @@ class EstimatedController:
         out = self.controller.step(e.x, e.F_dyn, e.v_d, m[2])
         if self.history is not None:
             self.history.append((e, out))
-        return out.F_des
+        return out.F_des if self.dc is None else out.u_v * self.dc

@@ -217,7 +217,7 @@ class SimulationResult:
     meta: dict = field(default_factory=dict)
 
     def kpis(self) -> dict[str, float]:
-        """Every KPI of SPEC (see :func:`orchestrator.performance.compute_kpis`)."""
+        """Every KPI of SPEC (see :func:`orchestrator.analysis.kpis.compute_kpis`)."""
         sig = {name: self.data[name].to_numpy() for name in KPI_SIGNALS}
         return {k: float(v) for k, v in compute_kpis(sig, self.road.dt).items()}
 
@@ -260,7 +260,7 @@ def simulate(
     Parameters
     ----------
     road : RoadSignal
-        Road displacement sampled at 1 kHz (see :mod:`orchestrator.roads`).
+        Road displacement sampled at 1 kHz (see :mod:`plant_fmu.roads`).
     controller : StateFeedback, callable or None
         ``None`` is the passive rig. A callable is called as ``controller(t, sample)`` at
         every tick and returns the force demand in N.
@@ -408,7 +408,7 @@ def simulate_batch(
     objects) and ``road_scale`` (n); a single value of any of them is shared. Members
     run in parallel on the cores, ``chunk`` at a time so that memory stays bounded
     (about 2.4 MB per member per minute simulated). Returns one row of KPIs per member
-    (columns of :data:`orchestrator.performance.KPIS`), identical to running
+    (columns of :data:`orchestrator.analysis.kpis.KPIS`), identical to running
     :func:`simulate` member by member, and its ``lift_off_share`` (samples with F_dyn = −F_stat).
     """
     actuator = actuator or ActuatorParameters()

@@ -80,26 +80,24 @@ def scenario_for(road: str, controller, states: str = "estimated"):
     :class:`~orchestrator.cosim.controller_map.OwnController` (placed by its map);
     ``states`` one of :data:`STATES`.
     """
-    from orchestrator.cosim.scenarios import load_scenario, replace_controller
+    from orchestrator.cosim.scenarios import load_scenario
 
-    sc = load_scenario(STATES[states][road])
     if not isinstance(controller, str):
-        return replace_controller(sc, controller)
+        return load_scenario(STATES[states][road], controller=controller)
     c = CONTROLLERS[controller]
-    sc.system.instances["controller"].parameters.update({"law": c.law, "gain_set": c.gain_set})
-    return sc
+    return load_scenario(STATES[states][road], settings={"controller.law": c.law, "controller.gain_set": c.gain_set})
 
 
 def run_one(road: str, controller, states: str = "estimated") -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
-    from orchestrator.analysis.kpis import lift_off_share
+    from orchestrator.analysis.kpis import lift_off_share, result_kpis
     from orchestrator.cosim.master import CoSimulationError
-    from orchestrator.cosim.scenarios import result_kpis, run_scenario
+    from orchestrator.cosim.prepare import prepare
 
     sc = scenario_for(road, controller, states)
     t0 = time.perf_counter()
     try:
-        res = run_scenario(sc)
+        res = prepare(sc).run()
     except CoSimulationError as exc:  # say which run of the report it was
         raise type(exc)(f"{road}, {_name(controller)}: {exc}", exc.time, None) from None
     wall = time.perf_counter() - t0

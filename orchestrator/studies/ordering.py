@@ -33,10 +33,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from orchestrator.reference.setup import reference_setup
 from orchestrator.results import write_csv, write_text
 from orchestrator.studies.common import md_table
 from orchestrator.studies.passive_front import calibrate_scale, single_thread
-from orchestrator.sweep.engines import reference_engine_problems, reference_setup, reference_type, run_reference
+from orchestrator.sweep.engines import reference_engine_problems, reference_type, run_reference
 from orchestrator.sweep.registry import Engine, Option, Study, register_engine, register_study
 from plant_fmu.errors import InputError
 
@@ -124,8 +125,9 @@ def run_ordering(system, stop_time: float, options: Mapping[str, Any]) -> dict[s
     return out
 
 
-def _run(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[str, Any], None]:
-    return run_ordering(system, stop_time, options), None  # a row of findings: no bound flags of its own
+def _run(prepared, options: Mapping[str, Any]) -> tuple[dict[str, Any], None]:
+    # a row of findings: no bound flags of its own
+    return run_ordering(prepared.system, prepared.stop_time, options), None
 
 
 def ordering_problems(system, refs) -> list[tuple[str, str]]:

@@ -32,9 +32,10 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.cosim.bundled import DESIGN_FILE
+from orchestrator.reference.setup import reference_setup
 from orchestrator.results import write_csv, write_text
 from orchestrator.studies.common import md_table
-from orchestrator.sweep.engines import reference_engine_problems, reference_setup, reference_type
+from orchestrator.sweep.engines import reference_engine_problems, reference_type
 from orchestrator.sweep.registry import Engine, Option, Study, register_engine, register_study
 from plant_fmu.errors import InputError
 
@@ -179,8 +180,8 @@ def run_front(system, stop_time: float, options: Mapping[str, Any]) -> dict[str,
             "passive_within_check": float(cf <= limit), "n_gains": float(len(K) - 1), "F_stat": plant.F_stat}
 
 
-def _run(system, stop_time: float, options: Mapping[str, Any]) -> tuple[dict[str, float], None]:
-    return run_front(system, stop_time, options), None  # a row of gaps: no bound flags of its own
+def _run(prepared, options: Mapping[str, Any]) -> tuple[dict[str, float], None]:
+    return run_front(prepared.system, prepared.stop_time, options), None  # a row of gaps: no bound flags of its own
 
 
 def front_problems(system, refs) -> list[tuple[str, str]]:

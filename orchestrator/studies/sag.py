@@ -49,16 +49,16 @@ def sag_remedy_runs(gain_sets=("paper", "redesigned"), k_i_values=(0.0, 2000.0, 
     """The adaptive controller with and without the integral remedy on ``road`` (true states, held coupling)."""
     from orchestrator.analysis.kpis import bounds, compute_kpis
     from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.reference.controllers import TrueStateController
+    from orchestrator.reference.setup import reference_setup
     from orchestrator.reference.simulator import simulate
-    from orchestrator.sweep.engines import TrueStateController, reference_setup
 
     out = []
     for gs in gain_sets:
         for scale in scales:
             for k_i in k_i_values:
-                sc = load_scenario(f"ideal-{road}")
-                sc.system.instances["controller"].parameters.update({"law": "adaptive-lqr", "gain_set": gs})
-                sc.system.instances["road"].parameters["scale"] = scale
+                sc = load_scenario(f"ideal-{road}", settings={"controller.law": "adaptive-lqr",
+                                                              "controller.gain_set": gs, "road.scale": scale})
                 rd, ctrl, plant, act, n_sub = reference_setup(sc.system, sc.stop_time)
                 assert isinstance(ctrl, TrueStateController)
                 cb = IntegralSagRemedy(ctrl, k_i, sc.system.step, act.dc_gain)

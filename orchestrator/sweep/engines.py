@@ -1,12 +1,12 @@
 """The two engines every scenario runs on: the FMUs (``cosim``) and the reference simulator (``reference``).
 
-* ``cosim``: the scenario's system through the co-simulation master (the FMUs), as
-  ``suspension run SCENARIO --set ...`` runs it;
+* ``cosim``: the scenario's system through the co-simulation master (the FMUs), prepared as
+  ``suspension run SCENARIO --set ...`` prepares it (:mod:`orchestrator.cosim.prepare`);
 * ``reference``: the same system in the reference simulator with the master's semantics
   (``coupling="held"``, the controller stepped on the plant's true states), much faster than
   the FMUs; every FMU parameter of the road, plant, actuator and controller is mapped to the
-  simulator's parameter objects exactly as the FMUs read them (:func:`reference_setup`, with
-  :mod:`orchestrator.cosim.fmu_parameters`).
+  simulator's parameter objects exactly as the FMUs read them
+  (:func:`orchestrator.reference.setup.reference_setup`).
 
 Both join the sweep's registry (:mod:`orchestrator.sweep.registry`) when this module is
 imported; the studies' engines (:mod:`orchestrator.studies`) build on the reference one.
@@ -24,7 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from orchestrator.cosim.fmu_parameters import actuator_of, controller_of, declared, fmu_values, plant_of, road_of
+from orchestrator.reference.controllers import TrueStateController
+from orchestrator.reference.setup import declared, fmu_values, reference_setup
 from orchestrator.sweep.registry import Engine, option_instances, register_engine
 from plant_fmu.errors import InputError
 
@@ -80,71 +81,12 @@ def reference_variable_type(instance: str, name: str, where: str) -> str:
     if instance not in REFERENCE_PARAMETERS:
         raise InputError(f"{where}: the reference engine has no instance {instance!r} "
                          f"(it runs {', '.join(REFERENCE_PARAMETERS)})")
-    params = {v.name: v for v in declared(instance) if v.causality == "parameter"}
+    params = {n: v for n, v in declared(instance).items() if v.causality == "parameter"}
     if name not in params:
         close = difflib.get_close_matches(name, list(params), n=5, cutoff=0.6)
         hint = f"; did you mean {', '.join(close)}?" if close else ""
         raise InputError(f"{where}: {instance} has no parameter {name!r}{hint}")
     return {"real": "Real", "integer": "Integer", "boolean": "Boolean", "string": "String"}[params[name].kind]
-
-
-class TrueStateController:
-    """Reference-simulator callback: the controller FMU's code on the plant's true states.
-
-    Returns a demand that the simulated actuator turns into the voltage the controller FMU
-    sends (the controller converts with its own actuator's static gain), and keeps the
-    scheduling parameters q_fdyn and q_susp of every tick.
-    """
-
-    def __init__(self, params, h: float, plant_dc_gain: float):
-        from controller_fmu.controller import SuspensionController
-
-        self.controller = SuspensionController(params, h)
-        self.dc = plant_dc_gain
-        self.q_fdyn: list[float] = []
-        self.q_susp: list[float] = []
-
-    def reset(self) -> None:
-        self.controller.reset()
-        self.q_fdyn.clear()
-        self.q_susp.clear()
-
-    def __call__(self, t: float, sample) -> float:
-        x = (sample["x_cw"], sample["xd_c"], sample["x_wg"], sample["xd_w"])
-        out = self.controller.step(x, sample["F_dyn"], sample["v_d"], x[0])
-        self.q_fdyn.append(out.q_fdyn)
-        self.q_susp.append(out.q_susp)
-        return out.u_v * self.dc
-
-
-def reference_setup(system, stop_time: float):
-    """Road, controller callback, plant, actuator and sub-steps for :func:`simulate` of ``system``."""
-    from orchestrator.cosim.master import time_function
-
-    inst = system.instances
-    road_p = fmu_values("road", inst["road"].parameters)
-    plant_p = fmu_values("plant", inst["plant"].parameters)
-    act_p = fmu_values("actuator", inst["actuator"].parameters)
-    if abs(float(road_p["dt"]) - system.step) > 1e-12:
-        raise InputError(f"road.dt = {road_p['dt']} differs from the communication step {system.step} s")
-    plant, actuator = plant_of(plant_p), actuator_of(act_p)
-    road = road_of(road_p)
-    n = round(stop_time / system.step)
-    if n != road.n_steps:  # as the road FMU plays it: shorter, or past its end as its parameter end says
-        road = road.played(n, str(road_p["end"]))
-    if "controller" in inst:
-        ctrl = TrueStateController(controller_of(fmu_values("controller", inst["controller"].parameters)),
-                                   system.step, actuator.dc_gain)
-    else:
-        u = system.inputs.get(("actuator", "u_v"), 0.0)
-        fn = time_function(u, "actuator.u_v")
-        gain = actuator.dc_gain
-        value = 0.0 if fn is not None else float(u) * gain
-
-        def ctrl(t: float, s, fn=fn, value=value) -> float:
-            return fn(t) * gain if fn is not None else value
-
-    return road, ctrl, plant, actuator, int(plant_p["n_sub"])
 
 
 def _extras(x_cw: np.ndarray, f_dyn: np.ndarray, F_stat: float, q_fdyn=None, q_susp=None) -> dict[str, float]:
@@ -180,23 +122,18 @@ def run_reference(system, stop_time: float, options: Mapping[str, Any] | None = 
     return kp, plant.F_stat
 
 
-def run_cosim(system, stop_time: float, options: Mapping[str, Any] | None = None) -> tuple[dict[str, float], float]:
-    """KPIs and extras of one co-simulation of ``system`` (the FMUs); and its F_stat (the engine has no ``options``)."""
-    from orchestrator.cosim.master import Execution
-    from orchestrator.cosim.scenarios import KPI_COLUMNS, result_kpis, road_ends
+def run_cosim(prepared, options: Mapping[str, Any] | None = None) -> tuple[dict[str, float], float]:
+    """KPIs and extras of one co-simulation of a prepared run (the FMUs); and its F_stat (the engine has no
+    ``options``)."""
+    from orchestrator.analysis.kpis import KPI_COLUMNS, result_kpis
 
-    road_ends(system, stop_time)  # a stop time past a road's end is refused before the run
+    system = prepared.system
     record = list(KPI_COLUMNS.values())
-    scheduled = False
-    if "controller" in system.instances:
-        from fmpy import read_model_description
-
-        md = read_model_description(str(system.instances["controller"].fmu))
-        # a controller of your own may have no scheduling parameters: their means are then NaN
-        scheduled = {"q_fdyn", "q_susp"} <= {v.name for v in md.modelVariables if v.causality == "output"}
-        if scheduled:
-            record += ["controller.q_fdyn", "controller.q_susp"]
-    d = Execution(system, record=record).run(stop_time).data
+    # a controller of your own may have no scheduling parameters: their means are then NaN
+    scheduled = {"controller.q_fdyn", "controller.q_susp"} <= set(prepared.columns())
+    if scheduled:
+        record += ["controller.q_fdyn", "controller.q_susp"]
+    d = prepared.run(record=record).data
     kp = result_kpis(d, system.step)
     if kp is None:
         raise InputError(f"{system.source}: the system lacks the plant and actuator signals the KPIs need")
@@ -216,6 +153,10 @@ def reference_engine_problems(system, refs) -> list[tuple[str, str]]:
     return [("engine", msg) for msg in reference_problems(system, refs)]
 
 
+def _reference(prepared, options: Mapping[str, Any]) -> tuple[dict[str, float], float]:
+    return run_reference(prepared.system, prepared.stop_time, options)
+
+
 COSIM = register_engine(Engine("cosim", run_cosim, extras=EXTRAS))
-REFERENCE = register_engine(Engine("reference", run_reference, variable_type=reference_type,
+REFERENCE = register_engine(Engine("reference", _reference, variable_type=reference_type,
                                    problems=reference_engine_problems, extras=EXTRAS))

@@ -18,22 +18,32 @@ from typing import Any
 
 from orchestrator.sweep.registry import Engine, option_instances
 from orchestrator.sweep.registry import engine as registered_engine
-from plant_fmu.errors import InputError
 
 
-def apply(system, settings: Mapping[str, Any]) -> dict[str, Any]:
-    """Set ``instance.parameter`` values on ``system``; returns the engine's options (``front.*``, ``ordering.*``)."""
-    options = {}
+def split_options(settings: Mapping[str, Any]) -> tuple[dict[str, Any], dict[str, Any]]:
+    """A point's settings as ``(instance.parameter settings, the engine's options)`` (``front.*``, ``ordering.*``)."""
     pseudo = option_instances()
-    for ref, value in settings.items():
-        inst, _, var = ref.partition(".")
-        if inst in pseudo:
-            options[var] = value
-            continue
-        if inst not in system.instances:
-            raise InputError(f"{ref}: no instance {inst!r} in {system.source}")
-        system.instances[inst].parameters[var] = value
-    return options
+    options = {ref.partition(".")[2]: v for ref, v in settings.items() if ref.partition(".")[0] in pseudo}
+    return {ref: v for ref, v in settings.items() if ref.partition(".")[0] not in pseudo}, options
+
+
+def prepare_point(task: Mapping[str, Any], engine: Engine):
+    """The point's run, prepared as every run is (:func:`~orchestrator.cosim.prepare.prepare`): its
+    scenario, its settings, its stop time; and the engine's options. An engine that types its
+    settings itself (the reference simulator's) runs without the FMU files."""
+    from orchestrator.cosim.prepare import prepare
+    from orchestrator.cosim.scenarios import load_scenario
+
+    if task.get("upload"):
+        from orchestrator.sweep.upload import uploaded_scenario
+
+        sc = load_scenario(uploaded_scenario(task["upload"]))
+    else:
+        sc = load_scenario(task["scenario"])
+    settings, options = split_options(task["settings"])
+    run = prepare(sc, settings, stop_time=float(task["stop_time"]), where="set",
+                  fmus=engine.variable_type is None, variable_type=engine.variable_type)
+    return run, options
 
 
 def bound_flags(kpis: Mapping[str, float], F_stat: float) -> dict[str, bool]:
@@ -62,8 +72,6 @@ def run_point(task: Mapping[str, Any], engine: Engine | None = None) -> dict[str
     ``stop_time``, ``settings``, ``coords``, ``point_id`` and ``index``; ``engine`` is the
     registered engine of that name (default: looked up in this process's registry).
     """
-    from orchestrator.cosim.scenarios import load_scenario
-
     t0 = time.perf_counter()
     row: dict[str, Any] = {"point_id": task["point_id"], "index": int(task["index"]), **task["coords"]}
     measures: dict[str, float] = {}
@@ -72,14 +80,8 @@ def run_point(task: Mapping[str, Any], engine: Engine | None = None) -> dict[str
     try:
         if engine is None:
             engine = registered_engine(task["engine"])
-        if task.get("upload"):
-            from orchestrator.sweep.upload import uploaded_scenario
-
-            sc = load_scenario(uploaded_scenario(task["upload"]))
-        else:
-            sc = load_scenario(task["scenario"])
-        options = apply(sc.system, task["settings"])
-        measures, F_stat = engine.run(sc.system, float(task["stop_time"]), options)
+        prepared, options = prepare_point(task, engine)
+        measures, F_stat = engine.run(prepared, options)
         if engine.extras is not None:
             bad = [k for k, v in measures.items() if k not in engine.extras and not math.isfinite(v)]
             if bad:

@@ -56,8 +56,11 @@ class Engine:
     name : str
         The spec's ``engine``.
     run : callable
-        ``run(system, stop_time, options) -> (measures, F_stat)``: the row's measures and the
-        static wheel load its bound flags are computed for (None: no bound flags).
+        ``run(prepared, options) -> (measures, F_stat)``: the row's measures and the static wheel
+        load its bound flags are computed for (None: no bound flags), for the point's run as
+        :func:`orchestrator.cosim.prepare.prepare` made it (``prepared.system``,
+        ``prepared.stop_time``; prepared without the FMU files for an engine with a
+        ``variable_type`` of its own).
     options : mapping of str to Option
         Its options (pseudo-instance ``name``); empty for an engine without any.
     variable_type : callable, optional

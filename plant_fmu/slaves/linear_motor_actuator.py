@@ -8,7 +8,7 @@ from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
 from plant_fmu.linear import actuator_zoh
-from plant_fmu.parameters import ActuatorParameters
+from plant_fmu.parameters import ACTUATOR_FIELDS, ActuatorParameters, actuator_parameters_of
 
 _A = ActuatorParameters()
 _PARAMS = (
@@ -53,8 +53,7 @@ class LinearMotorActuator(RigSlave):
 
     def initialize(self):
         try:
-            act = ActuatorParameters(A_lm=[[self.a11, self.a12], [self.a21, self.a22]], b_lm=[self.b1, self.b2],
-                                     c_lm=[self.c1, self.c2], force_per_current=self.force_per_current)
+            act = actuator_parameters_of({n: getattr(self, n) for n in ACTUATOR_FIELDS})
         except InputError as exc:
             self.invalid(f"invalid parameter: {exc}")
             return

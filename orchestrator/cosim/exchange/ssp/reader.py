@@ -273,10 +273,10 @@ def _kinds(comp: _Component, values: Mapping[str, Any]) -> dict[str, str]:
     """Input or not, for every bound name: the connector's kind, else the FMU variable's causality."""
     kinds = {name: c.kind for name, c in comp.connectors.items()}
     if comp.fmu is not None and any(name not in kinds for name in values):
-        from fmpy import read_model_description
+        from orchestrator.cosim.fmu_lookup import model_description
 
         try:
-            md = read_model_description(str(comp.fmu))
+            md = model_description(comp.fmu)
         except Exception:  # noqa: BLE001 - an unreadable FMU is reported when the system is checked
             return kinds
         kinds.update({v.name: v.causality for v in md.modelVariables if v.name not in kinds})
