@@ -5,9 +5,9 @@ role ``:mod:``, ``:func:``, ``:class:``, ``:meth:``, ``:data:``, ``:attr:``, ``:
 an explicit title ``<target>``, and leading dots resolved against the module's package, then the
 module itself), each dotted name of the project in double backticks (``orchestrator.cosim``), and
 each path of the repository (``orchestrator/cosim/prepare.py``, ``docs/timing.md``, globs too).
-In ``README.md`` and ``docs/*.md`` (without their HTML comments): each repository path and each
-dotted name of the project in backticks. The checker itself is tested on a small package made
-stale on purpose.
+In ``README.md``, ``CONTRIBUTING.md`` and ``docs/*.md`` (without their HTML comments): each repository path and each
+dotted name of the project in backticks (not in ``CHANGELOG.md``: a history names what was). The
+checker itself is tested on a small package made stale on purpose.
 """
 
 from __future__ import annotations
@@ -151,7 +151,7 @@ def stale_references(root: Path, packages: tuple[str, ...], pages: list[Path] = 
 
 
 def test_every_docstring_and_page_reference_resolves():
-    pages = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
+    pages = [ROOT / "README.md", ROOT / "CONTRIBUTING.md", *sorted((ROOT / "docs").glob("*.md"))]
     stale = stale_references(ROOT, PACKAGES, pages)
     assert not stale, "stale references:\n" + "\n".join(stale)
 

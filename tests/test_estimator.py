@@ -121,8 +121,7 @@ def test_adaptive_control_with_the_estimator_keeps_the_bounds_of_the_ideal_run(r
 
 @pytest.mark.fmu
 def test_estimator_fmu_cosimulation_equals_the_reference():
-    from orchestrator.analysis.kpis import KPI_NAMES
-    from orchestrator.analysis.kpis import result_kpis
+    from orchestrator.analysis.kpis import KPI_NAMES, result_kpis
     from orchestrator.cosim.scenarios import load_scenario, run_scenario
     from orchestrator.reference.setup import reference_run
 

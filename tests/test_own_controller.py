@@ -436,8 +436,7 @@ def test_a_controller_that_refuses_to_run_stops_the_report_naming_the_run(skyhoo
 def test_the_c_skyhook_on_true_states_agrees_with_the_reference_simulator(skyhook):
     """The same law as a reference-simulator callback (F_des = -d_sky xd_c, turned into volts by the simulator's
     actuator model): the C FMU, its force through the connection's DC gain and the master agree with it."""
-    from orchestrator.analysis.kpis import compute_kpis
-    from orchestrator.analysis.kpis import result_kpis
+    from orchestrator.analysis.kpis import compute_kpis, result_kpis
     from orchestrator.reference.simulator import simulate
     from plant_fmu.roads import load_road
 

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import signal
 
@@ -138,3 +139,15 @@ def test_kpi_table_reads_min_F_dyn_as_lift_off_on_gaussian_roads():
     assert set(strict.loc[strict.kpi == "F_dyn_min", "run"]) == {"passive", "less", "more"}
     read = violations(kpi_table(runs, lift_off=True))
     assert set(read.loc[read.kpi == "F_dyn_min", "run"]) == {"more"}
+
+
+def test_the_lift_off_row_judges_its_own_share_against_its_own_bound():
+    base = {k: 1.0 for k in KPI_NAMES} | {"x_cw_std": 0.01, "x_cw_max_abs": 0.03, "F_dyn_min": -F_STAT_DEFAULT}
+    runs = {"passive": {**base, "lift_off_share": 0.02}, "more": {**base, "lift_off_share": 0.03}}
+    rows = kpi_table(runs, lift_off=True).set_index(["run", "kpi"])
+    assert rows.loc[("more", "lift_off_share"), "bound"] == 0.02
+    assert rows.loc[("more", "lift_off_share"), "within"] is False
+    assert rows.loc[("passive", "lift_off_share"), "within"] is True
+    strict = kpi_table(runs).set_index(["run", "kpi"])  # not a Gaussian road: no bound, no verdict of its own
+    assert strict.loc[("more", "F_dyn_min"), "within"] is False
+    assert strict.loc[("more", "lift_off_share"), "within"] is pd.NA

@@ -127,7 +127,7 @@ def test_load_scenario_honours_stop_time_and_settings_for_every_kind_of_scenario
 
 
 def test_scenario_set_and_parameters_check_as_set_does_and_take_effect():
-    sc = load_scenario("passive-bump", stop_time=0.5)
+    sc = load_scenario("passive-bump", stop_time=1.5)  # the bump starts at 0.5 s
     assert sc.set("plant.m_c", "120") == 120.0  # text as --set reads it
     assert sc.system.instances["plant"].parameters["m_c"] == 120.0
     sc.parameters[("plant", "m_w")] = 30  # a pair is a name too; the write takes effect
@@ -146,8 +146,9 @@ def test_scenario_set_and_parameters_check_as_set_does_and_take_effect():
     del sc.parameters["plant.m_c"], sc.parameters["plant.m_w"]  # back to the FMU's start values
     light = run_scenario(sc)
     assert heavy.meta["parameters"]["plant.m_c"] == 120.0 and "plant.m_c" not in light.meta["parameters"]
-    # the static sag follows the masses: (m_c g / c_c) more with 25.62 kg more on the spring
-    assert heavy.data["plant.x_cw"].iloc[-1] != light.data["plant.x_cw"].iloc[-1]
+    # a heavier car body answers the bump more slowly: the runs differ once the bump comes
+    assert heavy.data["plant.x_cw"].iloc[:500].abs().max() == light.data["plant.x_cw"].iloc[:500].abs().max() == 0
+    assert abs(heavy.data["plant.x_cw"].abs().max() / light.data["plant.x_cw"].abs().max() - 1) > 0.01
 
 
 def test_a_result_records_what_the_run_used():

@@ -6,9 +6,8 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPI_NAMES
+from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPI_NAMES, result_kpis
 from orchestrator.cli import main
-from orchestrator.analysis.kpis import result_kpis
 from orchestrator.cosim.scenarios import run_scenario
 from orchestrator.report.paper_figures import count_ink
 from orchestrator.report.section5 import (

@@ -10,9 +10,8 @@ import pandas as pd
 import pyarrow.parquet as pq
 import pytest
 
-from orchestrator.analysis.kpis import KPI_NAMES, KpiStream, compute_kpis
+from orchestrator.analysis.kpis import KPI_NAMES, KpiRecorder, KpiStream, compute_kpis, result_kpis
 from orchestrator.cosim.master import CoSimulationError, Execution, Recorder
-from orchestrator.analysis.kpis import KpiRecorder, result_kpis
 from orchestrator.cosim.scenarios import load_scenario
 from orchestrator.results import PARQUET_META_KEY, ResultWriter, iter_result_blocks, read_result, read_result_meta
 

@@ -380,9 +380,9 @@ def test_ordering_engine_checks_the_paper_findings_per_variant(tmp_path, client)
     findings on P1, P2 and P1+25 % counted; the ranked report written."""
     from orchestrator.analysis.kpis import compute_kpis
     from orchestrator.cosim.scenarios import load_scenario
+    from orchestrator.reference.setup import reference_setup
     from orchestrator.reference.simulator import Passive, simulate
     from orchestrator.studies import write_study_report
-    from orchestrator.reference.setup import reference_setup
     from orchestrator.sweep.runner import run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 

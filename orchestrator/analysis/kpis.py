@@ -115,6 +115,12 @@ def lift_off_share(F_dyn: np.ndarray, F_stat: Any = F_STAT_DEFAULT) -> np.ndarra
     return np.mean(np.asarray(F_dyn, dtype=float) <= -f_stat * (1 - 1e-9), axis=-1)
 
 
+def lift_off_kept(share: Any, passive_share: Any) -> Any:
+    """Whether a lift-off share is no more than passive's on the same road (within
+    :data:`LIFT_OFF_TOLERANCE`): the reading of min F_dyn > −F_stat on the Gaussian roads."""
+    return np.asarray(share) <= np.asarray(passive_share) + LIFT_OFF_TOLERANCE
+
+
 def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,
                 passive_lift_off: Any = None) -> dict[str, Any]:
     """Whether each bound of :func:`bounds` that ``values`` has a KPI for is kept.
@@ -139,7 +145,7 @@ def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,
     out: dict[str, Any] = {}
     for name, (rel, limit) in bounds(F_stat).items():
         if name == "F_dyn_min" and passive_lift_off is not None and "lift_off_share" in values:
-            out[name] = np.asarray(values["lift_off_share"]) <= np.asarray(passive_lift_off) + LIFT_OFF_TOLERANCE
+            out[name] = lift_off_kept(values["lift_off_share"], passive_lift_off)
         elif name in values:
             v = np.asarray(values[name], dtype=float)
             out[name] = v <= limit if rel == "<=" else v > limit
@@ -333,9 +339,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
     ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
     (True/False, NA if no bound; :func:`kept_bounds`). A run that carries ``lift_off_share``
     gets a row of it too. With ``lift_off`` (a Gaussian surrogate road), min F_dyn is judged
-    as "no more lift-off than passive" on min F_dyn's row; the lift-off row shows passive's
-    share as its ``bound`` and has no verdict of its own (``within`` NA: the bound it reads is
-    min F_dyn's, counted once).
+    as "no more lift-off than passive" (:func:`lift_off_kept`); the lift-off row then has passive's
+    share as its ``bound`` and its own verdict against it.
     """
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
@@ -356,7 +361,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
             rows.append({"run": run, "kpi": "lift_off_share", "symbol": "lift-off share", "unit": "-",
                          "value": float(values["lift_off_share"]), "gain": np.nan,
                          "bound": float(ref_lift) if ref_lift is not None else np.nan,
-                         "within": pd.NA})  # a reading of min F_dyn's bound, judged on that row
+                         "within": (bool(lift_off_kept(values["lift_off_share"], ref_lift)) if ref_lift is not None
+                                    else pd.NA)})
     return pd.DataFrame(rows)
 
 

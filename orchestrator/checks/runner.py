@@ -239,8 +239,8 @@ def apply_builds(sc: Scenario, spec: ScenarioSpec, workspace: Workspace) -> dict
 
 def prepare_check(sc: Scenario, settings: Mapping[str, Any] | None = None, stop_time: float | None = None,
                   algorithm: str | None = None) -> PreparedRun:
-    """``set``, ``stop_time`` and ``algorithm`` of :meth:`~orchestrator.checks.plugin.Cosim.run` applied to ``sc`` and the run
-    prepared (:func:`~orchestrator.cosim.prepare.prepare`); every message names ``set``."""
+    """``set``, ``stop_time`` and ``algorithm`` of :meth:`~orchestrator.checks.plugin.Cosim.run` applied to
+    ``sc`` and the run prepared (:func:`~orchestrator.cosim.prepare.prepare`); every message names ``set``."""
     if settings is not None and not isinstance(settings, Mapping):
         raise InputError(f"set: must be a dict of \"instance.variable\": value, got {type(settings).__name__}")
     return prepare(sc, settings, stop_time=stop_time, algorithm=algorithm, where="set", stop_where="stop_time")

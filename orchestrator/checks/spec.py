@@ -1,45 +1,12 @@
 """What a ``*.scenario.json`` file asks of the plugin: bounds, a golden reference, FMUs to build.
 
-A scenario file for the plugin is an ordinary scenario file (``system``, ``road``,
-``stop_time``, ``algorithm``, ``parameters``, ``inputs``, ``description``, ``controller``; see
-:mod:`orchestrator.cosim.scenarios`) with up to three more fields::
-
-    {"system": "controlled_rig_ideal.json", "road": "bump",
-     "expect": {"F_dyn_rms": {"max": 386.8},
-                "x_cw_max_abs": {"max": 0.05},
-                "xdd_c_comf_rms": {"better_than": "passive-bump", "margin": 0.3}},
-     "reference": {"file": "bump_ref.csv", "signals": ["plant.x_cw", "plant.F_dyn"],
-                   "rtol": 1e-6, "atol": 1e-9},
-     "build": ["my_controller_slave.py"]}
-
-``expect``
-    KPI name (the keys of :func:`~orchestrator.analysis.kpis.result_kpis`) -> bounds:
-    ``"min": a`` holds when ``value >= a``, ``"max": b`` when ``value <= b``;
-    ``"better_than": "other"`` with ``"margin": m`` (0 <= m < 1, default 0) holds when
-    ``|value| <= (1 - m) * |value of other|``. *Better is smaller, in magnitude*, for every
-    KPI: for the non-negative ones (rms, std, peaks) that is plainly the smaller value; for
-    ``F_dyn_min`` and ``x_cw_min``, which are negative, it is the one nearer zero (less
-    wheel-load drop, less compression). ``margin`` 0.3 means at least 30 % better. ``other``
-    is a scenario file relative to this one, a ``<other>.scenario.json`` beside it, or a
-    scenario of the bundle (``suspension scenarios``), and must run as long as this one
-    (KPIs over different spans do not compare). Each bound is one test.
-``reference``
-    A golden result: the run's ``signals`` are compared tick by tick with the committed CSV
-    ``file`` (relative to the scenario file): ``|run - ref| <= atol + rtol * |ref|``
-    (``rtol`` default 1e-6, ``atol`` default 1e-9, a number or signal -> number). One test.
-``build``
-    pythonfmu slave scripts (relative to the scenario file) to build before the run, each a
-    path or ``{"script": path, "project_files": [paths]}``. The FMU built from a script is
-    named after its slave class (``class Skyhook(Fmi2Slave)`` gives ``Skyhook.fmu``) and
-    replaces, in this run, every instance of the system whose FMU has that file name. A
-    ``"controller": {"fmu": "Skyhook.fmu", "map": "skyhook.map.json"}`` may name the FMU a script
-    builds: it is built when the file is collected, and its map checked then.
-
-``"controller": {"fmu": ..., "map": ...}`` (an ordinary scenario field,
-:mod:`orchestrator.cosim.controller_map`) puts a controller FMU of your own in the place of the
-system's controller; with a bundled rig (``controlled_rig_estimated.json``) and
-``"better_than": "est-bump"`` a bound checks it against the paper's adaptive controller, which
-the bundled scenarios run.
+A scenario file for the plugin is an ordinary scenario file
+(:mod:`orchestrator.cosim.scenarios`) with up to three more fields: ``expect`` (KPI bounds:
+``min``, ``max``, ``better_than`` another scenario by a ``margin``; better is smaller in
+magnitude for every KPI; each bound one test), ``reference`` (a golden CSV compared tick by tick
+within ``atol + rtol * |ref|``; one test) and ``build`` (pythonfmu slave scripts built before the
+run, each replacing the instances whose FMU has its file name). docs/pytest-plugin.md says what
+each field takes, with examples.
 
 This module holds what a file asks, as objects (:class:`ScenarioSpec` and its parts);
 :mod:`orchestrator.checks.parse` reads a file into them. The problems of a file are reported
@@ -57,7 +24,7 @@ from plant_fmu.errors import InputError
 
 #: What names a scenario file for the plugin.
 SUFFIX = ".scenario.json"
-#: Fields of a scenario file that the plugin reads and removes before :func:`~orchestrator.cosim.scenarios.load_scenario`.
+#: Fields of a scenario file that the plugin reads and removes before loading the scenario.
 PLUGIN_FIELDS = ("expect", "reference", "build")
 DEFAULT_RTOL = 1e-6
 DEFAULT_ATOL = 1e-9

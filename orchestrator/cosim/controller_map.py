@@ -1,40 +1,14 @@
 """A controller FMU of your own in the controller's place of the closed loop, by a map.
 
-A *map* is a JSON file that says how a user's FMI 2.0 co-simulation FMU sits in the rig::
-
-    {"description": "my skyhook, written in C",
-     "inputs": {"v_body": "estimator.xd_c_hat", "defl": "estimator.x_cw_hat"},
-     "output": {"variable": "F_cmd", "as": "force"},
-     "parameters": {"d_sky": 2500.0}}
-
-``inputs``
-    For each input of the FMU, the rig signal that feeds it: ``instance.output`` of any
-    instance of the rig but the controller (``plant.x_cw``, ``plant.xdd_c_meas``,
-    ``estimator.F_dyn_hat``, ``actuator.i_act_meas``, ``road.x_g``, ...). Units are checked
-    and converted as in systems (:func:`~orchestrator.cosim.master.unit_conversion`).
-``output``
-    The FMU's output that drives the actuator, ``"name"`` or ``{"variable": name, "as":
-    "voltage" | "force"}``. A voltage feeds ``actuator.u_v`` (converted by units, mV -> V); a
-    force (N, or kN, ...) is turned into volts by the actuator's DC gain
-    (:attr:`plant_fmu.parameters.ActuatorParameters.dc_gain`, 317.815 N/V for the rig's
-    actuator) on the connection itself: a connection with a linear transformation
-    (:class:`~orchestrator.cosim.master.Connection`), which the SSP export writes as
-    ``ssc:LinearTransformation``. Without ``as`` the output's unit decides; an output without a
-    unit must say.
-``parameters``
-    Start values of the FMU's parameters, typed as its variables.
-
-Without a map, or for what a map leaves out, an FMU whose variable names equal those of the
-controller it replaces (``AdaptiveSuspensionController``) is mapped by name: each of its inputs
-gets the feed of the input of that name, and its ``u_v`` drives the actuator.
-
-With true states (a rig without an estimator: ``ideal-*`` scenarios) a map's estimator
-signals are read from the true states the ideal rig feeds our controller in their place
-(``estimator.x_cw_hat`` -> ``plant.x_cw``, from the bundled systems), so one map serves both
-rigs. Every problem of a map is refused before anything runs, one line each, naming the map's
-file and entry.
-
-:func:`place_controller` returns an ordinary :class:`~orchestrator.cosim.master.System`: every
+A *map* (a JSON file, docs/own-controller.md) says how a user's FMI 2.0 co-simulation FMU sits in
+the rig: the rig signal that feeds each of its ``inputs`` (units checked and converted as in
+systems), the ``output`` that drives the actuator (a voltage into ``actuator.u_v``, or a force
+turned into volts by the actuator's DC gain on the connection itself, a linear transformation the
+SSP export writes as ``ssc:LinearTransformation``) and start values of its ``parameters``. What a
+map leaves out is mapped by name, as our controller's variables are called; in a rig without an
+estimator a map's estimator signals are read from the true states. Every problem of a map is
+refused before anything runs, one line each, naming the map's file and entry.
+:func:`place_controller` returns an ordinary :class:`~orchestrator.cosim.system.System`: every
 host, export and check path runs it as it runs ours.
 
 Why this module is over 400 lines: :func:`place_controller` checks a map against the FMU's

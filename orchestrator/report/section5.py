@@ -85,8 +85,9 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
     if len(lift):
         cells = {"KPI": "lift-off [% of time]"}
         for r in runs:
-            x = lift[lift["run"] == r]  # the verdict is min F_dyn's row's, marked there
-            cells[r] = "" if x.empty else f"{100 * x['value'].iloc[0]:.2f}"
+            x = lift[lift["run"] == r]
+            flag = " ⚠" if len(x) and x["within"].iloc[0] is False else ""
+            cells[r] = "" if x.empty else f"{100 * x['value'].iloc[0]:.2f}{flag}"
         cells["bound"] = "≤ passive" if gaussian_road(road) else ""
         rows.append(cells)
     return _md_table(pd.DataFrame(rows))

@@ -1,34 +1,15 @@
 """Sweep specifications: a scenario, an engine, a grid of settings; checked whole, expanded into points.
 
-A spec is a JSON object::
-
-    {"description": "...",
-     "scenario": "ideal-bump",               # a scenario name or a scenario file (relative to the spec)
-     "engine": "cosim",                      # a registered engine: cosim (the FMUs, default), reference, ...
-     "stop_time": 3.0,                       # optional: the scenario's own by default
-     "set": {"controller.gain_set": "redesigned"},   # optional: fixed settings of every point
-     "grid": {"controller.law": ["passive", "skyhook"], "plant.m_c": [94.38, 120], "plant.m_w": [23.92, 30]},
-     "zip": [["plant.m_c", "plant.m_w"]],    # optional: grid axes that vary together
-     "cases": {"controller": {"k_comf": {"controller.law": "lqr", ...}}},   # optional: named bundles
-     "seeds": [1, 2],                        # optional: values of seed_parameter
-     "seed_parameter": "road.seed",          # optional: default road.seed
-     "study": "operating-map"}               # optional: the report --report writes (a registered study)
-
-Every grid axis, ``set`` entry and case setting is ``instance.parameter`` of the scenario's
-system, typed as its FMU variable (:func:`orchestrator.cosim.master.variable_type`) or as
-the engine types it (:attr:`~orchestrator.sweep.registry.Engine.variable_type`); an engine
-with options of its own takes them as ``<engine>.<option>`` (e.g. ``front.stride``,
-:attr:`~orchestrator.sweep.registry.Engine.options`). Engines and studies are those of the
-registry (:mod:`orchestrator.sweep.registry`); importing this module registers the bundle's
-(:mod:`orchestrator.studies`). Points are the
-Cartesian product of the grid's dimensions (a zip group is one dimension), the case axes
-and the seeds; ``set`` holds the base values of every point, which a case may override (a
-grid axis may not: give it in one place). :func:`load_spec` reports every problem of a file in one
+A spec (a JSON object, docs/sweeps.md) names a ``scenario``, an ``engine`` of the registry
+(:mod:`orchestrator.sweep.registry`; importing this module registers the bundle's, from
+:mod:`orchestrator.studies`), a ``stop_time``, fixed settings (``set``), a ``grid`` whose axes
+multiply, ``zip`` groups of grid axes that vary together, named ``cases``, ``seeds`` (of
+``road.seed``, or of ``seed_parameter``) and a ``study`` whose report ``--report`` writes. Every
+setting is ``instance.parameter`` of the scenario's system, typed and checked as every setting is
+(:func:`orchestrator.cosim.values.typed_setting`), or as the engine types it
+(:attr:`~orchestrator.sweep.registry.Engine.variable_type`); an engine's own options are
+``<engine>.<option>``. :func:`load_spec` reports every problem of a file in one
 :class:`~plant_fmu.errors.InputError`, one line per problem, each naming the file and the field.
-
-Seeds go to ``road.seed`` by default: the phases of an ISO 8608 road, which act only with
-``road.profile = "iso8608"`` (a named road such as P1 carries its own seed). Give
-``"seed_parameter": "plant.noise_seed"`` to vary the measurement noise instead.
 
 A point's id (:func:`point_id`) is a hash of its typed settings and of the spec's scenario,
 engine and stop time: the same point in another spec, or after the spec's other points
@@ -285,6 +266,7 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
     def typed(field_: str, ref: Any, value: Any) -> tuple[bool, Any]:
         """Check ``ref`` names a settable variable and type ``value`` as it; record problems."""
         from orchestrator.cosim.master import MissingFMUError, fmi_value, variable_type
+        from orchestrator.cosim.values import typed_setting
 
         if not isinstance(ref, str) or "." not in ref or ref.startswith(".") or ref.endswith("."):
             bad(field_, f"{ref!r} is not instance.parameter")
@@ -309,7 +291,9 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
             return False, None
         types[ref] = t
         try:
-            return True, fmi_value(t, value, ref)
+            if runs_on.variable_type is not None:
+                return True, fmi_value(t, value, ref)
+            return True, typed_setting(scenario.system, inst, var, value, ref)[0]  # ranges, choices too
         except InputError as exc:
             bad(field_, str(exc))
             return False, None
