@@ -1,7 +1,9 @@
 """Everything around the FMUs, in subpackages by job.
 
 * :mod:`orchestrator.cosim`: the co-simulation master on fmpy, systems and scenarios as
-  data, SSP and OSP export, the FMU build;
+  data, one way to prepare a run (:mod:`orchestrator.cosim.prepare`); exchange with other
+  tools (SSP, OSP, the container FMU) in :mod:`orchestrator.cosim.exchange`;
+* :mod:`orchestrator.fmubuild`: making the FMUs (build, runtime, documentation, freshness);
 * :mod:`orchestrator.reference`: the monolithic reference simulator (compiled with numba);
 * :mod:`orchestrator.analysis`: performance measures (KPIs) and studies (convergence,
   coupling, calibration, estimation);
@@ -11,7 +13,9 @@
 * :mod:`orchestrator.cli`: the ``suspension`` command.
 
 The main entry points are importable from here; each is loaded on first use, so that
-``import orchestrator`` stays light.
+``import orchestrator`` stays light. A scenario is changed through checked calls only
+(``load_scenario(name, stop_time=..., settings={...})``, ``Scenario.set``), and a result's
+``meta`` records what its run used (docs/python.md).
 """
 
 from __future__ import annotations
@@ -22,6 +26,8 @@ from typing import Any
 _API = {
     "run_scenario": "orchestrator.cosim.scenarios",
     "load_scenario": "orchestrator.cosim.scenarios",
+    "prepare": "orchestrator.cosim.prepare",
+    "reference_run": "orchestrator.reference.setup",
     "Execution": "orchestrator.cosim.master",
     "load_system": "orchestrator.cosim.master",
     "CoSimulationError": "orchestrator.cosim.master",

@@ -8,7 +8,8 @@ parts, one job each:
   against its FMUs;
 * :mod:`.loaders` -- :func:`load_system`, one loader per file format: :mod:`.system_json`
   (:func:`system_from_dict`) and :mod:`.exchange.ssp.reader`; :mod:`.json_files` -- :func:`read_json`;
-  :mod:`.fmu_lookup` -- where FMU files are found (:func:`fmu_dirs`, :class:`MissingFMUError`);
+  :mod:`.fmu_lookup` -- where FMU files are found (:func:`fmu_dirs`, :class:`MissingFMUError`)
+  and their model descriptions, read once (:func:`~.fmu_lookup.model_description`);
 * :mod:`.values` -- values and units (:func:`fmi_value`, :func:`parse_setting`,
   :func:`variable_type`, :func:`time_function`, :func:`unit_conversion`, :func:`coupling`);
 * :mod:`.execution` -- :class:`Execution` in phases (instantiate, initialise, step, finish),

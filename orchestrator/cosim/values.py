@@ -8,7 +8,10 @@ over time, and how a value crosses a connection between two units.
   manipulator the master evaluates every step);
 * :func:`unit_conversion` and :func:`coupling`: ``v_target = a * v_source + b`` per connection
   from the FMUs' UnitDefinitions (or the connection's own transformation), with the warnings
-  and problems a system's connections give.
+  and problems a system's connections give;
+* :func:`typed_setting` and :func:`apply_settings`: a setting (``--set``, a check's ``set``, a
+  sweep's settings, ``Scenario.set``) checked before anything runs: its name, type, range and,
+  for a text parameter of the bundle's FMUs, the values it takes.
 """
 
 from __future__ import annotations
