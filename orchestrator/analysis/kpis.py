@@ -3,7 +3,8 @@
 Every KPI is computed by :func:`compute_kpis` from sampled signals, vectorised over any
 leading axes (a batch), so single runs, batches and co-simulation results are judged by
 the same code. :func:`kpi_table` adds the gain (41) against a passive run and the bound
-checks, as a tidy pandas table.
+checks, as a tidy pandas table. A co-simulation's KPIs: :func:`result_kpis` of its result
+table, or :class:`KpiRecorder` beside a streamed run.
 """
 
 from __future__ import annotations
@@ -114,6 +115,12 @@ def lift_off_share(F_dyn: np.ndarray, F_stat: Any = F_STAT_DEFAULT) -> np.ndarra
     return np.mean(np.asarray(F_dyn, dtype=float) <= -f_stat * (1 - 1e-9), axis=-1)
 
 
+def lift_off_kept(share: Any, passive_share: Any) -> Any:
+    """Whether a lift-off share is no more than passive's on the same road (within
+    :data:`LIFT_OFF_TOLERANCE`): the reading of min F_dyn > −F_stat on the Gaussian roads."""
+    return np.asarray(share) <= np.asarray(passive_share) + LIFT_OFF_TOLERANCE
+
+
 def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,
                 passive_lift_off: Any = None) -> dict[str, Any]:
     """Whether each bound of :func:`bounds` that ``values`` has a KPI for is kept.
@@ -138,7 +145,7 @@ def kept_bounds(values: Mapping[str, Any], F_stat: Any = F_STAT_DEFAULT,
     out: dict[str, Any] = {}
     for name, (rel, limit) in bounds(F_stat).items():
         if name == "F_dyn_min" and passive_lift_off is not None and "lift_off_share" in values:
-            out[name] = np.asarray(values["lift_off_share"]) <= np.asarray(passive_lift_off) + LIFT_OFF_TOLERANCE
+            out[name] = lift_off_kept(values["lift_off_share"], passive_lift_off)
         elif name in values:
             v = np.asarray(values[name], dtype=float)
             out[name] = v <= limit if rel == "<=" else v > limit
@@ -332,7 +339,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
     ``passive``; NaN without one), ``bound`` (the limit, NaN if none) and ``within``
     (True/False, NA if no bound; :func:`kept_bounds`). A run that carries ``lift_off_share``
     gets a row of it too. With ``lift_off`` (a Gaussian surrogate road), min F_dyn is judged
-    as "no more lift-off than passive" (that row's ``bound`` is then passive's share).
+    as "no more lift-off than passive" (:func:`lift_off_kept`); the lift-off row then has passive's
+    share as its ``bound`` and its own verdict against it.
     """
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
@@ -353,7 +361,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
             rows.append({"run": run, "kpi": "lift_off_share", "symbol": "lift-off share", "unit": "-",
                          "value": float(values["lift_off_share"]), "gain": np.nan,
                          "bound": float(ref_lift) if ref_lift is not None else np.nan,
-                         "within": kept.get("F_dyn_min", pd.NA) if ref_lift is not None else pd.NA})
+                         "within": (bool(lift_off_kept(values["lift_off_share"], ref_lift)) if ref_lift is not None
+                                    else pd.NA)})
     return pd.DataFrame(rows)
 
 
@@ -369,3 +378,43 @@ def comparison_frame(table: pd.DataFrame) -> pd.DataFrame:
 def violations(table: pd.DataFrame) -> pd.DataFrame:
     """Rows of a tidy KPI table whose bound is violated."""
     return table[table["within"].eq(False)]
+
+
+#: Where the KPI signals live in a co-simulation result (instance.variable columns).
+KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_cw", "F": "actuator.F",
+               "v_act": "plant.v_act"}
+
+
+def result_kpis(data: pd.DataFrame, h: float) -> dict[str, float] | None:
+    """Every KPI of a co-simulation result table (step ``h`` in s), or None if it lacks the
+    plant/actuator columns of :data:`KPI_COLUMNS`."""
+    if not set(KPI_COLUMNS.values()) <= set(data.columns):
+        return None
+    return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
+
+
+class KpiRecorder:
+    """A recorder (:class:`~orchestrator.cosim.recording.Recorder`) that computes the KPIs of a
+    streamed run as its blocks go by (:class:`KpiStream`): :attr:`kpis` after the run, None if the
+    run lacks the plant/actuator signals. ``comfort=False`` leaves the comfort KPI out (a step the
+    comfort filter cannot represent)."""
+
+    def __init__(self, comfort: bool = True):
+        self.comfort = comfort
+        self._stream: KpiStream | None = None
+        self._index: list[int] = []
+
+    def open(self, columns, step: float) -> None:
+        if set(KPI_COLUMNS.values()) <= set(columns):
+            self._index = [list(columns).index(c) for c in KPI_COLUMNS.values()]
+            self._stream = KpiStream(step, comfort=self.comfort)
+
+    def block(self, first: int, rows) -> None:
+        if self._stream is not None:
+            self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
+
+    @property
+    def kpis(self) -> dict[str, float] | None:
+        if self._stream is None:
+            return None
+        return {k: float(v) for k, v in self._stream.result().items()}

@@ -1,45 +1,16 @@
 """A controller FMU of your own in the controller's place of the closed loop, by a map.
 
-A *map* is a JSON file that says how a user's FMI 2.0 co-simulation FMU sits in the rig::
-
-    {"description": "my skyhook, written in C",
-     "inputs": {"v_body": "estimator.xd_c_hat", "defl": "estimator.x_cw_hat"},
-     "output": {"variable": "F_cmd", "as": "force"},
-     "parameters": {"d_sky": 2500.0}}
-
-``inputs``
-    For each input of the FMU, the rig signal that feeds it: ``instance.output`` of any
-    instance of the rig but the controller (``plant.x_cw``, ``plant.xdd_c_meas``,
-    ``estimator.F_dyn_hat``, ``actuator.i_act_meas``, ``road.x_g``, ...). Units are checked
-    and converted as in systems (:func:`~orchestrator.cosim.master.unit_conversion`).
-``output``
-    The FMU's output that drives the actuator, ``"name"`` or ``{"variable": name, "as":
-    "voltage" | "force"}``. A voltage feeds ``actuator.u_v`` (converted by units, mV -> V); a
-    force (N, or kN, ...) is turned into volts by the actuator's DC gain
-    (:attr:`plant_fmu.parameters.ActuatorParameters.dc_gain`, 317.815 N/V for the rig's
-    actuator) on the connection itself: a connection with a linear transformation
-    (:class:`~orchestrator.cosim.master.Connection`), which the SSP export writes as
-    ``ssc:LinearTransformation``. Without ``as`` the output's unit decides; an output without a
-    unit must say.
-``units``
-    The unit of an input or output of the FMU that its model description does not declare
-    (pythonfmu declares none): ``{"xd_c_hat": "m/s", "F_act": "N"}``. A unit the rig's FMUs
-    define; the coupling then converts as for a declared unit. A unit the FMU declares and a
-    different one in the map is refused, naming both.
-``parameters``
-    Start values of the FMU's parameters, typed as its variables.
-
-Without a map, or for what a map leaves out, an FMU whose variable names equal those of the
-controller it replaces (``AdaptiveSuspensionController``) is mapped by name: each of its inputs
-gets the feed of the input of that name, and its ``u_v`` drives the actuator.
-
-With true states (a rig without an estimator: ``ideal-*`` scenarios) a map's estimator
-signals are read from the true states the ideal rig feeds our controller in their place
-(``estimator.x_cw_hat`` -> ``plant.x_cw``, from the bundled systems), so one map serves both
-rigs. Every problem of a map is refused before anything runs, one line each, naming the map's
-file and entry.
-
-:func:`place_controller` returns an ordinary :class:`~orchestrator.cosim.master.System`: every
+A *map* (a JSON file, docs/own-controller.md) says how a user's FMI 2.0 or 3.0 co-simulation FMU sits in
+the rig: the rig signal that feeds each of its ``inputs`` (units checked and converted as in
+systems), the ``output`` that drives the actuator (a voltage into ``actuator.u_v``, or a force
+turned into volts by the actuator's DC gain on the connection itself, a linear transformation the
+SSP export writes as ``ssc:LinearTransformation``), the ``units`` of its variables that its model
+description does not declare (pythonfmu declares none; a unit declared and a different one stated is
+refused) and start values of its ``parameters``. What a
+map leaves out is mapped by name, as our controller's variables are called; in a rig without an
+estimator a map's estimator signals are read from the true states. Every problem of a map is
+refused before anything runs, one line each, naming the map's file and entry.
+:func:`place_controller` returns an ordinary :class:`~orchestrator.cosim.system.System`: every
 host, export and check path runs it as it runs ours.
 
 Why this module is over 400 lines: :func:`place_controller` checks a map against the FMU's
@@ -60,7 +31,7 @@ from typing import Any
 
 from plant_fmu.errors import InputError
 
-from .fmu_lookup import file_sha256
+from .fmu_lookup import file_sha256, model_description
 
 #: The instance whose place a user's controller takes.
 CONTROLLER = "controller"
@@ -232,10 +203,8 @@ class Placement:
 
 
 def _md(path: Path, where: str):
-    from .fmi3 import read_model_description
-
     try:
-        md = read_model_description(str(path))
+        md = model_description(path)
     except Exception as exc:  # noqa: BLE001 - fmpy raises several kinds on a broken file
         raise InputError(f"{where}: {path} is not a readable FMU ({str(exc).splitlines()[0] if str(exc) else exc})"
                          ) from None
@@ -291,13 +260,11 @@ def _stated_units(raw: Any, where: str, own: OwnController, mine: Mapping[str, A
         problems.append(f"{where}: units: must be an object of input or output: \"unit\", e.g. "
                         f"{{\"xd_c_hat\": \"m/s\", \"F_act\": \"N\"}}, got {json.dumps(raw)}")
         return {}
-    from fmpy import read_model_description
-
     defining: dict[str, Any] = {}
     descriptions = list(mds.values())
     if CONTROLLER in system.instances:  # the units of the controller being replaced are the rig's too
         try:
-            descriptions.append(read_model_description(str(system.instances[CONTROLLER].fmu)))
+            descriptions.append(model_description(system.instances[CONTROLLER].fmu))
         except Exception:  # noqa: BLE001 - without it, the other FMUs' units
             pass
     for d in descriptions:
@@ -330,7 +297,7 @@ def _stated_units(raw: Any, where: str, own: OwnController, mine: Mapping[str, A
 
 def dc_gain_of(system, mds: Mapping[str, Any]) -> float:
     """The DC gain (N/V) of the system's actuator, from its FMU's start values and the system's parameters."""
-    from orchestrator.cosim.fmu_parameters import actuator_dc_gain
+    from orchestrator.cosim.values import actuator_dc_gain
 
     return actuator_dc_gain(system, mds, ACTUATOR_INPUT[0])
 

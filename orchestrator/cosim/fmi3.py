@@ -1,12 +1,13 @@
 """FMI 3.0 co-simulation FMUs in the master: their model descriptions in the master's terms, and their parameters.
 
-The master reads every FMU's model description through :func:`read_model_description`. For an
-FMI 3 FMU it names the types as FMI 2 does (Float64 is ``Real``, Int32 ``Integer``: the master's
-checks, units and records take both versions alike) and adds, for every one-dimensional Float64
-array parameter, its elements by the FMI 2 names of the bundle (``k_lqr_1`` is ``k_lqr[1]``, as the
-FMI 2 FMU names that gain): a system, a sweep or ``--set`` written for the FMI 2 bundle runs on the
-FMI 3 one unchanged. :func:`array_values` turns a value given for a whole array (a list, or numbers
-in a string as the FMI 2 damper table has them) into its elements.
+The master reads every FMU's model description through
+:func:`~orchestrator.cosim.fmu_lookup.model_description`, which gives it in the master's terms
+(:func:`scalar_view`). For an FMI 3 FMU it names the types as FMI 2 does (Float64 is ``Real``, Int32
+``Integer``: the master's checks, units and records take both versions alike) and adds, for every
+one-dimensional Float64 array parameter, its elements by the FMI 2 names of the bundle (``k_lqr_1``
+is ``k_lqr[1]``, as the FMI 2 FMU names that gain): a system, a sweep or ``--set`` written for the
+FMI 2 bundle runs on the FMI 3 one unchanged. :func:`array_values` turns a value given for a whole
+array (a list, or numbers in a string as the FMI 2 damper table has them) into its elements.
 """
 
 from __future__ import annotations
@@ -73,13 +74,6 @@ def scalar_view(md):
             md.modelVariables.append(e)
             names.add(name)
     return md
-
-
-def read_model_description(path) -> Any:
-    """fmpy's model description of the FMU at ``path``, FMI 3 ones in the master's terms (:func:`scalar_view`)."""
-    from fmpy import read_model_description as read
-
-    return scalar_view(read(str(path)))
 
 
 def is_element(v) -> bool:

@@ -5,6 +5,7 @@ then in :func:`fmu_dirs`: ``$SUSPENSION_FMU_DIR``, ``./fmus`` (a user's own) and
 (:func:`bundled_fmu_dir`). The sidecar of a run records which of them each FMU came from
 (:func:`fmu_origin`). With ``SUSPENSION_FMI=3`` (``--fmi 3``) each of these folders is searched
 in its ``fmi3/`` subfolder: the FMI 3 build of the bundle (``suspension build-fmus`` writes both).
+:func:`model_description` reads an FMU's model description once per process and file version.
 """
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import os
 from pathlib import Path
+from typing import Any
 
 from plant_fmu.errors import InputError
 
@@ -86,3 +88,29 @@ def fmu_not_found(fmu: Path | str, source: str = "", instance: str = "") -> str:
 def file_sha256(path: Path | str) -> str:
     """The SHA-256 of a file's bytes, as the sidecars record an FMU."""
     return hashlib.sha256(Path(path).read_bytes()).hexdigest()
+
+
+#: Model descriptions read, by resolved path, with the (size, mtime) of the file they were read from.
+_DESCRIPTIONS: dict[str, tuple[tuple[int, int], Any]] = {}
+
+
+def model_description(path: Path | str) -> Any:
+    """fmpy's ``ModelDescription`` of the FMU at ``path`` (an FMI 3 one in the master's terms:
+    :func:`orchestrator.cosim.fmi3.scalar_view`), read once per process while the file
+    keeps its size and modification time (every check, setting and run of a process asks for the
+    same few files; fmpy takes about 6 ms a read). The object is shared: read it, do not change it.
+
+    Raises what fmpy raises for a file that is not a readable FMU (nothing is kept for it)."""
+    from fmpy import read_model_description
+
+    from .fmi3 import scalar_view
+
+    key = str(Path(path).resolve())
+    st = os.stat(key)
+    stamp = (st.st_size, st.st_mtime_ns)
+    hit = _DESCRIPTIONS.get(key)
+    if hit is not None and hit[0] == stamp:
+        return hit[1]
+    md = scalar_view(read_model_description(key))
+    _DESCRIPTIONS[key] = (stamp, md)
+    return md
