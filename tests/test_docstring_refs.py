@@ -25,6 +25,9 @@ PACKAGES = ("orchestrator", "plant_fmu", "controller_fmu", "fmu_glue")
 #: The top folders of the repository a path may start with.
 TOP = ("orchestrator", "plant_fmu", "controller_fmu", "fmu_glue", "docs", "tests", "bench", "examples", "fmus")
 
+#: Where setup.py installs folders of the repository inside the wheel: such a path resolves when its source does.
+INSTALLED_AS = {"orchestrator/fmus": "fmus", "orchestrator/examples": "examples"}
+
 ROLE = re.compile(r":(mod|func|class|meth|data|attr|exc):`([^`]+)`")
 LITERAL = re.compile(r"``([A-Za-z_][\w.]*)``")
 CODE = re.compile(r"(?<!`)`([A-Za-z_][\w.]*)`(?!`)")
@@ -123,6 +126,9 @@ def stale_references(root: Path, packages: tuple[str, ...], pages: list[Path] = 
     out = []
 
     def path_ok(text: str) -> bool:
+        for installed, source in INSTALLED_AS.items():
+            if text == installed or text.startswith(installed + "/"):
+                text = source + text[len(installed):]
         if any(c in text for c in "*?["):
             return any(root.glob(text))
         return (root / text).exists()
