@@ -250,6 +250,10 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.fmi != 2 and args.format != "fmu":
         raise InputError(f"--fmi {args.fmi}: only for --format fmu (SSP and OSP reference the FMI 2.0 FMUs)")
     main = {"ssp": f"{sc.name}.ssp", "fmu": f"{sc.name}.fmu"}.get(args.format, "OspSystemStructure.xml")
+    if args.format == "fmu":  # checked before the folder exists: a refused container leaves nothing behind
+        from orchestrator.cosim.exchange.container import check_container
+
+        args.checked = check_container(sc.system, sc.name, sc.stop_time, args.fmi)
     with writing(out, main, [sc.source, sc.system.source]):
         return _export(args, sc, out)
 
@@ -258,7 +262,8 @@ def _export(args: argparse.Namespace, sc, out: Path) -> int:
     if args.format == "fmu":
         from orchestrator.cosim.exchange.container import write_container
 
-        path = write_container(sc.system, out, name=sc.name, stop_time=sc.stop_time, fmi_version=args.fmi)
+        path = write_container(sc.system, out, name=sc.name, stop_time=sc.stop_time, fmi_version=args.fmi,
+                               checked=args.checked)
         print(f"wrote {path} (FMI {args.fmi}.0 container of {len(sc.system.instances)} FMUs, "
               f"{sc.system.algorithm}, step {sc.system.step:g} s, {sc.stop_time:g} s; "
               f"fmpy.simulate_fmu('{path}', stop_time={sc.stop_time:g}))")

@@ -3,14 +3,17 @@ Toolbox (``pip install 'adaptive-suspension[container]'``; ``suspension export S
 
 Many tools import exactly one FMU per block (a Simulink FMU block, a test-bench plug-in, a
 single-FMU ``fmpy simulate``). :func:`write_container` packs a system, as a scenario sets it
-up, into ``DIR/<name>.fmu``: an FMI 2.0 (or 3.0) co-simulation FMU whose runtime, the
-toolbox's ``container`` library (C, linux64 and win64), loads the embedded FMUs from its
-``resources/`` and steps them at the system's step. What the container holds:
+up, into ``DIR/<name>.fmu``: an FMI 2.0 (or 3.0) co-simulation FMU whose runtime loads the
+embedded FMUs from its ``resources/`` and steps them at the system's step. What the container holds:
 
 * every FMU of the system, under its own file name (``QuarterCarPlant.fmu``); each instance
   is one embedded FMU (two instances of one FMU become ``<instance>-<file>``);
 * every connection of the system as a link (the toolbox shows each link as a local
-  variable, ``<embedded fmu>.<output>``, lower case);
+  variable, ``<embedded fmu>.<output>``, lower case); a connection that converts its value
+  (a placed controller's force into the actuator's voltage by the actuator's DC gain, a unit
+  conversion) through a ``LinearTransformation`` FMU of its own between its two ends
+  (:mod:`.linear_transformation`; Gauss-Seidel only), its ``k`` and ``b`` exposed as
+  parameters ``transform_<instance>_<input>.k`` / ``.b``;
 * every output of every instance as a container output ``<instance>.<variable>``, the
   columns ``suspension run`` records (``plant.x_cw``, ``controller.q_fdyn``, ...);
 * every parameter as a container parameter ``<instance>.<parameter>``, the scenario's
@@ -21,59 +24,80 @@ toolbox's ``container`` library (C, linux64 and win64), loads the embedded FMUs 
   ``road.profile``) is set inside the container but not exposed: the toolbox 2.0 writes
   text start values into the model description with a leading newline, which a host that
   sets every start value would pass on;
+* every variable with the unit, display unit, bounds and description of the embedded
+  variable it stands for, and the UnitDefinitions (:mod:`.container_description`);
 * the algorithm: Jacobi runs the toolbox's parallel mode (every input set from the outputs
   at ``t_n``, then every FMU steps, then every output is read), Gauss-Seidel its sequential
   mode in the system's ``order`` (per FMU: set its inputs from the newest outputs, step,
   read): the same calls, in the same order, as our master's. The container's results
-  equal our master's run of the same scenario and algorithm bit for bit (tested).
+  equal our master's run of the same scenario and algorithm bit for bit (tested);
+* its linux64 runtime: the toolbox's, built from its sources with our patch
+  (:mod:`.container_native`): a communication step that is not a whole multiple of the
+  system's step is refused (fmi2Error, a message naming the steps allowed) instead of being
+  answered with the outputs of the last whole step; the toolbox's win64 binary as it ships;
+* ``documentation/index.html`` (every variable, the system drawn, the algorithm and step,
+  what a machine needs, links to each embedded FMU's page) and ``model.png``
+  (:mod:`.container_page`).
 
 The toolbox also reads SSP files (``fmucontainer -container X.ssp``), but version 2.0 of it
 ignores the SSP's parameter values: a container built from our SSP export runs the FMUs'
 defaults (no sensor noise on est-bump: 0.4 to 0.8 % off our run). Here the values go in as
 the toolbox's start values instead.
 
-What a container cannot express is refused before anything is written, naming it: inputs
-given as time functions (the container has no signal source; give a constant or drive the
-input from an FMU) and connections whose units the master converts (the container copies
-values, it has no linear transformation).
+Everything is checked before anything is written (:func:`check_container`): the toolbox
+(the ``container`` extra) and a C compiler first, then what a container cannot express
+(inputs given as time functions, a converting connection in Jacobi), then every value as
+``suspension run`` checks it, by initialising the system and doing its first step with our
+master: a value an FMU refuses (``plant.m_c=-1``) is the same message as ``suspension run``
+gives, as an InputError (exit 2), and nothing is written.
 """
 
 from __future__ import annotations
 
-import html
+import copy
 import logging
 import os
 import re
 import shutil
 import tempfile
+import zipfile
 from collections.abc import Iterator
 from contextlib import contextmanager
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from orchestrator.cosim.system import System
+from orchestrator.cosim.system import Connection, InstanceSpec, System
 from orchestrator.cosim.system_check import check_system
 from orchestrator.cosim.values import coupling, fmi_value
 from plant_fmu.errors import InputError
+
+from . import container_page as pages
+from .container_description import complete_description
+from .container_native import TOOLBOX_VERSION, container_txt_version, native_problem, runtime_library
 
 #: FMI versions of the container interface the toolbox builds.
 FMI_VERSIONS = (2, 3)
 _SAFE_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9._-]*")
 _LOGGER = "fmu_manipulation_toolbox"
+EXTRA = "container"
+ZIP_TIME = (1980, 1, 1, 0, 0, 0)
 
 
 def toolbox():
-    """The FMU Manipulation Toolbox's container builder (``FMUContainer``), or InputError saying how to install it."""
+    """The FMU Manipulation Toolbox's container builder (``FMUContainer``), or InputError naming the extra."""
     try:
         from fmu_manipulation_toolbox.container import FMUContainer
     except ImportError:
-        raise InputError("--format fmu needs the FMU Manipulation Toolbox: pip install "
-                         "'adaptive-suspension[container]' (or pip install fmu-manipulation-toolbox)") from None
+        raise InputError(f"--format fmu needs the '{EXTRA}' extra: pip install 'adaptive-suspension[{EXTRA}]' (the "
+                         f"FMU Manipulation Toolbox {TOOLBOX_VERSION}, fmu-manipulation-toolbox on PyPI); nothing "
+                         "written") from None
     return FMUContainer
 
 
 def container_problems(system: System, mds: dict[str, Any]) -> list[str]:
-    """What of ``system`` a container cannot express: time-function inputs, converted units."""
+    """What of ``system`` a container cannot express: time-function inputs, a converting connection in Jacobi,
+    text start values with spaces, two FMU files of one name."""
     src = system.source
     problems = [f"{src}: inputs.{inst}.{var}: is a time function "
                 f"({('kind ' + repr(value.get('kind'))) if isinstance(value, dict) else repr(value)}); a container "
@@ -87,9 +111,11 @@ def container_problems(system: System, mds: dict[str, Any]) -> list[str]:
         if other.resolve() != spec.fmu.resolve():
             problems.append(f"{src}: instances.{inst}: {spec.fmu} and {other} share the file name {spec.fmu.name}; "
                             "the container embeds FMUs by file name: rename one")
-    for conn, (a, b) in coupling(system, mds)[2].items():
-        problems.append(f"{src}: connection {conn}: converts units (v_in = {a:g} v_out + {b:g}); a container "
-                        "copies values unconverted: give both ends the same unit")
+    if system.algorithm == "jacobi":
+        for conn, (a, b) in coupling(system, mds)[2].items():
+            problems.append(f"{src}: connection {conn}: converts its value (v_in = {a:.10g} v_out + {b:g}); in "
+                            "Jacobi a container can only copy values (an FMU between the two ends would delay it by "
+                            "a step): export it with --algorithm gauss-seidel")
     for (inst, var), value in _values(system).items():
         v = next((x for x in mds[inst].modelVariables if x.name == var), None)
         if v is None:
@@ -162,32 +188,67 @@ def _start_text(value: Any) -> Any:
     return value if isinstance(value, (bool, str)) else repr(value)
 
 
-def write_container(system: System, dest_dir: Path, name: str | None = None, stop_time: float | None = None,
-                    fmi_version: int = 2) -> Path:
-    """Write ``dest_dir/<name>.fmu``, one container FMU of ``system``; the path written is returned.
+# --- what goes in ------------------------------------------------------------------------------------------------
 
-    Parameters
-    ----------
-    system : System
-        With the scenario's parameters and fixed inputs applied; checked with
-        :func:`~orchestrator.cosim.master.check_system` first.
-    dest_dir : Path
-        Created if missing. The container is built in a temporary folder there and renamed into
-        place, so a reader never sees half an FMU.
-    name : str, optional
-        File name without ``.fmu`` (letters, digits, ``.``, ``_``, ``-``); defaults to
-        ``system.name``. The modelIdentifier is the same with every other character as ``_``.
-    stop_time : float, optional
-        The DefaultExperiment's ``stopTime`` (s); the step is ``system.step``.
-    fmi_version : int
-        2 (default) or 3: the FMI version of the container's interface (the embedded FMUs stay FMI 2.0).
+@dataclass
+class Inside:
+    """The system as the container holds it: ``system`` with every converting connection of ``original`` through a
+    transformation instance (``transforms``: instance -> (connection, a, b)), in the Gauss-Seidel order right before
+    the connection's target."""
 
-    Raises
-    ------
-    InputError
-        Listing every problem: those of ``check_system``, time-function inputs, unit conversions,
-        a bad name, stop time or FMI version; or the toolbox's own refusal; or the toolbox missing.
-    """
+    original: System
+    system: System
+    transforms: dict[str, tuple[Connection, float, float]] = field(default_factory=dict)
+
+
+def inside(system: System, mds: dict[str, Any], work: Path | None = None) -> Inside:
+    """The container's view of ``system`` (checked); with ``work``, the transformation FMUs are written there."""
+    from .linear_transformation import write_linear_transformation
+
+    conversions = coupling(system, mds)[2]
+    if not conversions:
+        return Inside(system, system)
+    held = copy.deepcopy(system)
+    held.connections, transforms = [], {}
+    order = list(held.order)
+    for conn in system.connections:
+        if conn not in conversions:
+            held.connections.append(conn)
+            continue
+        a, b = conversions[conn]
+        (si, sv), (ti, tv) = conn.source, conn.target
+        inst = f"transform_{ti}_{tv}"
+        while inst in system.instances or inst in transforms:
+            inst = f"_{inst}"
+        what = f"{conn}, v_in = {a!r} v_out + {b!r}" + (
+            f" (1 / the DC gain of {conn.follows_dc_gain[0]}, {1 / a:.10g} N/V, as its parameters are at export)"
+            if conn.follows_dc_gain is not None and b == 0 else "")
+        path = (work or Path(tempfile.gettempdir())) / f"LinearTransformation_{ti}_{tv}.fmu"
+        if work is not None:
+            svar = next(v for v in mds[si].modelVariables if v.name == sv)
+            tvar = next(v for v in mds[ti].modelVariables if v.name == tv)
+            write_linear_transformation(path, a, b, ((mds[si], svar), (mds[ti], tvar)), what)
+        held.instances[inst] = InstanceSpec(inst, path, {"k": a, "b": b})
+        held.connections += [Connection(conn.source, (inst, "u")), Connection((inst, "y"), conn.target)]
+        order.insert(order.index(ti), inst)
+        transforms[inst] = (conn, a, b)
+    held.order = order
+    return Inside(system, held, transforms)
+
+
+def check_container(system: System, name: str | None = None, stop_time: float | None = None,
+                    fmi_version: int = 2) -> dict[str, Any]:
+    """Everything :func:`write_container` checks before it writes; returns the instances' model descriptions.
+
+    In this order: the toolbox (the ``container`` extra) and a C compiler; the system's problems and what a
+    container cannot express, the name, the FMI version and the stop time (all listed at once); then the
+    values as ``suspension run`` checks them: the roads' ends against ``stop_time`` and the system
+    initialised and stepped once by our master, a refusal in the words ``suspension run`` would print.
+    Raises InputError."""
+    toolbox()
+    problem = native_problem()
+    if problem:
+        raise InputError(problem)
     name = system.name if name is None else name
     problems, mds = check_system(system)
     problems += container_problems(system, mds)
@@ -200,21 +261,72 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
         problems.append(f"{system.source}: stop time {stop_time!r} must be a positive number of seconds")
     if problems:
         raise InputError("\n".join(problems))
+    _check_as_run(system, stop_time)
+    return mds
+
+
+def _check_as_run(system: System, stop_time: float | None) -> None:
+    """The checks of ``suspension run``: the roads' ends, then one step of the system with our master."""
+    from orchestrator.cosim.execution import CoSimulationError, Execution
+    from orchestrator.cosim.scenarios import road_ends
+
+    if stop_time is not None:
+        road_ends(system, stop_time)
+    try:
+        Execution(system, record=[]).run(system.step)
+    except CoSimulationError as exc:
+        raise InputError(f"{exc}; checked as 'suspension run' runs it, before the container is built") from None
+
+
+def write_container(system: System, dest_dir: Path, name: str | None = None, stop_time: float | None = None,
+                    fmi_version: int = 2, checked: dict[str, Any] | None = None) -> Path:
+    """Write ``dest_dir/<name>.fmu``, one container FMU of ``system``; the path written is returned.
+
+    Parameters
+    ----------
+    system : System
+        With the scenario's parameters and fixed inputs applied; checked with :func:`check_container` first.
+    dest_dir : Path
+        Created if missing (only once the checks pass). The container is built in a temporary folder
+        there and renamed into place, so a reader never sees half an FMU.
+    name : str, optional
+        File name without ``.fmu`` (letters, digits, ``.``, ``_``, ``-``); defaults to
+        ``system.name``. The modelIdentifier is the same with every other character as ``_``.
+    stop_time : float, optional
+        The DefaultExperiment's ``stopTime`` (s); its ``stepSize`` is ``system.step``.
+    fmi_version : int
+        2 (default) or 3: the FMI version of the container's interface (the embedded FMUs stay FMI 2.0).
+    checked : dict, optional
+        What :func:`check_container` returned for these same arguments (the checks are not repeated).
+
+    Raises
+    ------
+    InputError
+        Listing every problem :func:`check_container` finds, or the toolbox's own refusal.
+    """
+    name = system.name if name is None else name
+    mds = checked if checked is not None else check_container(system, name, stop_time, fmi_version)
     FMUContainer = toolbox()
+    from fmpy import read_model_description
     from fmu_manipulation_toolbox.container.errors import FMUContainerError
     from fmu_manipulation_toolbox.operations import FMUError
 
+    library = runtime_library()
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     target = dest_dir / f"{name}.fmu"
-    embedded = _embedded_names(system)
     work = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=dest_dir))
     try:
-        for spec in system.instances.values():
-            shutil.copyfile(spec.fmu, work / spec.fmu.name)
+        held = inside(system, mds, work)
+        mds = {**mds, **{inst: read_model_description(str(held.system.instances[inst].fmu))
+                         for inst in held.transforms}}
+        for spec in held.system.instances.values():
+            if spec.fmu.parent != work:
+                shutil.copyfile(spec.fmu, work / spec.fmu.name)
+        embedded = _embedded_names(held.system)
         with _toolbox_log() as log:
             try:
-                container = _assemble(FMUContainer, system, mds, embedded, work, name, fmi_version, stop_time)
+                container = _assemble(FMUContainer, held, mds, embedded, work, name, fmi_version)
                 container.start_time, container.stop_time = 0.0, stop_time
                 container.make_fmu(f"{name}.fmu", step_size=system.step,
                                    sequential=system.algorithm == "gauss-seidel")
@@ -225,41 +337,19 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
         if not built.is_file():
             raise InputError(f"{system.source}: the FMU Manipulation Toolbox built no {built.name}"
                              + "".join(f"\n  {m}" for m in log[-5:]))
-        os.replace(built, target)
+        final = work / f".{name}.final.fmu"
+        _finish(built, final, held, mds, embedded, name, stop_time, fmi_version, library)
+        os.replace(final, target)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return target
 
 
-def container_page(system: System, mds: dict[str, Any], name: str, stop_time: float | None) -> str:
-    """``documentation/index.html`` of the container: what it holds, how it steps, what it exposes."""
-    esc = html.escape
-    rows = "".join(f"<tr><td><code>{esc(inst)}</code></td><td>{esc(spec.fmu.name)}</td>"
-                   f"<td>{esc(mds[inst].version or '')}</td><td>{esc(mds[inst].description or '')}</td></tr>"
-                   for inst, spec in system.instances.items())
-    links = "".join(f"<li><code>{esc(str(c))}</code></li>" for c in system.connections)
-    values = "".join(f"<li><code>{esc(inst)}.{esc(var)}</code> = {esc(repr(v))}</li>"
-                     for (inst, var), v in _values(system).items())
-    schedule = ("Gauss-Seidel, in the order " + ", ".join(system.order) if system.algorithm == "gauss-seidel"
-                else "Jacobi: every input from the outputs at t_n, then every FMU steps")
-    return (f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8"><title>{esc(name)}</title></head><body>\n'
-            f"<h1>{esc(name)}</h1>\n<p>The system {esc(system.name)} ({esc(Path(system.source).name)}) as one "
-            f"co-simulation FMU: a container of the FMU Manipulation Toolbox holding the FMUs below, unchanged "
-            f"(each has its own documentation/index.html). Step {system.step:g} s (any whole multiple of it as the "
-            f"communication step); {esc(schedule)}; stop time {stop_time if stop_time is not None else '-'} s. "
-            "Outputs: every output of every instance as &lt;instance&gt;.&lt;variable&gt;; parameters as "
-            "&lt;instance&gt;.&lt;parameter&gt;, start values as below.</p>\n"
-            f"<h2>FMUs</h2>\n<table><tr><th>instance</th><th>FMU</th><th>version</th><th>what</th></tr>{rows}"
-            f"</table>\n<h2>Connections</h2>\n<ul>{links}</ul>\n<h2>Values set</h2>\n<ul>{values}</ul>\n"
-            "</body></html>\n")
-
-
-def _assemble(FMUContainer, system: System, mds: dict[str, Any], embedded: dict[str, str], work: Path, name: str,
-              fmi_version: int, stop_time: float | None = None):
-    """The toolbox's container object for ``system``: FMUs in the system's order, links, exposed variables."""
-    page = work / "index.html"  # the toolbox copies it into the container's documentation/
-    page.write_text(container_page(system, mds, name, stop_time), encoding="utf-8")
-    container = FMUContainer(_identifier(name), work, description_pathname=page, fmi_version=fmi_version)
+def _assemble(FMUContainer, held: Inside, mds: dict[str, Any], embedded: dict[str, str], work: Path, name: str,
+              fmi_version: int):
+    """The toolbox's container object: FMUs in the system's order, links, exposed variables."""
+    system = held.system
+    container = FMUContainer(_identifier(name), work, fmi_version=fmi_version)
     for inst in system.order:
         container.get_fmu(system.instances[inst].fmu.name, name=embedded[inst])
     fed = set()
@@ -272,7 +362,8 @@ def _assemble(FMUContainer, system: System, mds: dict[str, Any], embedded: dict[
         for v in mds[inst].modelVariables:
             exposed = f"{inst}.{v.name}"
             if v.causality == "output":
-                container.add_output(fmu, v.name, exposed)
+                if inst not in held.transforms:  # a transformation's output is the link into its target
+                    container.add_output(fmu, v.name, exposed)
             elif v.causality == "parameter" or (v.causality == "input" and (inst, v.name) not in fed):
                 given = (inst, v.name) in values
                 if given:
@@ -284,3 +375,78 @@ def _assemble(FMUContainer, system: System, mds: dict[str, Any], embedded: dict[
                 if not (given and v.type == "String"):
                     container.add_input(exposed, fmu, v.name)
     return container
+
+
+def stands_for(held: Inside, mds: dict[str, Any], embedded: dict[str, str]) -> dict[str, tuple[Any, Any]]:
+    """Each container variable's name -> (model description, variable) of the embedded variable it stands for:
+    ``<instance>.<variable>``, and each link ``<embedded fmu stem, lower case>.<output>`` (the toolbox's name)."""
+    out: dict[str, tuple[Any, Any]] = {}
+    for inst in held.system.instances:
+        for v in mds[inst].modelVariables:
+            out[f"{inst}.{v.name}"] = (mds[inst], v)
+    for conn in held.system.connections:
+        inst, var = conn.source
+        v = next(x for x in mds[inst].modelVariables if x.name == var)
+        out[f"{Path(embedded[inst]).stem.lower()}.{var}"] = (mds[inst], v)
+    return out
+
+
+def _folders(container_txt: str, embedded: dict[str, str]) -> dict[str, str]:
+    """Each instance's folder in ``resources/`` (``00``, ``01``, ...: the order of ``container.txt``), checking that
+    the file is of the format this runtime reads."""
+    lines = container_txt.splitlines()
+    version = int(lines[0].split()[-1]) if lines and lines[0].startswith("# Version") else None
+    if version != container_txt_version():
+        raise InputError(f"the FMU Manipulation Toolbox installed writes container.txt version {version}, the "
+                         f"runtime of this bundle reads version {container_txt_version()} (toolbox "
+                         f"{TOOLBOX_VERSION}): pip install 'fmu-manipulation-toolbox=={TOOLBOX_VERSION}'")
+    start = lines.index("# NB of embedded FMU's") + 1
+    count = int(lines[start].split()[0])
+    files = [lines[start + 1 + 3 * k].rsplit(" ", 2)[0] for k in range(count)]
+    by_file = {f: inst for inst, f in embedded.items()}
+    return {by_file[f]: f"{k:02d}" for k, f in enumerate(files)}
+
+
+def _finish(built: Path, final: Path, held: Inside, mds: dict[str, Any], embedded: dict[str, str], name: str,
+            stop_time: float | None, fmi_version: int, library: bytes) -> None:
+    """``built`` (the toolbox's container) into ``final``: our runtime for linux64, the model description
+    completed, the documentation and icon."""
+    ident = _identifier(name)
+    with zipfile.ZipFile(built) as z:
+        members = [(info, z.read(info)) for info in z.infolist()]
+    data = {info.filename: blob for info, blob in members}
+    xml = complete_description(data["modelDescription.xml"], stands_for(held, mds, embedded))
+    folders = _folders(data["resources/container.txt"].decode("utf-8"), embedded)
+    variables = pages.variables(xml)
+    system = held.system
+    shown = [pages.Embedded(inst, embedded[inst], folders[inst], mds[inst], inst in held.transforms)
+             for inst in system.order]
+    links: dict[tuple[str, str], list[str]] = {}
+    for conn in system.connections:
+        links.setdefault((conn.source[0], conn.target[0]), []).append(
+            conn.source[1] if conn.source[1] == conn.target[1] else f"{conn.source[1]} → {conn.target[1]}")
+    figure = pages.system_svg(f"{name}: {len(system.instances)} FMUs, {system.algorithm}, step {system.step:g} s",
+                              [(inst, embedded[inst]) for inst in system.order], links)
+    values = {f"{i}.{k}": v for (i, k), v in _values(system).items()}
+    hidden = [f"{i}.{k}" for (i, k), v in _values(system).items() if isinstance(v, str)]
+    how = {}
+    for inst, (conn, a, b) in held.transforms.items():
+        how[conn.source, (inst, "u")] = f"copied into {inst} (LinearTransformation)"
+        how[(inst, "y"), conn.target] = f"{inst}.y = {a!r} × {'.'.join(conn.source)}" + (f" + {b!r}" if b else "")
+    connections = [(".".join(c.source), ".".join(c.target), how.get((c.source, c.target), "copied"))
+                   for c in system.connections]
+    page = pages.render_page(name=name, system=system, source_name=Path(held.original.source).name, embedded=shown,
+                             variables_=variables, connections=connections, values=values, stop_time=stop_time,
+                             fmi_version=fmi_version, hidden=hidden)
+    counts = [sum(v["causality"] == c for v in variables) for c in ("input", "output")]
+    replace = {"modelDescription.xml": xml, f"binaries/linux64/{ident}.so": library,
+               pages.INDEX: page.encode("utf-8"), pages.SYSTEM_SVG: figure, pages.ICON: pages.icon_png(name, *counts)}
+    with zipfile.ZipFile(final, "w", zipfile.ZIP_DEFLATED) as z:
+        for info, blob in members:
+            if info.filename not in replace:
+                z.writestr(info, blob)
+        for rel, blob in replace.items():
+            info = zipfile.ZipInfo(rel, ZIP_TIME)
+            info.external_attr = (0o755 if rel.endswith(".so") else 0o644) << 16
+            z.writestr(info, blob, zipfile.ZIP_DEFLATED)
+

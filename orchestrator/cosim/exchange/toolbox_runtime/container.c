@@ -402,8 +402,10 @@ fmu_status_t container_setup_experiment(container_t* container, bool toleranceDe
     (void)stopTimeDefined; /* unused parameter */
 
     container->tolerance_defined = toleranceDefined;
+    /* adaptive-suspension: the importer's tolerance is for the embedded FMUs' solvers; the container's own
+       (container->tolerance) compares times, and a relative tolerance of 1e-3 would make it step twice */
     if (toleranceDefined)
-        container->tolerance = tolerance;
+        container->importer_tolerance = tolerance;
     container->start_time = startTime;
     container->stop_time_defined = 0; /* stopTime can cause rounding issues. Disbale it.*/
     container->stop_time = stopTime;
@@ -1091,6 +1093,47 @@ static fmu_status_t container_apply_deferred(container_t *container) {
 }
 
 
+/*
+ * adaptive-suspension: the container's grid and the check of a communication step against it.
+ *
+ * A communication step has to end on the grid of the container, start_time + n x time_step x TS_MULTIPLIER,
+ * and start where the previous one ended. Any other step is refused: fmi2Error / fmi3Error and a message that
+ * names the steps allowed; nothing is computed. (Not Discard: fmpy retries a discarded step with the same step
+ * for ever.) Version 2.0 did a step that does not fit later and answered the outputs of the last grid point as
+ * those of the communication point asked for, without a word.
+ * The slack only absorbs the rounding of the importer's time arithmetic.
+ */
+static double container_grid_step(const container_t *container) {
+    const int ts_multiplier = container->integers32[0];
+    return container->time_step * (ts_multiplier < 1 ? 1 : ts_multiplier);
+}
+
+
+int container_step_refused(container_t* container, double currentCommunicationPoint, double communicationStepSize) {
+    const logger_t *logger = &container->logger;
+    const double grid = container_grid_step(container);
+    const double slack = 1.0e-6 * grid;
+    const double now = container->start_time + container->time_step * (double)container->nb_steps;
+
+    if (!isfinite(currentCommunicationPoint) || fabs(currentCommunicationPoint - now) > slack) {
+        LOGGER_ERROR("DoStep refused: currentCommunicationPoint = %.17g s, but the "
+                       "container is at t = %.17g s, where its previous step ended.", currentCommunicationPoint, now);
+        return 1;
+    }
+    if (isfinite(communicationStepSize) && communicationStepSize > 0.0 && communicationStepSize / grid < 9.0e15) {
+        const double n = nearbyint(communicationStepSize / grid);
+        if (n >= 1.0 && fabs(communicationStepSize - n * grid) <= slack)
+            return 0;
+    }
+    LOGGER_ERROR("DoStep refused: communicationStepSize = %.17g s is not a whole "
+                   "multiple of the container's step, %g s: the container steps its FMUs %g s at a time and cannot "
+                   "end a step between two of its own. Allowed: %g, %g, %g s, ... (any whole multiple of %g s). The "
+                   "container stays at t = %.17g s.", communicationStepSize, grid, grid, grid, 2.0 * grid,
+                   3.0 * grid, grid, now);
+    return 1;
+}
+
+
 fmu_status_t container_do_step(container_t* container, double currentCommunicationPoint, double communicationStepSize) {
     const logger_t *logger = &container->logger;
 #ifdef DEBUG
@@ -1105,16 +1148,18 @@ fmu_status_t container_do_step(container_t* container, double currentCommunicati
      * step) stays pending: it is done by the call that reaches its end, with the inputs of its beginning (the values
      * set by the importer meanwhile are deferred); its outputs are held until then, as an FMU of fixed step.
      */
-    while (true) {
+    /* adaptive-suspension: container_step_refused() let only a whole number of internal steps through: exactly
+       these are done (a count, not a comparison of times, which a large tolerance would upset) */
+    const int multiplier = container->integers32[0];
+    const long long last_step = container->nb_steps
+        + llround(communicationStepSize / container_grid_step(container)) * (multiplier < 1 ? 1 : multiplier);
+    while (container->nb_steps < last_step) {
         container->time = container->start_time + container->time_step * container->nb_steps;
         int ts_multiplier = container->integers32[0];
         if (ts_multiplier < 1)
             ts_multiplier = 1;
         const double ts = container->time_step * ts_multiplier;
         const double target_time = container->time + ts;
-
-        if (target_time > end_time + container->tolerance)
-            break;
 
 #ifdef DEBUG
         LOGGER_DEBUG("[DEBUG] time=%e | container internal step ts=%e (end_time=%e)", container->time, ts, end_time);
@@ -1385,21 +1430,21 @@ static int read_flags(container_t* container, config_file_t* file) {
     }
     
     if (sequential) {
-        LOGGER_WARNING("Container use SEQUENTIAL mode.");
+        LOGGER_DEBUG("Container use SEQUENTIAL mode.");
         container->do_step = container_do_one_step_sequential;
     } else {
         if (mt) {
-            LOGGER_WARNING("Container use PARALLEL mode with MULTI thread");
+            LOGGER_DEBUG("Container use PARALLEL mode with MULTI thread");
             container->do_step = container_do_one_step_parallel_mt;
             container->mt = true;
         } else {
-            LOGGER_WARNING("Container use PARALLEL mode with MONO thread.");
+            LOGGER_DEBUG("Container use PARALLEL mode with MONO thread.");
             container->do_step = container_do_one_step_parallel;
         }
     }
 
     if (container->profiling)
-        LOGGER_WARNING("Container use PROFILING");
+        LOGGER_DEBUG("Container use PROFILING");
 
     return 0;
 }
@@ -2600,7 +2645,7 @@ int container_configure(container_t* container, const char* resource_location) {
     const logger_t *logger = &container->logger;
     config_c_locale_t c_locale;
 
-    LOGGER_WARNING("FMUContainer '" VERSION_TAG "'");
+    LOGGER_DEBUG("FMUContainer '" VERSION_TAG "'");  /* adaptive-suspension: was a warning, as the lines of the mode */
     if (config_c_locale_init(&c_locale)) {
         LOGGER_ERROR("Cannot create the C numeric locale.");
         return -1;
@@ -2678,6 +2723,7 @@ container_t *container_new(const char *instance_name, const char *fmu_uuid, int 
         container->start_time = 0.0;
         container->nb_steps = 0;
         container->tolerance = 1.0e-8;
+        container->importer_tolerance = 0.0;
 
         container->clocks_list.nb_fmu = 0;
         container->clocks_list.nb_local_clocks = 0;

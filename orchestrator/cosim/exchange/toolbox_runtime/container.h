@@ -178,7 +178,8 @@ typedef struct container_s {
 	bool						stop_time_defined;	
 	double						stop_time;				/* used for initialization */
 	bool						tolerance_defined;
-	double						tolerance;				/* used for comparisons */
+	double						tolerance;				/* used for comparisons of times (never the importer's) */
+	double						importer_tolerance;		/* adaptive-suspension: the importer's, passed on to the FMUs */
 	container_clock_list_t		clocks_list;
 	bool						need_event_update;
 
@@ -215,6 +216,8 @@ extern fmu_status_t container_reset(container_t* container);
 extern fmu_status_t container_enter_event_mode(container_t *container);
 extern fmu_status_t container_enter_step_mode(container_t *container);
 extern fmu_status_t container_do_step(container_t* container, double currentCommunicationPoint, double communicationStepSize);
+/* adaptive-suspension: nonzero (and a message logged) for a step that does not end on the container's grid */
+extern int container_step_refused(container_t* container, double currentCommunicationPoint, double communicationStepSize);
 
 /* cache of the values set by the importer (see DECLARE_CACHE). nvalues: number of values in value[]. */
 #define DECLARE_CACHE_FUNCTION(variable, fmi_type, c_type)                                                 \

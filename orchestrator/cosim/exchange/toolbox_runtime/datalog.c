@@ -163,7 +163,7 @@ static datalog_t *datalog_init(void) {
 int datalog_configure(config_file_t *config, datalog_t *datalog) {
     const logger_t *logger = config->logger;
 
-   LOGGER_WARNING("Container enable DATALOG.");
+   LOGGER_DEBUG("Container enable DATALOG.");
 
     if (get_line(config)) {
         LOGGER_ERROR("Cannot determine datalog file name");

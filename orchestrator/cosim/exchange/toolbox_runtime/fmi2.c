@@ -421,6 +421,9 @@ fmi2Status fmi2DoStep(fmi2Component c,
 
     ASSERT_CONTAINER_STATE(container, CONTAINER_STATE_STEP_MODE);
 
+    if (container_step_refused(container, currentCommunicationPoint, communicationStepSize))
+        return fmi2Error;       /* adaptive-suspension: nothing computed, the container stays where it is */
+
     if (container_do_step(container, currentCommunicationPoint, communicationStepSize) != FMU_STATUS_OK)
         return fmi2Error;
 
@@ -460,13 +463,9 @@ fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real* 
     container_t *container = (container_t*)c;
 
     if (s == fmi2LastSuccessfulTime) {
-        *value = -1.0;
-        fmi2Real last_time;
-        for(int i = 0; i < container->nb_fmu; i += 1) {
-            fmuGetRealStatus(&container->fmu[i], s, &last_time);
-            if ((*value < 0) || (last_time < *value))
-                *value = last_time;
-        }
+        /* adaptive-suspension: where the container is (its FMUs are all there); it asked the embedded FMUs, and
+           used an unset value when one of them does not answer */
+        *value = container->start_time + container->time_step * (double)container->nb_steps;
         return fmi2OK;
     }
 

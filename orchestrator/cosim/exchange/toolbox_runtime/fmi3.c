@@ -901,6 +901,12 @@ fmi3Status fmi3DoStep(fmi3Instance instance,
 
     ASSERT_CONTAINER_STATE(container, CONTAINER_STATE_STEP_MODE);
 
+    if (container_step_refused(container, currentCommunicationPoint, communicationStepSize)) {
+        /* adaptive-suspension: nothing computed, the container stays where it is */
+        *lastSuccessfulTime = container->start_time + container->time_step * (double)container->nb_steps;
+        return fmi3Error;
+    }
+
     if (container_do_step(container, currentCommunicationPoint, communicationStepSize) != FMU_STATUS_OK)
         return fmi3Error;
 

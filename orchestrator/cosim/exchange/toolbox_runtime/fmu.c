@@ -1273,7 +1273,7 @@ fmu_status_t fmuEnterInitializationMode(const fmu_t *fmu, double start_time) {
             return FMU_STATUS_ERROR;
     } else {
         fmi3Status status3 = fmu->fmi_functions.version_3.fmi3EnterInitializationMode(fmu->component,
-                                                                                      (fmi3Boolean)fmu->container->tolerance_defined, fmu->container->tolerance,
+                                                                                      (fmi3Boolean)fmu->container->tolerance_defined, fmu->container->importer_tolerance,
                                                                                       start_time,
                                                                                       (fmi3Boolean)fmu->container->stop_time_defined, fmu->container->stop_time);
         if (status3 == fmi3OK)
@@ -1308,7 +1308,7 @@ fmu_status_t fmuSetupExperiment(const fmu_t *fmu, double start_time) {
 
     if (fmu->fmi_version == 2) {
         fmi2Status status2 = fmu->fmi_functions.version_2.fmi2SetupExperiment(fmu->component,
-                                                                              fmu->container->tolerance_defined, fmu->container->tolerance,
+                                                                              fmu->container->tolerance_defined, fmu->container->importer_tolerance,
                                                                               start_time,
                                                                               fmu->container->stop_time_defined, fmu->container->stop_time);
         if ((status2 == fmi2OK) || (status2 == fmi2Warning))

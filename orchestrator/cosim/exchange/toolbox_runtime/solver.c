@@ -32,7 +32,7 @@ static fmu_status_t solver_integrate_rk4(solver_t *solver, double t, double h);
 
 solver_t *solver_new(container_t *container) {
     const logger_t *logger = &container->logger;
-    LOGGER_ERROR("Solver configure....");
+    LOGGER_DEBUG("Solver configure....");  /* adaptive-suspension: was an error */
     solver_t *solver = calloc(1, sizeof(*solver));
     if (!solver) {
         LOGGER_ERROR("solver allocation failed.");
@@ -231,11 +231,11 @@ int solver_configure(solver_t *solver) {
     
     switch(solver_integrator) {
         case 0: /* Euler */
-            LOGGER_WARNING("Solver configured to use Euler integrator.");
+            LOGGER_DEBUG("Solver configured to use Euler integrator.");
             solver->integrator = solver_integrate_euler;
             break;
         case 1: /* RK4 */
-            LOGGER_WARNING("Solver configured to use RK4 integrator.");
+            LOGGER_DEBUG("Solver configured to use RK4 integrator.");
             solver->integrator = solver_integrate_rk4;
             break;
         default:
