@@ -439,7 +439,11 @@ def _finish(built: Path, final: Path, held: Inside, mds: dict[str, Any], embedde
                              variables_=variables, connections=connections, values=values, stop_time=stop_time,
                              fmi_version=fmi_version, hidden=hidden)
     counts = [sum(v["causality"] == c for v in variables) for c in ("input", "output")]
-    replace = {"modelDescription.xml": xml, f"binaries/linux64/{ident}.so": library,
+    linux = [n for n in data if n in (f"binaries/linux64/{ident}.so", f"binaries/x86_64-linux/{ident}.so")]
+    if len(linux) != 1:  # FMI 2 and 3 name the platform differently
+        raise InputError(f"the FMU Manipulation Toolbox wrote no linux binary {ident}.so to replace "
+                         f"({sorted(data)[:8]})")
+    replace = {"modelDescription.xml": xml, linux[0]: library,
                pages.INDEX: page.encode("utf-8"), pages.SYSTEM_SVG: figure, pages.ICON: pages.icon_png(name, *counts)}
     with zipfile.ZipFile(final, "w", zipfile.ZIP_DEFLATED) as z:
         for info, blob in members:

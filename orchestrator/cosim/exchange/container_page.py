@@ -218,10 +218,12 @@ def render_page(*, name: str, system, source_name: str, embedded: Sequence[Embed
         '<table class="variables"><tr><th>name</th><th>causality</th><th>variability</th><th>type</th><th>unit</th>'
         f"<th>start</th><th>description</th></tr>{var_rows}</table>",
         '<h2 id="machine">What a machine needs</h2>',
-        "<p><b>linux64</b>: the container's runtime (<code>binaries/linux64</code>) is the toolbox's 2.0 runtime "
+        "<p><b>linux64</b>: the container's runtime (<code>binaries/linux64</code>, in FMI 3.0 "
+        "<code>binaries/x86_64-linux</code>) is the toolbox's 2.0 runtime "
         "built from its sources with the bundle's patch; it needs the C library only. The embedded FMUs need what "
         "their own pages say (section <em>Using it</em>): the bundle's FMUs run their model code in Python. "
-        "<b>win64</b>: <code>binaries/win64</code> is the toolbox's own runtime, unpatched and not run by the "
+        "<b>win64</b>: <code>binaries/win64</code> (<code>x86_64-windows</code>) is the toolbox's own runtime, "
+        "unpatched and not run by the "
         "bundle (there a communication step off the grid is answered with the outputs of the last grid point); "
         "a converting connection's LinearTransformation FMU has no win64 binary.</p>",
         '<h2 id="use">Using it</h2>',

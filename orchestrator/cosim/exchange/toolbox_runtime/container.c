@@ -1109,15 +1109,28 @@ static double container_grid_step(const container_t *container) {
 }
 
 
+/* x as the shortest of %.15g, %.16g, %.17g that reads back as x (0.0005, not 0.00050000000000000001) */
+static const char *container_shortest(double x, char buffer[32]) {
+    for (int digits = 15; digits <= 17; digits += 1) {
+        snprintf(buffer, 32, "%.*g", digits, x);
+        if (strtod(buffer, NULL) == x)
+            break;
+    }
+    return buffer;
+}
+
+
 int container_step_refused(container_t* container, double currentCommunicationPoint, double communicationStepSize) {
     const logger_t *logger = &container->logger;
     const double grid = container_grid_step(container);
     const double slack = 1.0e-6 * grid;
     const double now = container->start_time + container->time_step * (double)container->nb_steps;
+    char a[32], b[32];
 
     if (!isfinite(currentCommunicationPoint) || fabs(currentCommunicationPoint - now) > slack) {
-        LOGGER_ERROR("DoStep refused: currentCommunicationPoint = %.17g s, but the "
-                       "container is at t = %.17g s, where its previous step ended.", currentCommunicationPoint, now);
+        LOGGER_ERROR("DoStep refused: currentCommunicationPoint = %s s, but the container is at t = %s s, where its "
+                     "previous step ended.", container_shortest(currentCommunicationPoint, a),
+                     container_shortest(now, b));
         return 1;
     }
     if (isfinite(communicationStepSize) && communicationStepSize > 0.0 && communicationStepSize / grid < 9.0e15) {
@@ -1125,11 +1138,11 @@ int container_step_refused(container_t* container, double currentCommunicationPo
         if (n >= 1.0 && fabs(communicationStepSize - n * grid) <= slack)
             return 0;
     }
-    LOGGER_ERROR("DoStep refused: communicationStepSize = %.17g s is not a whole "
-                   "multiple of the container's step, %g s: the container steps its FMUs %g s at a time and cannot "
-                   "end a step between two of its own. Allowed: %g, %g, %g s, ... (any whole multiple of %g s). The "
-                   "container stays at t = %.17g s.", communicationStepSize, grid, grid, grid, 2.0 * grid,
-                   3.0 * grid, grid, now);
+    LOGGER_ERROR("DoStep refused: communicationStepSize = %s s is not a whole multiple of the container's step, %g s: "
+                 "the container steps its FMUs %g s at a time and cannot end a step between two of its own. Allowed: "
+                 "%g, %g, %g s, ... (any whole multiple of %g s). The container stays at t = %s s.",
+                 container_shortest(communicationStepSize, a), grid, grid, grid, 2.0 * grid, 3.0 * grid, grid,
+                 container_shortest(now, b));
     return 1;
 }
 
