@@ -261,11 +261,13 @@ def test_the_c_host_runs_the_container_and_refuses_a_step_off_its_grid(est_bump,
 @pytest.mark.slow
 @pytest.mark.skipif(not FMUCHK.is_file(), reason="no FMI Compliance Checker at ../shared/tools/fmuchk")
 def test_the_fmi_compliance_checker_runs_the_container_at_1ms_as_our_master(est_bump, ours_gs, tmp_path):
-    """``fmuCheck.linux64 -h 1e-3 -s 3`` (``-n 0``: a row at every step), from an empty environment: no warning or
-    error, every output equal to ours (it prints 17 digits); a 1.5 ms step: the runtime's message, exit 1."""
+    """``fmuCheck.linux64 -h 1e-3 -s 3`` (``-n 0``: a row at every step), from an empty environment but the
+    machine's OpenBLAS settings (the estimator's last digits follow OpenBLAS's kernel; with them the run is ours bit
+    for bit): no warning or error, every output equal to ours (it prints 17 digits); a 1.5 ms step: the
+    runtime's message, exit 1."""
     fmu = est_bump / "gauss-seidel" / "est-bump.fmu"
     out = tmp_path / "out.csv"
-    env = {"PATH": "/usr/bin:/bin"}
+    env = {"PATH": "/usr/bin:/bin", **{k: v for k, v in os.environ.items() if k.startswith("OPENBLAS_")}}
     proc = subprocess.run([str(FMUCHK), "-h", "1e-3", "-s", "3", "-n", "0", "-o", str(out), str(fmu)],
                           capture_output=True, text=True, env=env, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr[-2000:]
