@@ -359,21 +359,20 @@ def test_what_a_container_cannot_hold_is_refused_before_anything_is_written(tmp_
 
 
 @pytest.mark.parametrize("setting, said", [
-    ("plant.m_c=-1", "plant: invalid parameter: m_c = -1.0 kg: must be > 0"),
-    ("plant.n_sub=0", "plant: invalid parameter: n_sub = 0: must be >= 1"),
+    ("plant.m_c=-1", "plant.m_c = -1.0: must be > 0 kg"),
+    ("plant.n_sub=0", "plant.n_sub = 0: must be >= 1"),
 ])
 def test_a_value_an_fmu_refuses_is_refused_as_run_refuses_it_and_nothing_is_written(tmp_path, setting, said):
     """``--set plant.m_c=-1``: the message ``suspension run`` gives, exit 2, no results/fmu/ folder."""
     run = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "est-bump", "--set", setting,
                           "--out", str(tmp_path / "run")], capture_output=True, text=True, cwd=ROOT)
-    assert said in run.stderr
+    assert run.returncode == 2 and said in run.stderr, run.stderr
     here = tmp_path / "export"
     here.mkdir()
     proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "export", "est-bump", "--format", "fmu",
                            "--set", setting], capture_output=True, text=True, cwd=here)
     assert proc.returncode == 2, proc.stderr
-    run_said = re.search(r"co-simulation stopped at t = 0 s: .*\)", run.stderr).group(0)
-    assert run_said in proc.stderr and "before the container is built" in proc.stderr
+    assert proc.stderr == run.stderr  # the very message of run
     assert "Traceback" not in proc.stderr
     assert list(here.iterdir()) == []  # no results/fmu/
 
@@ -386,5 +385,6 @@ def test_without_the_container_extra_the_export_names_it_and_writes_nothing(tmp_
     proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path,
                           env={**os.environ, "PYTHONPATH": str(ROOT)})
     assert proc.returncode == 2, proc.stderr
-    assert "--format fmu needs the 'container' extra: pip install 'adaptive-suspension[container]'" in proc.stderr
+    assert "--format fmu needs the extra [container]" in proc.stderr
+    assert "pip install 'adaptive-suspension[container]'" in proc.stderr
     assert list(tmp_path.iterdir()) == []
