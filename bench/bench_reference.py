@@ -33,10 +33,10 @@ def plain_python_seconds(road, seconds: float) -> float:
     from plant_fmu.parameters import ActuatorParameters, QuarterCarParameters
 
     plant = QuarterCarParameters()
-    # Python floats, as an FMU slave would hold them (numpy scalars are several times slower)
-    p, a = tuple(plant.to_vector().tolist()), tuple(ActuatorParameters().to_vector().tolist())
-    v, f = tuple(plant.damper.velocity.tolist()), tuple(plant.damper.force.tolist())
-    xdg = [float(x) for x in road.xd_g]
+    # tuples of Python floats, as an FMU slave holds them
+    p, a = plant.to_vector(), ActuatorParameters().to_vector()
+    v, f = plant.damper.velocity, plant.damper.force
+    xdg = list(road.xd_g)
     n = int(seconds / road.dt)
     t0 = time.perf_counter()
     x = (0.0,) * 6

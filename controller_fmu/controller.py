@@ -24,10 +24,9 @@ With ``friction_compensation`` the estimated friction forces are added to the de
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, replace
 from typing import Any
-
-import numpy as np
 
 from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.model import damper_force, demand_to_voltage, friction_forces
@@ -48,16 +47,20 @@ def _probe():
 _COMPILED = type(_probe).__name__ != "function"
 
 
-def _gain(owner: str, name: str, value: Any) -> np.ndarray:
+def _gain(owner: str, name: str, value: Any) -> tuple[float, ...]:
+    """A gain vector as a tuple of four finite floats."""
+    if isinstance(value, (str, bytes)) or not isinstance(value, Iterable):
+        raise ParameterError(owner, name, f"{value!r} is not a vector of numbers")
+    items = list(value)
+    if len(items) != 4 or any(isinstance(v, Iterable) for v in items):
+        shape = (len(items), *({len(list(v)) for v in items if isinstance(v, Iterable)} or ()))
+        raise ParameterError(owner, name, f"needs 4 gains (x_cw, ẋ_c, x_w - x_g, ẋ_w), got shape {shape}")
     try:
-        k = np.array(value, dtype=float)
+        k = tuple(float(v) for v in items)
     except (TypeError, ValueError):
         raise ParameterError(owner, name, f"{value!r} is not a vector of numbers") from None
-    if k.shape != (4,):
-        raise ParameterError(owner, name, f"needs 4 gains (x_cw, ẋ_c, x_w - x_g, ẋ_w), got shape {k.shape}")
-    if not np.all(np.isfinite(k)):
-        raise ParameterError(owner, name, f"{k.tolist()} contains a value that is not finite")
-    k.setflags(write=False)
+    if not all(math.isfinite(v) for v in k):
+        raise ParameterError(owner, name, f"{list(k)} contains a value that is not finite")
     return k
 
 
@@ -75,10 +78,10 @@ class ControllerParameters:
     """Everything the controller needs; validated on construction (errors name the field)."""
 
     law: str = "adaptive-lqr"
-    k_comf: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_comf"])
-    k_safe: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_safe"])
-    k_susp: np.ndarray = field(default_factory=lambda: PAPER_GAINS["k_susp"])
-    k_lqr: np.ndarray = field(default_factory=lambda: gain_set("paper")["k_lqr"])
+    k_comf: tuple[float, ...] = PAPER_GAINS["k_comf"]
+    k_safe: tuple[float, ...] = PAPER_GAINS["k_safe"]
+    k_susp: tuple[float, ...] = PAPER_GAINS["k_susp"]
+    k_lqr: tuple[float, ...] = field(default_factory=lambda: gain_set("paper")["k_lqr"])
     d_cp: float = 500.0
     d_sky: float = 2000.0
     friction_compensation: bool = False
@@ -135,10 +138,10 @@ class SuspensionController:
         self.h = h
         p = self.params
         self._law = LAWS.index(p.law)
-        self._kc, self._ks, self._kd, self._kl = (tuple(k.tolist()) for k in (p.k_comf, p.k_safe, p.k_susp, p.k_lqr))
-        self._pv = tuple(p.plant.to_vector().tolist())
-        self._av = tuple(p.actuator.to_vector().tolist())
-        self._vt, self._ft = tuple(p.plant.damper.velocity.tolist()), tuple(p.plant.damper.force.tolist())
+        self._kc, self._ks, self._kd, self._kl = p.k_comf, p.k_safe, p.k_susp, p.k_lqr
+        self._pv = p.plant.to_vector()
+        self._av = p.actuator.to_vector()
+        self._vt, self._ft = p.plant.damper.velocity, p.plant.damper.force
         self._dw = p.wheel_load.discretised(h)
         self._dd = p.deflection.discretised(h)
         self._d_cp, self._d_sky = float(p.d_cp), float(p.d_sky)

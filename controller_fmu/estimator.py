@@ -12,7 +12,8 @@ The *chassis* filter supplies x_cw and ẋ_c, the *wheel* filter x_w - x_g, ẋ_
 The baseline is one Kalman filter on the model linearised at rest (damper slope at the
 origin in A, the actuator force the only input).
 
-Both use the steady-state gain (Riccati iteration in numpy). One sample, ``step``:
+Both use the steady-state gain (Riccati iteration, plain Python over the small matrices of
+:mod:`plant_fmu.matrices`: the same numbers on every machine). One sample, ``step``:
 predict with the inputs of the previous sample, then correct with the new measurements.
 """
 
@@ -22,8 +23,7 @@ import json
 import math
 from dataclasses import dataclass, field
 
-import numpy as np
-
+from plant_fmu import matrices as mx
 from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError, ParameterError
 from plant_fmu.linear import expm, linear_matrices
@@ -72,8 +72,9 @@ class KalmanTuning:
         if len(self.states) != 4 or len(self.measurements) != 3:
             raise ParameterError(owner, "states", "needs 4 state and 3 measurement variances")
 
-    def as_vector(self) -> np.ndarray:
-        return np.array([self.road_velocity, *self.states, *self.measurements])
+    def as_vector(self) -> tuple[float, ...]:
+        """The eight variances in the order of :data:`TUNING_FIELDS`."""
+        return (float(self.road_velocity), *(float(v) for v in self.states), *(float(v) for v in self.measurements))
 
     @classmethod
     def from_vector(cls, v) -> KalmanTuning:
@@ -95,23 +96,25 @@ class FilterModel:
     damper_input: bool
 
 
-def solve_riccati(phi: np.ndarray, C: np.ndarray, Q: np.ndarray, R: np.ndarray, max_iter: int = 60,
-                  rtol: float = 1e-14) -> np.ndarray:
+def solve_riccati(phi, C, Q, R, max_iter: int = 60, rtol: float = 1e-14) -> list[list[float]]:
     """Steady-state prediction covariance of the Kalman filter, by the doubling algorithm.
 
-    Solves ``P = Φ P Φᵀ - Φ P Cᵀ (C P Cᵀ + R)⁻¹ C P Φᵀ + Q`` (numpy only, quadratic
-    convergence: each iteration doubles the horizon of the Riccati recursion).
+    Solves ``P = Φ P Φᵀ - Φ P Cᵀ (C P Cᵀ + R)⁻¹ C P Φᵀ + Q`` (matrices as nested sequences; plain
+    Python, quadratic convergence: each iteration doubles the horizon of the Riccati recursion).
+    Raises :class:`~plant_fmu.matrices.SingularMatrixError` where a matrix to solve with is singular.
     """
-    n = phi.shape[0]
-    A, G, H = phi.T.copy(), C.T @ np.linalg.solve(R, C), Q.copy()
-    eye = np.eye(n)
+    phi, C, Q, R = mx.matrix(phi), mx.matrix(C), mx.matrix(Q), mx.matrix(R)
+    n = len(phi)
+    A, G, H = mx.transpose(phi), mx.matmul(mx.transpose(C), mx.solve(R, C)), Q
+    eye = mx.eye(n)
     for _ in range(max_iter):
-        W = np.linalg.solve(eye + G @ H, np.eye(n))
-        A_next = A @ W @ A
-        G = G + A @ W @ G @ A.T
-        H_next = H + A.T @ H @ W @ A
-        done = np.max(np.abs(H_next - H)) <= rtol * np.max(np.abs(H_next))
-        A, H = A_next, 0.5 * (H_next + H_next.T)
+        W = mx.solve(mx.add(eye, mx.matmul(G, H)), eye)
+        AW = mx.matmul(A, W)
+        A_next = mx.matmul(AW, A)
+        G = mx.add(G, mx.matmul(mx.matmul(AW, G), mx.transpose(A)))
+        H_next = mx.add(H, mx.matmul(mx.matmul(mx.matmul(mx.transpose(A), H), W), A))
+        done = mx.max_abs(mx.sub(H_next, H)) <= rtol * mx.max_abs(H_next)
+        A, H = A_next, mx.symmetric_part(H_next)
         if done:
             return H
     raise InputError(f"Kalman filter design: the Riccati equation did not converge in {max_iter} doublings")
@@ -123,26 +126,30 @@ def design_filter(plant: QuarterCarParameters, tuning: KalmanTuning, h: float, d
     d_c = 0.0 if damper_input else plant.damper.slope_at_origin
     A, B, C, D = linear_matrices(plant, d_c)
     # measurements: ẍ_c (row 0 of C), ẍ_w, x_cw
-    Cw = np.array([plant.c_c, d_c, -plant.c_w, -(d_c + plant.d_w)]) / plant.m_w  # ẍ_w without its ẋ_g term
-    Cm = np.vstack([C[0], Cw, C[2]])
-    Dm = np.array([D[0, 0], -1.0 / plant.m_w, 0.0])
-    Dc = np.array([1.0 / plant.m_c, 0.0, 0.0])
-    b_c = np.array([0.0, 1.0 / plant.m_c, 0.0, 0.0])
-    aug = np.zeros((7, 7))
-    aug[:4, :4] = A * h
-    aug[:4, 4] = B[:, 0] * h
-    aug[:4, 5] = B[:, 1] * h
-    aug[:4, 6] = b_c * h
+    m_w = plant.m_w
+    Cw = [plant.c_c / m_w, d_c / m_w, -plant.c_w / m_w, -(d_c + plant.d_w) / m_w]  # ẍ_w without its ẋ_g term
+    Cm = [list(C[0]), Cw, list(C[2])]
+    Dm = [D[0][0], -1.0 / m_w, 0.0]
+    Dc = [1.0 / plant.m_c, 0.0, 0.0]
+    b_c = [0.0, 1.0 / plant.m_c, 0.0, 0.0]
+    aug = mx.zeros(7, 7)
+    for i in range(4):
+        aug[i][:4] = [a * h for a in A[i]]
+        aug[i][4] = B[i][0] * h
+        aug[i][5] = B[i][1] * h
+        aug[i][6] = b_c[i] * h
     E = expm(aug)
-    phi, gamma, gamma_w, gamma_c = E[:4, :4], E[:4, 4], E[:4, 5], E[:4, 6]
-    Q = tuning.road_velocity * np.outer(gamma_w, gamma_w) + np.diag(tuning.states)
-    R = np.diag(tuning.measurements)
+    phi = [row[:4] for row in E[:4]]
+    gamma, gamma_w, gamma_c = ([E[i][j] for i in range(4)] for j in (4, 5, 6))
+    Q = mx.add(mx.scale(mx.outer(gamma_w, gamma_w), tuning.road_velocity), mx.diag(tuning.states))
+    R = mx.diag(tuning.measurements)
     P = solve_riccati(phi, Cm, Q, R, max_iter, rtol)
-    K = P @ Cm.T @ np.linalg.inv(Cm @ P @ Cm.T + R)
+    CmT = mx.transpose(Cm)
+    K = mx.matmul(mx.matmul(P, CmT), mx.inverse(mx.add(mx.matmul(mx.matmul(Cm, P), CmT), R)))
     if not damper_input:  # the baseline knows only the actuator force
-        gamma_c, Dc = np.zeros(4), np.zeros(3)
-    return FilterModel(tuple(phi.ravel().tolist()), tuple(gamma.tolist()), tuple(gamma_c.tolist()),
-                       tuple(Cm.ravel().tolist()), tuple(Dm.tolist()), tuple(Dc.tolist()), tuple(K.ravel().tolist()),
+        gamma_c, Dc = [0.0] * 4, [0.0] * 3
+    flat = lambda m: tuple(v for row in m for v in row)  # noqa: E731 - row-major
+    return FilterModel(flat(phi), tuple(gamma), tuple(gamma_c), flat(Cm), tuple(Dm), tuple(Dc), flat(K),
                        damper_input)
 
 
@@ -218,8 +225,9 @@ class FilterDesignError(InputError):
     def __init__(self, role: str, tuning: KalmanTuning, default: KalmanTuning, cause: str):
         given, tuned = tuning.as_vector(), default.as_vector()
         self.role = role
-        self.index = int(np.argmax(np.abs(np.log10(given) - np.log10(tuned))))
-        self.value, self.tuned, self.cause = float(given[self.index]), float(tuned[self.index]), cause
+        distance = [abs(math.log10(g) - math.log10(t)) for g, t in zip(given, tuned)]
+        self.index = distance.index(max(distance))
+        self.value, self.tuned, self.cause = given[self.index], tuned[self.index], cause
         super().__init__(f"the {role} filter cannot be designed with these covariances ({cause}); "
                          f"{TUNING_FIELDS[self.index]} = {self.value!r} lies furthest from the tuned {self.tuned!r}")
 
@@ -234,7 +242,7 @@ def _designed(role: str, plant: QuarterCarParameters, tuning: KalmanTuning, defa
     """:func:`design_filter`, its failures (or a gain that is not finite) as :class:`FilterDesignError`."""
     try:
         f = design_filter(plant, tuning, h, damper_input)
-    except (np.linalg.LinAlgError, InputError, FloatingPointError, OverflowError) as exc:
+    except (mx.SingularMatrixError, InputError, ArithmeticError, ValueError) as exc:
         raise FilterDesignError(role, tuning, default, f"{type(exc).__name__}: {exc}") from None
     if not all(math.isfinite(v) for v in f.K + f.phi):
         raise FilterDesignError(role, tuning, default, "the Kalman gain is not finite")
@@ -272,8 +280,8 @@ class SuspensionEstimator:
                  x0: tuple = (0.0, 0.0, 0.0, 0.0)):
         self.params = p = params or EstimatorParameters()
         plant = p.plant
-        self._pv = tuple(plant.to_vector().tolist())
-        self._vt, self._ft = tuple(plant.damper.velocity.tolist()), tuple(plant.damper.force.tolist())
+        self._pv = plant.to_vector()
+        self._vt, self._ft = plant.damper.velocity, plant.damper.force
         if p.kind == "two-filter":
             self._filters = (_designed("chassis", plant, p.chassis, DEFAULT_CHASSIS, h),
                              _designed("wheel", plant, p.wheel, DEFAULT_WHEEL, h))

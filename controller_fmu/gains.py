@@ -13,6 +13,8 @@ parameter, a scenario's ``controller.gain_set``):
 Each set also names its classical LQR ``k_lqr`` (Section V-A: ‖F_dyn‖_rms midway between
 passive and k_comf on P1). The paper gives no numbers for its classical LQR, so both sets
 use the one chosen on this model's front.
+
+A gain vector is a tuple of four floats (``numpy.asarray`` takes it).
 """
 
 from __future__ import annotations
@@ -20,19 +22,15 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-import numpy as np
-
 from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
 
 #: Gains (36)–(38) of the paper, tuned on the real rig.
-PAPER_GAINS: dict[str, np.ndarray] = {
-    "k_comf": np.array([-7605.45, 21.25, 789.35, 364.00]),
-    "k_safe": np.array([-7626.72, 42.00, -20578.39, -503.75]),
-    "k_susp": np.array([-7245.52, 132.82, -20923.90, -500.93]),
+PAPER_GAINS: dict[str, tuple[float, ...]] = {
+    "k_comf": (-7605.45, 21.25, 789.35, 364.00),
+    "k_safe": (-7626.72, 42.00, -20578.39, -503.75),
+    "k_susp": (-7245.52, 132.82, -20923.90, -500.93),
 }
-for _k in PAPER_GAINS.values():
-    _k.setflags(write=False)
 
 GAIN_NAMES = ("k_comf", "k_safe", "k_susp", "k_lqr")
 GAIN_SET_NAMES = ("paper", "redesigned")
@@ -45,7 +43,7 @@ def _read_redesign(path: str) -> dict:
         raise InputError(f"gain set 'redesigned': {p} is missing; 'suspension design --write' creates it")
     try:
         data = json.loads(p.read_text(encoding="utf-8"))
-        return {n: np.array(data["gains"][n]["k"], dtype=float) for n in GAIN_NAMES}
+        return {n: tuple(float(v) for v in data["gains"][n]["k"]) for n in GAIN_NAMES}
     except (ValueError, KeyError, TypeError) as exc:
         raise InputError(f"gain set 'redesigned': {p}: not a design result ({exc})") from None
 
@@ -70,11 +68,11 @@ def _redesign(path: str) -> dict:
 _redesign(str(REDESIGN_FILE))
 
 
-def gain_set(name: str = "paper") -> dict[str, np.ndarray]:
-    """The gains ``k_comf, k_safe, k_susp, k_lqr`` of a shipped set (copies)."""
+def gain_set(name: str = "paper") -> dict[str, tuple[float, ...]]:
+    """The gains ``k_comf, k_safe, k_susp, k_lqr`` of a shipped set (a new dict of tuples)."""
     if name not in GAIN_SET_NAMES:
         raise InputError(f"gain set {name!r}: unknown; known: {', '.join(GAIN_SET_NAMES)}")
     redesigned = _redesign(str(REDESIGN_FILE))
     if name == "redesigned":
-        return {n: k.copy() for n, k in redesigned.items()}
-    return {**{n: k.copy() for n, k in PAPER_GAINS.items()}, "k_lqr": redesigned["k_lqr"].copy()}
+        return dict(redesigned)
+    return {**PAPER_GAINS, "k_lqr": redesigned["k_lqr"]}

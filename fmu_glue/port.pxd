@@ -105,15 +105,6 @@ cdef inline int _c_entry_of(Port port, object fn) except -1:
     return 0
 
 
-cdef class NoiseStream:
-    cdef public object _rng, _start
-    cdef public list _block
-    cdef public Py_ssize_t _width, _i
-
-    cpdef _fill(self)
-    cpdef list next(self)
-
-
 cdef class Samples:
     cdef public list x, v
     cdef public Py_ssize_t n, base, stride

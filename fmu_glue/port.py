@@ -31,8 +31,8 @@ date only when Python code is about to look at them (``sync``: the runtime calls
 any call into the slave, every method of the port here does it first). Bit for bit the same
 numbers: a double kept in C is the double a Python float holds.
 
-:class:`NoiseStream` and :class:`Samples` are the small stateful pieces the slaves' step
-functions draw on: measurement noise and a sampled signal.
+:class:`Samples` is the small stateful piece the road's step function draws on: a sampled
+signal (the measurement noise is :class:`fmu_glue.noise.NoiseStream`).
 
 Longer than 400 lines because it is one compiled module: the port's Python path and the C path
 (its C arrays and C entries, declared in ``port.pxd``) must give the same answers and are kept
@@ -41,8 +41,6 @@ its own would make that a Python call per step).
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 
 def _probe():
@@ -457,58 +455,6 @@ def _c_do_step(port, current_time, step_size):
 def _c_sync(port):
     """Bring the slave's attributes up to date; see :meth:`Port.c_api`."""
     return port._sync()
-
-
-class NoiseStream:
-    """White measurement noise: ``next()`` gives ``width`` standard normal draws as a list.
-
-    The draws come in blocks of :attr:`ROWS` rows from numpy's default generator (PCG64)
-    seeded with ``seed``: the very sequence of one ``standard_normal(width)`` call per
-    ``next()``, without numpy's per-call cost. The state (the generator's state where the
-    current block began and the position in it) is JSON-safe, for FMU state.
-    """
-
-    ROWS = 512
-
-    def __init__(self, seed: int, width: int):
-        import numpy as np
-
-        self._rng = np.random.default_rng(seed)
-        self._width = width
-        self._fill()
-
-    def _fill(self):
-        self._start = self._rng.bit_generator.state
-        self._block = self._rng.standard_normal((self.ROWS, self._width)).tolist()
-        self._i = 0
-
-    def next(self):
-        if self._i == self.ROWS:
-            self._fill()
-        row = self._block[self._i]
-        self._i += 1
-        return row
-
-    def get_state(self) -> dict[str, Any]:
-        return {"start": self._start, "index": self._i, "width": self._width}
-
-    def state_problem(self, state: Any) -> str | None:
-        """Why ``state`` is not a state of this stream, or None."""
-        if not isinstance(state, dict) or set(state) != {"start", "index", "width"}:
-            return "measurement noise state is not one of this FMU"
-        if state["width"] != self._width or not isinstance(state["index"], int) or not 0 <= state["index"] <= self.ROWS:
-            return f"measurement noise state {state['width']!r}/{state['index']!r} does not fit this FMU"
-        try:
-            probe = type(self._rng.bit_generator)()
-            probe.state = state["start"]
-        except (TypeError, ValueError, KeyError) as exc:
-            return f"measurement noise state refused by numpy ({type(exc).__name__}: {exc})"
-        return None
-
-    def set_state(self, state: dict[str, Any]) -> None:
-        self._rng.bit_generator.state = state["start"]
-        self._fill()
-        self._i = state["index"]
 
 
 class Samples:

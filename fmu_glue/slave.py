@@ -620,7 +620,7 @@ def _all_finite(value: Any) -> bool:
 
 
 def _plain(value: Any) -> Any:
-    """JSON-safe copy of state values (tuples and arrays as lists, tagged)."""
+    """JSON-safe copy of state values (tuples as lists, tagged; anything with ``tolist``, an array, as its list)."""
     if isinstance(value, tuple):
         return {"__tuple__": [_plain(v) for v in value]}
     if hasattr(value, "tolist"):
@@ -636,10 +636,8 @@ def _restore(value: Any) -> Any:
     if isinstance(value, dict):
         if "__tuple__" in value:
             return tuple(_restore(v) for v in value["__tuple__"])
-        if "__array__" in value:
-            import numpy as np
-
-            return np.array(value["__array__"])
+        if "__array__" in value:  # an array's values (a list), as states of earlier builds held them
+            return _restore(value["__array__"])
         return {k: _restore(v) for k, v in value.items()}
     if isinstance(value, list):
         return [_restore(v) for v in value]

@@ -3,15 +3,14 @@
 The table replaces Fig. 5(a) of the paper (SPEC: "Damper characteristic"): piecewise
 linear in the damper velocity ``v_d = ẋ_w - ẋ_c`` (positive = compression), linearly
 extrapolated outside the table. Users bring their own measured curve; the table is
-validated on construction.
+validated on construction. Its columns are tuples of floats (``numpy.asarray`` takes them).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-
-import numpy as np
 
 from .errors import ParameterError
 
@@ -20,17 +19,23 @@ DEFAULT_VELOCITY = (-1.5, -0.6, -0.25, -0.1, -0.05, 0.0, 0.05, 0.1, 0.25, 0.6, 1
 DEFAULT_FORCE = (-720.0, -450.0, -225.0, -90.0, -45.0, 0.0, 40.0, 75.0, 160.0, 300.0, 547.5)
 
 
-def _as_table_column(values, name: str) -> np.ndarray:
-    try:
-        arr = np.array(values, dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise ParameterError("DamperTable", name, f"not a sequence of numbers ({exc})") from None
-    if arr.ndim != 1:
-        raise ParameterError("DamperTable", name, f"must be one-dimensional, got shape {arr.shape}")
-    bad = np.flatnonzero(~np.isfinite(arr))
-    if bad.size:
-        raise ParameterError("DamperTable", name, f"entry {bad[0]} is {arr[bad[0]]!r} (not finite)")
-    return arr
+def _as_table_column(values, name: str) -> tuple[float, ...]:
+    if isinstance(values, (str, bytes)) or not isinstance(values, Iterable):
+        raise ParameterError("DamperTable", name, f"not a sequence of numbers ({values!r})")
+    if getattr(values, "ndim", 1) != 1:
+        raise ParameterError("DamperTable", name, f"must be one-dimensional, got shape {values.shape}")
+    out = []
+    for i, v in enumerate(values):
+        if isinstance(v, (str, bytes)) or isinstance(v, Iterable):
+            raise ParameterError("DamperTable", name, f"must be one-dimensional: entry {i} is {v!r}")
+        try:
+            x = float(v)
+        except (TypeError, ValueError) as exc:
+            raise ParameterError("DamperTable", name, f"not a sequence of numbers ({exc})") from None
+        if not math.isfinite(x):
+            raise ParameterError("DamperTable", name, f"entry {i} is {x!r} (not finite)")
+        out.append(x)
+    return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -52,41 +57,39 @@ class DamperTable:
         the origin.
     """
 
-    velocity: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_VELOCITY))
-    force: np.ndarray = field(default_factory=lambda: np.array(DEFAULT_FORCE))
+    velocity: tuple[float, ...] = field(default_factory=lambda: DEFAULT_VELOCITY)
+    force: tuple[float, ...] = field(default_factory=lambda: DEFAULT_FORCE)
 
     def __post_init__(self) -> None:
         v = _as_table_column(self.velocity, "velocity")
         f = _as_table_column(self.force, "force")
-        if v.shape != f.shape:
+        if len(v) != len(f):
             raise ParameterError(
                 "DamperTable", "force",
-                f"has {f.size} entries but velocity has {v.size}: the columns must be of equal length",
+                f"has {len(f)} entries but velocity has {len(v)}: the columns must be of equal length",
             )
-        if v.size < 2:
-            raise ParameterError("DamperTable", "velocity", f"needs at least 2 breakpoints, got {v.size}")
+        if len(v) < 2:
+            raise ParameterError("DamperTable", "velocity", f"needs at least 2 breakpoints, got {len(v)}")
         for name, col in (("velocity", v), ("force", f)):
-            steps = np.diff(col)
-            bad = np.flatnonzero(steps <= 0)
-            if bad.size:
-                i = bad[0]
-                raise ParameterError(
-                    "DamperTable", name,
-                    f"not strictly increasing (monotonic): entry {i + 1} = {col[i + 1]!r} "
-                    f"follows {col[i]!r}",
-                )
+            for i in range(len(col) - 1):
+                if not col[i + 1] > col[i]:
+                    raise ParameterError(
+                        "DamperTable", name,
+                        f"not strictly increasing (monotonic): entry {i + 1} = {col[i + 1]!r} "
+                        f"follows {col[i]!r}",
+                    )
         if not (v[0] < 0.0 < v[-1] or 0.0 in v):
             raise ParameterError(
                 "DamperTable", "velocity", "must span v_d = 0 (compression and rebound)"
             )
-        f0 = float(np.interp(0.0, v, f))
-        if abs(f0) > 1e-9 * max(1.0, float(np.max(np.abs(f)))):
+        from .model import damper_force
+
+        f0 = damper_force(0.0, v, f)
+        if abs(f0) > 1e-9 * max(1.0, max(abs(x) for x in f)):
             raise ParameterError(
                 "DamperTable", "force",
                 f"F_d(0) = {f0!r} N: the characteristic must pass through the origin",
             )
-        v.setflags(write=False)
-        f.setflags(write=False)
         object.__setattr__(self, "velocity", v)
         object.__setattr__(self, "force", f)
 
@@ -95,14 +98,18 @@ class DamperTable:
         """A linear damper ``F_d = d_c v_d`` (for linear checks)."""
         if not (math.isfinite(d_c) and d_c > 0):
             raise ParameterError("DamperTable", "d_c", f"{d_c!r}: must be finite and > 0 N s/m")
-        return cls(np.array([-v_max, 0.0, v_max]), np.array([-d_c * v_max, 0.0, d_c * v_max]))
+        return cls((-v_max, 0.0, v_max), (-d_c * v_max, 0.0, d_c * v_max))
 
     def __call__(self, v_d):
-        """F_d(v_d) in N, vectorised over ``v_d`` (m/s), linear extrapolation outside."""
-        v_d = np.asarray(v_d, dtype=float)
+        """F_d(v_d) in N, linear extrapolation outside the table: a float for a number, a list for a
+        sequence of velocities (m/s). The interpolation is the model's own
+        (:func:`plant_fmu.model.damper_force`)."""
+        from .model import damper_force
+
         v, f = self.velocity, self.force
-        i = np.clip(np.searchsorted(v, v_d, side="right") - 1, 0, v.size - 2)
-        return f[i] + (f[i + 1] - f[i]) * (v_d - v[i]) / (v[i + 1] - v[i])
+        if isinstance(v_d, Iterable):
+            return [damper_force(float(x), v, f) for x in v_d]
+        return damper_force(float(v_d), v, f)
 
     def secant_range(self, v_max: float = 1.5) -> tuple[float, float]:
         """Smallest and largest secant F_d(v)/v on [-v_max, v_max] \\ {0}, in N s/m.
@@ -111,15 +118,14 @@ class DamperTable:
         at ±v_max, or at v → 0 where it tends to the slope of the piece adjoining 0. This
         is the sector [d_c,min, d_c,max] of the circle criterion (22).
         """
-        v = self.velocity
-        pts = np.concatenate(([-v_max, v_max], v[(np.abs(v) <= v_max) & (v != 0.0)]))
-        secants = list(self(pts) / pts)
+        pts = [-v_max, v_max, *(x for x in self.velocity if abs(x) <= v_max and x != 0.0)]
+        secants = [self(x) / x for x in pts]
         eps = 1e-9 * v_max
-        secants += [float(self(eps)) / eps, float(self(-eps)) / -eps]
-        return float(min(secants)), float(max(secants))
+        secants += [self(eps) / eps, self(-eps) / -eps]
+        return min(secants), max(secants)
 
     @property
     def slope_at_origin(self) -> float:
         """Mean of the two one-sided slopes at v_d = 0 (linearisation at rest), N s/m."""
         eps = 1e-9
-        return float((self(eps) - self(-eps)) / (2 * eps))
+        return (self(eps) - self(-eps)) / (2 * eps)

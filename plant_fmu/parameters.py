@@ -6,7 +6,8 @@ is validated on construction and raises :class:`~plant_fmu.errors.ParameterError
 the field.
 
 The model functions in :mod:`plant_fmu.model` take the parameters as flat float vectors
-(``to_vector()``) so that the same code runs as plain Python and compiled.
+(``to_vector()``, a tuple) so that the same code runs as plain Python and compiled. The
+actuator's matrices are tuples too (``A_lm`` a tuple of rows): standard library only.
 
 :data:`PLANT_PARAMETERS` declares the plant's parameters as FMU variables (plain data,
 :class:`fmu_glue.declarations.Var`), their start values from these defaults: the plant FMU
@@ -15,11 +16,11 @@ has them all, the estimator and controller FMUs the ones they need.
 
 from __future__ import annotations
 
+import cmath
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
-
-import numpy as np
 
 from fmu_glue.declarations import Var, parse_floats
 
@@ -104,7 +105,7 @@ class QuarterCarParameters:
                                                   lower=0.0, strict=False, unit=self._UNITS[name]))
         if not isinstance(self.damper, DamperTable):
             raise ParameterError(owner, "damper", f"must be a DamperTable, got {type(self.damper).__name__}")
-        if not isinstance(self.tire_lift_off, (bool, np.bool_)):
+        if not (isinstance(self.tire_lift_off, bool) or type(self.tire_lift_off).__name__ == "bool_"):  # numpy's too
             raise ParameterError(owner, "tire_lift_off", f"must be true or false, got {self.tire_lift_off!r}")
         object.__setattr__(self, "tire_lift_off", bool(self.tire_lift_off))
 
@@ -121,28 +122,66 @@ class QuarterCarParameters:
     def field_names(cls) -> tuple[str, ...]:
         return tuple(f.name for f in fields(cls))
 
-    def to_vector(self) -> np.ndarray:
-        """Flat float vector in the layout ``P_*`` of this module."""
-        v = np.empty(N_PLANT_PARAMS)
+    def to_vector(self) -> tuple[float, ...]:
+        """Flat float vector (a tuple) in the layout ``P_*`` of this module."""
+        v = [0.0] * N_PLANT_PARAMS
         v[P_M_C], v[P_M_W], v[P_C_C], v[P_C_W], v[P_D_W] = self.m_c, self.m_w, self.c_c, self.c_w, self.d_w
         v[P_FF1], v[P_KF1] = self.friction_chassis_force, self.friction_chassis_scaling
         v[P_FF2], v[P_KF2] = self.friction_relative_force, self.friction_relative_scaling
         v[P_G] = self.g
         v[P_LIFT_OFF] = 1.0 if self.tire_lift_off else 0.0
-        return v
+        return tuple(float(x) for x in v)
 
 
-def _matrix(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> np.ndarray:
+class _Shape(ValueError):
+    pass
+
+
+def _matrix(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> tuple:
+    """``value`` as a tuple (of row tuples for two dimensions) of finite floats of ``shape``."""
+    def rows(v: Any, depth: int) -> Any:
+        nested = isinstance(v, Iterable) and not isinstance(v, (str, bytes))
+        if depth == len(shape):
+            if nested:
+                raise _Shape
+            return float(v)
+        if not nested:
+            raise _Shape if isinstance(v, (int, float)) else TypeError
+        items = tuple(rows(x, depth + 1) for x in v)
+        if len(items) != shape[depth]:
+            raise _Shape
+        return items
+
     try:
-        arr = np.array(value, dtype=float)
+        out = rows(value, 0)
+    except _Shape:
+        raise ParameterError(owner, name, f"must have shape {shape}, got {_shape_of(value)}") from None
     except (TypeError, ValueError):
         raise ParameterError(owner, name, f"{value!r} is not numeric") from None
-    if arr.shape != shape:
-        raise ParameterError(owner, name, f"must have shape {shape}, got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
+    flat = [x for row in out for x in row] if len(shape) == 2 else list(out)
+    if not all(math.isfinite(x) for x in flat):
         raise ParameterError(owner, name, "contains a value that is not finite")
-    arr.setflags(write=False)
-    return arr
+    return out
+
+
+def _shape_of(value: Any) -> str:
+    """The shape of a nested sequence (for messages): ``(3, 2)``, or that its rows differ in length."""
+    nested = lambda v: isinstance(v, Iterable) and not isinstance(v, (str, bytes))  # noqa: E731
+    if not nested(value):
+        return "()"
+    items = list(value)
+    inner = {len(list(v)) if nested(v) else None for v in items}
+    if len(inner) > 1:
+        return f"({len(items)},) with rows of unequal length"
+    return str((len(items),) if inner in (set(), {None}) else (len(items), inner.pop()))
+
+
+def eigenvalues_2x2(A: tuple) -> tuple[complex, complex]:
+    """The eigenvalues of a 2x2 matrix in closed form: ``tr/2 ± √((tr/2)² - det)``."""
+    (a11, a12), (a21, a22) = A
+    half = 0.5 * (a11 + a22)
+    root = cmath.sqrt(half * half - (a11 * a22 - a12 * a21))
+    return half + root, half - root
 
 
 @dataclass(frozen=True)
@@ -151,11 +190,11 @@ class ActuatorParameters:
 
     Attributes
     ----------
-    A_lm : (2, 2) array
+    A_lm : 2 rows of 2 floats (a tuple of row tuples)
         State matrix, 1/s (first-order low pass and first-order Padé delay).
-    b_lm : (2,) array
+    b_lm : 2 floats
         Input vector for the control voltage u_v, per V.
-    c_lm : (2,) array
+    c_lm : 2 floats
         Output vector giving the current i_act in A.
     force_per_current : float
         Force constant, N/A (1 A ~ 0.1 kN).
@@ -163,9 +202,9 @@ class ActuatorParameters:
         Peak force |F| ≤ force_limit in N; a force demand is saturated there.
     """
 
-    A_lm: np.ndarray = field(default_factory=lambda: np.array([[-320.4019, 0.0], [250.0, -250.0]]))
-    b_lm: np.ndarray = field(default_factory=lambda: np.array([1.2131, 0.0]))
-    c_lm: np.ndarray = field(default_factory=lambda: np.array([0.0, 839.4076]))
+    A_lm: tuple = ((-320.4019, 0.0), (250.0, -250.0))
+    b_lm: tuple = (1.2131, 0.0)
+    c_lm: tuple = (0.0, 839.4076)
     force_per_current: float = 100.0
     force_limit: float = 4000.0
 
@@ -178,7 +217,7 @@ class ActuatorParameters:
                            _check(owner, "force_per_current", self.force_per_current, lower=0.0, unit="N/A"))
         object.__setattr__(self, "force_limit",
                            _check(owner, "force_limit", self.force_limit, lower=0.0, unit="N"))
-        if np.max(np.linalg.eigvals(self.A_lm).real) >= 0:
+        if max(lam.real for lam in eigenvalues_2x2(self.A_lm)) >= 0:
             raise ParameterError(owner, "A_lm", "must be Hurwitz (all eigenvalues in the left half plane)")
         if abs(self.dc_gain) < 1e-12:
             raise ParameterError(owner, "b_lm", "the actuator has zero DC gain: force demand cannot be converted")
@@ -186,18 +225,25 @@ class ActuatorParameters:
     @property
     def dc_gain(self) -> float:
         """Static force per control voltage, N/V (317.815 for the defaults)."""
-        return float(-self.force_per_current * self.c_lm @ np.linalg.solve(self.A_lm, self.b_lm))
+        (a11, a12), (a21, a22) = self.A_lm
+        b1, b2 = self.b_lm
+        c1, c2 = self.c_lm
+        det = a11 * a22 - a12 * a21  # A⁻¹ b by Cramer's rule
+        x1 = (a22 * b1 - a12 * b2) / det
+        x2 = (a11 * b2 - a21 * b1) / det
+        k = -self.force_per_current
+        return (k * c1) * x1 + (k * c2) * x2
 
-    def to_vector(self) -> np.ndarray:
-        """Flat float vector in the layout ``A_*`` of this module."""
-        v = np.empty(N_ACTUATOR_PARAMS)
-        v[A_A11], v[A_A12], v[A_A21], v[A_A22] = self.A_lm.ravel()
+    def to_vector(self) -> tuple[float, ...]:
+        """Flat float vector (a tuple) in the layout ``A_*`` of this module."""
+        v = [0.0] * N_ACTUATOR_PARAMS
+        (v[A_A11], v[A_A12]), (v[A_A21], v[A_A22]) = self.A_lm
         v[A_B1], v[A_B2] = self.b_lm
         v[A_C1], v[A_C2] = self.c_lm
         v[A_KF] = self.force_per_current
         v[A_FMAX] = self.force_limit
         v[A_DCGAIN] = self.dc_gain
-        return v
+        return tuple(v)
 
 
 # --- the plant's parameters as FMU variables -------------------------------------------------
@@ -223,9 +269,9 @@ PLANT_PARAMETERS = (
     Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0),
     Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
     Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
-        " ".join(repr(float(v)) for v in _P.damper.velocity), "string"),
+        " ".join(repr(v) for v in _P.damper.velocity), "string"),
     Var("damper_force", "parameter", "damper table forces F_d in N, space separated", "",
-        " ".join(repr(float(f)) for f in _P.damper.force), "string"),
+        " ".join(repr(f) for f in _P.damper.force), "string"),
     Var("n_sub", "parameter", "RK4 sub-steps per model step dt", "", 3, "integer", min=1, max=1000),
     Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),

@@ -13,6 +13,11 @@ is the road's *end behaviour* (:data:`ROAD_ENDS`, :meth:`RoadSignal.window`): ``
 last height, velocity 0) or ``repeat`` (the record again, shifted to go on from where it
 ended: continuous in position, each lap with the same velocities).
 
+Standard library only, as everything inside an FMU: a road's samples are ``array('d')``
+(``numpy.asarray`` takes them without a copy), its random phases come from
+:class:`fmu_glue.noise.Generator` (numpy's ``default_rng``, bit for bit) and its inverse FFT
+from :mod:`plant_fmu.fft`.
+
 Over 400 lines because it is every kind of road in one place (the RoadProfile FMU bundles it
 whole): the signal and its end behaviour, the bump, ISO 8608, CSV profiles with their checks,
 and the named roads' data.
@@ -20,19 +25,22 @@ and the named roads' data.
 
 from __future__ import annotations
 
+import bisect
 import csv
 import json
 import math
+import operator
 import stat
-from collections.abc import Mapping
+from array import array
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
+from fmu_glue.noise import Generator
 from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
+from plant_fmu.fft import irfft
 
 DT = 1e-3
 
@@ -51,6 +59,19 @@ ISO_N0 = 0.1  # cycles/m
 ISO_BAND = (0.011, 2.83)  # cycles/m
 
 
+def _samples(values: Any, what: str) -> array:
+    """``values`` (any one-dimensional sequence of numbers, a numpy array too) as ``array('d')``."""
+    if getattr(values, "ndim", 1) != 1:
+        raise InputError(f"{what} must be a 1-D array of at least 2 samples, got shape {values.shape}")
+    try:
+        return array("d", values)
+    except TypeError:
+        try:
+            return array("d", [float(v) for v in values])
+        except (TypeError, ValueError):
+            raise InputError(f"{what} must be a 1-D sequence of numbers") from None
+
+
 @dataclass(frozen=True)
 class RoadSignal:
     """Road displacement sampled at 1 kHz, with the step-held velocity derived from it.
@@ -58,8 +79,8 @@ class RoadSignal:
     Attributes
     ----------
     name : str
-    x_g : (N+1,) array
-        Road displacement at the ticks, m.
+    x_g : (N+1,) array('d')
+        Road displacement at the ticks, m (not to be changed).
     dt : float
         Tick length, s.
     meta : dict
@@ -67,64 +88,68 @@ class RoadSignal:
     """
 
     name: str
-    x_g: np.ndarray
+    x_g: array
     dt: float = DT
     meta: dict = field(default_factory=dict)
-    xd_g: np.ndarray = field(init=False, repr=False)
+    xd_g: array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
-        x = np.array(self.x_g, dtype=float)
-        if x.ndim != 1 or x.size < 2:
-            raise InputError(f"road {self.name!r}: x_g must be a 1-D array of at least 2 samples, got shape {x.shape}")
-        bad = np.flatnonzero(~np.isfinite(x))
-        if bad.size:
-            raise InputError(f"road {self.name!r}: x_g[{bad[0]}] = {float(x[bad[0]])!r} is not finite")
+        x = _samples(self.x_g, f"road {self.name!r}: x_g")
+        if len(x) < 2:
+            raise InputError(f"road {self.name!r}: x_g must be a 1-D array of at least 2 samples, got {len(x)}")
+        if not all(map(math.isfinite, x)):
+            k = next(k for k, value in enumerate(x) if not math.isfinite(value))
+            raise InputError(f"road {self.name!r}: x_g[{k}] = {x[k]!r} is not finite")
         if not (math.isfinite(self.dt) and self.dt > 0):
             raise InputError(f"road {self.name!r}: dt = {self.dt!r} must be > 0")
-        far = np.flatnonzero(np.abs(x) > MAX_ELEVATION)
-        if far.size:
-            k = far[0]
-            raise InputError(f"road {self.name!r}: x_g = {float(x[k])!r} m at t = {k * self.dt:.6g} s is beyond the "
+        if max(map(abs, x)) > MAX_ELEVATION:
+            k = next(k for k, value in enumerate(x) if abs(value) > MAX_ELEVATION)
+            raise InputError(f"road {self.name!r}: x_g = {x[k]!r} m at t = {k * self.dt:.6g} s is beyond the "
                              f"plausible |x_g| <= {MAX_ELEVATION:g} m")
-        v = np.empty_like(x)
-        v[:-1] = np.diff(x) / self.dt
-        v[-1] = v[-2]
-        fast = np.flatnonzero(np.abs(v) > MAX_ROAD_VELOCITY)
-        if fast.size:
-            k = fast[0]
-            raise InputError(f"road {self.name!r}: the road rises by {float(x[k + 1] - x[k])!r} m in one {self.dt:g} s "
-                             f"step at t = {k * self.dt:.6g} s, a velocity beyond the plausible {MAX_ROAD_VELOCITY:g} "
-                             "m/s")
-        x.setflags(write=False)
-        v.setflags(write=False)
+        dt = self.dt
+        v = array("d", [(b - a) / dt for a, b in zip(x, x[1:])])
+        v.append(v[-1])
+        if max(map(abs, v)) > MAX_ROAD_VELOCITY:
+            k = next(k for k, value in enumerate(v) if abs(value) > MAX_ROAD_VELOCITY)
+            raise InputError(f"road {self.name!r}: the road rises by {x[k + 1] - x[k]!r} m in one {self.dt:g} s "
+                             f"step at t = {k * self.dt:.6g} s, a velocity beyond the plausible "
+                             f"{MAX_ROAD_VELOCITY:g} m/s")
         object.__setattr__(self, "x_g", x)
         object.__setattr__(self, "xd_g", v)
 
+    def copy(self) -> RoadSignal:
+        """The same road with its own sample arrays (no checks: this road passed them)."""
+        road = object.__new__(RoadSignal)
+        for name, value in (("name", self.name), ("x_g", array("d", self.x_g)), ("dt", self.dt),
+                            ("meta", dict(self.meta)), ("xd_g", array("d", self.xd_g))):
+            object.__setattr__(road, name, value)
+        return road
+
     @property
     def n_steps(self) -> int:
-        return self.x_g.size - 1
+        return len(self.x_g) - 1
 
     @property
     def duration(self) -> float:
         return self.n_steps * self.dt
 
     @property
-    def time(self) -> np.ndarray:
-        return np.arange(self.x_g.size) * self.dt
+    def time(self) -> array:
+        """The ticks' times ``n dt`` (s)."""
+        return array("d", [k * self.dt for k in range(len(self.x_g))])
 
     def scaled(self, factor: float, name: str | None = None) -> RoadSignal:
         """The same road with its amplitude multiplied by ``factor``."""
         if not math.isfinite(factor):
             raise InputError(f"road {self.name!r}: scale factor {factor!r} is not finite")
-        peak = float(np.max(np.abs(self.x_g))) * abs(factor)
-        steep = float(np.max(np.abs(self.xd_g))) * abs(factor)
+        peak = max(map(abs, self.x_g)) * abs(factor)
+        steep = max(map(abs, self.xd_g)) * abs(factor)
         if not (peak <= MAX_ELEVATION and steep <= MAX_ROAD_VELOCITY):
             raise InputError(f"scale = {factor!r}: road {self.name!r} would reach |x_g| = {peak:.3g} m and "
                              f"|xd_g| = {steep:.3g} m/s, beyond the plausible {MAX_ELEVATION:g} m and "
                              f"{MAX_ROAD_VELOCITY:g} m/s")
-        return RoadSignal(name or f"{self.name}*{factor:g}", self.x_g * factor, self.dt,
+        return RoadSignal(name or f"{self.name}*{factor:g}", array("d", [v * factor for v in self.x_g]), self.dt,
                           {**self.meta, "scale": self.meta.get("scale", 1.0) * factor})
-
 
     def end_problem(self, t: float, parameter: str = "end") -> str:
         """The message refusing time ``t`` (s) past the end of this road with ``end = error``;
@@ -133,10 +158,10 @@ class RoadSignal:
                 f"{parameter}=hold (last height, velocity 0) or {parameter}=repeat (the road loops), or stop at "
                 f"{self.duration:g} s")
 
-    def window(self, start: int, count: int, end: str = "error") -> tuple[np.ndarray, np.ndarray]:
+    def window(self, start: int, count: int, end: str = "error") -> tuple[list[float], list[float]]:
         """``x_g`` and the velocity held over each tick's step, for the ticks ``start`` …
-        ``start + count - 1``, with the end behaviour ``end`` (:data:`ROAD_ENDS`) from the last
-        sample (tick N) on.
+        ``start + count - 1``, as two lists, with the end behaviour ``end`` (:data:`ROAD_ENDS`) from
+        the last sample (tick N) on.
 
         ``error``: ticks past N raise :class:`InputError`; tick N has velocity 0. ``hold``: from
         tick N on, ``x_g[N]`` and velocity 0. ``repeat``: tick ``m = lap N + j`` gives
@@ -146,23 +171,28 @@ class RoadSignal:
         if end not in ROAD_ENDS:
             raise InputError(f"end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
         n_last = self.n_steps
-        m = np.arange(start, start + count)
+        x_g, xd_g = self.x_g, self.xd_g
+        ticks = range(start, start + count)
         if end == "repeat":
-            lap, j = np.divmod(m, n_last)
-            return self.x_g[j] + lap * (self.x_g[n_last] - self.x_g[0]), self.xd_g[j]
-        if end == "error" and count and m[-1] > n_last:
-            raise InputError(self.end_problem(max(int(m[0]), n_last + 1) * self.dt))
-        k = np.minimum(m, n_last)
-        return self.x_g[k], np.where(m < n_last, self.xd_g[k], 0.0)
+            rise = x_g[n_last] - x_g[0]
+            xs, vs = [], []
+            for m in ticks:
+                lap, j = divmod(m, n_last)
+                xs.append(x_g[j] + lap * rise)
+                vs.append(xd_g[j])
+            return xs, vs
+        if end == "error" and count and ticks[-1] > n_last:
+            raise InputError(self.end_problem(max(start, n_last + 1) * self.dt))
+        xs = [x_g[min(m, n_last)] for m in ticks]
+        vs = [xd_g[m] if m < n_last else 0.0 for m in ticks]
+        return xs, vs
 
     def played(self, n_steps: int, end: str = "error") -> RoadSignal:
         """The road over ticks 0 … ``n_steps`` with the end behaviour ``end``: shorter, or longer
         than the record (see :meth:`window`)."""
         x, v = self.window(0, n_steps + 1, end)
         road = RoadSignal(self.name, x, self.dt, {**self.meta, "end": end, "length_s": self.duration})
-        v = v.copy()
-        v.setflags(write=False)
-        object.__setattr__(road, "xd_g", v)  # the window's velocities, not differences of the shifted laps
+        object.__setattr__(road, "xd_g", array("d", v))  # the window's velocities, not differences of the laps
         return road
 
 
@@ -183,16 +213,20 @@ def _ticks(duration: float, dt: float, what: str) -> int:
     return n
 
 
-def bump_profile(t: np.ndarray, height: float = 0.045, length: float = 0.5,
-                 speed_kmh: float = 8.0, t_start: float = 0.5) -> np.ndarray:
+def bump_profile(t, height: float = 0.045, length: float = 0.5,
+                 speed_kmh: float = 8.0, t_start: float = 0.5):
     """Bump (5): ``x_g = h (1 - cos(2π v_b (t - t_start) / L))`` on the bump, else 0.
 
-    ``height`` is the peak ĥ = 2h (m), ``length`` L (m), ``speed_kmh`` v_b.
+    ``height`` is the peak ĥ = 2h (m), ``length`` L (m), ``speed_kmh`` v_b; ``t`` in s, a number
+    (gives a float) or a sequence (gives a list).
     """
+    if isinstance(t, Iterable):
+        return [bump_profile(float(tk), height, length, speed_kmh, t_start) for tk in t]
     v = speed_kmh / 3.6
-    tau = np.asarray(t, dtype=float) - t_start
-    on = (tau >= 0.0) & (tau <= length / v)
-    return np.where(on, 0.5 * height * (1.0 - np.cos(2.0 * np.pi * v * tau / length)), 0.0)
+    tau = float(t) - t_start
+    if tau >= 0.0 and tau <= length / v:
+        return 0.5 * height * (1.0 - math.cos(2.0 * math.pi * v * tau / length))
+    return 0.0
 
 
 def bump_road(height: float = 0.045, length: float = 0.5, speed_kmh: float = 8.0,
@@ -205,15 +239,18 @@ def bump_road(height: float = 0.045, length: float = 0.5, speed_kmh: float = 8.0
     if not (math.isfinite(t_start) and t_start >= 0):
         raise InputError(f"bump road: t_start = {t_start!r} must be >= 0")
     n = _ticks(duration, dt, "bump road")
-    t = np.arange(n + 1) * dt
+    t = [k * dt for k in range(n + 1)]
     meta = {"kind": "bump", "height": height, "length": length, "speed_kmh": speed_kmh,
             "t_start": t_start, "duration": duration}
     return RoadSignal(name, bump_profile(t, height, length, speed_kmh, t_start), dt, meta)
 
 
-def iso8608_psd(n: np.ndarray, gd_n0: float, waviness: float = 2.0, n0: float = ISO_N0) -> np.ndarray:
-    """Displacement PSD ``G_d(n) = G_d(n0) (n / n0)^-w`` in m³ (one-sided, n in cycles/m)."""
-    return gd_n0 * (np.asarray(n, dtype=float) / n0) ** (-waviness)
+def iso8608_psd(n, gd_n0: float, waviness: float = 2.0, n0: float = ISO_N0):
+    """Displacement PSD ``G_d(n) = G_d(n0) (n / n0)^-w`` in m³ (one-sided, n in cycles/m): a float
+    for a number, a list for a sequence."""
+    if isinstance(n, Iterable):
+        return [iso8608_psd(float(x), gd_n0, waviness, n0) for x in n]
+    return gd_n0 * (float(n) / n0) ** (-waviness)
 
 
 def iso8608_road(
@@ -233,9 +270,10 @@ def iso8608_road(
 
     The cosines sit on the frequencies ``k / duration`` that fall in ``band`` (cycles/m
     times the speed), each with amplitude ``√(2 G_d(n_k) Δn)``, ``Δn = 1/(v T)``, and a
-    phase drawn from ``numpy.random.default_rng(seed)``; they are summed by an inverse
-    FFT. Give either ``gd_n0`` (m³) or ``road_class`` ("A" … "H"). A raised-cosine
-    ``fade_in`` (s) lets the rig start at rest on a flat road.
+    phase drawn from numpy's ``default_rng(seed)`` (:class:`fmu_glue.noise.Generator`, the same
+    draws); they are summed by an inverse FFT (:func:`plant_fmu.fft.irfft`). Give either
+    ``gd_n0`` (m³) or ``road_class`` ("A" … "H"). A raised-cosine ``fade_in`` (s) lets the rig
+    start at rest on a flat road.
     """
     what = f"ISO 8608 road {name or ''}".rstrip()
     if (gd_n0 is None) == (road_class is None):
@@ -254,24 +292,38 @@ def iso8608_road(
     n_steps = _ticks(duration, dt, what)
     if not (math.isfinite(fade_in) and 0 <= fade_in < duration):
         raise InputError(f"{what}: fade_in = {fade_in!r} s must lie in [0, duration = {duration!r} s)")
-    if not isinstance(seed, (int, np.integer)) or seed < 0:
+    try:
+        seed = operator.index(seed)  # an int, or an integer type of numpy's
+    except TypeError:
+        raise InputError(f"{what}: seed = {seed!r} must be a non-negative integer") from None
+    if seed < 0:
         raise InputError(f"{what}: seed = {seed!r} must be a non-negative integer")
     v = speed_kmh / 3.6
-    k = np.arange(n_steps // 2 + 1)
-    n_spatial = k / (n_steps * dt * v)  # cycles/m of each FFT bin
-    inband = (n_spatial >= band[0]) & (n_spatial <= band[1]) & (k > 0) & (2 * k < n_steps)
-    if not inband.any():
-        raise InputError(f"{what}: no frequency of a {duration} s record at {speed_kmh} km/h falls in the band {band}")
+    n_bins = n_steps // 2 + 1
     dn = 1.0 / (n_steps * dt * v)
-    amp = np.zeros(k.size)
-    amp[inband] = np.sqrt(2.0 * iso8608_psd(n_spatial[inband], gd_n0, waviness) * dn)
-    phase = np.random.default_rng(seed).uniform(0.0, 2.0 * np.pi, k.size)
-    x = np.fft.irfft(0.5 * n_steps * amp * np.exp(1j * phase), n=n_steps)
-    x = np.append(x, x[0])  # the sum of cosines has period T: x(T) = x(0)
+    amp = [0.0] * n_bins
+    for k in range(n_bins):
+        n_spatial = k / (n_steps * dt * v)  # cycles/m of FFT bin k
+        if band[0] <= n_spatial <= band[1] and k > 0 and 2 * k < n_steps:
+            amp[k] = math.sqrt(2.0 * iso8608_psd(n_spatial, gd_n0, waviness) * dn)
+    if not any(amp):
+        raise InputError(f"{what}: no frequency of a {duration} s record at {speed_kmh} km/h falls in the band {band}")
+    phase = Generator(seed).uniforms(0.0, 2.0 * math.pi, n_bins)
+    half = 0.5 * n_steps
+    re = [0.0] * n_bins
+    im = [0.0] * n_bins
+    for k in range(n_bins):
+        a = half * amp[k]
+        re[k] = a * math.cos(phase[k])
+        im[k] = a * math.sin(phase[k])
+    x = irfft(re, im, n_steps)
+    x.append(x[0])  # the sum of cosines has period T: x(T) = x(0)
     if fade_in > 0:
-        t = np.arange(n_steps + 1) * dt
-        ramp = t < fade_in
-        x[ramp] *= 0.5 * (1.0 - np.cos(np.pi * t[ramp] / fade_in))
+        for k in range(n_steps + 1):
+            t = k * dt
+            if not t < fade_in:
+                break
+            x[k] *= 0.5 * (1.0 - math.cos(math.pi * t / fade_in))
     meta = {"kind": "iso8608", "gd_n0": float(gd_n0), "waviness": waviness, "speed_kmh": speed_kmh,
             "duration": duration, "seed": int(seed), "band": list(band), "fade_in": fade_in}
     if road_class is not None:
@@ -354,26 +406,47 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
         ys.append(vals[1])
     if len(xs) < 2:
         raise InputError(f"{where}: needs at least two data rows, found {len(xs)}")
-    xs_a, ys_a = np.array(xs), np.array(ys)
     if layout == "distance":
         if speed_kmh is None:
             raise InputError(f"{where}: a distance,elevation profile needs a speed (speed_kmh / --speed)")
         if not (math.isfinite(speed_kmh) and speed_kmh > 0):
             raise InputError(f"{where}: speed_kmh = {speed_kmh!r} must be > 0")
-        t = (xs_a - xs_a[0]) / (speed_kmh / 3.6)
+        speed = speed_kmh / 3.6
+        t = [(x - xs[0]) / speed for x in xs]
     else:
         if speed_kmh is not None:
             raise InputError(f"{where}: a time,x_g profile takes no speed (got speed_kmh = {speed_kmh!r})")
-        t = xs_a - xs_a[0]
+        t = [x - xs[0] for x in xs]
     n = int(math.floor(t[-1] / dt + 1e-9))
     if n > MAX_ROAD_SAMPLES:
         raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, {n} samples at {dt:g} s; a run takes at most "
                          f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * dt:g} s): split the road")
     if n < 1:
         raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, shorter than one {dt} s step")
-    x = np.interp(np.arange(n + 1) * dt, t, ys_a)
+    x = interpolate([k * dt for k in range(n + 1)], t, ys)
     meta = {"kind": "csv", "path": where, "layout": f"{xcol},{ycol}", "speed_kmh": speed_kmh, "rows": len(xs)}
     return RoadSignal(name or path.stem, x, dt, meta)
+
+
+def interpolate(x: list[float], xp: list[float], fp: list[float]) -> list[float]:
+    """numpy's ``interp(x, xp, fp)``: linear between the breakpoints ``xp`` (strictly increasing,
+    finite), ``fp[0]`` and ``fp[-1]`` beyond them, with numpy's operations (the slope of the
+    segment times the distance from its left end, plus its left value; a breakpoint's own value
+    at a breakpoint)."""
+    n = len(xp)
+    out = []
+    for v in x:
+        if v < xp[0]:
+            out.append(fp[0])
+        elif v >= xp[n - 1]:
+            out.append(fp[n - 1])
+        else:
+            j = bisect.bisect_right(xp, v) - 1  # xp[j] <= v < xp[j + 1]
+            if xp[j] == v:
+                out.append(fp[j])
+            else:
+                out.append((fp[j + 1] - fp[j]) / (xp[j + 1] - xp[j]) * (v - xp[j]) + fp[j])
+    return out
 
 
 # --- Named roads (scenario data) -------------------------------------------------------
@@ -382,8 +455,14 @@ ROAD_FILE = data_path(__package__, "roads.json")
 _ROAD_DATA: dict[str, Any] = {}
 
 
+#: Named roads made in this process, by (name, dt): a random road takes a while to make in plain Python.
+_MADE: dict[tuple[str, float], RoadSignal] = {}
+_MAX_MADE = 8
+
+
 def reload_road_data() -> None:
     """Read ``data/roads.json`` again (after ``suspension calibrate --write``)."""
+    _MADE.clear()
     _ROAD_DATA.clear()
     _ROAD_DATA.update(json.loads(ROAD_FILE.read_text(encoding="utf-8")))
 
@@ -447,7 +526,13 @@ def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data", dt
 def load_road(name: str, dt: float = DT) -> RoadSignal:
     """A named road of ``orchestrator/data/roads.json`` (bump, P1, P2, P1+25%), sampled at ``dt``."""
     _, where = _road_data()
-    return road_from_spec(name, road_spec(name), where, dt)
+    key = (name, float(dt))
+    if key not in _MADE:
+        road = road_from_spec(name, road_spec(name), where, dt)
+        if len(_MADE) >= _MAX_MADE:
+            _MADE.pop(next(iter(_MADE)))
+        _MADE[key] = road
+    return _MADE[key].copy()
 
 
 def road_from_parameters(params: Mapping[str, Any]) -> RoadSignal:

@@ -99,7 +99,7 @@ def test_adaptive_law_at_the_corners_is_the_lqr_exactly(q_fdyn, q_susp, gain):
 def test_adaptive_law_interpolates_bilinearly():
     c = SuspensionController(ControllerParameters(law="adaptive-lqr"))
     x = np.array([0.012, -0.3, 0.002, 0.5])
-    kc, ks, kd = (PAPER_GAINS[n] for n in ("k_comf", "k_safe", "k_susp"))
+    kc, ks, kd = (np.asarray(PAPER_GAINS[n]) for n in ("k_comf", "k_safe", "k_susp"))
     k = 0.7 * (0.6 * kc + 0.4 * ks) + 0.3 * kd
     assert c._law_force(tuple(x), 0.0, 0.4, 0.3) == pytest.approx(-float(k @ x), rel=1e-12)
 
@@ -107,7 +107,7 @@ def test_adaptive_law_interpolates_bilinearly():
 @pytest.mark.parametrize("gain", ["k_comf", "k_safe", "k_susp"])
 @pytest.mark.parametrize("d_c", [365.0, 900.0])
 def test_closed_loops_on_the_linear_model_are_asymptotically_stable(gain, d_c):
-    A, B, _, _ = linear_matrices(QuarterCarParameters(), d_c)
+    A, B, _, _ = (np.asarray(m) for m in linear_matrices(QuarterCarParameters(), d_c))
     eig = np.linalg.eigvals(A - np.outer(B[:, 0], PAPER_GAINS[gain]))
     assert eig.real.max() < 0
 

@@ -113,7 +113,7 @@ def test_a_found_P_is_checked_independently():
     res = find_cqlf({"k_comf": PAPER_GAINS["k_comf"]})
     assert res.feasible
     # the same P does not certify a different, slower gain: the check sees it
-    other = check_lyapunov(res.P, {"k": PAPER_GAINS["k_comf"] * 0.2})
+    other = check_lyapunov(res.P, {"k": np.asarray(PAPER_GAINS["k_comf"]) * 0.2})
     assert not other.passed or other.margin < res.check.margin
 
 

@@ -53,10 +53,10 @@ def test_filter_gain_is_the_steady_state_kalman_gain():
     t = EstimatorParameters().chassis
     f = design_filter(plant, t, 1e-3)
     phi, C = np.array(f.phi).reshape(4, 4), np.array(f.C).reshape(3, 4)
-    A, B, _, _ = linear_matrices(plant, 0.0)
+    A, B, _, _ = (np.asarray(m) for m in linear_matrices(plant, 0.0))
     aug = np.zeros((6, 6))
     aug[:4, :4], aug[:4, 4], aug[:4, 5] = A * 1e-3, B[:, 0] * 1e-3, B[:, 1] * 1e-3
-    gw = expm(aug)[:4, 5]
+    gw = np.asarray(expm(aug))[:4, 5]
     Q = t.road_velocity * np.outer(gw, gw) + np.diag(t.states)
     R = np.diag(t.measurements)
     P = solve_discrete_are(phi.T, C.T, Q, R)

@@ -160,7 +160,7 @@ print(sorted(m.__cached__ for k, m in sys.modules.items() if k.startswith("{priv
 
 
 @pytest.mark.parametrize("slave", SLAVES, ids=lambda s: s.model)
-def test_fmu_bundles_only_numpy_and_standard_library_code(slave):
+def test_fmu_bundles_only_standard_library_code(slave):
     fmu = fmu_path(slave.model)
     assert foreign_imports(fmu) == []
     with zipfile.ZipFile(fmu) as z:

@@ -23,10 +23,10 @@ def _linear_plant(**extra) -> QuarterCarParameters:
 
 def _rig_system(plant: QuarterCarParameters, act: ActuatorParameters) -> control.StateSpace:
     """Linear six-state rig (3) + (10)–(11), inputs [u_v, ẋ_g], states (12)."""
-    A, B, _, _ = linear_matrices(plant, D_C)
+    A, B, _, _ = (np.asarray(m) for m in linear_matrices(plant, D_C))
     A6 = np.zeros((6, 6))
     A6[:4, :4] = A
-    A6[:4, 4:] = np.outer(B[:, 0], act.force_per_current * act.c_lm)
+    A6[:4, 4:] = np.outer(B[:, 0], act.force_per_current * np.asarray(act.c_lm))
     A6[4:, 4:] = act.A_lm
     B6 = np.zeros((6, 2))
     B6[4:, 0] = act.b_lm
@@ -37,7 +37,7 @@ def _rig_system(plant: QuarterCarParameters, act: ActuatorParameters) -> control
 def test_matches_python_control_simulation_of_the_linear_model():
     plant, act = _linear_plant(), ActuatorParameters()
     road = bump_road()
-    n = road.x_g.size
+    n = len(road.x_g)
     t = np.arange(n) * STEP
     # open-loop force demand: a 3 Hz sine of 300 N from t = 1 s
     f_des = np.where(t >= 1.0, 300.0 * np.sin(2 * np.pi * 3.0 * (t - 1.0)), 0.0)
@@ -60,7 +60,7 @@ def test_outputs_match_the_output_equation_of_the_linear_model():
     from plant_fmu import model
 
     plant = _linear_plant()
-    _, _, C, D = linear_matrices(plant, D_C)
+    _, _, C, D = (np.asarray(m) for m in linear_matrices(plant, D_C))
     rng = np.random.default_rng(0)
     d = plant.damper
     for _ in range(20):
@@ -75,9 +75,9 @@ def test_outputs_match_the_output_equation_of_the_linear_model():
 def test_invariant_point_at_wheel_frequency(gain):
     """With d_w = 0, at √(c_w/m_w) the chassis acceleration per road displacement is c_w/m_c."""
     plant = QuarterCarParameters(d_w=0.0)
-    A, B, C, D = linear_matrices(plant, D_C)
+    A, B, C, D = (np.asarray(m) for m in linear_matrices(plant, D_C))
     if gain is not None:
-        k = PAPER_GAINS[gain][None, :]
+        k = np.asarray(PAPER_GAINS[gain])[None, :]
         A, C = A - B[:, [0]] @ k, C - D[:, [0]] @ k
     sys = control.ss(A, B[:, [1]], C[[0], :], D[[0], [1]].reshape(1, 1))  # ẋ_g → ẍ_c
     w = np.sqrt(plant.c_w / plant.m_w)

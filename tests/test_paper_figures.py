@@ -88,7 +88,7 @@ def test_invariant_point_at_the_wheel_frequency_without_tire_damping():
 
 
 def test_chassis_acceleration_response_matches_a_direct_solve():
-    A, B, C, D = linear_matrices(QuarterCarParameters(), 900.0)
+    A, B, C, D = (np.asarray(m) for m in linear_matrices(QuarterCarParameters(), 900.0))
     w = 2 * np.pi * 3.0
     direct = C[0] @ np.linalg.solve(1j * w * np.eye(4) - A, B[:, 1]) + D[0, 1]
     assert pf.chassis_acceleration_response([1.0, 3.0], 900.0)[1] == pytest.approx(direct, rel=1e-12)

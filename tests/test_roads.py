@@ -23,12 +23,14 @@ from plant_fmu.roads import (
 def test_bump_peak_and_length():
     t_peak = 0.5 + 0.5 * 0.5 / (8 / 3.6)
     assert bump_profile(np.array([t_peak]))[0] == pytest.approx(0.045, rel=1e-15)
+    assert bump_profile(t_peak) == bump_profile([t_peak])[0]
     road = bump_road()
-    assert road.x_g.max() == pytest.approx(0.045, rel=1e-4)  # nearest tick to the crest
-    on = np.flatnonzero(road.x_g > 0)
+    x_g = np.asarray(road.x_g)
+    assert x_g.max() == pytest.approx(0.045, rel=1e-4)  # nearest tick to the crest
+    on = np.flatnonzero(x_g > 0)
     assert (on[-1] - on[0] + 2) * road.dt == pytest.approx(0.225, abs=road.dt)
     assert road.duration == 3.0 and road.n_steps == 3000
-    assert road.x_g[: on[0]].max() == 0.0 and on[0] * road.dt == pytest.approx(0.5, abs=1.5 * road.dt)
+    assert x_g[: on[0]].max() == 0.0 and on[0] * road.dt == pytest.approx(0.5, abs=1.5 * road.dt)
 
 
 def test_step_velocity_carries_position_from_tick_to_tick():
@@ -44,7 +46,7 @@ def _octaves(lo: float, hi: float) -> list[tuple[float, float]]:
 def test_iso_road_psd_matches_gd_per_octave_band():
     gd, w, v = ISO_CLASSES["C"], 2.0, 50 / 3.6
     road = iso8608_road(road_class="C", waviness=w, speed_kmh=50, duration=120, seed=7, fade_in=0.0)
-    x = road.x_g[:-1]
+    x = np.asarray(road.x_g)[:-1]
     fs_spatial = 1.0 / (v * road.dt)  # samples per metre
     n_p, psd_p = signal.periodogram(x, fs=fs_spatial, window="boxcar", detrend=False)
     n_w, psd_w = signal.welch(x, fs=fs_spatial, nperseg=x.size // 8, detrend=False)
@@ -81,8 +83,8 @@ def test_fade_in_starts_the_road_flat():
 
 def test_scaling_multiplies_amplitude():
     r = load_road("P1")
-    np.testing.assert_allclose(load_road("P1+25%").x_g, 1.25 * r.x_g, rtol=1e-15)
-    np.testing.assert_allclose(r.scaled(2.0).xd_g, 2.0 * r.xd_g, rtol=1e-12)
+    np.testing.assert_allclose(load_road("P1+25%").x_g, 1.25 * np.asarray(r.x_g), rtol=1e-15)
+    np.testing.assert_allclose(r.scaled(2.0).xd_g, 2.0 * np.asarray(r.xd_g), rtol=1e-12)
 
 
 def test_named_roads_are_listed():

@@ -107,7 +107,7 @@ class AdaptiveSuspensionController(RigSlave):
             return
         self._params = params
 
-    def _gains(self) -> dict[str, list[float]]:
+    def _gains(self) -> dict[str, list[float] | tuple[float, ...]]:
         """The k_* parameters with ``gain_set = 'custom'``, else the named set; k_* values set
         beside a named set would be silently ignored, so they are refused."""
         given = {n: [float(getattr(self, f"{n}_{i}")) for i in range(1, 5)] for n in GAIN_NAMES}
@@ -116,11 +116,11 @@ class AdaptiveSuspensionController(RigSlave):
             return given
         if name not in GAIN_SET_NAMES:
             raise InputError(f"gain_set = {name!r}: known: {', '.join(GAIN_SET_NAMES)}, custom")
-        changed = [f"{n}_{i + 1}" for n in GAIN_NAMES for i in range(4) if given[n][i] != float(_PAPER[n][i])]
+        changed = [f"{n}_{i + 1}" for n in GAIN_NAMES for i in range(4) if given[n][i] != _PAPER[n][i]]
         if changed:
             raise InputError(f"{', '.join(changed)} set while gain_set = {name!r}; set gain_set = 'custom' "
                              "to use your own gains")
-        return {n: k.tolist() for n, k in gain_set(name).items()}
+        return gain_set(name)
 
     def step(self, current_time, step_size):
         if self._ctrl is None:  # one sample per model step dt, the inputs held over the communication step

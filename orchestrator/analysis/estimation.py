@@ -71,8 +71,8 @@ def run_filter(f: est.FilterModel, data: EstimationData, plant: QuarterCarParame
     plant = plant or QuarterCarParameters()
     out = np.empty((data.meas.shape[0], 4))
     _run_filter(data.meas, np.array(f.phi), np.array(f.gamma), np.array(f.gamma_c), np.array(f.C), np.array(f.D),
-                np.array(f.D_c), np.array(f.K), f.damper_input, plant.to_vector(), np.asarray(plant.damper.velocity),
-                np.asarray(plant.damper.force), out)
+                np.array(f.D_c), np.array(f.K), f.damper_input, np.asarray(plant.to_vector()),
+                np.asarray(plant.damper.velocity), np.asarray(plant.damper.force), out)
     return out
 
 

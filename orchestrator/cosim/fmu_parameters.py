@@ -121,7 +121,7 @@ def controller_of(params: Mapping[str, Any]):
         if changed:
             raise InputError(f"{', '.join(changed)} set while gain_set = {name!r}; set gain_set = 'custom' "
                              "to use your own gains")
-        gains = {n: k.tolist() for n, k in gain_set(name).items()}
+        gains = gain_set(name)
     return ControllerParameters(law=str(p["law"]), d_cp=p["d_cp"], d_sky=p["d_sky"],
                                 friction_compensation=bool(p["friction_compensation"]), plant=plant,
                                 actuator=ActuatorParameters(force_limit=p["force_limit"]), wheel_load=wheel,

@@ -42,7 +42,7 @@ def design_model(plant: QuarterCarParameters | None = None, d_c: float | None = 
     """A, b (force input) and the output matrices of (19) with ``d_c`` (default d_c,min of the table)."""
     plant = plant or QuarterCarParameters()
     d = plant.damper.secant_range()[0] if d_c is None else float(d_c)
-    A, B, C, D = linear_matrices(plant, d)
+    A, B, C, D = (np.asarray(m) for m in linear_matrices(plant, d))
     return A, B[:, 0], C, D[:, 0]
 
 

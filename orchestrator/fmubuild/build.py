@@ -59,8 +59,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 #: The packages that run inside FMUs; nothing else of the project is ever bundled.
 FMU_PACKAGES = ("plant_fmu", "controller_fmu", "fmu_glue")
-#: What a bundled module may import besides its own bundle and the standard library.
-RUNTIME_DEPENDENCIES = ("numpy", "pythonfmu")
+#: What a bundled module may import besides its own bundle and the standard library: pythonfmu, whose
+#: pure-Python package every FMU carries (no numpy, nothing else third-party).
+RUNTIME_DEPENDENCIES = ("pythonfmu",)
 
 
 @dataclass(frozen=True)
@@ -352,14 +353,16 @@ def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
     return built
 
 
-# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info.
+# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info; no contraction of a
+# multiply and an add into one fused operation (-ffp-contract=off) and no fast-math, so the compiled module
+# rounds as the plain one does.
 _COMPILE = """
 import json, os, sys, sysconfig
 from setuptools import Extension, setup
 import Cython
 from Cython.Build import cythonize
 stage, out, tmp, api, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
-flags = [] if os.name == "nt" else ["-g0", "-O2"]
+flags = ["/fp:precise"] if os.name == "nt" else ["-g0", "-O2", "-ffp-contract=off", "-fno-fast-math"]
 sources = {n: os.path.join(*n.split(".")) + ".py" for n in names}
 for limited in (False, True):  # this interpreter's own ABI, then abi3 (the same C, another macro)
     exts = [Extension(n, [src], define_macros=[("Py_LIMITED_API", api)] if limited else [], py_limited_api=limited,

@@ -456,7 +456,8 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
          if has_plot else "<p>None for this FMU.</p>"),
         '<h2 id="use">Using it</h2>',
         f"<p>Capabilities: {html.escape(caps)}. The model code is Python, bundled in <code>resources/</code> under "
-        "names private to this build and run by CPython 3.10 or later with numpy. The linux64 binary finds one "
+        "names private to this build and run by CPython 3.10 or later, standard library only. The linux64 binary "
+        "finds one "
         "itself: the interpreter already in the host's process (fmpy, libcosimpy), else the one named by "
         "<code>SUSPENSION_FMU_PYTHON</code> (a <code>python3</code> or a libpython), else the one that built the FMU, "
         "else the first <code>python3</code> on <code>PATH</code> with numpy; a C host needs nothing set.</p>",

@@ -1,7 +1,7 @@
 """Checks of a built FMU against the sources: :func:`stale_files` (what a build of the current
 sources would bundle differently, the compiled modules, the runtime and the generated
 documentation included) and :func:`foreign_imports` (an import of anything but the standard
-library, numpy, pythonfmu and the FMU's own bundle).
+library, pythonfmu and the FMU's own bundle).
 """
 
 from __future__ import annotations
@@ -98,8 +98,8 @@ def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) ->
 
 
 def foreign_imports(fmu: Path) -> list[str]:
-    """Imports in ``fmu``'s bundled modules of anything but the standard library, numpy,
-    pythonfmu and the FMU's own private packages: ``file: module``."""
+    """Imports in ``fmu``'s bundled modules of anything but the standard library, pythonfmu
+    (bundled in every FMU) and the FMU's own private packages: ``file: module``."""
     allowed = set(sys.stdlib_module_names) | set(RUNTIME_DEPENDENCIES) | {"__future__"}
     out = []
     with tempfile.TemporaryDirectory() as tmp:

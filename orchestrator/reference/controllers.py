@@ -3,10 +3,9 @@ or through the estimator with the same sensor noise the plant and actuator FMUs 
 
 from __future__ import annotations
 
-import numpy as np
-
 from controller_fmu.controller import ControllerOutput, ControllerParameters, SuspensionController
 from controller_fmu.estimator import SuspensionEstimator
+from fmu_glue.noise import NoiseStream
 
 
 class IdealEstimatorController:
@@ -36,8 +35,9 @@ class IdealEstimatorController:
 class SensorNoise:
     """White measurement noise as the plant and actuator FMUs draw it (same seeds, same order).
 
-    Per sample: three normals (ẍ_c, ẍ_w, x_cw) from ``default_rng(plant_seed)`` and one
-    (i_act) from ``default_rng(actuator_seed)``, so that a reference run sees the FMUs' noise.
+    Per sample: three normals (ẍ_c, ẍ_w, x_cw) of the stream seeded ``plant_seed`` and one
+    (i_act) of the stream seeded ``actuator_seed``: the FMUs' own :class:`fmu_glue.noise.NoiseStream`
+    (numpy's ``default_rng(seed).standard_normal``), so that a reference run sees the FMUs' noise.
     """
 
     def __init__(self, sigma=(0.02, 0.2, 5e-5, 0.01), plant_seed: int = 1, actuator_seed: int = 2):
@@ -45,12 +45,12 @@ class SensorNoise:
         self.reset()
 
     def reset(self) -> None:
-        self._plant, self._act = (np.random.default_rng(s) for s in self.seeds)
+        self._plant, self._act = NoiseStream(self.seeds[0], 3), NoiseStream(self.seeds[1], 1)
 
     def measure(self, xdd_c: float, xdd_w: float, x_cw: float, i_act: float) -> tuple[float, float, float, float]:
-        e = self._plant.standard_normal(3)
+        e = self._plant.next()
         return (xdd_c + self.sigma[0] * e[0], xdd_w + self.sigma[1] * e[1], x_cw + self.sigma[2] * e[2],
-                i_act + self.sigma[3] * self._act.standard_normal())
+                i_act + self.sigma[3] * self._act.next()[0])
 
 
 class EstimatedController:

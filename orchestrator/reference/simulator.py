@@ -339,10 +339,10 @@ def _ivp_advance(rtol: float):
 
 
 def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -> np.ndarray:
-    p, a = plant.to_vector(), actuator.to_vector()
+    p, a = np.asarray(plant.to_vector()), np.asarray(actuator.to_vector())
     phi = np.array(actuator_zoh(actuator, road.dt))
     v_tab, f_tab = np.asarray(plant.damper.velocity), np.asarray(plant.damper.force)
-    xg, xdg, h = road.x_g, road.xd_g, road.dt
+    xg, xdg, h = np.asarray(road.x_g), np.asarray(road.xd_g), road.dt
     n_ticks = xg.size
     rec = np.empty((_N_SIG, n_ticks))
     x = _initial_state(x0, 1)[0]
@@ -372,19 +372,20 @@ def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -
 
 
 def _run_batch(road, K, plants, actuator, scale, n_sub, mode, x0, rec_idx) -> np.ndarray:
-    tables = {(p.damper.velocity.tobytes(), p.damper.force.tobytes()) for p in plants}
+    tables = {(p.damper.velocity, p.damper.force) for p in plants}
     if len(tables) != 1:
         raise InputError("simulate_batch: all plant parameter sets must share one damper table")
     n = K.shape[0]
     P = np.ascontiguousarray([p.to_vector() for p in plants] if len(plants) == n
                              else np.broadcast_to(plants[0].to_vector(), (n, N_PLANT_PARAMS)))
     A = np.ascontiguousarray(np.broadcast_to(actuator.to_vector(), (n, N_ACTUATOR_PARAMS)))
-    out = np.empty((n, road.x_g.size, len(rec_idx)))
+    out = np.empty((n, len(road.x_g), len(rec_idx)))
     # Members run on the cores; numba's parallel build also runs a single member about
     # twice as fast as its serial build (measured: 0.08 s against 0.15 s for 60 s of P1).
     phi = np.array(actuator_zoh(actuator, road.dt))
     v_tab, f_tab = np.asarray(plants[0].damper.velocity), np.asarray(plants[0].damper.force)
-    _kernel(_initial_state(x0, n), road.x_g, road.xd_g, np.ascontiguousarray(scale, dtype=float),
+    _kernel(_initial_state(x0, n), np.asarray(road.x_g), np.asarray(road.xd_g),
+            np.ascontiguousarray(scale, dtype=float),
             P, A, phi, v_tab, f_tab, np.ascontiguousarray(K), np.asarray(rec_idx, dtype=np.int64),
             road.dt, int(n_sub), mode, out)
     return out.transpose(0, 2, 1)

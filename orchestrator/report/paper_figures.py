@@ -59,7 +59,7 @@ def comfort_filter_response(f_hz: np.ndarray, dt: float | None = None) -> np.nda
 def chassis_acceleration_response(f_hz: np.ndarray, d_c: float,
                                   plant: QuarterCarParameters | None = None) -> np.ndarray:
     """G_ẍc,ẋg(jω) = C[0] (jωI − A)⁻¹ B[:, 1] + D[0, 1] of the linear model (3) with damper ``d_c``, in 1/s."""
-    A, B, C, D = linear_matrices(plant or QuarterCarParameters(), d_c)
+    A, B, C, D = (np.asarray(m) for m in linear_matrices(plant or QuarterCarParameters(), d_c))
     w = 2 * np.pi * np.atleast_1d(np.asarray(f_hz, dtype=float))
     M = 1j * w[:, None, None] * np.eye(4) - A
     x = np.linalg.solve(M, np.broadcast_to(B[:, 1:2], (w.size, 4, 1)))[..., 0]

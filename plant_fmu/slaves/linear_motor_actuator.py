@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from fmu_glue.declarations import Var
-from fmu_glue.port import NoiseStream
+from fmu_glue.noise import NoiseStream
 from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
@@ -12,14 +12,14 @@ from plant_fmu.parameters import ActuatorParameters
 
 _A = ActuatorParameters()
 _PARAMS = (
-    Var("a11", "parameter", "A_lm[0,0]: current low pass", "1/s", float(_A.A_lm[0, 0])),
-    Var("a12", "parameter", "A_lm[0,1]", "1/s", float(_A.A_lm[0, 1])),
-    Var("a21", "parameter", "A_lm[1,0]: Padé delay stage input", "1/s", float(_A.A_lm[1, 0])),
-    Var("a22", "parameter", "A_lm[1,1]: Padé delay stage", "1/s", float(_A.A_lm[1, 1])),
-    Var("b1", "parameter", "b_lm[0]: voltage input gain", "", float(_A.b_lm[0])),
-    Var("b2", "parameter", "b_lm[1]", "", float(_A.b_lm[1])),
-    Var("c1", "parameter", "c_lm[0]: current output gain", "", float(_A.c_lm[0])),
-    Var("c2", "parameter", "c_lm[1]", "", float(_A.c_lm[1])),
+    Var("a11", "parameter", "A_lm[0,0]: current low pass", "1/s", _A.A_lm[0][0]),
+    Var("a12", "parameter", "A_lm[0,1]", "1/s", _A.A_lm[0][1]),
+    Var("a21", "parameter", "A_lm[1,0]: Padé delay stage input", "1/s", _A.A_lm[1][0]),
+    Var("a22", "parameter", "A_lm[1,1]: Padé delay stage", "1/s", _A.A_lm[1][1]),
+    Var("b1", "parameter", "b_lm[0]: voltage input gain", "", _A.b_lm[0]),
+    Var("b2", "parameter", "b_lm[1]", "", _A.b_lm[1]),
+    Var("c1", "parameter", "c_lm[0]: current output gain", "", _A.c_lm[0]),
+    Var("c2", "parameter", "c_lm[1]", "", _A.c_lm[1]),
     Var("force_per_current", "parameter", "force constant (1 A ~ 0.1 kN)", "N/A", _A.force_per_current, min=0.0,
         min_exclusive=True),
     Var("sensor_noise", "parameter", "add white noise to the measured current", "", False, "boolean"),
@@ -59,7 +59,7 @@ class LinearMotorActuator(RigSlave):
             self.invalid(f"invalid parameter: {exc}")
             return
         self._act = act
-        self._a = tuple(act.to_vector().tolist())
+        self._a = act.to_vector()
         self._noise = NoiseStream(int(self.noise_seed), 1) if self.sensor_noise else None
         self._stepper = model.ActuatorStep(self._z, self._a, self._noise, self.sigma_i_act)
         self._stepper.phi = self._phi

@@ -13,7 +13,7 @@ import math
 from pythonfmu.enums import Fmi2Status
 
 from fmu_glue.declarations import Var
-from fmu_glue.port import NoiseStream
+from fmu_glue.noise import NoiseStream
 from fmu_glue.slave import RigSlave
 from plant_fmu import model
 from plant_fmu.errors import InputError
@@ -73,8 +73,8 @@ class QuarterCarPlant(RigSlave):
             self.invalid(f"invalid parameter: {exc}")
             return
         self._plant = plant
-        self._p = tuple(plant.to_vector().tolist())
-        self._v, self._f = tuple(damper.velocity.tolist()), tuple(damper.force.tolist())
+        self._p = plant.to_vector()
+        self._v, self._f = damper.velocity, damper.force
         omega, dt = self._fastest_rate(), float(self.dt)
         if dt / int(self.n_sub) * omega > MAX_RK4_STEP:  # RK4 loses accuracy, then stability (2.8)
             need = math.ceil(dt * omega / MAX_RK4_STEP)

@@ -64,14 +64,14 @@ class RoadProfile(RigSlave):
             return
         self._road, self._end = road, end
         x, v = road.window(0, road.n_steps if end == "repeat" else road.n_steps + 1, end)
-        self._samples = Samples(x.tolist(), v.tolist(), self._n, self._window)
+        self._samples = Samples(x, v, self._n, self._window)
         self._port.attach(self._samples.step, (), ("x_g", "xd_g"))
         self._port.publish(self._samples.current())
 
     def _window(self, tick: int) -> tuple[int, list, list]:
         """The samples of one record's length from ``tick`` on (past the end: ``end``'s)."""
         x, v = self._road.window(tick, max(self._road.n_steps, 1), self._end)
-        return tick, x.tolist(), v.tolist()
+        return tick, x, v
 
     def model_steps(self, k):
         if self._samples is not None:
