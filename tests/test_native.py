@@ -3,7 +3,7 @@
 Each FMU whose bundle holds a module with a ``.pxd`` carries that module compiled (Cython) in
 ``_native/<platform>/``, for the building CPython's ABI and for the limited API (abi3); the FMU
 takes the first binary that loads and falls back to the plain ``.py`` where none does. Every
-path must give the same co-simulation to 1e-12.
+path must give the same co-simulation bit for bit (the build compiles without fused multiply-add).
 """
 
 from __future__ import annotations
@@ -77,9 +77,7 @@ def test_compiled_and_plain_python_paths_agree(scenario, stop, tmp_path):
     plain, how_p = _run(scenario, stop, tmp_path / "plain.npy", pure=True)
     assert "compiled" in how_c and "SUSPENSION_FMU_PURE_PYTHON is set" not in how_c
     assert "plain Python (SUSPENSION_FMU_PURE_PYTHON is set)" in how_p and " compiled" not in how_p
-    assert compiled.shape == plain.shape
-    scale = np.maximum(np.abs(plain).max(axis=0), 1e-30)
-    assert np.max(np.abs(compiled - plain) / scale) <= 1e-12
+    np.testing.assert_array_equal(compiled, plain)  # bit for bit: the same operations in the same order
 
 
 def _copy_with(tmp_path: Path, change) -> Path:

@@ -242,8 +242,8 @@ def test_repeat_loops_continuous_in_position_with_the_same_velocities():
     assert abs(got[n, 0] - road.x_g[n]) <= 1e-15  # where the first lap ends, the second begins
     for lap in (1, 2, 3):
         j = np.arange(0, min(n, 7001 - lap * n))
-        np.testing.assert_array_equal(got[lap * n + j, 1], road.xd_g[j])
-        np.testing.assert_allclose(got[lap * n + j, 0], road.x_g[j] + lap * rise, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(got[lap * n + j, 1], np.asarray(road.xd_g)[j])
+        np.testing.assert_allclose(got[lap * n + j, 0], np.asarray(road.x_g)[j] + lap * rise, rtol=0, atol=1e-15)
     # the velocities held over each tick carry the played position on without drift
     assert np.max(np.abs(got[0, 0] + np.cumsum(got[:-1, 1]) * 1e-3 - got[1:, 0])) < 1e-12
 
