@@ -1,7 +1,7 @@
 """Plant models of the quarter-car test rig: nonlinear quarter car and linear motor.
 
-Plain Python with numpy, no FMI imports: the FMU slaves, the reference simulator and the
-design tools all call these functions.
+Plain Python on the standard library only (no numpy, no FMI imports): the FMU slaves, the
+reference simulator and the design tools all call these functions.
 """
 
 #: Version of the bundle: the package's (pyproject reads it from here) and every FMU's ``version``.

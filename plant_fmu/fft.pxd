@@ -47,6 +47,9 @@ cpdef tuple _stockham(xr, xi, Py_ssize_t sign)
                outi=list)
 cpdef tuple dft(xr, xi, Py_ssize_t sign)
 
+@cython.locals(n=Py_ssize_t, k=Py_ssize_t, a=double, ph=double, re=list, im=list)
+cpdef tuple polar(amp, phase, double scale)
+
 @cython.locals(m=Py_ssize_t, k=Py_ssize_t, j=Py_ssize_t, scale=double, ar=double, ai=double, br=double, bi=double,
                sr=double, si=double, dr=double, di=double, c=double, s=double, x=list, zr=list, zi=list, yr=list,
                yi=list)

@@ -386,6 +386,20 @@ def dft(xr, xi, sign):
     return outr, outi
 
 
+def polar(amp, phase, scale):
+    """The spectrum ``scale·amp_k e^{iφ_k}`` of amplitudes and phases, as its real and imaginary parts
+    (two lists): ``(scale·amp_k)·cos φ_k`` and ``(scale·amp_k)·sin φ_k``."""
+    n = len(amp)
+    re = [0.0] * n
+    im = [0.0] * n
+    for k in range(n):
+        a = scale * amp[k]
+        ph = phase[k]
+        re[k] = a * math.cos(ph)
+        im[k] = a * math.sin(ph)
+    return re, im
+
+
 def irfft(re, im, n):
     """numpy's ``irfft(re + 1j im, n)``: the length-``n`` real signal of the one-sided spectrum
     ``re``, ``im`` (``n // 2 + 1`` bins each), ``1/n`` scaled; a list of floats."""

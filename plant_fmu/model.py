@@ -4,7 +4,7 @@ Every equation of the plant and the actuator is written here once. The functions
 scalar Python over floats, tuples and flat parameter vectors (layouts ``P_*`` and ``A_*``
 in :mod:`plant_fmu.parameters`), with no import beyond :mod:`math`, so that
 
-* the FMU slaves call them as they are (run-time imports: numpy and this package only), and
+* the FMU slaves call them as they are (run-time imports: the standard library and this package only), and
 * the reference simulator compiles the very same functions with numba
   (:mod:`orchestrator._jit`), vectorised over batches.
 

@@ -34,13 +34,14 @@ import stat
 from array import array
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field
+from itertools import repeat
 from pathlib import Path
 from typing import Any
 
 from fmu_glue.noise import Generator
 from plant_fmu.data_files import data_path
 from plant_fmu.errors import InputError
-from plant_fmu.fft import irfft
+from plant_fmu.fft import irfft, polar
 
 DT = 1e-3
 
@@ -106,8 +107,7 @@ class RoadSignal:
             k = next(k for k, value in enumerate(x) if abs(value) > MAX_ELEVATION)
             raise InputError(f"road {self.name!r}: x_g = {x[k]!r} m at t = {k * self.dt:.6g} s is beyond the "
                              f"plausible |x_g| <= {MAX_ELEVATION:g} m")
-        dt = self.dt
-        v = array("d", [(b - a) / dt for a, b in zip(x, x[1:])])
+        v = array("d", map(operator.truediv, map(operator.sub, x[1:], x), repeat(self.dt)))  # (x[k+1] - x[k]) / dt
         v.append(v[-1])
         if max(map(abs, v)) > MAX_ROAD_VELOCITY:
             k = next(k for k, value in enumerate(v) if abs(value) > MAX_ROAD_VELOCITY)
@@ -172,19 +172,27 @@ class RoadSignal:
             raise InputError(f"end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
         n_last = self.n_steps
         x_g, xd_g = self.x_g, self.xd_g
-        ticks = range(start, start + count)
+        stop = start + count
         if end == "repeat":
             rise = x_g[n_last] - x_g[0]
             xs, vs = [], []
-            for m in ticks:
+            m = start
+            while m < stop:  # lap by lap: the record's slice, shifted by the laps' rise
                 lap, j = divmod(m, n_last)
-                xs.append(x_g[j] + lap * rise)
-                vs.append(xd_g[j])
+                upto = min(n_last, j + stop - m)
+                shift = lap * rise
+                xs.extend([v + shift for v in x_g[j:upto]])
+                vs.extend(xd_g[j:upto].tolist())
+                m += upto - j
             return xs, vs
-        if end == "error" and count and ticks[-1] > n_last:
+        if end == "error" and count and stop - 1 > n_last:
             raise InputError(self.end_problem(max(start, n_last + 1) * self.dt))
-        xs = [x_g[min(m, n_last)] for m in ticks]
-        vs = [xd_g[m] if m < n_last else 0.0 for m in ticks]
+        inside = max(0, min(stop, n_last) - start)  # ticks before N: the record's samples and velocities
+        xs = x_g[start:start + inside].tolist()
+        vs = xd_g[start:start + inside].tolist()
+        past = count - inside  # tick N and on: the last height, velocity 0
+        xs.extend([x_g[n_last]] * past)
+        vs.extend([0.0] * past)
         return xs, vs
 
     def played(self, n_steps: int, end: str = "error") -> RoadSignal:
@@ -309,13 +317,7 @@ def iso8608_road(
     if not any(amp):
         raise InputError(f"{what}: no frequency of a {duration} s record at {speed_kmh} km/h falls in the band {band}")
     phase = Generator(seed).uniforms(0.0, 2.0 * math.pi, n_bins)
-    half = 0.5 * n_steps
-    re = [0.0] * n_bins
-    im = [0.0] * n_bins
-    for k in range(n_bins):
-        a = half * amp[k]
-        re[k] = a * math.cos(phase[k])
-        im[k] = a * math.sin(phase[k])
+    re, im = polar(amp, phase, 0.5 * n_steps)
     x = irfft(re, im, n_steps)
     x.append(x[0])  # the sum of cosines has period T: x(T) = x(0)
     if fade_in > 0:
