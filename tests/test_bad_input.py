@@ -484,7 +484,7 @@ def test_a_kalman_covariance_that_breaks_the_filter_design_is_named(tmp_path):
     assert proc.returncode == 1
     assert ("invalid parameter: chassis_q_road = 1e+300: the chassis Kalman filter cannot be designed with it"
             in proc.stderr)
-    assert "Traceback" not in proc.stderr and "LinAlgError: Singular matrix;" in proc.stderr
+    assert "Traceback" not in proc.stderr and "SingularMatrixError: the matrix is singular" in proc.stderr
 
 
 def _road_slave(**params):
