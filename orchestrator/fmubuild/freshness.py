@@ -2,7 +2,7 @@
 sources would bundle differently, the compiled modules, the runtime and the generated
 documentation included; for an FMI 3 FMU of ``fmus/fmi3/`` also its binary and model description,
 :func:`fmi3_problems`) and :func:`foreign_imports` (an import of anything but the standard
-library, numpy, pythonfmu and the FMU's own bundle).
+library, pythonfmu and the FMU's own bundle).
 """
 
 from __future__ import annotations
@@ -106,8 +106,8 @@ def _native_problems(fmu: Path, expected: Bundle, binaries: dict[str, bytes]) ->
 
 
 def foreign_imports(fmu: Path) -> list[str]:
-    """Imports in ``fmu``'s bundled modules of anything but the standard library, numpy,
-    pythonfmu and the FMU's own private packages: ``file: module``."""
+    """Imports in ``fmu``'s bundled modules of anything but the standard library, pythonfmu
+    (bundled in every FMU) and the FMU's own private packages: ``file: module``."""
     allowed = set(sys.stdlib_module_names) | set(RUNTIME_DEPENDENCIES) | {"__future__"}
     out = []
     with tempfile.TemporaryDirectory() as tmp:
