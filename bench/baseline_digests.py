@@ -42,8 +42,9 @@ def main(argv: list[str] | None = None) -> int:
     os.environ["SUSPENSION_FMI"] = args.fmi
     if args.fmu_dir:
         os.environ["SUSPENSION_FMU_DIR"] = os.path.abspath(args.fmu_dir)
+    from orchestrator.analysis.kpis import result_kpis
     from orchestrator.cosim.master import Execution
-    from orchestrator.cosim.scenarios import load_scenario, result_kpis
+    from orchestrator.cosim.scenarios import load_scenario
 
     kpis = {}
     for name in SCENARIOS:

@@ -268,7 +268,7 @@ def check_container(system: System, name: str | None = None, stop_time: float | 
 def _check_as_run(system: System, stop_time: float | None) -> None:
     """The checks of ``suspension run``: the roads' ends, then one step of the system with our master."""
     from orchestrator.cosim.execution import CoSimulationError, Execution
-    from orchestrator.cosim.scenarios import road_ends
+    from orchestrator.cosim.prepare import road_ends
 
     if stop_time is not None:
         road_ends(system, stop_time)
