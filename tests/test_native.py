@@ -128,7 +128,7 @@ def test_without_the_tool_chain_the_build_warns_once_and_ships_plain_modules(tmp
 
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: "Cython is not installed (pip install '.[build]')")
     monkeypatch.setattr(build, "SLAVES", tuple(s for s in SLAVES if s.model == "LinearMotorActuator"))
-    (fmu,) = build.build_all(tmp_path)
+    (fmu,) = build.build_all(tmp_path, fmi=(2,))
     err = capsys.readouterr().err
     assert err.count("warning: Cython is not installed") == 1 and "plain Python model modules only" in err
     with zipfile.ZipFile(fmu) as z:

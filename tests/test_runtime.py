@@ -491,18 +491,22 @@ def test_the_c_host_gets_the_numbers_of_pythonfmus_binary(foreign, unzipped, pyt
 
 @pytest.mark.slow
 def test_without_a_c_compiler_the_build_keeps_pythonfmus_binary_and_says_so_once(tmp_path, monkeypatch, capsys):
-    from orchestrator.fmubuild import build
+    from orchestrator.fmubuild import build, fmi3
     from orchestrator.fmubuild import runtime as fmu_runtime
 
-    for module in (build, fmu_runtime):  # the build's warning, and the runtime it would compile
+    for module in (build, fmu_runtime, fmi3):  # the build's warning, and the runtimes it would compile
         monkeypatch.setattr(module, "runtime_problem", lambda: "no C compiler (cc) on the PATH")
+    monkeypatch.setattr(fmi3, "_BINARY", {})
     monkeypatch.setattr(build, "native_toolchain_problem", lambda: None)
     monkeypatch.setattr(fmu_runtime, "_RUNTIME", {})
     monkeypatch.setattr(build, "compile_native", lambda *a: [])  # the model modules are not the point here
-    built = build.build_all(tmp_path)
-    lines = [x for x in capsys.readouterr().err.splitlines() if "linux64" in x]
+    built = build.build_all(tmp_path)  # FMI 2 and 3 asked: the FMI 3 FMUs need the runtime, so none
+    err = capsys.readouterr().err.splitlines()
+    lines = [x for x in err if "linux64" in x]
     assert lines == ["warning: no C compiler (cc) on the PATH: the FMUs keep pythonfmu's linux64 binary "
                      '(docs/hosts.md, "Which runtime")']
+    assert "warning: no C compiler (cc) on the PATH: no FMI 3 FMUs are built" in err
+    assert len(built) == len(build.SLAVES) and not (tmp_path / "fmi3").exists()
     for fmu in built:
         assert build.carries_runtime(fmu) is None
         import zipfile

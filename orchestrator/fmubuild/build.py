@@ -252,8 +252,10 @@ def build_all(dest: Path | None = None, root: Path = ROOT, fmi: tuple[int, ...] 
     from .fmi3 import FMI3_DIR, fmi3_from_fmi2, runtime3_binary
 
     binary = runtime3_binary()
-    if binary is None:
+    if binary is None and 2 not in fmi:
         raise BuildError("the FMI 3 runtime cannot be compiled here (see the warning): no FMI 3 FMUs")
+    if binary is None:  # the FMI 2 FMUs run on pythonfmu's binary; FMI 3 has no such fallback (warned)
+        return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
     dest3 = Path(dest or root / "fmus") / FMI3_DIR
     out = []
     with tempfile.TemporaryDirectory(prefix="suspension-fmi2-") as tmp:
