@@ -9,7 +9,11 @@ Results are data a user keeps, so every file is written whole or not at all:
   precision (CSV: the shortest text that reads back as the same double; Parquet: float64,
   one row group per block, the sidecar in the file's key-value metadata under ``suspension``);
 * :func:`claim` takes a lock file beside a result for the duration of a run, so that a
-  second run into the same file is refused instead of mixing two results;
+  second run into the same file is refused instead of mixing two results; the lock is a kernel
+  lock (``flock``) on that file, so it ends with its process whatever kills it, and the file
+  records who holds it (:func:`writer_record`); a lock whose holder is gone is taken over with a
+  message, and what that writer left (its temporary files, named for it by :func:`writer_tag`,
+  and its extraction folder) is removed;
 * :func:`check_output` refuses, before a run starts, an output that is one of the run's
   input files, or a folder that cannot be written;
 * a failed run writes its partial result under ``<name>.partial.csv`` (``.partial.parquet``)
@@ -73,7 +77,7 @@ def atomic_write(path: Path, write: Callable[[Path], Any]) -> Path:
     The file gets the mode of a new file under the user's umask (:func:`new_file_mode`)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    fd, tmp_name = tempfile.mkstemp(prefix=f".{path.name}.{writer_tag()}.", suffix=".tmp", dir=path.parent)
     os.fchmod(fd, new_file_mode())
     os.close(fd)
     tmp = Path(tmp_name)
@@ -135,12 +139,13 @@ def check_space(path: Path, ticks: int, columns: int, fmt: str) -> None:
 
 
 def _temp_beside(path: Path) -> Path:
-    """A new empty temporary file beside ``path`` (its mode as the umask makes it, like any new file)."""
+    """A new empty temporary file beside ``path``, named for this process (:func:`writer_tag`; its
+    mode as the umask makes it, like any new file)."""
     import secrets
 
     path.parent.mkdir(parents=True, exist_ok=True)
     for _ in range(100):
-        tmp = path.parent / f".{path.name}.{secrets.token_hex(4)}.tmp"
+        tmp = path.parent / f".{path.name}.{writer_tag()}.{secrets.token_hex(4)}.tmp"
         try:
             os.close(os.open(tmp, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o666))
             return tmp
@@ -453,32 +458,191 @@ def _alive(pid: int) -> bool:
     return True
 
 
+# --- who writes: the writer's tag and record, locks ---------------------------------------------
+
+def process_start(pid: int) -> int | None:
+    """When process ``pid`` started, in clock ticks after boot (``/proc/PID/stat``, field 22); None
+    for a process that is gone or has ended (a zombie), or where there is no ``/proc``.
+
+    A PID is reused after its process ends; the PID with its start time names one process."""
+    try:
+        text = Path(f"/proc/{pid}/stat").read_text(encoding="ascii", errors="replace")
+        fields = text[text.rindex(")") + 2:].split()  # after "(comm)", which may hold spaces
+        if fields[0] in ("Z", "X"):  # ended, not yet reaped
+            return None
+        return int(fields[19])
+    except (OSError, ValueError, IndexError):
+        return None
+
+
+def writer_tag(pid: int | None = None) -> str:
+    """``w<pid>-<start>``: the name of a process in the names of what it writes (temporary files,
+    its extraction folder), so that a later run can tell whose they are (:func:`process_start`)."""
+    pid = os.getpid() if pid is None else pid
+    return f"w{pid}-{process_start(pid) or 0}"
+
+
+def _boot_id() -> str:
+    try:
+        return Path("/proc/sys/kernel/random/boot_id").read_text(encoding="ascii").strip()
+    except OSError:
+        return ""
+
+
+def writer_record() -> dict[str, Any]:
+    """What a lock file says of its holder: PID, start time, host, boot, temporary folder, command."""
+    import socket
+    import sys
+
+    return {"pid": os.getpid(), "start": process_start(os.getpid()), "host": socket.gethostname(),
+            "boot": _boot_id(), "tmpdir": tempfile.gettempdir(), "command": sys.argv[:8]}
+
+
+def _read_record(text: str) -> dict[str, Any] | None:
+    """A lock file's record: this version's JSON, an older version's bare PID (``{"pid": N}``), or
+    None for anything else (empty, garbage, a PID that is not a positive number)."""
+    text = text.strip()
+    try:
+        data = json.loads(text) if text.startswith("{") else {"pid": int(text)}
+    except ValueError:
+        return None
+    pid = data.get("pid") if isinstance(data, dict) else None
+    if not isinstance(pid, int) or isinstance(pid, bool) or pid <= 0:
+        return None
+    return data
+
+
+def holder_alive(record: Mapping[str, Any] | None) -> bool:
+    """Whether the writer a lock record names still runs: on this machine (same host and boot),
+    the process of that PID with that start time; an older version's bare PID, a live process
+    whose command line is this program's (PID 1, the init process, is nobody's writer). A
+    record of another machine is taken as alive: it cannot be looked at from here."""
+    import socket
+
+    if record is None:
+        return False
+    pid = record["pid"]
+    if "host" in record:
+        if record.get("host") != socket.gethostname():
+            return True
+        if record.get("boot") and record.get("boot") != _boot_id():
+            return False  # written before this machine started
+        start = process_start(pid)
+        return start is not None and start == record.get("start")
+    if pid == 1 or not _alive(pid) or process_start(pid) is None:
+        return False
+    try:
+        cmdline = Path(f"/proc/{pid}/cmdline").read_bytes().replace(b"\0", b" ")
+    except OSError:
+        return True  # not readable: it may be ours
+    return b"suspension" in cmdline or b"orchestrator" in cmdline
+
+
+def _left_by(record: Mapping[str, Any], folder: Path) -> list[Path]:
+    """What a writer that is gone left: its temporary files (and report folders) in ``folder``,
+    its co-simulation extraction folders in its temporary folder. Only what is named for it
+    (:func:`writer_tag`), only of a writer of this machine that is no longer running."""
+    if "host" not in record or "start" not in record or holder_alive(record):
+        return []
+    tag = f"w{record['pid']}-{record.get('start') or 0}"
+    left = [p for p in folder.glob(f".*.{tag}.*") if p.name.endswith(".tmp")]
+    tmpdir = record.get("tmpdir")
+    if isinstance(tmpdir, str) and tmpdir:
+        left += list(Path(tmpdir).glob(f"suspension-cosim-{tag}-*"))
+    return left
+
+
+def _take_over(lock: Path, old: str, say: Callable[[str], None]) -> None:
+    """Say that the lock ``lock`` (its former text ``old``) was taken over, and remove what its writer left."""
+    import shutil
+
+    record = _read_record(old)
+    if record is None:
+        say(f"took over the lock {lock}, which names no writer ({old.strip()[:40]!r})")
+        return
+    left = _left_by(record, lock.parent)
+    for p in left:
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+    if "host" not in record:  # an older version's bare PID
+        say(f"took over the lock {lock}: it names process {record['pid']}, which is not a run of this program")
+        return
+    removed = f"; removed what it left: {', '.join(p.name for p in left)}" if left else ""
+    say(f"took over the lock {lock} of process {record['pid']}, which has ended{removed}")
+
+
+def _note(message: str) -> None:
+    import sys
+
+    print(f"suspension: note: {message}", file=sys.stderr)
+
+
+def _refused(path: Path, lock: Path, record: Mapping[str, Any] | None) -> InputError:
+    import socket
+
+    who = "another run"
+    if record is not None:
+        where = f" on {record['host']}" if record.get("host") not in (None, socket.gethostname()) else ""
+        who = f"another run (process {record['pid']}{where})"
+    return InputError(f"{who} is writing {path}; wait for it or choose another --out (lock file {lock})")
+
+
 @contextlib.contextmanager
-def claim(path: Path) -> Iterator[Path]:
+def claim(path: Path, say: Callable[[str], None] = _note) -> Iterator[Path]:
     """Hold ``<path>.lock`` while a run writes ``path``; a second claimant is refused.
 
-    A lock left by a process that no longer exists is taken over."""
+    The lock is an exclusive ``flock`` on that file, held for as long as the run lasts: the
+    kernel lets go of it when the process ends, however it ends. The file records the holder
+    (:func:`writer_record`) for the message a second claimant gets. A lock file nobody holds is
+    taken over, with a message (``say``), and what its writer left is removed (:func:`_left_by`);
+    a lock file of an older version (a bare PID) whose process is still this program is refused.
+    Where the file system has no ``flock``, the record alone decides (:func:`holder_alive`)."""
+    import fcntl
+
     lock = Path(path).with_suffix(Path(path).suffix + ".lock")
     lock.parent.mkdir(parents=True, exist_ok=True)
-    for _ in range(2):
+    fd = None
+    for _ in range(20):
+        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
         try:
-            fd = os.open(lock, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
-        except FileExistsError:
-            try:
-                pid = int(lock.read_text().strip() or 0)
-            except (OSError, ValueError):
-                pid = 0
-            if pid > 0 and _alive(pid):  # os.kill(-1, 0) and os.kill(0, 0) succeed: not a process
-                raise InputError(f"another run (process {pid}) is writing {path}; wait for it or choose another "
-                                 f"--out (lock file {lock})") from None
-            lock.unlink(missing_ok=True)  # stale: its process is gone
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            flocked = True
+        except BlockingIOError:
+            text = _read_text(lock)
+            os.close(fd)
+            raise _refused(path, lock, _read_record(text)) from None
+        except OSError:  # no flock on this file system
+            flocked = False
+        try:
+            same = os.path.samestat(os.fstat(fd), os.stat(lock))
+        except FileNotFoundError:
+            same = False
+        if not same:  # removed by the holder that just let go of it: try the new one
+            os.close(fd)
             continue
-        with os.fdopen(fd, "w") as f:
-            f.write(f"{os.getpid()}\n")
+        old = os.pread(fd, 65536, 0).decode("utf-8", "replace")
+        record = _read_record(old)
+        if old.strip() and (not flocked or "host" not in (record or {})) and holder_alive(record):
+            os.close(fd)  # an older version's lock (a bare PID) of a live run, or no flock to go by
+            raise _refused(path, lock, record)
+        if old.strip():
+            _take_over(lock, old, say)
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, (json.dumps(writer_record()) + "\n").encode("utf-8"), 0)
         break
     else:
         raise InputError(f"cannot take the lock {lock} for {path}")
     try:
         yield lock
     finally:
-        lock.unlink(missing_ok=True)
+        lock.unlink(missing_ok=True)  # before letting go: a claimant waiting on this file tries again
+        os.close(fd)
+
+
+def _read_text(path: Path) -> str:
+    try:
+        return path.read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return ""

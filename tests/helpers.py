@@ -40,3 +40,43 @@ def foreign_build():
     if shutil.which("cc") is None:
         pytest.skip("no C compiler")
     return build
+
+
+#: The run loop's pause for tests (orchestrator/cosim/execution.py, docs/tests.md).
+HOLD_ENV = "SUSPENSION_TEST_HOLD"
+#: How long a test waits for a state it expects before it calls the run stuck: a bound on a
+#: hang, not a guess at how fast anything is (the states it waits for come in seconds).
+STUCK_S = 600.0
+
+
+def hold_env(hold: Path, tick: int, **more: str) -> dict[str, str]:
+    """The environment of a command whose first run stops at ``tick`` (or the first stretch past
+    it) and waits there until the file ``hold`` is removed or a signal stops the run."""
+    import os
+
+    return {**os.environ, HOLD_ENV: f"{tick}:{hold}", **more}
+
+
+def wait_for(what: str, done, proc=None, poll_s: float = 0.01):
+    """Wait until ``done()`` returns something true (an observed state of another process) and
+    return it; fail if ``proc`` (a Popen) ends first, or after :data:`STUCK_S`."""
+    import time
+
+    deadline = time.monotonic() + STUCK_S
+    while True:
+        value = done()
+        if value:
+            return value
+        if proc is not None and proc.poll() is not None:
+            out, err = proc.communicate()
+            pytest.fail(f"the process ended (exit {proc.returncode}) before {what}: {err[-2000:]}")
+        if time.monotonic() > deadline:
+            pytest.fail(f"nothing after {STUCK_S:g} s: {what}")
+        time.sleep(poll_s)
+
+
+def wait_for_hold(hold: Path, proc=None) -> tuple[int, int]:
+    """(pid, tick) of the run held at ``hold`` (:func:`hold_env`), once it is held there."""
+    text = wait_for(f"a run is held at {hold}", lambda: hold.is_file() and hold.read_text(), proc)
+    pid, tick = text.split()
+    return int(pid), int(tick)

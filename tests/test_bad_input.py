@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import os
 import signal
 import subprocess
 import sys
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 import pytest
-from helpers import started_slave
+from helpers import hold_env, sigint_as_at_a_terminal, started_slave, wait_for, wait_for_hold
 
 from orchestrator.cosim.scenarios import SYSTEM_DIR
 from orchestrator.fmubuild.build import ROOT
@@ -78,19 +79,16 @@ def test_percent_in_a_csv_road_path_runs(tmp_path):
 
 def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
     out = tmp_path / "out"
+    hold, lock = tmp_path / "hold", out / "passive-P1.csv.lock"
     cmd = [sys.executable, "-m", "orchestrator.cli", "run", "passive-P1", "--stop-time", "6", "--out", str(out)]
     first = subprocess.Popen([*cmd, "--set", "plant.m_c=90"], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                             text=True, cwd=tmp_path)
-    lock = out / "passive-P1.csv.lock"
-    deadline = time.monotonic() + 60
-    while not (lock.exists() and lock.read_text().strip()) and first.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.02)
-    first.send_signal(signal.SIGSTOP)  # held while the second starts, however long its start takes
-    try:
+                             text=True, cwd=tmp_path, env=hold_env(hold, 1000))
+    try:  # the first holds the lock, held at tick 1000 until the hold file goes, however long the second takes
+        wait_for_hold(hold, first)
         second = subprocess.run([*cmd, "--set", "plant.m_c=100"], capture_output=True, text=True, cwd=tmp_path,
                                 timeout=300)
     finally:
-        first.send_signal(signal.SIGCONT)
+        hold.unlink(missing_ok=True)
     first_err = first.communicate(timeout=300)[1]
     assert first.returncode == 0, first_err
     assert second.returncode == 2 and "another run" in second.stderr and "is writing" in second.stderr
@@ -385,25 +383,25 @@ def test_garbage_fmu_state_is_refused_before_use(tmp_path):
     inst.freeInstance()
 
 
+#: An hour of P1 (its 60 s of road, looped): a run no machine finishes before the signal that ends it.
+LONG_RUN = ["run", "est-P1", "--stop-time", "3600", "--set", "road.end=repeat"]
+
+
 def test_ctrl_c_reports_the_time_and_keeps_the_ticks(tmp_path):
-    out = tmp_path / "out"
-    # 200 s of road (P1's 60 s, looped): long enough to be running when Ctrl-C comes
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200",
-                             "--set", "road.end=repeat", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    lock = out / "est-P1.csv.lock"
-    deadline = time.monotonic() + 60
-    while not lock.exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
-    time.sleep(1.5)
+    out, hold = tmp_path / "out", tmp_path / "hold"
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *LONG_RUN, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            env=hold_env(hold, 5000), preexec_fn=sigint_as_at_a_terminal)
+    _, tick = wait_for_hold(hold, proc)  # held at a known tick: Ctrl-C comes while it runs, whatever its speed
     proc.send_signal(signal.SIGINT)
-    _, err = proc.communicate(timeout=120)
+    _, err = proc.communicate(timeout=300)
     assert proc.returncode == 130, err
-    assert "interrupted at t = " in err and "Traceback" not in err and "fatal" not in err
+    assert f"interrupted at t = {tick * 1e-3:.6g} s" in err and "Traceback" not in err and "fatal" not in err
     part = pd.read_csv(out / "est-P1.partial.csv")
     meta = json.loads((out / "est-P1.partial.json").read_text())
-    assert len(part) > 100 and len(part) == round(meta["failed_at_s"] / 1e-3) + 1
-    assert not (out / "est-P1.csv").exists() and not lock.exists()
+    assert len(part) == tick + 1 == meta["ticks"] and meta["failed_at_s"] == pytest.approx(tick * 1e-3)
+    assert part["time"].iloc[-1] == pytest.approx(tick * 1e-3) and part.notna().all().all()
+    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
 
 
 def test_fmu_zip_with_a_percent_in_its_name_loads(tmp_path):
@@ -771,23 +769,242 @@ def test_a_lock_file_without_a_live_positive_pid_is_stale(tmp_path, capsys, cont
     assert not lock.exists() and len(pd.read_csv(tmp_path / "passive-bump.csv")) == 101
 
 
-def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_path):
-    out = tmp_path / "out"
-    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "200", "--set",
-                             "road.end=repeat", "--out", str(out)],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    deadline = time.monotonic() + 120
-    while not list(out.glob(".est-P1.csv.*.tmp")) and time.monotonic() < deadline:  # streaming into it
-        time.sleep(0.05)
-    time.sleep(1.5)
-    proc.send_signal(signal.SIGTERM)
-    _, err = proc.communicate(timeout=120)
-    assert proc.returncode == 143, err
-    assert "terminated at t = " in err and "kept the" in err and "Traceback" not in err
+@pytest.mark.parametrize(("signame", "code", "says"), [("SIGTERM", 143, "terminated at t = "),
+                                                      ("SIGHUP", 129, "terminated (SIGHUP) at t = ")])
+def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_path, signame, code, says):
+    """SIGTERM (``kill``) and SIGHUP (a closed terminal, a dropped ssh connection) while the run
+    steps: the ticks so far kept as the partial result; no temporary file, lock or extraction
+    folder left."""
+    out, hold, tmp = tmp_path / "out", tmp_path / "hold", tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *LONG_RUN, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            env=hold_env(hold, 5000, TMPDIR=str(tmp)))
+    _, tick = wait_for_hold(hold, proc)
+    assert list(out.glob(".est-P1.csv.*.tmp")) and list(tmp.glob("suspension-cosim-*"))  # streaming, extracted
+    hold.unlink()  # on it goes, with an hour to run: the signal lands while it steps
+    proc.send_signal(getattr(signal, signame))
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == code, err
+    assert says in err and "kept the" in err and "Traceback" not in err
     part = pd.read_csv(out / "est-P1.partial.csv")
     meta = json.loads((out / "est-P1.partial.json").read_text())
-    assert len(part) > 100 and len(part) == round(meta["failed_at_s"] / 1e-3) + 1 == meta["ticks"]
+    assert tick + 1 <= len(part) == round(meta["failed_at_s"] / 1e-3) + 1 == meta["ticks"] < 3_600_001
     assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
+    assert list(tmp.iterdir()) == []
+
+
+def test_the_next_run_removes_what_a_killed_run_left_and_only_that(tmp_path):
+    """SIGKILL leaves the lock, the temporary result and the extraction folder; the next run into
+    the same file takes the lock over and removes those three, named for the killed writer, and
+    nothing else: not a live writer's temporary file, not an unnamed one, not another folder."""
+    from orchestrator.results import writer_tag
+
+    out, hold, tmp = tmp_path / "out", tmp_path / "hold", tmp_path / "tmp"
+    tmp.mkdir()
+    env = {**os.environ, "TMPDIR": str(tmp)}
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *LONG_RUN, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            env=hold_env(hold, 5000, TMPDIR=str(tmp)))
+    pid, _ = wait_for_hold(hold, proc)
+    proc.kill()
+    proc.communicate(timeout=300)
+    assert proc.returncode == -signal.SIGKILL
+    killed = [p.name for p in out.glob(f".est-P1.csv.w{pid}-*.tmp")]
+    assert len(killed) == 1 and (out / "est-P1.csv.lock").is_file()
+    assert len(list(tmp.glob(f"suspension-cosim-w{pid}-*"))) == 1
+    live = out / f".est-P1.csv.{writer_tag()}.0123abcd.tmp"  # this process's: alive
+    unnamed = out / ".est-P1.csv.89abcdef.tmp"  # an older version's: whose it is cannot be told
+    for f in (live, unnamed):
+        f.write_text("x")
+    (tmp / "suspension-cosim-abcdefgh").mkdir()
+    again = subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "0.5", "--out",
+                            str(out)], capture_output=True, text=True, cwd=tmp_path, env=env, timeout=300)
+    assert again.returncode == 0, again.stderr
+    assert (f"took over the lock {out / 'est-P1.csv.lock'} of process {pid}, which has ended; removed what it left: "
+            f"{killed[0]}, suspension-cosim-w{pid}-") in again.stderr
+    assert sorted(p.name for p in out.iterdir()) == sorted(["est-P1.csv", "est-P1.json", live.name, unnamed.name])
+    assert [p.name for p in tmp.iterdir()] == ["suspension-cosim-abcdefgh"]
+
+
+def test_a_lock_that_names_no_live_writer_of_ours_is_taken_over_and_said_so(tmp_path, capsys):
+    """A lock file records its holder (PID, start time, host, boot); a bare ``1`` (PID 1 is init,
+    always alive) or a PID reused by another process is no writer: taken over, with a message."""
+    import os
+    import socket
+
+    from orchestrator.cli import main
+    from orchestrator.results import claim, process_start, writer_record
+
+    lock = tmp_path / "passive-bump.csv.lock"
+    me = writer_record()
+    cases = {
+        "1": "it names process 1, which is not a run of this program",
+        json.dumps({**me, "start": me["start"] + 1}): f"of process {os.getpid()}, which has ended",  # PID reused
+        json.dumps({**me, "boot": "another-boot"}): f"of process {os.getpid()}, which has ended",
+        "garbage": "which names no writer ('garbage')",
+    }
+    for content, says in cases.items():
+        lock.write_text(content + "\n")
+        assert main(["run", "passive-bump", "--stop-time", "0.1", "--out", str(tmp_path)]) == 0
+        err = capsys.readouterr().err
+        assert f"suspension: note: took over the lock {lock}" in err and says in err, (content, err)
+        assert not lock.exists() and len(pd.read_csv(tmp_path / "passive-bump.csv")) == 101
+    # refused: a run holding the lock (its flock), and an older version's bare PID of a live run of this program
+    with claim(tmp_path / "passive-bump.csv"):
+        record = json.loads(lock.read_text())
+        assert record["pid"] == os.getpid() and record["host"] == socket.gethostname()
+        assert record["start"] == process_start(os.getpid())
+        assert main(["run", "passive-bump", "--stop-time", "0.1", "--out", str(tmp_path)]) == 2
+        assert f"another run (process {os.getpid()}) is writing" in capsys.readouterr().err
+    older = subprocess.Popen([sys.executable, "-c", "import sys; sys.stdin.read()", "suspension", "run"],
+                             stdin=subprocess.PIPE)
+    try:
+        lock.write_text(f"{older.pid}\n")
+        assert main(["run", "passive-bump", "--stop-time", "0.1", "--out", str(tmp_path)]) == 2
+        assert f"another run (process {older.pid}) is writing" in capsys.readouterr().err
+    finally:
+        older.communicate(b"")
+    assert lock.read_text() == f"{older.pid}\n"  # refused: left as it was
+
+
+@pytest.fixture
+def stop_signals_restored():
+    """The handlers of SIGINT, SIGTERM and SIGHUP as before the test (``main`` installs its own)."""
+    saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C as at a terminal
+    yield
+    for s, h in saved.items():
+        signal.signal(s, h)
+
+
+#: Every command that writes into --out, its arguments (the folder goes last).
+WRITERS = {
+    "run": ["run", "passive-bump", "--stop-time", "0.05", "--out"],
+    "simulate": ["simulate", "--road", "bump", "--out", "{out}/run.csv"],
+    "compare": ["compare", "--road", "bump", "--controllers", "passive", "--no-plots", "--out"],
+    "report": ["report", "--controllers", "passive", "--jobs", "1", "--out"],
+    "export": ["export", "passive-bump", "--out"],
+    "stability": ["stability", "--out"],
+    "interpolation": ["interpolation", "--levels", "2", "--out"],
+    "sweep": ["sweep", "{spec}", "--out"],
+    "study": ["study", "passive-front", "--out"],
+}
+
+
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
+@pytest.mark.parametrize("command", list(WRITERS))
+def test_every_writing_command_ends_on_each_stop_signal_alike_and_leaves_nothing(
+        tmp_path, monkeypatch, capsys, stop_signals_restored, command, signame):
+    """The signal lands while the command holds its lock: exit 128 + the signal's number, one line
+    that says so, the lock gone, nothing written."""
+    import contextlib
+    import os
+
+    from orchestrator import results
+    from orchestrator.cli import main
+
+    claim = results.claim
+    sig = getattr(signal, signame)
+
+    @contextlib.contextmanager
+    def signalled(path, *args, **kwargs):
+        with claim(path, *args, **kwargs) as lock:
+            assert lock.is_file()
+            os.kill(os.getpid(), sig)  # its handler runs here, in the main thread, before the work
+            yield lock
+
+    monkeypatch.setattr(results, "claim", signalled)
+    out, spec = tmp_path / "out", tmp_path / "spec.json"
+    spec.write_text(json.dumps({"scenario": "passive-bump", "stop_time": 0.1, "grid": {"plant.m_c": [90.0]}}))
+    argv = [a.replace("{out}", str(out)).replace("{spec}", str(spec)) for a in WRITERS[command]]
+    argv += [] if "{out}" in " ".join(WRITERS[command]) else [str(out)]
+    code = main(argv)
+    err = capsys.readouterr().err
+    assert code == 128 + sig, err
+    assert ("interrupted" if sig == signal.SIGINT else f"terminated ({signame})") in err and "Traceback" not in err
+    assert [str(p) for p in out.rglob("*") if not p.is_dir()] == []
+
+
+def _tree(folder: Path) -> dict[str, str]:
+    """Every file under ``folder`` (relative name) and its SHA-256."""
+    return {str(p.relative_to(folder)): _sha(p) for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.mark.parametrize(("signame", "to_group"), [("SIGINT", True), ("SIGTERM", False), ("SIGHUP", True)])
+def test_a_signal_during_a_reports_runs_stops_them_all_and_keeps_the_previous_report(tmp_path, signame, to_group):
+    """Ctrl-C and a closed terminal reach the report's whole process group, ``kill`` its process
+    alone: either way every run stops (the workers' too), the exit status is 128 + the signal's
+    number, the previous report is as it was and nothing is left (lock, temporaries, extractions)."""
+    import os
+
+    out, hold, tmp = tmp_path / "report", tmp_path / "hold", tmp_path / "tmp"
+    (out / "figures").mkdir(parents=True)
+    tmp.mkdir()
+    (out / "report.md").write_text("the previous report\n")
+    (out / "figures" / "spider_P2.png").write_bytes(b"\x89PNG previous")
+    before = _tree(out)
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "report", "--controllers",
+                             "passive,sa-skyhook,lqr", "--jobs", "2", "--out", str(out)], stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE,
+                            text=True, cwd=tmp_path, env=hold_env(hold, 1000, TMPDIR=str(tmp)),
+                            start_new_session=True, preexec_fn=sigint_as_at_a_terminal)
+    try:
+        wait_for_hold(hold, proc)  # one run of a worker held: the report cannot end before the signal
+        sig = getattr(signal, signame)
+        os.killpg(proc.pid, sig) if to_group else proc.send_signal(sig)
+        _, err = proc.communicate(timeout=300)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
+    assert proc.returncode == 128 + sig, err
+    assert f"the previous report {out / 'report.md'} is kept as it was" in err and "Traceback" not in err
+    assert _tree(out) == before and list(tmp.iterdir()) == []
+    # no worker outlives the report (the group empties: multiprocessing's resource tracker ends when it sees
+    # the report's end, a moment later)
+    wait_for("every process of the report's group has ended", lambda: not _group(proc.pid))
+
+
+def _group(pgid: int) -> list[str]:
+    """The command lines of the live processes of the process group ``pgid``."""
+    found = []
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+            if int(fields[2]) == pgid and fields[0] not in "ZX":
+                found.append((stat.parent / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace"))
+        except (OSError, IndexError, ValueError):
+            continue
+    return found
+
+
+def test_a_signal_while_the_report_is_written_leaves_the_previous_report_whole(tmp_path, monkeypatch):
+    import os
+
+    from orchestrator.cosim.workarounds import Terminated, terminate_as_interrupt
+    from orchestrator.report import paper_figures
+    from orchestrator.report.section5 import run_all, write_report
+
+    results = run_all(["bump"], ["passive", "sa-skyhook"], jobs=1)
+    files = write_report(results, tmp_path, wall_time=1.0)
+    assert files["report"] == tmp_path / "report.md" and files["kpis"].is_file()
+    before = _tree(tmp_path)
+    draw = paper_figures.plot_damping_conflict
+
+    def signalled(path):
+        draw(path)  # a figure of the new report is written (in the temporary folder), then SIGTERM
+        os.kill(os.getpid(), signal.SIGTERM)
+
+    monkeypatch.setattr(paper_figures, "plot_damping_conflict", signalled)
+    previous = signal.getsignal(signal.SIGTERM)
+    terminate_as_interrupt()
+    try:
+        with pytest.raises(Terminated):
+            write_report(results[:1], tmp_path, wall_time=2.0)
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+    assert _tree(tmp_path) == before  # not one file of the new report, no temporary folder
 
 
 def test_sigterm_outside_a_run_is_exit_143_and_removes_the_temporary_file(tmp_path):

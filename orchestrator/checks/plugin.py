@@ -402,13 +402,16 @@ class ReferenceItem(_ScenarioItem):
                         f"pytest --suspension-update-references {self.path}", pytrace=False)
         from plant_fmu.errors import InputError
 
+        unreadable = None
         try:
             data = read_reference(ref.file)
         except InputError as exc:  # a cell that is not a number: file, line and column
-            pytest.fail(f"{name}: {exc}", pytrace=False)
+            unreadable = f"{name}: {exc}"
         except Exception as exc:  # noqa: BLE001 - pandas raises several kinds on a broken CSV
-            pytest.fail(f"{name}: cannot read the reference {ref.file} ({exc}); record it again with "
-                        "--suspension-update-references", pytrace=False)
+            unreadable = (f"{name}: cannot read the reference {ref.file} ({exc}); record it again with "
+                          "--suspension-update-references")
+        if unreadable is not None:  # outside the except clause: one line, no chained exception
+            pytest.fail(unreadable, pytrace=False)
         lacking = [c for c in ("time", *ref.signals) if c not in data.columns]
         if lacking:
             pytest.fail(f"{name}: the reference {ref.file} has no column(s) {lacking} (it has {list(data.columns)}); "

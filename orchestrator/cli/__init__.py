@@ -27,10 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from orchestrator.cosim.workarounds import Terminated, terminate_as_interrupt
+    from orchestrator.cosim.workarounds import STOP_SIGNALS, Terminated, terminate_as_interrupt
 
     args = build_parser().parse_args(argv)
-    terminate_as_interrupt()  # SIGTERM cleans up like Ctrl-C: partial result kept, temporaries and lock removed
+    terminate_as_interrupt()  # SIGTERM, SIGHUP clean up like Ctrl-C: partial result kept, temporaries and lock removed
     if getattr(args, "n_sub", 0) is None:
         from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
 
@@ -45,9 +45,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     except KeyboardInterrupt as exc:
         if isinstance(exc, Terminated):
-            print("suspension: terminated (SIGTERM)", file=sys.stderr)
-            return 143
-        print("suspension: interrupted", file=sys.stderr)
+            _say(f"suspension: terminated ({STOP_SIGNALS.get(exc.signum, exc.signum)})")
+            return 128 + exc.signum
+        _say("suspension: interrupted")
         return 130
     except MemoryError:
         print("suspension: error: out of memory (a road, a stop time or a sweep too large for this machine)",
@@ -59,6 +59,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"suspension: internal error: {type(exc).__name__}: {exc} (SUSPENSION_DEBUG=1 shows where)",
               file=sys.stderr)
         return 70
+
+
+def _say(message: str) -> None:
+    """A last line on stderr, if there is still somewhere to write it (after SIGHUP the terminal may be gone)."""
+    try:
+        print(message, file=sys.stderr, flush=True)
+    except (OSError, ValueError):
+        pass
 
 
 def console() -> None:

@@ -41,13 +41,24 @@ def _report(args: argparse.Namespace, roads: list[str], ctrls: list[str], own: l
           f"{f', {len(own)} of them yours' if own else ''}; {args.states} states), "
           f"{args.jobs or 'all'} worker(s)", flush=True)
     t0 = time.perf_counter()
+    previous = (out / "report.md").is_file()
     try:
         results = run_all(roads, [*ctrls, *own], args.jobs, progress=lambda m: print(m, flush=True),
                           states=args.states)
+        files = write_report(results, out, time.perf_counter() - t0)
     except CoSimulationError as exc:
         print(f"suspension: error: {exc}", file=sys.stderr)
         return 1
-    files = write_report(results, out, time.perf_counter() - t0)
+    except KeyboardInterrupt as exc:  # Ctrl-C, SIGTERM, SIGHUP: every run stopped, nothing half-written
+        from orchestrator.cosim.workarounds import stop_signal
+
+        kept = f"the previous report {out / 'report.md'} is kept as it was" if previous else "no report written"
+        try:
+            print(f"suspension: report {'interrupted' if stop_signal(exc) == 2 else 'terminated'}; {kept}",
+                  file=sys.stderr, flush=True)
+        except (OSError, ValueError):  # after SIGHUP the terminal may be gone
+            pass
+        raise
     from orchestrator.report.section5 import findings, kpi_frame
 
     for f in findings(kpi_frame(results), [o.name for o in own]):

@@ -47,12 +47,16 @@ def cmd_sweep(args: argparse.Namespace) -> int:
                         stop_after=args.stop_after, progress=not args.quiet,
                         command=["suspension", "sweep", *sys.argv[2:]] if sys.argv[1:2] == ["sweep"] else None)
     except KeyboardInterrupt as exc:
-        from orchestrator.cosim.master import Terminated
+        from orchestrator.cosim.workarounds import STOP_SIGNALS, stop_signal
 
-        print(f"suspension: sweep {'terminated' if isinstance(exc, Terminated) else 'interrupted'}; the finished "
-              f"points are kept in {out}/parts and {out}/results.parquet: run the same command again to resume",
-              file=sys.stderr)
-        return 143 if isinstance(exc, Terminated) else 130
+        signum = stop_signal(exc)
+        what = "interrupted" if signum == 2 else f"terminated ({STOP_SIGNALS.get(signum, signum)})"
+        try:
+            print(f"suspension: sweep {what}; the finished points are kept in {out}/parts and "
+                  f"{out}/results.parquet: run the same command again to resume", file=sys.stderr)
+        except (OSError, ValueError):  # after SIGHUP the terminal may be gone
+            pass
+        return 128 + signum
     import pandas as pd
 
     failed = res.results["error"].notna() if "error" in res.results else pd.Series(False, index=res.results.index)

@@ -43,6 +43,7 @@ from .system import Connection, System, split_ref
 from .system_check import check_system
 from .values import coupling, time_function
 from .workarounds import (
+    STOP_SIGNALS,
     Terminated,
     forget_stale_modules,
     process_logger,
@@ -75,11 +76,45 @@ class CoSimulationError(RuntimeError):
 
 
 class CoSimulationInterrupted(CoSimulationError):
-    """Ctrl-C (or SIGTERM, ``signum``) during a run: ``result`` holds the ticks completed so far."""
+    """Ctrl-C (or SIGTERM, SIGHUP: ``signum``) during a run: ``result`` holds the ticks completed so far."""
 
     def __init__(self, message: str, time: float, result: pd.DataFrame | None, ticks: int = 0, signum: int = 2):
         super().__init__(message, time, result, ticks)
         self.signum = signum
+
+    def __reduce__(self):  # from a worker process with its signal
+        return type(self), (str(self), self.time, None, self.ticks, self.signum)
+
+
+#: For tests only (docs/tests.md): ``SUSPENSION_TEST_HOLD=TICK:FILE`` makes the first run, of any
+#: process, whose stretch of ticks ends at or past TICK write ``<pid> <tick>`` into FILE and wait
+#: there until FILE is removed or a signal asks the run to stop; a run that finds FILE written by
+#: another goes on. Read once per run, looked at once per stretch: never inside the steps.
+TEST_HOLD_ENV = "SUSPENSION_TEST_HOLD"
+
+
+def _test_hold() -> tuple[int, Path] | None:
+    """(tick, file) of :data:`TEST_HOLD_ENV`, or None (not set, or not ``TICK:FILE``)."""
+    tick, sep, file = os.environ.get(TEST_HOLD_ENV, "").partition(":")
+    try:
+        return (int(tick), Path(file)) if sep and file else None
+    except ValueError:
+        return None
+
+
+def _hold_at(n: int, file: Path, stop_requested: list[int]) -> None:
+    """Tick ``n`` reached: announce it in ``file`` (created whole, or not at all if another run has it)
+    and wait until ``file`` is removed or ``stop_requested`` is set (a signal)."""
+    tmp = file.with_name(f".{file.name}.{os.getpid()}")
+    try:
+        tmp.write_text(f"{os.getpid()} {n}\n", encoding="ascii")
+        os.link(tmp, file)  # whole, and only the first run's
+    except FileExistsError:
+        return
+    finally:
+        tmp.unlink(missing_ok=True)
+    while file.exists() and not stop_requested:
+        _time.sleep(0.005)
 
 
 @dataclass
@@ -152,13 +187,13 @@ class Execution:
             self._step(n_steps, stop_requested)
             self._rec.finish(n_steps)
         except KeyboardInterrupt as exc:
-            signum = 15 if isinstance(exc, Terminated) or stop_requested[-1:] == [15] else 2
+            signum = exc.signum if isinstance(exc, Terminated) else (stop_requested[-1] if stop_requested else 2)
             raise self._interrupted(signum) from None
         except (FMICallException, StepRefused) as exc:
             msgs = "; ".join(dict.fromkeys(f"{i}: {m}" for i, st, m in self.log if st >= 2))
             msgs = msgs or "no message from the slave"
             if "interrupted (KeyboardInterrupt)" in msgs:  # the signal landed inside a slave
-                raise self._interrupted(15 if stop_requested[-1:] == [15] else 2) from None
+                raise self._interrupted(stop_requested[-1] if stop_requested else 2) from None
             t_fail, (partial, ticks) = self._t_done(), self._partial()
             raise CoSimulationError(f"co-simulation stopped at t = {t_fail:.6g} s: {exc} ({msgs})", t_fail,
                                     partial, ticks) from None
@@ -186,7 +221,9 @@ class Execution:
         callbacks.componentEnvironment = self._log_key  # routes this run's messages to self._logger
         addLoggerProxy(byref(callbacks))
         self._callbacks = callbacks  # keep alive while the slaves live
-        self._tmp = Path(tempfile.mkdtemp(prefix="suspension-cosim-"))
+        from orchestrator.results import writer_tag  # named for this process: a later run removes it if it is killed
+
+        self._tmp = Path(tempfile.mkdtemp(prefix=f"suspension-cosim-{writer_tag()}-"))
         self.log.extend(("master", 1, w) for w in self.warnings)
         unzipped: dict[Path, str] = {}
         for name, spec in system.instances.items():
@@ -278,6 +315,7 @@ class Execution:
         self.loop_kind = "compiled" if compiled is not None else "python"
         loop = compiled or PythonLoop(records, rec, h, jacobi)
         progress, report_every = self.progress, max(1, n_steps // 100)
+        hold = _test_hold()
         n = 0
         while n < n_steps:
             end = min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH, rec.last)
@@ -288,8 +326,11 @@ class Execution:
                 raise StepRefused(name, call, status) if call == "fmi2DoStep" else StepRefused(name, call)
             if n == rec.last and n < n_steps:
                 rec.hand_over(n)
-            if stop_requested:  # Ctrl-C or SIGTERM, taken between stretches (see workarounds.sigint_as_flag)
-                raise Terminated if stop_requested[0] == 15 else KeyboardInterrupt
+            if hold is not None and n >= hold[0]:
+                _hold_at(n, hold[1], stop_requested)
+                hold = None
+            if stop_requested:  # Ctrl-C, SIGTERM or SIGHUP, taken between stretches (see workarounds.sigint_as_flag)
+                raise KeyboardInterrupt if stop_requested[0] == 2 else Terminated(stop_requested[0])
             if progress is not None and n % report_every == 0:
                 progress(n * h, self._stop_time)
 
@@ -379,8 +420,8 @@ class Execution:
 
     def _interrupted(self, signum: int) -> CoSimulationInterrupted:
         t_fail, (partial, ticks) = self._t_done(), self._partial()
-        return CoSimulationInterrupted(f"{'terminated' if signum == 15 else 'interrupted'} at t = {t_fail:.6g} s",
-                                       t_fail, partial, ticks, signum)
+        what = {2: "interrupted", 15: "terminated"}.get(signum, f"terminated ({STOP_SIGNALS.get(signum, signum)})")
+        return CoSimulationInterrupted(f"{what} at t = {t_fail:.6g} s", t_fail, partial, ticks, signum)
 
     def _meta(self, stop_time: float, n_steps: int, streamed: bool, wall: float) -> dict:
         """What the sidecar records of a completed run."""

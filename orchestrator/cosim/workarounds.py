@@ -10,7 +10,7 @@ when its cause does. Every one is still needed; why, and what the bundle's own F
   the process, never freed; it hands each run's messages to that run (by
   ``componentEnvironment``) and every other message to fmpy's own printer. This is fmpy's, not
   the FMUs': any FMU, with either runtime, logs through it.
-* **Ctrl-C and SIGTERM as a flag** (:func:`sigint_as_flag`, :func:`terminate_as_interrupt`,
+* **Ctrl-C, SIGTERM and SIGHUP as a flag** (:func:`sigint_as_flag`, :func:`terminate_as_interrupt`,
   :class:`Terminated`). The slaves are Python code run in the host's interpreter, by either
   runtime: a KeyboardInterrupt raised inside one (wherever the signal lands) refuses that FMI
   call. While a run lasts a signal only sets a flag, and the loop stops between stretches.
@@ -193,15 +193,29 @@ def exit_process(code: int) -> None:
     os._exit(code if isinstance(code, int) else 1)
 
 
-# --- Ctrl-C and SIGTERM ----------------------------------------------------------------------
+# --- Ctrl-C, SIGTERM and SIGHUP --------------------------------------------------------------
+
+#: The signals that stop a command, by number: Ctrl-C, ``kill``, a closed terminal or ssh connection.
+STOP_SIGNALS = {2: "SIGINT", 15: "SIGTERM", 1: "SIGHUP"}
+
 
 class Terminated(KeyboardInterrupt):
-    """SIGTERM, taken like Ctrl-C (partial result kept, temporary files removed), exit status 143."""
+    """SIGTERM or SIGHUP (``signum``), taken like Ctrl-C (partial result kept, temporary files
+    removed); the command's exit status is 128 + ``signum`` (143, 129)."""
+
+    def __init__(self, signum: int = 15):
+        super().__init__(int(signum))
+        self.signum = int(signum)
+
+
+def stop_signal(exc: BaseException) -> int:
+    """The signal a KeyboardInterrupt stands for: :class:`Terminated`'s, else SIGINT (2)."""
+    return exc.signum if isinstance(exc, Terminated) else 2
 
 
 def sigint_as_flag(flag: list) -> Callable[[], None]:
-    """While a run lasts, Ctrl-C (SIGINT) or SIGTERM appends its number to ``flag`` and the loop
-    stops after the current stretch of ticks.
+    """While a run lasts, Ctrl-C (SIGINT), SIGTERM or SIGHUP appends its number to ``flag`` and the
+    loop stops after the current stretch of ticks.
 
     A KeyboardInterrupt raised inside an FMU's Python code (wherever the signal happens to
     land) would otherwise refuse an FMI call. A second signal interrupts at once.
@@ -212,14 +226,14 @@ def sigint_as_flag(flag: list) -> Callable[[], None]:
 
     if threading.current_thread() is not threading.main_thread():
         return lambda: None
-    # SIGTERM only where the process takes it as an interrupt (the command line: terminate_as_interrupt);
-    # elsewhere it keeps its own meaning (by default, the end of the process)
-    signals = [signal.SIGINT] + ([signal.SIGTERM] if signal.getsignal(signal.SIGTERM) is _raise_terminated else [])
+    # SIGTERM and SIGHUP only where the process takes them as an interrupt (the command line:
+    # terminate_as_interrupt); elsewhere they keep their own meaning (by default, the end of the process)
+    signals = [signal.SIGINT] + [s for s in (signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is _raise_terminated]
     previous = {sig: signal.getsignal(sig) for sig in signals}
 
     def handler(signum, frame):
         if flag:
-            raise Terminated if signum == signal.SIGTERM else KeyboardInterrupt
+            raise KeyboardInterrupt if signum == signal.SIGINT else Terminated(signum)
         flag.append(int(signum))
 
     try:
@@ -237,8 +251,8 @@ def sigint_as_flag(flag: list) -> Callable[[], None]:
 
 @contextlib.contextmanager
 def signals_deferred() -> Iterator[None]:
-    """Ctrl-C and SIGTERM wait while a finished run's result is published, then are taken as
-    they would have been (the command's: exit 130 or 143), so that a signal in those moments
+    """Ctrl-C, SIGTERM and SIGHUP wait while a finished run's result is published, then are taken as
+    they would have been (the command's: exit 130, 143 or 129), so that a signal in those moments
     leaves the result whole, not lost. Only the first signal is kept; off the main thread the
     signals are not touched. If the section raises, the signal is dropped (the error goes on)."""
     import signal
@@ -248,7 +262,7 @@ def signals_deferred() -> Iterator[None]:
     previous = {}
     if threading.current_thread() is threading.main_thread():
         try:
-            for sig in (signal.SIGINT, signal.SIGTERM):
+            for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
                 previous[sig] = signal.getsignal(sig)
                 signal.signal(sig, lambda signum, frame: got.append(int(signum)))
         except ValueError:  # not the main interpreter
@@ -263,19 +277,23 @@ def signals_deferred() -> Iterator[None]:
 
 
 def _raise_terminated(signum, frame):
-    raise Terminated
+    raise Terminated(signum)
 
 
 def terminate_as_interrupt() -> None:
-    """Make SIGTERM raise :class:`Terminated` (a KeyboardInterrupt) in the main thread, so that a
-    command stopped by it cleans up as after Ctrl-C: partial result, temporary files and lock removed;
-    a run in progress stops after its current stretch of ticks, as on Ctrl-C."""
+    """Make SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt) in the main thread,
+    so that a command stopped by one (``kill``, a closed terminal, a dropped ssh connection) cleans
+    up as after Ctrl-C: partial result kept, temporary files and lock removed; a run in progress
+    stops after its current stretch of ticks, as on Ctrl-C. A signal the process was started with
+    ignored (``nohup`` ignores SIGHUP) stays ignored."""
     import signal
     import threading
 
     if threading.current_thread() is threading.main_thread():
         try:
-            signal.signal(signal.SIGTERM, _raise_terminated)
+            for sig in (signal.SIGTERM, signal.SIGHUP):
+                if signal.getsignal(sig) is not signal.SIG_IGN:
+                    signal.signal(sig, _raise_terminated)
         except ValueError:  # not the main interpreter
             pass
 

@@ -12,7 +12,7 @@ import os
 import sys
 import time
 from collections.abc import Callable, Sequence
-from concurrent.futures import ProcessPoolExecutor, as_completed
+from concurrent.futures import ProcessPoolExecutor, as_completed, wait
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from multiprocessing import get_context
@@ -93,13 +93,15 @@ def scenario_for(road: str, controller, states: str = "estimated"):
 def run_one(road: str, controller, states: str = "estimated") -> dict:
     """One co-simulation; returns its KPIs, wall time and (for the bump) the key signals."""
     from orchestrator.analysis.kpis import lift_off_share
-    from orchestrator.cosim.master import CoSimulationError
+    from orchestrator.cosim.master import CoSimulationError, CoSimulationInterrupted
     from orchestrator.cosim.scenarios import result_kpis, run_scenario
 
     sc = scenario_for(road, controller, states)
     t0 = time.perf_counter()
     try:
         res = run_scenario(sc)
+    except CoSimulationInterrupted:  # the report's, not this run's: run_all stops them all
+        raise
     except CoSimulationError as exc:  # say which run of the report it was
         raise type(exc)(f"{road}, {_name(controller)}: {exc}", exc.time, None) from None
     wall = time.perf_counter() - t0
@@ -115,12 +117,77 @@ def run_one(road: str, controller, states: str = "estimated") -> dict:
     return out
 
 
+def _as_interrupt(exc: BaseException) -> BaseException:
+    """A run stopped by a signal (CoSimulationInterrupted, here or in a worker) as the report's own
+    interrupt: KeyboardInterrupt for Ctrl-C, :class:`~orchestrator.cosim.workarounds.Terminated`
+    for SIGTERM and SIGHUP; anything else as it is."""
+    from orchestrator.cosim.master import CoSimulationInterrupted, Terminated
+
+    if not isinstance(exc, CoSimulationInterrupted):
+        return exc
+    return KeyboardInterrupt() if exc.signum == 2 else Terminated(exc.signum)
+
+
+def _result(future) -> dict:
+    try:
+        return future.result()
+    except Exception as exc:  # noqa: BLE001 - only an interrupted run is changed
+        raise _as_interrupt(exc) from None
+
+
+def _leave_signals_to_the_report() -> None:
+    """A worker's start: Ctrl-C, SIGTERM and SIGHUP (of a terminal's process group) are the report
+    process's to act on. While a run lasts it takes SIGINT as its stop (the run's own handler:
+    it stops after its stretch, its extraction folder removed); :func:`_stop_workers` sends it."""
+    import signal
+
+    for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP):
+        signal.signal(sig, signal.SIG_IGN)
+
+
+def _tracker_ignoring_sighup() -> None:
+    """Start multiprocessing's resource tracker (a process of the report's group, which ignores
+    SIGINT and SIGTERM) with SIGHUP ignored as well: a closed terminal would end it, and the
+    workers' semaphores would then be reported as leaked, with a traceback of the tracker's."""
+    import signal
+    from multiprocessing import resource_tracker
+
+    # blocked while the tracker starts: it keeps the mask across exec (and unblocks only SIGINT and
+    # SIGTERM, which it ignores); here a SIGHUP meanwhile waits and is taken after, not lost
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGHUP})
+    try:
+        resource_tracker.ensure_running()
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+
+
+def _stop_workers(futures) -> None:
+    """The report was interrupted: cancel the runs not started, stop those running (SIGINT to
+    every worker, again until each is done: one between two runs ignores it) and wait for them."""
+    import multiprocessing
+    import signal
+
+    for f in futures:
+        f.cancel()
+    pending = [f for f in futures if not f.done()]
+    while pending:
+        for child in multiprocessing.active_children():
+            try:
+                os.kill(child.pid, signal.SIGINT)
+            except (ProcessLookupError, TypeError):
+                pass
+        _, pending = wait(pending, timeout=0.2)
+
+
 def run_all(roads: Sequence[str], controllers: Sequence, jobs: int | None = None,
             progress: Callable[[str], None] | None = None, states: str = "estimated") -> list[dict]:
     """Every (road, controller) run, ``jobs`` worker processes at a time (default: the cores).
 
     ``controllers`` are names of :data:`CONTROLLERS` and
     :class:`~orchestrator.cosim.controller_map.OwnController` s; ``states`` one of :data:`STATES`.
+    A signal (Ctrl-C, SIGTERM, SIGHUP) stops every run, in this process and in the workers, and
+    is raised as KeyboardInterrupt (:class:`~orchestrator.cosim.workarounds.Terminated` for
+    SIGTERM and SIGHUP) once they have stopped.
     """
     tasks = [(r, c, states) for r in roads for c in controllers]
     jobs = max(1, min(jobs or os.cpu_count() or 1, len(tasks)))
@@ -135,7 +202,11 @@ def run_all(roads: Sequence[str], controllers: Sequence, jobs: int | None = None
 
     if jobs == 1:
         for t in tasks:
-            done(run_one(*t))
+            try:
+                res = run_one(*t)
+            except Exception as exc:  # noqa: BLE001 - only an interrupted run is changed
+                raise _as_interrupt(exc) from None
+            done(res)
     else:
         # spawned workers: fresh interpreters, each loading its own FMU instances. They inherit
         # sys.path, where an FMU loaded in this process may have put its bundled copy of the
@@ -144,17 +215,24 @@ def run_all(roads: Sequence[str], controllers: Sequence, jobs: int | None = None
         saved = list(sys.path)
         sys.path[:] = [root, *(p for p in saved if p != root)]
         try:
+            _tracker_ignoring_sighup()
             left = list(tasks)
             for attempt in range(3):  # a worker process that dies takes its pool down: go on in a new one
                 finished: set[tuple] = set()
                 try:
-                    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn")) as pool:
+                    with ProcessPoolExecutor(jobs, mp_context=get_context("spawn"),
+                                             initializer=_leave_signals_to_the_report) as pool:
                         # the long runs first, so that the short bump runs fill the cores at the end
                         futures = {pool.submit(run_one, *t): t for t in sorted(left, key=lambda t: t[0] == "bump")}
                         sys.path[:] = saved
-                        for f in as_completed(futures):
-                            done(f.result())
-                            finished.add(futures[f])
+                        try:
+                            for f in as_completed(futures):
+                                done(_result(f))
+                                finished.add(futures[f])
+                        except BaseException as exc:
+                            if not isinstance(exc, BrokenProcessPool):
+                                _stop_workers(futures)
+                            raise
                     break
                 except BrokenProcessPool:
                     left = [t for t in left if t not in finished]

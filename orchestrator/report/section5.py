@@ -12,6 +12,7 @@ signals (CSV) are kept beside it, so every figure can be redrawn.
 from __future__ import annotations
 
 import json
+import os
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -94,7 +95,38 @@ def comparison_markdown(t: pd.DataFrame, road: str) -> str:
 
 
 def write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: float = F_STAT_DEFAULT) -> dict:
-    """Write ``report.md``, the figures, ``kpis.csv`` and ``bump_signals.csv`` into ``out``."""
+    """Write ``report.md``, the figures, ``kpis.csv`` and ``bump_signals.csv`` into ``out``.
+
+    The report is written whole into a temporary folder inside ``out`` (named for this process,
+    :func:`~orchestrator.results.writer_tag`), then moved into place file by file, ``report.md``
+    last, with signals held until the move is done: a failure or a signal while it is written
+    leaves ``out`` as it was, the previous report with it. Files of a previous report that this
+    one does not write (the figures of a road not run now) stay. Returns name → path in ``out``.
+    """
+    import secrets
+    import shutil
+
+    from orchestrator.cosim.workarounds import signals_deferred
+    from orchestrator.results import writer_tag
+
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    stage = out / f".report.{writer_tag()}.{secrets.token_hex(4)}.tmp"
+    try:
+        files = _write_report(results, stage, wall_time, F_stat)
+        with signals_deferred():
+            written = sorted((p for p in stage.rglob("*") if p.is_file()), key=lambda p: p.name == "report.md")
+            for p in written:
+                target = out / p.relative_to(stage)
+                target.parent.mkdir(parents=True, exist_ok=True)
+                os.replace(p, target)
+    finally:
+        shutil.rmtree(stage, ignore_errors=True)
+    return {k: out / Path(v).relative_to(stage) for k, v in files.items()}
+
+
+def _write_report(results: Sequence[dict], out: Path, wall_time: float, F_stat: float) -> dict:
+    """:func:`write_report`'s files, written into the folder ``out``."""
     from orchestrator.report.paper_figures import (
         plot_bump_signals,
         plot_comfort_filter_bode,
