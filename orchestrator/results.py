@@ -552,6 +552,26 @@ def _left_by(record: Mapping[str, Any], folder: Path) -> list[Path]:
     return left
 
 
+def remove_dead_extractions(tmpdir: str | Path | None = None) -> list[Path]:
+    """Remove the co-simulation extraction folders (``suspension-cosim-w<pid>-<start>-*`` in
+    ``tmpdir``, default the temporary folder) whose process is gone: what a killed run, or a
+    sweep's worker killed with its cluster, left. Folders of live processes, and those not
+    named for a process, are left. Returns the folders removed."""
+    import re
+    import shutil
+
+    removed = []
+    for folder in Path(tmpdir or tempfile.gettempdir()).glob("suspension-cosim-w*-*-*"):
+        m = re.fullmatch(r"suspension-cosim-w(\d+)-(\d+)-.+", folder.name)
+        if m is None or not folder.is_dir():
+            continue
+        pid, start = int(m[1]), int(m[2])
+        if start and process_start(pid) != start:
+            shutil.rmtree(folder, ignore_errors=True)
+            removed.append(folder)
+    return removed
+
+
 def _take_over(lock: Path, old: str, say: Callable[[str], None]) -> None:
     """Say that the lock ``lock`` (its former text ``old``) was taken over, and remove what its writer left."""
     import shutil

@@ -157,6 +157,23 @@ def test_better_means_smaller_in_magnitude():
     assert Bound("x", "min", limit=1.0).check("s", 1.0) is None and Bound("x", "max", limit=1.0).check("s", 1.0) is None
 
 
+def test_a_reference_with_a_text_cell_fails_in_one_line(pytester):
+    """The failure names the file, line and column once: no "During handling of the above
+    exception" with the same message twice."""
+    ref = {"file": "ref.csv", "signals": ["plant.x_cw"]}
+    _scenario(pytester, "texty", {**PASSIVE, "stop_time": 0.01, "reference": ref})
+    csv = pytester.path / "ref.csv"
+    csv.write_text("time,plant.x_cw\n0,0\n0.001,abc\n", encoding="utf-8")
+    result = _run(pytester)
+    result.assert_outcomes(failed=1)
+    out = result.stdout.str()
+    line = f"texty: {csv}: line 3, column 'plant.x_cw': 'abc' is not a number"
+    result.stdout.fnmatch_lines([line])
+    assert "During handling" not in out and "InputError" not in out and "Traceback" not in out
+    failure = out[out.index("FAILURES"):out.index("short test summary")]  # the summary may repeat it (CI=true)
+    assert failure.count(f"{csv}: line 3, column 'plant.x_cw'") == 1
+
+
 @pytest.mark.slow
 def test_golden_reference_missing_recorded_compared_and_rewritten(pytester):
     ref = {"file": "bump_ref.csv", "signals": ["plant.x_cw", "plant.F_dyn"], "rtol": 1e-6, "atol": 1e-9}

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import pandas as pd
 import pytest
-from helpers import sigint_as_at_a_terminal
+from helpers import hold_env, sigint_as_at_a_terminal, wait_for, wait_for_hold
 
 from orchestrator.analysis.kpis import KPI_NAMES
 from plant_fmu.errors import InputError
@@ -287,69 +287,84 @@ def test_malformed_specs_give_one_error_naming_file_and_field(tmp_path):
 
 
 @pytest.mark.slow
-def test_a_killed_worker_s_points_are_retried(tmp_path):
+def test_a_killed_worker_s_points_are_retried(tmp_path, monkeypatch):
+    """A worker is killed (SIGKILL) in the middle of a run: the run held at tick 1000 (so it is
+    surely running when the signal comes), the points it held run again on a live worker, and
+    what the killed one left (its extraction folder) is removed at the end."""
+    import tempfile
+    import threading
+
     from orchestrator.sweep.runner import dask_client, run_sweep
     from orchestrator.sweep.spec import spec_from_dict
 
+    hold, tmp = tmp_path / "hold", tmp_path / "tmp"
+    tmp.mkdir()
+    for key, value in hold_env(hold, 1000, TMPDIR=str(tmp)).items():
+        monkeypatch.setenv(key, value)  # the workers start with it
+    monkeypatch.setattr(tempfile, "tempdir", str(tmp))
     spec = spec_from_dict({"scenario": "ideal-bump", "stop_time": 5.0, "set": {"road.end": "hold"},
                            "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook", "lqr", "adaptive-lqr",
                                                        "sa-adaptive"]}}, "<kill>")
     killed: list[str] = []
     lost: set[str] = set()  # point ids the killed worker held
+    failed: list[BaseException] = []
 
     with dask_client(2) as c:
         pids = c.run(os.getpid)  # worker address → its process (a child of a nanny of this cluster)
 
-        def kill_one(_row) -> None:
-            if killed:
-                return
-            processing = c.processing()
-            busy = [w for w, keys in processing.items() if keys and w in pids]
-            if busy:
-                killed.append(busy[0])
-                lost.update(str(k).rsplit("-", 1)[-1] for k in processing[busy[0]])
-                os.kill(pids[busy[0]], signal.SIGKILL)
+        def kill_the_held_one() -> None:
+            try:
+                pid, _ = wait_for_hold(hold)
+                address = next(a for a, p in pids.items() if p == pid)
+                lost.update(str(k).rsplit("-", 1)[-1] for k in c.processing()[address])
+                killed.append(address)
+                os.kill(pid, signal.SIGKILL)
+            except BaseException as exc:  # noqa: BLE001 - failed in the test's thread below
+                failed.append(exc)
 
-        res = run_sweep(spec, tmp_path / "out", client=c, progress=False, on_row=kill_one, flush_every=1)
-    assert killed, "no worker was busy to kill"
+        killer = threading.Thread(target=kill_the_held_one, daemon=True)
+        killer.start()
+        res = run_sweep(spec, tmp_path / "out", client=c, progress=False, flush_every=1)
+        killer.join()
+    assert not failed, failed
     rows = res.results
     assert len(rows) == 6 and rows["error"].isna().all() and rows["point_id"].is_unique
     assert lost and lost <= set(rows["point_id"])
     again = rows[rows["point_id"].isin(lost)]
     assert (again["worker"] != killed[0]).all()  # rescheduled on a live worker, run to the end
+    assert list(tmp.glob("suspension-cosim-*")) == []
 
 
 @pytest.mark.slow
-def test_interrupted_sweep_in_a_process_resumes(tmp_path):
+@pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
+def test_interrupted_sweep_in_a_process_resumes(tmp_path, signame):
+    """One point held at tick 1000 and another finished: the signal comes while the sweep surely
+    runs. Exit 128 + the signal's number, the finished points kept, the held one's extraction
+    folder removed; the same command again runs the rest, nothing twice."""
     spec = _write(tmp_path / "slow.json", {"scenario": "ideal-bump", "stop_time": 3.0,
                                            "grid": {"controller.law": ["passive", "skyhook", "sa-skyhook", "lqr"],
                                                     "road.scale": [0.8, 1.0, 1.2]}})
-    out = tmp_path / "out"
-    code = ("import sys; from orchestrator.cli.sweep import add_commands; import argparse\n"
-            "if __name__ == '__main__':\n"
-            "    ap = argparse.ArgumentParser(); add_commands(ap.add_subparsers()); a = ap.parse_args(sys.argv[1:])\n"
-            "    sys.exit(a.func(a))\n")
-    script = tmp_path / "run_sweep.py"
-    script.write_text(code, encoding="utf-8")
-    proc = subprocess.Popen([sys.executable, str(script), "sweep", str(spec), "--out", str(out), "--workers", "2",
-                             "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                            preexec_fn=sigint_as_at_a_terminal)
+    out, hold, tmp = tmp_path / "out", tmp_path / "hold", tmp_path / "tmp"
+    tmp.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "sweep", str(spec), "--out", str(out),
+                             "--workers", "2", "--quiet"], cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=hold_env(hold, 1000, TMPDIR=str(tmp)), preexec_fn=sigint_as_at_a_terminal)
     try:
-        deadline = time.monotonic() + 90
-        while time.monotonic() < deadline and len(list((out / "parts").glob("part-*.parquet"))) < 1:
-            time.sleep(0.2)
-        assert proc.poll() is None, proc.communicate()
-        proc.send_signal(signal.SIGINT)
-        _, err = proc.communicate(timeout=60)
+        wait_for_hold(hold, proc)
+        wait_for("a finished point in parts/", lambda: list((out / "parts").glob("part-*.parquet")), proc)
+        proc.send_signal(getattr(signal, signame))
+        _, err = proc.communicate(timeout=300)
     finally:
         if proc.poll() is None:
             proc.kill()
             proc.wait()
-    assert proc.returncode == 130, err
-    assert "resume" in err
+    assert proc.returncode == 128 + getattr(signal, signame), err
+    assert "resume" in err and "Traceback" not in err
     assert json.loads((out / "sweep.json").read_text())["interrupted"] is True
+    assert list(tmp.glob("suspension-cosim-*")) == []
     before = pd.read_parquet(out / "results.parquet")
     assert 1 <= len(before) < 12
+    hold.unlink()
     assert _cli([str(spec), "--out", str(out), "--workers", "2", "--quiet"]) == 0
     rows = pd.read_parquet(out / "results.parquet")
     assert len(rows) == 12 and rows["point_id"].is_unique and rows["error"].isna().all()
@@ -460,15 +475,15 @@ def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
     dask_cli = Path(sys.executable).with_name("dask")
     if not dask_cli.exists():
         pytest.skip("the dask command is not installed beside this Python")
-    port = 40000 + os.getpid() % 20000
-    address = f"tcp://127.0.0.1:{port}"
     env = {**os.environ, "SUSPENSION_FMU_DIR": str(tmp_path / "no-fmus-here")}  # the workers must get them uploaded
-    procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port", str(port),
-                               "--dashboard-address", ":0"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
+    where = tmp_path / "scheduler.json"  # the scheduler writes its address here once it listens (a free port)
+    procs = [subprocess.Popen([str(dask_cli), "scheduler", "--host", "127.0.0.1", "--port", "0",
+                               "--scheduler-file", str(where), "--dashboard-address", ":0"],
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)]
     try:
-        time.sleep(2.0)
-        procs.append(subprocess.Popen([str(dask_cli), "worker", address, "--nworkers", "1", "--nthreads", "1",
-                                       "--dashboard-address", ":0"], cwd=tmp_path, env=env,
+        address = wait_for("the scheduler's address", lambda: where.is_file() and _address(where), procs[0])
+        procs.append(subprocess.Popen([str(dask_cli), "worker", "--scheduler-file", str(where), "--nworkers", "1",
+                                       "--nthreads", "1", "--dashboard-address", ":0"], cwd=tmp_path, env=env,
                                       stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL))
         spec = _write(tmp_path / "remote.json", {"scenario": "passive-bump", "stop_time": 1.0,
                                                  "grid": {"plant.m_c": [90.0, 110.0]}})
@@ -488,6 +503,14 @@ def test_a_sweep_on_a_running_scheduler_uploads_the_fmus(tmp_path):
             except subprocess.TimeoutExpired:
                 p.kill()
                 p.wait()
+
+
+def _address(scheduler_file: Path) -> str | None:
+    """The address a dask scheduler wrote into its ``--scheduler-file``, once the file is whole."""
+    try:
+        return json.loads(scheduler_file.read_text())["address"]
+    except (OSError, ValueError, KeyError):
+        return None
 
 
 @pytest.mark.slow

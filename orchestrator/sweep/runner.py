@@ -32,6 +32,7 @@ from typing import Any
 
 import pandas as pd
 
+from orchestrator.results import remove_dead_extractions
 from orchestrator.sweep import store
 from orchestrator.sweep.registry import engine as registered_engine
 from orchestrator.sweep.spec import Point, SweepSpec
@@ -252,7 +253,11 @@ def run_sweep(spec: SweepSpec, out: str | Path, *, workers: int = 2, scheduler: 
                                                                flush_seconds, stop_after, on_row)
                 if upload_flag and not scheduler:
                     remove_stale_uploads()  # local workers share this machine: what a killed one left
+                if not scheduler:  # what local workers killed in a run left (their extraction folders)
+                    remove_dead_extractions()
         except KeyboardInterrupt:
+            if pending and not scheduler:  # the local workers are gone, killed in the runs they were in
+                remove_dead_extractions()
             bar.close()
             results = store.consolidate(out, [p.point_id for p in points], _columns(spec))
             _write_sidecar(out, spec, points, results, previous, t_start, workers, scheduler, upload_flag,
