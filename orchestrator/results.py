@@ -623,42 +623,44 @@ def claim(path: Path, say: Callable[[str], None] = _note) -> Iterator[Path]:
 
     lock = Path(path).with_suffix(Path(path).suffix + ".lock")
     lock.parent.mkdir(parents=True, exist_ok=True)
-    fd = None
-    for _ in range(20):
-        fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-            flocked = True
-        except BlockingIOError:
-            text = _read_text(lock)
-            os.close(fd)
-            raise _refused(path, lock, _read_record(text)) from None
-        except OSError:  # no flock on this file system
-            flocked = False
-        try:
-            same = os.path.samestat(os.fstat(fd), os.stat(lock))
-        except FileNotFoundError:
-            same = False
-        if not same:  # removed by the holder that just let go of it: try the new one
-            os.close(fd)
-            continue
-        old = os.pread(fd, 65536, 0).decode("utf-8", "replace")
-        record = _read_record(old)
-        if old.strip() and (not flocked or "host" not in (record or {})) and holder_alive(record):
-            os.close(fd)  # an older version's lock (a bare PID) of a live run, or no flock to go by
-            raise _refused(path, lock, record)
-        if old.strip():
-            _take_over(lock, old, say)
-        os.ftruncate(fd, 0)
-        os.pwrite(fd, (json.dumps(writer_record()) + "\n").encode("utf-8"), 0)
-        break
-    else:
-        raise InputError(f"cannot take the lock {lock} for {path}")
-    try:
+    fd, held = None, False
+    try:  # a signal anywhere in here leaves no lock of ours behind
+        for _ in range(20):
+            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                flocked = True
+            except BlockingIOError:
+                raise _refused(path, lock, _read_record(_read_text(lock))) from None
+            except OSError:  # no flock on this file system
+                flocked = False
+            try:
+                same = os.path.samestat(os.fstat(fd), os.stat(lock))
+            except FileNotFoundError:
+                same = False
+            if not same:  # removed by the holder that just let go of it: try the new one
+                os.close(fd)
+                fd = None
+                continue
+            old = os.pread(fd, 65536, 0).decode("utf-8", "replace")
+            record = _read_record(old)
+            if old.strip() and (not flocked or "host" not in (record or {})) and holder_alive(record):
+                # an older version's lock (a bare PID) of a live run, or no flock to go by
+                raise _refused(path, lock, record)
+            held = True
+            if old.strip():
+                _take_over(lock, old, say)
+            os.ftruncate(fd, 0)
+            os.pwrite(fd, (json.dumps(writer_record()) + "\n").encode("utf-8"), 0)
+            break
+        else:
+            raise InputError(f"cannot take the lock {lock} for {path}")
         yield lock
     finally:
-        lock.unlink(missing_ok=True)  # before letting go: a claimant waiting on this file tries again
-        os.close(fd)
+        if held:
+            lock.unlink(missing_ok=True)  # before letting go: a claimant waiting on this file tries again
+        if fd is not None:
+            os.close(fd)
 
 
 def _read_text(path: Path) -> str:

@@ -199,14 +199,17 @@ def test_out_equal_to_an_input_is_refused_and_the_input_kept(tmp_path, capsys):
     assert _sha(road) == before
 
 
-def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys):
+def test_an_unwritable_output_is_refused_before_the_run(tmp_path, capsys, monkeypatch):
     from orchestrator.cli import main
+    from orchestrator.cosim import scenarios
 
+    def never(*args, **kwargs):
+        raise AssertionError("the run started")
+
+    monkeypatch.setattr(scenarios, "run_scenario", never)  # refused up front: no run begins
     blocker = tmp_path / "file"
     blocker.write_text("x")
-    t0 = time.perf_counter()
     assert main(["run", "passive-P1", "--out", str(blocker / "sub")]) == 2
-    assert time.perf_counter() - t0 < 5  # 60 s of P1 would take longer: refused up front
     assert "cannot write results to" in capsys.readouterr().err
 
 
