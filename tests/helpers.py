@@ -24,10 +24,12 @@ def started_slave(cls, instance_name: str | None = None, **params):
 
 
 def sigint_as_at_a_terminal() -> None:
-    """Ctrl-C as a terminal gives it: the default action in this process (and, for ``preexec_fn``, in
-    a child). A shell that starts pytest in the background starts it with SIGINT ignored, which
-    Python then keeps ignored."""
+    """Ctrl-C and a closed terminal as a terminal gives them: the default actions of SIGINT and
+    SIGHUP in this process (and, for ``preexec_fn``, in a child). A shell that starts pytest in the
+    background starts it with SIGINT ignored, ``nohup`` with SIGHUP ignored, and a command keeps a
+    signal it was started with ignored (Python SIGINT, ours SIGHUP too: ``nohup`` means it)."""
     signal.signal(signal.SIGINT, signal.SIG_DFL)
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)
 
 
 def foreign_build():

@@ -782,7 +782,7 @@ def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_pa
     tmp.mkdir()
     proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *LONG_RUN, "--out", str(out)],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
-                            env=hold_env(hold, 5000, TMPDIR=str(tmp)))
+                            env=hold_env(hold, 5000, TMPDIR=str(tmp)), preexec_fn=sigint_as_at_a_terminal)
     _, tick = wait_for_hold(hold, proc)
     assert list(out.glob(".est-P1.csv.*.tmp")) and list(tmp.glob("suspension-cosim-*"))  # streaming, extracted
     hold.unlink()  # on it goes, with an hour to run: the signal lands while it steps
@@ -795,6 +795,28 @@ def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_pa
     assert tick + 1 <= len(part) == round(meta["failed_at_s"] / 1e-3) + 1 == meta["ticks"] < 3_600_001
     assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
     assert list(tmp.iterdir()) == []
+
+
+def test_a_run_started_under_nohup_keeps_sighup_ignored(tmp_path):
+    """``nohup suspension run ...``: a closed terminal does not end it. SIGHUP and SIGINT reach the
+    held run: it ends as on Ctrl-C alone (taken, SIGHUP would make it 129, whichever came first)."""
+    import os
+
+    out, hold = tmp_path / "out", tmp_path / "hold"
+
+    def as_nohup() -> None:
+        sigint_as_at_a_terminal()
+        signal.signal(signal.SIGHUP, signal.SIG_IGN)
+
+    proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", *LONG_RUN, "--out", str(out)],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path,
+                            env=hold_env(hold, 1000), preexec_fn=as_nohup)
+    pid, tick = wait_for_hold(hold, proc)
+    os.kill(pid, signal.SIGHUP)
+    os.kill(pid, signal.SIGINT)
+    _, err = proc.communicate(timeout=300)
+    assert proc.returncode == 130, err
+    assert f"interrupted at t = {tick * 1e-3:.6g} s" in err and "SIGHUP" not in err
 
 
 def test_the_next_run_removes_what_a_killed_run_left_and_only_that(tmp_path):
@@ -876,6 +898,7 @@ def stop_signals_restored():
     """The handlers of SIGINT, SIGTERM and SIGHUP as before the test (``main`` installs its own)."""
     saved = {s: signal.getsignal(s) for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)}
     signal.signal(signal.SIGINT, signal.default_int_handler)  # Ctrl-C as at a terminal
+    signal.signal(signal.SIGHUP, signal.SIG_DFL)  # and SIGHUP, even where pytest was started under nohup
     yield
     for s, h in saved.items():
         signal.signal(s, h)

@@ -284,16 +284,16 @@ def terminate_as_interrupt() -> None:
     """Make SIGTERM and SIGHUP raise :class:`Terminated` (a KeyboardInterrupt) in the main thread,
     so that a command stopped by one (``kill``, a closed terminal, a dropped ssh connection) cleans
     up as after Ctrl-C: partial result kept, temporary files and lock removed; a run in progress
-    stops after its current stretch of ticks, as on Ctrl-C. A signal the process was started with
-    ignored (``nohup`` ignores SIGHUP) stays ignored."""
+    stops after its current stretch of ticks, as on Ctrl-C. A process started with SIGHUP ignored
+    (``nohup``) keeps it ignored."""
     import signal
     import threading
 
     if threading.current_thread() is threading.main_thread():
         try:
-            for sig in (signal.SIGTERM, signal.SIGHUP):
-                if signal.getsignal(sig) is not signal.SIG_IGN:
-                    signal.signal(sig, _raise_terminated)
+            signal.signal(signal.SIGTERM, _raise_terminated)
+            if signal.getsignal(signal.SIGHUP) is not signal.SIG_IGN:
+                signal.signal(signal.SIGHUP, _raise_terminated)
         except ValueError:  # not the main interpreter
             pass
 
