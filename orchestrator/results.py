@@ -623,14 +623,21 @@ def claim(path: Path, say: Callable[[str], None] = _note) -> Iterator[Path]:
 
     lock = Path(path).with_suffix(Path(path).suffix + ".lock")
     lock.parent.mkdir(parents=True, exist_ok=True)
-    fd, held = None, False
+    fd, held, created = None, False, False
     try:  # a signal anywhere in here leaves no lock of ours behind
         for _ in range(20):
-            fd = os.open(lock, os.O_RDWR | os.O_CREAT, 0o644)
+            try:
+                fd, created = os.open(lock, os.O_RDWR | os.O_CREAT | os.O_EXCL, 0o644), True
+            except FileExistsError:
+                try:
+                    fd = os.open(lock, os.O_RDWR)
+                except FileNotFoundError:  # its holder just removed it
+                    continue
             try:
                 fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
                 flocked = True
             except BlockingIOError:
+                created = False  # another claimant's now, even if this one made the file
                 raise _refused(path, lock, _read_record(_read_text(lock))) from None
             except OSError:  # no flock on this file system
                 flocked = False
@@ -640,12 +647,13 @@ def claim(path: Path, say: Callable[[str], None] = _note) -> Iterator[Path]:
                 same = False
             if not same:  # removed by the holder that just let go of it: try the new one
                 os.close(fd)
-                fd = None
+                fd, created = None, False
                 continue
             old = os.pread(fd, 65536, 0).decode("utf-8", "replace")
             record = _read_record(old)
             if old.strip() and (not flocked or "host" not in (record or {})) and holder_alive(record):
                 # an older version's lock (a bare PID) of a live run, or no flock to go by
+                created = False
                 raise _refused(path, lock, record)
             held = True
             if old.strip():
@@ -657,7 +665,7 @@ def claim(path: Path, say: Callable[[str], None] = _note) -> Iterator[Path]:
             raise InputError(f"cannot take the lock {lock} for {path}")
         yield lock
     finally:
-        if held:
+        if held or created:
             lock.unlink(missing_ok=True)  # before letting go: a claimant waiting on this file tries again
         if fd is not None:
             os.close(fd)
