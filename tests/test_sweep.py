@@ -335,6 +335,35 @@ def test_a_killed_worker_s_points_are_retried(tmp_path, monkeypatch):
     assert list(tmp.glob("suspension-cosim-*")) == []
 
 
+def test_a_signal_as_a_part_is_written_keeps_its_rows_once(tmp_path, client, monkeypatch):
+    """Ctrl-C the moment a part is in place (as a test that waits for the first part sends it): the
+    part's rows are not written a second time when the sweep ends."""
+    from orchestrator.sweep import store
+    from orchestrator.sweep.runner import run_sweep
+    from orchestrator.sweep.spec import spec_from_dict
+
+    spec = spec_from_dict({"scenario": "passive-bump", "stop_time": 0.2,
+                           "grid": {"plant.m_c": [90.0, 100.0, 110.0]}}, "<signal>")
+    write = store.write_part
+
+    def signalled(out, rows):
+        path = write(out, rows)
+        if rows:
+            os.kill(os.getpid(), signal.SIGINT)  # the part renamed into place, its rows still in the buffer
+        return path
+
+    monkeypatch.setattr(store, "write_part", signalled)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            run_sweep(spec, tmp_path / "out", client=client, progress=False, flush_every=1)
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    parts = store.read_parts(tmp_path / "out")
+    assert len(parts) == 1 and parts["point_id"].is_unique
+    assert json.loads((tmp_path / "out" / "sweep.json").read_text())["interrupted"] is True
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("signame", ["SIGINT", "SIGTERM", "SIGHUP"])
 def test_interrupted_sweep_in_a_process_resumes(tmp_path, signame):

@@ -32,6 +32,7 @@ from typing import Any
 
 import pandas as pd
 
+from orchestrator.cosim.workarounds import signals_deferred
 from orchestrator.results import remove_dead_extractions
 from orchestrator.sweep import store
 from orchestrator.sweep.registry import engine as registered_engine
@@ -319,8 +320,9 @@ def _submit_and_collect(client, spec: SweepSpec, pending: list[Point], digest: s
                 on_row(row)
             fut.release()
             if len(buffer) >= n_flush or time.monotonic() - last_flush >= flush_seconds:
-                store.write_part(out, buffer)
-                buffer = []
+                with signals_deferred():  # the part written and its rows off the buffer together: never twice
+                    store.write_part(out, buffer)
+                    buffer = []
                 last_flush = time.monotonic()
             if stop_after is not None and ran >= stop_after:
                 stopped = True
