@@ -51,9 +51,11 @@
 #include <dlfcn.h>
 #include <errno.h>
 #include <fcntl.h>
+#include <glob.h>
 #include <limits.h>
 #include <poll.h>
 #include <pthread.h>
+#include <pwd.h>
 #include <signal.h>
 #include <spawn.h>
 #include <stdarg.h>
@@ -157,6 +159,7 @@ static struct {
     int (*DictSetItemString)(PyObject *, const char *, PyObject *);
     void (*DecRef)(PyObject *);
     void (*IncRef)(PyObject *);
+    PyObject *(*CFunctionNewEx)(void *, PyObject *, PyObject *);
     PyObject *None;
 } py;
 
@@ -185,7 +188,7 @@ static const struct { const char *name; size_t offset; int optional; } PY_SYMBOL
     SYM(ErrOccurred, "PyErr_Occurred"), SYM(ErrFetch, "PyErr_Fetch"), SYM(ErrClear, "PyErr_Clear"),
     SYM(CapsuleGetPointer, "PyCapsule_GetPointer"), SYM(CapsuleIsValid, "PyCapsule_IsValid"),
     SYM(DictNew, "PyDict_New"), SYM(DictSetItemString, "PyDict_SetItemString"), SYM(DecRef, "Py_DecRef"),
-    SYM(IncRef, "Py_IncRef"), SYM(None, "_Py_NoneStruct"),
+    SYM(IncRef, "Py_IncRef"), OPT(CFunctionNewEx, "PyCFunction_NewEx"), SYM(None, "_Py_NoneStruct"),
 #undef SYM
 #undef OPT
 };
@@ -198,15 +201,17 @@ typedef int (*port_get_real_fn)(PyObject *, const fmi2ValueReference *, size_t, 
 typedef int (*port_do_step_fn)(PyObject *, double, double);
 typedef int (*port_sync_fn)(PyObject *);
 
-/* The environment variable naming the Python to use, and the build's record in resources/. */
+/* The environment variable naming the Python to use, and what the build put in resources/. */
 #define PYTHON_ENV "SUSPENSION_FMU_PYTHON"
 #define RECORD_DIR "native-runtime"
-#define RECORD_FILE RECORD_DIR "/build.txt"
+#define RECORD_FILE RECORD_DIR "/build.txt"       /* guid=, python= (the build's X.Y), carried= */
+#define REQUIRES_FILE RECORD_DIR "/requires.txt"  /* the modules beyond the standard library, one a line */
 #define PROBE_FILE RECORD_DIR "/python-probe.py"
 #define MIN_MINOR 10
+#define MAX_MINOR 14 /* the newest python3.X looked for by name */
 
 /* Python helpers shared by every instance (a module in sys.modules, made once per process). */
-static const char HELPER_NAME[] = "_suspension_fmi2_runtime_1";
+static const char HELPER_NAME[] = "_suspension_fmi2_runtime_2";
 static const char HELPER_SOURCE[] =
     "import importlib, sys\n"
     "def describe(kind, value):\n"
@@ -221,6 +226,25 @@ static const char HELPER_SOURCE[] =
     "    for d in dirs:\n"
     "        if d and d not in sys.path:\n"
     "            site.addsitedir(d)\n"
+    "def add_paths(dirs):\n"
+    "    # an FMU's own standard library, after the one the interpreter has: it only fills gaps\n"
+    "    for d in dirs:\n"
+    "        if d and d not in sys.path:\n"
+    "            sys.path.append(d)\n"
+    "def missing(names):\n"
+    "    import importlib.util\n"
+    "    out = []\n"
+    "    for name in names:\n"
+    "        try:\n"
+    "            found = importlib.util.find_spec(name) is not None\n"
+    "        except Exception:\n"
+    "            found = False\n"
+    "        if not found:\n"
+    "            out.append(name)\n"
+    "    return ', '.join(out)\n"
+    "def at_exit(fn, on):\n"
+    "    import atexit\n"
+    "    (atexit.register if on else atexit.unregister)(fn)\n"
     "def find_class(resources, module_name):\n"
     "    # pythonfmu's rule: the class in the slave module deepest below Fmi2Slave\n"
     "    if resources not in sys.path:\n"
@@ -261,6 +285,8 @@ static const char HELPER_SOURCE[] =
     "        out.append((status, str(category) if category is not None else None, str(getattr(m, 'msg', m))))\n"
     "    del queue[:len(out)]\n"
     "    return out\n";
+
+static PyObject *tuple_of(int n, ...);
 
 /* ---- small helpers ---------------------------------------------------------------- */
 typedef struct {
@@ -327,17 +353,6 @@ static char *read_file(const char *path, size_t limit)
     return buf;
 }
 
-/* ---- what a Python candidate offers: KEY=VALUE lines (python-probe.py, build.txt) ----- */
-typedef struct {
-    char version[16];   /* "3.11" */
-    char executable[PATH_MAX];
-    char home[PATH_MAX];    /* sys.base_prefix */
-    char library[PATH_MAX]; /* the shared libpython */
-    char numpy[PATH_MAX];   /* the folder numpy is in ("" without numpy) */
-    char guid[128];
-    Text sites; /* site-packages folders, '\n'-separated */
-} Candidate;
-
 static void copy_field(char *dst, size_t cap, const char *src, size_t n)
 {
     if (n >= cap) n = cap - 1;
@@ -345,7 +360,9 @@ static void copy_field(char *dst, size_t cap, const char *src, size_t n)
     dst[n] = '\0';
 }
 
-static void parse_record(Candidate *c, const char *text)
+/* ---- KEY=VALUE lines (python-probe.py's answer, build.txt) --------------------------- */
+/* Calls fn(key, klen, value, vlen, ctx) for every line with a '='. */
+static void each_line(const char *text, void (*fn)(const char *, size_t, const char *, size_t, void *), void *ctx)
 {
     const char *line = text;
     while (line && *line) {
@@ -354,21 +371,56 @@ static void parse_record(Candidate *c, const char *text)
         const char *eq = memchr(line, '=', len);
         if (eq) {
             size_t k = (size_t)(eq - line), vlen = len - k - 1;
-            const char *v = eq + 1;
-            if (vlen && v[vlen - 1] == '\r') vlen--;
-#define FIELD(key, dst) else if (k == sizeof key - 1 && memcmp(line, key, k) == 0) copy_field(dst, sizeof dst, v, vlen)
-            if (0) {}
-            FIELD("version", c->version);
-            FIELD("executable", c->executable);
-            FIELD("home", c->home);
-            FIELD("library", c->library);
-            FIELD("numpy", c->numpy);
-            FIELD("guid", c->guid);
-            else if (k == 4 && memcmp(line, "site", 4) == 0) text_add(&c->sites, "%.*s\n", (int)vlen, v);
-#undef FIELD
+            if (vlen && eq[vlen] == '\r') vlen--;
+            fn(line, k, eq + 1, vlen, ctx);
         }
         line = end ? end + 1 : NULL;
     }
+}
+
+typedef struct {
+    const char *key;
+    char *dst;
+    size_t cap;
+} Lookup;
+
+static void lookup_line(const char *k, size_t klen, const char *v, size_t vlen, void *ctx)
+{
+    Lookup *l = ctx;
+    if (!l->dst[0] && klen == strlen(l->key) && memcmp(k, l->key, klen) == 0) copy_field(l->dst, l->cap, v, vlen);
+}
+
+/* The first value of `key` in `text` into dst ("" when absent). */
+static void record_value(const char *text, const char *key, char *dst, size_t cap)
+{
+    Lookup l = {key, dst, cap};
+    dst[0] = '\0';
+    if (text) each_line(text, lookup_line, &l);
+}
+
+/* ---- what a Python candidate offers ------------------------------------------------- */
+typedef struct {
+    char version[16]; /* "3.11" */
+    char executable[PATH_MAX];
+    char home[PATH_MAX];    /* sys.base_prefix */
+    char library[PATH_MAX]; /* the shared libpython ("" without one) */
+    char missing[512];      /* the FMU's required modules it lacks, ", "-separated */
+    int carried;            /* the FMU's own interpreter: started isolated, with its own home */
+    Text sites;             /* site-packages folders, '\n'-separated */
+} Candidate;
+
+static void probe_line(const char *k, size_t klen, const char *v, size_t vlen, void *ctx)
+{
+    Candidate *c = ctx;
+#define FIELD(key, dst) else if (klen == sizeof key - 1 && memcmp(k, key, klen) == 0) copy_field(dst, sizeof dst, v, vlen)
+    if (0) {}
+    FIELD("version", c->version);
+    FIELD("executable", c->executable);
+    FIELD("home", c->home);
+    FIELD("library", c->library);
+    FIELD("missing", c->missing);
+    else if (klen == 4 && memcmp(k, "site", 4) == 0) text_add(&c->sites, "%.*s\n", (int)vlen, v);
+#undef FIELD
 }
 
 static int version_minor(const char *version)
@@ -378,28 +430,76 @@ static int version_minor(const char *version)
     return minor;
 }
 
+/* Where a missing shared libpython comes from. */
+static const char *library_hint(const Candidate *c, char *out, size_t cap)
+{
+    if (strncmp(c->executable, "/usr/bin/", 9) == 0 && is_file("/etc/debian_version"))
+        snprintf(out, cap, "Debian's package libpython%s has it", c->version);
+    else
+        snprintf(out, cap, "a CPython built with --enable-shared has one");
+    return out;
+}
+
+/* The required modules (requires.txt, one a line) found in none of the folders `dirs`
+ * ('\n'-separated site folders): a static check, for a libpython named without its python3. */
+static void missing_in(const char *requires, const Text *dirs, char *out, size_t cap)
+{
+    const char *s = requires;
+    Text miss = {0};
+    while (s && *s) {
+        const char *e = strchr(s, '\n');
+        size_t n = e ? (size_t)(e - s) : strlen(s);
+        const char *d = dirs->s;
+        int found = 0;
+        while (n && !found && d && *d) {
+            const char *de = strchr(d, '\n');
+            size_t dn = de ? (size_t)(de - d) : strlen(d);
+            char path[PATH_MAX + 300];
+            snprintf(path, sizeof path, "%.*s/%.*s", (int)dn, d, (int)n, s);
+            found = is_dir(path);
+            if (!found) {
+                snprintf(path, sizeof path, "%.*s/%.*s.py", (int)dn, d, (int)n, s);
+                found = is_file(path);
+            }
+            d = de ? de + 1 : NULL;
+        }
+        if (n && !found) text_add(&miss, "%s%.*s", miss.n ? ", " : "", (int)n, s);
+        s = e ? e + 1 : NULL;
+    }
+    copy_field(out, cap, miss.s ? miss.s : "", miss.n);
+    free(miss.s);
+}
+
 /* Why a candidate cannot be embedded, or NULL when it can. */
 static const char *candidate_problem(const Candidate *c, char *why, size_t cap)
 {
-    char path[PATH_MAX + 64];
+    char path[PATH_MAX + 64], hint[128];
     int minor = version_minor(c->version);
     if (minor < 0) return snprintf(why, cap, "not a Python 3 (version '%s')", c->version), why;
-    if (minor < MIN_MINOR) return snprintf(why, cap, "Python %s is older than 3.%d", c->version, MIN_MINOR), why;
+    if (minor < MIN_MINOR) return snprintf(why, cap, "Python %s, older than 3.%d", c->version, MIN_MINOR), why;
     if (!is_file(c->library))
-        return snprintf(why, cap, "no shared libpython%s%s", *c->library ? " at " : "", c->library), why;
-    snprintf(path, sizeof path, "%s/lib/python%s/encodings/__init__.py", c->home, c->version);
-    if (!is_file(path)) return snprintf(why, cap, "no standard library at %s/lib/python%s", c->home, c->version), why;
-    if (!*c->numpy || !is_dir(c->numpy)) return snprintf(why, cap, "no numpy"), why;
+        return snprintf(why, cap, "Python %s without its shared libpython%s: %s", c->version, c->version,
+                        library_hint(c, hint, sizeof hint)), why;
+    if (c->carried) {
+        snprintf(path, sizeof path, "%s/lib/python3%d.zip", c->home, minor);
+        if (!is_file(path)) return snprintf(why, cap, "no standard library at %s", path), why;
+    } else {
+        snprintf(path, sizeof path, "%s/lib/python%s/encodings/__init__.py", c->home, c->version);
+        if (!is_file(path))
+            return snprintf(why, cap, "no standard library at %s/lib/python%s", c->home, c->version), why;
+    }
+    if (*c->missing) return snprintf(why, cap, "no %s", c->missing), why;
     return NULL;
 }
 
-/* Run `exe probe` and read its KEY=VALUE lines (at most 20 s). */
-static int probe_executable(const char *exe, const char *probe, Candidate *c, char *why, size_t cap)
+/* Run `exe probe requires` and read its KEY=VALUE lines (at most 20 s). */
+static int probe_executable(const char *exe, const char *probe, const char *requires, Candidate *c, char *why,
+                            size_t cap)
 {
     int fds[2], status = 0, devnull;
     pid_t pid;
     posix_spawn_file_actions_t acts;
-    char *argv[3];
+    char *argv[4];
     Text out = {0};
     struct timespec t0, t1;
     if (access(exe, X_OK) != 0) return snprintf(why, cap, "not an executable file"), -1;
@@ -415,7 +515,8 @@ static int probe_executable(const char *exe, const char *probe, Candidate *c, ch
     }
     argv[0] = (char *)exe;
     argv[1] = (char *)probe;
-    argv[2] = NULL;
+    argv[2] = (char *)requires;
+    argv[3] = NULL;
     status = posix_spawn(&pid, exe, &acts, NULL, argv, environ);
     posix_spawn_file_actions_destroy(&acts);
     close(fds[1]);
@@ -447,7 +548,7 @@ static int probe_executable(const char *exe, const char *probe, Candidate *c, ch
         free(out.s);
         return snprintf(why, cap, "it did not run the probe"), -1;
     }
-    parse_record(c, out.s);
+    each_line(out.s, probe_line, c);
     free(out.s);
     return 0;
 }
@@ -455,7 +556,7 @@ static int probe_executable(const char *exe, const char *probe, Candidate *c, ch
 /* ---- finding and starting Python (once per process) -------------------------------- */
 static pthread_mutex_t py_lock = PTHREAD_MUTEX_INITIALIZER;
 static int py_ready = 0;  /* 1: py.* resolved, an interpreter runs */
-static char py_failure[8192]; /* why not, after a failed attempt (reported again) */
+static char py_failure[16384]; /* why not, after a failed attempt (reported again) */
 static char py_origin[PATH_MAX + 64];
 
 static int resolve(void *handle, char *why, size_t cap)
@@ -528,23 +629,94 @@ static PyObject *helper_call(const char *fn, PyObject *args)
     return res;
 }
 
-/* Start the interpreter of a candidate: load its libpython, initialise, add its sites. */
+/* A list of the '\n'-separated lines of `text` (empty ones left out), a new reference. GIL held. */
+static PyObject *lines_list(const char *text)
+{
+    PyObject *list = py.ListNew(0), *append = list ? py.GetAttrString(list, "append") : NULL;
+    const char *s = text;
+    while (append && s && *s) {
+        const char *e = strchr(s, '\n');
+        size_t n = e ? (size_t)(e - s) : strlen(s);
+        if (n) {
+            char item[PATH_MAX + 64];
+            PyObject *a = py.TupleNew(1), *r;
+            copy_field(item, sizeof item, s, n);
+            py.TupleSetItem(a, 0, py.UnicodeFromString(item));
+            r = py.CallObject(append, a);
+            XDECREF(r);
+            XDECREF(a);
+        }
+        s = e ? e + 1 : NULL;
+    }
+    XDECREF(append);
+    return list;
+}
+
+/* The modules of `requires` that the running interpreter cannot import (", "-separated). */
+static void missing_in_running(const char *requires, char *out, size_t cap)
+{
+    int g;
+    PyObject *res;
+    const char *s;
+    out[0] = '\0';
+    if (!requires || !*requires) return;
+    g = py.GILEnsure();
+    res = helper_call("missing", tuple_of(1, lines_list(requires)));
+    s = res ? py.UnicodeAsUTF8AndSize(res, NULL) : NULL;
+    if (s) copy_field(out, cap, s, strlen(s));
+    else snprintf(out, cap, "%s (the check failed)", requires);
+    if (py.ErrOccurred()) py.ErrClear();
+    XDECREF(res);
+    py.GILRelease(g);
+}
+
+static void set_flag(void *lib, const char *name, int value)
+{
+    int *flag = dlsym(lib, name);
+    if (flag) *flag = value;
+}
+
+/* Start the interpreter of a candidate: load its libpython, initialise, add its sites. A
+ * carried one is started isolated: its own home, no site, no environment variable, no user
+ * folder, no bytecode written. */
 static int start_candidate(const Candidate *c, char *why, size_t cap)
 {
-    void *lib = dlopen(c->library, RTLD_NOW | RTLD_GLOBAL);
+    void *lib;
     wchar_t *home = NULL, *program = NULL;
-    char *old_home = NULL;
+    char *old_home = NULL, exe[PATH_MAX + 32];
     int used_env = 0, used_utf8_env = 0, *utf8;
-    PyObject *dirs, *res;
-    Py_ssize_t k = 0;
-    const char *s;
+    if (c->carried) { /* the libraries beyond glibc its extension modules need (libz), first: found by name */
+        char pattern[PATH_MAX + 32];
+        glob_t g;
+        size_t k;
+        snprintf(pattern, sizeof pattern, "%s/lib/lib*.so*", c->home);
+        if (glob(pattern, 0, NULL, &g) == 0)
+            for (k = 0; k < g.gl_pathc; k++)
+                if (!strstr(g.gl_pathv[k], "/libpython") && !dlopen(g.gl_pathv[k], RTLD_NOW | RTLD_GLOBAL)) {
+                    snprintf(why, cap, "dlopen %s failed: %s", g.gl_pathv[k], dlerror());
+                    globfree(&g);
+                    return -1;
+                }
+        globfree(&g);
+    }
+    lib = dlopen(c->library, RTLD_NOW | RTLD_GLOBAL);
     if (!lib) return snprintf(why, cap, "dlopen failed: %s", dlerror()), -1;
     if (resolve(lib, why, cap) != 0) return -1;
     if (version_minor(py.GetVersion()) < MIN_MINOR)
         return snprintf(why, cap, "its libpython is version %.8s", py.GetVersion()), -1;
     if (!py.IsInitialized()) {
         home = py.DecodeLocale(c->home, NULL);
-        if (py.SetPythonHome && home) {
+        if (c->carried) {
+            if (!py.SetPythonHome || !home) return snprintf(why, cap, "its libpython lacks Py_SetPythonHome"), -1;
+            set_flag(lib, "Py_IsolatedFlag", 1);
+            set_flag(lib, "Py_IgnoreEnvironmentFlag", 1);
+            set_flag(lib, "Py_NoUserSiteDirectory", 1);
+            set_flag(lib, "Py_NoSiteFlag", 1);
+            set_flag(lib, "Py_DontWriteBytecodeFlag", 1);
+            set_flag(lib, "Py_FrozenFlag", 1); /* no warning about the prefix: home is given */
+            py.SetPythonHome(home);
+            snprintf(exe, sizeof exe, "%s/bin/python3", c->home); /* not run: no PATH search, no pyvenv.cfg */
+        } else if (py.SetPythonHome && home) {
             py.SetPythonHome(home);
         } else {
             const char *h = getenv("PYTHONHOME");
@@ -552,17 +724,18 @@ static int start_candidate(const Candidate *c, char *why, size_t cap)
             setenv("PYTHONHOME", c->home, 1);
             used_env = 1;
         }
-        if (py.SetProgramName && *c->executable) {
-            program = py.DecodeLocale(c->executable, NULL);
+        if (!c->carried) copy_field(exe, sizeof exe, c->executable, strlen(c->executable));
+        if (py.SetProgramName && *exe) {
+            program = py.DecodeLocale(exe, NULL);
             if (program) py.SetProgramName(program);
         }
         /* UTF-8 mode, as the python3 command has it in a C or POSIX locale (the usual one of a
          * host started with an empty environment): paths are UTF-8 whatever the locale says */
         utf8 = dlsym(lib, "Py_UTF8Mode");
-        if (!getenv("PYTHONUTF8")) {
+        if (c->carried || !getenv("PYTHONUTF8")) {
             if (utf8) {
                 *utf8 = 1;
-            } else {
+            } else if (!c->carried) {
                 setenv("PYTHONUTF8", "1", 1);
                 used_utf8_env = 1;
             }
@@ -577,39 +750,19 @@ static int start_candidate(const Candidate *c, char *why, size_t cap)
         /* home and program stay allocated: Python keeps pointers to them */
         py.SaveThread(); /* release the GIL: every call takes it with PyGILState_Ensure */
     }
-    {
+    if (!c->carried && c->sites.s) {
         int g = py.GILEnsure();
-        for (s = c->sites.s; s && *s; s = strchr(s, '\n') ? strchr(s, '\n') + 1 : s + strlen(s)) k++;
-        dirs = py.ListNew(0);
-        if (dirs) {
-            PyObject *append = py.GetAttrString(dirs, "append");
-            for (s = c->sites.s; append && s && *s;) {
-                const char *e = strchr(s, '\n');
-                size_t n = e ? (size_t)(e - s) : strlen(s);
-                char d[PATH_MAX];
-                PyObject *a = py.TupleNew(1), *r;
-                copy_field(d, sizeof d, s, n);
-                py.TupleSetItem(a, 0, py.UnicodeFromString(d));
-                r = py.CallObject(append, a);
-                XDECREF(r);
-                XDECREF(a);
-                s = e ? e + 1 : s + n;
-            }
-            XDECREF(append);
-            res = py.TupleNew(1);
-            py.TupleSetItem(res, 0, dirs);
-            res = helper_call("add_sites", res);
-            if (!res) py.ErrClear();
-            XDECREF(res);
-        }
+        PyObject *res = helper_call("add_sites", tuple_of(1, lines_list(c->sites.s)));
+        if (!res) py.ErrClear();
+        XDECREF(res);
         py.GILRelease(g);
     }
-    (void)k;
     return 0;
 }
 
-/* Derive a candidate from a libpython path: home by the standard library's landmark. */
-static int candidate_from_library(Candidate *c, const char *library, char *why, size_t cap)
+/* Derive a candidate from a libpython path: home by the standard library's landmark; the
+ * required modules looked for in its site-packages. */
+static int candidate_from_library(Candidate *c, const char *library, const char *requires, char *why, size_t cap)
 {
     const char *base = strrchr(library, '/');
     char dir[PATH_MAX], path[PATH_MAX + 64];
@@ -631,142 +784,280 @@ static int candidate_from_library(Candidate *c, const char *library, char *why, 
         *slash = '\0';
     }
     if (!*c->home) return snprintf(why, cap, "no lib/python%s/os.py above it", c->version), -1;
-    snprintf(path, sizeof path, "%s/lib/python%s/site-packages/numpy", c->home, c->version);
-    if (is_dir(path)) {
-        snprintf(c->numpy, sizeof c->numpy, "%s/lib/python%s/site-packages", c->home, c->version);
-    } else {
-        snprintf(path, sizeof path, "%s/lib/python3/dist-packages/numpy", c->home);
-        if (is_dir(path)) snprintf(c->numpy, sizeof c->numpy, "%s/lib/python3/dist-packages", c->home);
-    }
+    text_add(&c->sites, "%s/lib/python%s/site-packages\n%s/lib/python3/dist-packages\n", c->home, c->version,
+             c->home);
+    missing_in(requires, &c->sites, c->missing, sizeof c->missing);
     return 0;
+}
+
+/* What one search for a Python has at hand, and what it tried. */
+typedef struct {
+    const char *resources;
+    char probe[PATH_MAX + 64];
+    char requires_path[PATH_MAX + 64];
+    const char *requires; /* the required modules, one a line ("" for the standard library only) */
+    Text tried;
+    Text seen; /* the real paths of the executables probed, '\n'-framed */
+} Search;
+
+/* 1. The interpreter of the process, if it has one: the only one that can serve then. Returns
+ * 1 (none in the process), 0 (joined or started) or -1 (it cannot serve). */
+static int from_process(Search *s)
+{
+    void *sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
+    void *gv = dlsym(RTLD_DEFAULT, "Py_GetVersion");
+    const char *(*get_version)(void) = NULL;
+    const char *version;
+    Dl_info info;
+    const char *where;
+    char why[1024];
+    Candidate c;
+    if (!sym) {
+        text_add(&s->tried, "the process (no Python in it); ");
+        return 1;
+    }
+    where = dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "the process";
+    memcpy(&get_version, &gv, sizeof gv);
+    version = get_version ? get_version() : "?";
+    if (version_minor(version) < MIN_MINOR) {
+        text_add(&s->tried, "the Python in the process, %s (Python %.*s, older than 3.%d; no other Python can be "
+                 "loaded beside it)", where, (int)strcspn(version, " "), version, MIN_MINOR);
+        return -1;
+    }
+    if (resolve(RTLD_DEFAULT, why, sizeof why) != 0) {
+        text_add(&s->tried, "the Python in the process, %s (%s)", where, why);
+        return -1;
+    }
+    if (py.IsInitialized()) {
+        char missing[512];
+        missing_in_running(s->requires, missing, sizeof missing);
+        if (*missing) {
+            text_add(&s->tried, "the running interpreter, %s (no %s; no other Python can be loaded beside it)",
+                     where, missing);
+            return -1;
+        }
+        snprintf(py_origin, sizeof py_origin, "the running interpreter (%s)", where);
+        return 0;
+    }
+    /* libpython is loaded (LD_PRELOAD, or a host linked it) but not started: start it */
+    memset(&c, 0, sizeof c);
+    if (candidate_from_library(&c, where, s->requires, why, sizeof why) == 0 &&
+        !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0) {
+        snprintf(py_origin, sizeof py_origin, "%s, loaded before the FMU", where);
+        free(c.sites.s);
+        return 0;
+    }
+    free(c.sites.s);
+    text_add(&s->tried, "the libpython already in the process, %s (%s)", where, why);
+    return -1;
+}
+
+/* 2. $SUSPENSION_FMU_PYTHON: a python3 executable or a libpython3.x.so, not second-guessed. */
+static int from_setting(Search *s, const char *setting)
+{
+    Candidate c;
+    char why[1024];
+    int ok = -1;
+    memset(&c, 0, sizeof c);
+    if (strstr(setting, "libpython") && strstr(setting, ".so")) {
+        if (candidate_from_library(&c, setting, s->requires, why, sizeof why) == 0 &&
+            !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0)
+            ok = 0;
+    } else if (probe_executable(setting, s->probe, s->requires_path, &c, why, sizeof why) == 0 &&
+               !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0) {
+        ok = 0;
+    }
+    free(c.sites.s);
+    if (ok == 0) snprintf(py_origin, sizeof py_origin, "%s=%s", PYTHON_ENV, setting);
+    else text_add(&s->tried, "%s=%s (%s)", PYTHON_ENV, setting, why);
+    return ok;
+}
+
+/* The home of a carried interpreter from its libpython: <home>/lib/libpython3.x.so.1.0. */
+static void carried_home(const char *library, char *home, size_t cap)
+{
+    char *slash;
+    int up;
+    copy_field(home, cap, library, strlen(library));
+    for (up = 0; up < 2; up++)
+        if ((slash = strrchr(home, '/'))) *slash = '\0';
+}
+
+/* 3. The interpreter a self-contained FMU carries: resources/<carried> (its libpython), its home
+ * two folders up. */
+static int from_carried(Search *s, const char *carried, const char *version)
+{
+    Candidate c;
+    char why[1024];
+    int ok;
+    memset(&c, 0, sizeof c);
+    c.carried = 1;
+    copy_field(c.version, sizeof c.version, version, strlen(version));
+    snprintf(c.library, sizeof c.library, "%s/%s", s->resources, carried);
+    carried_home(c.library, c.home, sizeof c.home);
+    ok = !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0 ? 0 : -1;
+    if (ok == 0) snprintf(py_origin, sizeof py_origin, "the FMU's own (resources/%s)", carried);
+    else text_add(&s->tried, "the FMU's own Python, resources/%s (%s); ", carried, why);
+    free(c.sites.s);
+    return ok;
+}
+
+/* One python3 executable of the machine: 0 when it runs now, 1 when not (said why in tried). */
+static int try_executable(Search *s, const char *exe)
+{
+    char real[PATH_MAX], why[1024], framed[PATH_MAX + 2];
+    Candidate c;
+    int ok;
+    if (access(exe, X_OK) != 0 || !realpath(exe, real) || !is_file(real)) return 1;
+    snprintf(framed, sizeof framed, "\n%s\n", real);
+    if (s->seen.s && strstr(s->seen.s, framed)) return 1; /* the same interpreter by another name */
+    text_add(&s->seen, "%s", s->seen.n ? framed + 1 : framed);
+    memset(&c, 0, sizeof c);
+    ok = probe_executable(exe, s->probe, s->requires_path, &c, why, sizeof why) == 0 &&
+         !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0;
+    free(c.sites.s);
+    if (ok) {
+        snprintf(py_origin, sizeof py_origin, "%s", exe);
+        return 0;
+    }
+    text_add(&s->tried, "%s (%s); ", exe, why);
+    return 1;
+}
+
+/* Folders where a python3 is usually installed, after those on PATH ('~' is the user's home;
+ * patterns as glob(3) takes them). */
+static const char *const PLACES[] = {
+    "/usr/local/bin", "/usr/bin", "/bin", "/opt/*/bin", "/opt/*/*/bin", "/opt/hostedtoolcache/Python/*/x64/bin",
+    "~/.pyenv/versions/*/bin", "~/.local/share/uv/python/*/bin", "~/.local/bin", "~/miniconda3/bin",
+    "~/miniforge3/bin", "~/anaconda3/bin", "/usr/local/python*/bin",
+};
+
+/* 4. python3, python3.14 ... python3.10 in each folder of PATH, then in the usual places. */
+static int from_machine(Search *s)
+{
+    const char *path = getenv("PATH"), *home = getenv("HOME");
+    Text dirs = {0};
+    char *d, *save = NULL, *copy;
+    size_t i;
+    int found = 0;
+    struct passwd *pw;
+    if (!home || !*home) {
+        pw = getpwuid(getuid());
+        home = pw && pw->pw_dir ? pw->pw_dir : "";
+    }
+    copy = dup_str(path && *path ? path : "/usr/local/bin:/usr/bin:/bin");
+    for (d = strtok_r(copy, ":", &save); d; d = strtok_r(NULL, ":", &save)) text_add(&dirs, "%s\n", *d ? d : ".");
+    free(copy);
+    for (i = 0; i < sizeof PLACES / sizeof PLACES[0]; i++) {
+        char pattern[PATH_MAX];
+        glob_t g;
+        size_t k;
+        snprintf(pattern, sizeof pattern, "%s%s", PLACES[i][0] == '~' ? home : "", PLACES[i] + (PLACES[i][0] == '~'));
+        if (PLACES[i][0] == '~' && !*home) continue;
+        if (glob(pattern, GLOB_ONLYDIR, NULL, &g) == 0)
+            for (k = 0; k < g.gl_pathc; k++) text_add(&dirs, "%s\n", g.gl_pathv[k]);
+        globfree(&g);
+    }
+    for (d = dirs.s; d && *d && !found;) {
+        char *e = strchr(d, '\n');
+        int minor;
+        *e = '\0';
+        for (minor = -1; minor <= MAX_MINOR - MIN_MINOR && !found; minor++) {
+            char exe[PATH_MAX + 32];
+            if (minor < 0) snprintf(exe, sizeof exe, "%s/python3", d);
+            else snprintf(exe, sizeof exe, "%s/python3.%d", d, MAX_MINOR - minor);
+            found = try_executable(s, exe) == 0;
+        }
+        d = e + 1;
+    }
+    free(dirs.s);
+    if (!found && !s->seen.n) text_add(&s->tried, "python3 on PATH and in the usual places (none); ");
+    return found ? 0 : -1;
 }
 
 /* Make sure py.* works and an interpreter runs; on failure, `py_failure` says why. */
 static int ensure_python(const char *resources)
 {
-    Text tried = {0};
-    Candidate c;
-    char why[1024], probe[PATH_MAX + 64], record[PATH_MAX + 64];
-    const char *explicit_setting = getenv(PYTHON_ENV);
-    int ok = -1;
-    void *sym;
+    Search s;
+    char record_path[PATH_MAX + 64], carried[PATH_MAX], version[16];
+    char *record = NULL, *requires = NULL, *r, *w;
+    const char *setting = getenv(PYTHON_ENV);
+    int ok = -1, started_carried = 0;
 
     pthread_mutex_lock(&py_lock);
     if (py_ready) {
         pthread_mutex_unlock(&py_lock);
         return 0;
     }
-    snprintf(probe, sizeof probe, "%s/%s", resources, PROBE_FILE);
-    snprintf(record, sizeof record, "%s/%s", resources, RECORD_FILE);
+    memset(&s, 0, sizeof s);
+    s.resources = resources;
+    snprintf(s.probe, sizeof s.probe, "%s/%s", resources, PROBE_FILE);
+    snprintf(s.requires_path, sizeof s.requires_path, "%s/%s", resources, REQUIRES_FILE);
+    snprintf(record_path, sizeof record_path, "%s/%s", resources, RECORD_FILE);
+    record = read_file(record_path, 1 << 16);
+    record_value(record, "carried", carried, sizeof carried);
+    record_value(record, "python", version, sizeof version);
+    requires = read_file(s.requires_path, 1 << 16);
+    if (!requires) requires = dup_str("");
+    for (r = w = requires; requires && *r; r++) /* no '\r', no blank line */
+        if (*r != '\r' && !(*r == '\n' && (w == requires || w[-1] == '\n'))) *w++ = *r;
+    if (requires) *w = '\0';
+    s.requires = requires ? requires : "";
 
-    /* 1. an interpreter that runs in this process already (a Python host) */
-    sym = dlsym(RTLD_DEFAULT, "Py_IsInitialized");
-    if (sym) {
-        Dl_info info;
-        const char *where = dladdr(sym, &info) && info.dli_fname ? info.dli_fname : "the process";
-        if (resolve(RTLD_DEFAULT, why, sizeof why) == 0 && version_minor(py.GetVersion()) >= MIN_MINOR) {
-            if (py.IsInitialized()) {
-                snprintf(py_origin, sizeof py_origin, "the running interpreter (%s)", where);
-                ok = 0;
-                goto out;
-            }
-            /* libpython is loaded (LD_PRELOAD, or a host linked it) but not started: start it */
-            memset(&c, 0, sizeof c);
-            if (candidate_from_library(&c, where, why, sizeof why) == 0 && start_candidate(&c, why, sizeof why) == 0) {
-                snprintf(py_origin, sizeof py_origin, "%s, loaded before the FMU", where);
-                free(c.sites.s);
-                ok = 0;
-                goto out;
-            }
-            free(c.sites.s);
-            text_add(&tried, "the libpython already in the process, %s (%s)", where, why);
-            goto out; /* another libpython cannot be loaded beside it */
-        }
-        text_add(&tried, "the Python in the process, %s (%s); ", where,
-                 sym && py.GetVersion ? py.GetVersion() : why);
+    ok = from_process(&s);
+    if (ok <= 0) goto out; /* the process has a Python: only it can serve */
+    if (setting && *setting) {
+        ok = from_setting(&s, setting);
         goto out;
     }
-
-    /* 2. the explicit setting */
-    if (explicit_setting && *explicit_setting) {
-        memset(&c, 0, sizeof c);
-        if (strstr(explicit_setting, "libpython") && strstr(explicit_setting, ".so")) {
-            if (candidate_from_library(&c, explicit_setting, why, sizeof why) == 0 &&
-                !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0)
-                ok = 0;
-        } else if (probe_executable(explicit_setting, probe, &c, why, sizeof why) == 0 &&
-                   !candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0) {
-            ok = 0;
-        }
-        free(c.sites.s);
-        if (ok == 0) {
-            snprintf(py_origin, sizeof py_origin, "%s=%s", PYTHON_ENV, explicit_setting);
-            goto out;
-        }
-        text_add(&tried, "%s=%s (%s)", PYTHON_ENV, explicit_setting, why);
-        goto out; /* an explicit setting is not second-guessed */
+    text_add(&s.tried, "%s (not set); ", PYTHON_ENV);
+    if (*carried && (ok = from_carried(&s, carried, version)) == 0) {
+        started_carried = 1;
+        goto out;
     }
-    text_add(&tried, "%s (not set); ", PYTHON_ENV);
-
-    /* 3. the interpreter that built the FMU */
-    {
-        char *text = read_file(record, 1 << 16);
-        memset(&c, 0, sizeof c);
-        if (!text) {
-            text_add(&tried, "the build's interpreter (no %s); ", RECORD_FILE);
-        } else {
-            parse_record(&c, text);
-            free(text);
-            if (!candidate_problem(&c, why, sizeof why) && start_candidate(&c, why, sizeof why) == 0) {
-                snprintf(py_origin, sizeof py_origin, "the build's interpreter %s", c.executable);
-                free(c.sites.s);
-                ok = 0;
-                goto out;
-            }
-            text_add(&tried, "the build's interpreter %s (%s); ", *c.executable ? c.executable : "?", why);
-        }
-        free(c.sites.s);
-    }
-
-    /* 4. python3 on PATH, with numpy */
-    {
-        const char *path = getenv("PATH");
-        char *copy = dup_str(path && *path ? path : "/usr/local/bin:/usr/bin:/bin"), *dir, *save = NULL;
-        int found = 0;
-        for (dir = strtok_r(copy, ":", &save); dir; dir = strtok_r(NULL, ":", &save)) {
-            char exe[PATH_MAX + 16];
-            snprintf(exe, sizeof exe, "%s/python3", *dir ? dir : ".");
-            if (access(exe, X_OK) != 0) continue;
-            found = 1;
-            memset(&c, 0, sizeof c);
-            if (probe_executable(exe, probe, &c, why, sizeof why) == 0 && !candidate_problem(&c, why, sizeof why) &&
-                start_candidate(&c, why, sizeof why) == 0) {
-                snprintf(py_origin, sizeof py_origin, "%s on PATH", exe);
-                free(c.sites.s);
-                ok = 0;
-                break;
-            }
-            free(c.sites.s);
-            text_add(&tried, "%s on PATH (%s); ", exe, why);
-        }
-        if (!found) text_add(&tried, "python3 on PATH (none); ");
-        free(copy);
-    }
+    ok = from_machine(&s);
 out:
     if (ok == 0) {
         py_ready = 1;
+        if (*carried && !started_carried && strncmp(py.GetVersion(), version, strlen(version)) == 0 &&
+            py.GetVersion()[strlen(version)] == '.') {
+            /* another interpreter of the carried one's version (another self-contained FMU's, say):
+             * what this FMU's slave imports is there in any case */
+            char lib[PATH_MAX + 64], home[PATH_MAX + 64], both[2 * PATH_MAX + 200];
+            int g;
+            PyObject *res;
+            snprintf(lib, sizeof lib, "%s/%s", resources, carried);
+            carried_home(lib, home, sizeof home);
+            snprintf(both, sizeof both, "%s/lib/python3%d.zip\n%s/lib/python%s/lib-dynload", home,
+                     version_minor(version), home, version);
+            g = py.GILEnsure();
+            res = helper_call("add_paths", tuple_of(1, lines_list(both)));
+            if (!res) py.ErrClear();
+            XDECREF(res);
+            py.GILRelease(g);
+        }
     } else {
+        Text shown = {0}; /* the required modules as a list: "numpy, scipy" */
+        for (r = requires; r && *r; r++) {
+            if (*r != '\n') text_add(&shown, "%c", *r);
+            else if (r[1]) text_add(&shown, ", ");
+        }
         snprintf(py_failure, sizeof py_failure,
-                 "no usable Python found (CPython >= 3.%d with a shared libpython and numpy). Tried: %s. "
-                 "Set %s to a python3 executable or a libpython3.x.so that has numpy.",
-                 MIN_MINOR, tried.s ? tried.s : "nothing", PYTHON_ENV);
-        /* "; " before ". " reads badly */
+                 "no usable Python found (the FMU needs CPython >= 3.%d with its shared libpython%s%s). Tried: %s. "
+                 "Set %s to a python3 executable or a libpython3.x.so%s%s, or use the self-contained FMU "
+                 "(suspension build-fmus --self-contained), which carries its Python.",
+                 MIN_MINOR, shown.n ? " and " : "", shown.n ? shown.s : "", s.tried.s ? s.tried.s : "nothing",
+                 PYTHON_ENV, shown.n ? " that has " : "", shown.n ? shown.s : "");
+        free(shown.s);
         {
-            char *bad = strstr(py_failure, "; . ");
+            char *bad = strstr(py_failure, "; . "); /* "; " before ". " reads badly */
             if (bad) memmove(bad, bad + 2, strlen(bad + 2) + 1);
         }
     }
-    free(tried.s);
+    free(s.tried.s);
+    free(s.seen.s);
+    free(record);
+    free(requires);
     pthread_mutex_unlock(&py_lock);
     return ok;
 }
@@ -852,9 +1143,15 @@ struct Instance {
     State *states;
     char **strings; /* what the last fmi2GetString returned */
     size_t n_strings;
-    double last_time;
     int visible;
+    int terminated; /* fmi2Terminate answered */
+    int closed;     /* its Python objects were released at the interpreter's exit (release_all) */
+    Instance *next_live;
 };
+
+/* Every instance of this library that Python objects hang on, for the interpreter's exit. */
+static pthread_mutex_t live_lock = PTHREAD_MUTEX_INITIALIZER;
+static Instance *live = NULL;
 
 static const char *status_category(fmi2Status s)
 {
@@ -963,6 +1260,57 @@ static int python_alive(void)
     return 1;
 }
 
+/* A Python host that ends without freeing its instances (a script that keeps its libcosim
+ * execution to the end) frees them only after its interpreter has shut down. While instances of
+ * this library live, Python's atexit holds release_all: it terminates each instance the host has
+ * not terminated and releases its Python objects while the interpreter is still whole; the
+ * host's late fmi2Terminate then answers fmi2OK and its fmi2FreeInstance frees the rest, without
+ * a word. Unregistered when the last instance is freed, so that the library may be unloaded. */
+static void release_python(Instance *in, int terminate);
+
+static PyObject *release_all(PyObject *self, PyObject *unused)
+{
+    Instance *in;
+    (void)self;
+    (void)unused;
+    pthread_mutex_lock(&live_lock);
+    for (in = live; in; in = in->next_live) release_python(in, 1);
+    pthread_mutex_unlock(&live_lock);
+    py.IncRef(py.None);
+    return py.None;
+}
+
+/* PyMethodDef of the stable ABI */
+static struct {
+    const char *name;
+    PyObject *(*meth)(PyObject *, PyObject *);
+    int flags;
+    const char *doc;
+} RELEASE_ALL_DEF = {"release_fmu_instances", release_all, 0x0004 /* METH_NOARGS */, NULL};
+static PyObject *release_all_fn = NULL; /* registered with atexit while `live` is not empty */
+
+/* (Un)register release_all with atexit. GIL held. */
+static void hook_exit(int on)
+{
+    PyObject *res;
+    if (on == (release_all_fn != NULL)) return;
+    if (on) {
+        release_all_fn = py.CFunctionNewEx ? py.CFunctionNewEx((void *)&RELEASE_ALL_DEF, NULL, NULL) : NULL;
+        if (!release_all_fn) {
+            if (py.ErrOccurred()) py.ErrClear();
+            return;
+        }
+    }
+    py.IncRef(release_all_fn);
+    res = helper_call("at_exit", tuple_of(2, release_all_fn, py.BoolFromLong(on)));
+    if (!res) py.ErrClear();
+    XDECREF(res);
+    if (!on) {
+        py.DecRef(release_all_fn);
+        release_all_fn = NULL;
+    }
+}
+
 static Instance *checked(fmi2Component c, const char *call)
 {
     Instance *in = (Instance *)c;
@@ -988,7 +1336,7 @@ static fmi2Status finish_call(Instance *in, fmi2Status status)
     int gil_;                                                                                        \
     fmi2Status status_ = fmi2OK;                                                                     \
     if (!in) return fmi2Error;                                                                       \
-    if (in->broken || !python_alive()) {                                                             \
+    if (in->broken || in->closed || !python_alive()) {                                               \
         logf_(in, fmi2Error, "%s: %s: %s", in->name, call, in->broken ?                              \
               "the instance cannot go on after an earlier fatal error" :                             \
               "the process's Python interpreter has been shut down");                                \
@@ -1107,6 +1455,34 @@ static void free_categories(Instance *in)
     in->n_categories = 0;
 }
 
+/* Terminate the slave where the host has not (with `terminate`), then release every Python
+ * object of the instance: later calls find it closed. GIL held. */
+static void release_python(Instance *in, int terminate)
+{
+    State *s;
+    if (in->closed) return;
+    if (terminate && in->slave && !in->terminated && !in->broken) {
+        PyObject *res;
+        in->logged = fmi2OK;
+        res = call_method(in, in->slave, "terminate", py.TupleNew(0), "fmi2Terminate (at the interpreter's exit)");
+        XDECREF(res);
+        in->terminated = 1;
+    }
+    if (in->slave) drain(in);
+    for (s = in->states; s; s = s->next) {
+        XDECREF(s->obj);
+        XDECREF(s->bytes);
+        s->obj = s->bytes = NULL;
+    }
+    XDECREF(in->slave); XDECREF(in->queue); XDECREF(in->port); XDECREF(in->cls);
+    in->slave = in->queue = in->port = in->cls = NULL;
+    in->c_set_real = NULL;
+    in->c_get_real = NULL;
+    in->c_do_step = NULL;
+    in->c_sync = NULL;
+    in->closed = 1;
+}
+
 static void free_instance(Instance *in)
 {
     free_strings(in);
@@ -1166,13 +1542,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
     snprintf(file, sizeof file, "%s/%s", path, RECORD_FILE);
     record = read_file(file, 1 << 16);
     if (record) {
-        Candidate rec;
-        memset(&rec, 0, sizeof rec);
-        parse_record(&rec, record);
-        free(rec.sites.s);
-        if (*rec.guid && (!fmuGUID || strcmp(rec.guid, fmuGUID) != 0)) {
+        char guid[128];
+        record_value(record, "guid", guid, sizeof guid);
+        if (*guid && (!fmuGUID || strcmp(guid, fmuGUID) != 0)) {
             logf_(in, fmi2Error, "%s: fmi2Instantiate: fmuGUID '%s' is not this FMU's guid %s (a modelDescription.xml of "
-                  "another build?)", in->name, fmuGUID ? fmuGUID : "(NULL)", rec.guid);
+                  "another build?)", in->name, fmuGUID ? fmuGUID : "(NULL)", guid);
             goto fail;
         }
     }
@@ -1204,6 +1578,11 @@ EXPORT fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, 
         py.GILRelease(gil);
         goto fail;
     }
+    pthread_mutex_lock(&live_lock);
+    in->next_live = live;
+    live = in;
+    hook_exit(1);
+    pthread_mutex_unlock(&live_lock);
     py.GILRelease(gil);
     free(module);
     free(record);
@@ -1217,28 +1596,32 @@ fail:
 
 EXPORT void fmi2FreeInstance(fmi2Component c)
 {
-    Instance *in = checked(c, "fmi2FreeInstance");
+    Instance *in = checked(c, "fmi2FreeInstance"), **link;
     int gil = 0, alive;
     State *s;
     if (!in) return;
     alive = python_alive(); /* else the Python objects are left to the dead interpreter */
-    if (alive) gil = py.GILEnsure();
+    if (alive) gil = py.GILEnsure(); /* before live_lock, as release_all has them */
+    pthread_mutex_lock(&live_lock);
+    for (link = &live; *link; link = &(*link)->next_live) {
+        if (*link == in) {
+            *link = in->next_live;
+            break;
+        }
+    }
+    if (alive) {
+        release_python(in, 0);
+        if (!live) hook_exit(0);
+    }
+    pthread_mutex_unlock(&live_lock);
+    if (alive) py.GILRelease(gil);
     for (s = in->states; s;) {
         State *next = s->next;
-        if (alive) {
-            XDECREF(s->obj);
-            XDECREF(s->bytes);
-        }
         s->magic = 0;
         free(s);
         s = next;
     }
     in->states = NULL;
-    if (alive) {
-        if (in->slave) drain(in);
-        XDECREF(in->slave); XDECREF(in->queue); XDECREF(in->port); XDECREF(in->cls);
-        py.GILRelease(gil);
-    }
     free_instance(in);
 }
 
@@ -1271,7 +1654,6 @@ EXPORT fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean toleranceDefi
                       "fmi2SetupExperiment");
     if (!res) status_ = fmi2Error;
     XDECREF(res);
-    in->last_time = startTime;
     END();
 }
 
@@ -1295,7 +1677,16 @@ EXPORT fmi2Status fmi2ExitInitializationMode(fmi2Component c)
     return simple_call(c, "fmi2ExitInitializationMode", "exit_initialization_mode");
 }
 
-EXPORT fmi2Status fmi2Terminate(fmi2Component c) { return simple_call(c, "fmi2Terminate", "terminate"); }
+EXPORT fmi2Status fmi2Terminate(fmi2Component c)
+{
+    Instance *in = checked(c, "fmi2Terminate");
+    fmi2Status status;
+    if (in && !in->broken && (in->closed || !python_alive()))
+        return fmi2OK; /* terminated at the interpreter's exit (release_all), or nothing is left to end */
+    status = simple_call(c, "fmi2Terminate", "terminate");
+    if (in && status <= fmi2Warning) in->terminated = 1;
+    return status;
+}
 
 EXPORT fmi2Status fmi2Reset(fmi2Component c)
 {
@@ -1306,6 +1697,7 @@ EXPORT fmi2Status fmi2Reset(fmi2Component c)
         py.GILRelease(gil_);
         return fmi2Fatal;
     }
+    in->terminated = 0;
     END();
 }
 
@@ -1509,8 +1901,6 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
         drain(in);
         in->logged = in->logged == fmi2Fatal ? fmi2Fatal : fmi2OK;
         status_ = fmi2Discard;
-    } else {
-        in->last_time = currentCommunicationPoint + communicationStepSize;
     }
     END();
 }
@@ -1541,12 +1931,29 @@ EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Sta
 
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
-    Instance *in = checked(c, "fmi2GetRealStatus");
-    if (in && s == fmi2LastSuccessfulTime && value) {
-        *value = in->last_time;
-        return fmi2OK;
+    PyObject *t;
+    double when;
+    if (s != fmi2LastSuccessfulTime || !value)
+        return not_supported(c, "fmi2GetRealStatus", value ? "only fmi2LastSuccessfulTime" : "value is NULL");
+    {
+        BEGIN("fmi2GetRealStatus");
+        /* where the next step must start: the port's time, as fmi2SetFMUstate and fmi2Reset leave it */
+        t = in->port && in->port != py.None ? py.GetAttrString(in->port, "t_next") : NULL;
+        when = t ? py.FloatAsDouble(t) : 0.0;
+        XDECREF(t);
+        if (!t || py.ErrOccurred()) {
+            if (py.ErrOccurred()) py.ErrClear();
+            logf_(in, fmi2Error, "%s: fmi2GetRealStatus: the slave has no port time to answer with", in->name);
+            status_ = fmi2Error;
+        } else if (when != when) {
+            logf_(in, fmi2Error, "%s: fmi2GetRealStatus: no time yet (fmi2SetupExperiment has not been called)",
+                  in->name);
+            status_ = fmi2Error;
+        } else {
+            *value = when;
+        }
+        END();
     }
-    return not_supported(c, "fmi2GetRealStatus", "only fmi2LastSuccessfulTime");
 }
 
 EXPORT fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *value)

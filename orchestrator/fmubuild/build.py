@@ -20,7 +20,13 @@ What an FMU carries is derived from its slave script, not from a hand list:
   results are the same. Without Cython or a C compiler the build warns and the FMUs run
   their plain modules.
 * the bundle's own FMI runtime replaces pythonfmu's linux64 binary where a C compiler is at
-  hand (:mod:`.runtime`), and the FMU's documentation is generated (:mod:`.documentation`);
+  hand (:mod:`.runtime`; the model description then says ``needsExecutionTool="false"``: the
+  binary finds its Python itself), and the FMU's documentation is generated (:mod:`.documentation`);
+* no path of the build machine goes into an FMU: the compiled modules are linked without a run
+  path and compiled with the staging folder mapped away (``-ffile-prefix-map``), the pycs name
+  their sources relative to ``resources/``, the runtime's record holds no path;
+* ``--self-contained`` (:mod:`.selfcontained`) adds the building interpreter to each FMU, so that
+  it runs where no Python is installed;
 * :mod:`.freshness` compares a built FMU with what a build from the current sources would
   bundle (:func:`~orchestrator.fmubuild.freshness.stale_files`) and lists its foreign imports.
 """
@@ -41,14 +47,17 @@ from pathlib import Path
 from fmu_glue.declarations import CAPABILITIES
 
 from .runtime import (  # noqa: F401 - the runtime's names, also the build's
+    RECORD,
+    REQUIRES,
     RUNTIME_CFLAGS,
     RUNTIME_DIR,
     RUNTIME_PROBE,
     RUNTIME_SOURCE,
-    build_python_record,
     carries_runtime,
+    fmu_record,
     install_runtime,
     pythonfmu_binary,
+    required_modules,
     runtime_binary,
     runtime_problem,
     runtime_version,
@@ -234,8 +243,9 @@ def fmu_path(model: str, dest: Path | None = None) -> Path:
     return (dest or ROOT / "fmus") / f"{model}.fmu"
 
 
-def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
-    """Rebuild every FMU of :data:`SLAVES` into ``dest`` (default ``fmus/``)."""
+def build_all(dest: Path | None = None, root: Path = ROOT, self_contained: bool = False) -> list[Path]:
+    """Rebuild every FMU of :data:`SLAVES` into ``dest`` (default ``fmus/``); with ``self_contained``
+    each carries the building interpreter (:func:`~orchestrator.fmubuild.selfcontained.make_self_contained`)."""
     problem = native_toolchain_problem()
     if problem:
         print(f"warning: {problem}: the FMUs carry their plain Python model modules only (slower, same results)",
@@ -244,7 +254,18 @@ def build_all(dest: Path | None = None, root: Path = ROOT) -> list[Path]:
     if runtime:
         print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (docs/hosts.md, \"Which runtime\")",
               file=sys.stderr)
-    return [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
+    if self_contained:
+        from .selfcontained import self_contained_problem
+
+        why = self_contained_problem()
+        if why:
+            raise BuildError(f"--self-contained: {why}")
+    built = [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
+    if self_contained:
+        from .selfcontained import make_self_contained
+
+        built = [make_self_contained(fmu, fmu) for fmu in built]
+    return built
 
 
 def native_toolchain_problem() -> str | None:
@@ -284,15 +305,18 @@ def build_one(slave: SlaveScript, dest: Path | None = None, root: Path = ROOT, n
         if bundle.native and native:
             compile_native(bundle, stage, Path(tmp) / "native")
         partial = Path(tmp) / target.name  # written whole, then moved: never a torn FMU in dest
+        runtime = runtime_binary()
+        # the bundle's runtime finds a Python itself: the FMU needs no tool beside it (pythonfmu's
+        # binary needs its host's interpreter set up, pythonfmu's default)
+        options = {**CAPABILITIES, "needsExecutionTool": runtime is None}
         proc = subprocess.run([sys.executable, "-I", "-c", _BUILD, str(stage / f"{bundle.module}.py"),
-                               str(stage / bundle.private), str(partial), json.dumps(CAPABILITIES)],
+                               str(stage / bundle.private), str(partial), json.dumps(options)],
                               capture_output=True, text=True, cwd=tmp)
         if proc.returncode != 0 or not partial.is_file():
             raise BuildError(f"pythonfmu could not build {slave.model}:\n{proc.stderr.strip()}")
         from orchestrator.fmubuild.documentation import add_documentation  # documentation/ and model.png, generated
 
         add_documentation(partial, slave.script, slave.model, root, _digest_of(bundle))
-        runtime = runtime_binary()
         if runtime is not None:
             install_runtime(partial, slave.model, runtime)
         from orchestrator.fmubuild.bytecode import add_bytecode  # loading the FMU compiles nothing
@@ -352,22 +376,33 @@ def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
     return built
 
 
-# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info.
+# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info, no path of
+# the build machine: the staging folder mapped to ".", the interpreter's run path (a pyenv or
+# conda Python links its extensions with -Wl,-rpath,<its lib>) left out of the link.
 _COMPILE = """
 import json, os, sys, sysconfig
 from setuptools import Extension, setup
+from setuptools.command.build_ext import build_ext
 import Cython
 from Cython.Build import cythonize
 stage, out, tmp, api, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
-flags = [] if os.name == "nt" else ["-g0", "-O2"]
+flags = [] if os.name == "nt" else ["-g0", "-O2", "-ffile-prefix-map=" + stage + "=.",
+                                    "-ffile-prefix-map=" + tmp + "=."]
+class build_ext_here(build_ext):
+    def build_extensions(self):
+        link = getattr(self.compiler, "linker_so", None)
+        if link:
+            self.compiler.linker_so = [a for a in link if not a.startswith(("-Wl,-rpath", "-Wl,-R"))]
+        super().build_extensions()
 sources = {n: os.path.join(*n.split(".")) + ".py" for n in names}
 for limited in (False, True):  # this interpreter's own ABI, then abi3 (the same C, another macro)
     exts = [Extension(n, [src], define_macros=[("Py_LIMITED_API", api)] if limited else [], py_limited_api=limited,
                       extra_compile_args=flags) for n, src in sources.items()]
     exts = cythonize(exts, language_level=3, quiet=True, build_dir=os.path.join(tmp, "c"),
                      compiler_directives={"embedsignature": False})  # Python semantics: bounds, wraparound, division
-    setup(name="native", ext_modules=exts, script_args=["-q", "build_ext", "--build-lib", out, "--build-temp",
-                                                        os.path.join(tmp, "abi3" if limited else "own")])
+    setup(name="native", ext_modules=exts, cmdclass={"build_ext": build_ext_here},
+          script_args=["-q", "build_ext", "--build-lib", out, "--build-temp",
+                       os.path.join(tmp, "abi3" if limited else "own")])
 print(json.dumps({"cython": Cython.__version__, "built_with_python": sys.version.split()[0],
                   "platform": sysconfig.get_platform()}))
 """

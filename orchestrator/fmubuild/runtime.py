@@ -1,12 +1,19 @@
 """The bundle's own FMI 2.0 runtime (``fmu_glue/fmi2_runtime.c``) in the FMUs: compiled once per
 build where a C compiler is at hand (linux64), put in place of pythonfmu's linux64 binary with the
-probe it runs and the building interpreter's record, recognised in a built FMU
+probe it runs on a candidate Python and the FMU's record, recognised in a built FMU
 (:func:`carries_runtime`), and swapped back for pythonfmu's binary to compare the two
 (:func:`with_pythonfmu_binary`). :mod:`.build` calls it.
+
+The record holds no path of the build machine: ``resources/native-runtime/build.txt`` says the
+FMU's guid and the building Python's version (``python=3.11``; a self-contained FMU adds
+``carried=``, the place of its libpython in ``resources/``), and ``requires.txt`` the modules
+beyond the standard library that the FMU's Python code imports (:func:`required_modules`), one a
+line, which the runtime asks a candidate interpreter for.
 """
 
 from __future__ import annotations
 
+import ast
 import hashlib
 import re
 import shutil
@@ -26,8 +33,11 @@ class RuntimeBuildError(RuntimeError):
 #: The FMI 2.0 runtime in C that replaces pythonfmu's linux64 binary, and the probe it runs on a Python.
 RUNTIME_SOURCE = ROOT / "fmu_glue" / "fmi2_runtime.c"
 RUNTIME_PROBE = ROOT / "fmu_glue" / "python_probe.py"
-#: Folder in an FMU's ``resources/`` with the probe and the record of the building interpreter.
+#: Folder in an FMU's ``resources/`` with the probe, the FMU's record and what it requires of a Python.
 RUNTIME_DIR = "native-runtime"
+#: The record (``guid=``, ``python=``, ``carried=``) and the required modules, inside ``resources/``.
+RECORD = f"{RUNTIME_DIR}/build.txt"
+REQUIRES = f"{RUNTIME_DIR}/requires.txt"
 #: What the runtime's binary carries to say which source it was compiled from.
 RUNTIME_MARK = b"suspension-fmi2-runtime "
 _RUNTIME: dict[str, bytes | None] = {}
@@ -77,23 +87,44 @@ def _compile_runtime(version: str) -> bytes | None:
         return out.read_bytes()
 
 
-def build_python_record() -> str:
-    """``KEY=VALUE`` lines on the building interpreter (:data:`RUNTIME_PROBE` run by it)."""
-    proc = subprocess.run([sys.executable, str(RUNTIME_PROBE)], capture_output=True, text=True)
-    if proc.returncode != 0:
-        raise RuntimeBuildError(f"{RUNTIME_PROBE.name} failed under {sys.executable}:\n{proc.stderr.strip()}")
-    return proc.stdout
+def fmu_record(guid: str, carried: str = "") -> str:
+    """The FMU's ``build.txt``: its guid, the building Python's ``X.Y`` and, for a self-contained
+    FMU, where its libpython lies inside ``resources/``."""
+    lines = [f"guid={guid}", "python={}.{}".format(*sys.version_info[:2])]
+    return "\n".join([*lines, *([f"carried={carried}"] if carried else [])]) + "\n"
+
+
+def required_modules(files: dict[str, bytes]) -> list[str]:
+    """The top-level modules that the Python files ``files`` (path in ``resources/`` -> bytes: the
+    slave module, its private package, pythonfmu's copy) import and that are neither in the
+    standard library nor among the files themselves: what a Python must have to run the FMU."""
+    local = {rel.split("/")[0].removesuffix(".py") for rel in files}
+    found: set[str] = set()
+    for rel, data in files.items():
+        if not rel.endswith(".py") or rel.startswith(f"{RUNTIME_DIR}/"):
+            continue
+        for node in ast.walk(ast.parse(data, rel)):
+            if isinstance(node, ast.Import):
+                names = [a.name for a in node.names]
+            elif isinstance(node, ast.ImportFrom) and not node.level:
+                names = [node.module or ""]
+            else:
+                continue
+            found.update(n.split(".")[0] for n in names)
+    return sorted(n for n in found - local - set(sys.stdlib_module_names) - {"__future__", ""})
 
 
 def install_runtime(fmu: Path, model: str, binary: bytes) -> None:
     """Put the runtime in place of pythonfmu's linux64 binary in ``fmu`` (rewritten whole), with
-    the probe and the building interpreter's record (and the FMU's guid) in ``resources/``."""
+    the probe, the FMU's record and its required modules in ``resources/``."""
     with zipfile.ZipFile(fmu) as z:
         entries = [(info, z.read(info)) for info in z.infolist()]
         guid = re.search(rb'\sguid="([^"]*)"', z.read("modelDescription.xml")).group(1).decode()
-    record = f"guid={guid}\n{build_python_record()}".encode()
+    python = {info.filename[len("resources/"):]: data for info, data in entries
+              if info.filename.startswith("resources/") and info.filename.endswith(".py")}
+    requires = "".join(f"{m}\n" for m in required_modules(python))
     so = f"binaries/linux64/{model}.so"
-    extra = {f"resources/{RUNTIME_DIR}/build.txt": record,
+    extra = {f"resources/{RECORD}": fmu_record(guid).encode(), f"resources/{REQUIRES}": requires.encode(),
              f"resources/{RUNTIME_DIR}/python-probe.py": RUNTIME_PROBE.read_bytes()}
     partial = fmu.with_suffix(".runtime")
     with zipfile.ZipFile(partial, "w", zipfile.ZIP_DEFLATED) as out:
