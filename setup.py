@@ -1,4 +1,5 @@
-"""The build's one hook: the committed FMUs of ``fmus/`` become package data of ``orchestrator``.
+"""The build's two hooks: the committed FMUs of ``fmus/`` become package data of ``orchestrator``,
+and the compiled extension names no folder of the build machine.
 
 Everything else about the build is in ``pyproject.toml``. ``fmus/`` stays at the top of the
 repository (hosts and users take the FMUs from there); in a wheel (``pip install .``,
@@ -11,6 +12,7 @@ the sdist, so that a wheel built from the sdist carries them too.
 from pathlib import Path
 
 from setuptools import setup
+from setuptools.command.build_ext import build_ext
 from setuptools.command.build_py import build_py
 
 FMU_SOURCE = "fmus"  # folder of the repository, relative to this file
@@ -35,4 +37,20 @@ class build_py_with_fmus(build_py):
         return [(FMU_PACKAGE, str(source), str(Path(self.build_lib, FMU_PACKAGE, "fmus")), fmus)]
 
 
-setup(cmdclass={"build_py": build_py_with_fmus})
+class build_ext_relocatable(build_ext):
+    """``build_ext`` whose binaries hold no path of the build machine: no run path (a pyenv or conda
+    interpreter links its extensions with ``-Wl,-rpath,<its lib>``), no debug information (its
+    compiler flags may say ``-g``: the source and include folders), the checkout mapped to ``.``."""
+
+    def build_extensions(self):
+        link = getattr(self.compiler, "linker_so", None)
+        if link:
+            self.compiler.linker_so = [a for a in link if not a.startswith(("-Wl,-rpath", "-Wl,-R"))]
+        if self.compiler.compiler_type == "unix":
+            for ext in self.extensions:
+                ext.extra_compile_args = [*ext.extra_compile_args, "-g0",
+                                          f"-ffile-prefix-map={Path(__file__).resolve().parent}=."]
+        super().build_extensions()
+
+
+setup(cmdclass={"build_py": build_py_with_fmus, "build_ext": build_ext_relocatable})

@@ -7,17 +7,30 @@
  * Python.  The library links no libpython.  It resolves the functions of CPython's
  * stable ABI that it uses with dlsym at run time, so any CPython from 3.10 on serves:
  *   1. an interpreter already running in the process (fmpy, libcosimpy, ecospy):
- *      the runtime joins it and takes the GIL for every call;
+ *      the runtime joins it and takes the GIL for every call; when the process has a
+ *      Python that cannot serve (older than 3.10, or lacking a module the FMU needs),
+ *      no other can be loaded beside it: fmi2Instantiate says so;
  *   2. else the one named by $SUSPENSION_FMU_PYTHON (a python3 executable or a
- *      libpython3.x.so);
- *   3. else the interpreter that built the FMU (resources/native-runtime/build.txt);
- *   4. else the first python3 on PATH that has numpy.
- * A libpython found in 2-4 is loaded with RTLD_GLOBAL (numpy's extension modules
- * resolve their Python symbols there), initialised once without signal handlers,
- * given the candidate's site-packages, and never finalised (an interpreter cannot
- * be shut down safely while other libraries of the process may hold its objects).
- * When none works, fmi2Instantiate returns NULL and logs one message naming what
- * it tried and the variable to set, whatever loggingOn says.
+ *      libpython3.x.so), not second-guessed;
+ *   3. else, in a self-contained FMU, the interpreter it carries (build.txt's carried=:
+ *      resources/python/lib/libpython3.x.so.1.0, its standard library beside it),
+ *      started isolated: its own home, no site, no environment variable, no user folder;
+ *   4. else python3, python3.14 ... python3.10 in each folder of PATH, then in the usual
+ *      places (/usr/local/bin, /usr/bin, /opt/<x>/bin, ~/.pyenv/versions/<x>/bin, ...).
+ * A candidate executable is asked by resources/native-runtime/python-probe.py for its
+ * version, home, shared libpython and whether it can import each module that
+ * resources/native-runtime/requires.txt names (what the FMU's Python code imports beyond
+ * the standard library; empty: nothing more); the FMU holds no path of the build machine.
+ * A libpython found in 2-4 is loaded with RTLD_GLOBAL (extension modules resolve their
+ * Python symbols there), initialised once without signal handlers, given the candidate's
+ * site-packages, and never finalised (an interpreter cannot be shut down safely while other
+ * libraries of the process may hold its objects).  When none works, fmi2Instantiate
+ * returns NULL and logs one message naming each candidate and why, whatever loggingOn says.
+ *
+ * Exit.  In a Python host, the instances still alive when its interpreter exits (a script
+ * that keeps its libcosim execution to the end) are terminated and their Python objects
+ * released by an atexit hook, registered while instances live; the host's late
+ * fmi2Terminate then answers fmi2OK and fmi2FreeInstance frees the rest, quietly.
  *
  * Answers.  Every FMI 2 form of resource URI is accepted (file:///p, file:/p,
  * file://localhost/p, percent-escapes); anything else is a logged error.  Messages
@@ -37,9 +50,9 @@
  * runtime has it store them into the slave's attributes (its fourth entry, sync).
  *
  * Build: cc -std=c99 -O2 -fPIC -shared -fvisibility=hidden -o X.so fmi2_runtime.c -ldl -lpthread
- * (orchestrator/cosim/build.py, which defines FMI2_RUNTIME_VERSION).
+ * (orchestrator/fmubuild/runtime.py, which defines FMI2_RUNTIME_VERSION).
  *
- * One file of about 1800 lines on purpose: the binary is one translation unit with every symbol
+ * One file of about 2200 lines on purpose: the binary is one translation unit with every symbol
  * but the FMI functions hidden, compiled by a user's `suspension build-fmus` with one cc call
  * and no build system; its sections (types, Python discovery, the helpers in Python, the FMI
  * functions) follow each other in that order.
@@ -1268,6 +1281,8 @@ static int python_alive(void)
  * a word. Unregistered when the last instance is freed, so that the library may be unloaded. */
 static void release_python(Instance *in, int terminate);
 
+static PyObject *release_all_fn = NULL; /* registered with atexit while `live` is not empty */
+
 static PyObject *release_all(PyObject *self, PyObject *unused)
 {
     Instance *in;
@@ -1276,18 +1291,21 @@ static PyObject *release_all(PyObject *self, PyObject *unused)
     pthread_mutex_lock(&live_lock);
     for (in = live; in; in = in->next_live) release_python(in, 1);
     pthread_mutex_unlock(&live_lock);
+    /* done: atexit drops the function right after the call, while this library is still loaded
+     * (a host may unload it later, during the interpreter's finalisation) */
+    XDECREF(release_all_fn);
+    release_all_fn = NULL;
     py.IncRef(py.None);
     return py.None;
 }
 
 /* PyMethodDef of the stable ABI */
-static struct {
+typedef struct {
     const char *name;
     PyObject *(*meth)(PyObject *, PyObject *);
     int flags;
     const char *doc;
-} RELEASE_ALL_DEF = {"release_fmu_instances", release_all, 0x0004 /* METH_NOARGS */, NULL};
-static PyObject *release_all_fn = NULL; /* registered with atexit while `live` is not empty */
+} MethodDef;
 
 /* (Un)register release_all with atexit. GIL held. */
 static void hook_exit(int on)
@@ -1295,7 +1313,15 @@ static void hook_exit(int on)
     PyObject *res;
     if (on == (release_all_fn != NULL)) return;
     if (on) {
-        release_all_fn = py.CFunctionNewEx ? py.CFunctionNewEx((void *)&RELEASE_ALL_DEF, NULL, NULL) : NULL;
+        /* the definition on the heap, never freed: the interpreter's collector reads it for as long
+         * as the function object lives, which may outlast this library */
+        static MethodDef *def = NULL;
+        if (!def && (def = calloc(1, sizeof *def))) {
+            def->name = dup_str("release_fmu_instances");
+            def->meth = release_all;
+            def->flags = 0x0004; /* METH_NOARGS */
+        }
+        release_all_fn = def && def->name && py.CFunctionNewEx ? py.CFunctionNewEx(def, NULL, NULL) : NULL;
         if (!release_all_fn) {
             if (py.ErrOccurred()) py.ErrClear();
             return;

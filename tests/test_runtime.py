@@ -10,6 +10,7 @@ from __future__ import annotations
 import ctypes
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -40,7 +41,7 @@ INPUTS = {
     "AdaptiveSuspensionController": {"x_cw_hat": 0.01, "xd_c_hat": 0.0, "x_wg_hat": 0.0, "xd_w_hat": 0.0,
                                      "F_dyn_hat": 200.0, "v_d_hat": 0.0, "x_cw_meas": 0.01},
 }
-#: ``env -i PATH=/usr/bin:/bin``: on this kind of machine /usr/bin/python3 has no numpy.
+#: ``env -i PATH=/usr/bin:/bin``: what a simulator started from a desktop or a CI job gets.
 BARE = {"PATH": "/usr/bin:/bin"}
 
 
@@ -53,24 +54,12 @@ def foreign(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def unzipped(tmp_path_factory):
-    """Every FMU extracted once: model -> (folder, model description). Where the interpreter that
-    built the FMUs is gone (FMUs built on another machine), the record names this one instead, as a
-    build here would."""
+    """Every committed FMU extracted once, as it is: model -> (folder, model description)."""
     from fmpy import extract, read_model_description
 
-    from orchestrator.fmubuild.build import build_python_record
-
     base = tmp_path_factory.mktemp("unzipped")
-    out = {}
-    for s in SLAVES:
-        folder = Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model)))
-        md = read_model_description(str(FMUS / f"{s.model}.fmu"))
-        record = folder / "resources" / RUNTIME_DIR / "build.txt"
-        exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-        if not exe or not Path(exe[0]).is_file():
-            record.write_text(f"guid={md.guid}\n{build_python_record()}")
-        out[s.model] = (folder, md)
-    return out
+    return {s.model: (Path(extract(str(FMUS / f"{s.model}.fmu"), str(base / s.model))),
+                      read_model_description(str(FMUS / f"{s.model}.fmu"))) for s in SLAVES}
 
 
 def _outputs(md) -> list[str]:
@@ -128,8 +117,8 @@ def test_the_committed_fmus_carry_this_runtime():
 @pytest.mark.slow
 @pytest.mark.parametrize("model", [s.model for s in SLAVES])
 def test_a_c_host_with_an_empty_environment_runs_each_fmu_for_60_s_as_fmpy_does(foreign, unzipped, model):
-    """``env -i PATH=/usr/bin:/bin host ...``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH, and the
-    first python3 on PATH has no numpy; the FMU starts the interpreter that built it. Its
+    """``env -i PATH=/usr/bin:/bin host ...``: no LD_PRELOAD, PYTHONHOME or PYTHONPATH, no record
+    of the build; the FMU finds an interpreter of the machine that has what it requires. Its
     numbers equal fmpy's making the same calls, bit for bit."""
     build, host = foreign
     folder, md = unzipped[model]
@@ -143,40 +132,113 @@ def test_a_c_host_with_an_empty_environment_runs_each_fmu_for_60_s_as_fmpy_does(
     assert np.ptp(ours[:, 1:], axis=0).max() > 0.0  # something moved: not a run of start values
 
 
-def test_without_any_usable_python_instantiate_says_what_it_tried_and_what_to_set(foreign, unzipped, tmp_path):
-    """No build record, and only a numpy-less python3 on PATH: fmi2Instantiate returns NULL and
-    logs one message, even with loggingOn false."""
+def _script(path: Path, text: str) -> Path:
+    path.write_text("#!/bin/sh\n" + text)
+    path.chmod(0o755)
+    return path
+
+
+def test_without_any_usable_python_instantiate_names_each_candidate_and_why(foreign, unzipped, tmp_path):
+    """A copy of the road whose requires.txt names a module no Python has: every candidate is
+    probed for exactly that, and fmi2Instantiate returns NULL with one message (loggingOn false)
+    naming each and why. Then, with the FMU as built, the variable (an executable or a libpython)
+    or a python3 on PATH serves."""
     build, host = foreign
     folder, md = unzipped["RoadProfile"]
     copy = tmp_path / "road"
     shutil.copytree(folder, copy)
-    (copy / "resources" / RUNTIME_DIR / "build.txt").unlink()
-    bare = tmp_path / "bin"  # a python3 without numpy: this interpreter without its site-packages
+    (copy / "resources" / RUNTIME_DIR / "requires.txt").write_text("suspension_absent_module\n")
+    bare = tmp_path / "bin"
     bare.mkdir()
-    (bare / "python3").write_text(f'#!/bin/sh\nexec "{sys.executable}" -S "$@"\n')
-    (bare / "python3").chmod(0o755)
-    proc = _host(build, host, copy, md, 0.01, env={"PATH": str(bare)})
+    _script(bare / "python3", f'exec "{sys.executable}" -S "$@"\n')  # a real CPython, without its site
+    _script(bare / "python3.14", "exit 0\n")  # not a Python at all
+    _script(bare / "python3.13", "echo version=3.9; echo executable=/opt/old/bin/python3.9; echo home=/opt/old\n")
+    _script(bare / "python3.12", "echo version=3.12; echo executable=/usr/bin/python3.12; echo home=/usr\n")
+    home = tmp_path / "home"  # no ~/.pyenv
+    home.mkdir()
+    proc = _host(build, host, copy, md, 0.01, env={"PATH": str(bare), "HOME": str(home)})
     assert proc.returncode == 1, proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("[fmi2Error]")]
     assert len(errors) == 1, proc.stderr
-    assert "no usable Python found" in errors[0] and f"{bare}/python3 on PATH (no numpy)" in errors[0]
-    assert "the build's interpreter (no native-runtime/build.txt)" in errors[0]
-    assert "Set SUSPENSION_FMU_PYTHON to a python3 executable or a libpython3.x.so" in errors[0]
-    # the variable, naming an executable or a libpython, or a python3 with numpy on PATH: each works
+    said = errors[0]
+    assert "no usable Python found (the FMU needs CPython >= 3.10 with its shared libpython and " \
+           "suspension_absent_module)" in said
+    assert "the process (no Python in it); SUSPENSION_FMU_PYTHON (not set); " in said
+    assert f"{bare}/python3 (no suspension_absent_module)" in said
+    assert f"{bare}/python3.14 (it did not run the probe)" in said
+    assert f"{bare}/python3.13 (Python 3.9, older than 3.10)" in said
+    hint = "Debian's package libpython3.12 has it" if Path("/etc/debian_version").is_file() else \
+        "a CPython built with --enable-shared has one"
+    assert f"{bare}/python3.12 (Python 3.12 without its shared libpython3.12: {hint})" in said
+    assert "Set SUSPENSION_FMU_PYTHON to a python3 executable or a libpython3.x.so that has " \
+           "suspension_absent_module, or use the self-contained FMU" in said
+    assert "no numpy" not in said  # said only of an interpreter that lacks numpy, where numpy is required
+    proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": str(bare / "python3")})
+    assert proc.returncode == 1 and f"SUSPENSION_FMU_PYTHON={bare}/python3 (no suspension_absent_module)" \
+        in proc.stderr  # the variable is not second-guessed
+    # the FMU as built: each way to name a Python serves
+    shutil.copy(folder / "resources" / RUNTIME_DIR / "requires.txt", copy / "resources" / RUNTIME_DIR)
     expected = _fmpy_same_calls(folder, md, 0.01, {})
     lib = build.libpython()
-    base_has_numpy = (Path(sys.base_prefix) / "lib" / f"python3.{sys.version_info.minor}" / "site-packages"
-                      / "numpy").is_dir()
-    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"PATH": f"{bare}:{Path(sys.executable).parent}"},
-                *([{"SUSPENSION_FMU_PYTHON": str(lib)}] if base_has_numpy else [])):
-        proc = _host(build, host, copy, md, 0.01, env=env, log=True)
+    required = (copy / "resources" / RUNTIME_DIR / "requires.txt").read_text().split()
+    base_has_all = all((Path(sys.base_prefix) / "lib" / f"python3.{sys.version_info.minor}" / "site-packages" / m)
+                       .is_dir() for m in required)
+    for env in ({"SUSPENSION_FMU_PYTHON": sys.executable}, {"PATH": f"{Path(sys.executable).parent}:{bare}"},
+                *([{"SUSPENSION_FMU_PYTHON": str(lib)}] if base_has_all else [])):
+        proc = _host(build, host, copy, md, 0.01, env={"HOME": str(home), **env}, log=True)
         assert proc.returncode == 0, (env, proc.stderr[-2000:])
         np.testing.assert_array_equal(_csv(proc.stdout), expected)
-    if not base_has_numpy:  # a libpython whose own site-packages lack numpy is named as such
-        proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": str(lib)})
-        assert proc.returncode == 1 and f"SUSPENSION_FMU_PYTHON={lib} (no numpy)" in proc.stderr
     proc = _host(build, host, copy, md, 0.01, env={"SUSPENSION_FMU_PYTHON": "/nonexistent/python3"})
     assert proc.returncode == 1 and "SUSPENSION_FMU_PYTHON=/nonexistent/python3 (not an executable file)" in proc.stderr
+
+
+def _old_python() -> str | None:
+    """A CPython older than 3.10 of this machine (the newest), in the places the runtime looks, or None."""
+    import glob
+    import pwd
+
+    home = pwd.getpwuid(os.getuid()).pw_dir
+    found = glob.glob(f"{home}/.pyenv/versions/3.[6-9].*/bin/python3") + glob.glob("/usr/bin/python3.[6-9]")
+    found = [p for p in found if os.access(p, os.X_OK)]
+    return max(found, key=lambda p: [int(x) for x in re.findall(r"3\.(\d+)", p)[-1:]], default=None)
+
+
+def test_a_python_host_older_than_3_10_gets_a_message_naming_it_not_a_crash(unzipped):
+    """A Python 3.9 host loads the FMU through ctypes: fmi2Instantiate returns NULL and logs one
+    message naming that Python (no second interpreter can be loaded beside it)."""
+    old = _old_python()
+    if old is None:
+        pytest.skip("no CPython older than 3.10 on this machine")
+    folder, md = unzipped["RoadProfile"]
+    proc = subprocess.run([old, "-c", OLD_HOST, str(folder), "RoadProfile"], capture_output=True, text=True,
+                          timeout=300)
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    instance, *said = proc.stdout.splitlines()
+    version = subprocess.run([old, "-c", "import platform; print(platform.python_version())"], capture_output=True,
+                             text=True).stdout.strip()
+    assert instance == "NULL" and len(said) == 1, proc.stdout
+    assert "no usable Python found" in said[0] and f"(Python {version}, older than 3.10; no other Python can be " \
+        "loaded beside it)" in said[0]
+
+
+OLD_HOST = """
+import ctypes, pathlib, re, sys
+d, model = pathlib.Path(sys.argv[1]), sys.argv[2]
+guid = re.search(r'\\sguid="([^"]*)"', (d / "modelDescription.xml").read_text()).group(1)
+lib = ctypes.CDLL(str(d / "binaries" / "linux64" / (model + ".so")))
+LOG = ctypes.CFUNCTYPE(None, ctypes.c_void_p, ctypes.c_char_p, ctypes.c_int, ctypes.c_char_p, ctypes.c_char_p,
+                       ctypes.c_char_p)
+said = []
+logger = LOG(lambda env, name, status, cat, fmt, arg: said.append((arg or fmt).decode()))
+class Callbacks(ctypes.Structure):
+    _fields_ = [("logger", LOG), ("alloc", ctypes.c_void_p), ("free", ctypes.c_void_p), ("step", ctypes.c_void_p),
+                ("env", ctypes.c_void_p)]
+cb = Callbacks(logger, None, None, None, None)
+lib.fmi2Instantiate.restype = ctypes.c_void_p
+c = lib.fmi2Instantiate(b"r", 1, guid.encode(), (d / "resources").as_uri().encode(), ctypes.byref(cb), 0, 0)
+print("NULL" if c is None else "instance")
+print("\\n".join(said))
+"""
 
 
 def _uri(path: Path) -> str:
@@ -653,3 +715,69 @@ def test_the_values_kept_in_c_reach_every_python_call_as_the_plain_port_gives_th
     assert fast["replay"] == fast["rows"][201:]  # the restored state replays the steps after it exactly
     if model != "RoadProfile":  # it has no input, so no output can be set either way: the refusal
         assert fast["said"][0] == "refused 3"  # fmi2Error at that call
+
+
+def test_the_last_successful_time_is_the_ports_after_a_restored_state_a_refused_step_and_a_reset(tmp_path):
+    s, vr = _instance(FMUS / "RoadProfile.fmu", tmp_path, "time")
+    c, dll = s.component, s.dll
+    when = ctypes.c_double()
+
+    def last() -> float:
+        assert dll.fmi2GetRealStatus(c, 2, ctypes.byref(when)) == 0  # fmi2LastSuccessfulTime
+        return when.value
+
+    def step(t: float) -> int:
+        return dll.fmi2DoStep(c, ctypes.c_double(t), ctypes.c_double(1e-3), 1)
+
+    s.setupExperiment(startTime=0.25)
+    assert last() == 0.25
+    s.enterInitializationMode()
+    s.exitInitializationMode()
+    t = 0.25
+    for _ in range(50):
+        assert step(t) == 0
+        t += 1e-3
+    assert last() == t
+    at_state, state = t, s.getFMUstate()
+    for _ in range(30):
+        assert step(t) == 0
+        t += 1e-3
+    assert last() == t
+    s.setFMUstate(state)
+    assert last() == at_state  # the restored state's time, not the latest step's
+    assert step(at_state + 0.1) == 2 and last() == at_state  # a step that skips ahead is refused
+    s.reset()
+    assert dll.fmi2GetRealStatus(c, 2, ctypes.byref(when)) == 3  # no time before fmi2SetupExperiment
+    s.setupExperiment(startTime=0.0)
+    assert last() == 0.0
+    s.freeFMUstate(state)
+    s.terminate()
+    s.freeInstance()
+
+
+LIBCOSIM_TO_THE_END = """
+import sys
+from pathlib import Path
+from libcosimpy.CosimExecution import CosimExecution
+from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+from libcosimpy.CosimSlave import CosimLocalSlave
+log_output_level(CosimLogLevel.WARNING)
+ex = CosimExecution.from_step_size(step_size=int(1e6))
+for fmu in sorted(Path(sys.argv[1]).glob("*.fmu")):
+    assert ex.add_local_slave(CosimLocalSlave(fmu_path=str(fmu), instance_name=fmu.stem)) >= 0
+assert ex.simulate_until(int(1e8))
+print("ran to", ex.status().current_time, "ns", flush=True)
+"""
+
+
+def test_a_python_host_that_exits_before_freeing_its_fmus_logs_nothing(tmp_path):
+    """libcosimpy frees its execution's FMUs only after the interpreter has shut down (the script
+    keeps ``ex`` to its end): the runtime's exit hook has terminated and released them by then, so
+    the late fmi2Terminate and fmi2FreeInstance answer quietly."""
+    pytest.importorskip("libcosimpy.CosimExecution")
+    proc = subprocess.run([sys.executable, "-c", LIBCOSIM_TO_THE_END, str(FMUS)], capture_output=True, text=True,
+                          timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert proc.stdout.splitlines() == ["ran to 100000000 ns"]
+    said = [line for line in (proc.stdout + proc.stderr).splitlines() if "error" in line.lower()]
+    assert said == [], said

@@ -218,19 +218,22 @@ def cmd_plot(args: argparse.Namespace) -> int:
 def cmd_build_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.build import build_all
 
-    for p in build_all(Path(args.dest) if args.dest else None):
-        print(f"built {p}")
+    for p in build_all(Path(args.dest) if args.dest else None, self_contained=args.self_contained):
+        print(f"built {p}" + (" (self-contained)" if args.self_contained else ""))
     return 0
 
 
 def cmd_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.inventory import bundled_fmus, copy_fmus, format_fmus
 
+    if args.self_contained and not args.copy:
+        raise InputError("--self-contained: only with --copy DIR (the FMUs that carry their Python are written there)")
     entries = bundled_fmus()
     print(format_fmus(entries))
     if args.copy:
-        paths = copy_fmus(entries, Path(args.copy))
-        print(f"copied {len(paths)} FMUs to {Path(args.copy)}")
+        paths = copy_fmus(entries, Path(args.copy), self_contained=args.self_contained)
+        print(f"copied {len(paths)} FMUs to {Path(args.copy)}" + (", each carrying its Python" if args.self_contained
+                                                                   else ""))
     return 0 if all(e.path is not None and not e.problem for e in entries) else 1
 
 
@@ -316,11 +319,16 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("build-fmus", help="rebuild every FMU of the bundle into fmus/")
     p.add_argument("--dest", help="output folder, default fmus/ of the project")
+    p.add_argument("--self-contained", action="store_true",
+                   help="each FMU carries this interpreter (libpython, the standard library it needs): it runs "
+                        "where no Python is installed (linux64; docs/hosts.md, \"Which runtime\")")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
                                     "digest); --copy DIR copies them out")
     p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
+    p.add_argument("--self-contained", action="store_true",
+                   help="with --copy: the copies carry this interpreter, for a machine with no Python")
     p.set_defaults(func=cmd_fmus)
 
     p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp), an OSP "

@@ -255,11 +255,11 @@ def build_all(dest: Path | None = None, root: Path = ROOT, self_contained: bool 
         print(f"warning: {runtime}: the FMUs keep pythonfmu's linux64 binary (docs/hosts.md, \"Which runtime\")",
               file=sys.stderr)
     if self_contained:
-        from .selfcontained import self_contained_problem
+        from .selfcontained import SelfContainedError, self_contained_problem
 
         why = self_contained_problem()
         if why:
-            raise BuildError(f"--self-contained: {why}")
+            raise SelfContainedError(f"--self-contained: {why}")
     built = [build_one(slave, dest, root, native=problem is None) for slave in SLAVES]
     if self_contained:
         from .selfcontained import make_self_contained

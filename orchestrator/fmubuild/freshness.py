@@ -19,6 +19,9 @@ from .bytecode import bytecode_problems
 from .documentation import documentation_problems
 from .runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 
+#: Folder of a self-contained FMU's interpreter in ``resources/`` (:mod:`.selfcontained`).
+CARRIED_HOME = "python"
+
 
 def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
     out = {}
@@ -26,8 +29,10 @@ def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
         if not name.startswith("resources/") or name.endswith("/"):
             continue
         rel = name[len("resources/"):]
-        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt" or "__pycache__/" in rel:
-            continue  # pythonfmu's own copy and loader note, the runtime's probe and record, bytecode
+        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/", f"{CARRIED_HOME}/")) or rel == "slavemodule.txt" or \
+                "__pycache__/" in rel:
+            continue  # pythonfmu's own copy and loader note, the runtime's probe and record, a carried
+            # interpreter, bytecode
         out[rel] = z.read(name)
     return out
 

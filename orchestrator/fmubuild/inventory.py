@@ -58,13 +58,16 @@ def bundled_fmus() -> list[FmuEntry]:
     return entries
 
 
-def copy_fmus(entries: list[FmuEntry], dest: Path) -> list[Path]:
-    """Copy the FMUs of ``entries`` into ``dest`` (created), each written whole and renamed.
+def copy_fmus(entries: list[FmuEntry], dest: Path, self_contained: bool = False) -> list[Path]:
+    """Copy the FMUs of ``entries`` into ``dest`` (created), each written whole and renamed; with
+    ``self_contained`` each copy carries this interpreter
+    (:func:`~orchestrator.fmubuild.selfcontained.make_self_contained`).
 
     Raises
     ------
     InputError
-        If one is missing or unreadable, or ``dest`` is the folder they are in (a copy onto itself).
+        If one is missing or unreadable, or ``dest`` is the folder they are in (a copy onto itself),
+        or (``self_contained``) one cannot carry its Python (it needs numpy, say).
     """
     dest = Path(dest)
     missing = [f"{e.model}: {e.problem}" for e in entries if e.problem]
@@ -72,13 +75,16 @@ def copy_fmus(entries: list[FmuEntry], dest: Path) -> list[Path]:
         raise InputError("cannot copy the FMUs: " + "; ".join(missing))
     if dest.exists() and not dest.is_dir():
         raise InputError(f"--copy {dest}: is a file, not a folder")
-    out = []
     for e in entries:
         target = dest / e.path.name
         if target.exists() and target.resolve() == e.path.resolve():
             raise InputError(f"--copy {dest}: {e.path.name} is already there (that is where it is loaded from)")
-        out.append(atomic_write(target, lambda tmp, src=e.path: shutil.copyfile(src, tmp)))
-    return out
+    if self_contained:
+        from orchestrator.fmubuild.selfcontained import make_self_contained
+
+        return [atomic_write(dest / e.path.name, lambda tmp, src=e.path: make_self_contained(src, tmp))
+                for e in entries]
+    return [atomic_write(dest / e.path.name, lambda tmp, src=e.path: shutil.copyfile(src, tmp)) for e in entries]
 
 
 def format_fmus(entries: list[FmuEntry]) -> str:

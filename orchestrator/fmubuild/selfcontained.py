@@ -43,19 +43,21 @@ import tempfile
 import zipfile
 from pathlib import Path
 
+from plant_fmu.errors import InputError
+
 from . import elf
 from .documentation import ZIP_TIME
+from .freshness import CARRIED_HOME  # noqa: F401 - the carried interpreter's home in resources/ (sys.prefix)
 from .runtime import RECORD, REQUIRES, RUNTIME_SOURCE, carries_runtime, fmu_record
 
-#: Folder of the carried interpreter inside ``resources/`` (its home, ``sys.prefix``).
-CARRIED_HOME = "python"
 #: What a carried shared object may need from the machine: glibc's libraries (and the loader).
 GLIBC = frozenset({"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libutil.so.1",
                    "ld-linux-x86-64.so.2"})
 
 
-class SelfContainedError(RuntimeError):
-    """The FMU cannot carry its interpreter (it needs more than the standard library, say)."""
+class SelfContainedError(InputError):
+    """The FMU cannot carry its interpreter (it needs more than the standard library, or this
+    interpreter has no shared libpython, say): one line for the user, exit 2."""
 
 
 def _tag() -> tuple[str, str]:
@@ -288,10 +290,13 @@ def _overwrite(data: bytes, text: str) -> bytes:
 def build_paths() -> list[str]:
     """The folders of the build machine that no FMU may name: the home, the venv, the checkout,
     the interpreter's installation (pyenv's versions folder included)."""
+    import pwd
+
     from .build import ROOT
 
-    paths = {str(Path.home()), sys.prefix, sys.base_prefix, str(ROOT)}
-    pyenv = os.environ.get("PYENV_ROOT") or str(Path.home() / ".pyenv")
+    home = pwd.getpwuid(os.getuid()).pw_dir  # not $HOME, which a test or a sandbox may move
+    paths = {home, sys.prefix, sys.base_prefix, str(ROOT)}
+    pyenv = os.environ.get("PYENV_ROOT") or os.path.join(home, ".pyenv")
     if Path(pyenv).is_dir():
         paths.add(pyenv)
     return sorted(p for p in paths if p and p != "/")
