@@ -273,7 +273,9 @@ def _pythons_of_this_machine() -> tuple[list[str], list[str]]:
     pyenv = os.environ.get("PYENV_ROOT") or os.path.join(home, ".pyenv")
     folders.update(p for p in (pyenv, os.path.join(home, ".local/share/uv"), sys.prefix, sys.base_prefix)
                    if os.path.isdir(p) and p != "/usr" and p != "/usr/local")
-    return sorted(files), sorted(f for f in folders if os.path.isdir(f))
+    folders = {os.path.realpath(f) for f in folders if os.path.isdir(f)}
+    top = [f for f in folders if not any(f.startswith(g + "/") for g in folders)]  # one mount over pyenv is enough
+    return sorted(f for f in files if not any(f.startswith(g + "/") for g in top)), sorted(top)
 
 
 HIDE_AND_RUN = r"""
@@ -332,7 +334,10 @@ def test_with_every_python_hidden_each_self_contained_fmu_runs_60_s_in_three_c_h
 
     free = _fmpy_rows(ordinary, md, 60.0, {})  # the checker and fmusim set no input
     names = _outputs(md)
-    proc = hidden(str(checker), "-h", "1e-3", "-s", "60", "-o", str(tmp_path / "chk.csv"), str(fmu))
+    # the checker adds up its time and steps while it is below the stop time: after 60 000 steps of
+    # 1 ms the sum is 59.99999999995 s, so "-s 60" would take a step from 60 s, past the 60 s road P1
+    # (which the road refuses); 59.9995 s makes it the 60 000 steps of 60 s
+    proc = hidden(str(checker), "-h", "1e-3", "-s", "59.9995", "-o", str(tmp_path / "chk.csv"), str(fmu))
     said = proc.stdout + proc.stderr
     assert proc.returncode == 0 and "Simulation finished successfully at time 60" in said, said[-3000:]
     assert "\t0 Error(s)" in said and "\t0 warning(s) and error(s)" in said, said[-3000:]
@@ -348,3 +353,18 @@ def test_with_every_python_hidden_each_self_contained_fmu_runs_60_s_in_three_c_h
         for j, name in enumerate(names, start=1):
             np.testing.assert_allclose(got[:, header.index(name)], free[steps, j], rtol=1e-15, atol=1e-300,
                                        err_msg=f"{table}: {name}")
+
+
+def test_an_fmu_that_needs_more_than_the_standard_library_is_not_made_self_contained(tmp_path):
+    """Its requires.txt names numpy: the copy is refused in one line (exit 2 from the command)."""
+    from orchestrator.fmubuild.selfcontained import SelfContainedError, make_self_contained, self_contained_problem
+
+    if self_contained_problem():
+        pytest.skip(self_contained_problem())
+    src, edited = FMUS / "RoadProfile.fmu", tmp_path / "RoadProfile.fmu"
+    with zipfile.ZipFile(src) as zin, zipfile.ZipFile(edited, "w", zipfile.ZIP_DEFLATED) as zout:
+        for info in zin.infolist():
+            zout.writestr(info, b"numpy\n" if info.filename == f"resources/{REQUIRES}" else zin.read(info))
+    with pytest.raises(SelfContainedError, match=r"RoadProfile.fmu imports numpy beyond the standard library"):
+        make_self_contained(edited, tmp_path / "out.fmu")
+    assert not (tmp_path / "out.fmu").exists() and not list(tmp_path.glob("*.partial"))

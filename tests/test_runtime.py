@@ -445,24 +445,34 @@ print("\\n".join(said))
 
 
 def _other_pythons() -> list[str]:
-    """CPython executables of another minor version (>= 3.10) on this machine that have numpy."""
-    found = []
+    """CPython executables of another minor version (>= 3.10) of this machine (on PATH or pyenv's) that
+    can import what the plant FMU requires (its requires.txt), one per version."""
+    import glob
+    import pwd
+    import zipfile
+
+    with zipfile.ZipFile(FMUS / "QuarterCarPlant.fmu") as z:
+        required = z.read(f"resources/{RUNTIME_DIR}/requires.txt").decode().split()
+    home = pwd.getpwuid(os.getuid()).pw_dir
+    found = {}
     for minor in range(10, 16):
         if minor == sys.version_info.minor:
             continue
-        exe = shutil.which(f"python3.{minor}")
-        if exe is None:
-            continue
-        probe = subprocess.run([exe, "-c", "import numpy"], capture_output=True, timeout=120)
-        if probe.returncode == 0:
-            found.append(exe)
-    return found
+        for exe in [*(os.path.join(d, f"python3.{minor}") for d in os.environ.get("PATH", "").split(os.pathsep)),
+                    *glob.glob(f"{home}/.pyenv/versions/3.{minor}.*/bin/python3.{minor}")]:
+            if minor in found or not os.access(exe, os.X_OK):
+                continue
+            probe = subprocess.run([exe, "-c", f"import sys; assert sys.version_info[:2] == (3, {minor})\n" +
+                                    "".join(f"import {m}\n" for m in required)], capture_output=True, timeout=120)
+            if probe.returncode == 0:
+                found[minor] = exe
+    return list(found.values())
 
 
 @pytest.mark.parametrize("python", _other_pythons() or [None])
 def test_a_python_host_of_another_version_runs_the_fmu_with_its_abi3_modules(unzipped, python):
     if python is None:
-        pytest.skip("no other CPython >= 3.10 with numpy on PATH")
+        pytest.skip("no other CPython >= 3.10 with what the FMU requires on this machine")
     folder, md = unzipped["QuarterCarPlant"]
     vr = {v.name: v.valueReference for v in md.modelVariables}
     runs = [subprocess.run([exe, "-c", CTYPES_HOST, str(folder), "QuarterCarPlant", str(vr["F"]), str(vr["x_cw"])],
