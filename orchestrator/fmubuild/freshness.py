@@ -17,10 +17,7 @@ from pathlib import Path
 from .build import ROOT, RUNTIME_DEPENDENCIES, SLAVES, Bundle, _digest_of, plan
 from .bytecode import bytecode_problems
 from .documentation import documentation_problems
-from .runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
-
-#: Folder of a self-contained FMU's interpreter in ``resources/`` (:mod:`.selfcontained`).
-CARRIED_HOME = "python"
+from .runtime import CARRIED_HOME, RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 
 
 def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:

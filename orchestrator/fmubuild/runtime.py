@@ -38,6 +38,8 @@ RUNTIME_DIR = "native-runtime"
 #: The record (``guid=``, ``python=``, ``carried=``) and the required modules, inside ``resources/``.
 RECORD = f"{RUNTIME_DIR}/build.txt"
 REQUIRES = f"{RUNTIME_DIR}/requires.txt"
+#: Folder of a self-contained FMU's interpreter in ``resources/``: its home, ``sys.prefix`` (:mod:`.selfcontained`).
+CARRIED_HOME = "python"
 #: What the runtime's binary carries to say which source it was compiled from.
 RUNTIME_MARK = b"suspension-fmi2-runtime "
 _RUNTIME: dict[str, bytes | None] = {}

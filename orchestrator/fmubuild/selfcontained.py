@@ -47,8 +47,7 @@ from plant_fmu.errors import InputError
 
 from . import elf
 from .documentation import ZIP_TIME
-from .freshness import CARRIED_HOME  # noqa: F401 - the carried interpreter's home in resources/ (sys.prefix)
-from .runtime import RECORD, REQUIRES, RUNTIME_SOURCE, carries_runtime, fmu_record
+from .runtime import CARRIED_HOME, RECORD, REQUIRES, ROOT, RUNTIME_SOURCE, carries_runtime, fmu_record
 
 #: What a carried shared object may need from the machine: glibc's libraries (and the loader).
 GLIBC = frozenset({"libc.so.6", "libm.so.6", "libpthread.so.0", "libdl.so.2", "librt.so.1", "libutil.so.1",
@@ -291,8 +290,6 @@ def build_paths() -> list[str]:
     """The folders of the build machine that no FMU may name: the home, the venv, the checkout,
     the interpreter's installation (pyenv's versions folder included)."""
     import pwd
-
-    from .build import ROOT
 
     home = pwd.getpwuid(os.getuid()).pw_dir  # not $HOME, which a test or a sandbox may move
     paths = {home, sys.prefix, sys.base_prefix, str(ROOT)}
