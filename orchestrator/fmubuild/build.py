@@ -68,8 +68,9 @@ ROOT = Path(__file__).resolve().parents[2]
 
 #: The packages that run inside FMUs; nothing else of the project is ever bundled.
 FMU_PACKAGES = ("plant_fmu", "controller_fmu", "fmu_glue")
-#: What a bundled module may import besides its own bundle and the standard library.
-RUNTIME_DEPENDENCIES = ("numpy", "pythonfmu")
+#: What a bundled module may import besides its own bundle and the standard library: pythonfmu, whose
+#: pure-Python package every FMU carries (no numpy, nothing else third-party).
+RUNTIME_DEPENDENCIES = ("pythonfmu",)
 
 
 @dataclass(frozen=True)
@@ -376,9 +377,11 @@ def compile_native(bundle: Bundle, stage: Path, work: Path) -> list[str]:
     return built
 
 
-# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info, no path of
-# the build machine: the staging folder mapped to ".", the interpreter's run path (a pyenv or
-# conda Python links its extensions with -Wl,-rpath,<its lib>) left out of the link.
+# Cython's pure-Python mode over the staged (renamed) modules, limited API, no debug info; no contraction of a
+# multiply and an add into one fused operation (-ffp-contract=off) and no fast-math, so the compiled module
+# rounds as the plain one does; no path of the build machine: the staging folder mapped to ".", the
+# interpreter's run path (a pyenv or conda Python links its extensions with -Wl,-rpath,<its lib>) left out
+# of the link.
 _COMPILE = """
 import json, os, sys, sysconfig
 from setuptools import Extension, setup
@@ -386,8 +389,8 @@ from setuptools.command.build_ext import build_ext
 import Cython
 from Cython.Build import cythonize
 stage, out, tmp, api, names = sys.argv[1], sys.argv[2], sys.argv[3], sys.argv[4], sys.argv[5:]
-flags = [] if os.name == "nt" else ["-g0", "-O2", "-ffile-prefix-map=" + stage + "=.",
-                                    "-ffile-prefix-map=" + tmp + "=."]
+flags = ["/fp:precise"] if os.name == "nt" else ["-g0", "-O2", "-ffp-contract=off", "-fno-fast-math",
+                                                 "-ffile-prefix-map=" + stage + "=.", "-ffile-prefix-map=" + tmp + "=."]
 class build_ext_here(build_ext):
     def build_extensions(self):
         link = getattr(self.compiler, "linker_so", None)
