@@ -104,8 +104,7 @@ def test_the_committed_fmus_need_no_execution_tool_and_say_what_they_require():
             assert 'needsExecutionTool="false"' in z.read("modelDescription.xml").decode(), model
             record = z.read(f"resources/{RECORD}").decode().splitlines()
             assert [line.split("=")[0] for line in record] == ["guid", "python"], record  # no path
-            required = z.read(f"resources/{REQUIRES}").decode().split()
-            assert set(required) <= {"numpy"}, required  # nothing but what the FMU side imports
+            assert z.read(f"resources/{REQUIRES}") == b"", model  # the FMU side: the standard library only
 
 
 @pytest.mark.slow
