@@ -367,3 +367,35 @@ def test_an_fmu_that_needs_more_than_the_standard_library_is_not_made_self_conta
     with pytest.raises(SelfContainedError, match=r"RoadProfile.fmu imports numpy beyond the standard library"):
         make_self_contained(edited, tmp_path / "out.fmu")
     assert not (tmp_path / "out.fmu").exists() and not list(tmp_path.glob("*.partial"))
+
+
+IN_FMPY = """
+import sys
+from fmpy import extract, read_model_description
+from fmpy.fmi2 import FMU2Slave
+fmu = sys.argv[1]
+md = read_model_description(fmu)
+vr = {v.name: v.valueReference for v in md.modelVariables}
+s = FMU2Slave(guid=md.guid, unzipDirectory=extract(fmu), modelIdentifier="QuarterCarPlant", instanceName="p")
+s.instantiate(loggingOn=True)
+s.setupExperiment(startTime=0.0)
+s.setReal([vr["F"]], [500.0])
+s.enterInitializationMode()
+s.exitInitializationMode()
+for n in range(1000):
+    s.doStep(n * 1e-3, 1e-3)
+print("x_cw", repr(s.getReal([vr["x_cw"]])[0]))
+s.terminate()
+s.freeInstance()
+"""
+
+
+def test_in_a_python_host_a_self_contained_fmu_runs_on_the_hosts_interpreter(self_contained, tmp_path):
+    runs = {}
+    for kind, fmu in (("ordinary", FMUS / "QuarterCarPlant.fmu"), ("carried", self_contained / "QuarterCarPlant.fmu")):
+        proc = subprocess.run([sys.executable, "-c", IN_FMPY, str(fmu)], capture_output=True, text=True, timeout=600,
+                              cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr[-2000:]
+        assert "from the running interpreter" in proc.stdout and "the FMU's own" not in proc.stdout, proc.stdout
+        runs[kind] = [line for line in proc.stdout.splitlines() if line.startswith("x_cw ")]
+    assert runs["ordinary"] == runs["carried"] and len(runs["carried"]) == 1
