@@ -20,7 +20,7 @@ from .build import ROOT, RUNTIME_DEPENDENCIES, SLAVES, Bundle, _digest_of, plan
 from .bytecode import bytecode_problems
 from .documentation import documentation_problems
 from .fmi3 import PLATFORM, carries_runtime3, model_description, runtime3_version, slave_class
-from .runtime import RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
+from .runtime import CARRIED_HOME, RUNTIME_DIR, RUNTIME_SOURCE, carries_runtime, runtime_version
 
 
 def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
@@ -29,8 +29,10 @@ def _our_resources(z: zipfile.ZipFile) -> dict[str, bytes]:
         if not name.startswith("resources/") or name.endswith("/"):
             continue
         rel = name[len("resources/"):]
-        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/")) or rel == "slavemodule.txt" or "__pycache__/" in rel:
-            continue  # pythonfmu's own copy and loader note, the runtime's probe and record, bytecode
+        if rel.startswith(("pythonfmu/", f"{RUNTIME_DIR}/", f"{CARRIED_HOME}/")) or rel == "slavemodule.txt" or \
+                "__pycache__/" in rel:
+            continue  # pythonfmu's own copy and loader note, the runtime's probe and record, a carried
+            # interpreter, bytecode
         out[rel] = z.read(name)
     return out
 
