@@ -92,7 +92,11 @@ extern char **environ;
 /* what build.py looks for in a built binary to tell which source it came from */
 __attribute__((used)) static const char RUNTIME_MARK[] = "suspension-fmi2-runtime " FMI2_RUNTIME_VERSION;
 
+#ifdef SUSPENSION_FMI3 /* compiled into the FMI 3 face (fmi3_runtime.c): the fmi2 functions stay inside */
+#define EXPORT static __attribute__((unused))
+#else
 #define EXPORT __attribute__((visibility("default")))
+#endif
 
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ------------------------ */
 typedef void *fmi2Component;
@@ -1955,23 +1959,33 @@ EXPORT fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Sta
     return not_supported(c, "fmi2GetStatus", "fmi2DoStep never returns fmi2Pending");
 }
 
+/* Where the next step must start: the port's time, as fmi2SetFMUstate and fmi2Reset leave it. GIL held.
+ * 1: *when is that time; 0: the slave has no port time; -1: no time yet (NaN: not set up). */
+static int port_time(Instance *in, double *when)
+{
+    PyObject *t = in->port && in->port != py.None ? py.GetAttrString(in->port, "t_next") : NULL;
+    *when = t ? py.FloatAsDouble(t) : 0.0;
+    XDECREF(t);
+    if (!t || py.ErrOccurred()) {
+        if (py.ErrOccurred()) py.ErrClear();
+        return 0;
+    }
+    return *when == *when ? 1 : -1;
+}
+
 EXPORT fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
 {
-    PyObject *t;
     double when;
+    int have;
     if (s != fmi2LastSuccessfulTime || !value)
         return not_supported(c, "fmi2GetRealStatus", value ? "only fmi2LastSuccessfulTime" : "value is NULL");
     {
         BEGIN("fmi2GetRealStatus");
-        /* where the next step must start: the port's time, as fmi2SetFMUstate and fmi2Reset leave it */
-        t = in->port && in->port != py.None ? py.GetAttrString(in->port, "t_next") : NULL;
-        when = t ? py.FloatAsDouble(t) : 0.0;
-        XDECREF(t);
-        if (!t || py.ErrOccurred()) {
-            if (py.ErrOccurred()) py.ErrClear();
+        have = port_time(in, &when);
+        if (have == 0) {
             logf_(in, fmi2Error, "%s: fmi2GetRealStatus: the slave has no port time to answer with", in->name);
             status_ = fmi2Error;
-        } else if (when != when) {
+        } else if (have < 0) {
             logf_(in, fmi2Error, "%s: fmi2GetRealStatus: no time yet (fmi2SetupExperiment has not been called)",
                   in->name);
             status_ = fmi2Error;

@@ -107,6 +107,18 @@ static Face *face_of(fmi3Instance instance)
     return f;
 }
 
+/* The instance's time (the port's, as fmi2GetRealStatus answers it), 0 before there is one. */
+static double face_time(Face *f)
+{
+    double when = 0.0;
+    int gil;
+    if (f->in->broken || f->in->closed || !python_alive()) return 0.0;
+    gil = py.GILEnsure();
+    if (port_time(f->in, &when) != 1) when = 0.0;
+    py.GILRelease(gil);
+    return when;
+}
+
 /* ---- messages: the shared part's (FMI 2) words become FMI 3 ones -------------------- */
 static const char *const RENAMES[][2] = {
     {"fmi2SetReal", "fmi3SetFloat64"}, {"fmi2GetReal", "fmi3GetFloat64"}, {"fmi2SetInteger", "fmi3SetInt32"},
@@ -549,7 +561,7 @@ static fmi3Status get3(fmi3Instance instance, const char *call, int type, const 
     for (i = 0; i < nvr; i++) {
         fmi3ValueReference r = vr[i];
         if (f->how[r] == HOW_TIME) {
-            ((double *)values)[at] = f->in->last_time;
+            ((double *)values)[at] = face_time(f);
         } else if (f->how[r] == HOW_ARRAY) {
             st = worse(st, array_values(f->in, call, r, NULL, (double *)values + at, f->size[r]));
         } else if (type == T_BOOLEAN) {
@@ -639,7 +651,7 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     *eventHandlingNeeded = false;
     *earlyReturn = false;
     *terminateSimulation = st == fmi3Discard;
-    *lastSuccessfulTime = f->in->last_time;
+    *lastSuccessfulTime = face_time(f);
     return st;
 }
 
