@@ -86,12 +86,17 @@ class RoadSignal:
         Tick length, s.
     meta : dict
         How the road was made (kind, parameters), for result sidecars.
+    lap_head : array('d') or None
+        The first samples of the record as the laps after the first play them with ``end =
+        repeat``, where they differ from ``x_g``: an ISO 8608 road's samples without its fade-in,
+        so that the road loops as the periodic sum of cosines it is (m). None: every lap is ``x_g``.
     """
 
     name: str
     x_g: array
     dt: float = DT
     meta: dict = field(default_factory=dict)
+    lap_head: array | None = field(default=None, repr=False)
     xd_g: array = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
@@ -116,12 +121,18 @@ class RoadSignal:
                              f"{MAX_ROAD_VELOCITY:g} m/s")
         object.__setattr__(self, "x_g", x)
         object.__setattr__(self, "xd_g", v)
+        if self.lap_head is not None:
+            head = _samples(self.lap_head, f"road {self.name!r}: lap_head")
+            if not (0 < len(head) < len(x)) or not all(map(math.isfinite, head)):
+                raise InputError(f"road {self.name!r}: lap_head must hold 1 to {len(x) - 1} finite samples")
+            object.__setattr__(self, "lap_head", head)
 
     def copy(self) -> RoadSignal:
         """The same road with its own sample arrays (no checks: this road passed them)."""
         road = object.__new__(RoadSignal)
         for name, value in (("name", self.name), ("x_g", array("d", self.x_g)), ("dt", self.dt),
-                            ("meta", dict(self.meta)), ("xd_g", array("d", self.xd_g))):
+                            ("meta", dict(self.meta)), ("xd_g", array("d", self.xd_g)),
+                            ("lap_head", None if self.lap_head is None else array("d", self.lap_head))):
             object.__setattr__(road, name, value)
         return road
 
@@ -148,8 +159,9 @@ class RoadSignal:
             raise InputError(f"scale = {factor!r}: road {self.name!r} would reach |x_g| = {peak:.3g} m and "
                              f"|xd_g| = {steep:.3g} m/s, beyond the plausible {MAX_ELEVATION:g} m and "
                              f"{MAX_ROAD_VELOCITY:g} m/s")
+        head = None if self.lap_head is None else array("d", [v * factor for v in self.lap_head])
         return RoadSignal(name or f"{self.name}*{factor:g}", array("d", [v * factor for v in self.x_g]), self.dt,
-                          {**self.meta, "scale": self.meta.get("scale", 1.0) * factor})
+                          {**self.meta, "scale": self.meta.get("scale", 1.0) * factor}, head)
 
     def end_problem(self, t: float, parameter: str = "end") -> str:
         """The message refusing time ``t`` (s) past the end of this road with ``end = error``;
@@ -164,9 +176,12 @@ class RoadSignal:
         the last sample (tick N) on.
 
         ``error``: ticks past N raise :class:`InputError`; tick N has velocity 0. ``hold``: from
-        tick N on, ``x_g[N]`` and velocity 0. ``repeat``: tick ``m = lap N + j`` gives
-        ``x_g[j] + lap (x_g[N] - x_g[0])`` and the velocity of tick j. Within the record every
-        end behaviour gives the record itself.
+        tick N on, ``x_g[N]`` and velocity 0. ``repeat``: the laps after the first play the record
+        as :attr:`lap_head` begins it (an ISO road without its fade-in: the lap joins without a
+        step in height or velocity), shifted to go on from where the lap before ended; tick ``m =
+        lap N + j`` gives ``x_lap[j] + (x_g[N] - x_lap[0]) + (lap - 1) (x_lap[N] - x_lap[0])`` and
+        the velocity of ``x_lap`` at j (without a head: ``x_g[j] + lap (x_g[N] - x_g[0])`` and the
+        velocity of tick j). Within the record every end behaviour gives the record itself.
         """
         if end not in ROAD_ENDS:
             raise InputError(f"end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
@@ -174,15 +189,26 @@ class RoadSignal:
         x_g, xd_g = self.x_g, self.xd_g
         stop = start + count
         if end == "repeat":
-            rise = x_g[n_last] - x_g[0]
+            head = self.lap_head or array("d")
+            k = len(head)
+            x0 = head[0] if k else x_g[0]  # x_lap[0]: where the laps after the first begin
+            join, rise = x_g[n_last] - x0, x_g[n_last] - x0  # x_lap[N] = x_g[N]: the head is shorter than a lap
+            head_v = [(b - a) / self.dt for a, b in zip(head, [*head[1:], x_g[k]])] if k else []
             xs, vs = [], []
             m = start
-            while m < stop:  # lap by lap: the record's slice, shifted by the laps' rise
+            while m < stop:  # lap by lap: the record's slice, shifted to go on from the lap before
                 lap, j = divmod(m, n_last)
                 upto = min(n_last, j + stop - m)
-                shift = lap * rise
-                xs.extend([v + shift for v in x_g[j:upto]])
-                vs.extend(xd_g[j:upto].tolist())
+                if lap == 0:
+                    xs.extend(x_g[j:upto].tolist())
+                    vs.extend(xd_g[j:upto].tolist())
+                else:
+                    shift = join + (lap - 1) * rise
+                    cut = min(max(j, k), upto)  # ticks j .. cut-1 from the head, the rest from the record
+                    xs.extend([v + shift for v in head[j:cut]])
+                    vs.extend(head_v[j:cut])
+                    xs.extend([v + shift for v in x_g[cut:upto]])
+                    vs.extend(xd_g[cut:upto].tolist())
                 m += upto - j
             return xs, vs
         if end == "error" and count and stop - 1 > n_last:
@@ -320,17 +346,19 @@ def iso8608_road(
     re, im = polar(amp, phase, 0.5 * n_steps)
     x = irfft(re, im, n_steps)
     x.append(x[0])  # the sum of cosines has period T: x(T) = x(0)
+    head = None  # the faded ticks as the sum of cosines has them: where the laps after the first begin
     if fade_in > 0:
-        for k in range(n_steps + 1):
-            t = k * dt
-            if not t < fade_in:
-                break
-            x[k] *= 0.5 * (1.0 - math.cos(math.pi * t / fade_in))
+        faded = 0
+        while faded * dt < fade_in:  # fade_in < duration: within the record
+            faded += 1
+        head = x[:faded]
+        for k in range(faded):
+            x[k] *= 0.5 * (1.0 - math.cos(math.pi * (k * dt) / fade_in))
     meta = {"kind": "iso8608", "gd_n0": float(gd_n0), "waviness": waviness, "speed_kmh": speed_kmh,
             "duration": duration, "seed": int(seed), "band": list(band), "fade_in": fade_in}
     if road_class is not None:
         meta["road_class"] = str(road_class).upper()
-    return RoadSignal(name or f"ISO-{meta.get('road_class', 'custom')}", x, dt, meta)
+    return RoadSignal(name or f"ISO-{meta.get('road_class', 'custom')}", x, dt, meta, head)
 
 
 #: Limits of a user's road: the file, and the samples it becomes (1 h at 1 kHz; the road FMU
@@ -515,7 +543,7 @@ def road_from_spec(name: str, spec: dict[str, Any], where: str = "road data", dt
             if spec:
                 raise TypeError(f"unexpected field(s) {sorted(spec)}")
             road = load_road(base, dt)
-            road = RoadSignal(name, road.x_g, road.dt, {**road.meta, "base": base})
+            road = RoadSignal(name, road.x_g, road.dt, {**road.meta, "base": base}, road.lap_head)
         else:
             raise InputError(f"{where}: road {name!r}: field 'kind' is {kind!r}; expected bump, iso8608 or scaled")
     except TypeError as exc:

@@ -8,6 +8,7 @@ import json
 import math
 import subprocess
 import sys
+from array import array
 from pathlib import Path
 
 import numpy as np
@@ -232,28 +233,49 @@ def test_hold_stays_at_the_last_height_with_zero_velocity():
     assert np.all(got[20:, 0] == road.x_g[-1]) and np.all(got[20:, 1] == 0.0)
 
 
-def test_repeat_loops_continuous_in_position_with_the_same_velocities():
-    road = roads.iso8608_road(road_class="C", duration=2.0, seed=4)  # fade-in: x_g[N] != x_g[0]
-    rise = road.x_g[-1] - road.x_g[0]
-    assert abs(rise) > 1e-4
+def test_repeat_fades_in_on_the_first_lap_only_and_joins_the_laps_without_a_step():
+    """An ISO road loops as the periodic sum of cosines it is: the laps after the first are the road
+    without its fade-in, bit for bit, so the join has no step in height or velocity (P1's 0.5 s
+    fade-in played at every lap made the road calm for 0.5 s each minute)."""
+    road = roads.iso8608_road(road_class="C", duration=2.0, seed=4)  # fade-in 0.5 s: x_g[0] = 0
+    whole = roads.iso8608_road(road_class="C", duration=2.0, seed=4, fade_in=0.0)
+    assert road.x_g[0] == 0.0 and abs(whole.x_g[0]) > 1e-4 and road.x_g[-1] == whole.x_g[-1] == whole.x_g[0]
     s = _slave(RoadProfile, profile="iso8608", road_class="C", duration=2.0, seed=4, end="repeat")
     got = _played(s, 7000, 1e-3)  # 3.5 laps
     n = road.n_steps
-    assert abs(got[n, 0] - road.x_g[n]) <= 1e-15  # where the first lap ends, the second begins
+    np.testing.assert_array_equal(got[:n, 0], np.asarray(road.x_g)[:n])  # the first lap: the record, faded in
+    np.testing.assert_array_equal(got[:n, 1], np.asarray(road.xd_g)[:n])
     for lap in (1, 2, 3):
         j = np.arange(0, min(n, 7001 - lap * n))
-        np.testing.assert_array_equal(got[lap * n + j, 1], np.asarray(road.xd_g)[j])
-        np.testing.assert_allclose(got[lap * n + j, 0], np.asarray(road.x_g)[j] + lap * rise, rtol=0, atol=1e-15)
+        np.testing.assert_array_equal(got[lap * n + j, 0], np.asarray(whole.x_g)[j])
+        np.testing.assert_array_equal(got[lap * n + j, 1], np.asarray(whole.xd_g)[j])
+    # the join: the velocity changes by no more than it does from one step to the next inside a lap
+    dv = np.abs(np.diff(got[:, 1]))
+    assert dv[n - 1] <= np.max(dv[n:2 * n - 1])
     # the velocities held over each tick carry the played position on without drift
     assert np.max(np.abs(got[0, 0] + np.cumsum(got[:-1, 1]) * 1e-3 - got[1:, 0])) < 1e-12
 
 
-@pytest.mark.parametrize("end", ["hold", "repeat"])
-def test_the_reference_plays_a_road_past_its_end_as_the_fmu_does(end):
-    road = roads.load_road("bump")
-    s = _slave(RoadProfile, profile="bump", end=end)
-    got = _played(s, 7000, 1e-3)
-    played = road.played(7000, end)
+def test_repeat_of_a_road_without_a_fade_in_shifts_each_lap_by_the_rise():
+    """A record that does not loop by itself (a bump, a measured profile) is played again shifted
+    to go on from where it ended: continuous in position, each lap with the same velocities."""
+    road = roads.bump_road(duration=1.0)
+    x = array("d", [v + 0.01 * k / road.n_steps for k, v in enumerate(road.x_g)])  # a record that rises 1 cm
+    rising = roads.RoadSignal("rising", x, road.dt)
+    xs, vs = rising.window(0, 3 * rising.n_steps + 1, "repeat")
+    n = rising.n_steps
+    for lap in (1, 2):
+        np.testing.assert_allclose(xs[lap * n:(lap + 1) * n], np.asarray(x[:n]) + lap * 0.01, rtol=0, atol=1e-15)
+        assert vs[lap * n:(lap + 1) * n] == list(rising.xd_g[:n])
+
+
+@pytest.mark.parametrize("profile, end", [("bump", "hold"), ("bump", "repeat"), ("P1", "repeat")])
+def test_the_reference_plays_a_road_past_its_end_as_the_fmu_does(profile, end):
+    road = roads.load_road(profile)
+    s = _slave(RoadProfile, profile=profile, end=end)
+    steps = 7000 if profile == "bump" else road.n_steps + 1500  # past the end by 1.5 s
+    got = _played(s, steps, 1e-3)
+    played = road.played(steps, end)
     np.testing.assert_array_equal(got[:, 0], played.x_g)
     np.testing.assert_array_equal(got[:, 1], played.xd_g)
 
