@@ -195,7 +195,9 @@ def test_neither_does_the_wheel(tmp_path):
     named = _named_paths(wheel)
     assert named == [], named
     with zipfile.ZipFile(wheel) as z:
-        assert len([n for n in z.namelist() if n.endswith(".fmu")]) == len(MODELS)
+        fmus = [n for n in z.namelist() if n.endswith(".fmu")]
+    assert sorted(fmus) == sorted([f"orchestrator/fmus/{m}.fmu" for m in MODELS]
+                                  + [f"orchestrator/fmus/fmi3/{m}.fmu" for m in MODELS])
 
 
 def test_the_compiled_modules_have_no_run_path_and_keep_their_abi3_twin():

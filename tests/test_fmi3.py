@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 from helpers import foreign_build
 
-from orchestrator.fmubuild.build import ROOT, RUNTIME_DIR, SLAVES
+from orchestrator.fmubuild.build import ROOT, SLAVES
 from orchestrator.fmubuild.fmi3 import (
     PLATFORM,
     carries_runtime3,
@@ -55,10 +55,8 @@ def _md(path: Path) -> ET.Element:
 
 @pytest.fixture(scope="module")
 def unzipped3(tmp_path_factory):
-    """Every FMI 3 FMU extracted once: model -> (folder, instantiationToken); a build record naming an
-    interpreter that is gone (FMUs built elsewhere) names this one, as a build here would."""
-    from orchestrator.fmubuild.build import build_python_record
-
+    """Every FMI 3 FMU extracted once, as it comes (nothing in it rewritten): model -> (folder,
+    instantiationToken)."""
     base = tmp_path_factory.mktemp("fmi3")
     out = {}
     for model in MODELS:
@@ -66,10 +64,6 @@ def unzipped3(tmp_path_factory):
         with zipfile.ZipFile(FMUS3 / f"{model}.fmu") as z:
             z.extractall(folder)
         token = _md(FMUS3 / f"{model}.fmu").get("instantiationToken")
-        record = folder / "resources" / RUNTIME_DIR / "build.txt"
-        exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-        if not exe or not Path(exe[0]).is_file():
-            record.write_text(f"guid={token}\n{build_python_record()}")
         out[model] = (folder, token)
     return out
 
@@ -230,12 +224,6 @@ def test_a_plain_c_host_with_an_empty_environment_runs_each_fmi3_fmu_as_the_fmi2
     host2 = build.compile_host(tmp_path)
     f2 = Path(extract(str(FMUS2 / f"{model}.fmu"), str(tmp_path / "fmi2")))
     md2 = read_model_description(str(FMUS2 / f"{model}.fmu"))
-    record = f2 / "resources" / RUNTIME_DIR / "build.txt"
-    exe2 = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-    if not exe2 or not Path(exe2[0]).is_file():
-        from orchestrator.fmubuild.build import build_python_record
-
-        record.write_text(f"guid={md2.guid}\n{build_python_record()}")
     theirs = build.host_command(host2, f2, md2, 60.0, 1e-3, outputs=outs, inputs=INPUTS[model])
     proc2 = subprocess.run(theirs, capture_output=True, text=True, timeout=600, env=BARE)  # the same BLAS kernel
     assert proc2.returncode == 0, proc2.stderr[-3000:]
