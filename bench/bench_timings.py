@@ -6,7 +6,7 @@ docs/speed.md ("Timings said in the documentation and the help").
 Each row is a command run once in a fresh temporary folder, in a process of its own, timed from
 its start to its exit (the interpreter's start included: what a user waits for). Without ROWs it
 measures the short ones (``report``, ``report-all``, ``convergence``, ``simulator-compile``,
-``cloop-compile``); name the long ones to measure them too (``design``, ``tune-estimator``,
+``cloop-compile``, ``container-compile``); name the long ones to measure them too (``design``, ``tune-estimator``,
 ``suite``, ``study-operating-map``, ``study-passive-front``, ``sweep-ordering``: minutes each).
 The last column is how the help says it (:func:`orchestrator.cli.timings.said`); a row whose
 number moved to another ``said`` needs the table and :data:`orchestrator.cli.timings.TIMINGS`
@@ -43,6 +43,9 @@ ROWS = {
                       lambda d: [os.environ.get("CC", "cc"), "-O2", "-ffp-contract=off", "-shared", "-fPIC",
                                  "-I", sysconfig.get_paths()["include"], str(ROOT / "orchestrator/cosim/_cloop.c"),
                                  "-o", str(d / "_cloop.so")], {}),
+    "container-compile": ("the first container export on a machine: its runtime compiled (an empty cache)",
+                          lambda d: [SUSPENSION, "export", "est-bump", "--format", "fmu", "--out", str(d / "c")],
+                          {"XDG_CACHE_HOME": "{tmp}/cache"}),
     "design": ("`suspension design` (NSGA-II 200 x 35 on P1, then the gain set)",
                lambda d: [SUSPENSION, "design", "--out", str(d / "design")], {}),
     "tune-estimator": ("`suspension tune-estimator`",
@@ -57,7 +60,7 @@ ROWS = {
                        lambda d: [SUSPENSION, "sweep", str(ROOT / "orchestrator/data/sweeps/ordering.json"),
                                   "--out", str(d / "s"), "--quiet"], {}),
 }
-SHORT = ("report", "report-all", "convergence", "simulator-compile", "cloop-compile")
+SHORT = ("report", "report-all", "convergence", "simulator-compile", "cloop-compile", "container-compile")
 
 
 def measure(row: str) -> float:

@@ -74,11 +74,11 @@ def main(argv: Sequence[str] | None = None) -> int:
 
     args = build_parser().parse_args(argv)
     terminate_as_interrupt()  # SIGTERM, SIGHUP clean up like Ctrl-C: partial result kept, temporaries and lock removed
-    if getattr(args, "n_sub", 0) is None:
-        from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
+    try:  # from here on a signal is answered as one (nothing outside this block may take it)
+        if getattr(args, "n_sub", 0) is None:
+            from orchestrator.reference.simulator import DEFAULT_SUBSTEPS
 
-        args.n_sub = DEFAULT_SUBSTEPS
-    try:
+            args.n_sub = DEFAULT_SUBSTEPS
         return args.func(args)
     except InputError as exc:
         print(f"suspension: error: {exc}", file=sys.stderr)

@@ -15,6 +15,7 @@ TIMINGS: dict[str, str] = {
     "tune-estimator": "about 4 min",
     "simulator-compile": "about 90 s",
     "cloop-compile": "about 1 s",
+    "container-compile": "about 9 s",
     "suite": "about 13 min",
     "study-operating-map": "about 4 min",
     "study-passive-front": "about 12 min",

@@ -11,8 +11,8 @@
 
 Each is compiled once per source version and kept in ``~/.cache/adaptive-suspension`` (or
 ``$XDG_CACHE_HOME``), keyed by a digest of the sources, the FMI headers, the flags and the
-compiler's version; a cache that cannot be written costs a compile per process (about 6 s for the
-runtime). A machine that exports needs ``cc`` (as ``suspension build-fmus`` does); one that runs
+compiler's version; a cache that cannot be written costs a compile per process (most of the 9 s of a first
+export). A machine that exports needs ``cc`` (as ``suspension build-fmus`` does); one that runs
 the container needs nothing of it.
 """
 
