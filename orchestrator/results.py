@@ -33,12 +33,14 @@ import tempfile
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from importlib import metadata
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
 
 from plant_fmu.errors import InputError
+
+if TYPE_CHECKING:  # pandas only where a table is read or written whole: a run does not import it
+    import pandas as pd
 
 _PACKAGES = ("numpy", "scipy", "pandas", "control", "numba", "fmpy", "pythonfmu", "adaptive-suspension")
 
@@ -202,8 +204,10 @@ class ResultWriter:
     renames it to :func:`partial_path` instead (a failed or interrupted run); :meth:`discard`
     removes it. Used as a context manager, an exception discards whatever was not committed.
 
-    CSV values are the shortest decimal text that reads back as the same double (Arrow's
-    formatter; ``pandas.read_csv`` reads them back bit for bit), ``time`` as ``tick * step``.
+    CSV values are the shortest decimal text that reads back as the same double (the master's
+    compiled extension formats them, :func:`orchestrator.cosim.cblocks.csv_rows`; without it Arrow's
+    formatter, the same text byte for byte; ``pandas.read_csv`` reads them back bit for bit),
+    ``time`` as ``tick * step``.
 
     ``record``: glob patterns over the column names (:func:`select_columns`): only the columns
     they match are written (``time`` always); ``every``: only every N-th tick, from tick 0
@@ -213,9 +217,10 @@ class ResultWriter:
     Parquet holds float64 columns, one row group per block, and the sidecar's JSON in the
     file's key-value metadata (:data:`PARQUET_META_KEY`).
 
-    The blocks are formatted and written by a thread of the writer's own, while the run goes on
-    (Arrow's formatter and file writer let go of the GIL, so on a machine with a second core the
-    run does not wait for its file); at most two blocks wait for it. A failed write is raised at
+    The blocks are picked (columns, ticks), formatted and written by a thread of the writer's own
+    (:class:`~orchestrator.cosim.recording.BlockThread`), while the run goes on: :meth:`block` only
+    hands the block over, and the formatter and the file writes let go of the GIL, so the stepping
+    thread is not held up by its file; at most two blocks wait for it. A failed write is raised at
     the next :meth:`block` or at :meth:`commit`; :meth:`commit`, :meth:`keep_partial` and
     :meth:`discard` wait for every block handed over before they touch the file.
     """
@@ -237,17 +242,17 @@ class ResultWriter:
         self._file = None
         self._writer = None
         self._has_time = False
-        self._queue = None  # blocks waiting for the write thread (None: no thread)
-        self._thread = None
-        self._error: BaseException | None = None  # the write thread's failure, raised in this thread
-        self._thread_time_s = 0.0  # the write thread's share of write_time_s
+        from orchestrator.cosim.recording import BlockThread
+
+        self._worker = BlockThread(self._write_block, f"write {self.path.name}")  # formats and writes the blocks
+        self._csv = None  # the compiled CSV formatter (None: Arrow's)
+        self._picks = None  # _pick as an int64 array, every column's index when _pick is None
+        self._schema = None
 
     # --- the recorder ------------------------------------------------------------------
     def open(self, columns: Sequence[str], step: float | None = None) -> None:
         """Start the file: ``columns`` of the blocks to come; with ``step`` (s) a ``time`` column
         ``tick * step`` goes first (the blocks then hold the other columns only)."""
-        import pyarrow as pa
-
         columns = list(columns)
         keep = [c for c in columns if c != "time"]
         if self.record:
@@ -259,11 +264,14 @@ class ResultWriter:
         self._has_time = step is not None
         self.step = float(step) if step is not None else self.step
         self.columns = (["time"] if self._has_time else []) + keep
-        self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
+        self._picks = np.asarray(range(len(columns)) if self._pick is None else self._pick, dtype=np.int64)
         if self.format == "csv":
             import csv
             import io
 
+            from orchestrator.cosim.cblocks import csv_formatter
+
+            self._csv = csv_formatter()
             self._file = open(self.tmp, "wb")  # noqa: SIM115 - closed in _close
             head = io.StringIO()
             csv.writer(head, lineterminator="\n").writerow(self.columns)
@@ -272,75 +280,73 @@ class ResultWriter:
             import pyarrow.parquet as pq
 
             # dictionary encoding costs ten times the rest on float signals and saves nothing: off
-            self._writer = pq.ParquetWriter(str(self.tmp), self._schema, compression="snappy", use_dictionary=False)
+            self._writer = pq.ParquetWriter(str(self.tmp), self._arrow_schema(), compression="snappy",
+                                            use_dictionary=False)
 
     def block(self, first: int, rows: np.ndarray) -> None:
-        """Ticks ``first .. first + len(rows) - 1``: one row each (the columns given to :meth:`open`)."""
+        """Ticks ``first .. first + len(rows) - 1``: one row each (the columns given to :meth:`open`).
+
+        ``rows`` is the writer's to keep until it is written (it is not changed): the writer's thread
+        picks, formats and writes it while the run goes on."""
         import time
 
-        import pyarrow as pa
-
-        self._raise_failed()
         t0 = time.perf_counter()
+        self._raise_failed()
         rows = np.asarray(rows, dtype=np.float64)
-        ticks = np.arange(first, first + len(rows))
-        if self.every > 1:  # ticks 0, N, 2N, ... of the run
-            skip = (-first) % self.every
-            rows, ticks = rows[skip::self.every], ticks[skip::self.every]
-            if len(rows) == 0:
-                self.write_time_s += time.perf_counter() - t0
-                return
-        picks = range(rows.shape[1]) if self._pick is None else self._pick
-        arrays = [np.ascontiguousarray(rows[:, k]) for k in picks]  # copies: rows is reused
-        if self._has_time:
-            arrays.insert(0, ticks * self.step)
-        table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._schema)
+        skip = (-first) % self.every  # ticks 0, N, 2N, ... of the run
+        if skip < len(rows):
+            self._worker.put(first, rows)
+            self.ticks += len(range(skip, len(rows), self.every))
         self.write_time_s += time.perf_counter() - t0
-        if self._thread is None:
-            import queue
-            import threading
-
-            self._queue = queue.Queue(maxsize=2)
-            self._thread = threading.Thread(target=self._write_blocks, name=f"write {self.path.name}", daemon=True)
-            self._thread.start()
-        self._queue.put(table)
-        self.ticks += len(rows)
 
     def flush(self) -> None:
         """Return when every block handed over is in the file (a failed write raised here)."""
         self._drain()
         self._raise_failed()
 
-    def _write_blocks(self) -> None:
-        """The write thread: each table handed over, in order, until None (after a failure, the
-        rest are dropped: the file is not committed)."""
-        import time
+    @property
+    def _thread_time_s(self) -> float:
+        """The write thread's share of the write time (s)."""
+        return self._worker.busy_s
 
-        while (table := self._queue.get()) is not None:
-            if self._error is not None:
-                continue
-            t0 = time.perf_counter()
-            try:
-                if self.format == "csv":
-                    import pyarrow.csv as pcsv
+    def _arrow_schema(self):
+        import pyarrow as pa
 
-                    pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
-                else:
-                    self._writer.write_table(table, row_group_size=max(table.num_rows, 1))
-            except BaseException as exc:  # noqa: BLE001 - raised in the run's thread
-                self._error = exc
-            self._thread_time_s += time.perf_counter() - t0
+        if self._schema is None:
+            self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
+        return self._schema
+
+    def _write_block(self, first: int, rows: np.ndarray) -> None:
+        """The write thread: one block's ticks 0, N, 2N, ... of the run and recorded columns, formatted
+        and written (CSV by the compiled formatter where it is built, else, and Parquet, through Arrow)."""
+        skip = (-first) % self.every
+        if self._csv is not None:
+            self._file.write(self._csv.rows(np.ascontiguousarray(rows), self._picks, skip, self.every, first,
+                                            self.step, self._has_time))
+            return
+        import pyarrow as pa
+
+        ticks = np.arange(first, first + len(rows))[skip::self.every]
+        rows = rows[skip::self.every]
+        arrays = [np.ascontiguousarray(rows[:, k]) for k in self._picks]
+        if self._has_time:
+            arrays.insert(0, ticks * self.step)
+        table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._arrow_schema())
+        if self.format == "csv":
+            import pyarrow.csv as pcsv
+
+            pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
+        else:
+            self._writer.write_table(table, row_group_size=max(table.num_rows, 1))
 
     def _raise_failed(self) -> None:
-        if self._error is not None:
-            raise OSError(f"{self.path}: writing the result failed: {self._error}") from self._error
+        if self._worker.error is not None:
+            exc = self._worker.error
+            raise OSError(f"{self.path}: writing the result failed: {exc}") from exc
 
     def _drain(self) -> None:
         """Wait until every block handed over is written (or the write thread failed)."""
-        if self._thread is not None:
-            self._queue.put(None)
-            self._thread.join()
-            self._thread = self._queue = None
+        self._worker.drain()
 
     def write_frame(self, frame: pd.DataFrame, block_ticks: int = 2**15) -> None:
         """A whole table (numeric columns, ``time`` among them, row ``m`` being tick ``m``) written in blocks."""
@@ -424,6 +430,8 @@ def _pattern_list(record: Sequence[str] | str | None) -> list[str] | None:
 
 def read_result(path: Path, columns: Sequence[str] | None = None) -> pd.DataFrame:
     """A result file (CSV or Parquet) as a table, every double as written; ``columns``: only those."""
+    import pandas as pd
+
     path = Path(path)
     if result_format(path) == "parquet":
         return pd.read_parquet(path, columns=list(columns) if columns is not None else None)
@@ -432,6 +440,8 @@ def read_result(path: Path, columns: Sequence[str] | None = None) -> pd.DataFram
 
 def iter_result_blocks(path: Path, columns: Sequence[str], block_ticks: int = 2**15) -> Iterator[pd.DataFrame]:
     """The ``columns`` of a result file, block by block (memory of one block, whatever the file's length)."""
+    import pandas as pd
+
     path = Path(path)
     if result_format(path) == "parquet":
         import pyarrow.parquet as pq

@@ -185,6 +185,7 @@ def test_a_refused_step_stops_both_loops_alike(status, said):
 def test_a_loop_binary_of_another_version_is_not_called(monkeypatch):
     monkeypatch.setattr(cloop, "VERSION", cloop.VERSION + 1)
     monkeypatch.setattr(cloop, "_FN", [])  # resolve anew
+    monkeypatch.setattr(cloop, "_LIB", [])
     assert not cloop.available()
     data, kind, _, _ = _run("passive-bump", 0.5, False, monkeypatch)
     assert kind == "python" and len(data) == 501

@@ -142,24 +142,33 @@ def test_full_precision_csv_of_a_frame_reads_back_exactly(tmp_path):
     assert json.loads(side.read_text())["note"] == "t"
 
 
-def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_nothing(tmp_path, monkeypatch):
+def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_nothing(tmp_path):
     """The blocks are written by the writer's own thread: a failure there (here the third block's
     write, as a full disk would) is raised in the run's thread, and no result or sidecar appears."""
-    import pyarrow.csv as pcsv
+    calls = []
 
-    real, calls = pcsv.write_csv, []
+    class FullDisk:
+        def __init__(self, f):
+            self._f = f
 
-    def failing(table, sink, options=None):
-        calls.append(table.num_rows)
-        if len(calls) == 3:
-            raise OSError(28, "No space left on device")
-        return real(table, sink, options)
+        def write(self, data):
+            calls.append(bytes(data).count(b"\n"))
+            if len(calls) == 3:  # the third block (the header is written before this wraps the file)
+                raise OSError(28, "No space left on device")
+            return self._f.write(data)
 
-    monkeypatch.setattr(pcsv, "write_csv", failing)
+        def __getattr__(self, name):
+            return getattr(self._f, name)
+
+    class Writer(ResultWriter):
+        def open(self, columns, step=None):
+            super().open(columns, step)
+            self._file = FullDisk(self._file)
+
     sc = load_scenario("passive-bump")
     target = tmp_path / "r.csv"
     with pytest.raises(OSError, match=r"r\.csv: writing the result failed: .*No space left on device"):
-        with ResultWriter(target) as writer:
+        with Writer(target) as writer:
             res = Execution(sc.system, block_ticks=100).run(1.0, [writer])
             writer.commit(res.meta)
     assert calls[:3] == [100, 100, 100]
@@ -172,7 +181,7 @@ def test_the_run_ends_when_its_file_is_written_whole(tmp_path):
     sc = load_scenario("passive-bump")
     writer = ResultWriter(tmp_path / "r.csv")
     res = Execution(sc.system, block_ticks=64).run(1.0, [writer])
-    assert writer._thread is None  # flushed inside the run
+    assert writer._worker._thread is None  # flushed inside the run
     got = pd.read_csv(writer.tmp)
     assert len(got) == 1001 and np.array_equal(got["time"].to_numpy(), np.arange(1001) * 1e-3)
     writer.commit(res.meta)

@@ -4,20 +4,26 @@ Every KPI is computed by :func:`compute_kpis` from sampled signals, vectorised o
 leading axes (a batch), so single runs, batches and co-simulation results are judged by
 the same code. :func:`kpi_table` adds the gain (41) against a passive run and the bound
 checks, as a tidy pandas table. A co-simulation's KPIs: :func:`result_kpis` of its result
-table, or :class:`KpiRecorder` beside a streamed run.
+table, or :class:`KpiRecorder` beside a streamed run (its blocks summed in a thread of its own, in C
+where the master's compiled extension is built: :func:`orchestrator.cosim.cblocks.kpi_block`).
+
+The comfort filter (6) is designed here in plain numpy (:func:`comfort_filter_sos`: the bilinear
+transform and the second-order sections as ``scipy.signal`` makes them, the same bits) and run by the
+compiled extension, so a run imports no scipy; without the extension ``scipy.signal.sosfilt`` runs it.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
-from scipy import signal
 
 from plant_fmu.errors import InputError
+
+if TYPE_CHECKING:  # the tables of KPIs only: a run's KPIs need no pandas
+    import pandas as pd
 
 #: Signals the KPIs need (names of the recorded signals).
 KPI_SIGNALS = ("xdd_c", "F_dyn", "x_cw", "F", "v_act")
@@ -183,16 +189,108 @@ def comfort_filter_sos(dt: float) -> np.ndarray:
     if not (np.isfinite(dt) and 0 < dt <= MAX_COMFORT_DT):
         raise InputError(f"sample time {dt!r} s: the comfort filter (6) weights 0.5-80 Hz and needs samples at least "
                          f"every {MAX_COMFORT_DT * 1e3:g} ms")
-    fs = 1.0 / dt
-    w0 = 2 * np.pi * 6.0
-    fs_warped = w0 / (2.0 * np.tan(w0 / (2.0 * fs)))  # maps analog w0 exactly onto digital w0
-    zd, pd_, kd = signal.bilinear_zpk(COMFORT_ZEROS, COMFORT_POLES, COMFORT_GAIN, fs_warped)
-    return signal.zpk2sos(zd, pd_, kd)
+    key = float(dt)
+    if key not in _SOS:
+        fs = 1.0 / dt
+        w0 = 2 * np.pi * 6.0
+        fs_warped = w0 / (2.0 * np.tan(w0 / (2.0 * fs)))  # maps analog w0 exactly onto digital w0
+        _SOS[key] = zpk2sos(*bilinear_zpk(COMFORT_ZEROS, COMFORT_POLES, COMFORT_GAIN, fs_warped))
+    return _SOS[key].copy()
+
+
+_SOS: dict[float, np.ndarray] = {}  # the comfort filter by sample time, designed once per process
+
+
+def bilinear_zpk(z: Any, p: Any, k: float, fs: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Zeros, poles and gain of an analog filter mapped by the bilinear transform at sample rate ``fs``
+    (Hz): ``scipy.signal.bilinear_zpk`` in numpy, the same operations (tested bit for bit against it)."""
+    z, p = np.atleast_1d(np.asarray(z, dtype=float)), np.atleast_1d(np.asarray(p, dtype=float))
+    degree = len(p) - len(z)
+    if degree < 0:
+        raise ValueError("improper transfer function: fewer poles than zeros")
+    fs2 = 2.0 * fs
+    z_z = np.concatenate(((fs2 + z) / (fs2 - z), -np.ones(degree)))
+    return z_z, (fs2 + p) / (fs2 - p), k * np.real(np.prod(fs2 - z) / np.prod(fs2 - p))
+
+
+def _poly(roots: Any) -> np.ndarray:
+    """The monic polynomial with these real roots, highest power first (scipy's ``poly``: convolutions)."""
+    roots = np.asarray(roots, dtype=float)
+    if len(roots) == 0:
+        return np.ones(1)
+    a = np.ones(1)
+    for r in roots:
+        a = np.convolve(a, np.stack((np.ones_like(roots[0]), -r)), mode="full")
+    return a
+
+
+def _section(z: Any, p: Any) -> np.ndarray:
+    """One second-order section (b0, b1, b2, 1, a1, a2) from up to two zeros and poles."""
+    sos = np.zeros(6)
+    b, a = _poly(z), _poly(p)
+    sos[3 - len(b):3] = b
+    sos[6 - len(a):6] = a
+    return sos
+
+
+def zpk2sos(z: Any, p: Any, k: float) -> np.ndarray:
+    """Second-order sections of a digital filter with real zeros and poles: ``scipy.signal.zpk2sos`` (its
+    pairing ``nearest``: the poles nearest the unit circle last, each paired with its nearest zeros) in numpy,
+    the same operations (tested bit for bit against it). Complex zeros or poles are refused."""
+    z, p = np.asarray(z), np.asarray(p)
+    if np.iscomplexobj(z) or np.iscomplexobj(p):
+        raise ValueError("zpk2sos here takes real zeros and poles only")
+    z, p = z.astype(float), p.astype(float)
+    if len(z) == len(p) == 0:
+        return np.array([[k, 0., 0., 1., 0., 0.]])
+    p = np.concatenate((p, np.zeros(max(len(z) - len(p), 0))))
+    z = np.concatenate((z, np.zeros(max(len(p) - len(z), 0))))
+    n_sections = (max(len(p), len(z)) + 1) // 2
+    if len(p) % 2 == 1:
+        p, z = np.concatenate((p, [0.])), np.concatenate((z, [0.]))
+    z, p = np.sort(z, kind="stable"), np.sort(p, kind="stable")
+
+    def worst(v):  # the pole nearest the unit circle
+        return np.argmin(np.abs(1 - np.abs(v)))
+
+    def nearest(v, to):
+        return np.argsort(np.abs(v - to))[0]
+
+    sos = np.zeros((n_sections, 6))
+    for si in range(n_sections - 1, -1, -1):  # the worst last
+        i = worst(p)
+        p1, p = p[i], np.delete(p, i)
+        if len(p) == 0:  # the last real pole, alone
+            j = nearest(z, p1)
+            z1, z = z[j], np.delete(z, j)
+            sos[si] = _section([z1, 0], [p1, 0])
+            continue
+        i = worst(p)
+        p2, p = p[i], np.delete(p, i)
+        zeros = []
+        for _ in range(2):
+            if len(z):
+                j = nearest(z, p1)
+                zeros.append(z[j])
+                z = np.delete(z, j)
+        sos[si] = _section(zeros, [p1, p2])
+    sos[0][:3] *= k
+    return sos
+
+
+def sosfilt(sos: np.ndarray, x: Any, zi: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray | None]:
+    """``scipy.signal.sosfilt`` along the last axis (with ``zi``: its state, (sections, ..., 2), as scipy's):
+    (the filtered signal, the final state or None)."""
+    from scipy import signal
+
+    if zi is None:
+        return signal.sosfilt(sos, x, axis=-1), None
+    return signal.sosfilt(sos, x, axis=-1, zi=zi)
 
 
 def comfort_filter(xdd_c: np.ndarray, dt: float) -> np.ndarray:
     """ẍ_c,comf: ẍ_c filtered by G_f,comf along the last axis, zero initial state."""
-    return signal.sosfilt(comfort_filter_sos(dt), xdd_c, axis=-1)
+    return sosfilt(comfort_filter_sos(dt), xdd_c)[0]
 
 
 def comfort_filter_valid(dt: float) -> bool:
@@ -211,6 +309,10 @@ class KpiStream:
     without holding its signals; the values equal the whole-signal ones to rounding (one
     block: bit for bit).
 
+    A block's sums and extremes are computed in C where the master's compiled extension is built
+    (:func:`orchestrator.cosim.cblocks.kpi_block`, with the GIL released), else with numpy and
+    ``scipy.signal.sosfilt``: the same operations in the same order, so the same bits either way.
+
     ``comfort=False`` leaves ‖ẍ_c,comf‖_rms out (a sample time the filter cannot represent).
     """
 
@@ -223,6 +325,7 @@ class KpiStream:
         self._sum_sq: dict[str, np.ndarray] = {}
         self._ext: dict[str, np.ndarray] = {}
         self._mean = self._m2 = None
+        self._lib: Any = False  # the compiled extension (None: numpy), chosen at the first block
 
     def _add(self, key: str, value: np.ndarray, how) -> None:
         self._sum_sq[key] = value if key not in self._sum_sq else how(self._sum_sq[key], value)
@@ -239,26 +342,24 @@ class KpiStream:
         m = xdd_c.shape[-1]
         if m == 0:
             return
-        f_dyn = np.asarray(signals["F_dyn"], dtype=float)
-        x_cw = np.asarray(signals["x_cw"], dtype=float)
-        force = np.asarray(signals["F"], dtype=float)
-        power = np.maximum(force * np.asarray(signals["v_act"], dtype=float), 0.0)
+        arrays = [xdd_c, *(np.asarray(signals[s], dtype=float) for s in KPI_SIGNALS[1:])]
+        if self._lib is False:
+            from orchestrator.cosim import cblocks
+
+            self._lib = cblocks.library()
+        block = self._compiled(arrays, m) if self._lib is not None else self._numpy(arrays)
         add = np.add
         if self.comfort:
-            if self._zi is None:
-                self._zi = np.zeros((self._sos.shape[0], *xdd_c.shape[:-1], 2))
-            comf, self._zi = signal.sosfilt(self._sos, xdd_c, axis=-1, zi=self._zi)
-            self._add("xdd_c_comf_rms", np.sum(np.square(comf), axis=-1), add)
-        self._add("F_dyn_rms", np.sum(np.square(f_dyn), axis=-1), add)
-        self._add("F_rms", np.sum(np.square(force), axis=-1), add)
-        self._add("P_plus_rms", np.sum(np.square(power), axis=-1), add)
-        self._extreme("xdd_c_max_abs", np.max(np.abs(xdd_c), axis=-1), np.maximum)
-        self._extreme("F_dyn_min", np.min(f_dyn, axis=-1), np.minimum)
-        self._extreme("x_cw_min", np.min(x_cw, axis=-1), np.minimum)
-        self._extreme("x_cw_max_abs", np.max(np.abs(x_cw), axis=-1), np.maximum)
-        self._extreme("F_max_abs", np.max(np.abs(force), axis=-1), np.maximum)
-        mean = np.mean(x_cw, axis=-1)
-        m2 = np.sum(np.square(np.abs(x_cw - mean[..., None])), axis=-1)
+            self._add("xdd_c_comf_rms", block[0], add)
+        self._add("F_dyn_rms", block[1], add)
+        self._add("F_rms", block[2], add)
+        self._add("P_plus_rms", block[3], add)
+        self._extreme("xdd_c_max_abs", block[4], np.maximum)
+        self._extreme("F_dyn_min", block[5], np.minimum)
+        self._extreme("x_cw_min", block[6], np.minimum)
+        self._extreme("x_cw_max_abs", block[7], np.maximum)
+        self._extreme("F_max_abs", block[8], np.maximum)
+        mean, m2 = block[9], block[10]
         if self._mean is None:
             self._mean, self._m2 = mean, m2
         else:  # Chan, Golub and LeVeque: the two partial means and squared deviations combined
@@ -267,6 +368,38 @@ class KpiStream:
             self._mean = self._mean + delta * (m / (n + m))
             self._m2 = self._m2 + m2 + delta * delta * (n * m / (n + m))
         self.n += m
+
+    def _numpy(self, arrays: list[np.ndarray]) -> list[Any]:
+        """A block's sums of squares (comfort, F_dyn, F, P⁺), extremes, mean and squared deviations of x_cw."""
+        xdd_c, f_dyn, x_cw, force, v_act = arrays
+        power = np.maximum(force * v_act, 0.0)
+        comf = None
+        if self.comfort:
+            if self._zi is None:
+                self._zi = np.zeros((self._sos.shape[0], *xdd_c.shape[:-1], 2))
+            comf, self._zi = sosfilt(self._sos, xdd_c, zi=self._zi)
+        mean = np.mean(x_cw, axis=-1)
+        return [None if comf is None else np.sum(np.square(comf), axis=-1), np.sum(np.square(f_dyn), axis=-1),
+                np.sum(np.square(force), axis=-1), np.sum(np.square(power), axis=-1),
+                np.max(np.abs(xdd_c), axis=-1), np.min(f_dyn, axis=-1), np.min(x_cw, axis=-1),
+                np.max(np.abs(x_cw), axis=-1), np.max(np.abs(force), axis=-1), mean,
+                np.sum(np.square(np.abs(x_cw - mean[..., None])), axis=-1)]
+
+    def _compiled(self, arrays: list[np.ndarray], m: int) -> list[Any]:
+        """:meth:`_numpy`'s values from the compiled extension (the same bits)."""
+        from orchestrator.cosim import cblocks
+
+        arrays = np.broadcast_arrays(*arrays)
+        lead = arrays[0].shape[:-1]
+        flat = [a.reshape(-1, m) for a in arrays]
+        if not cblocks.usable(flat):
+            flat = [np.ascontiguousarray(a) for a in flat]
+        n = flat[0].shape[0]
+        if self.comfort and self._zi is None:
+            self._zi = np.zeros((n, self._sos.shape[0], 2))
+        work = np.empty(2 * m)
+        out = cblocks.kpi_block(self._lib, flat, self.comfort, self._sos, self._zi, work)
+        return [out[:, k].reshape(lead) if lead else out[0, k] for k in range(cblocks.KPI_OUT)]
 
     def result(self) -> dict[str, np.ndarray]:
         """KPI name → value, as :func:`compute_kpis` (NaN before any sample)."""
@@ -342,6 +475,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
     as "no more lift-off than passive" (:func:`lift_off_kept`); the lift-off row then has passive's
     share as its ``bound`` and its own verdict against it.
     """
+    import pandas as pd
+
     if passive is not None and passive not in runs:
         raise KeyError(f"kpi_table: no run named {passive!r} to compute the gain against")
     lim = bounds(F_stat)
@@ -368,6 +503,8 @@ def kpi_table(runs: Mapping[str, Mapping[str, float]], passive: str | None = "pa
 
 def comparison_frame(table: pd.DataFrame) -> pd.DataFrame:
     """Wide view of a tidy KPI table for printing: one row per KPI, value and gain per run."""
+    import pandas as pd
+
     order = list(dict.fromkeys(table["run"]))
     val = table.pivot(index="kpi", columns="run", values="value")[order]
     gain = table.pivot(index="kpi", columns="run", values="gain")[order]
@@ -395,14 +532,18 @@ def result_kpis(data: pd.DataFrame, h: float) -> dict[str, float] | None:
 
 class KpiRecorder:
     """A recorder (:class:`~orchestrator.cosim.recording.Recorder`) that computes the KPIs of a
-    streamed run as its blocks go by (:class:`KpiStream`): :attr:`kpis` after the run, None if the
-    run lacks the plant/actuator signals. ``comfort=False`` leaves the comfort KPI out (a step the
-    comfort filter cannot represent)."""
+    streamed run as its blocks go by (:class:`KpiStream`), in a thread of its own
+    (:class:`~orchestrator.cosim.recording.BlockThread`: the stepping thread only hands blocks over):
+    :attr:`kpis` after the run, None if the run lacks the plant/actuator signals. ``comfort=False``
+    leaves the comfort KPI out (a step the comfort filter cannot represent)."""
 
     def __init__(self, comfort: bool = True):
+        from orchestrator.cosim.recording import BlockThread
+
         self.comfort = comfort
         self._stream: KpiStream | None = None
         self._index: list[int] = []
+        self._worker = BlockThread(self._update, "kpis")
 
     def open(self, columns, step: float) -> None:
         if set(KPI_COLUMNS.values()) <= set(columns):
@@ -411,10 +552,19 @@ class KpiRecorder:
 
     def block(self, first: int, rows) -> None:
         if self._stream is not None:
-            self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
+            self._worker.put(first, rows)
+
+    def _update(self, first: int, rows) -> None:
+        self._stream.update({s: rows[:, k] for s, k in zip(KPI_COLUMNS, self._index)})
+
+    def flush(self) -> None:
+        """Return when every block handed over is in the KPIs."""
+        self._worker.drain()
+        self._worker.raise_failed()
 
     @property
     def kpis(self) -> dict[str, float] | None:
         if self._stream is None:
             return None
+        self.flush()
         return {k: float(v) for k, v in self._stream.result().items()}

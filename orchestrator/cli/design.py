@@ -5,11 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-import numpy as np
-
-from orchestrator.results import write_csv
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import QuarterCarParameters
 
 
 def _write_json(path: Path, data: dict, indent: int | None = 1) -> Path:
@@ -44,6 +40,7 @@ def _design(args: argparse.Namespace, out: Path) -> int:
     )
     from orchestrator.design.plots import plot_circle, plot_pareto
     from orchestrator.report.section5 import DESIGN_FILE
+    from orchestrator.results import write_csv
 
     say = (lambda msg: print(msg, flush=True))  # noqa: E731
     if args.from_search:
@@ -106,6 +103,8 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 def _stability(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from controller_fmu.gains import gain_set
     from orchestrator.design.plots import plot_circle
     from orchestrator.design.stability import check_lyapunov, circle_criterion, find_cqlf
@@ -146,6 +145,8 @@ def _interpolation(args: argparse.Namespace, out: Path) -> int:
     from orchestrator.design.interpolation import interpolation_study
     from orchestrator.design.plots import plot_interpolation
     from orchestrator.report.section5 import DESIGN_FILE
+    from orchestrator.results import write_csv
+    from plant_fmu.parameters import QuarterCarParameters
 
     gains = gain_set(args.gain_set)
     design = read_json(DESIGN_FILE) if DESIGN_FILE.exists() else None

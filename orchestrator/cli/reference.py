@@ -7,12 +7,14 @@ import sys
 import time
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-import numpy as np
-
-from orchestrator.results import write_csv
 from plant_fmu.errors import InputError
-from plant_fmu.parameters import QuarterCarParameters
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from plant_fmu.parameters import QuarterCarParameters
 
 DEFAULT_CONTROLLERS = "passive,skyhook,sa-skyhook,sa-adaptive,k_comf,k_safe,k_susp,adaptive-lqr"
 
@@ -29,6 +31,7 @@ def _controllers(spec: str, plant: QuarterCarParameters | None = None, friction_
     from controller_fmu.gains import GAIN_NAMES, gain_set
     from orchestrator.reference.controllers import EstimatedController, IdealEstimatorController, SensorNoise
     from orchestrator.reference.simulator import Passive
+    from plant_fmu.parameters import QuarterCarParameters
 
     if estimator not in ("ideal", "two-filter", "single", "both"):
         raise InputError(f"--estimator: {estimator!r} is not ideal, two-filter, single or both")
@@ -77,6 +80,8 @@ def _road(args: argparse.Namespace):
 
 def _plant(overrides: Sequence[str] | None) -> QuarterCarParameters:
     """Plant parameters with ``NAME=VALUE`` overrides (``--param``), validated."""
+    from plant_fmu.parameters import QuarterCarParameters
+
     names = [n for n in QuarterCarParameters.field_names() if n != "damper"]
     changes: dict[str, object] = {}
     for item in overrides or []:
@@ -100,6 +105,8 @@ def _plant(overrides: Sequence[str] | None) -> QuarterCarParameters:
 
 
 def _parse_gains(text: str) -> np.ndarray:
+    import numpy as np
+
     try:
         k = np.array([float(v) for v in text.split(",")])
     except ValueError:
@@ -126,6 +133,7 @@ def _compare(args: argparse.Namespace, plant: QuarterCarParameters, ctrls: dict,
     from orchestrator.analysis.kpis import gaussian_road, kpi_table, lift_off_share
     from orchestrator.reference.simulator import simulate
     from orchestrator.report.figures import format_comparison, plot_gains, plot_time_series
+    from orchestrator.results import write_csv
 
     roads = [r.strip() for r in args.road.split(",")] if not args.csv else [None]
     tables, written = [], []
@@ -168,6 +176,8 @@ def _compare(args: argparse.Namespace, plant: QuarterCarParameters, ctrls: dict,
 
 
 def cmd_simulate(args: argparse.Namespace) -> int:
+    import numpy as np
+
     from orchestrator.cli.cosim import format_kpis
     from orchestrator.reference.simulator import StateFeedback, simulate
     from orchestrator.results import check_every, check_output, claim, partial_path, select_columns, write_result

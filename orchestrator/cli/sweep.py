@@ -185,10 +185,36 @@ def _study(args: argparse.Namespace, out: Path) -> int:
     return 0
 
 
+class _Studies:
+    """The names ``suspension study`` takes, read from :data:`orchestrator.studies.COMMANDS` when they are
+    first needed (a ``study`` command parsed, its help): importing the studies registers every engine, which
+    no other command's start should pay for."""
+
+    def __contains__(self, name: object) -> bool:
+        from orchestrator.studies import COMMANDS
+
+        return name in COMMANDS
+
+    def __iter__(self):
+        from orchestrator.studies import COMMANDS
+
+        return iter(sorted(COMMANDS))
+
+
+class _StudyParser(argparse.ArgumentParser):
+    """The ``study`` command's parser: its description (each study's title and specs) made when it is shown."""
+
+    def format_help(self) -> str:
+        from orchestrator.studies import COMMANDS
+
+        self.description = ("; ".join(f"{name}: {title} ({', '.join(f'{s}.json' for s in specs)})"
+                                      for name, (title, specs) in COMMANDS.items())
+                            + ". Every sweep resumes like 'suspension sweep'; DIR/README.md links the reports.")
+        return super().format_help()
+
+
 def add_commands(sub) -> None:
     """Register ``sweep`` and ``study`` on the ``suspension`` subcommand parser ``sub``."""
-    from orchestrator.studies import COMMANDS
-
     p = sub.add_parser("sweep", help="run a grid of scenario settings on Dask: one Parquet row per run, resumable",
                        description="Run every point of a sweep spec (a scenario or the reference engine, a grid of "
                                    "instance.parameter values) on Dask workers; rows go to DIR/parts/*.parquet as "
@@ -206,11 +232,10 @@ def add_commands(sub) -> None:
     add_controller_options(p, repeatable=False)
     p.set_defaults(func=cmd_sweep)
 
-    q = sub.add_parser("study", help="run one of the studies (its sweeps and reports) into DIR",
-                       description="; ".join(f"{name}: {title} ({', '.join(f'{s}.json' for s in specs)})"
-                                             for name, (title, specs) in COMMANDS.items())
-                       + ". Every sweep resumes like 'suspension sweep'; DIR/README.md links the reports.")
-    q.add_argument("name", choices=sorted(COMMANDS))
+    q = sub.add_parser("study", help="run one of the studies (its sweeps and reports) into DIR")
+    q.__class__ = _StudyParser  # its description when shown
+    # argparse checks a metavar when the argument is added: one given there, so the choices are read when shown
+    q.add_argument("name", choices=_Studies(), metavar="NAME").metavar = None
     q.add_argument("--out", required=True, help="study folder (one subfolder per sweep)")
     _run_options(q)
     q.set_defaults(func=cmd_study)

@@ -35,11 +35,30 @@ from .loop import StepRecord
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
 #: The version of ``_cloop.c`` this module calls (``suspension_cloop_version()``).
-VERSION = 3
+VERSION = 4
 #: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
 STRETCH = 1000
 
-_FN: list = []  # [the C function or None], resolved once per process
+_LIB: list = []  # [the compiled extension as a ctypes library, or None], loaded once per process
+_FN: list = []  # [the C loop or None], resolved once per process
+
+
+def _library():
+    """The compiled extension (``_cloop.c``) as a ctypes library, or None: not built, or built from
+    another version of ``_cloop.c`` (an editable install not rebuilt), which is not to be called."""
+    if not _LIB:
+        lib = None
+        try:
+            spec = importlib.util.find_spec("orchestrator.cosim._cloop")
+            if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
+                lib = ctypes.CDLL(spec.origin)
+                lib.suspension_cloop_version.restype = c_int
+                if lib.suspension_cloop_version() != VERSION:
+                    lib = None
+        except (OSError, AttributeError, ImportError):
+            lib = None
+        _LIB.append(lib)
+    return _LIB[0]
 
 
 def steps_function():
@@ -47,20 +66,13 @@ def steps_function():
     if os.environ.get(PYTHON_LOOP_ENV, "").strip() not in ("", "0"):
         return None
     if not _FN:
+        lib = _library()
         fn = None
-        try:
-            spec = importlib.util.find_spec("orchestrator.cosim._cloop")
-            if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
-                lib = ctypes.CDLL(spec.origin)
-                lib.suspension_cloop_version.restype = c_int
-                if lib.suspension_cloop_version() != VERSION:  # built from another _cloop.c: not to be called
-                    raise ImportError("compiled loop of another version")
-                fn = lib.suspension_steps
-                fn.restype = c_longlong
-                fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 20
-                               + [c_longlong, c_longlong, c_void_p, c_void_p])
-        except (OSError, AttributeError, ImportError):
-            fn = None
+        if lib is not None:
+            fn = lib.suspension_steps
+            fn.restype = c_longlong
+            fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 20
+                           + [c_longlong, c_longlong, c_void_p, c_void_p])
         _FN.append(fn)
     return _FN[0]
 

@@ -29,9 +29,7 @@ from collections.abc import Callable, Sequence
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from plant_fmu.errors import InputError
 
@@ -53,6 +51,9 @@ from .workarounds import (
     sigint_as_flag,
     stop_routing,
 )
+
+if TYPE_CHECKING:  # a run streamed to recorders makes no table: pandas is imported where one is made
+    import pandas as pd
 
 #: Largest table of recorded signals a run held in memory may allocate (bytes); longer runs are
 #: refused up front (a run streamed to recorders holds one block, whatever its length).

@@ -3,16 +3,20 @@ blocks to (:class:`Recorder`); a run held in memory becomes a DataFrame (:func:`
 
 The loops write one row per tick into the buffer; nothing that records lives in the algorithm
 beyond that row. A buffer holds ``size`` ticks: the whole run, or for a streamed run
-:data:`BLOCK_TICKS` at a time, each full block handed to the recorders as the run goes.
+:data:`BLOCK_TICKS` at a time, each full block handed to the recorders as the run goes (a copy
+of it, theirs to keep). The recorders of the bundle do their work on a block in a thread of
+their own (:class:`BlockThread`), so the stepping thread only hands blocks over.
 """
 
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pandas as pd
+
+if TYPE_CHECKING:
+    import pandas as pd
 
 #: Ticks per recording block of a streamed run: the master holds this many rows of the recorded
 #: signals (2**12 x 8 B per signal: 1.3 MB for the 41 outputs of est-P1) and hands each full
@@ -28,8 +32,10 @@ class Recorder:
 
     :meth:`open` is called once before tick 0 with the column names (``instance.variable``)
     and the step (s); :meth:`block` with consecutive blocks of ticks, ``rows[k]`` being tick
-    ``first + k`` (one value per column; the array is reused after the call returns); then,
-    where the recorder has it, :meth:`flush` once, inside the run's wall time.
+    ``first + k`` (one value per column; the recorder may keep the array, and must not change
+    it: every recorder of the run is handed the same one); then, where the recorder has it,
+    :meth:`flush` once, inside the run's wall time. :meth:`block` runs in the stepping thread:
+    a recorder with work to do on a block hands it to a thread of its own (:class:`BlockThread`).
     """
 
     def open(self, columns: Sequence[str], step: float) -> None:  # pragma: no cover - interface
@@ -70,11 +76,14 @@ class Blocks:
         self.done = n
 
     def hand_over(self, upto: int) -> None:
-        """Give ticks ``first .. upto`` to the sinks; the buffer then starts at ``upto + 1``."""
+        """Give ticks ``first .. upto`` to the sinks (one copy for them all, theirs to keep); the buffer
+        then starts at ``upto + 1``."""
         k = upto - self.first + 1
         if k > 0 and self.sinks:
+            block = self.rows[:k].copy()
+            block.flags.writeable = False  # shared by every sink
             for sink in self.sinks:
-                sink.block(self.first, self.rows[:k])
+                sink.block(self.first, block)
             self.first = upto + 1
 
     def finish(self, upto: int) -> None:
@@ -84,6 +93,60 @@ class Blocks:
         for sink in self.sinks:
             if callable(getattr(sink, "flush", None)):
                 sink.flush()
+
+
+class BlockThread:
+    """A recorder's own thread: ``work(first, rows)`` on each block handed over, in order, while the
+    run goes on. At most ``depth`` blocks wait for it (then :meth:`put` waits: memory stays flat).
+
+    A failure in ``work`` is raised in the run's thread at the next :meth:`put` (:meth:`raise_failed`;
+    the blocks after it are dropped); :meth:`drain` returns when every block handed over is done
+    with. ``busy_s`` is the wall time the thread spent in ``work`` (s).
+    """
+
+    def __init__(self, work, name: str, depth: int = 2):
+        self._work, self._name, self._depth = work, name, depth
+        self._queue = self._thread = None
+        self.error: BaseException | None = None
+        self.busy_s = 0.0
+
+    def put(self, first: int, rows: np.ndarray) -> None:
+        """Hand one block over (the thread is started with the first)."""
+        self.raise_failed()
+        if self._thread is None:
+            import queue
+            import threading
+
+            self._queue = queue.Queue(maxsize=self._depth)
+            self._thread = threading.Thread(target=self._serve, name=self._name, daemon=True)
+            self._thread.start()
+        self._queue.put((first, rows))
+
+    def _serve(self) -> None:
+        import time
+
+        while (item := self._queue.get()) is not None:
+            if self.error is not None:
+                continue
+            t0 = time.perf_counter()
+            try:
+                self._work(*item)
+            except BaseException as exc:  # noqa: BLE001 - raised in the run's thread
+                self.error = exc
+            self.busy_s += time.perf_counter() - t0
+
+    def drain(self) -> None:
+        """Wait until every block handed over is done with (the thread then ends; a later :meth:`put`
+        starts another)."""
+        if self._thread is not None:
+            self._queue.put(None)
+            self._thread.join()
+            self._thread = self._queue = None
+
+    def raise_failed(self) -> None:
+        """Raise the failure of ``work`` (the exception it raised), if it failed."""
+        if self.error is not None:
+            raise self.error
 
 
 def block_copies(slaves: Mapping[str, Any], columns: list[tuple[str, str]], rows: np.ndarray):
@@ -103,6 +166,8 @@ def block_copies(slaves: Mapping[str, Any], columns: list[tuple[str, str]], rows
 
 def frame(rows: np.ndarray, h: float, columns: list[tuple[str, str]]) -> pd.DataFrame:
     """The recorded ticks as a DataFrame: ``time`` (tick x ``h``, s) and one ``instance.variable`` column each."""
+    import pandas as pd
+
     df = pd.DataFrame(rows, columns=[f"{i}.{v}" for i, v in columns])
     df.insert(0, "time", np.arange(len(df)) * h)
     return df

@@ -1,0 +1,135 @@
+"""What the recorders of a streamed run do to each block, compiled (``_cloop.c``, beside the master's loop).
+
+* :func:`csv_rows`: rows of a block as CSV lines, each double as the shortest decimal text that reads
+  back as the same double (Ryu's digits, the digits of Python's ``repr``), laid out as Arrow's CSV
+  writer lays them out, so the file is the same byte for byte whichever writes it
+  (:class:`orchestrator.results.ResultWriter` falls back to Arrow without the extension);
+* :func:`kpi_block`: the sums and extremes of one block of the KPIs' signals, the comfort filter's
+  recursion carried on (:class:`orchestrator.analysis.kpis.KpiStream`), as its numpy form computes them,
+  bit for bit.
+
+Both are plain C called through ctypes, so they run with the GIL released: a recorder's thread formats
+and sums while the stepping thread takes the GIL for its FMU calls. Each returns None where the
+extension is not built (or is of another version): the caller then does the same in Python.
+"""
+
+from __future__ import annotations
+
+from ctypes import c_double, c_int, c_longlong, c_void_p
+from typing import Any
+
+import numpy as np
+
+from . import cloop
+
+#: Most bytes one value of a CSV line takes, its comma included (``CSV_VALUE_BYTES`` of ``_cloop.c``).
+VALUE_BYTES = 26
+#: Values per signal that ``suspension_kpi_block`` gives (``KPI_OUT``).
+KPI_OUT = 11
+
+_READY: list = []  # [the library with its tables handed over, or None]
+
+
+def _tables() -> tuple[np.ndarray, np.ndarray]:
+    """Ryu's two tables of 125-bit powers of five, as (low, high) 64-bit words: ``floor(2^(bits(5^i) - 1 +
+    125) / 5^i) + 1`` for i < 342 (the negative powers) and the top 125 bits of ``5^i`` for i < 326."""
+    mask = (1 << 64) - 1
+    inv = np.empty((342, 2), dtype=np.uint64)
+    pos = np.empty((326, 2), dtype=np.uint64)
+    for i in range(342):
+        p = 5**i
+        v = (1 << (p.bit_length() - 1 + 125)) // p + 1
+        inv[i] = (v & mask, v >> 64)
+    for i in range(326):
+        p = 5**i
+        shift = p.bit_length() - 125
+        v = p >> shift if shift >= 0 else p << -shift
+        pos[i] = (v & mask, v >> 64)
+    return inv, pos
+
+
+def library():
+    """The extension with the formatter's tables handed over, or None (not built, another version)."""
+    if not _READY:
+        lib = cloop._library()
+        if lib is not None:
+            inv, pos = _tables()
+            lib.suspension_format_tables.restype = c_int
+            lib.suspension_format_tables.argtypes = [c_void_p, c_void_p]
+            lib.suspension_format_tables(inv.ctypes.data, pos.ctypes.data)  # copied: the arrays may go
+            lib.suspension_csv_rows.restype = c_longlong
+            lib.suspension_csv_rows.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
+                                                + [c_double, c_int, c_void_p, c_longlong])
+            lib.suspension_format_values.restype = c_longlong
+            lib.suspension_format_values.argtypes = [c_void_p, c_longlong, c_void_p, c_longlong]
+            lib.suspension_kpi_block.restype = c_int
+            lib.suspension_kpi_block.argtypes = ([c_longlong, c_longlong] + [c_void_p] * 3 + [c_int, c_void_p,
+                                                 c_longlong] + [c_void_p] * 3)
+        _READY.append(lib)
+    return _READY[0]
+
+
+def format_values(values: Any) -> list[str] | None:
+    """Each double of ``values`` as the CSV writer writes it (None without the extension)."""
+    lib = library()
+    if lib is None:
+        return None
+    v = np.ascontiguousarray(values, dtype=np.float64).ravel()
+    buf = np.empty(len(v) * VALUE_BYTES + 1, dtype=np.uint8)
+    n = lib.suspension_format_values(v.ctypes.data, len(v), buf.ctypes.data, len(buf))
+    return buf[:n].tobytes().decode("ascii").split("\n")[:-1]
+
+
+class CsvFormatter:
+    """Blocks of rows as CSV lines into a buffer of its own (reused: one formatter per writing thread)."""
+
+    def __init__(self, lib):
+        self._lib = lib
+        self._buf = np.empty(0, dtype=np.uint8)
+
+    def rows(self, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
+             with_time: bool) -> memoryview:
+        """Rows ``r0, r0 + every, ...`` of ``rows`` (C-contiguous float64): ``(tick0 + r) * step`` first
+        (``with_time``), then the columns ``pick`` (int64 indices), as CSV lines; the text is valid until
+        the next call."""
+        n_rows, n_cols = rows.shape
+        lines = max(0, -(-(n_rows - r0) // every))
+        cap = lines * ((len(pick) + 1) * VALUE_BYTES + 1) + 1
+        if len(self._buf) < cap:
+            self._buf = np.empty(cap, dtype=np.uint8)
+        n = self._lib.suspension_csv_rows(rows.ctypes.data, n_rows, n_cols, pick.ctypes.data, len(pick), r0, every,
+                                          tick0, step, int(with_time), self._buf.ctypes.data, len(self._buf))
+        if n < 0:
+            raise RuntimeError(f"the compiled CSV formatter failed ({n})")
+        return memoryview(self._buf)[:n]
+
+
+def csv_formatter() -> CsvFormatter | None:
+    """A :class:`CsvFormatter`, or None without the extension."""
+    lib = library()
+    return None if lib is None else CsvFormatter(lib)
+
+
+def kpi_block(lib, signals: list[np.ndarray], comfort: bool, sos: np.ndarray | None, zi: np.ndarray | None,
+              work: np.ndarray) -> np.ndarray:
+    """The KPIs' sums and extremes of one block (``suspension_kpi_block``): ``signals`` are xdd_c, F_dyn,
+    x_cw, F, v_act as float64 arrays of one shape (n signals, m samples; any strides); ``zi`` the comfort
+    filter's state (n, sections, 2), carried on in place; ``work`` at least 2 m doubles. Returns (n, 11)."""
+    n, m = signals[0].shape
+    ptrs = (c_void_p * 5)(*(s.ctypes.data for s in signals))
+    sig_stride = (c_longlong * 5)(*(s.strides[0] // 8 for s in signals))
+    sample_stride = (c_longlong * 5)(*(s.strides[1] // 8 for s in signals))
+    out = np.empty((n, KPI_OUT))
+    sections = 0 if sos is None else len(sos)
+    lib.suspension_kpi_block(m, n, ptrs, sig_stride, sample_stride, int(comfort),
+                             None if sos is None else sos.ctypes.data, sections,
+                             None if zi is None else zi.ctypes.data, work.ctypes.data, out.ctypes.data)
+    return out
+
+
+def usable(arrays: list[np.ndarray]) -> bool:
+    """Whether float64 arrays can go to the compiled block functions as they are (strides whole values)."""
+    return all(a.dtype == np.float64 and all(s % 8 == 0 for s in a.strides) for a in arrays)
+
+
+__all__ = ["CsvFormatter", "csv_formatter", "format_values", "kpi_block", "library", "usable"]
