@@ -123,6 +123,18 @@ def _hold_at(n: int, file: Path, stop_requested: list[int]) -> None:
         _time.sleep(0.005)
 
 
+def _needed_to_run(name: str) -> bool:
+    """Whether an FMU's member is extracted for a run: all but its documentation, its sources and the binaries of
+    other platforms (fewer files to write and, at the end, to remove: each folder removed costs milliseconds on
+    some file systems)."""
+    import fmpy
+
+    top, _, rest = name.partition("/")
+    if top in ("documentation", "sources"):
+        return False
+    return top != "binaries" or rest.partition("/")[0] in (fmpy.platform, fmpy.platform_tuple)
+
+
 @dataclass
 class RunResult:
     """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
@@ -253,7 +265,8 @@ class Execution:
         unzipped: dict[Path, str] = {}
         for name, spec in system.instances.items():
             if spec.fmu not in unzipped:
-                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"))
+                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"),
+                                             include=_needed_to_run)
                 forget_stale_modules(Path(unzipped[spec.fmu]))
             release_at_exit()
             self._slaves[name] = make_slave(spec, self._mds[name], unzipped[spec.fmu], callbacks, self._logger)

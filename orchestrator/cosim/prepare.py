@@ -55,6 +55,10 @@ def road_ends(system: System, stop_time: float, mds: Mapping[str, Any] | None = 
         end = str(params.get("end", ROAD_ENDS[0]))
         if end not in ROAD_ENDS:
             raise InputError(f"{name}.end = {end!r}: the end behaviour is one of {', '.join(ROAD_ENDS)}")
+        length = _named_length(params)
+        if length is not None and not (end == "error" and stop_time > length * (1 + 1e-9)):
+            found[name] = {"road": str(params["profile"]), "end": end, "length_s": length}
+            continue
         try:
             road = road_from_parameters(params)
         except (InputError, KeyError, TypeError, ValueError) as exc:
@@ -63,6 +67,42 @@ def road_ends(system: System, stop_time: float, mds: Mapping[str, Any] | None = 
             raise InputError(f"stop time {stop_time:g} s: {road.end_problem(stop_time, f'--set {name}.end')}")
         found[name] = {"road": road.name, "end": end, "length_s": road.duration}
     return found
+
+
+def named_road_length(name: str, dt: float) -> float | None:
+    """The length (s) of the named road ``name`` (``suspension roads``) sampled every ``dt`` s, from its data
+    alone, where that says all: a bump or ISO 8608 road of the bundle's data, not scaled, with its duration
+    a whole number of steps. None otherwise (make the road to know: :func:`plant_fmu.roads.load_road`).
+
+    Making an ISO 8608 road is an inverse FFT of its record in plain Python (about 0.1 s for 60 s of road),
+    which the master needs neither for the length nor for the checks: the bundle's roads pass the checks of
+    their samples (finite, within the plausible elevation and velocity; tested), the road FMU makes and plays
+    its own samples."""
+    from plant_fmu.roads import MAX_ROAD_SAMPLES, road_names, road_spec
+
+    if name not in road_names():
+        return None
+    spec = road_spec(name)
+    duration = spec.get("duration")
+    if spec.get("kind") not in ("bump", "iso8608") or spec.get("scale", 1.0) != 1.0 \
+            or isinstance(duration, bool) or not isinstance(duration, (int, float)):
+        return None
+    if not (math.isfinite(duration) and duration > 0 and math.isfinite(dt) and dt > 0):
+        return None
+    n = round(duration / dt)
+    if not (1 <= n <= MAX_ROAD_SAMPLES) or abs(n * dt - duration) > 1e-9 * max(1.0, duration):
+        return None  # refused when the road is made, with the message of its field
+    return n * dt
+
+
+def _named_length(params: Mapping[str, Any]) -> float | None:
+    """The road FMU's road's length (s) from its parameters, where :func:`named_road_length` knows it and the
+    parameters play that named road unscaled; None otherwise."""
+    try:
+        profile, dt, scale = str(params["profile"]), float(params["dt"]), float(params["scale"])
+    except (KeyError, TypeError, ValueError):
+        return None
+    return named_road_length(profile, dt) if scale == 1.0 else None
 
 
 def checked_stop_time(stop_time: Any, step: float, where: str = "stop_time") -> float:

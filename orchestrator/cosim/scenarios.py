@@ -28,7 +28,7 @@ from orchestrator.cosim.bundled import SCENARIO_DIR, SYSTEM_DIR
 from orchestrator.cosim.execution import RunResult
 from orchestrator.cosim.json_files import read_json
 from orchestrator.cosim.loaders import load_system
-from orchestrator.cosim.prepare import apply_overrides, prepare, road_ends
+from orchestrator.cosim.prepare import apply_overrides, named_road_length, prepare, road_ends
 from orchestrator.cosim.system import System
 from orchestrator.cosim.values import apply_settings, time_function
 from plant_fmu.errors import InputError
@@ -262,7 +262,7 @@ def _load(name_or_path: str | Path, stop_time: float | None) -> Scenario:
         raise InputError("\n".join(problems))
     assert system is not None
     if stop is None:
-        stop = load_road(road, system.step).duration
+        stop = named_road_length(road, system.step) or load_road(road, system.step).duration
     return Scenario(path.stem, str(data.get("description", "")), system, road, float(stop), source=where,
                     controller=placed)
 
