@@ -258,19 +258,22 @@ def cmd_build_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.build import build_all
 
     fmi = {"2": (2,), "3": (3,), "all": (2, 3)}[args.fmi]
-    for p in build_all(Path(args.dest) if args.dest else None, fmi=fmi):
-        print(f"built {p}")
+    for p in build_all(Path(args.dest) if args.dest else None, fmi=fmi, self_contained=args.self_contained):
+        print(f"built {p}" + (" (self-contained)" if args.self_contained else ""))
     return 0
 
 
 def cmd_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.inventory import bundled_fmus, copy_fmus, format_fmus
 
+    if args.self_contained and not args.copy:
+        raise InputError("--self-contained: only with --copy DIR (the FMUs that carry their Python are written there)")
     entries = bundled_fmus()
     print(format_fmus(entries))
     if args.copy:
-        paths = copy_fmus(entries, Path(args.copy))
-        print(f"copied {len(paths)} FMUs to {Path(args.copy)}")
+        paths = copy_fmus(entries, Path(args.copy), self_contained=args.self_contained)
+        print(f"copied {len(paths)} FMUs to {Path(args.copy)}" + (", each carrying its Python" if args.self_contained
+                                                                   else ""))
     return 0 if all(e.path is not None and not e.problem for e in entries) else 1
 
 
@@ -370,12 +373,17 @@ def add_commands(sub) -> None:
     p.add_argument("--dest", help="output folder, default fmus/ of the project (FMI 3: its fmi3/)")
     p.add_argument("--fmi", choices=("2", "3", "all"), default="all",
                    help="FMI versions to build: 2 (DEST), 3 (DEST/fmi3), all (default)")
+    p.add_argument("--self-contained", action="store_true",
+                   help="each FMU carries this interpreter (libpython, the standard library it needs): it runs "
+                        "where no Python is installed (linux64; docs/hosts.md, \"Which runtime\")")
     p.set_defaults(func=cmd_build_fmus)
 
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
                                     "digest); --copy DIR copies them out")
     p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
     add_fmi_option(p)
+    p.add_argument("--self-contained", action="store_true",
+                   help="with --copy: the copies carry this interpreter, for a machine with no Python")
     p.set_defaults(func=cmd_fmus)
 
     p = sub.add_parser("export", help="write the system for another master: an SSP archive (.ssp), an OSP "
