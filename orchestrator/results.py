@@ -205,7 +205,7 @@ class ResultWriter:
     removes it. Used as a context manager, an exception discards whatever was not committed.
 
     CSV values are the shortest decimal text that reads back as the same double (the master's
-    compiled extension formats them, :func:`orchestrator.cosim.cblocks.csv_rows`; without it Arrow's
+    compiled extension formats them, :class:`orchestrator.cosim.cblocks.CsvFormatter`; without it Arrow's
     formatter, the same text byte for byte; ``pandas.read_csv`` reads them back bit for bit),
     ``time`` as ``tick * step``.
 

@@ -1,6 +1,6 @@
 """What the recorders of a streamed run do to each block, compiled (``_cloop.c``, beside the master's loop).
 
-* :func:`csv_rows`: rows of a block as CSV lines, each double as the shortest decimal text that reads
+* :class:`CsvFormatter`: rows of a block as CSV lines, each double as the shortest decimal text that reads
   back as the same double (Ryu's digits, the digits of Python's ``repr``), laid out as Arrow's CSV
   writer lays them out, so the file is the same byte for byte whichever writes it
   (:class:`orchestrator.results.ResultWriter` falls back to Arrow without the extension);
