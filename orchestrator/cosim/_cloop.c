@@ -116,6 +116,7 @@ EXPORT long long suspension_steps(long long n0, long long n1, double h, int jaco
  * (suspension_format_tables). Laid out as Arrow writes a double: plain from 1e-6 up to 1e10, else
  * d.ddde+X / d.ddde-X; "nan", "inf", "-inf", "-0". */
 
+#ifdef __SIZEOF_INT128__ /* GCC and Clang; elsewhere the tables are refused and the writer uses Arrow's */
 #define POW5_INV_COUNT 342
 #define POW5_COUNT 326
 #define POW5_BITS 125
@@ -374,6 +375,22 @@ static int format_double(double v, char *p)
     }
     return (int)(p - start);
 }
+
+#else
+static const int tables_ready = 0;
+EXPORT int suspension_format_tables(const uint64_t *inv, const uint64_t *pos)
+{
+    (void)inv;
+    (void)pos;
+    return -1;
+}
+static int format_double(double v, char *p)
+{
+    (void)v;
+    (void)p;
+    return 0;
+}
+#endif
 
 /* Most bytes one value takes (sign, 17 digits, point, exponent) and the comma after it. */
 #define CSV_VALUE_BYTES 26

@@ -56,7 +56,9 @@ def library():
             inv, pos = _tables()
             lib.suspension_format_tables.restype = c_int
             lib.suspension_format_tables.argtypes = [c_void_p, c_void_p]
-            lib.suspension_format_tables(inv.ctypes.data, pos.ctypes.data)  # copied: the arrays may go
+            if lib.suspension_format_tables(inv.ctypes.data, pos.ctypes.data) != 0:  # copied: the arrays may go
+                lib = None  # built without 128-bit integers (not GCC or Clang): Arrow formats, numpy sums
+        if lib is not None:
             lib.suspension_csv_rows.restype = c_longlong
             lib.suspension_csv_rows.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
                                                 + [c_double, c_int, c_void_p, c_longlong])
