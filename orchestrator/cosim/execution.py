@@ -29,9 +29,7 @@ from collections.abc import Callable, Sequence
 from ctypes import byref
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
-
-import pandas as pd
+from typing import TYPE_CHECKING, Any
 
 from plant_fmu.errors import InputError
 
@@ -53,6 +51,9 @@ from .workarounds import (
     sigint_as_flag,
     stop_routing,
 )
+
+if TYPE_CHECKING:  # a run streamed to recorders makes no table: pandas is imported where one is made
+    import pandas as pd
 
 #: Largest table of recorded signals a run held in memory may allocate (bytes); longer runs are
 #: refused up front (a run streamed to recorders holds one block, whatever its length).
@@ -120,6 +121,18 @@ def _hold_at(n: int, file: Path, stop_requested: list[int]) -> None:
         tmp.unlink(missing_ok=True)
     while file.exists() and not stop_requested:
         _time.sleep(0.005)
+
+
+def _needed_to_run(name: str) -> bool:
+    """Whether an FMU's member is extracted for a run: all but its documentation, its sources and the binaries of
+    other platforms (fewer files to write and, at the end, to remove: each folder removed costs milliseconds on
+    some file systems)."""
+    import fmpy
+
+    top, _, rest = name.partition("/")
+    if top in ("documentation", "sources"):
+        return False
+    return top != "binaries" or rest.partition("/")[0] in (fmpy.platform, fmpy.platform_tuple)
 
 
 @dataclass
@@ -252,7 +265,8 @@ class Execution:
         unzipped: dict[Path, str] = {}
         for name, spec in system.instances.items():
             if spec.fmu not in unzipped:
-                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"))
+                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"),
+                                             include=_needed_to_run)
                 forget_stale_modules(Path(unzipped[spec.fmu]))
             release_at_exit()
             self._slaves[name] = make_slave(spec, self._mds[name], unzipped[spec.fmu], callbacks, self._logger)
