@@ -61,8 +61,13 @@ CAPABILITIES = {
 class Var:
     """One FMI variable of a slave: ``kind`` is ``real``, ``integer``, ``boolean`` or ``string``.
 
-    ``min``/``max`` are the physical range (written to the model description and checked at
-    initialisation for parameters); ``min_exclusive`` refuses the bound itself (a mass of 0).
+    ``min``/``max`` are the physical range, a hard limit (written to the model description and
+    checked at initialisation for parameters); ``min_exclusive`` refuses the bound itself (a mass of
+    0). ``plausible`` is ``(low, high)``, a plausibility bound on a parameter within that range: orders
+    of magnitude around anything a quarter-car rig has (a mass of 1 g to 100 t), so that only garbage
+    (1e308, 1e-320, a unit mix-up by 1e6) is refused; checked at initialisation and by the settings
+    check before a run, not written to the model description (a host may set what it likes there,
+    the FMU says why it refuses it). None: no bound beyond ``min``/``max``.
     """
 
     name: str
@@ -75,6 +80,20 @@ class Var:
     min: float | None = None
     max: float | None = None
     min_exclusive: bool = False
+    plausible: tuple[float, float] | None = None
+
+    def range_problem(self, value: float) -> str | None:
+        """Why the number ``value`` is outside this variable's range or plausibility bound (a
+        phrase: "must be > 0", "beyond the plausible 0.001 ... 1e+05"), or None."""
+        if self.min is not None and (value < self.min or (self.min_exclusive and value == self.min)):
+            return f"must be {'>' if self.min_exclusive else '>='} {self.min:g}"
+        if self.max is not None and value > self.max:
+            return f"must be <= {self.max:g}"
+        if self.plausible is not None:
+            low, high = self.plausible
+            if not low <= value <= high:
+                return f"beyond the plausible {low:g} ... {high:g}{f' {self.unit}' if self.unit else ''}"
+        return None
 
 
 @dataclass(frozen=True)
@@ -93,11 +112,35 @@ class Array:
     unit: str = ""
 
 
+#: Plausibility bounds of parameters (:attr:`Var.plausible`), by kind, in the declared unit: generous around
+#: Table I (SPEC.md) and the actuator (10)-(11), finite, so that a value a thousand times off still runs.
+PLAUSIBLE_MASS = (1e-3, 1e5)  # kg: 94.38 and 23.92 in Table I
+PLAUSIBLE_STIFFNESS = (0.0, 1e10)  # N/m: 8400 and 152186
+PLAUSIBLE_DAMPING = (0.0, 1e7)  # N.s/m: 50 (tire), the skyhook's 2000-ish
+PLAUSIBLE_FORCE = (0.0, 1e7)  # N: friction 115 and 20, the force limit 4000 (the 10 MN bound of the inputs)
+PLAUSIBLE_FRICTION_SCALING = (0.0, 1e6)  # s/m: 125
+PLAUSIBLE_G = (1e-2, 1e3)  # m/s2: 9.81 (a hundred times the Moon's to a hundred g)
+PLAUSIBLE_RATE = (-1e6, 1e6)  # 1/s: the actuator's matrix entries (-320, 250), the scheduling gains (1, 1.5)
+PLAUSIBLE_GAIN = (-1e6, 1e6)  # 1: the actuator's input and output gains (1.2131, 839.4076)
+PLAUSIBLE_FORCE_PER_CURRENT = (1e-3, 1e5)  # N/A: 100
+PLAUSIBLE_STEP = (1e-6, 1.0)  # s: the model step, 1 ms
+PLAUSIBLE_FEEDBACK = (-1e9, 1e9)  # N/m or N.s/m: the LQR gains (1e4-ish)
+PLAUSIBLE_LENGTH = (1e-6, 10.0)  # m: the deflection limit 0.05 m
+PLAUSIBLE_PSD = (0.0, 10.0)  # m3: G_d(n0), ISO class H is 0.26
+
+
+def plausible_around(unit: str) -> tuple[float, float]:
+    """A symmetric bound for a signed quantity of ``unit`` (an initial state): the inputs' :data:`INPUT_LIMITS`."""
+    limit = INPUT_LIMITS.get(unit, DEFAULT_INPUT_LIMIT)
+    return (-limit, limit)
+
+
 #: The model step of every slave (the one declaration; a slave that lists it places it among its
 #: parameters, else it comes last): the models are discretised for it, the communication step is a
 #: whole multiple of it.
 MODEL_STEP = Var("dt", "parameter", "model step: the FMU advances in steps of dt with its inputs held; the "
-                 "communication step must be a whole multiple of it", "s", 1e-3, min=0.0, min_exclusive=True)
+                 "communication step must be a whole multiple of it", "s", 1e-3, min=0.0, min_exclusive=True,
+                 plausible=PLAUSIBLE_STEP)
 
 
 def parse_floats(text: str, name: str) -> list[float]:

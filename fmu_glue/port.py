@@ -42,6 +42,8 @@ its own would make that a Python call per step).
 
 from __future__ import annotations
 
+import weakref
+
 
 def _probe():
     pass
@@ -56,8 +58,13 @@ class Port:
     """Fast path of one slave's per-step FMI calls; every other case goes to the slave."""
 
     def __init__(self, slave, set_names, get_names, in_names, in_scale, out_names, out_scale, rtol):
-        self.slave = slave
+        # a proxy: the slave holds the port (its per-step calls are the port's methods), so a strong reference
+        # back would make a cycle, and a freed instance would stay in memory until the garbage collector's
+        # next full pass (fmu_glue.slave, "freed when the host frees it")
+        self.slave = weakref.proxy(slave)
         self.d = slave.__dict__
+        # and the slave's attributes (which hold the port) let go of the moment the slave goes
+        weakref.finalize(slave, self.release).atexit = False
         self.set_names = list(set_names)  # by value reference: name of a Real input, or None
         self.get_names = list(get_names)  # by value reference: name of a Real variable, or None
         self.in_names = tuple(in_names)  # Real inputs and 1/limit of each
@@ -73,6 +80,12 @@ class Port:
         self.fn = None
         self.attach(None, (), ())
 
+    def release(self) -> None:
+        """Let go of the slave's attributes (its ``__dict__``, which holds this port): called when the
+        slave is freed, so that the two go by reference counting, without waiting for a collection."""
+        self.d = None
+        self.fn = None
+
     def c_api(self):
         """The C entry points of this port for an FMI runtime written in C, as a tuple of four
         capsules, or None (the plain module: call the methods). Their names, in ``port.pxd``, end in
@@ -81,7 +94,7 @@ class Port:
 
         ``set_real(port, vr, n, value)`` and ``get_real(port, vr, n, value)`` take C arrays
         (``const unsigned int *``, ``size_t``, ``const double *`` / ``double *``) and return 0;
-        ``do_step(port, t, h)`` returns 1 (the step is done) or 0 (refused: fmi2Discard);
+        ``do_step(port, t, h)`` returns 1 (the step is done) or 0 (refused: the runtime answers fmi2Error);
         ``sync(port)`` stores the values kept in C into the slave's attributes and returns 0; each
         returns -1 with a Python exception set. They answer exactly as :meth:`set_real`,
         :meth:`get_real` and :meth:`do_step` with lists, which they call for every case but the

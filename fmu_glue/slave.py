@@ -17,7 +17,8 @@ unit, description, start, physical range). This base class then
   the next ``doStep`` answers Discard with the same message. The bundle's own runtime
   (``fmu_glue/fmi2_runtime.c``) says so when it makes the slave (keyword
   ``native_runtime=1``): it answers fmi2Error for a call during which the slave logged an error,
-  so a refused call is only logged, and only a failed initialisation still refuses every step;
+  so a refused call is only logged, and only a failed initialisation still refuses every step; a
+  refused ``doStep`` answers fmi2Error there too (a Discard is retried for ever by fmpy and fmusim);
 * escapes ``%`` in every logged message under pythonfmu's binary, which hands the text to the
   host's logger as a printf format (the native runtime passes it as data);
 * checks the lifecycle (doStep before initialisation, setters after terminate, a fixed
@@ -57,6 +58,7 @@ from __future__ import annotations
 
 import json
 import math
+import weakref
 from operator import attrgetter, mul
 from typing import Any, ClassVar
 from xml.etree.ElementTree import Element, SubElement
@@ -170,8 +172,12 @@ class RigSlave(Fmi2Slave):
             initial = Fmi2Initial.calculated if self._is_calculated(var) else Fmi2Initial.exact
         else:
             initial = None
+        # getter and setter through a weak reference: pythonfmu's own close over the slave, a cycle that keeps a
+        # freed instance (a road's samples: megabytes) until the garbage collector's next full pass
+        ref, name = weakref.ref(self), var.name
         return _KINDS[var.kind](var.name, causality=causality, description=var.description,
-                                variability=variability, initial=initial)
+                                variability=variability, initial=initial, getter=lambda: getattr(ref(), name),
+                                setter=lambda value: setattr(ref(), name, value))
 
     # --- model description -------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 - pythonfmu's signature
@@ -228,13 +234,14 @@ class RigSlave(Fmi2Slave):
         super().log(msg if self._native else _escape(msg), status, category)
 
     def refuse(self, message: str) -> bool:
-        """Log ``message`` as an error and return False (doStep answers Discard)."""
+        """Log ``message`` as an error and return False (doStep answers fmi2Error under the bundle's
+        runtime, Discard under pythonfmu's binary)."""
         self.log(f"{self.instance_name}: {message}", Fmi2Status.error)
         return False
 
     def invalid(self, message: str, lasting: bool = False) -> None:
-        """Record an invalid set-up or a refused call: logged now as an error, and a Discard at the
-        next doStep under pythonfmu's binary, or always when ``lasting`` (the instance cannot step)."""
+        """Record an invalid set-up or a refused call: logged now as an error, and a refused next
+        doStep under pythonfmu's binary, or every doStep when ``lasting`` (the instance cannot step)."""
         if self._problem is None and (lasting or self._lasting or not self._native):
             self._problem = message
         self._port.fast = False
@@ -245,7 +252,7 @@ class RigSlave(Fmi2Slave):
         """Build the model from the parameters (at the end of initialisation)."""
 
     def step(self, current_time: float, step_size: float) -> bool | None:
-        """Advance by one communication step; False refuses it (Discard). The usual body is
+        """Advance by one communication step; False refuses it (:meth:`refuse`). The usual body is
         ``self._port.advance()``, the step function the slave attached."""
         raise NotImplementedError
 
@@ -268,9 +275,19 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"fmi2SetupExperiment: called in the {self._phase} phase (only after instantiation)")
             return
         try:
-            self._port.t_next = float(start_time)  # where the first step must start
+            start = float(start_time)
         except (TypeError, ValueError):
             self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a number")
+            return
+        if not math.isfinite(start):  # every step would be refused as not starting where expected
+            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a finite number; the call is "
+                         "ignored (the first step may start at any time)")
+            return
+        if stop_time is not None and not (isinstance(stop_time, (int, float)) and stop_time >= start):
+            self.invalid(f"fmi2SetupExperiment: stop time {stop_time!r} is not a number >= the start time "
+                         f"{start!r}; the call is ignored")
+            return
+        self._port.t_next = start  # where the first step must start
 
     def enter_initialization_mode(self):
         if self._phase != "instantiated":
@@ -357,6 +374,9 @@ class RigSlave(Fmi2Slave):
             return self.refuse(self._problem)
         if not math.isfinite(current_time):
             return self.refuse(f"fmi2DoStep at t = {current_time!r} s: the time is not a finite number")
+        if not (math.isfinite(step_size) and step_size > 0):  # before the time check, which a NaN step fools
+            return self.refuse(f"fmi2DoStep at t = {current_time:.12g} s: communication step {step_size!r} s is not "
+                               "a positive number")
         expected = self._port.t_next
         if not (math.isnan(expected) or abs(current_time - expected) <= STEP_RTOL * abs(step_size)
                 + 1e-14 * abs(current_time)):
@@ -407,11 +427,9 @@ class RigSlave(Fmi2Slave):
                     return f"{v.name} = {value!r} is not an integer"
             else:
                 continue
-            shown = f"{v.name} = {value!r} {v.unit}".rstrip()
-            if v.min is not None and (value < v.min or (v.min_exclusive and value == v.min)):
-                return f"{shown}: must be {'>' if v.min_exclusive else '>='} {v.min:g}"
-            if v.max is not None and value > v.max:
-                return f"{shown}: must be <= {v.max:g}"
+            problem = v.range_problem(value)
+            if problem is not None:
+                return f"{v.name} = {value!r} {v.unit}".rstrip() + f": {problem}"
         return None
 
     # --- getters and setters (guarded) -------------------------------------------------

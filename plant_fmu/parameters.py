@@ -22,7 +22,17 @@ from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, fields, replace
 from typing import Any
 
-from fmu_glue.declarations import Array, Var, parse_floats
+from fmu_glue.declarations import (
+    PLAUSIBLE_DAMPING,
+    PLAUSIBLE_FORCE,
+    PLAUSIBLE_FRICTION_SCALING,
+    PLAUSIBLE_G,
+    PLAUSIBLE_MASS,
+    PLAUSIBLE_STIFFNESS,
+    Array,
+    Var,
+    parse_floats,
+)
 
 from .damper import DamperTable
 from .errors import ParameterError
@@ -137,23 +147,26 @@ class _Shape(ValueError):
     pass
 
 
+def _rows(v: Any, shape: tuple[int, ...], depth: int = 0) -> Any:
+    """``v`` as nested tuples of floats of ``shape`` from ``depth`` on (a module function, not a closure
+    calling itself: that would be a reference cycle per call, freed only by the garbage collector)."""
+    nested = isinstance(v, Iterable) and not isinstance(v, (str, bytes))
+    if depth == len(shape):
+        if nested:
+            raise _Shape
+        return float(v)
+    if not nested:
+        raise _Shape if isinstance(v, (int, float)) else TypeError
+    items = tuple(_rows(x, shape, depth + 1) for x in v)
+    if len(items) != shape[depth]:
+        raise _Shape
+    return items
+
+
 def _matrix(owner: str, name: str, value: Any, shape: tuple[int, ...]) -> tuple:
     """``value`` as a tuple (of row tuples for two dimensions) of finite floats of ``shape``."""
-    def rows(v: Any, depth: int) -> Any:
-        nested = isinstance(v, Iterable) and not isinstance(v, (str, bytes))
-        if depth == len(shape):
-            if nested:
-                raise _Shape
-            return float(v)
-        if not nested:
-            raise _Shape if isinstance(v, (int, float)) else TypeError
-        items = tuple(rows(x, depth + 1) for x in v)
-        if len(items) != shape[depth]:
-            raise _Shape
-        return items
-
     try:
-        out = rows(value, 0)
+        out = _rows(value, shape)
     except _Shape:
         raise ParameterError(owner, name, f"must have shape {shape}, got {_shape_of(value)}") from None
     except (TypeError, ValueError):
@@ -253,20 +266,23 @@ _P = QuarterCarParameters()
 #: controller FMUs declare the ones they need of these, by name). The first 11 are the parameter object's fields
 #: and the damper table; then the plant FMU's own: RK4 sub-steps and measurement noise.
 PLANT_PARAMETERS = (
-    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c, min=0.0, min_exclusive=True),
-    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w, min=0.0, min_exclusive=True),
-    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c, min=0.0),
-    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w, min=0.0, min_exclusive=True),
-    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w, min=0.0),
+    Var("m_c", "parameter", "sprung mass", "kg", _P.m_c, min=0.0, min_exclusive=True, plausible=PLAUSIBLE_MASS),
+    Var("m_w", "parameter", "unsprung mass", "kg", _P.m_w, min=0.0, min_exclusive=True, plausible=PLAUSIBLE_MASS),
+    Var("c_c", "parameter", "primary spring stiffness (quarter-car coordinates)", "N/m", _P.c_c, min=0.0,
+        plausible=PLAUSIBLE_STIFFNESS),
+    Var("c_w", "parameter", "tire stiffness (linearised)", "N/m", _P.c_w, min=0.0, min_exclusive=True,
+        plausible=(1.0, PLAUSIBLE_STIFFNESS[1])),
+    Var("d_w", "parameter", "tire damping", "N.s/m", _P.d_w, min=0.0, plausible=PLAUSIBLE_DAMPING),
     Var("friction_chassis_force", "parameter", "friction force on the chassis velocity, F_f1", "N",
-        _P.friction_chassis_force, min=0.0),
+        _P.friction_chassis_force, min=0.0, plausible=PLAUSIBLE_FORCE),
     Var("friction_chassis_scaling", "parameter", "tanh scaling of the chassis friction, k_f1", "s/m",
-        _P.friction_chassis_scaling, min=0.0),
+        _P.friction_chassis_scaling, min=0.0, plausible=PLAUSIBLE_FRICTION_SCALING),
     Var("friction_relative_force", "parameter", "friction force on the relative velocity, F_f2", "N",
-        _P.friction_relative_force, min=0.0),
+        _P.friction_relative_force, min=0.0, plausible=PLAUSIBLE_FORCE),
     Var("friction_relative_scaling", "parameter", "tanh scaling of the relative friction, k_f2", "s/m",
-        _P.friction_relative_scaling, min=0.0),
-    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0),
+        _P.friction_relative_scaling, min=0.0, plausible=PLAUSIBLE_FRICTION_SCALING),
+    Var("g", "parameter", "gravitational acceleration", "m/s2", _P.g, min=0.0, min_exclusive=True,
+        plausible=PLAUSIBLE_G),
     Var("tire_lift_off", "parameter", "tire force limited to -F_stat (wheel leaves the road)", "", True, "boolean"),
     Var("damper_velocity", "parameter", "damper table breakpoints v_d in m/s, space separated", "",
         " ".join(repr(v) for v in _P.damper.velocity), "string"),
@@ -276,10 +292,11 @@ PLANT_PARAMETERS = (
     Var("sensor_noise", "parameter", "add white noise to the measured outputs", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 1, "integer", min=0),
     Var("sigma_xdd_c", "parameter", "noise standard deviation of the measured chassis acceleration", "m/s2", 0.02,
-        min=0.0),
+        min=0.0, plausible=(0.0, 1e3)),
     Var("sigma_xdd_w", "parameter", "noise standard deviation of the measured wheel acceleration", "m/s2", 0.2,
-        min=0.0),
-    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0),
+        min=0.0, plausible=(0.0, 1e3)),
+    Var("sigma_x_cw", "parameter", "noise standard deviation of the measured deflection", "m", 5e-5, min=0.0,
+        plausible=(0.0, 1.0)),
 )
 #: The damper table as FMI 3 arrays (the FMI 2 model description has the two space-separated strings).
 DAMPER_ARRAYS = (

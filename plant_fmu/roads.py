@@ -209,13 +209,14 @@ def _ticks(duration: float, dt: float, what: str) -> int:
         raise InputError(f"{what}: duration {duration!r} s must be > 0")
     if not (math.isfinite(dt) and dt > 0):
         raise InputError(f"{what}: sample time dt = {dt!r} s must be > 0")
-    n = round(duration / dt)
+    ratio = duration / dt  # infinite for a dt of 1e-320: refused as too many samples, before it is rounded
+    if not ratio <= MAX_ROAD_SAMPLES + 0.5:
+        raise InputError(f"{what}: {duration!r} s at dt = {dt!r} s is {ratio:.10g} samples; a run takes at most "
+                         f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * 1e-3:g} s at 1 ms)")
+    n = round(ratio)
     if n < 1:
         raise InputError(f"{what}: duration {duration!r} s is shorter than one {dt:g} s step (a road lasts a "
                          "whole number of steps)")
-    if n > MAX_ROAD_SAMPLES:
-        raise InputError(f"{what}: {duration!r} s at dt = {dt!r} s is {n} samples; a run takes at most "
-                         f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * 1e-3:g} s at 1 ms)")
     if abs(n * dt - duration) > 1e-9 * max(1.0, duration):
         raise InputError(f"{what}: duration {duration!r} s is not a whole number of {dt} s steps")
     return n
@@ -419,10 +420,13 @@ def csv_road(path: str | Path, speed_kmh: float | None = None, dt: float = DT,
         if speed_kmh is not None:
             raise InputError(f"{where}: a time,x_g profile takes no speed (got speed_kmh = {speed_kmh!r})")
         t = [x - xs[0] for x in xs]
-    n = int(math.floor(t[-1] / dt + 1e-9))
-    if n > MAX_ROAD_SAMPLES:
-        raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, {n} samples at {dt:g} s; a run takes at most "
-                         f"{MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * dt:g} s): split the road")
+    if not (math.isfinite(dt) and dt > 0):
+        raise InputError(f"{where}: sample time dt = {dt!r} s must be > 0")
+    ratio = t[-1] / dt + 1e-9
+    if not ratio < MAX_ROAD_SAMPLES + 1:
+        raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, {ratio:.6g} samples at {dt:g} s; a run takes at "
+                         f"most {MAX_ROAD_SAMPLES} ({MAX_ROAD_SAMPLES * dt:g} s): split the road")
+    n = int(math.floor(ratio))
     if n < 1:
         raise InputError(f"{where}: the profile lasts {t[-1]:.6g} s, shorter than one {dt} s step")
     x = interpolate([k * dt for k in range(n + 1)], t, ys)

@@ -17,7 +17,15 @@ from controller_fmu.controller import (
     controller_parameters_of,
 )
 from controller_fmu.gains import GAIN_NAMES, GAIN_SET_NAMES, gain_set
-from fmu_glue.declarations import Array, Var
+from fmu_glue.declarations import (
+    PLAUSIBLE_DAMPING,
+    PLAUSIBLE_FEEDBACK,
+    PLAUSIBLE_FORCE,
+    PLAUSIBLE_LENGTH,
+    PLAUSIBLE_RATE,
+    Array,
+    Var,
+)
 from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import DAMPER_ARRAYS, PLANT_PARAMETERS
@@ -30,8 +38,8 @@ _STATE = ("x_cw", "xd_c", "x_wg", "xd_w")
 
 def _gain_vars(name: str, k) -> tuple[Var, ...]:
     units = ("N/m", "N.s/m", "N/m", "N.s/m")
-    return tuple(Var(f"{name}_{i + 1}", "parameter", f"{name}: gain on {_STATE[i]}", units[i], float(k[i]))
-                 for i in range(4))
+    return tuple(Var(f"{name}_{i + 1}", "parameter", f"{name}: gain on {_STATE[i]}", units[i], float(k[i]),
+                     plausible=PLAUSIBLE_FEEDBACK) for i in range(4))
 
 
 #: The gain vectors as FMI 3 arrays (k_lqr[1] is k_lqr_1 of the FMI 2 model description); their elements' units differ.
@@ -43,17 +51,22 @@ _PARAMS = (
     Var("gain_set", "parameter", f"gains: a shipped set ({', '.join(GAIN_SET_NAMES)}) or 'custom' for the "
         "k_* parameters", "", "paper", "string"),
     *(v for n in GAIN_NAMES for v in _gain_vars(n, _PAPER[n])),
-    Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp, min=0.0),
-    Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky, min=0.0),
+    Var("d_cp", "parameter", "skyhook laws: passive damping emulated by the actuator", "N.s/m", _C.d_cp, min=0.0,
+        plausible=PLAUSIBLE_DAMPING),
+    Var("d_sky", "parameter", "skyhook laws: skyhook damping (comfort setting)", "N.s/m", _C.d_sky, min=0.0,
+        plausible=PLAUSIBLE_DAMPING),
     Var("friction_compensation", "parameter", "add the estimated friction forces to the demand", "", False,
         "boolean"),
-    Var("force_limit", "parameter", "force demand saturation", "N", 4000.0, min=0.0, min_exclusive=True),
+    Var("force_limit", "parameter", "force demand saturation", "N", 4000.0, min=0.0, min_exclusive=True,
+        plausible=PLAUSIBLE_FORCE),
     Var("wheel_dead_zone", "parameter", "wheel-load scheduling: dead zone of w", "", 0.8, min=0.0, max=1.0),
-    Var("wheel_gain_slow", "parameter", "wheel-load scheduling: slow integrator gain g_s", "1/s", 1.0, min=0.0),
+    Var("wheel_gain_slow", "parameter", "wheel-load scheduling: slow integrator gain g_s", "1/s", 1.0, min=0.0,
+        plausible=PLAUSIBLE_RATE),
     Var("deflection_dead_zone", "parameter", "deflection scheduling: dead zone of g", "", 0.6, min=0.0, max=1.0),
-    Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5, min=0.0),
+    Var("deflection_gain_slow", "parameter", "deflection scheduling: slow integrator gain g_s", "1/s", 1.5, min=0.0,
+        plausible=PLAUSIBLE_RATE),
     Var("x_bar", "parameter", "deflection scheduling: deflection limit x_cw_bar", "m", 0.05, min=0.0,
-        min_exclusive=True),
+        min_exclusive=True, plausible=PLAUSIBLE_LENGTH),
     *(v for v in PLANT_PARAMETERS if v.name in _PLANT_FIELDS + ("damper_velocity", "damper_force")),
 )
 _INPUTS = (

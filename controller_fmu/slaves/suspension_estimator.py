@@ -17,7 +17,7 @@ from controller_fmu.estimator import (
     KalmanTuning,
 )
 from controller_fmu.estimator import SuspensionEstimator as EstimatorCore
-from fmu_glue.declarations import Var
+from fmu_glue.declarations import PLAUSIBLE_FORCE_PER_CURRENT, Var, plausible_around
 from fmu_glue.slave import RigSlave
 from plant_fmu.errors import InputError
 from plant_fmu.parameters import DAMPER_ARRAYS, PLANT_PARAMETERS, plant_parameters_of
@@ -42,11 +42,11 @@ _PARAMS = (
     *_tuning_vars("wheel", DEFAULT_WHEEL),
     *_tuning_vars("single", DEFAULT_SINGLE),
     Var("force_per_current", "parameter", "actuator force constant: F = force_per_current * i_act", "N/A", 100.0,
-        min=0.0, min_exclusive=True),
-    Var("x0_x_cw", "parameter", "initial estimate of x_cw", "m", 0.0),
-    Var("x0_xd_c", "parameter", "initial estimate of xd_c", "m/s", 0.0),
-    Var("x0_x_wg", "parameter", "initial estimate of x_w - x_g", "m", 0.0),
-    Var("x0_xd_w", "parameter", "initial estimate of xd_w", "m/s", 0.0),
+        min=0.0, min_exclusive=True, plausible=PLAUSIBLE_FORCE_PER_CURRENT),
+    Var("x0_x_cw", "parameter", "initial estimate of x_cw", "m", 0.0, plausible=plausible_around("m")),
+    Var("x0_xd_c", "parameter", "initial estimate of xd_c", "m/s", 0.0, plausible=plausible_around("m/s")),
+    Var("x0_x_wg", "parameter", "initial estimate of x_w - x_g", "m", 0.0, plausible=plausible_around("m")),
+    Var("x0_xd_w", "parameter", "initial estimate of xd_w", "m/s", 0.0, plausible=plausible_around("m/s")),
     *(v for v in PLANT_PARAMETERS if v.name in _PLANT_FIELDS + ("damper_velocity", "damper_force")),
 )
 _INPUTS = (

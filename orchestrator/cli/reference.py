@@ -77,7 +77,10 @@ def _road(args: argparse.Namespace):
 
 def _plant(overrides: Sequence[str] | None) -> QuarterCarParameters:
     """Plant parameters with ``NAME=VALUE`` overrides (``--param``), validated."""
+    from plant_fmu.parameters import PLANT_PARAMETERS
+
     names = [n for n in QuarterCarParameters.field_names() if n != "damper"]
+    declared = {v.name: v for v in PLANT_PARAMETERS}
     changes: dict[str, object] = {}
     for item in overrides or []:
         name, sep, value = item.partition("=")
@@ -96,7 +99,12 @@ def _plant(overrides: Sequence[str] | None) -> QuarterCarParameters:
                 changes[name] = float(value)
             except ValueError:
                 raise InputError(f"--param {item!r}: {value!r} is not a number") from None
-    return QuarterCarParameters(**changes)
+    plant = QuarterCarParameters(**changes)  # its own checks first (a sign, a number), then the plausibility
+    for name, value in changes.items():  # the plant FMU checks, from its declarations
+        problem = declared[name].range_problem(value) if name in declared else None
+        if problem:
+            raise InputError(f"--param {name}={value!r}: {problem}")
+    return plant
 
 
 def _parse_gains(text: str) -> np.ndarray:
@@ -169,8 +177,17 @@ def _compare(args: argparse.Namespace, plant: QuarterCarParameters, ctrls: dict,
 
 def cmd_simulate(args: argparse.Namespace) -> int:
     from orchestrator.cli.cosim import format_kpis
-    from orchestrator.reference.simulator import StateFeedback, simulate
-    from orchestrator.results import check_every, check_output, claim, partial_path, select_columns, write_result
+    from orchestrator.reference.simulator import SIGNALS, StateFeedback, simulate
+    from orchestrator.results import (
+        check_every,
+        check_output,
+        check_space,
+        claim,
+        partial_path,
+        result_format,
+        select_columns,
+        write_result,
+    )
 
     out = Path(args.out)
     check_output(out, [args.csv] if getattr(args, "csv", None) else [])
@@ -183,9 +200,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         ctrl, cname = StateFeedback(_parse_gains(args.gains)), f"gains {args.gains}"
     else:
         ctrl, cname = next(iter(_controllers(args.controller, plant).values())), args.controller
+    recorded = select_columns(list(SIGNALS), args.record)  # before the run: a pattern matching nothing
+    check_space(out, road.n_steps // every + 1, len(recorded), result_format(out))  # before computing it
     with claim(out):
         res = simulate(road, ctrl, plant, n_sub=args.n_sub, coupling=args.coupling)
-        select_columns([c for c in res.data.columns if c != "time"], args.record)  # a pattern matching nothing
         kp = res.kpis()
         meta = {"road": road.name, "road_meta": road.meta, "controller": cname, **res.meta,
                 "parameter_overrides": args.param or [], "n_sub": args.n_sub, "coupling": args.coupling,

@@ -247,7 +247,8 @@ def check_declared(model_identifier: str, name: str, value: Any, where: str, *, 
                    lower: float | None = None, upper: float | None = None) -> None:
     """InputError naming ``where`` if the typed ``value`` of ``name`` is outside its range (``lower``,
     ``upper``: the model description's; the bundle's declarations add whether the bound itself is
-    refused) or, for a text parameter of the bundle, not one of :func:`text_choices`."""
+    refused, and the plausibility bound :attr:`fmu_glue.declarations.Var.plausible` its FMU refuses
+    at initialisation) or, for a text parameter of the bundle, not one of :func:`text_choices`."""
     decl = bundle_declarations(model_identifier).get(name)
     if isinstance(value, str):
         choices = text_choices(model_identifier, name)
@@ -269,6 +270,10 @@ def check_declared(model_identifier: str, name: str, value: Any, where: str, *, 
         raise InputError(f"{where} = {value!r}: must be {'>' if exclusive else '>='} {lower:g}{u}")
     if upper is not None and value > upper:
         raise InputError(f"{where} = {value!r}: must be <= {upper:g}{u}")
+    if decl is not None and decl.plausible is not None and not decl.plausible[0] <= value <= decl.plausible[1]:
+        low, high = decl.plausible
+        raise InputError(f"{where} = {value!r}: beyond the plausible {low:g} ... {high:g}{u} (a wrong unit or a "
+                         "typing slip?)")
 
 
 def _bound(text: Any) -> float | None:

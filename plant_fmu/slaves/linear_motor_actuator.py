@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from fmu_glue.declarations import Var
+from fmu_glue.declarations import PLAUSIBLE_FORCE_PER_CURRENT, PLAUSIBLE_GAIN, PLAUSIBLE_RATE, Var
 from fmu_glue.noise import NoiseStream
 from fmu_glue.slave import RigSlave
 from plant_fmu import model
@@ -12,19 +12,20 @@ from plant_fmu.parameters import ACTUATOR_FIELDS, ActuatorParameters, actuator_p
 
 _A = ActuatorParameters()
 _PARAMS = (
-    Var("a11", "parameter", "A_lm[0,0]: current low pass", "1/s", _A.A_lm[0][0]),
-    Var("a12", "parameter", "A_lm[0,1]", "1/s", _A.A_lm[0][1]),
-    Var("a21", "parameter", "A_lm[1,0]: Padé delay stage input", "1/s", _A.A_lm[1][0]),
-    Var("a22", "parameter", "A_lm[1,1]: Padé delay stage", "1/s", _A.A_lm[1][1]),
-    Var("b1", "parameter", "b_lm[0]: voltage input gain", "", _A.b_lm[0]),
-    Var("b2", "parameter", "b_lm[1]", "", _A.b_lm[1]),
-    Var("c1", "parameter", "c_lm[0]: current output gain", "", _A.c_lm[0]),
-    Var("c2", "parameter", "c_lm[1]", "", _A.c_lm[1]),
+    Var("a11", "parameter", "A_lm[0,0]: current low pass", "1/s", _A.A_lm[0][0], plausible=PLAUSIBLE_RATE),
+    Var("a12", "parameter", "A_lm[0,1]", "1/s", _A.A_lm[0][1], plausible=PLAUSIBLE_RATE),
+    Var("a21", "parameter", "A_lm[1,0]: Padé delay stage input", "1/s", _A.A_lm[1][0], plausible=PLAUSIBLE_RATE),
+    Var("a22", "parameter", "A_lm[1,1]: Padé delay stage", "1/s", _A.A_lm[1][1], plausible=PLAUSIBLE_RATE),
+    Var("b1", "parameter", "b_lm[0]: voltage input gain", "", _A.b_lm[0], plausible=PLAUSIBLE_GAIN),
+    Var("b2", "parameter", "b_lm[1]", "", _A.b_lm[1], plausible=PLAUSIBLE_GAIN),
+    Var("c1", "parameter", "c_lm[0]: current output gain", "", _A.c_lm[0], plausible=PLAUSIBLE_GAIN),
+    Var("c2", "parameter", "c_lm[1]", "", _A.c_lm[1], plausible=PLAUSIBLE_GAIN),
     Var("force_per_current", "parameter", "force constant (1 A ~ 0.1 kN)", "N/A", _A.force_per_current, min=0.0,
-        min_exclusive=True),
+        min_exclusive=True, plausible=PLAUSIBLE_FORCE_PER_CURRENT),
     Var("sensor_noise", "parameter", "add white noise to the measured current", "", False, "boolean"),
     Var("noise_seed", "parameter", "seed of the measurement noise", "", 2, "integer", min=0),
-    Var("sigma_i_act", "parameter", "noise standard deviation of the measured current", "A", 0.01, min=0.0),
+    Var("sigma_i_act", "parameter", "noise standard deviation of the measured current", "A", 0.01, min=0.0,
+        plausible=(0.0, 1e3)),
 )
 _INPUTS = (Var("u_v", "input", "control voltage, held over the step", "V", 0.0),)
 _OUTPUTS = (

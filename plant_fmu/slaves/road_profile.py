@@ -10,7 +10,9 @@ the road's end it does what ``end`` says (:meth:`plant_fmu.roads.RoadSignal.wind
 
 from __future__ import annotations
 
-from fmu_glue.declarations import MODEL_STEP, Var
+import functools
+
+from fmu_glue.declarations import MODEL_STEP, PLAUSIBLE_PSD, Var
 from fmu_glue.port import Samples
 from fmu_glue.slave import RigSlave
 from plant_fmu import roads
@@ -21,14 +23,15 @@ _PARAMS = (
         "string"),
     Var("scale", "parameter", "amplitude factor", "", 1.0),
     MODEL_STEP,  # the road's sample time
-    Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0, min=0.0),
+    Var("gd_n0", "parameter", "iso8608: G_d(n0) in m^3 (0: use road_class)", "m3", 0.0, min=0.0,
+        plausible=PLAUSIBLE_PSD),
     Var("road_class", "parameter", "iso8608: ISO class A-H when gd_n0 is 0", "", "B", "string"),
     Var("waviness", "parameter", "iso8608: waviness w", "", 2.0, min=0.0, max=10.0),
     Var("speed_kmh", "parameter", "iso8608 and csv distance profiles: speed (csv: 0 for a time,x_g file)", "km/h",
         50.0, min=0.0, max=500.0),
     Var("duration", "parameter", "iso8608: duration of the road", "s", 60.0, min=0.0, min_exclusive=True, max=3600.0),
     Var("seed", "parameter", "iso8608: seed of the random phases", "", 1, "integer", min=0),
-    Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5, min=0.0),
+    Var("fade_in", "parameter", "iso8608: raised-cosine fade-in", "s", 0.5, min=0.0, max=3600.0),
     Var("csv_path", "parameter", "csv: path of the profile (distance,elevation or time,x_g)", "", "", "string"),
     Var("end", "parameter", "past the road's end: error (the step is refused), hold (last height, velocity 0) or "
         "repeat (the road loops, continuous in position)", "", roads.ROAD_ENDS[0], "string"),
@@ -37,6 +40,12 @@ _OUTPUTS = (
     Var("x_g", "output", "road displacement at the communication point", "m", 0.0),
     Var("xd_g", "output", "road velocity held over the next step", "m/s", 0.0),
 )
+
+
+def _window(road: roads.RoadSignal, end: str, tick: int) -> tuple[int, list, list]:
+    """The samples of one record's length of ``road`` from ``tick`` on (past the end: ``end``'s)."""
+    x, v = road.window(tick, max(road.n_steps, 1), end)
+    return tick, x, v
 
 
 class RoadProfile(RigSlave):
@@ -64,14 +73,11 @@ class RoadProfile(RigSlave):
             return
         self._road, self._end = road, end
         x, v = road.window(0, road.n_steps if end == "repeat" else road.n_steps + 1, end)
-        self._samples = Samples(x, v, self._n, self._window)
+        # the windows past the first come from the road alone (a function of the road, not a method of the
+        # slave: the slave is freed by reference counting when its host frees it, see fmu_glue.slave)
+        self._samples = Samples(x, v, self._n, functools.partial(_window, road, end))
         self._port.attach(self._samples.step, (), ("x_g", "xd_g"))
         self._port.publish(self._samples.current())
-
-    def _window(self, tick: int) -> tuple[int, list, list]:
-        """The samples of one record's length from ``tick`` on (past the end: ``end``'s)."""
-        x, v = self._road.window(tick, max(self._road.n_steps, 1), self._end)
-        return tick, x, v
 
     def model_steps(self, k):
         if self._samples is not None:
