@@ -23,7 +23,8 @@
  * file://localhost/p, percent-escapes); anything else is a logged error.  Messages
  * reach the host's logger as data ("%s").  A call during which the slave logged
  * a message of status error answers fmi2Error (warning: fmi2Warning); doStep
- * answers fmi2Discard when the slave refuses the step; a Python exception that
+ * answers fmi2Error when the slave refuses the step (not fmi2Discard: fmpy and
+ * fmusim retry a discarded step for ever); a Python exception that
  * escapes a slave method answers fmi2Error with its text; FMU-state calls with a
  * NULL or foreign state answer fmi2Error.  fmi2Fatal only for an instance that
  * cannot go on (its slave object is lost).  Errors and warnings are logged even
@@ -1505,10 +1506,11 @@ EXPORT fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint
     if (done < 0) {
         status_ = fmi2Error;
     } else if (done == 0) {
-        /* refused: Discard, whatever status the refusal message has */
+        /* refused: fmi2Error, whatever status the refusal message has (a host ends on it; on a Discard
+         * fmpy and fmusim call the same step again, for ever); the instance is unchanged and goes on */
         drain(in);
         in->logged = in->logged == fmi2Fatal ? fmi2Fatal : fmi2OK;
-        status_ = fmi2Discard;
+        status_ = fmi2Error;
     } else {
         in->last_time = currentCommunicationPoint + communicationStepSize;
     }

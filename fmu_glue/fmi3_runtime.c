@@ -20,9 +20,9 @@
  *     answers fmi3Error naming what is wrong before the slave sees anything; the getters and setters of
  *     the other types answer the same way (no variable has their type).
  *   - fmi3DoStep sets its out-arguments: eventHandlingNeeded and earlyReturn false, lastSuccessfulTime
- *     the end of the last step done, terminateSimulation true with fmi3Discard (a refused step: the
- *     run cannot go on as it is set up).  A step that is not a whole multiple of dt (the model
- *     description's fixedInternalStepSize) is refused with a message, as in FMI 2.
+ *     the end of the last step done, terminateSimulation false.  A refused step (one that is not a
+ *     whole multiple of dt, the model description's fixedInternalStepSize, among others) answers
+ *     fmi3Error with a message, as in FMI 2.
  *   - The messages name the FMI 3 calls (the shared part's and the slave's FMI 2 names are turned
  *     into FMI 3 ones on their way to the host's logMessage).
  *   - Every other fmi3 function is exported and answers fmi3Error: not supported by a co-simulation
