@@ -370,7 +370,8 @@ class ResultWriter:
             with open(self.tmp, "rb+") as f:  # on disk before the rename, so a crash cannot leave it empty
                 os.fsync(f.fileno())
 
-    def _publish(self, target: Path, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+    def _publish(self, target: Path, meta: Mapping[str, Any], say: Callable[[str], None] | None
+                 ) -> tuple[Path, Path]:
         if self.tmp is None:
             self.open([])
         self._drain()
@@ -379,21 +380,30 @@ class ResultWriter:
         meta = {**meta, "versions": package_versions(), "format": self.format, "ticks": self.ticks,
                 "recorded": {"signals": signals, "patterns": _pattern_list(self.record), "every": self.every,
                              "interval_s": self.every * self.step if self.step else None},
-                "write_time_s": self.write_time_s + self._thread_time_s}
+                "write_time_s": self.write_time_s + self._thread_time_s, "written": _now()}
         text = _sidecar_text(meta)
         self._close(meta)
+        before = replaced_result(target)  # what the file held, read before it goes
         os.replace(self.tmp, target)
         self.tmp = None
         side = write_text(sidecar_path(target), text)
+        legacy = legacy_sidecar_path(target)
+        if legacy != side and _describes(legacy, target):  # the older name of the description just replaced
+            legacy.unlink(missing_ok=True)
+        if before is not None and say is not None:
+            say(before)
         return target, side
 
-    def commit(self, meta: Mapping[str, Any]) -> tuple[Path, Path]:
-        """The file as ``path`` and its sidecar ``<path>.json`` (meta and package versions)."""
-        return self._publish(self.path, meta)
+    def commit(self, meta: Mapping[str, Any], say: Callable[[str], None] | bool | None = None) -> tuple[Path, Path]:
+        """The file as ``path`` and its sidecar ``<path>.json`` (:func:`sidecar_path`: meta and package
+        versions). A result that was there is replaced, and ``say`` (default: a note on stderr) is told
+        which, with what ran before (:func:`replaced_result`); ``say=False``: nothing is said."""
+        return self._publish(self.path, meta, _sayer(say))
 
-    def keep_partial(self, meta: Mapping[str, Any]) -> tuple[Path, Path]:
+    def keep_partial(self, meta: Mapping[str, Any], say: Callable[[str], None] | bool | None = None
+                     ) -> tuple[Path, Path]:
         """The ticks written so far as :func:`partial_path` with its sidecar (``partial``: true)."""
-        return self._publish(partial_path(self.path), {**meta, "partial": True})
+        return self._publish(partial_path(self.path), {**meta, "partial": True}, _sayer(say))
 
     def discard(self) -> None:
         """Remove the temporary file (nothing is renamed)."""
@@ -444,11 +454,16 @@ def iter_result_blocks(path: Path, columns: Sequence[str], block_ticks: int = 2*
 
 
 def read_result_meta(path: Path) -> dict[str, Any]:
-    """The sidecar of a result: ``<path>.json``, or for Parquet the copy in the file's metadata."""
+    """The sidecar of a result: ``<path>.json`` (``run.csv.json``), the older name ``<stem>.json``
+    where it describes this file (its ``format`` is the file's), or for Parquet the copy in the file's
+    metadata."""
     path = Path(path)
     side = sidecar_path(path)
     if side.is_file():
         return json.loads(side.read_text(encoding="utf-8"))
+    legacy = legacy_sidecar_path(path)
+    if _describes(legacy, path):
+        return json.loads(legacy.read_text(encoding="utf-8"))
     if result_format(path) == "parquet":
         import pyarrow.parquet as pq
 
@@ -464,7 +479,62 @@ def _sidecar_text(meta: Mapping[str, Any]) -> str:
 
 
 def sidecar_path(path: Path) -> Path:
+    """The sidecar of the result file ``path``: its whole name and ``.json`` (``est-P1.csv.json``,
+    ``est-P1.parquet.json``), so that a CSV and a Parquet result of one name each keep their own."""
+    path = Path(path)
+    return path.with_name(f"{path.name}.json")
+
+
+def legacy_sidecar_path(path: Path) -> Path:
+    """Where earlier versions put the sidecar of ``path``: ``<stem>.json`` (one for a CSV and a Parquet
+    result of one name; still read, where it describes the file: :func:`read_result_meta`)."""
     return Path(path).with_suffix(".json")
+
+
+def _describes(side: Path, path: Path) -> bool:
+    """Whether the JSON file ``side`` is a result's sidecar whose format is that of the result file ``path``."""
+    try:
+        meta = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError):
+        return False
+    return isinstance(meta, dict) and "versions" in meta and meta.get("format", "csv") == result_format(path)
+
+
+def _now() -> str:
+    """The time now, UTC, to the second, as ISO 8601 (the sidecar's ``written``)."""
+    import datetime
+
+    return datetime.datetime.now(datetime.timezone.utc).replace(microsecond=0).isoformat()
+
+
+def replaced_result(path: Path) -> str | None:
+    """What is said when the result file ``path`` is replaced: the file and what ran before, from its
+    sidecar (the command and its settings, when it was written), or None where there is no file."""
+    path = Path(path)
+    if not path.is_file():
+        return None
+    try:
+        meta = read_result_meta(path)
+    except (InputError, OSError, ValueError):
+        meta = {}
+    command = meta.get("command") if isinstance(meta, dict) else None
+    settings = meta.get("set") if isinstance(meta, dict) else None
+    if isinstance(command, list) and command:
+        what = "`" + " ".join(str(c) for c in command) + "`"
+    elif isinstance(meta, dict) and meta.get("scenario"):
+        what = f"scenario {meta['scenario']}"
+    else:
+        what = "a result without a sidecar"
+    if isinstance(settings, dict):
+        what += f", settings {', '.join(f'{k}={v}' for k, v in settings.items()) or 'none'}"
+    when = meta.get("written") if isinstance(meta, dict) else None
+    return f"replaced {path} (it held {what}{f', written {when}' if when else ''})"
+
+
+def _sayer(say: Callable[[str], None] | bool | None) -> Callable[[str], None] | None:
+    if say is False:
+        return None
+    return _note if say is None or say is True else say
 
 
 def partial_path(path: Path) -> Path:
@@ -474,15 +544,16 @@ def partial_path(path: Path) -> Path:
 
 
 def write_result(data: pd.DataFrame, path: Path, meta: Mapping[str, Any], record: Sequence[str] | str | None = None,
-                 every: int = 1) -> tuple[Path, Path]:
+                 every: int = 1, say: Callable[[str], None] | bool | None = None) -> tuple[Path, Path]:
     """Write signals (CSV, or Parquet for a ``.parquet`` path) at full precision and ``<path>.json``
     beside it (meta, versions), each atomically (:class:`ResultWriter`).
 
     Both are prepared completely before the first rename, so a failure leaves the previous
-    pair in place. ``record``, ``every``: the columns and ticks written (:class:`ResultWriter`)."""
+    pair in place. ``record``, ``every``: the columns and ticks written (:class:`ResultWriter`);
+    ``say``: who is told of a result replaced (:meth:`ResultWriter.commit`)."""
     with ResultWriter(path, record=record, every=every) as w:
         w.write_frame(data)
-        return w.commit(meta)
+        return w.commit(meta, say)
 
 
 def _json_default(obj: Any) -> Any:
@@ -496,8 +567,7 @@ def _json_default(obj: Any) -> Any:
 def check_output(path: Path, inputs: Iterable[str | Path] = ()) -> Path:
     """Refuse an output that would overwrite an input or cannot be written; before the run."""
     path = Path(path)
-    targets = {path.resolve(), sidecar_path(path).resolve(), partial_path(path).resolve(),
-               sidecar_path(partial_path(path)).resolve()}
+    targets = {q.resolve() for p in (path, partial_path(path)) for q in (p, sidecar_path(p))}
     for item in inputs:
         if item and Path(item).resolve() in targets:
             raise InputError(f"output {path} would overwrite the input file {item}; choose another --out")

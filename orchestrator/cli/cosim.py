@@ -95,7 +95,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     if own:
         sc.name = f"{sc.name}+{own[0].name}"
     fmt = getattr(args, "format", None) or "csv"
-    out = Path(args.out) / f"{sc.name}{FORMATS[fmt]}"
+    out = Path(args.out) / f"{result_name(getattr(args, 'name', None), sc.name)}{FORMATS[fmt]}"
     inputs = [sc.source, system_file, *(str(i.fmu) for i in sc.system.instances.values()),
               *(str(v) for i in sc.system.instances.values() for k, v in i.parameters.items() if k == "csv_path"),
               *(str(o.map_file) for o in own if o.map_file is not None)]
@@ -154,6 +154,20 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"wrote {path} and {side} ({res.meta['realtime_factor']:.1f}x real time, "
           f"{sc.system.algorithm})")
     return 0
+
+
+def result_name(name: str | None, default: str) -> str:
+    """The name of a result file without its suffix: ``--name NAME``, or ``default`` (the scenario's name).
+    A name is one file name: no folder, not empty, not ``.`` or ``..``, no control character."""
+    if name is None:
+        return default
+    if not name.strip() or name in (".", "..") or "/" in name or "\\" in name or any(ord(c) < 32 for c in name):
+        raise InputError(f"--name {name!r}: needs a file name without a folder (letters, digits, - _ . +), e.g. "
+                         "--name heavy-chassis")
+    for suffix in (".csv", ".parquet"):
+        if name.lower().endswith(suffix):
+            raise InputError(f"--name {name!r}: give it without {suffix}; --format says the suffix")
+    return name
 
 
 def format_kpis(kpis: dict[str, float]) -> str:
@@ -267,11 +281,54 @@ def cmd_fmus(args: argparse.Namespace) -> int:
     from orchestrator.fmubuild.inventory import bundled_fmus, copy_fmus, format_fmus
 
     entries = bundled_fmus()
+    if args.copy:  # before anything is printed: a refused copy says only why
+        others = _other_files(entries, Path(args.copy))
+        if others and not args.force:
+            raise InputError(f"--copy {args.copy}: {'; '.join(others)}; give --force to replace "
+                             f"{'them' if len(others) > 1 else 'it'}, or copy into another folder")
     print(format_fmus(entries))
     if args.copy:
         paths = copy_fmus(entries, Path(args.copy))
+        for line in others:
+            print(f"suspension: note: replaced {line}", file=sys.stderr)
         print(f"copied {len(paths)} FMUs to {Path(args.copy)}")
     return 0 if all(e.path is not None and not e.problem for e in entries) else 1
+
+
+def _check_archive(fmu: Path) -> None:
+    """InputError naming ``fmu`` if a member of its archive does not read back (a corrupt deflate stream, a
+    wrong CRC, a truncated file)."""
+    import zipfile
+    import zlib
+
+    try:
+        with zipfile.ZipFile(fmu) as z:
+            bad = z.testzip()
+    except (zipfile.BadZipFile, zlib.error, EOFError, OSError) as exc:
+        raise InputError(f"{fmu}: broken zip archive ({exc}); the FMU file is damaged") from None
+    if bad is not None:
+        raise InputError(f"{fmu}: broken zip archive (member {bad} does not read back); the FMU file is damaged")
+
+
+def _other_files(entries: list, dest: Path) -> list[str]:
+    """The files in ``dest`` that a copy of the bundle's FMUs would replace and that differ from them
+    (another build, another FMU of the same name, not an FMU at all), each said with what it is."""
+    from orchestrator.cosim.fmu_lookup import file_sha256, model_description
+
+    out = []
+    for e in entries:
+        if e.path is None or not (dest / e.path.name).is_file():
+            continue
+        target = dest / e.path.name
+        if target.resolve() == e.path.resolve() or file_sha256(target) == file_sha256(e.path):
+            continue
+        try:
+            md = model_description(target)
+            what = f"version {md.version or '?'}, GUID {md.guid}"
+        except Exception:  # noqa: BLE001 - fmpy raises several kinds on a file that is no FMU
+            what = "not a readable FMU"
+        out.append(f"{target} is another file ({what}; this one is version {e.version}, GUID {e.guid})")
+    return out
 
 
 def cmd_export(args: argparse.Namespace) -> int:
@@ -284,6 +341,8 @@ def cmd_export(args: argparse.Namespace) -> int:
         require_extra("container", "suspension export --format fmu")
 
     own = own_controllers(args, repeatable=False)
+    for o in own:  # packed as it is into what is written: a damaged archive is refused now, not by its user's tool
+        _check_archive(o.fmu)
     sc = load_scenario(args.scenario)
     if own:  # the placed controller is an ordinary system: its force gain travels as a linear transformation
         replace_controller(sc, own[0])
@@ -351,6 +410,9 @@ def add_commands(sub) -> None:
                    help="parameter override, e.g. controller.law=skyhook or plant.m_c=100 (repeatable)")
     p.add_argument("--stop-time", type=float, help="override the stop time (s)")
     p.add_argument("--out", default="results", help="output folder, default ./results")
+    p.add_argument("--name", help="the result's name: DIR/NAME.csv and its sidecar DIR/NAME.csv.json (default: the "
+                                  "scenario's name); a run into the name of an earlier result replaces it and says "
+                                  "so, with what ran before")
     add_controller_options(p, repeatable=False)
     p.add_argument("--format", choices=("csv", "parquet"), default="csv",
                    help="signals as CSV (default) or Parquet (one row group per block of ticks, the sidecar in "
@@ -374,7 +436,9 @@ def add_commands(sub) -> None:
 
     p = sub.add_parser("fmus", help="list the bundle's FMUs a system would load (path, version, GUID, sources "
                                     "digest); --copy DIR copies them out")
-    p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool")
+    p.add_argument("--copy", metavar="DIR", help="copy the FMUs into DIR (created) for another tool; a different "
+                                                 "file of the same name there is refused unless --force")
+    p.add_argument("--force", action="store_true", help="with --copy: replace different files of the same name")
     add_fmi_option(p)
     p.set_defaults(func=cmd_fmus)
 
