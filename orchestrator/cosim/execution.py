@@ -122,6 +122,19 @@ def _hold_at(n: int, file: Path, stop_requested: list[int]) -> None:
         _time.sleep(0.005)
 
 
+def _extract(extract: Callable[..., str], fmu: Path, folder: Path) -> str:
+    """``fmu`` extracted into ``folder`` by fmpy's ``extract``; a damaged archive (a corrupt deflate
+    stream, a wrong CRC, a truncated member) is an InputError naming the file, not an internal error."""
+    import zipfile
+    import zlib
+
+    try:
+        return extract(str(fmu), unzipdir=str(folder))
+    except (zipfile.BadZipFile, zlib.error, EOFError) as exc:
+        raise InputError(f"{fmu}: broken zip archive ({exc}); the FMU file is damaged: copy it, or build or "
+                         "export it, again") from None
+
+
 @dataclass
 class RunResult:
     """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
@@ -252,7 +265,7 @@ class Execution:
         unzipped: dict[Path, str] = {}
         for name, spec in system.instances.items():
             if spec.fmu not in unzipped:
-                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"))
+                unzipped[spec.fmu] = _extract(extract, spec.fmu, self._tmp / f"{len(unzipped)}")
                 forget_stale_modules(Path(unzipped[spec.fmu]))
             release_at_exit()
             self._slaves[name] = make_slave(spec, self._mds[name], unzipped[spec.fmu], callbacks, self._logger)

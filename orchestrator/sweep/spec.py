@@ -426,6 +426,72 @@ def spec_from_dict(data: Any, source: str = "<spec>", base: Path | None = None) 
     if problems:
         raise InputError("\n".join(problems))
     assert scenario_ref is not None and stop is not None
-    return SweepSpec(source=where, scenario=scenario_ref, engine=engine, stop_time=float(stop),
+    spec = SweepSpec(source=where, scenario=scenario_ref, engine=engine, stop_time=float(stop),
                      description=description, fixed=fixed, grid=grid, zip_groups=zip_groups, cases=cases,
                      seeds=seeds, seed_parameter=seed_parameter, study=study, types=types, raw=dict(data))
+    past = road_end_problems(spec, scenario, by_name=runs_on.variable_type is not None)
+    if past:
+        raise InputError(f"{where}: {past}")
+    return spec
+
+
+#: The road parameters a road's length and end behaviour depend on (a sweep's points are grouped by them).
+_ROAD_LENGTH_PARAMETERS = ("profile", "dt", "duration", "csv_path", "speed_kmh", "end")
+
+
+def road_end_problems(spec: SweepSpec, scenario, by_name: bool = False) -> str | None:
+    """Why points of ``spec`` would fail at the end of their road (a stop time past a road with
+    ``end = error``), as one message naming how many points and which (their axis values), the
+    road's length and what to set; None where every point's road lasts. Known before the first point
+    runs, from the model code (``plant_fmu.roads``): each road is made once per distinct length
+    setting. ``by_name``: the road is the instance named ``road`` (an engine that runs without the FMU
+    files), else every instance of the road FMU."""
+    from orchestrator.cosim.fmu_lookup import model_description
+    from orchestrator.cosim.prepare import ROAD_MODEL
+    from orchestrator.cosim.values import bundle_declarations
+    from plant_fmu.roads import road_from_parameters
+
+    defaults = {v.name: v.start for v in bundle_declarations(ROAD_MODEL).values() if v.causality == "parameter"}
+    roads = []
+    for name, inst in scenario.system.instances.items():
+        if by_name:
+            is_road = name == "road"
+        else:
+            try:
+                md = model_description(inst.fmu)
+            except Exception:  # noqa: BLE001 - not readable: the points' own checks say why
+                continue
+            is_road = md.coSimulation is not None and md.coSimulation.modelIdentifier == ROAD_MODEL
+        if is_road:
+            roads.append(name)
+    if not roads:
+        return None
+    points = spec.points()
+    lengths: dict[tuple, float | None] = {}
+    past: list[tuple[Any, str, str, float]] = []
+    for p in points:
+        for name in roads:
+            params = {**defaults, **scenario.system.instances[name].parameters,
+                      **{ref.partition(".")[2]: v for ref, v in p.settings.items() if ref.partition(".")[0] == name}}
+            if str(params.get("end", "error")) != "error":
+                continue
+            key = (name, *(json.dumps(params.get(k), default=str) for k in _ROAD_LENGTH_PARAMETERS))
+            if key not in lengths:
+                try:
+                    road = road_from_parameters(params)
+                    lengths[key] = road.duration
+                except (InputError, OSError, KeyError, TypeError, ValueError):
+                    lengths[key] = None  # the point's own run names what is wrong with its road
+            length = lengths[key]
+            if length is not None and spec.stop_time > length * (1 + 1e-9):
+                past.append((p, name, str(params.get("profile")), length))
+    if not past:
+        return None
+    shown = "; ".join(f"{', '.join(f'{k} = {v}' for k, v in p.coords.items())} ({name} {profile!r} ends at "
+                      f"{length:g} s)" for p, name, profile, length in past[:3])
+    more = f" and {len(past) - 3} more" if len(past) > 3 else ""
+    shortest = min(length for *_, length in past)
+    inst = past[0][1]
+    return (f"stop_time {spec.stop_time:g} s lies past the end of the road in {len(past)} of {len(points)} points "
+            f"({shown}{more}): set {inst}.end to hold (last height, velocity 0) or repeat (the road loops) in "
+            f"'set', or a stop_time of at most {shortest:g} s")

@@ -315,7 +315,11 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     target = dest_dir / f"{name}.fmu"
-    work = Path(tempfile.mkdtemp(prefix=f".{name}.", dir=dest_dir))
+    from orchestrator.results import writer_tag
+
+    # named for this process (.<name>.fmu.w<pid>-<start>.<random>.tmp): a later export into the folder removes
+    # what a killed one left (orchestrator.results, "what a killed writer left")
+    work = Path(tempfile.mkdtemp(prefix=f".{name}.fmu.{writer_tag()}.", suffix=".tmp", dir=dest_dir))
     try:
         held = inside(system, mds, work)
         mds = {**mds, **{inst: read_model_description(str(held.system.instances[inst].fmu))

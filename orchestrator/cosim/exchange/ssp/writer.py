@@ -283,9 +283,11 @@ def _xml_bytes(root: ET.Element) -> bytes:
 
 def _write_zip(path: Path, members: Mapping[str, bytes | Path]) -> Path:
     """Write the archive beside ``path`` and move it into place (same bytes for the same input)."""
-    from orchestrator.results import new_file_mode
+    from orchestrator.results import new_file_mode, writer_tag
 
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    # named for this process (.<name>.w<pid>-<start>.<random>.tmp): a later export into the folder removes what
+    # a killed one left (orchestrator.results, "what a killed writer left")
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.{writer_tag()}.", suffix=".tmp")
     try:
         os.fchmod(fd, new_file_mode())  # the user's umask, not mkstemp's private 0600
         with os.fdopen(fd, "wb") as f, zipfile.ZipFile(f, "w") as zf:
