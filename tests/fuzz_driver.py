@@ -257,9 +257,9 @@ class CliFuzzer:
             out.mkdir(parents=True, exist_ok=True)
             name = Path(args[1]).stem if args[1].endswith(".json") else args[1]
             (out / f"{name}.csv").write_text("time,plant.x_cw\n0,0\n")
-            (out / f"{name}.json").write_text("{}\n")
+            (out / f"{name}.csv.json").write_text("{}\n")
             protect[out / f"{name}.csv"] = ""
-            protect[out / f"{name}.json"] = ""
+            protect[out / f"{name}.csv.json"] = ""
         for p in protect:
             protect[p] = hashlib.sha256(p.read_bytes()).hexdigest() if p.is_file() else ""
         code, err = self._main(args)
@@ -459,7 +459,7 @@ class MoreFuzzer:
         code, err, _ = self._main(["run", str(sc), "--out", str(folder / "o")])
         if code != 0:
             return self._clear(code, err, "co-simulation stopped", codes=(1,))
-        side = json.loads((folder / "o" / "sc.json").read_text())
+        side = json.loads((folder / "o" / "sc.csv.json").read_text())
         comfort = "xdd_c_comf_rms" in side.get("kpis", {})
         if comfort != (step <= 5e-3):
             return "unclear", f"step {step}: comfort KPI {'present' if comfort else 'missing'}"
@@ -672,7 +672,7 @@ class MoreFuzzer:
             return "ok", ""
         if code == -signal.SIGTERM and not (out.exists() and any(out.iterdir())):
             return "ok", ""  # before the command started (interpreter start-up): nothing begun, nothing left
-        done = {f"passive-P1.{fmt}", "passive-P1.json"}
+        done = {f"passive-P1.{fmt}", f"passive-P1.{fmt}.json"}
         if code == -signal.SIGTERM and out.is_dir() and {p.name for p in out.iterdir()} == done:
             return "ok", ""  # after the result was written whole (interpreter shut-down restores the default action)
         if code != 143:

@@ -99,14 +99,14 @@ def test_concurrent_runs_into_one_folder_never_mix(tmp_path):
     first_err = first.communicate(timeout=300)[1]
     assert first.returncode == 0, first_err
     assert second.returncode == 2 and "another run" in second.stderr and "is writing" in second.stderr
-    side = json.loads((out / "passive-P1.json").read_text())
+    side = json.loads((out / "passive-P1.csv.json").read_text())
     assert side["set"] == {"plant.m_c": 90.0} and side["stop_time"] == 6.0
     assert len(pd.read_csv(out / "passive-P1.csv")) == 6001
     assert not lock.exists()
     # after the first is done, the second may run: the result is replaced whole, with its own record
     again = _cli("run", "passive-P1", "--stop-time", "2", "--set", "plant.m_c=100", "--out", str(out), cwd=tmp_path)
     assert again.returncode == 0, again.stderr
-    side = json.loads((out / "passive-P1.json").read_text())
+    side = json.loads((out / "passive-P1.csv.json").read_text())
     assert side["set"] == {"plant.m_c": 100.0} and len(pd.read_csv(out / "passive-P1.csv")) == 2001
     assert side["command"][:3] == ["suspension", "run", "passive-P1"]
 
@@ -139,7 +139,7 @@ def test_boolean_words_switch_lift_off_off(tmp_path, word):
 
     assert main(["run", "passive-bump", "--set", f"plant.tire_lift_off={word}", "--stop-time", "0.7",
                  "--out", str(tmp_path)]) == 0
-    side = json.loads((tmp_path / "passive-bump.json").read_text())
+    side = json.loads((tmp_path / "passive-bump.csv.json").read_text())
     assert side["set"] == {"plant.tire_lift_off": False}
 
 
@@ -184,13 +184,13 @@ def test_a_failed_rerun_keeps_the_good_result_and_its_partial_beside(tmp_path, c
     from orchestrator.cli import main
 
     assert main(["run", "passive-bump", "--stop-time", "1", "--out", str(tmp_path)]) == 0
-    good, side = tmp_path / "passive-bump.csv", tmp_path / "passive-bump.json"
+    good, side = tmp_path / "passive-bump.csv", tmp_path / "passive-bump.csv.json"
     before = (_sha(good), _sha(side))
-    assert main(["run", "passive-bump", "--set", "plant.m_c=1e-6", "--out", str(tmp_path)]) == 1
+    assert main(["run", "passive-bump", "--set", "plant.m_c=1e-3", "--out", str(tmp_path)]) == 1
     assert (_sha(good), _sha(side)) == before
     partial = pd.read_csv(tmp_path / "passive-bump.partial.csv")
-    meta = json.loads((tmp_path / "passive-bump.partial.json").read_text())
-    assert meta["partial"] and meta["set"] == {"plant.m_c": 1e-06}
+    meta = json.loads((tmp_path / "passive-bump.partial.csv.json").read_text())
+    assert meta["partial"] and meta["set"] == {"plant.m_c": 0.001}
     assert len(partial) == round(meta["failed_at_s"] / 1e-3) + 1
     assert np.isfinite(partial.drop(columns="time").to_numpy()).all()
 
@@ -239,7 +239,7 @@ def test_a_write_that_fails_half_way_leaves_the_old_file(tmp_path):
 # --- 5. divergence is an error ------------------------------------------------------------------
 
 def test_divergence_of_the_passive_rig_stops_with_the_time(tmp_path):
-    proc = _cli("run", "passive-bump", "--set", "plant.m_c=1e-6", "--out", str(tmp_path), cwd=tmp_path)
+    proc = _cli("run", "passive-bump", "--set", "plant.m_c=1e-3", "--out", str(tmp_path), cwd=tmp_path)
     _no_traceback(proc)
     assert proc.returncode == 1
     assert "the model diverged" in proc.stderr and "co-simulation stopped" in proc.stderr
@@ -300,14 +300,14 @@ def _status(call, *args) -> int:
 def test_many_refused_calls_leave_the_instance_usable(tmp_path):
     """Each of these used to escape as a Python exception (fmi2Fatal; a segfault after a few)."""
     inst, vr, _ = _instance("RoadProfile", tmp_path)
-    assert _status(inst.doStep, 0.0, 1e-3) == 2  # doStep before initialisation: Discard, not Fatal
+    assert _status(inst.doStep, 0.0, 1e-3) == 3  # doStep before initialisation: fmi2Error, not Fatal
     for _ in range(20):
         assert _status(inst.setReal, [9999], [1.0]) == 3  # unknown value reference: fmi2Error, ignored
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
     inst.setInteger([vr["seed"]], [-5])  # a negative seed used to raise in numpy
     assert _status(inst.exitInitializationMode) == 3
-    assert _status(inst.doStep, 0.0, 1e-3) == 2
+    assert _status(inst.doStep, 0.0, 1e-3) == 3
     inst.terminate()
     inst.freeInstance()
     inst, vr, _ = _instance("RoadProfile", tmp_path, "again")
@@ -337,7 +337,7 @@ def test_invalid_parameters_are_refused_by_name_never_replaced(tmp_path, model, 
     (inst.setReal if kind == "real" else inst.setInteger)([vr[name]], [value])
     # fmi2Error, and no step after it; the estimator designs its filters for the step size, at the first step
     assert _status(inst.exitInitializationMode) == (0 if name == "wheel_q_road" else 3)
-    assert _status(inst.doStep, 0.0, 1e-3) == 2
+    assert _status(inst.doStep, 0.0, 1e-3) == 3
     inst.terminate()
     inst.freeInstance()
 
@@ -348,7 +348,7 @@ def test_implausible_inputs_are_refused_like_nan(tmp_path):
     inst.enterInitializationMode()
     inst.exitInitializationMode()
     inst.setReal([vr["F_dyn_hat"]], [1e300])
-    assert _status(inst.doStep, 0.0, 1e-3) == 2
+    assert _status(inst.doStep, 0.0, 1e-3) == 3
     inst.setReal([vr["F_dyn_hat"]], [100.0])
     for n in range(200):  # one refused sample leaves nothing behind: q recovers, e_s finite
         assert _status(inst.doStep, n * 1e-3, 1e-3) == 0
@@ -411,10 +411,10 @@ def test_ctrl_c_reports_the_time_and_keeps_the_ticks(tmp_path):
     assert proc.returncode == 130, err
     assert f"interrupted at t = {tick * 1e-3:.6g} s" in err and "Traceback" not in err and "fatal" not in err
     part = pd.read_csv(out / "est-P1.partial.csv")
-    meta = json.loads((out / "est-P1.partial.json").read_text())
+    meta = json.loads((out / "est-P1.partial.csv.json").read_text())
     assert len(part) == tick + 1 == meta["ticks"] and meta["failed_at_s"] == pytest.approx(tick * 1e-3)
     assert part["time"].iloc[-1] == pytest.approx(tick * 1e-3) and part.notna().all().all()
-    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.csv.json"]
 
 
 def test_fmu_zip_with_a_percent_in_its_name_loads(tmp_path):
@@ -535,10 +535,10 @@ def test_a_step_that_jumps_or_goes_back_in_time_is_refused_by_every_fmu(tmp_path
     inst.setupExperiment(startTime=0.0)
     inst.enterInitializationMode()
     inst.exitInitializationMode()
-    assert _status(inst.doStep, 0.5, 1e-3) == 2  # the first step starts at the start time
+    assert _status(inst.doStep, 0.5, 1e-3) == 3  # the first step starts at the start time
     assert all(_status(inst.doStep, n * 1e-3, 1e-3) == 0 for n in range(5))
-    assert _status(inst.doStep, 0.010, 1e-3) == 2  # skips 5 ms
-    assert _status(inst.doStep, 0.002, 1e-3) == 2  # back
+    assert _status(inst.doStep, 0.010, 1e-3) == 3  # skips 5 ms
+    assert _status(inst.doStep, 0.002, 1e-3) == 3  # back
     assert _status(inst.doStep, 0.005, 1e-3) == 0  # where the last step ended: runs on
     inst.terminate()
     inst.freeInstance()
@@ -622,7 +622,7 @@ def test_a_system_step_too_coarse_for_the_comfort_filter_writes_the_signals_with
         assert main(["run", str(tmp_path / "sc.json"), "--out", str(tmp_path / "o")]) == 0
         err = capsys.readouterr().err
         assert f"step {step:g} s: the comfort filter (6) needs samples at least every 5 ms" in err
-        side = json.loads((tmp_path / "o" / "sc.json").read_text())
+        side = json.loads((tmp_path / "o" / "sc.csv.json").read_text())
         assert "xdd_c_comf_rms" not in side["kpis"] and side["kpis"]["x_cw_max_abs"] > 0.01
         assert any("xdd_c_comf_rms is left out" in w for w in side["warnings"])
         data = pd.read_csv(tmp_path / "o" / "sc.csv")
@@ -802,9 +802,9 @@ def test_sigterm_mid_run_keeps_the_ticks_and_removes_temporaries_and_lock(tmp_pa
     assert proc.returncode == code, err
     assert says in err and "kept the" in err and "Traceback" not in err
     part = pd.read_csv(out / "est-P1.partial.csv")
-    meta = json.loads((out / "est-P1.partial.json").read_text())
+    meta = json.loads((out / "est-P1.partial.csv.json").read_text())
     assert tick + 1 <= len(part) == round(meta["failed_at_s"] / 1e-3) + 1 == meta["ticks"] < 3_600_001
-    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["est-P1.partial.csv", "est-P1.partial.csv.json"]
     assert list(tmp.iterdir()) == []
 
 
@@ -859,7 +859,7 @@ def test_the_next_run_removes_what_a_killed_run_left_and_only_that(tmp_path):
     assert again.returncode == 0, again.stderr
     assert (f"took over the lock {out / 'est-P1.csv.lock'} of process {pid}, which has ended; removed what it left: "
             f"{killed[0]}, suspension-cosim-w{pid}-") in again.stderr
-    assert sorted(p.name for p in out.iterdir()) == sorted(["est-P1.csv", "est-P1.json", live.name, unnamed.name])
+    assert sorted(p.name for p in out.iterdir()) == sorted(["est-P1.csv", "est-P1.csv.json", live.name, unnamed.name])
     assert [p.name for p in tmp.iterdir()] == ["suspension-cosim-abcdefgh"]
 
 
@@ -1080,8 +1080,8 @@ def test_a_signal_while_a_finished_run_is_written_keeps_its_result_whole(tmp_pat
         signal.signal(signal.SIGINT, previous)
     err = capsys.readouterr().err
     assert code == {"SIGTERM": 143, "SIGINT": 130}[signame], err
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["passive-bump.csv", "passive-bump.json"]
-    meta = json.loads((tmp_path / "passive-bump.json").read_text())
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["passive-bump.csv", "passive-bump.csv.json"]
+    meta = json.loads((tmp_path / "passive-bump.csv.json").read_text())
     assert len(pd.read_csv(tmp_path / "passive-bump.csv")) == meta["ticks"] == 501 and "kpis" in meta
 
 
@@ -1172,7 +1172,7 @@ def test_fmi3_null_and_foreign_instances_and_out_of_order_calls_answer_error_wit
     text = lib.errors()
     assert "fmi3ExitInitializationMode: called in the instantiated phase" in text and "fmi2" not in text
     st, event, terminate, early, last = lib.do_step(inst, 0.0, 1e-3)
-    assert (st, event, terminate, early, last) == (2, False, True, False, 0.0)
+    assert (st, event, terminate, early, last) == (3, False, False, False, 0.0)
     assert "fmi3DoStep at t = 0.0 s: called in the instantiated phase" in lib.errors()
     lib.call("fmi3FreeInstance", lib.inst(inst))
 
@@ -1230,7 +1230,7 @@ def test_fmi3_a_step_that_is_not_a_whole_multiple_of_1_ms_is_refused_and_a_right
     lib, token, vrs = plant3
     inst = _started3(lib, token)
     st, event, terminate, early, last = lib.do_step(inst, 0.0, 1.5e-3)
-    assert (st, event, terminate, early, last) == (2, False, True, False, 0.0)
+    assert (st, event, terminate, early, last) == (3, False, False, False, 0.0)
     assert "is not a whole multiple of the model step dt = 0.001 s" in lib.errors()
     assert lib.do_step(inst, 0.0, 1e-3) == (0, False, False, False, 1e-3)
     t = lib.float64([0.0])

@@ -32,7 +32,7 @@ def test_simulate_writes_csv_and_sidecar(tmp_path, capsys):
     assert main(["simulate", "--controller", "k_safe", "--param", "m_c=100", "--out", str(out)]) == 0
     data = pd.read_csv(out)
     assert len(data) == 3001 and {"time", "x_cw", "F_dyn", "F"} <= set(data.columns)
-    meta = json.loads(out.with_suffix(".json").read_text())
+    meta = json.loads(out.with_name("run.csv.json").read_text())
     assert meta["controller"] == "k_safe" and meta["parameter_overrides"] == ["m_c=100"]
     assert meta["kpis"]["F_dyn_rms"] == pytest.approx(
         (data["F_dyn"] ** 2).mean() ** 0.5, rel=1e-6)

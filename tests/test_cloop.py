@@ -54,7 +54,7 @@ def test_a_refusal_stops_both_loops_at_the_same_step_with_the_same_partial_resul
     b, kind_b, _, err_b = _run("passive-bump", 2.0, True, monkeypatch, diverging)
     assert (kind_a, kind_b) == ("compiled", "python")
     assert err_a is not None and err_a == err_b and 0 < err_a[1] < 2.0
-    assert "fmi2DoStep returned discard" in err_a[0]
+    assert "fmi2DoStep returned error" in err_a[0]
     assert len(a) == len(b) > 1 and np.array_equal(a.to_numpy(), b.to_numpy(), equal_nan=True)
 
 

@@ -133,7 +133,7 @@ def test_result_sidecar_records_fmu_checksums(tmp_path):
     from orchestrator.cli import main
 
     assert main(["run", "passive-bump", "--out", str(tmp_path)]) == 0
-    meta = json.loads((tmp_path / "passive-bump.json").read_text())
+    meta = json.loads((tmp_path / "passive-bump.csv.json").read_text())
     assert set(meta["fmus"]) == {"road", "plant", "actuator"}
     assert all(len(v["sha256"]) == 64 for v in meta["fmus"].values())
     assert meta["realtime_factor"] > 0 and meta["scenario"] == "passive-bump"
@@ -146,8 +146,10 @@ def test_cli_run_failure_is_one_line_and_keeps_the_partial_result(tmp_path, caps
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"system": str(SYSTEM_DIR / "passive_rig.json"), "road": "bump",
                                "parameters": {"plant.c_c": -3}}))
-    assert main(["run", str(bad), "--out", str(tmp_path)]) == 2  # its sidecar would overwrite the scenario
-    assert "would overwrite the input file" in capsys.readouterr().err
+    scenario = bad.read_bytes()  # a run beside its scenario writes bad.csv.json, never over bad.json
+    assert main(["run", str(bad), "--out", str(tmp_path)]) == 1
+    assert bad.read_bytes() == scenario and "plant: fmi2ExitInitializationMode returned error" in \
+        capsys.readouterr().err
     out = tmp_path / "out"
     assert main(["run", str(bad), "--out", str(out)]) == 1
     err = capsys.readouterr().err
@@ -157,12 +159,12 @@ def test_cli_run_failure_is_one_line_and_keeps_the_partial_result(tmp_path, caps
     assert not (out / "bad.csv").exists() and not (out / "bad.partial.csv").exists()
     diverging = tmp_path / "diverging.json"  # a valid mass so small that the plant diverges at 0.5 s
     diverging.write_text(json.dumps({"system": str(SYSTEM_DIR / "passive_rig.json"), "road": "bump",
-                                     "parameters": {"plant.m_c": 1e-6}}))
+                                     "parameters": {"plant.m_c": 1e-3}}))
     assert main(["run", str(diverging), "--out", str(out)]) == 1
     err = capsys.readouterr().err
     assert "the model diverged" in err and "Traceback" not in err and err.strip().count("\n") == 0
     assert not (out / "diverging.csv").exists() and (out / "diverging.partial.csv").is_file()
-    side = json.loads((out / "diverging.partial.json").read_text())
+    side = json.loads((out / "diverging.partial.csv.json").read_text())
     assert side["partial"] is True and side["failed_at_s"] == 0.5 and "the model diverged" in side["error"]
     assert len(pd.read_csv(out / "diverging.partial.csv")) == 501
 

@@ -257,7 +257,7 @@ def test_suspension_run_with_fmi3_equals_the_fmi2_run_bit_for_bit(tmp_path):
                               capture_output=True, text=True, timeout=600,
                               env={k: v for k, v in os.environ.items() if k != "SUSPENSION_FMI"})
         assert proc.returncode == 0, proc.stderr[-2000:]
-        runs[fmi] = ((out / "est-P1.csv").read_bytes(), json.loads((out / "est-P1.json").read_text()))
+        runs[fmi] = ((out / "est-P1.csv").read_bytes(), json.loads((out / "est-P1.csv.json").read_text()))
     assert runs["3"][0] == runs["2"][0]
     fmus3 = runs["3"][1]["fmus"]
     assert {v["fmi_version"] for v in fmus3.values()} == {"3.0"}

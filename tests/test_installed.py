@@ -92,7 +92,7 @@ def test_a_newcomer_runs_exports_and_checks_from_an_empty_folder(installed, empt
     bin_dir, own, env = installed
     suspension = bin_dir / "suspension"
     _run([suspension, "run", "est-bump"], empty, env)
-    meta = json.loads((empty / "results" / "est-bump.json").read_text())
+    meta = json.loads((empty / "results" / "est-bump.csv.json").read_text())
     assert set(meta["fmus"]) == {"road", "plant", "actuator", "estimator", "controller"}
     for rec in meta["fmus"].values():
         assert Path(rec["file"]).parent == own / "orchestrator" / "fmus" and rec["found_in"] == "installed package"
@@ -156,7 +156,7 @@ def test_a_pip_user_builds_the_documented_controller_and_runs_it_without_a_warni
     proc = _run([suspension, "run", "est-bump", "--controller", "build/GuardedSkyhook.fmu", "--map",
                  "guarded_skyhook.map.json"], work, env)
     assert proc.stderr.strip() == ""  # no warning: the map states the units pythonfmu cannot declare
-    meta = json.loads((work / "results" / "est-bump+GuardedSkyhook.json").read_text())
+    meta = json.loads((work / "results" / "est-bump+GuardedSkyhook.csv.json").read_text())
     assert meta["warnings"] == [] and meta["controller"]["map"]["units"]["F_act"] == "N"
     assert "m/s²" in proc.stdout and meta["kpis"]["F_rms"] > 10  # KPIs with units; the controller acts
 

@@ -113,7 +113,7 @@ def test_the_report_kpis_of_a_c_fmu_equal_its_direct_run_to_the_last_digit(repor
     assert main(["run", "est-bump", "--controller", str(report["skyhook"]), "--map", str(report["map"]),
                  "--out", str(out)]) == 0
     capsys.readouterr()
-    side = json.loads((out / "est-bump+CSkyhook.json").read_text(encoding="utf-8"))
+    side = json.loads((out / "est-bump+CSkyhook.csv.json").read_text(encoding="utf-8"))
     table = pd.read_csv(report["dir"] / "kpis.csv", dtype=str)
     row = table[(table["road"] == "bump") & (table["run"] == "CSkyhook")].set_index("kpi")["value"]
     assert set(row.index) - {"lift_off_share"} == set(side["kpis"])  # the report adds the lift-off share

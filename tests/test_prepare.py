@@ -63,7 +63,7 @@ def test_a_run_with_a_controller_and_settings_reads_each_model_description_once(
     assert dict(reads) == {"RoadProfile.fmu": 1, "QuarterCarPlant.fmu": 1, "LinearMotorActuator.fmu": 1,
                            "SuspensionEstimator.fmu": 1, "Mine.fmu": 1}
     assert len(builds) == 1  # the run's; its columns (for the disk check) come from the preparation
-    side = json.loads((tmp_path / "out" / "est-bump+Mine.json").read_text())
+    side = json.loads((tmp_path / "out" / "est-bump+Mine.csv.json").read_text())
     assert side["set"] == {"actuator.force_per_current": 90.0, "plant.m_c": 100.0, "controller.law": "lqr"}
     assert side["law"] == "lqr" and side["parameters"]["plant.m_c"] == 100.0 and side["stop_time"] == 0.2
 

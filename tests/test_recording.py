@@ -72,8 +72,8 @@ def test_run_records_three_signals_every_10_ticks_and_the_kpis_of_every_tick(tmp
     assert len(full) == 501 and len(part) == 51
     # the recorded ticks are the full run's ticks 0, 10, ..., 500, bit for bit
     np.testing.assert_array_equal(part.to_numpy(), full.iloc[::10][list(part.columns)].to_numpy())
-    meta_full = json.loads((full_dir / "est-bump.json").read_text())
-    meta_part = json.loads((part_dir / "est-bump.json").read_text())
+    meta_full = json.loads((full_dir / f"est-bump.{fmt}.json").read_text())
+    meta_part = json.loads((part_dir / f"est-bump.{fmt}.json").read_text())
     assert meta_part["kpis"] == meta_full["kpis"]  # computed in the master from every tick
     assert meta_part["recorded"]["every"] == 10 and meta_part["recorded"]["interval_s"] == pytest.approx(0.01)
     assert meta_full["recorded"]["every"] == 1 and len(meta_full["recorded"]["signals"]) == len(full.columns) - 1

@@ -60,7 +60,7 @@ def test_csv_and_parquet_read_back_bit_for_bit_in_blocks_and_row_groups(tmp_path
     f = pq.ParquetFile(tmp_path / "r.parquet")
     assert [f.metadata.row_group(i).num_rows for i in range(f.metadata.num_row_groups)] == [700, 700, 700, 700, 201]
     inside = json.loads(f.metadata.metadata[PARQUET_META_KEY.encode()])  # the file's key-value metadata
-    beside = json.loads((tmp_path / "r.json").read_text())
+    beside = json.loads((tmp_path / "r.parquet.json").read_text())
     assert inside == beside and inside["ticks"] == 3001 and inside["format"] == "parquet"
     assert read_result_meta(tmp_path / "r.parquet") == beside
     # only the needed columns, block by block, from either file
@@ -83,7 +83,7 @@ def test_the_command_writes_the_runs_data_at_full_precision(tmp_path, whole):
         assert main(["run", "est-bump", "--stop-time", "3", "--format", fmt, "--out", str(tmp_path)]) == 0
         back = read_result(tmp_path / f"est-bump.{fmt}")
         assert np.array_equal(_bits(back.to_numpy()), _bits(whole.to_numpy())), fmt
-        side = json.loads((tmp_path / "est-bump.json").read_text())
+        side = json.loads((tmp_path / f"est-bump.{fmt}.json").read_text())
         assert side["format"] == fmt and side["ticks"] == len(whole)
         assert side["kpis"]["F_dyn_rms"] == pytest.approx(result_kpis(whole, 1e-3)["F_dyn_rms"], rel=1e-12)
 
@@ -97,13 +97,13 @@ def test_a_refused_step_keeps_the_streamed_ticks_as_the_partial_result(tmp_path)
     exc = info.value
     assert exc.result is None and 1 < exc.ticks == round(exc.time / 1e-3) + 1
     part, side = writer.keep_partial({"error": str(exc), "failed_at_s": exc.time})
-    assert part.name == "p.partial.parquet" and side.name == "p.partial.json"
+    assert part.name == "p.partial.parquet" and side.name == "p.partial.parquet.json"
     sc.system.inputs[("actuator", "u_v")] = 1e4
     with pytest.raises(CoSimulationError) as held:  # the same run held in memory: the same ticks
         Execution(sc.system).run(2.0)
     assert np.array_equal(_bits(read_result(part).to_numpy()), _bits(held.value.result.to_numpy()))
     assert json.loads(side.read_text())["partial"] is True
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.partial.json", "p.partial.parquet"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["p.partial.parquet", "p.partial.parquet.json"]
 
 
 def test_kpis_in_uneven_blocks_equal_the_whole_signals_over_a_batch():

@@ -321,7 +321,7 @@ def test_an_invalid_parameter_fails_initialisation_and_every_step_after_it(tmp_p
     assert dll.fmi2EnterInitializationMode(c) == 0
     assert dll.fmi2SetReal(c, (ctypes.c_uint * 1)(vr["m_c"]), 1, (ctypes.c_double * 1)(-1.0)) == 0
     assert dll.fmi2ExitInitializationMode(c) == 3
-    assert [dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1) for n in range(3)] == [2, 2, 2]
+    assert [dll.fmi2DoStep(c, n * 1e-3, 1e-3, 1) for n in range(3)] == [3, 3, 3]
     s.freeInstance()
     said = capsys.readouterr().out  # fmpy's default logger prints every message
     assert said.count("invalid parameter: m_c = -1.0 kg: must be > 0") == 4, said  # at the exit, then each step

@@ -179,9 +179,9 @@ def test_a_step_that_is_not_a_whole_multiple_is_refused_naming_the_allowed_steps
 
 
 def test_a_model_step_far_below_the_communication_step_is_refused_not_run_for_ever():
-    s = _slave(LinearMotorActuator, dt=1e-9)
+    s = _slave(LinearMotorActuator, dt=1e-6)  # the smallest plausible model step
     assert s.do_step(0.0, 1.0) is False
-    assert "communication step 1.0 s is 1000000000 model steps of dt = 1e-09 s; at most 100000" in _last(s)
+    assert "communication step 1.0 s is 1000000 model steps of dt = 1e-06 s; at most 100000" in _last(s)
 
 
 def test_canhandlevariablestep_stays_false_and_the_default_experiment_1_ms():
@@ -294,7 +294,7 @@ def test_with_hold_the_run_goes_on_and_the_sidecar_says_so(tmp_path):
     proc = _cli("run", "passive-P1", "--stop-time", "61", "--set", "road.end=hold", "--out", str(tmp_path),
                 cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    meta = json.loads((tmp_path / "passive-P1.json").read_text())
+    meta = json.loads((tmp_path / "passive-P1.csv.json").read_text())
     assert meta["roads"] == {"road": {"road": "P1", "end": "hold", "length_s": 60.0}}
     import pandas as pd
 
