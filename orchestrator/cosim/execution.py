@@ -135,6 +135,20 @@ def _needed_to_run(name: str) -> bool:
     return top != "binaries" or rest.partition("/")[0] in (fmpy.platform, fmpy.platform_tuple)
 
 
+def _extract(extract: Callable[..., str], fmu: Path, folder: Path) -> str:
+    """``fmu`` extracted into ``folder`` by fmpy's ``extract`` (what a run needs of it: :func:`_needed_to_run`);
+    a damaged archive (a corrupt deflate stream, a wrong CRC, a truncated member) is an InputError naming the
+    file, not an internal error."""
+    import zipfile
+    import zlib
+
+    try:
+        return extract(str(fmu), unzipdir=str(folder), include=_needed_to_run)
+    except (zipfile.BadZipFile, zlib.error, EOFError) as exc:
+        raise InputError(f"{fmu}: broken zip archive ({exc}); the FMU file is damaged: copy it, or build or "
+                         "export it, again") from None
+
+
 @dataclass
 class RunResult:
     """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
@@ -265,8 +279,7 @@ class Execution:
         unzipped: dict[Path, str] = {}
         for name, spec in system.instances.items():
             if spec.fmu not in unzipped:
-                unzipped[spec.fmu] = extract(str(spec.fmu), unzipdir=str(self._tmp / f"{len(unzipped)}"),
-                                             include=_needed_to_run)
+                unzipped[spec.fmu] = _extract(extract, spec.fmu, self._tmp / f"{len(unzipped)}")
                 forget_stale_modules(Path(unzipped[spec.fmu]))
             release_at_exit()
             self._slaves[name] = make_slave(spec, self._mds[name], unzipped[spec.fmu], callbacks, self._logger)
