@@ -22,7 +22,7 @@ FMU_PACKAGE = "orchestrator"  # installed as orchestrator/fmus/
 FMU_SUBDIRS = ("", "fmi3")  # the FMI 2 FMUs, and the FMI 3 ones in fmus/fmi3/
 EXAMPLE_SOURCE = "examples"  # installed as orchestrator/examples/
 #: What a build or a run leaves in an example folder: not shipped.
-EXAMPLE_SKIP = ("build", "__pycache__", "results", ".pytest_cache")
+EXAMPLE_SKIP = ("build", "__pycache__", "results", ".pytest_cache", ".ipynb_checkpoints")
 
 
 class build_py_with_fmus(build_py):

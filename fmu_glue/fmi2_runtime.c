@@ -206,7 +206,7 @@ typedef int (*port_sync_fn)(PyObject *);
 #define MIN_MINOR 10
 
 /* Python helpers shared by every instance (a module in sys.modules, made once per process). */
-static const char HELPER_NAME[] = "_suspension_fmi2_runtime_1";
+static const char HELPER_NAME[] = "_suspension_fmi2_runtime_2";
 static const char HELPER_SOURCE[] =
     "import importlib, sys\n"
     "def describe(kind, value):\n"
@@ -222,10 +222,17 @@ static const char HELPER_SOURCE[] =
     "        if d and d not in sys.path:\n"
     "            site.addsitedir(d)\n"
     "def find_class(resources, module_name):\n"
-    "    # pythonfmu's rule: the class in the slave module deepest below Fmi2Slave\n"
-    "    if resources not in sys.path:\n"
+    "    # pythonfmu's rule: the class in the slave module deepest below Fmi2Slave. The resources\n"
+    "    # folder is on sys.path for the import only: the host's sys.path is left as it was (the\n"
+    "    # slave's packages, once imported, find their modules by their own __path__)\n"
+    "    added = resources not in sys.path\n"
+    "    if added:\n"
     "        sys.path.insert(0, resources)\n"
-    "    module = importlib.import_module(module_name)\n"
+    "    try:\n"
+    "        module = importlib.import_module(module_name)\n"
+    "    finally:\n"
+    "        if added and resources in sys.path:\n"
+    "            sys.path.remove(resources)\n"
     "    found = {}\n"
     "    for obj in list(vars(module).values()):\n"
     "        if isinstance(obj, type):\n"

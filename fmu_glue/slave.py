@@ -123,6 +123,8 @@ class RigSlave(Fmi2Slave):
         super().__init__(**kwargs)
         #: driven by the bundle's native runtime (a refused call answers fmi2Error there, messages go as data)
         self._native = kwargs.get("native_runtime", 0) >= 1
+        if not self._native:
+            _leave_sys_path(kwargs.get("resources"))
         self.default_experiment = DefaultExperiment(start_time=0.0, step_size=1e-3)
         self._step_size = None
         self._problem = None  # message of an invalid set-up or refused call, reported at the next step
@@ -598,6 +600,20 @@ class RigSlave(Fmi2Slave):
             return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
         except BaseException as exc:  # noqa: BLE001
             return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+
+
+def _leave_sys_path(resources: Any) -> None:
+    """Under pythonfmu's binary: take out the ``resources`` folder it put first on ``sys.path`` to
+    import the slave module (it never takes it out: a host that instantiates many FMUs would
+    keep every deleted extraction folder there). The slave's packages are imported by then and
+    find their modules by their own ``__path__``; the native runtime leaves ``sys.path`` alone itself."""
+    import os
+    import sys
+
+    if not resources or not os.path.isfile(os.path.join(str(resources), "slavemodule.txt")):
+        return  # not an FMU's resources folder (pythonfmu's builder, which takes its folder out itself)
+    if sys.path and os.path.normpath(str(sys.path[0])) == os.path.normpath(str(resources)):
+        del sys.path[0]
 
 
 def model_code() -> str:

@@ -14,8 +14,9 @@
 
 The main entry points are importable from here; each is loaded on first use, so that
 ``import orchestrator`` stays light. A scenario is changed through checked calls only
-(``load_scenario(name, stop_time=..., settings={...})``, ``Scenario.set``), and a result's
-``meta`` records what its run used (docs/python.md).
+(``load_scenario(name, stop_time=..., settings={...})``, ``Scenario.set``); a result carries its
+KPIs with their units (``result.kpis``), the units of its columns (``result.units``) and in its
+``meta`` what its run used (docs/python.md).
 """
 
 from __future__ import annotations
@@ -31,10 +32,20 @@ _API = {
     "Execution": "orchestrator.cosim.master",
     "load_system": "orchestrator.cosim.master",
     "CoSimulationError": "orchestrator.cosim.master",
+    "CoSimulationInterrupted": "orchestrator.cosim.execution",
+    "RunResult": "orchestrator.cosim.execution",
+    "Scenario": "orchestrator.cosim.scenarios",
     "simulate": "orchestrator.reference.simulator",
     "simulate_batch": "orchestrator.reference.simulator",
     "compute_kpis": "orchestrator.analysis.kpis",
     "kpi_table": "orchestrator.analysis.kpis",
+    "result_kpis": "orchestrator.analysis.kpis",
+    "KpiRecorder": "orchestrator.analysis.kpis",
+    "KpiValues": "orchestrator.analysis.kpis",
+    "kpi_units": "orchestrator.analysis.kpis",
+    "ResultWriter": "orchestrator.results",
+    "time_series_figure": "orchestrator.report.figures",
+    "plot_time_series": "orchestrator.report.figures",
     "load_road": "plant_fmu.roads",
     "gain_set": "controller_fmu.gains",
     "PAPER_GAINS": "controller_fmu.gains",

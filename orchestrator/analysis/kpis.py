@@ -4,12 +4,15 @@ Every KPI is computed by :func:`compute_kpis` from sampled signals, vectorised o
 leading axes (a batch), so single runs, batches and co-simulation results are judged by
 the same code. :func:`kpi_table` adds the gain (41) against a passive run and the bound
 checks, as a tidy pandas table. A co-simulation's KPIs: :func:`result_kpis` of its result
-table, or :class:`KpiRecorder` beside a streamed run.
+table, or :class:`KpiRecorder` beside a streamed run; both give a :class:`KpiValues`, a dict of
+floats that knows its units (``kpis["F_dyn_rms"]`` in N, ``kpis.units["F_dyn_rms"] == "N"``,
+``kpis.table()``), as ``run_scenario(...).kpis`` and the reference simulator's ``kpis()`` do.
 """
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+import html
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
@@ -387,10 +390,11 @@ KPI_COLUMNS = {"xdd_c": "plant.xdd_c", "F_dyn": "plant.F_dyn", "x_cw": "plant.x_
 
 def result_kpis(data: pd.DataFrame, h: float) -> dict[str, float] | None:
     """Every KPI of a co-simulation result table (step ``h`` in s), or None if it lacks the
-    plant/actuator columns of :data:`KPI_COLUMNS`."""
+    plant/actuator columns of :data:`KPI_COLUMNS`; a dict of floats with their ``units``
+    (:class:`KpiValues`)."""
     if not set(KPI_COLUMNS.values()) <= set(data.columns):
         return None
-    return {k: float(v) for k, v in compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h).items()}
+    return KpiValues(compute_kpis({s: data[c] for s, c in KPI_COLUMNS.items()}, h))
 
 
 class KpiRecorder:
@@ -415,6 +419,76 @@ class KpiRecorder:
 
     @property
     def kpis(self) -> dict[str, float] | None:
+        """KPI name → value with their ``units`` (:class:`KpiValues`)."""
         if self._stream is None:
             return None
-        return {k: float(v) for k, v in self._stream.result().items()}
+        return KpiValues(self._stream.result())
+
+
+# --- the KPIs of one run as a user holds them ---------------------------------------------------
+
+#: The unit of the share of samples with the tire lifted off (a fraction, 0 to 1).
+SHARE_UNIT = "1"
+
+
+def kpi_units() -> dict[str, str]:
+    """KPI name → unit (SPEC "Performance measures"; the FMUs' unit names, ``m/s2`` for m/s²)."""
+    return {**{k.name: k.unit for k in KPIS}, "lift_off_share": SHARE_UNIT}
+
+
+def _described() -> dict[str, tuple[str, str]]:
+    return {**{k.name: (k.symbol, k.description) for k in KPIS},
+            "lift_off_share": ("lift-off share", "share of the samples with the tire lifted off")}
+
+
+def format_value(value: float, unit: str) -> str:
+    """``value`` with 4 significant digits and its unit (none for a unit of ``"1"`` or ``"-"``)."""
+    return f"{value:.4g}" + ("" if unit in ("", "1", "-") else f" {unit}")
+
+
+class KpiValues(dict):
+    """KPI name → value (float), with :attr:`units` (KPI name → unit) beside them.
+
+    Plain float access works as on any dict (``kpis["x_cw_std"]``, ``dict(kpis)``, ``json.dumps``);
+    the units come from SPEC's table of KPIs (:data:`KPIS`) unless
+    ``units`` gives them."""
+
+    def __init__(self, values: Mapping[str, Any] | Iterable[tuple[str, Any]] = (),
+                 units: Mapping[str, str] | None = None):
+        super().__init__((str(k), float(v)) for k, v in dict(values).items())
+        known = {**kpi_units(), **(units or {})}
+        #: KPI name → unit of every value held (``""`` where none is known)
+        self.units: dict[str, str] = {k: known.get(k, "") for k in self}
+
+    def __setitem__(self, key: str, value: Any) -> None:
+        super().__setitem__(key, float(value))
+        self.units.setdefault(key, kpi_units().get(key, ""))
+
+    def __reduce__(self):
+        return type(self), (dict(self), dict(self.units))
+
+    def table(self) -> pd.DataFrame:
+        """One row per KPI (the index): ``value``, ``unit``, ``symbol`` and ``description``."""
+        desc = _described()
+        rows = [{"kpi": k, "value": v, "unit": self.units.get(k, ""), "symbol": desc.get(k, ("", ""))[0],
+                 "description": desc.get(k, ("", ""))[1]} for k, v in self.items()]
+        return pd.DataFrame(rows, columns=["kpi", "value", "unit", "symbol", "description"]).set_index("kpi")
+
+    def text(self, sep: str = ", ") -> str:
+        """``name value unit`` of each KPI, joined by ``sep`` (4 significant digits)."""
+        return sep.join(f"{k} {format_value(v, self.units.get(k, ''))}" for k, v in self.items())
+
+    def __repr__(self) -> str:
+        return f"KpiValues({self.text()})"
+
+    def _repr_html_(self) -> str:
+        return html_table(self)
+
+
+def html_table(kpis: KpiValues) -> str:
+    """The KPIs as a small, well-formed HTML table: KPI, value, unit."""
+    desc = _described()
+    rows = "".join(f"<tr><td title=\"{html.escape(desc.get(k, ('', ''))[1])}\">{html.escape(k)}</td>"
+                   f"<td style=\"text-align:right\">{v:.6g}</td><td>{html.escape(kpis.units.get(k, ''))}</td></tr>"
+                   for k, v in kpis.items())
+    return f"<table><tr><th>KPI</th><th>value</th><th>unit</th></tr>{rows}</table>"

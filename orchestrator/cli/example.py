@@ -18,9 +18,11 @@ EXAMPLES = {
                       "(docs/own-controller.md)",
     "user-checks": "pytest checks of your own FMUs: scenario files, a reference CSV, a test module "
                    "(docs/pytest-plugin.md)",
+    "notebook": "a Jupyter notebook: est-P1 with a heavier chassis, three controllers on two roads, their KPIs "
+                "with units and plots (docs/python.md)",
 }
 #: What a build or a run leaves in an example folder: not copied.
-SKIP = ("build", "__pycache__", "results", ".pytest_cache")
+SKIP = ("build", "__pycache__", "results", ".pytest_cache", ".ipynb_checkpoints")
 
 
 def example_root() -> Path:

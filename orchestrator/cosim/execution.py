@@ -122,13 +122,32 @@ def _hold_at(n: int, file: Path, stop_requested: list[int]) -> None:
         _time.sleep(0.005)
 
 
-@dataclass
+@dataclass(repr=False)
 class RunResult:
     """``data``: the signals (``time`` and one column per recorded output) of a run held in memory,
-    None for a run streamed to recorders; ``meta``: what the sidecar records."""
+    None for a run streamed to recorders; ``meta``: what the sidecar records; ``kpis``: every KPI of
+    the run with its unit (:class:`~orchestrator.analysis.kpis.KpiValues`, computed block by
+    block as the run goes, the numbers ``suspension run`` writes), None if the run lacks the
+    plant/actuator signals. The units of the columns: :attr:`units` (also ``data.attrs["units"]``)."""
 
     data: pd.DataFrame | None
     meta: dict
+    kpis: Any = None
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Column → unit (``time``: ``s``), from the FMUs' model descriptions (``""`` where none is declared)."""
+        return dict(self.meta.get("units", {}))
+
+    def __repr__(self) -> str:
+        from .display import result_text
+
+        return result_text(self)
+
+    def _repr_html_(self) -> str:
+        from .display import result_html
+
+        return result_html(self)
 
 
 def recorded(mds: dict[str, Any], record: Sequence[str] | None = None) -> list[tuple[str, str]]:
@@ -175,6 +194,16 @@ class Execution:
         text = message.decode("utf-8", "replace") if message else ""
         self.log.append((instance.decode("utf-8", "replace") if instance else "?", int(status), text))
 
+    def units(self) -> dict[str, str]:
+        """``time`` and every recorded signal → its unit, as the FMUs' model descriptions declare it
+        (a variable's own ``unit``, else its type's; ``""`` where none is declared)."""
+        out = {"time": "s"}
+        for inst, var in self._recorded():
+            v = next((x for x in self._mds[inst].modelVariables if x.name == var), None)
+            unit = getattr(v, "unit", None) or getattr(getattr(v, "declaredType", None), "unit", None)
+            out[f"{inst}.{var}"] = unit or ""
+        return out
+
     def columns(self) -> list[str]:
         """The recorded signals' names (``instance.variable``), in the order of the result's columns."""
         return [f"{i}.{v}" for i, v in self._recorded()]
@@ -185,13 +214,27 @@ class Execution:
         Without ``recorders`` the signals are held in memory and returned as ``data`` (a short
         run). With them, the run is streamed: the signals go to the recorders in blocks of
         ``block_ticks`` ticks as the run goes (memory flat in the run length) and ``data`` is None.
+        Either way the KPIs are computed from those blocks as the run goes (a
+        :class:`~orchestrator.analysis.kpis.KpiRecorder` among ``recorders`` is the one used):
+        the result's ``kpis``, the same numbers in memory and streamed.
         """
         from fmpy.fmi1 import FMICallException
+
+        from orchestrator.analysis.kpis import KpiRecorder, comfort_filter_valid
 
         n_steps = self._ticks(stop_time)
         streamed = bool(recorders)
         if not streamed:
             self._check_memory(stop_time, n_steps)
+        kpis = next((r for r in recorders if isinstance(r, KpiRecorder)), None)
+        self._watchers: list[Recorder] = []  # see the blocks of a run held in memory, as a streamed run's recorders
+        if kpis is None:
+            kpis = KpiRecorder(comfort=comfort_filter_valid(self.system.step))
+            if streamed:
+                recorders = [*recorders, kpis]
+            else:
+                self._watchers.append(kpis)
+        self._watched = 0  # the first tick the watchers have not seen
         self._stop_time = stop_time
         self._slaves, self._rec, self._records = {}, None, {}
         self._log_key = self._tmp = None
@@ -202,6 +245,7 @@ class Execution:
             self._instantiate()
             self._initialise(n_steps, recorders)
             self._step(n_steps, stop_requested)
+            self._watch(n_steps, last=True)
             self._rec.finish(n_steps)
         except KeyboardInterrupt as exc:
             signum = exc.signum if isinstance(exc, Terminated) else (stop_requested[-1] if stop_requested else 2)
@@ -224,8 +268,14 @@ class Execution:
         finally:
             restore_signals()
             self._finish()
-        return RunResult(None if streamed else frame(self._rec.rows, self.system.step, self._recorded()),
-                         self._meta(stop_time, n_steps, streamed, _time.perf_counter() - t_wall))
+        meta = self._meta(stop_time, n_steps, streamed, _time.perf_counter() - t_wall)
+        data = None if streamed else frame(self._rec.rows, self.system.step, self._recorded())
+        if data is not None:
+            data.attrs["units"] = dict(meta["units"])
+        values = kpis.kpis  # KpiValues, or None without the plant/actuator signals
+        if values is not None:
+            meta["kpis"] = dict(values)
+        return RunResult(data, meta, values)
 
     # --- the phases ------------------------------------------------------------------------
 
@@ -309,8 +359,9 @@ class Execution:
         size = min(max(self.block_ticks, 2), n_steps + 1) if recorders else n_steps + 1
         rec = self._rec = Blocks(size, col_src, recorders)
         rec.copies = block_copies(slaves, columns, rec.rows)
-        for r in recorders:
+        for r in [*recorders, *self._watchers]:
             r.open([f"{i}.{v}" for i, v in columns], h)
+        self._watch_ticks = min(max(self.block_ticks, 2), n_steps + 1)  # a streamed run's block
         for name, s in slaves.items():
             with refusal_names(name):
                 s.begin_initialisation(0.0)
@@ -346,6 +397,8 @@ class Execution:
             end = min(n_steps, (n // report_every + 1) * report_every, n + cloop.STRETCH, rec.last)
             n, refused = loop.run(n, end, rec.first)
             rec.done = n
+            if self._watchers:
+                self._watch(n)
             if refused is not None:
                 name, call, status = refused
                 raise StepRefused(name, call, status) if call.endswith("DoStep") else StepRefused(name, call)
@@ -358,6 +411,17 @@ class Execution:
                 raise KeyboardInterrupt if stop_requested[0] == 2 else Terminated(stop_requested[0])
             if progress is not None and n % report_every == 0:
                 progress(n * h, self._stop_time)
+
+    def _watch(self, upto: int, last: bool = False) -> None:
+        """The watchers of a run held in memory get ticks ``0 .. upto`` in the blocks a streamed run
+        hands its recorders (whole blocks only, but for the ``last`` one), so that they compute what
+        they would compute beside the same run streamed."""
+        rows, size = self._rec.rows, self._watch_ticks
+        while self._watchers and (self._watched + size - 1 <= upto or (last and self._watched <= upto)):
+            stop = min(self._watched + size, upto + 1)
+            for w in self._watchers:
+                w.block(self._watched, rows[self._watched:stop])
+            self._watched = stop
 
     def _finish(self) -> None:
         """Every slave terminated and freed (each tried, whatever the others did); the run's
@@ -453,7 +517,8 @@ class Execution:
                              "fmi_version": str(self._mds[n].fmiVersion),
                              "found_in": fmu_origin(s.fmu)} for n, s in system.instances.items()},
                 "master_loop": self.loop_kind, "warnings": list(self.warnings), "log": [list(x) for x in self.log],
-                "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(self._rec.rows)}}
+                "ticks": n_steps + 1, "recording": {"streamed": streamed, "block_ticks": len(self._rec.rows)},
+                "units": self.units()}
         if self.timing:
             meta["time_in_fmus_s"] = {n: s.time_in_fmu for n, s in self._slaves.items()}
             meta["fmi_calls"] = {n: s.fmi_calls for n, s in self._slaves.items()}

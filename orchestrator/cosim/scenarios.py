@@ -18,7 +18,8 @@ and runs it (:mod:`orchestrator.cosim.prepare`).
 from __future__ import annotations
 
 import math
-from collections.abc import Iterator, Mapping, MutableMapping
+import sys
+from collections.abc import Callable, Iterator, Mapping, MutableMapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import MappingProxyType
@@ -29,6 +30,7 @@ from orchestrator.cosim.execution import RunResult
 from orchestrator.cosim.json_files import read_json
 from orchestrator.cosim.loaders import load_system
 from orchestrator.cosim.prepare import apply_overrides, prepare, road_ends
+from orchestrator.cosim.recording import Recorder
 from orchestrator.cosim.system import System
 from orchestrator.cosim.values import apply_settings, time_function
 from plant_fmu.errors import InputError
@@ -79,7 +81,7 @@ class ScenarioParameters(MutableMapping):
         return f"ScenarioParameters({dict(self)!r})"
 
 
-@dataclass
+@dataclass(repr=False)
 class Scenario:
     """A loaded scenario (:func:`load_scenario`): its ``system`` (:class:`~orchestrator.cosim.system.System`),
     named ``road``, ``stop_time`` (s), the file it came from (``source``) and a controller of your
@@ -117,6 +119,16 @@ class Scenario:
         typed = apply_settings(self.system, {ref: value}, where)
         self.settings.update(typed)
         return next(iter(typed.values()))
+
+    def __repr__(self) -> str:
+        from .display import scenario_text
+
+        return scenario_text(self)
+
+    def _repr_html_(self) -> str:
+        from .display import scenario_html
+
+        return scenario_html(self)
 
     def place(self, own) -> Scenario:
         """This scenario with the :class:`~orchestrator.cosim.controller_map.OwnController` ``own``
@@ -267,11 +279,76 @@ def _load(name_or_path: str | Path, stop_time: float | None) -> Scenario:
                     controller=placed)
 
 
-def run_scenario(scenario: Scenario, record: list[str] | None = None, progress=None,
-                 recorders=()) -> RunResult:
-    """Co-simulate ``scenario`` (prepared and checked first, :func:`~orchestrator.cosim.prepare.prepare`):
-    its signals held in memory as ``data`` (a short run), or streamed to ``recorders`` (e.g.
-    :class:`~orchestrator.results.ResultWriter`, :class:`~orchestrator.analysis.kpis.KpiRecorder`).
-    The result's ``meta`` records what the run used: the settings, every parameter and input set,
-    the control law, the stop time."""
-    return prepare(scenario).run(record=record, progress=progress, recorders=recorders)
+def run_scenario(scenario: Scenario, record: Sequence[str] | None = None,
+                 progress: Callable[[float, float], None] | bool | None = None,
+                 recorders: Sequence[Recorder] = ()) -> RunResult:
+    """Co-simulate ``scenario`` (prepared and checked first, :func:`~orchestrator.cosim.prepare.prepare`).
+
+    Parameters
+    ----------
+    record : list of str, optional
+        The signals to record (``"plant.x_cw"``); default every Real output.
+    progress : callable, True or None
+        ``progress(t, stop_time)`` (both in s) is called at every 1 % of the run; ``True`` shows a
+        progress bar (tqdm's where it is installed, in a notebook its widget; else one line on stderr
+        that is rewritten).
+    recorders : sequence
+        Where a long run streams its signals (e.g. :class:`~orchestrator.results.ResultWriter`,
+        :class:`~orchestrator.analysis.kpis.KpiRecorder`); without them the signals are held in
+        memory as the result's ``data``.
+
+    Returns
+    -------
+    RunResult
+        ``data`` (a run held in memory), ``kpis`` (every KPI with its unit, computed as the run
+        goes: what ``suspension run`` writes), ``units`` of the columns, and ``meta``: the settings,
+        every parameter and input set, the control law, the stop time.
+
+    Raises
+    ------
+    CoSimulationInterrupted
+        Ctrl-C (or SIGTERM) during the run; its ``result`` holds the ticks completed until then.
+    CoSimulationError
+        A slave refused a call; ``result`` likewise.
+    """
+    run = prepare(scenario)
+    report, close = progress_reporter(progress, scenario.name)
+    try:
+        return run.run(record=record, progress=report, recorders=recorders)
+    finally:
+        close()
+
+
+def progress_reporter(progress: Callable[[float, float], None] | bool | None, name: str
+                      ) -> tuple[Callable[[float, float], None] | None, Callable[[], None]]:
+    """``(report, close)`` for a run's ``progress``: a callable is used as it is, ``True`` becomes a
+    tqdm bar (or a line on stderr without tqdm), None and False report nothing."""
+    if progress is None or progress is False:
+        return None, lambda: None
+    if progress is not True:
+        if not callable(progress):
+            raise InputError(f"progress {progress!r}: give True, a callable progress(t, stop_time) or None")
+        return progress, lambda: None
+    try:
+        import warnings
+
+        with warnings.catch_warnings():  # tqdm.auto warns where a notebook lacks ipywidgets, then draws text
+            warnings.simplefilter("ignore")
+            from tqdm.auto import tqdm
+    except ImportError:
+        shown = []
+
+        def line(t: float, stop: float) -> None:
+            shown.append(t)
+            print(f"\r  {name}: {t:7.2f} / {stop:g} s simulated", end="", file=sys.stderr, flush=True)
+
+        return line, lambda: print(file=sys.stderr) if shown else None
+    bars = []
+
+    def bar(t: float, stop: float) -> None:
+        if not bars:
+            bars.append(tqdm(total=stop, desc=name, unit="s", bar_format="{l_bar}{bar}| {n:.2f}/{total:g} s "
+                                                                          "[{elapsed}<{remaining}]"))
+        bars[0].update(t - bars[0].n)
+
+    return bar, lambda: bars[0].close() if bars else None

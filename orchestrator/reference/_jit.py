@@ -19,6 +19,7 @@ import sys
 import types
 from pathlib import Path
 from types import ModuleType, SimpleNamespace
+from typing import Any
 
 try:  # numba is a dependency of the project, but keep a pure-Python fallback.
     import numba
@@ -87,6 +88,34 @@ def compiled(module: ModuleType) -> SimpleNamespace:
         ns = SimpleNamespace(**clones)
     _cache[key] = ns
     return ns
+
+
+#: Whether this process said that it compiles the simulator (:func:`announce_compile`).
+_ANNOUNCED: list[bool] = []
+
+
+def needs_compile(dispatcher: Any) -> bool:
+    """Whether calling the compiled ``dispatcher`` compiles it: not compiled in this process, and
+    numba's on-disk cache holds nothing for it (a first run after an install or a change of the
+    model sources). False where it cannot tell, and without compilation."""
+    if not jit_enabled() or getattr(dispatcher, "signatures", None):
+        return False
+    try:
+        return not dispatcher._cache._cache_file._load_index()
+    except Exception:  # noqa: BLE001 - numba's cache layout is its own: say nothing rather than fail
+        return False
+
+
+def announce_compile(*dispatchers: Any, seconds: str = "about 15 s") -> bool:
+    """Print one line on stderr before the first compile of the reference simulator in this process
+    (where one of ``dispatchers`` is not in numba's cache); True if it did."""
+    if _ANNOUNCED or not any(needs_compile(d) for d in dispatchers):
+        return False
+    _ANNOUNCED.append(True)
+    where = numba.config.CACHE_DIR or "numba's cache"
+    print(f"suspension: compiling the reference simulator ({seconds}, once: then cached in {where})",
+          file=sys.stderr, flush=True)
+    return True
 
 
 def njit(fn=None, **options):

@@ -36,7 +36,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from orchestrator.analysis.kpis import KPI_SIGNALS, compute_kpis, lift_off_share
+from orchestrator.analysis.kpis import KPI_SIGNALS, KpiValues, compute_kpis, lift_off_share
 from orchestrator.reference import _jit
 from plant_fmu import model
 from plant_fmu.errors import InputError
@@ -206,9 +206,10 @@ def Passive() -> StateFeedback:
 Controller = StateFeedback | Callable[[float, Sample], float]
 
 
-@dataclass
+@dataclass(repr=False)
 class SimulationResult:
-    """Recorded signals of one run: ``data`` has ``time`` and one column per signal."""
+    """Recorded signals of one run: ``data`` has ``time`` and one column per signal (their units:
+    :attr:`units`, also ``data.attrs["units"]``)."""
 
     data: pd.DataFrame
     road: RoadSignal
@@ -216,10 +217,40 @@ class SimulationResult:
     wall_time: float
     meta: dict = field(default_factory=dict)
 
-    def kpis(self) -> dict[str, float]:
-        """Every KPI of SPEC (see :func:`orchestrator.analysis.kpis.compute_kpis`)."""
-        sig = {name: self.data[name].to_numpy() for name in KPI_SIGNALS}
-        return {k: float(v) for k, v in compute_kpis(sig, self.road.dt).items()}
+    def __post_init__(self):
+        self.data.attrs.setdefault("units", self.units)
+
+    @property
+    def units(self) -> dict[str, str]:
+        """Column → unit (``time`` in s, then :data:`SIGNAL_UNITS`)."""
+        return {"time": "s", **{c: SIGNAL_UNITS[c] for c in self.data.columns if c in SIGNAL_UNITS}}
+
+    def kpis(self):
+        """Every KPI of SPEC with its unit (:class:`~orchestrator.analysis.kpis.KpiValues`, a dict
+        of floats; see :func:`orchestrator.analysis.kpis.compute_kpis`). Computed once."""
+        cached = self.__dict__.get("_kpis")
+        if cached is None:
+            sig = {name: self.data[name].to_numpy() for name in KPI_SIGNALS}
+            cached = self.__dict__["_kpis"] = KpiValues(compute_kpis(sig, self.road.dt))
+        return KpiValues(cached, cached.units)
+
+    def __repr__(self) -> str:
+        return "\n".join(self._lines())
+
+    def _lines(self) -> list[str]:
+        n, signals = len(self.data), len([c for c in self.data.columns if c != "time"])
+        road = getattr(self.road, "name", None) or "a road"
+        extra = ", ".join(f"{k} {v}" for k, v in self.meta.items())
+        return [f"SimulationResult: {road}, {n} ticks x {signals} signals at {self.road.dt * 1e3:g} ms "
+                f"({(n - 1) * self.road.dt:g} s), m_c {self.plant.m_c:g} kg" + (f", {extra}" if extra else ""),
+                f"  KPIs: {self.kpis().text()}"]
+
+    def _repr_html_(self) -> str:
+        from orchestrator.cosim.display import html_card
+
+        head, _ = self._lines()
+        title, _, summary = head.partition(": ")
+        return html_card(f"{title} (reference simulator)", [("run", summary)], self.kpis())
 
     @property
     def realtime_factor(self) -> float:
@@ -339,6 +370,7 @@ def _ivp_advance(rtol: float):
 
 
 def _run_callback(road, controller, plant, actuator, n_sub, mode, x0, advance) -> np.ndarray:
+    _jit.announce_compile(_sample, *([advance] if advance is _advance else []))
     p, a = np.asarray(plant.to_vector()), np.asarray(actuator.to_vector())
     phi = np.array(actuator_zoh(actuator, road.dt))
     v_tab, f_tab = np.asarray(plant.damper.velocity), np.asarray(plant.damper.force)
@@ -384,6 +416,7 @@ def _run_batch(road, K, plants, actuator, scale, n_sub, mode, x0, rec_idx) -> np
     # twice as fast as its serial build (measured: 0.08 s against 0.15 s for 60 s of P1).
     phi = np.array(actuator_zoh(actuator, road.dt))
     v_tab, f_tab = np.asarray(plants[0].damper.velocity), np.asarray(plants[0].damper.force)
+    _jit.announce_compile(_kernel)
     _kernel(_initial_state(x0, n), np.asarray(road.x_g), np.asarray(road.xd_g),
             np.ascontiguousarray(scale, dtype=float),
             P, A, phi, v_tab, f_tab, np.ascontiguousarray(K), np.asarray(rec_idx, dtype=np.int64),

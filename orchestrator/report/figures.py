@@ -9,17 +9,51 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from orchestrator.analysis.kpis import KPIS, bounds, comfort_filter
+from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPI_COLUMNS, KPIS, bounds, comfort_filter
 
 
 def pyplot():
-    """matplotlib's pyplot on the file-only Agg backend (no display needed)."""
+    """matplotlib's pyplot on the file-only Agg backend (no display needed); inside a Jupyter kernel
+    on the backend the notebook has (its figures shown inline)."""
+    import sys
+
     import matplotlib
 
-    matplotlib.use("Agg")
+    if "ipykernel" not in sys.modules:
+        matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     return plt
+
+
+#: The signals the time-series plots draw, by their short names (the reference simulator's columns),
+#: and where each is in a co-simulation result (``instance.variable``, :data:`~orchestrator.analysis.kpis.KPI_COLUMNS`).
+PLOT_COLUMNS = {"x_g": "road.x_g", **KPI_COLUMNS}
+
+
+def signal_frame(run: Any) -> pd.DataFrame:
+    """``time`` and the signals of :data:`PLOT_COLUMNS` by their short names, from either naming: a
+    reference simulator result or a co-simulation result (``RunResult``), or the ``data`` of either.
+    InputError naming a signal that is in neither form."""
+    data = getattr(run, "data", run)
+    if not isinstance(data, pd.DataFrame):
+        from plant_fmu.errors import InputError
+
+        raise InputError(f"a run to plot is a result or its DataFrame, not {type(run).__name__}"
+                         + (" (a streamed run holds no data: read its result file)" if hasattr(run, "data") else ""))
+    out = {"time": data["time"]}
+    for short, column in PLOT_COLUMNS.items():
+        if short in data.columns:
+            out[short] = data[short]
+        elif column in data.columns:
+            out[short] = data[column]
+        else:
+            from plant_fmu.errors import InputError
+
+            raise InputError(f"a run to plot has no signal {short!r} (nor {column!r}); it has "
+                             f"{', '.join(c for c in data.columns[:8] if c != 'time')}"
+                             f"{' ...' if len(data.columns) > 8 else ''}")
+    return pd.DataFrame(out)
 
 
 # --- one colour per controller: the same in every figure -------------------------------------
@@ -138,15 +172,17 @@ _SIGNAL_MARK_AT = {"F_dyn_rms": ("F_dyn", "abs"), "F_dyn_min": ("F_dyn", "min"),
                    "x_cw_max_abs": ("x_cw", "abs"), "F_rms": ("F", "abs"), "F_max_abs": ("F", "abs")}
 
 
-def signal_broken_bounds(runs: Mapping[str, pd.DataFrame], F_stat: float, lift_off: bool = False
+def signal_broken_bounds(runs: Mapping[str, Any], F_stat: float, lift_off: bool = False
                          ) -> dict[str, list[str]]:
     """The bounds each run breaks, judged from its own signals ``F_dyn, x_cw, F``.
 
     With ``lift_off`` (a Gaussian road) and a run named ``passive``, min F_dyn reads "no
-    more lift-off than passive" (:func:`orchestrator.analysis.kpis.kept_bounds`).
+    more lift-off than passive" (:func:`orchestrator.analysis.kpis.kept_bounds`). A run is a
+    result or its table in either naming (:func:`signal_frame`).
     """
     from orchestrator.analysis.kpis import bound_kpis, broken_bounds, lift_off_share
 
+    runs = {name: signal_frame(df) for name, df in runs.items()}
     ref = (float(lift_off_share(runs["passive"]["F_dyn"].to_numpy(float), F_stat))
            if lift_off and "passive" in runs else None)
     out = {}
@@ -184,10 +220,12 @@ def save_figure(fig, path: Path, dpi: int = 110) -> Path:
         pyplot().close(fig)
 
 
-def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: float, lift_off: bool = False):
+def time_series_figure(runs: Mapping[str, Any], title: str, F_stat: float = F_STAT_DEFAULT,
+                       lift_off: bool = False):
     """The stacked time series as a matplotlib figure (see :func:`plot_time_series`)."""
     plt = pyplot()
 
+    runs = {name: signal_frame(df) for name, df in runs.items()}
     symbol = {k.name: k.symbol for k in KPIS}
     first = next(iter(runs.values()))
     t = first["time"].to_numpy()
@@ -234,9 +272,13 @@ def time_series_figure(runs: Mapping[str, pd.DataFrame], title: str, F_stat: flo
     return fig
 
 
-def plot_time_series(runs: Mapping[str, pd.DataFrame], path: Path, title: str, F_stat: float,
+def plot_time_series(runs: Mapping[str, Any], path: Path, title: str, F_stat: float = F_STAT_DEFAULT,
                      lift_off: bool = False) -> Path:
     """Road, comfort-weighted ẍ_c, F_dyn, x_cw and actuator force of several runs, stacked.
+
+    ``runs``: name → a run: a co-simulation result (``run_scenario``'s, columns ``plant.x_cw``), a
+    reference simulator result (``simulate``'s, columns ``x_cw``) or the table of either
+    (:func:`signal_frame`). ``F_stat``: the static wheel load of the runs, N.
 
     The limits −F_stat and ±x̄_cw are drawn and labelled; a run that breaks a bound (judged
     from its signals; ``lift_off``: a Gaussian road, min F_dyn against the run ``passive``)
