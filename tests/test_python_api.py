@@ -231,3 +231,19 @@ def test_a_kpi_value_is_named_with_its_unit_where_it_has_one():
     assert type(kpis["x_cw_std"]) is float and kpis.units["x_cw_std"] == "m"
     assert math.isnan(KpiValues({"F_rms": float("nan")})["F_rms"])
     assert pd.DataFrame({"a": kpis}).loc["F_dyn_rms", "a"] == 12.5
+
+
+def test_every_argument_of_run_scenario_is_honoured_or_refused():
+    sc = load_scenario("ideal-bump", stop_time=0.1)
+    res = run_scenario(sc, record=["plant.x_cw", "road.x_g"])
+    assert list(res.data.columns) == ["time", "plant.x_cw", "road.x_g"] and res.kpis is None
+    assert list(res.units) == ["time", "plant.x_cw", "road.x_g"]
+    assert "KPIs: none (the run lacks the plant/actuator signals)" in repr(res)
+    for record, message in ((["plant.x_cv"], "plant has no variable 'x_cv'; did you mean plant.x_c"),
+                            (["nix.x"], "no instance 'nix'; the instances: road, plant, actuator, controller"),
+                            (["x_cw"], "'x_cw' is not of the form instance.variable"),
+                            ("plant.x_cw", "give a list of signal names")):
+        with pytest.raises(InputError, match=re.escape(message)):
+            run_scenario(sc, record=record)
+    with pytest.raises(InputError, match="recorders: object is not a recorder"):
+        run_scenario(sc, recorders=[object()])

@@ -312,11 +312,39 @@ def run_scenario(scenario: Scenario, record: Sequence[str] | None = None,
         A slave refused a call; ``result`` likewise.
     """
     run = prepare(scenario)
+    record = checked_record(run.checked.mds, record)
+    for r in recorders:
+        if not (callable(getattr(r, "open", None)) and callable(getattr(r, "block", None))):
+            raise InputError(f"recorders: {type(r).__name__} is not a recorder (it needs open(columns, step) and "
+                             "block(first, rows); e.g. ResultWriter, KpiRecorder)")
     report, close = progress_reporter(progress, scenario.name)
     try:
         return run.run(record=record, progress=report, recorders=recorders)
     finally:
         close()
+
+
+def checked_record(mds: Mapping[str, Any], record: Sequence[str] | None) -> list[str] | None:
+    """``record`` (signal names ``instance.variable``) checked against the instances' model descriptions
+    ``mds``: InputError for a text instead of a list, an unknown instance or variable (with "did you mean")."""
+    import difflib
+
+    if record is None:
+        return None
+    if isinstance(record, str) or not all(isinstance(r, str) for r in record):
+        raise InputError(f"record {record!r}: give a list of signal names, e.g. ['plant.x_cw', 'actuator.F']")
+    for ref in record:
+        inst, sep, var = ref.partition(".")
+        if not (sep and inst and var):
+            raise InputError(f"record: {ref!r} is not of the form instance.variable, e.g. plant.x_cw")
+        if inst not in mds:
+            raise InputError(f"record: {ref!r}: no instance {inst!r}; the instances: {', '.join(mds)}")
+        names = [v.name for v in mds[inst].modelVariables]
+        if var not in names:
+            near = difflib.get_close_matches(var, names, n=1)
+            raise InputError(f"record: {ref!r}: {inst} has no variable {var!r}"
+                             + (f"; did you mean {inst}.{near[0]}?" if near else ""))
+    return list(record)
 
 
 def progress_reporter(progress: Callable[[float, float], None] | bool | None, name: str
