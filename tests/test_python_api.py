@@ -170,7 +170,7 @@ def test_the_time_series_plot_takes_results_of_either_simulator(est_p1):
     from orchestrator.report.figures import PLOT_COLUMNS, signal_frame
 
     _, res = est_p1
-    assert {s: c for s, c in PLOT_COLUMNS.items() if s != "x_g"} == KPI_COLUMNS
+    assert PLOT_COLUMNS == {"x_g": "road.x_g", **{s: KPI_COLUMNS[s] for s in ("xdd_c", "F_dyn", "x_cw", "F")}}
     from plant_fmu.roads import RoadSignal
 
     p1 = load_road("P1")

@@ -28,7 +28,7 @@ def pyplot():
 
 #: The signals the time-series plots draw, by their short names (the reference simulator's columns),
 #: and where each is in a co-simulation result (``instance.variable``, :data:`~orchestrator.analysis.kpis.KPI_COLUMNS`).
-PLOT_COLUMNS = {"x_g": "road.x_g", **KPI_COLUMNS}
+PLOT_COLUMNS = {"x_g": "road.x_g", **{s: KPI_COLUMNS[s] for s in ("xdd_c", "F_dyn", "x_cw", "F")}}
 
 
 def signal_frame(run: Any) -> pd.DataFrame:
