@@ -184,6 +184,10 @@ def test_the_time_series_plot_takes_results_of_either_simulator(est_p1):
     assert list(signal_frame(res).columns) == ["time", *PLOT_COLUMNS]
     with pytest.raises(InputError, match="no signal 'x_cw' \\(nor 'plant.x_cw'\\)"):
         signal_frame(res.data.drop(columns=["plant.x_cw"]))
+    with pytest.raises(InputError, match="not list"):
+        time_series_figure({"a": [1, 2]}, "P1")
+    with pytest.raises(InputError, match="at least one run"):
+        time_series_figure({}, "P1")
 
 
 def test_the_entry_points_are_importable_from_the_top():

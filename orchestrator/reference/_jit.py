@@ -106,7 +106,7 @@ def needs_compile(dispatcher: Any) -> bool:
         return False
 
 
-def announce_compile(*dispatchers: Any, seconds: str = "about 15 s") -> bool:
+def announce_compile(*dispatchers: Any, seconds: str = "15 to 30 s") -> bool:
     """Print one line on stderr before the first compile of the reference simulator in this process
     (where one of ``dispatchers`` is not in numba's cache); True if it did."""
     if _ANNOUNCED or not any(needs_compile(d) for d in dispatchers):

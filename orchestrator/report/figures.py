@@ -225,6 +225,10 @@ def time_series_figure(runs: Mapping[str, Any], title: str, F_stat: float = F_ST
     """The stacked time series as a matplotlib figure (see :func:`plot_time_series`)."""
     plt = pyplot()
 
+    if not runs:
+        from plant_fmu.errors import InputError
+
+        raise InputError("time_series_figure: give at least one run, e.g. {'passive': result}")
     runs = {name: signal_frame(df) for name, df in runs.items()}
     symbol = {k.name: k.symbol for k in KPIS}
     first = next(iter(runs.values()))
