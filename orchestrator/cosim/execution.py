@@ -273,8 +273,8 @@ class Execution:
         if data is not None:
             data.attrs["units"] = dict(meta["units"])
         values = kpis.kpis  # KpiValues, or None without the plant/actuator signals
-        if values is not None:
-            meta["kpis"] = dict(values)
+        if values is not None and all(math.isfinite(v) for v in values.values()):
+            meta["kpis"] = dict(values)  # what a sidecar records (a diverged run's are on the result only)
         return RunResult(data, meta, values)
 
     # --- the phases ------------------------------------------------------------------------
