@@ -11,8 +11,12 @@ pythonfmu variables and the model description, and the FMU documentation reads t
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from xml.etree.ElementTree import Element
 
 #: SI base-unit exponents of the units the bundle uses (FMI 2 BaseUnit attributes).
 UNIT_DEFINITIONS: dict[str, dict[str, int]] = {
@@ -151,3 +155,58 @@ def parse_floats(text: str, name: str) -> list[float]:
         return [float(t) for t in str(text).replace(",", " ").split()]
     except ValueError:
         raise InputError(f"{name}: {text!r} is not a list of numbers") from None
+
+
+def complete_description(root: Element, variables: Sequence[Var], is_calculated: Callable[[Var], bool]) -> Element:
+    """Write into pythonfmu's model description ``root`` what pythonfmu cannot: each variable's ``unit`` and
+    ``min``/``max``, the ``UnitDefinitions``, and a ``ModelStructure`` whose outputs depend on no input (they
+    change only when the FMU steps) and whose initial unknowns (``is_calculated``) depend on the parameters
+    alone. Returns ``root``."""
+    from xml.etree.ElementTree import Element, SubElement
+
+    spec = {v.name: v for v in variables}
+    used = []
+    index = {}
+    for i, sv in enumerate(root.iter("ScalarVariable"), start=1):
+        var = spec[sv.get("name")]
+        index[var.name] = i
+        typed = sv.find(var.kind.capitalize()) if var.kind != "real" else sv.find("Real")
+        if typed is None:
+            continue
+        if var.unit and var.kind == "real":
+            typed.set("unit", var.unit)
+            if var.unit not in used:
+                used.append(var.unit)
+        for bound in ("min", "max"):
+            value = getattr(var, bound)
+            if value is not None and var.kind in ("real", "integer"):
+                typed.set(bound, repr(float(value)) if var.kind == "real" else str(int(value)))
+    if used:
+        defs = Element("UnitDefinitions")
+        for unit in used:
+            u = Element("Unit", {"name": unit})
+            base = {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()}
+            if unit in UNIT_FACTOR:
+                base["factor"] = repr(UNIT_FACTOR[unit])
+            u.append(Element("BaseUnit", base))
+            defs.append(u)
+        # FMI 2 order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
+        pos = [i for i, child in enumerate(root) if child.tag == "CoSimulation"][0] + 1
+        root.insert(pos, defs)
+    structure = root.find("ModelStructure")
+    for child in list(structure):
+        structure.remove(child)
+    outputs = [v for v in variables if v.causality == "output"]
+    if outputs:
+        node = SubElement(structure, "Outputs")
+        for v in outputs:  # no direct feedthrough: outputs change only when the FMU steps
+            SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": ""})
+    calculated = [v for v in outputs if is_calculated(v)]
+    if calculated:
+        node = SubElement(structure, "InitialUnknowns")
+        # computed at initialisation from the parameters alone: no output at t = 0 depends on an input, so
+        # the order in which a host initialises the FMUs (and passes values between them) changes nothing
+        knowns = " ".join(str(index[v.name]) for v in variables if v.causality == "parameter")
+        for v in calculated:
+            SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": knowns})
+    return root

@@ -34,7 +34,8 @@ unit, description, start, physical range). This base class then
 * refuses a step that does not start where the previous one ended (or, the first one, at the
   start time of ``fmi2SetupExperiment``), naming the time it expected;
 * saves and restores the *whole* internal state (``_state_names``) for get/set FMU state,
-  as a versioned blob that is checked (model, version, fields, finite values) before use.
+  as a versioned blob that is checked (model, version, fields, finite values) before use
+  (:mod:`.state_blob`).
 
 The three calls of every communication step (fmi2SetReal, fmi2DoStep, fmi2GetReal) go to the
 slave's :class:`~fmu_glue.port.Port` (compiled where the build could): on the common
@@ -56,12 +57,11 @@ declarations it reads are in :mod:`.declarations`, the per-step path in :mod:`.p
 
 from __future__ import annotations
 
-import json
 import math
 import weakref
 from operator import attrgetter, mul
 from typing import Any, ClassVar
-from xml.etree.ElementTree import Element, SubElement
+from xml.etree.ElementTree import Element
 
 from pythonfmu import Boolean, Fmi2Causality, Fmi2Slave, Fmi2Variability, Integer, Real
 from pythonfmu import String as FmiString
@@ -70,25 +70,23 @@ from pythonfmu.enums import Fmi2Initial, Fmi2Status
 
 from plant_fmu import __version__
 
-from . import fmi3
+from . import fmi3, state_blob
 from .declarations import (
     DEFAULT_INPUT_LIMIT,
     INPUT_LIMITS,
     MODEL_STEP,
     STEP_RTOL,
-    UNIT_DEFINITIONS,
-    UNIT_FACTOR,
     Array,
     Var,
+    complete_description,
 )
 from .port import Port
+from .state_blob import STATE_VERSION
+from .state_blob import plain as _plain
+from .state_blob import restore as _restore
 
 #: Most model steps in one communication step (a dt far too small for the step would hang the host).
 MAX_MODEL_STEPS = 100_000
-#: Version of the FMU state blob; a blob of another version is refused.
-STATE_VERSION = 4
-#: Largest serialised state accepted (bytes).
-MAX_STATE_BYTES = 64 * 2**20
 
 
 _KINDS = {"real": Real, "integer": Integer, "boolean": Boolean, "string": FmiString}
@@ -183,53 +181,7 @@ class RigSlave(Fmi2Slave):
 
     # --- model description -------------------------------------------------------------
     def to_xml(self, model_options: dict[str, str] = dict()) -> Element:  # noqa: B006 - pythonfmu's signature
-        root = super().to_xml(model_options)
-        spec = {v.name: v for v in self.variables}
-        used = []
-        index = {}
-        for i, sv in enumerate(root.iter("ScalarVariable"), start=1):
-            var = spec[sv.get("name")]
-            index[var.name] = i
-            typed = sv.find(var.kind.capitalize()) if var.kind != "real" else sv.find("Real")
-            if typed is None:
-                continue
-            if var.unit and var.kind == "real":
-                typed.set("unit", var.unit)
-                if var.unit not in used:
-                    used.append(var.unit)
-            for bound in ("min", "max"):
-                value = getattr(var, bound)
-                if value is not None and var.kind in ("real", "integer"):
-                    typed.set(bound, repr(float(value)) if var.kind == "real" else str(int(value)))
-        if used:
-            defs = Element("UnitDefinitions")
-            for unit in used:
-                u = Element("Unit", {"name": unit})
-                base = {k: str(e) for k, e in UNIT_DEFINITIONS[unit].items()}
-                if unit in UNIT_FACTOR:
-                    base["factor"] = repr(UNIT_FACTOR[unit])
-                u.append(Element("BaseUnit", base))
-                defs.append(u)
-            # FMI 2 order: CoSimulation, UnitDefinitions, TypeDefinitions, LogCategories, ...
-            pos = [i for i, child in enumerate(root) if child.tag == "CoSimulation"][0] + 1
-            root.insert(pos, defs)
-        structure = root.find("ModelStructure")
-        for child in list(structure):
-            structure.remove(child)
-        outputs = [v for v in self.variables if v.causality == "output"]
-        if outputs:
-            node = SubElement(structure, "Outputs")
-            for v in outputs:  # no direct feedthrough: outputs change only when the FMU steps
-                SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": ""})
-        calculated = [v for v in outputs if self._is_calculated(v)]
-        if calculated:
-            node = SubElement(structure, "InitialUnknowns")
-            # computed at initialisation from the parameters alone: no output at t = 0 depends on an input, so
-            # the order in which a host initialises the FMUs (and passes values between them) changes nothing
-            knowns = " ".join(str(index[v.name]) for v in self.variables if v.causality == "parameter")
-            for v in calculated:
-                SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": knowns})
-        return root
+        return complete_description(super().to_xml(model_options), self.variables, self._is_calculated)
 
     # --- logging -----------------------------------------------------------------------
     def log(self, msg: str, status: Fmi2Status = Fmi2Status.ok, category: str | None = None, debug=None):
@@ -538,45 +490,7 @@ class RigSlave(Fmi2Slave):
             return {"__invalid__": f"fmi2GetFMUstate failed: {_describe(exc)}"}
 
     def _state_problem(self, state: Any) -> str | None:
-        if not isinstance(state, dict):
-            return f"not a state of this FMU (a {type(state).__name__})"
-        if "__invalid__" in state:
-            return str(state["__invalid__"])
-        if state.get("__model__") != type(self).__name__:
-            return f"a state of {state.get('__model__')!r}, not of {type(self).__name__}"
-        if state.get("__version__") != STATE_VERSION:
-            return f"state version {state.get('__version__')!r}, this FMU reads version {STATE_VERSION}"
-        expected = {"__model__", "__version__", "_step_size", "_problem", "_phase", "_rng_state", "_t_next",
-                    *self._state_names, *(v.name for v in self.variables)}
-        if set(state) != expected:
-            missing, extra = sorted(expected - set(state)), sorted(set(state) - expected)
-            return f"fields differ (missing {missing}, unknown {extra})"
-        for v in self.variables:
-            value = state[v.name]
-            ok = {"real": lambda x: isinstance(x, (int, float)) and not isinstance(x, bool),
-                  "integer": lambda x: isinstance(x, int) and not isinstance(x, bool),
-                  "boolean": lambda x: isinstance(x, (bool, int)), "string": lambda x: isinstance(x, str)}[v.kind]
-            if not ok(value):
-                return f"{v.name} = {value!r} is not a {v.kind}"
-            if v.kind == "real" and not math.isfinite(value):
-                return f"{v.name} = {value!r} is not finite"
-        for name in self._state_names:
-            if not _all_finite(state[name]):
-                return f"internal state {name} holds values that are not finite"
-        if state["_phase"] not in ("instantiated", "initialization", "stepping", "terminated"):
-            return f"phase {state['_phase']!r} unknown"
-        t_next = state["_t_next"]
-        if t_next is not None and not (isinstance(t_next, (int, float)) and not isinstance(t_next, bool)
-                                       and math.isfinite(t_next)):
-            return f"time {t_next!r} is not a finite number"
-        h = state["_step_size"]
-        if h is not None and not (isinstance(h, (int, float)) and not isinstance(h, bool) and math.isfinite(h)
-                                  and h > 0 and float(state["dt"]) > 0 and round(h / float(state["dt"])) >= 1):
-            return f"communication step {h!r} does not fit the model step dt = {state['dt']!r}"
-        noise = getattr(self, "_noise", None)
-        if noise is not None and state["_rng_state"] is not None:
-            return noise.state_problem(_restore(state["_rng_state"]))
-        return None
+        return state_blob.problem(self, state)
 
     def _set_fmu_state(self, state: dict[str, Any]) -> None:
         try:
@@ -604,20 +518,11 @@ class RigSlave(Fmi2Slave):
 
     @staticmethod
     def _fmu_state_to_bytes(state: dict[str, Any]) -> bytes:
-        try:
-            return json.dumps(state, allow_nan=False).encode("utf-8")
-        except (TypeError, ValueError) as exc:
-            return json.dumps({"__invalid__": f"fmi2SerializeFMUstate failed: {exc}"}).encode("utf-8")
+        return state_blob.to_bytes(state)
 
     @staticmethod
     def _fmu_state_from_bytes(data: bytes) -> dict[str, Any]:
-        try:
-            if len(data) > MAX_STATE_BYTES:
-                return {"__invalid__": f"serialised state of {len(data)} bytes exceeds {MAX_STATE_BYTES}"}
-            state = json.loads(bytes(data).decode("utf-8"))
-            return state if isinstance(state, dict) else {"__invalid__": "serialised state is not an object"}
-        except BaseException as exc:  # noqa: BLE001
-            return {"__invalid__": f"fmi2DeSerializeFMUstate: not a serialised state ({_describe(exc)})"}
+        return state_blob.from_bytes(data)
 
 
 def _leave_sys_path(resources: Any) -> None:
@@ -665,44 +570,3 @@ def _describe(exc: BaseException) -> str:
         return "interrupted (KeyboardInterrupt)"
     text = str(exc)
     return f"{type(exc).__name__}: {text}" if text else type(exc).__name__
-
-
-def _all_finite(value: Any) -> bool:
-    if isinstance(value, bool) or value is None or isinstance(value, str):
-        return True
-    if isinstance(value, (int, float)):
-        return math.isfinite(value)
-    if isinstance(value, dict):
-        if "__array__" in value:
-            return _all_finite(value["__array__"])
-        if "__tuple__" in value:
-            return _all_finite(value["__tuple__"])
-        return all(_all_finite(v) for v in value.values())
-    if isinstance(value, (list, tuple)):
-        return all(_all_finite(v) for v in value)
-    return True
-
-
-def _plain(value: Any) -> Any:
-    """JSON-safe copy of state values (tuples as lists, tagged; anything with ``tolist``, an array, as its list)."""
-    if isinstance(value, tuple):
-        return {"__tuple__": [_plain(v) for v in value]}
-    if hasattr(value, "tolist"):
-        return {"__array__": value.tolist()}
-    if isinstance(value, dict):
-        return {k: _plain(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_plain(v) for v in value]
-    return value
-
-
-def _restore(value: Any) -> Any:
-    if isinstance(value, dict):
-        if "__tuple__" in value:
-            return tuple(_restore(v) for v in value["__tuple__"])
-        if "__array__" in value:  # an array's values (a list), as states of earlier builds held them
-            return _restore(value["__array__"])
-        return {k: _restore(v) for k, v in value.items()}
-    if isinstance(value, list):
-        return [_restore(v) for v in value]
-    return value

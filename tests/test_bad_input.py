@@ -870,7 +870,7 @@ def test_a_lock_that_names_no_live_writer_of_ours_is_taken_over_and_said_so(tmp_
     import socket
 
     from orchestrator.cli import main
-    from orchestrator.results import claim, process_start, writer_record
+    from orchestrator.locks import claim, process_start, writer_record
 
     lock = tmp_path / "passive-bump.csv.lock"
     me = writer_record()

@@ -579,7 +579,7 @@ def test_fmusim_ends_on_a_step_the_fmus_refuse(tmp_path, fmu):
 
 def test_the_ssp_writers_temporary_is_named_for_its_writer(tmp_path, monkeypatch):
     """``.<name>.w<pid>-<start>.<random>.tmp``, as results.py names its own, so that the next writer into
-    the folder removes what a killed one left (results._left_by)."""
+    the folder removes what a killed one left (orchestrator.locks._left_by)."""
     from orchestrator.cosim.exchange.ssp import writer
     from orchestrator.cosim.scenarios import load_scenario
     from orchestrator.results import writer_tag

@@ -171,7 +171,7 @@ def test_a_csv_run_imports_no_scipy_pandas_pyarrow_or_numba(tmp_path):
     heavy = next(x for x in proc.stdout.splitlines() if x.startswith("HEAVY")).split(" ", 1)[1]
     expected = "" if cblocks.library() is not None else "pyarrow,scipy"  # Arrow formats, scipy filters
     assert heavy == expected
-    side = json.loads((tmp_path / "out" / "est-P1.json").read_text())
+    side = json.loads((tmp_path / "out" / "est-P1.csv.json").read_text())
     back = pd.read_csv(tmp_path / "out" / "est-P1.csv")
     assert len(back) == side["ticks"] == 501 and set(side["kpis"]) == set(kpis.KPI_NAMES)
 

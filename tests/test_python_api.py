@@ -51,7 +51,7 @@ def est_p1():
 def test_the_kpis_on_the_result_are_the_sidecars_of_suspension_run_bit_for_bit(est_p1, tmp_path, capsys):
     sc, res = est_p1
     assert main(["run", "est-P1", "--stop-time", str(STOP), "--set", "plant.m_c=120", "--out", str(tmp_path)]) == 0
-    side = json.loads((tmp_path / "est-P1.json").read_text())
+    side = json.loads((tmp_path / "est-P1.csv.json").read_text())
     assert isinstance(res.kpis, KpiValues) and dict(res.kpis) == side["kpis"]  # ==: bit for bit
     assert res.meta["kpis"] == side["kpis"]
     # streamed to a file from Python: the same numbers

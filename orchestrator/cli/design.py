@@ -29,7 +29,7 @@ def _design(args: argparse.Namespace, out: Path) -> int:
     import pandas as pd
 
     from controller_fmu.gains import REDESIGN_FILE
-    from orchestrator.cosim.json_files import read_json
+    from orchestrator.datafiles import read_json
     from orchestrator.design.pareto import (
         ParetoSettings,
         design_gain_set,
@@ -141,7 +141,7 @@ def cmd_interpolation(args: argparse.Namespace) -> int:
 
 def _interpolation(args: argparse.Namespace, out: Path) -> int:
     from controller_fmu.gains import gain_set
-    from orchestrator.cosim.json_files import read_json
+    from orchestrator.datafiles import read_json
     from orchestrator.design.interpolation import interpolation_study
     from orchestrator.design.plots import plot_interpolation
     from orchestrator.report.section5 import DESIGN_FILE

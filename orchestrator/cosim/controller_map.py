@@ -88,7 +88,7 @@ class OwnController:
 
 def read_map(path: str | Path) -> dict[str, Any]:
     """A map file's JSON object; errors name the file."""
-    from orchestrator.cosim.json_files import read_json
+    from orchestrator.datafiles import read_json
 
     data = read_json(Path(path))
     if not isinstance(data, dict):
@@ -224,8 +224,7 @@ def _close(name: str, names: list[str]) -> str:
 
 def _true_states() -> dict[str, str]:
     """Estimator signal -> the true state the ideal rig feeds our controller in its place."""
-    from orchestrator.cosim.bundled import SYSTEM_DIR
-    from orchestrator.cosim.json_files import read_json
+    from orchestrator.datafiles import SYSTEM_DIR, read_json
 
     def feeds(name: str) -> dict[str, str]:
         return {dst: src for src, dst, *_ in read_json(SYSTEM_DIR / name)["connections"]

@@ -7,7 +7,7 @@ parts, one job each:
   :class:`Connection`); :mod:`.system_check` -- :func:`check_system`, every problem of a system
   against its FMUs;
 * :mod:`.loaders` -- :func:`load_system`, one loader per file format: :mod:`.system_json`
-  (:func:`system_from_dict`) and :mod:`.exchange.ssp.reader`; :mod:`.json_files` -- :func:`read_json`;
+  (:func:`system_from_dict`) and :mod:`.exchange.ssp.reader`; :mod:`orchestrator.datafiles` -- :func:`read_json`;
   :mod:`.fmu_lookup` -- where FMU files are found (:func:`fmu_dirs`, :class:`MissingFMUError`)
   and their model descriptions, read once (:func:`~.fmu_lookup.model_description`);
 * :mod:`.values` -- values and units (:func:`fmi_value`, :func:`parse_setting`,
@@ -21,9 +21,10 @@ parts, one job each:
 
 from __future__ import annotations
 
+from orchestrator.datafiles import MAX_JSON_BYTES, read_json
+
 from .execution import MAX_RESULT_BYTES, CoSimulationError, CoSimulationInterrupted, Execution, RunResult
 from .fmu_lookup import FMU_DIR, MissingFMUError, bundled_fmu_dir, fmu_dirs, fmu_not_found, fmu_origin
-from .json_files import MAX_JSON_BYTES, read_json
 from .loaders import load_system
 from .recording import BLOCK_TICKS, Recorder
 from .system import Connection, InstanceSpec, System

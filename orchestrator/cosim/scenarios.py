@@ -25,14 +25,13 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from orchestrator.cosim.bundled import SCENARIO_DIR, SYSTEM_DIR
 from orchestrator.cosim.execution import RunResult
-from orchestrator.cosim.json_files import read_json
 from orchestrator.cosim.loaders import load_system
 from orchestrator.cosim.prepare import apply_overrides, named_road_length, prepare, road_ends
 from orchestrator.cosim.recording import Recorder
 from orchestrator.cosim.system import System
 from orchestrator.cosim.values import apply_settings, time_function
+from orchestrator.datafiles import SCENARIO_DIR, SYSTEM_DIR, read_json
 from plant_fmu.errors import InputError
 from plant_fmu.roads import load_road, road_names
 

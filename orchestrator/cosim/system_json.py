@@ -14,10 +14,10 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from orchestrator.datafiles import read_json
 from plant_fmu.errors import InputError
 
 from . import fmu_lookup
-from .json_files import read_json
 from .system import Connection, InstanceSpec, System, split_ref
 
 

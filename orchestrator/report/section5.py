@@ -20,8 +20,8 @@ import numpy as np
 import pandas as pd
 
 from orchestrator.analysis.kpis import F_STAT_DEFAULT, KPIS, gaussian_road
-from orchestrator.cosim.bundled import DESIGN_FILE  # the shipped redesign: its figure goes into the report
 from orchestrator.cosim.fmu_lookup import file_sha256
+from orchestrator.datafiles import DESIGN_FILE  # the shipped redesign: its figure goes into the report
 from orchestrator.report.findings import Finding, findings, own_findings
 from orchestrator.report.runs import (
     ADAPTIVE,

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from orchestrator.cosim.bundled import DESIGN_FILE
+from orchestrator.datafiles import DESIGN_FILE
 from orchestrator.reference.setup import reference_setup
 from orchestrator.results import write_csv, write_text
 from orchestrator.studies.common import md_table

@@ -149,8 +149,8 @@ def sag_report(spec, rows: pd.DataFrame, out: Path, wall: float | None = None,
     for d in piv_q.columns:
         show[f"mean q_susp, {d}"] = piv_q[d].round(3).to_numpy()
     rem = remedy.copy()
-    from orchestrator.cosim.bundled import DESIGN_FILE
     from orchestrator.cosim.master import read_json
+    from orchestrator.datafiles import DESIGN_FILE
 
     front = read_json(DESIGN_FILE)["front"]
     f_dyn, comf = np.asarray(front["F_dyn_rms"]), np.asarray(front["xdd_c_comf_rms"])

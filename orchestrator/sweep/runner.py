@@ -33,7 +33,7 @@ from typing import Any
 import pandas as pd
 
 from orchestrator.cosim.workarounds import signals_deferred
-from orchestrator.results import remove_dead_extractions
+from orchestrator.locks import remove_dead_extractions
 from orchestrator.sweep import store
 from orchestrator.sweep.registry import engine as registered_engine
 from orchestrator.sweep.spec import Point, SweepSpec

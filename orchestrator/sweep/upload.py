@@ -86,7 +86,7 @@ def remove_stale_uploads(before: float | None = None, tmp: str | Path | None = N
     """
     import socket
 
-    from orchestrator.results import _alive
+    from orchestrator.locks import _alive
 
     removed = []
     for folder in Path(tmp or tempfile.gettempdir()).glob(f"{UPLOAD_PREFIX}*"):
