@@ -187,3 +187,18 @@ def test_the_master_never_imports_the_fmu_build_and_the_build_uses_only_the_fmu_
                  for t in targets if t.startswith("orchestrator.cosim")}
     assert of_master <= {"orchestrator.cosim", "orchestrator.cosim.fmu_lookup"}, sorted(of_master)
     assert "orchestrator.cosim.fmu_lookup" in graph["orchestrator.fmubuild.inventory"]
+
+
+#: The packages of the bundle whose modules a reader reads (the rooms of README "Where things are").
+PACKAGES = ("orchestrator", "fmu_glue", "plant_fmu", "controller_fmu")
+
+
+def test_no_module_of_the_bundle_is_longer_than_600_lines():
+    long = {str(p.relative_to(ROOT)): n for pkg in PACKAGES for p in (ROOT / pkg).rglob("*.py")
+            if (n := len(p.read_text(encoding="utf-8").splitlines())) > 600}
+    assert long == {}
+
+
+def test_the_master_keeps_to_20_modules_beside_its_exchange_room():
+    modules = sorted(p.name for p in (ROOT / "orchestrator" / "cosim").glob("*.py"))
+    assert 0 < len(modules) <= 20, modules
