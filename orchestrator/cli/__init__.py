@@ -114,9 +114,15 @@ def _say(message: str) -> None:
 
 def console() -> None:
     """The ``suspension`` command: :func:`main`, then an exit that pythonfmu cannot spoil."""
-    from orchestrator.cosim.workarounds import exit_process
+    import signal
 
-    exit_process(main())
+    from orchestrator.cosim.workarounds import _raise_terminated, exit_process
+
+    code = main()
+    for sig in (signal.SIGTERM, signal.SIGHUP):  # the command is done: a signal now ends the process as it would
+        if signal.getsignal(sig) is _raise_terminated:  # (its results are whole; nothing is left to clean up)
+            signal.signal(sig, signal.SIG_DFL)
+    exit_process(code)
 
 
 if __name__ == "__main__":
