@@ -140,3 +140,27 @@ def test_an_example_is_copied_out_and_never_over_a_file(tmp_path, capsys):
     capsys.readouterr()
     assert main(["example", "own-controller", str(dest)]) == 2
     assert "already holds" in capsys.readouterr().err and (dest / "skyhook.c").read_text() == "mine"
+
+
+def test_a_sigterm_while_the_finished_command_exits_ends_it_as_the_signal_does_without_a_traceback():
+    """The signal comes inside the exit's own check of the mapped libraries (where a late ``kill`` lands
+    after a short run): the process ends by SIGTERM's default action, its results whole, no traceback."""
+    import signal
+    import textwrap
+
+    code = textwrap.dedent("""
+        import os, signal
+        import orchestrator.cli as cli
+        import orchestrator.cosim.workarounds as w
+
+        def main(argv=None):
+            w.terminate_as_interrupt()  # as the command installs it
+            return 0
+
+        cli.main = main
+        w.pythonfmu_binaries_loaded = lambda: (os.kill(os.getpid(), signal.SIGTERM), False)[1]
+        cli.console()
+    """)
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert proc.returncode == -signal.SIGTERM, proc.stderr
+    assert "Traceback" not in proc.stderr
