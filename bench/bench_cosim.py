@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import argparse
 import ctypes
-import json
 import os
 import tempfile
 import time
@@ -119,9 +118,10 @@ def floor_us(n_fmus: int, steps: int, work: Path) -> tuple[float, float | None]:
 def through_cli(scenario: str, stop: float, out: Path) -> dict:
     """``suspension run`` as a user runs it; returns its sidecar."""
     from orchestrator.cli import main
+    from orchestrator.results import read_result_meta
 
     assert main(["run", scenario, "--stop-time", repr(stop), "--out", str(out)]) == 0
-    return json.loads((out / f"{scenario}.json").read_text())
+    return read_result_meta(out / f"{scenario}.csv")
 
 
 def clock_overhead(n: int = 200_000) -> float:

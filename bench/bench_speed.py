@@ -117,7 +117,8 @@ def _run(python: str, stop: float, out: Path) -> dict:
     wall = time.perf_counter() - t0
     if proc.returncode != 0:
         raise RuntimeError(f"{python}: suspension run failed: {proc.stderr[-2000:]}")
-    side = json.loads((out / "est-P1.json").read_text())
+    # the sidecar by its name, or by the name an earlier install gave it (a baseline)
+    side = json.loads(next(p for p in (out / "est-P1.csv.json", out / "est-P1.json") if p.is_file()).read_text())
     side["process_s"] = wall
     return side
 

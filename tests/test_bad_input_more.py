@@ -334,15 +334,9 @@ def _fmi3(model: str, folder: Path):
     """The FMI 3 FMU ``model`` extracted into ``folder``, driven through ctypes: (library, token)."""
     import xml.etree.ElementTree as ET
 
-    from orchestrator.fmubuild.build import RUNTIME_DIR, build_python_record
-
     with zipfile.ZipFile(FMUS / "fmi3" / f"{model}.fmu") as z:
         z.extractall(folder)
     token = ET.parse(folder / "modelDescription.xml").getroot().get("instantiationToken")
-    record = folder / "resources" / RUNTIME_DIR / "build.txt"
-    exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-    if not exe or not Path(exe[0]).is_file():  # built elsewhere: this interpreter
-        record.write_text(f"guid={token}\n{build_python_record()}")
     return Fmi3Library(folder, model), token
 
 

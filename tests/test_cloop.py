@@ -136,6 +136,7 @@ def _loop(kind: str, jacobi: bool, fail_at=None, status=3, steps=50, block=None)
     ex.progress, ex.timing = None, kind == "python"  # the timing mode runs the Python loop
     ex.system = SimpleNamespace(order=["src", "mid", "dst"], step=1e-3, algorithm="jacobi" if jacobi else "gs")
     ex._rec, ex._records, ex._stop_time = rec, records, steps * 1e-3
+    ex._watchers = []  # a streamed run: its blocks go to the recorders only
     error = None
     try:
         ex._step(steps, [])

@@ -759,7 +759,7 @@ def test_the_last_successful_time_is_the_ports_after_a_restored_state_a_refused_
     assert last() == t
     s.setFMUstate(state)
     assert last() == at_state  # the restored state's time, not the latest step's
-    assert step(at_state + 0.1) == 2 and last() == at_state  # a step that skips ahead is refused
+    assert step(at_state + 0.1) == 3 and last() == at_state  # a step that skips ahead is refused: fmi2Error
     s.reset()
     assert dll.fmi2GetRealStatus(c, 2, ctypes.byref(when)) == 3  # no time before fmi2SetupExperiment
     s.setupExperiment(startTime=0.0)

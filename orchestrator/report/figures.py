@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -31,10 +31,10 @@ def pyplot():
 PLOT_COLUMNS = {"x_g": "road.x_g", **{s: KPI_COLUMNS[s] for s in ("xdd_c", "F_dyn", "x_cw", "F")}}
 
 
-def signal_frame(run: Any) -> pd.DataFrame:
-    """``time`` and the signals of :data:`PLOT_COLUMNS` by their short names, from either naming: a
-    reference simulator result or a co-simulation result (``RunResult``), or the ``data`` of either.
-    InputError naming a signal that is in neither form."""
+def signal_frame(run: Any, signals: Sequence[str] = tuple(PLOT_COLUMNS)) -> pd.DataFrame:
+    """``time`` and ``signals`` (short names of :data:`PLOT_COLUMNS`: all of them unless given) by their
+    short names, from either naming: a reference simulator result or a co-simulation result
+    (``RunResult``), or the ``data`` of either. InputError naming a signal that is in neither form."""
     data = getattr(run, "data", run)
     if not isinstance(data, pd.DataFrame):
         from plant_fmu.errors import InputError
@@ -42,7 +42,8 @@ def signal_frame(run: Any) -> pd.DataFrame:
         raise InputError(f"a run to plot is a result or its DataFrame, not {type(run).__name__}"
                          + (" (a streamed run holds no data: read its result file)" if hasattr(run, "data") else ""))
     out = {"time": data["time"]}
-    for short, column in PLOT_COLUMNS.items():
+    for short in signals:
+        column = PLOT_COLUMNS[short]
         if short in data.columns:
             out[short] = data[short]
         elif column in data.columns:
@@ -182,7 +183,7 @@ def signal_broken_bounds(runs: Mapping[str, Any], F_stat: float, lift_off: bool 
     """
     from orchestrator.analysis.kpis import bound_kpis, broken_bounds, lift_off_share
 
-    runs = {name: signal_frame(df) for name, df in runs.items()}
+    runs = {name: signal_frame(df, ("F_dyn", "x_cw", "F")) for name, df in runs.items()}
     ref = (float(lift_off_share(runs["passive"]["F_dyn"].to_numpy(float), F_stat))
            if lift_off and "passive" in runs else None)
     out = {}
