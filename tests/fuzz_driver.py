@@ -147,8 +147,9 @@ class FmuFuzzer:
                         if bad:
                             return "silent_nonfinite", f"{model} ops {ops}: {bad} after an OK step"
                 except FMICallException as exc:
-                    # the bundle's runtime answers a refused call other than doStep with fmi2Error
-                    if exc.status >= 4 or (exc.status == 3 and op == "step"):
+                    # the bundle's runtime answers a refused call with fmi2Error (a refused doStep too: on a
+                    # Discard fmpy and fmusim would call it again for ever); fmi2Fatal is never an answer
+                    if exc.status >= 4:
                         return "fatal", f"{model} {op} returned status {exc.status} (ops {ops})"
                     refused = True
         finally:
@@ -647,27 +648,46 @@ class MoreFuzzer:
         return self._clear(code, err, f"--steps {text}", "is not a positive step")
 
     def _sigterm(self, folder: Path) -> tuple[str, str]:
-        """SIGTERM to a ``suspension run`` process at a random moment (a process of its own: the
-        signal's default action ends a process)."""
+        """SIGTERM to a ``suspension run`` process (a process of its own: the signal's default action
+        ends a process): every other case at a random moment (start-up, the run, the exit: whatever
+        the machine's speed makes of it), the others while the run is held at a random tick
+        (``SUSPENSION_TEST_HOLD``), so that a run stopped in the middle is among the cases on any machine."""
+        import os
         import signal
         import subprocess
         import time
+
+        from helpers import hold_env, wait_for_hold
 
         rng = self.rng
         out = folder / "o"
         fmt = rng.choice(self.formats)
         extra = ["--format", fmt] if len(self.formats) > 1 else []
+        self._sigterms = getattr(self, "_sigterms", 0) + 1
+        held = self._sigterms % 2 == 0
+        hold = folder / "held"
+        env = hold_env(hold, rng.randrange(1, 3999)) if held else dict(os.environ)
         proc = subprocess.Popen([sys.executable, "-m", "orchestrator.cli", "run", "passive-P1", "--stop-time", "4",
                                  *extra, "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
-                                stderr=subprocess.PIPE, text=True)
-        delay = rng.uniform(0.5, 6.0)
-        time.sleep(delay)
+                                stderr=subprocess.PIPE, text=True, env=env)
+        if held:
+            wait_for_hold(hold, proc)
+            delay = -1.0  # held: the moment is the tick
+        else:
+            delay = rng.uniform(0.5, 6.0)
+            time.sleep(delay)
         proc.send_signal(signal.SIGTERM)
         _, err = proc.communicate(timeout=120)
         code = proc.returncode
         left = self._leftovers(out)
         if left:
             return "unclear", f"SIGTERM after {delay:.2f} s: exit {code}, left {left}"
+        if held:  # stopped in the middle of the run: exit 143, the partial result kept and said
+            part = out / f"passive-P1.partial.{fmt}"
+            if code != 143 or not part.is_file():
+                kept = "kept" if part.is_file() else "lost"
+                return "unclear", f"SIGTERM to a held run: exit {code}, {part.name} {kept}"
+            return self._clear(code, err, "terminated", codes=(143,))
         if code == 0:
             return "ok", ""
         if code == -signal.SIGTERM and not (out.exists() and any(out.iterdir())):
