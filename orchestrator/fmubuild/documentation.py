@@ -250,8 +250,21 @@ def _fmt(value: Any) -> str:
 
 
 def _variables(xml) -> list[dict[str, str]]:
-    """Every ScalarVariable of a model description (the Element pythonfmu writes), in its order."""
+    """Every variable of a model description (an Element: pythonfmu's FMI 2 one, or the FMI 3 one of
+    :func:`orchestrator.fmubuild.fmi3.model_description`), in its order: FMI 2's ScalarVariables, FMI 3's
+    typed variables with their dimensions (``11`` for an array of 11, empty for a scalar)."""
     out = []
+    if str(xml.get("fmiVersion", "")).startswith("3"):
+        for v in xml.find("ModelVariables"):
+            start = v.get("start", "")
+            if v.tag == "String" and v.find("Start") is not None:
+                start = v.find("Start").get("value", "")
+            dims = " × ".join(d.get("start", "") for d in v.findall("Dimension"))
+            out.append({"name": v.get("name"), "vr": v.get("valueReference"), "causality": v.get("causality"),
+                        "variability": v.get("variability") or "", "initial": v.get("initial") or "",
+                        "type": v.tag, "dimensions": dims, "unit": v.get("unit", ""), "start": start,
+                        "min": v.get("min", ""), "max": v.get("max", ""), "description": v.get("description", "")})
+        return out
     for sv in xml.iter("ScalarVariable"):
         typed = next(iter(sv))
         out.append({"name": sv.get("name"), "vr": sv.get("valueReference"), "causality": sv.get("causality"),
@@ -262,27 +275,34 @@ def _variables(xml) -> list[dict[str, str]]:
     return out
 
 
+#: The types a plausibility bound applies to (an input or output of one of them), FMI 2 and FMI 3.
+_BOUNDED = ("Real", "Float64")
+
+
 def _table(variables: list[dict[str, str]], limits: Mapping[str, float], default_limit: float,
            exclusive: frozenset[str] = frozenset()) -> str:
-    head = ("name", "causality", "variability", "initial", "type", "unit", "start", "min", "max",
-            "plausible |value|", "description")
+    """The variables' table: FMI 3 variables (they carry ``dimensions``) get a column of their dimensions."""
+    arrays = bool(variables) and "dimensions" in variables[0]
+    head = ("name", "value reference", "causality", "variability", "initial", "type",
+            *(("dimensions",) if arrays else ()), "unit", "start", "min", "max", "plausible |value|", "description")
     rows = ["<tr>" + "".join(f"<th>{h}</th>" for h in head) + "</tr>"]
     for v in variables:
         bound = ""
-        if v["type"] == "Real" and v["causality"] in ("input", "output"):
+        if v["type"] in _BOUNDED and v["causality"] in ("input", "output") and not v.get("dimensions"):
             bound = f"≤ {limits.get(v['unit'], default_limit):g}"
-        cells = [f"<code>{html.escape(v['name'])}</code>", v["causality"], v["variability"], v["initial"], v["type"],
-                 html.escape(v["unit"]), html.escape(v["start"]),
-                 f"&gt; {v['min']}" if v["name"] in exclusive and v["min"] else v["min"], v["max"], bound,
-                 html.escape(v["description"])]
-        rows.append(f'<tr id="{html.escape(v["name"])}">' + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        cells = [f"<code>{html.escape(v['name'])}</code>", (v["vr"],), v["causality"], v["variability"], v["initial"],
+                 v["type"], *(((v["dimensions"],),) if arrays else ()), html.escape(v["unit"]),
+                 (html.escape(v["start"]),), (f"&gt; {v['min']}" if v["name"] in exclusive and v["min"] else v["min"],),
+                 (v["max"],), bound, html.escape(v["description"])]
+        rows.append(f'<tr id="{html.escape(v["name"])}">' + "".join(
+            f'<td class="n">{c[0]}</td>' if isinstance(c, tuple) else f"<td>{c}</td>" for c in cells) + "</tr>")
     return '<table class="variables">\n' + "\n".join(rows) + "\n</table>"
 
 
 _CSS = ("body{font-family:sans-serif;max-width:72em;margin:1em auto;padding:0 1em;line-height:1.4}"
         "table{border-collapse:collapse;font-size:90%}th,td{border:1px solid #bbb;padding:2px 6px;"
         "vertical-align:top}th{background:#eee}pre{background:#f6f6f6;padding:.5em;overflow-x:auto}"
-        "td:nth-child(7),td:nth-child(8),td:nth-child(9){text-align:right}")
+        "td.n{text-align:right}")
 
 
 def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None, has_plot: bool,
@@ -299,9 +319,12 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
             raise KeyError(f"the documentation of {slave_cls.__name__} ({TEXT_FILE.name}) names {exc}, which "
                            "the slave does not declare") from None
     model = slave_cls.__name__
+    fmi3 = str(xml.get("fmiVersion", "")).startswith("3")
+    suffix = ".fmi3" if fmi3 else ""
     default_step = float(xml.find("DefaultExperiment").get("stepSize"))
     counts = {c: sum(v["causality"] == c for v in variables) for c in ("parameter", "input", "output")}
     caps = ", ".join(f"{k}={str(v).lower()}" for k, v in options.items())
+    platform = "x86_64-linux" if fmi3 else "linux64"
     parts = [
         "<!DOCTYPE html>", '<html lang="en">', "<head>", '<meta charset="utf-8">',
         f"<title>{html.escape(model)}</title>", f"<style>{_CSS}</style>", "</head>", "<body>",
@@ -311,23 +334,21 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
         f"</code>: the quarter-car test rig of Koch and Kloiber, <em>Driving State Adaptive Control of an Active "
         f"Vehicle Suspension System</em> (IEEE TCST); equation numbers are the paper's. SI units; positions point "
         f"up, from static equilibrium. {counts['parameter']} parameters, {counts['input']} inputs, "
-        f"{counts['output']} outputs.</p>",
+        f"{counts['output']} outputs" + (", the independent variable <code>time</code>" if fmi3 else "") + ".</p>",
         '<p><a href="#models">What it models</a> · <a href="#variables">Variables</a> · '
         '<a href="#steps">Steps</a> · <a href="#bad-input">Bad input</a> · <a href="#reference">Reference run</a> · '
         '<a href="#use">Using it</a></p>',
         '<h2 id="models">What it models</h2>',
         fill(doc.models) if doc else f"<p>{html.escape(slave_cls.__doc__ or '')}</p>",
         '<h2 id="variables">Variables</h2>',
-        "<p>In the order of <code>modelDescription.xml</code>. <em>min</em> &gt; x: the bound itself is refused "
-        "too. <em>plausible |value|</em>: an input beyond it is refused for the step, an output beyond it stops the "
-        "run (a diverged model).</p>",
+        _TEXT["shared.variables" + suffix],
         _table(variables, limits, default_limit,
                frozenset(v.name for v in getattr(slave_cls, "variables", ()) if v.min_exclusive)),
         '<h2 id="steps">Steps</h2>',
-        _TEXT["shared.steps"].format(step_rtol=step_rtol, default_step=default_step),
+        _TEXT["shared.steps" + suffix].format(step_rtol=step_rtol, default_step=default_step),
         fill(doc.steps) if doc else "",
         '<h2 id="bad-input">What bad input gets</h2>',
-        _TEXT["shared.bad_input"],
+        _TEXT["shared.bad_input" + suffix],
         fill(doc.bad_input) if doc else "",
         '<h2 id="reference">Reference run</h2>',
         (f'<p><img src="reference.png" alt="reference run of {html.escape(model)}" width="800"></p>'
@@ -335,15 +356,42 @@ def render_page(slave_cls, xml, version: str, sources: str, doc: ModelDoc | None
          if has_plot else "<p>None for this FMU.</p>"),
         '<h2 id="use">Using it</h2>',
         f"<p>Capabilities: {html.escape(caps)}. The model code is Python, bundled in <code>resources/</code> under "
-        "names private to this build and run by CPython 3.10 or later, standard library only. The linux64 binary "
-        "finds one "
-        "itself: the interpreter already in the host's process (fmpy, libcosimpy), else the one named by "
-        "<code>SUSPENSION_FMU_PYTHON</code> (a <code>python3</code> or a libpython), else the one that built the FMU, "
-        "else the first <code>python3</code> on <code>PATH</code> with numpy; a C host needs nothing set.</p>",
+        f"names private to this build and run by CPython 3.10 or later, standard library only. The {platform} "
+        "binary finds one itself: the interpreter already in the host's process (fmpy, libcosimpy), else the one "
+        "named by <code>SUSPENSION_FMU_PYTHON</code> (a <code>python3</code> or a libpython), else the one the FMU "
+        "carries (a self-contained FMU, <code>resources/python/</code>), else the first <code>python3</code> "
+        "(3.10 or later) on <code>PATH</code> or in the usual places; a C host needs nothing set"
+        + ("; <code>documentation/externalDependencies.txt</code> says what the machine needs" if fmi3 else "")
+        + ".</p>",
         f"<pre>import fmpy\nresult = fmpy.simulate_fmu(\"{model}.fmu\", stop_time=3.0, "
         f"output_interval={default_step:g})   # without output_interval fmpy picks a coarser step</pre>",
         "</body>", "</html>", ""]
     return "\n".join(parts)
+
+
+#: ``documentation/externalDependencies.txt`` of an FMI 3 FMU (FMI 3.0, 2.5.1: an FMU that depends on
+#: external resources to be loaded or simulated documents them there): what the machine needs.
+EXTERNAL_DEPENDENCIES = "documentation/externalDependencies.txt"
+
+
+def external_dependencies(carried: bool) -> bytes:
+    """The text of :data:`EXTERNAL_DEPENDENCIES`: a CPython 3.10 or later on the machine, or (``carried``: a
+    self-contained FMU) nothing beyond the C library."""
+    if carried:
+        text = ("This FMU carries its interpreter (resources/python/: a CPython's shared library and the part of\n"
+                "its standard library the model imports). On an x86_64 Linux machine it needs nothing beyond the\n"
+                "C library (glibc's libc, libm, libpthread, libdl). No tool runs beside it\n"
+                "(needsExecutionTool=\"false\"); in a Python host (fmpy) it runs on the host's interpreter.\n")
+    else:
+        text = ("The model code of this FMU is Python (resources/), run by a CPython 3.10 or later, standard library\n"
+                "only, that the binary (binaries/x86_64-linux/) finds and loads itself, in this order: the\n"
+                "interpreter already in the host's process (fmpy, libcosimpy); the one named by the environment\n"
+                "variable SUSPENSION_FMU_PYTHON (a python3 executable or a libpython3.X.so); python3, python3.14 ...\n"
+                "python3.10 on PATH, then in /usr/local/bin, /usr/bin, /opt/*/bin, ~/.pyenv/versions/*/bin. The\n"
+                "interpreter must have its shared libpython (Debian: the package libpython3.X). No tool runs beside\n"
+                "the FMU and nothing is communicated with (needsExecutionTool=\"false\"). Where no Python is\n"
+                "installed, use a self-contained FMU: suspension fmus --fmi 3 --copy DIR --self-contained.\n")
+    return text.encode("utf-8")
 
 
 # --- the images --------------------------------------------------------------------------
@@ -425,27 +473,49 @@ def plot_icon(model: str, n_in: int, n_out: int) -> bytes:
 
 # --- build and check ---------------------------------------------------------------------
 
-def generate(module_name: str, class_name: str, sources: str) -> dict[str, bytes]:
-    """The documentation files of one FMU, by path inside the FMU (runs in the generating interpreter)."""
+def _fmi3_options(xml) -> dict[str, str]:
+    """The capabilities an FMI 3 page states: the CoSimulation element's attributes but its identifier."""
+    cs = xml.find("CoSimulation")
+    keep = ("needsExecutionTool", "canHandleVariableCommunicationStepSize", "fixedInternalStepSize",
+            "canGetAndSetFMUState", "canSerializeFMUState", "hasEventMode", "providesIntermediateUpdate",
+            "mightReturnEarlyFromDoStep", "canBeInstantiatedOnlyOncePerProcess")
+    return {k: cs.get(k) for k in keep if cs.get(k) is not None}
+
+
+def generate(module_name: str, class_name: str, sources: str, fmi: int = 2) -> dict[str, bytes]:
+    """The documentation files of one FMU of FMI version ``fmi`` (2 or 3), by path inside the FMU (runs in the
+    generating interpreter). The FMI 3 page lists the FMI 3 variables (:func:`orchestrator.fmubuild.fmi3.
+    model_description`); the plot and the icon are the FMI 2 FMU's, and :data:`EXTERNAL_DEPENDENCIES` is added."""
     import importlib
+    from xml.etree.ElementTree import fromstring
 
     from fmu_glue.declarations import CAPABILITIES, DEFAULT_INPUT_LIMIT, INPUT_LIMITS, STEP_RTOL
     from plant_fmu import __version__
 
     module = importlib.import_module(module_name)
     cls = getattr(module, class_name)
-    xml = cls(instance_name="documentation").to_xml()
+    if fmi == 3:
+        from orchestrator.fmubuild.fmi3 import model_description
+
+        xml = fromstring(model_description(cls, "", ""))
+        options: Mapping[str, Any] = _fmi3_options(xml)
+    else:
+        xml = cls(instance_name="documentation").to_xml()
+        options = CAPABILITIES
     doc = MODELS.get(class_name)
     run = doc.run(module) if doc else None
     if run is not None:
         for _, series in run["panels"]:
             assert all(math.isfinite(x) for values in series.values() for x in values), class_name
-    page = render_page(cls, xml, __version__, sources, doc, run is not None, CAPABILITIES, INPUT_LIMITS,
+    page = render_page(cls, xml, __version__, sources, doc, run is not None, options, INPUT_LIMITS,
                        DEFAULT_INPUT_LIMIT, STEP_RTOL, run["caption"] if run else "")
-    counts = [sum(1 for sv in xml.iter("ScalarVariable") if sv.get("causality") == c) for c in ("input", "output")]
+    variables = _variables(xml)
+    counts = [sum(1 for v in variables if v["causality"] == c) for c in ("input", "output")]
     files = {INDEX: page.encode("utf-8"), ICON: plot_icon(class_name, *counts)}
     if run is not None:
         files[PLOT] = plot_run(class_name, run)
+    if fmi == 3:
+        files[EXTERNAL_DEPENDENCIES] = external_dependencies(False)
     return files
 
 
@@ -455,24 +525,24 @@ class DocumentationError(RuntimeError):
 
 _GENERATE = """
 import json, sys
-root, module, cls, sources, out = sys.argv[1:6]
+root, module, cls, sources, fmi, out = sys.argv[1:7]
 sys.path.insert(0, root)
 from pathlib import Path
 from orchestrator.fmubuild import documentation
-for rel, data in documentation.generate(module, cls, sources).items():
+for rel, data in documentation.generate(module, cls, sources, int(fmi)).items():
     target = Path(out) / rel
     target.parent.mkdir(parents=True, exist_ok=True)
     target.write_bytes(data)
 """
 
 
-def documentation_files(script: str, model: str, root: Path, sources: str) -> dict[str, bytes]:
-    """The documentation of the slave ``script`` (path from ``root``), class ``model``, generated from the
-    sources under ``root`` in a fresh interpreter; ``sources`` is the bundle's digest."""
+def documentation_files(script: str, model: str, root: Path, sources: str, fmi: int = 2) -> dict[str, bytes]:
+    """The documentation of the slave ``script`` (path from ``root``), class ``model``, for its FMI ``fmi`` (2 or 3)
+    FMU, generated from the sources under ``root`` in a fresh interpreter; ``sources`` is the bundle's digest."""
     module = ".".join(Path(script).with_suffix("").parts)
     with tempfile.TemporaryDirectory(prefix="suspension-doc-") as tmp:
-        proc = subprocess.run([sys.executable, "-I", "-c", _GENERATE, str(root), module, model, sources, tmp],
-                              capture_output=True, text=True, cwd=tmp, env={**os.environ, "MPLBACKEND": "Agg"})
+        proc = subprocess.run([sys.executable, "-I", "-c", _GENERATE, str(root), module, model, sources, str(fmi),
+                               tmp], capture_output=True, text=True, cwd=tmp, env={**os.environ, "MPLBACKEND": "Agg"})
         if proc.returncode != 0:
             raise DocumentationError(f"documentation of {model} failed:\n{proc.stderr.strip()[-2000:]}")
         return {p.relative_to(tmp).as_posix(): p.read_bytes() for p in sorted(Path(tmp).rglob("*")) if p.is_file()}
@@ -486,10 +556,29 @@ def add_documentation(fmu: Path, script: str, model: str, root: Path, sources: s
             z.writestr(zipfile.ZipInfo(rel, ZIP_TIME), data, zipfile.ZIP_DEFLATED)
 
 
+def _fmi_of(z: zipfile.ZipFile) -> int:
+    return 3 if b'fmiVersion="3.0"' in z.read("modelDescription.xml")[:400] else 2
+
+
+def _carries_python(z: zipfile.ZipFile) -> bool:
+    from .runtime import RECORD
+
+    try:
+        record = z.read(f"resources/{RECORD}").decode("utf-8", "replace")
+    except KeyError:
+        return False
+    return any(line.startswith("carried=") for line in record.splitlines())
+
+
 def documentation_problems(fmu: Path, script: str, model: str, root: Path, sources: str) -> list[str]:
-    """How the documentation inside ``fmu`` differs from what the sources under ``root`` generate:
-    the page byte for byte, the images by the digest of what they show."""
-    expected = documentation_files(script, model, root, sources)
+    """How the documentation inside ``fmu`` (FMI 2 or 3, as its model description says) differs from what the
+    sources under ``root`` generate: the page and the external dependencies byte for byte (a self-contained FMU's
+    those of a carried interpreter), the images by the digest of what they show."""
+    with zipfile.ZipFile(fmu) as z:
+        fmi, carried = _fmi_of(z), _carries_python(z)
+    expected = documentation_files(script, model, root, sources, fmi)
+    if EXTERNAL_DEPENDENCIES in expected:
+        expected[EXTERNAL_DEPENDENCIES] = external_dependencies(carried)
     with zipfile.ZipFile(fmu) as z:
         have = {n: z.read(n) for n in z.namelist() if n in expected or n.startswith("documentation/")}
     problems = []

@@ -6,7 +6,12 @@ bytecode, the runtime's probe and build record, ``documentation/``) with
 * ``modelDescription.xml`` written here from the slave's declarations (:func:`fmu_glue.fmi3.layout`:
   the same names, units, ranges, start values and descriptions as the FMI 2 one; the damper table
   and the gain vectors as Float64 arrays; ``fixedInternalStepSize`` the model step), its
-  ``instantiationToken`` the FMI 2 build's guid (the runtime checks it against the build record);
+  ``instantiationToken`` the FMI 2 build's guid (the runtime checks it against the build record),
+  ``needsExecutionTool="false"`` (FMI 3.0, 2.5.4: no tool runs beside the FMU; the binary loads a CPython
+  itself, an external resource that ``documentation/externalDependencies.txt`` documents, 2.5.1);
+* ``documentation/index.html`` listing the FMI 3 variables (:mod:`.documentation`, the generator of the FMI 2
+  page), ``documentation/externalDependencies.txt`` (what the machine needs: a CPython 3.10 or later, or
+  nothing beyond the C library for a self-contained FMU);
 * ``binaries/x86_64-linux/<model>.so``: the FMI 3 face of the bundle's runtime
   (``fmu_glue/fmi3_runtime.c``, which includes ``fmi2_runtime.c``), compiled once per build.
 
@@ -30,7 +35,8 @@ from xml.etree.ElementTree import Element, SubElement, fromstring, indent, tostr
 from fmu_glue.declarations import CAPABILITIES, MODEL_STEP, UNIT_DEFINITIONS, UNIT_FACTOR
 from fmu_glue.fmi3 import layout
 
-from .runtime import RUNTIME_CFLAGS, RUNTIME_SOURCE, runtime_problem
+from .documentation import EXTERNAL_DEPENDENCIES, INDEX, ZIP_TIME, documentation_files, external_dependencies
+from .runtime import RECORD, RUNTIME_CFLAGS, RUNTIME_SOURCE, runtime_problem
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -137,7 +143,7 @@ def model_description(cls, token: str, date: str) -> bytes:
         "version": getattr(cls, "version", __version__), "license": getattr(cls, "license", "") or "",
         "generationTool": GENERATOR, "generationDateAndTime": date, "variableNamingConvention": "structured"})
     SubElement(root, "CoSimulation", {
-        "modelIdentifier": model, "needsExecutionTool": "true", "canBeInstantiatedOnlyOncePerProcess": "false",
+        "modelIdentifier": model, "needsExecutionTool": "false", "canBeInstantiatedOnlyOncePerProcess": "false",
         "canGetAndSetFMUState": _text(CAPABILITIES["canGetAndSetFMUstate"]),
         "canSerializeFMUState": _text(CAPABILITIES["canSerializeFMUstate"]),
         "providesDirectionalDerivatives": "false", "providesAdjointDerivatives": "false",
@@ -229,6 +235,12 @@ def fmi3_from_fmi2(fmu2: Path, script: str, model: str, dest: Path, binary: byte
     guid, date, vrs = _fmi2_facts(xml2)
     check_value_references(cls, vrs)
     xml3 = model_description(cls, guid, date)
+    by_name = dict((i.filename, d) for i, d in entries)
+    sources = by_name["resources/slavemodule.txt"].decode().strip().rpartition("_")[2]
+    docs = documentation_files(script, model, root, sources, fmi=3)  # the FMI 3 page; the images are the twin's
+    carried = any(line.startswith("carried=") for line in by_name.get(f"resources/{RECORD}", b"").decode().split())
+    docs[EXTERNAL_DEPENDENCIES] = external_dependencies(carried)
+    replaced = {INDEX: docs[INDEX], EXTERNAL_DEPENDENCIES: docs[EXTERNAL_DEPENDENCIES]}
     dest = Path(dest)
     dest.mkdir(parents=True, exist_ok=True)
     target = dest / f"{model}.fmu"
@@ -238,8 +250,11 @@ def fmi3_from_fmi2(fmu2: Path, script: str, model: str, dest: Path, binary: byte
             out.writestr(zipfile.ZipInfo("modelDescription.xml", entries[0][0].date_time), xml3, zipfile.ZIP_DEFLATED)
             out.writestr(f"binaries/{PLATFORM}/{model}.so", binary, zipfile.ZIP_DEFLATED)
             for info, data in entries:
-                if info.filename == "modelDescription.xml" or info.filename.startswith("binaries/"):
+                if info.filename == "modelDescription.xml" or info.filename.startswith("binaries/") or \
+                        info.filename in replaced:
                     continue
                 out.writestr(info, data, zipfile.ZIP_DEFLATED)
+            for rel, data in replaced.items():
+                out.writestr(zipfile.ZipInfo(rel, ZIP_TIME), data, zipfile.ZIP_DEFLATED)
         shutil.move(str(partial), str(target))
     return target

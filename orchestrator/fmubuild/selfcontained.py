@@ -21,6 +21,9 @@ interpreter's home, in CPython's own layout):
   binascii), and the runtime loads it first;
 * ``LICENSE.txt``: Python's licence.
 
+An FMI 3 FMU (``fmus/fmi3/``, the same resources) is made self-contained the same way; its
+``documentation/externalDependencies.txt`` then says it needs nothing beyond the C library.
+
 ``build.txt`` then names the carried libpython (``carried=python/lib/libpython3.X.so.1.0``). The
 runtime starts it when the host process has no interpreter of its own and
 ``$SUSPENSION_FMU_PYTHON`` is not set, isolated: its own home, no site, no environment variable,
@@ -46,7 +49,7 @@ from pathlib import Path
 from plant_fmu.errors import InputError
 
 from . import elf
-from .documentation import ZIP_TIME
+from .documentation import EXTERNAL_DEPENDENCIES, ZIP_TIME, external_dependencies
 from .runtime import CARRIED_HOME, RECORD, REQUIRES, ROOT, RUNTIME_SOURCE, carries_runtime, fmu_record
 
 #: What a carried shared object may need from the machine: glibc's libraries (and the loader).
@@ -131,6 +134,9 @@ for n in range(20):
 slave.do_step(0.5, 1.5e-3)  # refused: its message
 for kind, vrs in kinds.items():
     getattr(slave, "get_" + kind.lower())(vrs)
+for entry in slave._fmi3_table():  # the FMI 3 face's calls: its table, each array read
+    if entry[3] == 1:
+        slave._fmi3_get_array(entry[0])
 state = slave._get_fmu_state()
 slave._set_fmu_state(cls._fmu_state_from_bytes(cls._fmu_state_to_bytes(state)))
 slave.terminate()
@@ -362,13 +368,18 @@ def make_self_contained(fmu: Path, dest: Path) -> Path:
     problem = self_contained_problem()
     if problem:
         raise SelfContainedError(problem)
-    if carries_runtime(fmu) is None:
+    from .fmi3 import carries_runtime3
+
+    if carries_runtime(fmu) is None and carries_runtime3(fmu) is None:
         raise SelfContainedError(f"{fmu.name} does not carry the bundle's runtime (built without a C compiler?): "
                                  "pythonfmu's binary cannot start a carried interpreter")
     with zipfile.ZipFile(fmu) as z:
         entries = [(info, z.read(info)) for info in z.infolist()
                    if not info.filename.startswith(f"resources/{CARRIED_HOME}/")]
     by_name = {info.filename: data for info, data in entries}
+    if EXTERNAL_DEPENDENCIES in by_name:  # an FMI 3 FMU: what it needs of the machine is now the C library only
+        entries = [(info, external_dependencies(True) if info.filename == EXTERNAL_DEPENDENCIES else data)
+                   for info, data in entries]
     requires = by_name.get(f"resources/{REQUIRES}", b"").decode().split()
     if requires:
         raise SelfContainedError(f"{fmu.name} imports {', '.join(requires)} beyond the standard library "
