@@ -1,6 +1,6 @@
 """The FMUs where nothing was prepared: hosts started with an empty environment, FMUs that hold no
-path of the machine that built them, and self-contained FMUs on a machine whose every Python is
-hidden (docs/hosts.md, "Which runtime").
+path of the machine that built them, and self-contained FMUs (FMI 2 and FMI 3) on a machine whose every
+Python is hidden (docs/hosts.md, "Which runtime").
 
 The committed FMUs run as they are: no record rewritten, no variable set. The C hosts are this
 suite's own (tests/foreign/host.c), the FMI Compliance Checker and the Reference-FMUs' fmusim
@@ -27,6 +27,7 @@ from orchestrator.fmubuild.runtime import RECORD, REQUIRES
 pytestmark = [pytest.mark.fmu, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="linux64 runtime")]
 
 FMUS = ROOT / "fmus"
+FMUS3 = FMUS / "fmi3"
 MODELS = [s.model for s in SLAVES]
 BARE = {"PATH": "/usr/bin:/bin"}
 CHECKER = ROOT.parent / "shared" / "tools" / "fmuchk" / "fmuCheck.linux64"
@@ -99,12 +100,21 @@ def _quote(path: Path) -> str:
 # --- the committed FMUs where nothing is set up -------------------------------------------------
 
 def test_the_committed_fmus_need_no_execution_tool_and_say_what_they_require():
+    """FMI 2 and FMI 3 alike: no tool runs beside the FMU (FMI 3.0 2.5.4: needsExecutionTool for an FMU
+    that depends on services of an external tool); the FMI 3 FMU documents the CPython it loads, an
+    external resource (2.5.1), in documentation/externalDependencies.txt."""
+    from orchestrator.fmubuild.documentation import EXTERNAL_DEPENDENCIES, external_dependencies
+
     for model in MODELS:
-        with zipfile.ZipFile(FMUS / f"{model}.fmu") as z:
-            assert 'needsExecutionTool="false"' in z.read("modelDescription.xml").decode(), model
-            record = z.read(f"resources/{RECORD}").decode().splitlines()
-            assert [line.split("=")[0] for line in record] == ["guid", "python"], record  # no path
-            assert z.read(f"resources/{REQUIRES}") == b"", model  # the FMU side: the standard library only
+        for fmu in (FMUS / f"{model}.fmu", FMUS3 / f"{model}.fmu"):
+            with zipfile.ZipFile(fmu) as z:
+                assert 'needsExecutionTool="false"' in z.read("modelDescription.xml").decode(), fmu
+                record = z.read(f"resources/{RECORD}").decode().splitlines()
+                assert [line.split("=")[0] for line in record] == ["guid", "python"], record  # no path
+                assert z.read(f"resources/{REQUIRES}") == b"", fmu  # the FMU side: the standard library only
+        with zipfile.ZipFile(FMUS3 / f"{model}.fmu") as z:
+            assert z.read(EXTERNAL_DEPENDENCIES) == external_dependencies(False)
+            assert b"CPython 3.10 or later" in z.read(EXTERNAL_DEPENDENCIES)
 
 
 @pytest.mark.slow
@@ -399,3 +409,121 @@ def test_in_a_python_host_a_self_contained_fmu_runs_on_the_hosts_interpreter(sel
         assert "from the running interpreter" in proc.stdout and "the FMU's own" not in proc.stdout, proc.stdout
         runs[kind] = [line for line in proc.stdout.splitlines() if line.startswith("x_cw ")]
     assert runs["ordinary"] == runs["carried"] and len(runs["carried"]) == 1
+
+
+# --- self-contained FMI 3 FMUs ---------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def self_contained3(tmp_path_factory):
+    """``suspension fmus --fmi 3 --copy DIR --self-contained``: the five FMI 3 FMUs, each carrying this interpreter."""
+    from orchestrator.fmubuild.selfcontained import self_contained_problem
+
+    problem = self_contained_problem()
+    if problem:
+        pytest.skip(problem)
+    if not _stdlib_only():
+        pytest.skip("the FMUs still import numpy: a self-contained FMU carries the standard library only")
+    out = tmp_path_factory.mktemp("self-contained3")
+    env = {k: v for k, v in os.environ.items() if k not in ("SUSPENSION_FMU_DIR", "SUSPENSION_FMI")}
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "--fmi", "3", "--copy", str(out),
+                           "--self-contained"], capture_output=True, text=True, timeout=1800, env=env, cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert "copied 5 FMUs" in proc.stdout and "each carrying its Python" in proc.stdout
+    assert "/fmi3/" in proc.stdout  # the FMI 3 build was listed and copied
+    return out
+
+
+def test_a_self_contained_fmi3_fmu_carries_its_interpreter_and_says_it_needs_only_the_c_library(self_contained3):
+    """The FMI 3 twin of the FMI 2 check: its interpreter under resources/python/, nothing of the build
+    machine, needsExecutionTool="false", its external dependencies the C library only, its model description
+    and binary the ordinary FMI 3 FMU's; the freshness check finds it up to date."""
+    from orchestrator.fmubuild import elf
+    from orchestrator.fmubuild.documentation import EXTERNAL_DEPENDENCIES, external_dependencies
+    from orchestrator.fmubuild.freshness import stale_files
+    from orchestrator.fmubuild.selfcontained import GLIBC
+
+    version = "{}.{}".format(*sys.version_info[:2])
+    for model in MODELS:
+        fmu = self_contained3 / f"{model}.fmu"
+        assert fmu.stat().st_size <= 15 * 2**20, (model, fmu.stat().st_size)
+        with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(FMUS3 / f"{model}.fmu") as ordinary:
+            md = z.read("modelDescription.xml")
+            assert md == ordinary.read("modelDescription.xml") and b'fmiVersion="3.0"' in md
+            assert b'needsExecutionTool="false"' in md
+            binary = f"binaries/x86_64-linux/{model}.so"
+            assert z.read(binary) == ordinary.read(binary)
+            assert z.read(EXTERNAL_DEPENDENCIES) == external_dependencies(True)
+            assert f"carried=python/lib/libpython{version}.so.1.0" in z.read(f"resources/{RECORD}").decode()
+            carried = {n: z.read(n) for n in z.namelist() if n.startswith("resources/python/")}
+        assert f"resources/python/lib/python{version.replace('.', '')}.zip" in carried
+        elves = {n: d for n, d in carried.items() if d[:4] == b"\x7fELF"}
+        shipped = {n.rpartition("/")[2] for n in elves}
+        for name, data in elves.items():
+            assert elf.run_path(data) == [] and set(elf.needed(data)) <= GLIBC | shipped, name
+        assert _named_paths(fmu) == [], model
+        assert stale_files(fmu) == [], model
+
+
+def test_the_build_makes_an_fmi3_fmu_of_a_self_contained_fmi2_build_that_carries_the_same_interpreter(self_contained,
+                                                                                                    tmp_path):
+    """``build-fmus --self-contained`` makes each FMI 3 FMU of its self-contained FMI 2 twin
+    (:func:`~orchestrator.fmubuild.fmi3.fmi3_from_fmi2`, as it does of an ordinary one): the carried
+    interpreter and its record come along, the external dependencies say so."""
+    from orchestrator.fmubuild.documentation import EXTERNAL_DEPENDENCIES, external_dependencies
+    from orchestrator.fmubuild.fmi3 import fmi3_from_fmi2, runtime3_binary
+    from orchestrator.fmubuild.freshness import stale_files
+
+    slave = next(s for s in SLAVES if s.model == "RoadProfile")
+    binary = runtime3_binary()
+    if binary is None:
+        pytest.skip("no C compiler for the FMI 3 runtime")
+    fmu3 = fmi3_from_fmi2(self_contained / "RoadProfile.fmu", slave.script, slave.model, tmp_path, binary)
+    with zipfile.ZipFile(fmu3) as z, zipfile.ZipFile(self_contained / "RoadProfile.fmu") as z2:
+        carried = sorted(n for n in z.namelist() if n.startswith("resources/python/"))
+        assert carried and carried == sorted(n for n in z2.namelist() if n.startswith("resources/python/"))
+        assert z.read(f"resources/{RECORD}") == z2.read(f"resources/{RECORD}")
+        assert z.read(EXTERNAL_DEPENDENCIES) == external_dependencies(True)
+    assert stale_files(fmu3) == []
+
+
+def _fmpy3_rows(fmu: Path, stop: float) -> tuple[list[str], np.ndarray]:
+    """The ordinary FMI 3 FMU in fmpy (the host's interpreter), at 1 ms: its output names and rows (time first)."""
+    from fmpy import simulate_fmu
+
+    result = simulate_fmu(str(fmu), stop_time=stop, output_interval=1e-3)
+    names = list(result.dtype.names)
+    return names, np.column_stack([result[n] for n in names])
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("model", MODELS)
+def test_with_every_python_hidden_fmusim_runs_each_self_contained_fmi3_fmu_as_fmpy_runs_the_ordinary_one(
+        self_contained3, model, tmp_path):
+    """The namespace of the FMI 2 test, every Python of the machine hidden: fmusim (a C host, FMI 3) runs the
+    self-contained FMI 3 FMU for 60 s at 1 ms; every output at every step is that of the ordinary FMI 3 FMU in
+    fmpy, to the 16 digits fmusim prints."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None or \
+            subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
+        pytest.skip("needs root and unshare --mount (a mount namespace) to hide the machine's Pythons")
+    fmusim = _tool(FMUSIM)
+    files, folders = _pythons_of_this_machine()
+    assert files and folders
+    empty_file, empty_dir = tmp_path / "empty", tmp_path / "empty-dir"
+    empty_file.write_bytes(b"")
+    empty_dir.mkdir()
+    env = {**BARE, "HIDE_FILES": " ".join(files), "HIDE_DIRS": " ".join(folders), "EMPTY_FILE": str(empty_file),
+           "EMPTY_DIR": str(empty_dir)}
+    fmu = self_contained3 / f"{model}.fmu"
+    proc = subprocess.run(["unshare", "--mount", "sh", "-c", HIDE_AND_RUN, "hide", str(fmusim), "--interface-type",
+                           "cs", "--stop-time", "60", "--output-interval", "1e-3", "--output-file",
+                           str(tmp_path / "sim.csv"), str(fmu)], capture_output=True, text=True, env=env,
+                          timeout=1200, cwd=tmp_path)
+    assert "pythons that ran: 0" in proc.stdout, proc.stdout[:2000]
+    assert proc.returncode == 0 and "error" not in (proc.stdout + proc.stderr).lower(), proc.stderr[-3000:]
+    lines = (tmp_path / "sim.csv").read_text().splitlines()
+    header = [h.strip('"') for h in lines[0].split(",")]
+    got = np.loadtxt(lines[1:], delimiter=",", ndmin=2)
+    names, ref = _fmpy3_rows(FMUS3 / f"{model}.fmu", 60.0)
+    assert got.shape == ref.shape == (60001, len(names)), (got.shape, ref.shape)
+    assert header == names
+    np.testing.assert_allclose(got, ref, rtol=1e-15, atol=1e-300)
