@@ -1116,17 +1116,11 @@ def plant3(tmp_path_factory):
 
     from helpers import Fmi3Library
 
-    from orchestrator.fmubuild.build import RUNTIME_DIR, build_python_record
-
     folder = tmp_path_factory.mktemp("plant3")
     with zipfile.ZipFile(FMUS / "fmi3" / "QuarterCarPlant.fmu") as z:
         z.extractall(folder)
     md = ET.parse(folder / "modelDescription.xml").getroot()
     token = md.get("instantiationToken")
-    record = folder / "resources" / RUNTIME_DIR / "build.txt"
-    exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-    if not exe or not Path(exe[0]).is_file():
-        record.write_text(f"guid={token}\n{build_python_record()}")
     vrs = {v.get("name"): int(v.get("valueReference")) for v in md.find("ModelVariables")}
     return Fmi3Library(folder, "QuarterCarPlant"), token, vrs
 

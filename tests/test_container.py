@@ -74,12 +74,12 @@ class _Log:
 @pytest.fixture(scope="module")
 def est_bump(tmp_path_factory):
     """est-bump exported as the CLI does, once with the scenario's algorithm (Gauss-Seidel), once as Jacobi,
-    once with the FMI 3.0 interface."""
+    once with the FMI 3.0 interface around the FMI 2 FMUs (the FMI 3 FMUs inside: tests/test_fmi3.py)."""
     out = tmp_path_factory.mktemp("container")
     for alg, fmi in (("gauss-seidel", "2"), ("jacobi", "2"), ("gauss-seidel", "3")):
         folder = out / (alg if fmi == "2" else "fmi3")
         proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "export", "est-bump", "--format", "fmu",
-                               "--out", str(folder), "--algorithm", alg, "--fmi", fmi],
+                               "--out", str(folder), "--algorithm", alg, "--fmi", fmi, "--embed-fmi", "2"],
                               capture_output=True, text=True, cwd=ROOT)
         assert proc.returncode == 0, proc.stderr
         assert f"wrote {folder / 'est-bump.fmu'}" in proc.stdout

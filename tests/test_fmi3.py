@@ -20,7 +20,7 @@ import pandas as pd
 import pytest
 from helpers import foreign_build
 
-from orchestrator.fmubuild.build import ROOT, RUNTIME_DIR, SLAVES
+from orchestrator.fmubuild.build import ROOT, SLAVES
 from orchestrator.fmubuild.fmi3 import (
     PLATFORM,
     carries_runtime3,
@@ -55,22 +55,14 @@ def _md(path: Path) -> ET.Element:
 
 @pytest.fixture(scope="module")
 def unzipped3(tmp_path_factory):
-    """Every FMI 3 FMU extracted once: model -> (folder, instantiationToken); a build record naming an
-    interpreter that is gone (FMUs built elsewhere) names this one, as a build here would."""
-    from orchestrator.fmubuild.build import build_python_record
-
+    """Every FMI 3 FMU extracted once: model -> (folder, instantiationToken)."""
     base = tmp_path_factory.mktemp("fmi3")
     out = {}
     for model in MODELS:
         folder = base / model
         with zipfile.ZipFile(FMUS3 / f"{model}.fmu") as z:
             z.extractall(folder)
-        token = _md(FMUS3 / f"{model}.fmu").get("instantiationToken")
-        record = folder / "resources" / RUNTIME_DIR / "build.txt"
-        exe = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-        if not exe or not Path(exe[0]).is_file():
-            record.write_text(f"guid={token}\n{build_python_record()}")
-        out[model] = (folder, token)
+        out[model] = (folder, _md(FMUS3 / f"{model}.fmu").get("instantiationToken"))
     return out
 
 
@@ -230,12 +222,6 @@ def test_a_plain_c_host_with_an_empty_environment_runs_each_fmi3_fmu_as_the_fmi2
     host2 = build.compile_host(tmp_path)
     f2 = Path(extract(str(FMUS2 / f"{model}.fmu"), str(tmp_path / "fmi2")))
     md2 = read_model_description(str(FMUS2 / f"{model}.fmu"))
-    record = f2 / "resources" / RUNTIME_DIR / "build.txt"
-    exe2 = [line[11:] for line in record.read_text().splitlines() if line.startswith("executable=")]
-    if not exe2 or not Path(exe2[0]).is_file():
-        from orchestrator.fmubuild.build import build_python_record
-
-        record.write_text(f"guid={md2.guid}\n{build_python_record()}")
     theirs = build.host_command(host2, f2, md2, 60.0, 1e-3, outputs=outs, inputs=INPUTS[model])
     proc2 = subprocess.run(theirs, capture_output=True, text=True, timeout=600, env=BARE)  # the same BLAS kernel
     assert proc2.returncode == 0, proc2.stderr[-3000:]
@@ -284,3 +270,207 @@ def test_an_fmi2_name_of_an_array_element_sets_that_element_of_the_fmi3_array(mo
     np.testing.assert_array_equal(three.to_numpy(), demand("2", -9000.0).to_numpy())
     assert np.ptp(three["controller.F_des"]) > 0
     assert not np.array_equal(three.to_numpy(), demand("3", None).to_numpy())
+
+
+# --- SSP, OSP and the container with the FMI 3 FMUs ---------------------------------------------------------
+
+def _cli(*args: str, cwd: Path, env_fmi: str | None = None) -> subprocess.CompletedProcess:
+    env = {k: v for k, v in os.environ.items() if k != "SUSPENSION_FMI"}
+    if env_fmi:
+        env["SUSPENSION_FMI"] = env_fmi
+    return subprocess.run([sys.executable, "-m", "orchestrator.cli", *args], capture_output=True, text=True,
+                          timeout=900, cwd=cwd, env=env)
+
+
+@pytest.fixture(scope="module")
+def ssp3(tmp_path_factory):
+    """``suspension export est-bump --format ssp --fmi 3``."""
+    out = tmp_path_factory.mktemp("ssp3")
+    proc = _cli("export", "est-bump", "--format", "ssp", "--fmi", "3", "--out", str(out), cwd=ROOT)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert f"wrote {out / 'est-bump.ssp'}" in proc.stdout and "FMI 3.0 FMUs" in proc.stdout
+    return out / "est-bump.ssp"
+
+
+def test_an_ssp_export_with_fmi3_packs_the_fmi3_fmus_as_ssp_1_0(ssp3):
+    """Every component's FMU is the committed FMI 3 one, byte for byte; the scalars bind as SSP 1.0 (est-bump sets
+    no array), the units are declared."""
+    from orchestrator.cosim.exchange.ssp import SSC, SSD
+
+    with zipfile.ZipFile(ssp3) as z:
+        ssd = ET.fromstring(z.read("SystemStructure.ssd"))
+        fmus = {n: z.read(n) for n in z.namelist() if n.endswith(".fmu")}
+    assert ssd.get("version") == "1.0"
+    comps = list(ssd.iter(f"{{{SSD}}}Component"))
+    assert len(comps) == 5 and len(fmus) == 5
+    for comp in comps:
+        data = fmus[comp.get("source")]
+        model = Path(comp.get("source")).stem
+        assert data == (FMUS3 / f"{model}.fmu").read_bytes(), model
+        with zipfile.ZipFile(io.BytesIO(data)) as z:
+            assert b'fmiVersion="3.0"' in z.read("modelDescription.xml")
+    assert {u.get("name") for u in ssd.iter(f"{{{SSC}}}Unit")} >= {"m", "m/s", "N"}
+
+
+def test_our_master_runs_the_fmi3_ssp_as_suspension_run_with_fmi3_bit_for_bit(ssp3, tmp_path):
+    """``suspension run est-bump.ssp`` (an SSP says no algorithm: Jacobi, as libcosim reads it) writes the CSV of
+    ``suspension run est-bump --fmi 3 --algorithm jacobi`` byte for byte; loaded with the scenario's algorithm
+    and order, the SSP's system gives ``suspension run est-bump --fmi 3``'s signals bit for bit."""
+    from orchestrator.cosim.exchange.ssp import load_ssp
+    from orchestrator.cosim.master import Execution
+    from orchestrator.cosim.scenarios import load_scenario
+
+    a = _cli("run", str(ssp3), "--out", str(tmp_path / "ssp"), cwd=tmp_path)
+    b = _cli("run", "est-bump", "--fmi", "3", "--algorithm", "jacobi", "--out", str(tmp_path / "run"), cwd=tmp_path)
+    assert a.returncode == 0 and b.returncode == 0, a.stderr[-2000:] + b.stderr[-2000:]
+    ran = (tmp_path / "ssp" / "est-bump.csv").read_bytes()
+    assert ran == (tmp_path / "run" / "est-bump.csv").read_bytes() and len(ran.splitlines()) == 3002
+    loaded = load_ssp(ssp3)
+    assert {Path(i.fmu).parent.parent.name for i in loaded.instances.values()} != {"fmus"}  # the SSP's own copies
+    scenario = load_scenario(str(ROOT / "orchestrator" / "data" / "scenarios" / "est-bump.json"))
+    loaded.algorithm, loaded.order = scenario.system.algorithm, scenario.system.order
+    c = _cli("run", "est-bump", "--fmi", "3", "--out", str(tmp_path / "gs"), cwd=tmp_path)
+    assert c.returncode == 0, c.stderr[-2000:]
+    gs = pd.read_csv(tmp_path / "gs" / "est-bump.csv")
+    ours = Execution(loaded).run(3.0).data
+    assert list(ours.columns) == list(gs.columns)
+    np.testing.assert_array_equal(ours.to_numpy(), gs.to_numpy())
+    assert not np.array_equal(ours["plant.x_cw"], pd.read_csv(tmp_path / "run" / "est-bump.csv")["plant.x_cw"])
+
+
+def test_an_fmi3_array_parameter_travels_as_an_ssp_2_0_array_and_reaches_the_fmu(monkeypatch, tmp_path):
+    """SSP 1.0 cannot bind an element of an FMI 3 array (a parameter name must match one variable, ssv:Real holds
+    one xs:double): ``controller.k_lqr_1`` (the FMI 2 name of ``k_lqr[1]``) and a whole ``plant.damper_force`` are
+    written as SSP 2.0 array parameters (the whole array, ssc:Dimension of its size); load_ssp reads them back as
+    the arrays' values and our master's run of it is the run of the original system, bit for bit."""
+    from orchestrator.cosim.exchange.ssp import SSC, SSD, SSV, load_ssp, write_ssp
+    from orchestrator.cosim.master import Execution
+    from orchestrator.cosim.scenarios import load_scenario
+
+    monkeypatch.setenv("SUSPENSION_FMI", "3")
+    sc = load_scenario("ideal-bump", stop_time=1.0)
+    table = [-720.0, -450.0, -225.0, -90.0, -45.0, 0.0, 40.0, 75.0, 160.0, 300.0, 500.0]
+    sc.system.instances["controller"].parameters.update({"law": "lqr", "gain_set": "custom", "k_lqr_1": -9000.0})
+    sc.system.instances["plant"].parameters["damper_force"] = " ".join(map(repr, table))
+    path = write_ssp(sc.system, tmp_path, name="arrays", stop_time=1.0)
+    with zipfile.ZipFile(path) as z:
+        ssd, ssv = ET.fromstring(z.read("SystemStructure.ssd")), ET.fromstring(z.read("resources/arrays.ssv"))
+    assert ssd.get("version") == "2.0" and ssv.get("version") == "2.0"
+    params = {p.get("name"): p for p in ssv.iter(f"{{{SSV}}}Parameter")}
+    assert "controller.k_lqr_1" not in params
+    k = params["controller.k_lqr"]
+    values = [float(x) for x in k.find(f"{{{SSV}}}Real").get("value").split()]
+    assert k.find(f"{{{SSC}}}Dimension").get("size") == "4" and len(values) == 4 and values[0] == -9000.0
+    md = ET.fromstring(zipfile.ZipFile(FMUS3 / "AdaptiveSuspensionController.fmu").read("modelDescription.xml"))
+    start = next(v for v in md.find("ModelVariables") if v.get("name") == "k_lqr").get("start").split()
+    assert values[1:] == [float(x) for x in start[1:]]  # the others at the FMU's start values
+    assert [float(x) for x in params["plant.damper_force"].find(f"{{{SSV}}}Real").get("value").split()] == table
+    connectors = {c.get("name"): c for c in ssd.iter(f"{{{SSD}}}Connector")}
+    assert connectors["k_lqr"].find(f"{{{SSC}}}Dimension").get("size") == "4" and "k_lqr_1" not in connectors
+    loaded = load_ssp(path)
+    assert loaded.instances["controller"].parameters["k_lqr"] == values
+    assert loaded.instances["plant"].parameters["damper_force"] == table
+    loaded.algorithm, loaded.order = sc.system.algorithm, sc.system.order
+    ran = Execution(loaded).run(1.0).data
+    pd.testing.assert_frame_equal(ran, Execution(sc.system).run(1.0).data, check_exact=True)
+    default = load_scenario("ideal-bump", stop_time=1.0)
+    default.system.instances["controller"].parameters.update({"law": "lqr", "gain_set": "custom"})
+    assert not np.array_equal(ran["controller.F_des"], Execution(default.system).run(1.0).data["controller.F_des"])
+    bad = ET.tostring(ssv).replace(b'size="4"', b'size="5"')
+    (tmp_path / "bad").mkdir()
+    (tmp_path / "bad" / "p.ssv").write_bytes(bad)
+    from orchestrator.cosim.exchange.ssp.archive import Source
+    from orchestrator.cosim.exchange.ssp.parameters import _read_parameter_set
+
+    src = Source.__new__(Source)
+    src.problems = []
+    _read_parameter_set(ET.fromstring(bad), "p.ssv", src, {})
+    assert any("holds 4 values, its ssc:Dimension says 5" in p for p in src.problems), src.problems
+
+
+def test_libcosim_refuses_the_fmi3_ssp_and_an_osp_export_with_fmi3_is_refused_naming_why(ssp3, tmp_path):
+    """libcosim (libcosimpy 0.0.6) loads no FMI 3 FMU: the SSP of the FMI 3 FMUs gives "Unsupported FMI version";
+    so ``export --format osp --fmi 3`` (a structure for libcosim) is refused in one line, exit 2, nothing written."""
+    pytest.importorskip("libcosimpy.CosimExecution")
+    from libcosimpy._internal import get_last_error_message
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+
+    log_output_level(CosimLogLevel.ERROR)
+    with pytest.raises(AssertionError):
+        CosimExecution.from_ssp_file(str(ssp3))
+    assert "Unsupported FMI version" in get_last_error_message()
+    for env, args in ((None, ["--fmi", "3"]), ("3", [])):
+        proc = _cli("export", "est-bump", "--format", "osp", *args, "--out", str(tmp_path / "osp"), cwd=tmp_path,
+                    env_fmi=env)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr
+        assert "libcosim, which loads FMI 1.0 and 2.0 FMUs only" in proc.stderr
+        assert "--format ssp --fmi 3" in proc.stderr
+        assert not (tmp_path / "osp").exists()
+    proc = _cli("export", "est-bump", "--format", "ssp", "--embed-fmi", "3", "--out", str(tmp_path / "e"), cwd=tmp_path)
+    assert proc.returncode == 2 and "--embed-fmi 3: only for --format fmu" in proc.stderr
+
+
+@pytest.fixture(scope="module")
+def container3(tmp_path_factory):
+    """``suspension export est-bump --format fmu --fmi 3`` (the FMI 3 FMUs inside), ``--embed-fmi 2`` (the FMI 2
+    FMUs inside) and ``--fmi 2 --embed-fmi 3`` (an FMI 2 container of the FMI 3 FMUs)."""
+    pytest.importorskip("fmu_manipulation_toolbox")
+    out = tmp_path_factory.mktemp("container3")
+    for folder, outside, inside in (("fmi3", "3", "3"), ("fmi2-inside", "3", "2"), ("fmi2-outside", "2", "3")):
+        proc = _cli("export", "est-bump", "--format", "fmu", "--fmi", outside, "--embed-fmi", inside,
+                    "--out", str(out / folder), cwd=ROOT)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        assert f"(FMI {outside}.0 container of 5 FMI {inside}.0 FMUs" in proc.stdout, proc.stdout
+    return out
+
+
+def _embedded_versions(fmu: Path) -> dict[str, str]:
+    """Each embedded FMU's FMI version as the container's container.txt names it."""
+    with zipfile.ZipFile(fmu) as z:
+        lines = z.read("resources/container.txt").decode().splitlines()
+        count = int(lines[lines.index("# NB of embedded FMU's") + 1].split()[0])
+        start = lines.index("# NB of embedded FMU's") + 2
+    return dict(lines[start + 3 * k].split()[:2] for k in range(count))
+
+
+def test_the_container_with_fmi3_embeds_the_fmi3_fmus_and_runs_as_our_master_bit_for_bit(container3):
+    """The toolbox 2.0 embeds FMI 3 FMUs (its container.txt names each FMU's version; its runtime maps the fmi3
+    functions): the container of est-bump with ``--fmi 3`` holds the five FMI 3 FMUs and, in fmpy at 1 ms, gives
+    every output of ``suspension run est-bump --fmi 3`` bit for bit; so does the FMI 2 container of the same FMUs
+    (``--fmi 2 --embed-fmi 3``); fmpy validates both."""
+    from fmpy import simulate_fmu
+    from fmpy.validation import validate_fmu
+
+    from orchestrator.cosim.scenarios import load_scenario, run_scenario
+
+    fmu, outside = container3 / "fmi3" / "est-bump.fmu", container3 / "fmi2-outside" / "est-bump.fmu"
+    for path in (fmu, outside):
+        assert set(_embedded_versions(path).values()) == {"3"} and len(_embedded_versions(path)) == 5
+        assert validate_fmu(str(path)) == []
+    assert set(_embedded_versions(container3 / "fmi2-inside" / "est-bump.fmu").values()) == {"2"}
+    assert _md(outside).get("fmiVersion") == "2.0" and _md(fmu).get("fmiVersion") == "3.0"
+    old = os.environ.get("SUSPENSION_FMI")
+    os.environ["SUSPENSION_FMI"] = "3"
+    try:
+        sc = load_scenario("est-bump")
+        assert all(Path(i.fmu).parent.name == "fmi3" for i in sc.system.instances.values())
+        ours = run_scenario(sc).data
+    finally:
+        os.environ.pop("SUSPENSION_FMI") if old is None else os.environ.__setitem__("SUSPENSION_FMI", old)
+    columns = [c for c in ours.columns if c != "time"]
+    assert len(columns) == 41
+    for path in (fmu, outside):
+        result = simulate_fmu(str(path), stop_time=3.0, output_interval=1e-3, output=columns)
+        assert len(result) == len(ours) == 3001
+        for c in columns:
+            np.testing.assert_array_equal(result[c], ours[c].to_numpy(), err_msg=f"{path.parent.name}: {c}")
+
+
+def test_a_container_of_fmi3_fmus_that_would_set_an_array_is_refused_before_anything_is_written(tmp_path):
+    pytest.importorskip("fmu_manipulation_toolbox")
+    proc = _cli("export", "ideal-bump", "--format", "fmu", "--fmi", "3", "--set", "controller.gain_set=custom",
+                "--set", "controller.k_lqr_1=-9000", "--out", str(tmp_path / "c"), cwd=tmp_path)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert "controller.k_lqr_1: sets the FMI 3 array k_lqr of AdaptiveSuspensionController.fmu" in proc.stderr
+    assert "--embed-fmi 2" in proc.stderr and not (tmp_path / "c").exists()

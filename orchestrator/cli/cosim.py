@@ -277,17 +277,41 @@ def cmd_fmus(args: argparse.Namespace) -> int:
     return 0 if all(e.path is not None and not e.problem for e in entries) else 1
 
 
+#: Why an OSP system structure holds FMI 2 FMUs only: what libcosim answers an FMI 3 one (libcosimpy 0.0.6).
+OSP_FMI3 = ("--fmi 3: an OSP system structure is read by libcosim, which loads FMI 1.0 and 2.0 FMUs only "
+            "(\"Unsupported FMI version\"): export the FMI 3 FMUs as --format ssp --fmi 3, or --format osp with the "
+            "FMI 2 ones")
+
+
+def export_versions(args: argparse.Namespace) -> tuple[int, int]:
+    """``(interface, embedded)``: the FMI version of what ``export`` writes (the SSP's components, the
+    container's interface; ``--fmi``, else ``$SUSPENSION_FMI``, else 2) and of the FMUs it takes from the
+    bundle (``--embed-fmi`` for a container, else the same). InputError for a combination that cannot be."""
+    from orchestrator.cosim.fmu_lookup import fmi_version
+
+    fmi = args.fmi if args.fmi is not None else fmi_version()
+    if args.embed_fmi is not None and args.format != "fmu":
+        raise InputError(f"--embed-fmi {args.embed_fmi}: only for --format fmu (an SSP or OSP export holds the "
+                         "FMUs of --fmi)")
+    if args.format == "osp" and fmi == 3:
+        raise InputError(OSP_FMI3)
+    return fmi, args.embed_fmi if args.embed_fmi is not None else fmi
+
+
 def cmd_export(args: argparse.Namespace) -> int:
     from orchestrator.cli.extras import require_extra
     from orchestrator.cosim.scenarios import load_scenario, replace_controller
     from orchestrator.cosim.values import apply_settings
     from orchestrator.results import writing
 
+    from .fmi import fmi_picked
+
     if args.format == "fmu":  # before anything is written
         require_extra("container", "suspension export --format fmu")
-
+    fmi, embedded = export_versions(args)
     own = own_controllers(args, repeatable=False)
-    sc = load_scenario(args.scenario)
+    with fmi_picked(embedded):  # the bundle's FMUs of that version (fmus/fmi3/ for 3)
+        sc = load_scenario(args.scenario)
     if own:  # the placed controller is an ordinary system: its force gain travels as a linear transformation
         replace_controller(sc, own[0])
         sc.name = f"{sc.name}-{own[0].name}"  # an SSP name: no '+'
@@ -295,8 +319,7 @@ def cmd_export(args: argparse.Namespace) -> int:
     if args.algorithm:
         sc.system.algorithm = args.algorithm
     out = Path(args.out or args.dest or f"results/{args.format}")
-    if args.fmi != 2 and args.format != "fmu":
-        raise InputError(f"--fmi {args.fmi}: only for --format fmu (SSP and OSP reference the FMI 2.0 FMUs)")
+    args.fmi = fmi
     main = {"ssp": f"{sc.name}.ssp", "fmu": f"{sc.name}.fmu"}.get(args.format, "OspSystemStructure.xml")
     if args.format == "fmu":  # checked before the folder exists: a refused container leaves nothing behind
         from orchestrator.cosim.exchange.container import check_container
@@ -312,15 +335,17 @@ def _export(args: argparse.Namespace, sc, out: Path) -> int:
 
         path = write_container(sc.system, out, name=sc.name, stop_time=sc.stop_time, fmi_version=args.fmi,
                                checked=args.checked)
-        print(f"wrote {path} (FMI {args.fmi}.0 container of {len(sc.system.instances)} FMUs, "
+        inside = sorted({str(md.fmiVersion) for md in args.checked.values()})
+        print(f"wrote {path} (FMI {args.fmi}.0 container of {len(sc.system.instances)} FMI {'/'.join(inside)} FMUs, "
               f"{sc.system.algorithm}, step {sc.system.step:g} s, {sc.stop_time:g} s; "
               f"fmpy.simulate_fmu('{path}', stop_time={sc.stop_time:g}))")
     elif args.format == "ssp":
         from orchestrator.cosim.exchange.ssp.writer import write_ssp
 
         path = write_ssp(sc.system, out, name=sc.name, stop_time=sc.stop_time)
-        print(f"wrote {path} (SystemStructure.ssd, the FMUs, the parameter set; {sc.stop_time:g} s; "
-              "libcosim: CosimExecution.from_ssp_file)")
+        print(f"wrote {path} (SystemStructure.ssd, the FMI {args.fmi}.0 FMUs, the parameter set; {sc.stop_time:g} s; "
+              + ("libcosim: CosimExecution.from_ssp_file)" if args.fmi == 2 else "suspension run FILE.ssp; libcosim "
+                 "loads no FMI 3 FMU)"))
     else:
         from orchestrator.cosim.exchange.osp import write_osp_structure
 
@@ -392,8 +417,11 @@ def add_commands(sub) -> None:
     p.add_argument("--format", choices=("ssp", "osp", "fmu"), default="ssp",
                    help="ssp (default), osp, or fmu: DIR/SCENARIO.fmu, one FMU holding the system (needs "
                         "'adaptive-suspension[container]')")
-    p.add_argument("--fmi", type=int, choices=(2, 3), default=2, help="--format fmu: FMI version of the "
-                                                                      "container's interface (default 2)")
+    p.add_argument("--fmi", type=int, choices=(2, 3), default=None,
+                   help="FMI version of what is exported: the SSP's FMUs (3: fmus/fmi3/), the container's interface "
+                        "and the FMUs it embeds; default $SUSPENSION_FMI, else 2. OSP: 2 only (libcosim)")
+    p.add_argument("--embed-fmi", type=int, choices=(2, 3), default=None,
+                   help="--format fmu: FMI version of the FMUs the container embeds, if not that of --fmi")
     p.add_argument("--algorithm", choices=("gauss-seidel", "jacobi"),
                    help="--format fmu: override the system's algorithm (the container steps as our master does)")
     p.add_argument("--out", help="output folder, default results/<format>")

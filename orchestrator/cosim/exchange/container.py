@@ -16,6 +16,11 @@ embedded FMUs from its ``resources/`` and steps them at the system's step. What 
   parameters ``transform_<instance>_<input>.k`` / ``.b``;
 * every output of every instance as a container output ``<instance>.<variable>``, the
   columns ``suspension run`` records (``plant.x_cw``, ``controller.q_fdyn``, ...);
+* every FMU of the system in its FMI version: FMI 2.0 (``fmus/``) or FMI 3.0 (``fmus/fmi3/``, with
+  ``--fmi 3``; ``--embed-fmi 2`` keeps the FMI 2 ones inside an FMI 3 container); the toolbox 2.0
+  embeds either (its ``container.txt`` names each FMU's version, its runtime maps the ``fmi2*`` or
+  ``fmi3*`` functions); an FMI 3 FMU's array parameters (the damper table, the gain vectors) stay
+  at their start values, not exposed, and a system that sets one is refused;
 * every parameter as a container parameter ``<instance>.<parameter>``, the scenario's
   values as start values (set on the embedded FMU before its initialisation, so the
   container runs the scenario as it is even in a host that sets nothing); inputs that
@@ -67,6 +72,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from orchestrator.cosim.fmi3 import array_size, is_element
 from orchestrator.cosim.system import Connection, InstanceSpec, System
 from orchestrator.cosim.system_check import check_system
 from orchestrator.cosim.values import coupling, fmi_value
@@ -120,6 +126,12 @@ def container_problems(system: System, mds: dict[str, Any]) -> list[str]:
         v = next((x for x in mds[inst].modelVariables if x.name == var), None)
         if v is None:
             continue  # check_system said so
+        if is_element(v) or array_size(v) is not None:
+            name = v.array.name if is_element(v) else v.name
+            problems.append(f"{src}: {inst}.{var}: sets the FMI 3 array {name} of {system.instances[inst].fmu.name}; "
+                            "the toolbox's start values are scalars, a container cannot set an array: export with "
+                            "--embed-fmi 2 (the FMI 2 FMUs, whose elements are scalars)")
+            continue
         try:
             value = fmi_value(v.type, value, f"{src}: {inst}.{var}")
         except InputError as exc:
@@ -295,7 +307,9 @@ def write_container(system: System, dest_dir: Path, name: str | None = None, sto
     stop_time : float, optional
         The DefaultExperiment's ``stopTime`` (s); its ``stepSize`` is ``system.step``.
     fmi_version : int
-        2 (default) or 3: the FMI version of the container's interface (the embedded FMUs stay FMI 2.0).
+        2 (default) or 3: the FMI version of the container's interface. The embedded FMUs are the system's,
+        FMI 2.0 or 3.0 (``fmus/fmi3/``: ``suspension export --fmi 3`` loads the system with them): the toolbox's
+        runtime drives each in its own version. An FMI 3 FMU's arrays stay at their start values (not exposed).
     checked : dict, optional
         What :func:`check_container` returned for these same arguments (the checks are not repeated).
 
@@ -360,6 +374,8 @@ def _assemble(FMUContainer, held: Inside, mds: dict[str, Any], embedded: dict[st
     for inst in system.order:
         fmu = embedded[inst]
         for v in mds[inst].modelVariables:
+            if is_element(v) or array_size(v) is not None or v.causality == "independent":
+                continue  # an FMI 3 array (and the FMI 2 names of its elements) stays at its start, inside
             exposed = f"{inst}.{v.name}"
             if v.causality == "output":
                 if inst not in held.transforms:  # a transformation's output is the link into its target

@@ -1,5 +1,6 @@
 """Parameter values bound in an SSD: ``ssd:ParameterBindings`` of the system or a component, their
-``ssv:ParameterSet`` from a ``.ssv`` file or inline, each value typed as its ``ssv:`` element says.
+``ssv:ParameterSet`` from a ``.ssv`` file or inline, each value typed as its ``ssv:`` element says; an
+SSP 2.0 array parameter (an ``ssc:Dimension`` beside its ``ssv:Real``) as a list of its values.
 """
 
 from __future__ import annotations
@@ -10,7 +11,7 @@ from typing import Any
 from xml.etree import ElementTree as ET
 
 from .archive import Source, parse_xml, resolve
-from .format import PARAMETER_SET_TYPE, SSD, SSV, VALUE_TYPES, local, q
+from .format import PARAMETER_SET_TYPE, SSC, SSD, SSV, VALUE_TYPES, local, q
 from .units import read_units
 
 
@@ -84,9 +85,36 @@ def _read_parameter_set(pset: ET.Element, where: str, src: Source, units: Mappin
             src.problems.append(f"{plabel}: needs exactly one value element (ssv:Real, ssv:Integer, ssv:Boolean or "
                                 f"ssv:String), has {len(typed)}")
             continue
-        value = _parse_value(typed[0], plabel, units, src.problems)
+        dims = param.findall(q(SSC, "Dimension"))
+        if dims:
+            value = _parse_array(typed[0], dims, plabel, src.problems)
+        else:
+            value = _parse_value(typed[0], plabel, units, src.problems)
         if value is not None and name:
             values.append(Value(name, value, plabel))
+    return values
+
+
+def _parse_array(el: ET.Element, dims: list[ET.Element], plabel: str, problems: list[str]) -> list[float] | None:
+    """An SSP 2.0 array parameter: an ``ssv:Real`` (or ``ssv:Float64``) whose ``value`` lists the elements,
+    space-separated, with one ``ssc:Dimension`` of fixed ``size``; None (and a problem) otherwise."""
+    kind = el.tag.rpartition("}")[2]
+    if kind not in ("Real", "Float64"):
+        problems.append(f"{plabel}: an array of ssv:{kind} is not supported (only ssv:Real or ssv:Float64 arrays)")
+        return None
+    if len(dims) != 1 or not (dims[0].get("size") or "").isdigit():
+        problems.append(f"{plabel}: an array parameter needs one ssc:Dimension with a fixed 'size' "
+                        f"({len(dims)} given)")
+        return None
+    size, text = int(dims[0].get("size")), el.get("value") or ""
+    try:
+        values = [float(x) for x in text.split()]
+    except ValueError:
+        problems.append(f"{plabel}: ssv:{kind} value {text!r} is not a list of numbers")
+        return None
+    if len(values) != size:
+        problems.append(f"{plabel}: ssv:{kind} holds {len(values)} values, its ssc:Dimension says {size}")
+        return None
     return values
 
 

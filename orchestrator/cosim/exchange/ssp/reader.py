@@ -158,7 +158,7 @@ def _read_connectors(conns: ET.Element | None, label: str, units: Mapping[str, A
             problems.append(f"{clabel}: no 'name' attribute")
         if kind not in KINDS:
             problems.append(f"{clabel}: kind {kind!r} is not one of {', '.join(KINDS)}")
-        types = [c for c in conn if c.tag.startswith(f"{{{SSC}}}")]
+        types = [c for c in conn if c.tag.startswith(f"{{{SSC}}}") and c.tag != q(SSC, "Dimension")]
         if not types:
             problems.append(f"{clabel}: no type element (ssc:Real, ssc:Integer, ssc:Boolean or ssc:String)")
         elif types[0].tag not in [q(SSC, t) for t in VALUE_TYPES]:

@@ -27,6 +27,17 @@ functions cannot be expressed and are refused. A connection whose units the mast
 applies the transformation, and other tools then do not convert twice. A connection with a
 transformation of its own (a controller's force turned into the actuator's voltage) is written
 the same way, and read back as such.
+
+The components may be FMI 3.0 FMUs (``suspension export SCENARIO --fmi 3``: the FMUs of
+``fmus/fmi3/``); their scalars bind as an FMI 2 FMU's do (``ssc:Real``/``ssv:Real`` for Float64,
+``Integer`` for Int32). SSP 1.0 cannot bind an element of an FMI 3 array, nor a whole one: a
+connector and a parameter name must each match one variable (``<ScalarVariable>``), and
+``ssv:Real`` holds one ``xs:double`` (SystemStructureParameterValues.xsd 1.0). SSP 2.0 binds a whole
+array: the parameter's values space-separated in row-major order with an ``ssc:Dimension`` of its
+size (``ssv:Parameter`` and ``ssd:Connector`` take ``ssc:Dimension`` elements, version ``2.0``, the
+same namespaces). So a system that sets an array parameter of an FMI 3 FMU (``controller.k_lqr``,
+or one element by its FMI 2 name ``controller.k_lqr_1``) is written as SSP 2.0 with the whole array
+(an element set: the FMU's start values with that element replaced); every other package stays SSP 1.0.
 """
 
 from __future__ import annotations
@@ -41,6 +52,7 @@ from typing import Any
 from urllib.parse import quote
 from xml.etree import ElementTree as ET
 
+from orchestrator.cosim.fmi3 import array_size, array_values, is_element
 from orchestrator.cosim.fmu_lookup import file_sha256
 from orchestrator.cosim.system import InstanceSpec, System
 from orchestrator.cosim.system_check import check_system
@@ -92,15 +104,41 @@ def write_ssp(system: System, dest_dir: Path, name: str | None = None, stop_time
     problems += _export_problems(system, mds, name, stop_time) if len(mds) == len(system.instances) else []
     if problems:
         raise InputError("\n".join(problems))
-    values = _values(system)
+    values = _bound_values(system, mds)
+    version = "2.0" if any(isinstance(v, list) for vs in values.values() for v in vs.values()) else "1.0"
     types = {inst: {v.name: v.type for v in md.modelVariables} for inst, md in mds.items()}
-    ssd = _ssd(system, mds, name, stop_time, values)
-    ssv = _parameter_set(name, {f"{i}.{var}": (types[i][var], v) for i, vs in values.items() for var, v in vs.items()})
+    ssd = _ssd(system, mds, name, stop_time, values, version)
+    ssv = _parameter_set(name, {f"{i}.{var}": (types[i][var], v) for i, vs in values.items() for var, v in vs.items()},
+                         version)
     members: dict[str, bytes | Path] = {SSD_FILE: _xml_bytes(ssd), f"resources/{name}.ssv": _xml_bytes(ssv)}
     members.update({f"resources/{inst.fmu.name}": inst.fmu for inst in system.instances.values()})  # names checked
     dest_dir = Path(dest_dir)
     dest_dir.mkdir(parents=True, exist_ok=True)
     return _write_zip(dest_dir / f"{name}.ssp", members)
+
+
+def _bound_values(system: System, mds: Mapping[str, Any]) -> dict[str, dict[str, Any]]:
+    """:func:`_values` as the package binds them: an FMI 3 array parameter set whole, or by one element's FMI 2
+    name (``k_lqr_1``), becomes the whole array's values (a list, in the order the master would set them: the
+    FMU's start values, then what the system gives); every other value as it is."""
+    out: dict[str, dict[str, Any]] = {}
+    for inst, vs in _values(system).items():
+        by_name = {v.name: v for v in mds[inst].modelVariables}
+        bound: dict[str, Any] = {}
+        for var, value in vs.items():
+            v = by_name[var]
+            if is_element(v):
+                array = bound.get(v.array.name)
+                if not isinstance(array, list):
+                    array = array_values(v.array.start, v.size, f"{inst}.{v.array.name}")
+                array[v.index] = float(value)
+                bound[v.array.name] = array
+            elif array_size(v) is not None:
+                bound[var] = array_values(value, array_size(v), f"{system.source}: {inst}.{var}")
+            else:
+                bound[var] = value
+        out[inst] = bound
+    return out
 
 
 def _export_problems(system: System, mds: Mapping[str, Any], name: str, stop_time: float | None) -> list[str]:
@@ -113,12 +151,16 @@ def _export_problems(system: System, mds: Mapping[str, Any], name: str, stop_tim
                                       and stop_time > 0):
         problems.append(f"{src}: stop time {stop_time!r} must be a positive number of seconds")
     for inst, vs in _values(system).items():
-        types = {v.name: v.type for v in mds[inst].modelVariables}
+        by_name = {v.name: v for v in mds[inst].modelVariables}
         for var, value in vs.items():
-            if var not in types:
+            if var not in by_name:
                 continue  # check_system reported it
+            size = None if is_element(by_name[var]) else array_size(by_name[var])
             try:
-                _value_text(types[var], value, f"{src}: {inst}.{var}")
+                if size is not None:  # a whole FMI 3 array
+                    array_values(value, size, f"{src}: {inst}.{var}")
+                else:
+                    _value_text(by_name[var].type, value, f"{src}: {inst}.{var}")
             except InputError as exc:
                 problems.append(str(exc))
     problems += _unit_table(system, mds)[1]
@@ -153,7 +195,10 @@ def _values(system: System) -> dict[str, dict[str, Any]]:
 
 
 def _value_text(fmi_type: str, value: Any, where: str = "value") -> str:
-    """``value`` as the text of an SSV ``value`` attribute; InputError where the master would refuse it."""
+    """``value`` as the text of an SSV ``value`` attribute (a list: an array's values, space-separated, SSP 2.0);
+    InputError where the master would refuse it."""
+    if isinstance(value, list):
+        return " ".join(xs_double(float(x)) for x in value)
     converted = fmi_value(fmi_type, value, where)
     if fmi_type == "Real":
         return xs_double(converted)
@@ -196,23 +241,26 @@ def _base_unit_attrs(base: Any) -> dict[str, str]:
 
 
 def _connector_variables(inst: InstanceSpec, md: Any) -> list[Any]:
-    """The variables an instance shows as connectors: inputs, outputs and the parameters set."""
-    return [v for v in md.modelVariables
-            if v.causality in ("input", "output") or (v.causality == "parameter" and v.name in inst.parameters)]
+    """The variables an instance shows as connectors: inputs, outputs and the parameters set (an FMI 3 array
+    whole, also where one of its elements is set)."""
+    arrays = {v.array.name for v in md.modelVariables if is_element(v) and v.name in inst.parameters}
+    return [v for v in md.modelVariables if not is_element(v) and (
+        v.causality in ("input", "output")
+        or (v.causality == "parameter" and (v.name in inst.parameters or v.name in arrays)))]
 
 
 def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | None,
-         values: Mapping[str, Mapping[str, Any]]) -> ET.Element:
+         values: Mapping[str, Mapping[str, Any]], version: str = "1.0") -> ET.Element:
     """The ``ssd:SystemStructureDescription`` element (schema order of children kept)."""
     root = ET.Element(q(SSD, "SystemStructureDescription"),
-                      {"name": name, "version": "1.0",
+                      {"name": name, "version": version,
                        "generationTool": "adaptive-suspension orchestrator.cosim.exchange.ssp"})
     sys_el = ET.SubElement(root, q(SSD, "System"), {"name": system.name})
     bindings = ET.SubElement(sys_el, q(SSD, "ParameterBindings"))  # before Elements: TElement's part first
     ET.SubElement(bindings, q(SSD, "ParameterBinding"), {"source": f"resources/{name}.ssv"})
     elements = ET.SubElement(sys_el, q(SSD, "Elements"))
     for inst, spec in system.instances.items():
-        elements.append(_component(spec, mds[inst], name, values[inst]))
+        elements.append(_component(spec, mds[inst], name, values[inst], version))
     if system.connections:
         conns = ET.SubElement(sys_el, q(SSD, "Connections"))
         conversions = coupling(system, mds)[2]
@@ -235,29 +283,36 @@ def _ssd(system: System, mds: Mapping[str, Any], name: str, stop_time: float | N
     return root
 
 
-def _component(spec: InstanceSpec, md: Any, set_name: str, values: Mapping[str, Any]) -> ET.Element:
-    """One ``ssd:Component``: connectors, and its values bound inline with bare names (for libcosim)."""
+def _component(spec: InstanceSpec, md: Any, set_name: str, values: Mapping[str, Any],
+               version: str = "1.0") -> ET.Element:
+    """One ``ssd:Component``: connectors (an array one with its ``ssc:Dimension``, SSP 2.0), and its values bound
+    inline with bare names (for libcosim)."""
     comp = ET.Element(q(SSD, "Component"), {"name": spec.name, "source": "resources/" + quote(spec.fmu.name),
                                              "type": FMU_TYPE, "implementation": "CoSimulation"})
     connectors = ET.SubElement(comp, q(SSD, "Connectors"))
     for v in _connector_variables(spec, md):
         conn = ET.SubElement(connectors, q(SSD, "Connector"), {"name": v.name, "kind": v.causality})
         ET.SubElement(conn, q(SSC, v.type), {"unit": v.unit} if v.unit and v.type == "Real" else {})
+        if array_size(v) is not None:
+            ET.SubElement(conn, q(SSC, "Dimension"), {"size": str(array_size(v))})
     if values:
         types = {v.name: v.type for v in md.modelVariables}
         binding = ET.SubElement(ET.SubElement(comp, q(SSD, "ParameterBindings")), q(SSD, "ParameterBinding"))
         inline = ET.SubElement(binding, q(SSD, "ParameterValues"))
-        inline.append(_parameter_set(set_name, {var: (types[var], value) for var, value in values.items()}))
+        inline.append(_parameter_set(set_name, {var: (types[var], value) for var, value in values.items()}, version))
     return comp
 
 
-def _parameter_set(name: str, values: Mapping[str, tuple[str, Any]]) -> ET.Element:
-    """An ``ssv:ParameterSet`` of ``{parameter name: (FMI type, value)}``."""
-    pset = ET.Element(q(SSV, "ParameterSet"), {"version": "1.0", "name": name})
+def _parameter_set(name: str, values: Mapping[str, tuple[str, Any]], version: str = "1.0") -> ET.Element:
+    """An ``ssv:ParameterSet`` of ``{parameter name: (FMI type, value)}``; a list value is an array parameter
+    (its values and an ``ssc:Dimension`` of its size: SSP 2.0)."""
+    pset = ET.Element(q(SSV, "ParameterSet"), {"version": version, "name": name})
     params = ET.SubElement(pset, q(SSV, "Parameters"))
     for pname, (fmi_type, value) in values.items():
         param = ET.SubElement(params, q(SSV, "Parameter"), {"name": pname})
         ET.SubElement(param, q(SSV, fmi_type), {"value": _value_text(fmi_type, value)})
+        if isinstance(value, list):
+            ET.SubElement(param, q(SSC, "Dimension"), {"size": str(len(value))})
     return pset
 
 
