@@ -100,6 +100,41 @@ def test_the_plugin_runs_under_xdist_with_two_workers(pytester):
     result.stdout.fnmatch_lines(["*2 workers*", "*cannot: F_dyn_rms = * N > max 10 N*"])
 
 
+@pytest.mark.slow
+def test_suspension_fmi_3_runs_the_checks_on_the_fmi3_fmus_against_a_reference_of_the_fmi2_ones(pytester,
+                                                                                                 monkeypatch):
+    """A golden reference recorded on the FMI 2 FMUs holds with tolerance 0 on the FMI 3 ones
+    (``--suspension-fmi 3``, in this process and on two xdist workers); the fixture's runs load ``fmus/fmi3/``
+    there and only there; ``SUSPENSION_FMI`` is as before once the session is done."""
+    pytest.importorskip("xdist")
+    monkeypatch.delenv("SUSPENSION_FMI", raising=False)
+    ref = {"file": "ref.csv", "signals": ["plant.x_cw", "plant.F_dyn", "controller.u_v"], "rtol": 0, "atol": 0}
+    _scenario(pytester, "golden", {**ADAPTIVE, "stop_time": 1.0, "reference": ref})
+    pytester.makepyfile(test_mine="""
+        from pathlib import Path
+
+        def test_the_fmus_are_the_fmi3_ones(cosim):
+            res = cosim.run("est-bump", stop_time=0.2)
+            assert {Path(f["file"]).parent.name for f in res.meta["fmus"].values()} == {"fmi3"}
+            assert len(res.meta["fmus"]) == 5
+    """)
+    _run(pytester, "--suspension-update-references", "golden.scenario.json").assert_outcomes(passed=1)
+    assert len(pd.read_csv(pytester.path / "ref.csv")) == 1001
+    three = _run(pytester, "--suspension-fmi", "3")
+    three.assert_outcomes(passed=2)
+    three.stdout.fnmatch_lines(["suspension: FMI 3.0 FMUs (fmus/fmi3/)"])
+    assert "SUSPENSION_FMI" not in os.environ
+    two = _run(pytester)  # the FMI 2 FMUs: the reference holds, the FMUs are not the FMI 3 ones
+    two.assert_outcomes(passed=1, failed=1)
+    assert "suspension: FMI 3.0" not in two.stdout.str()
+    workers = pytester.runpytest_subprocess("-n", "2", "-p", "no:cacheprovider", "--strict-markers",
+                                            "--suspension-fmi", "3")
+    workers.assert_outcomes(passed=2)
+    bad = _run(pytester, "--suspension-fmi", "4")
+    assert bad.ret == pytest.ExitCode.USAGE_ERROR
+    bad.stderr.fnmatch_lines(["*--suspension-fmi: invalid choice: '4' (choose from *2*3*)"])
+
+
 @pytest.mark.parametrize(("change", "field"), [
     ({"expect": {"F_dyn_rmss": {"max": 1}}}, "expect.F_dyn_rmss: unknown KPI 'F_dyn_rmss'; did you mean 'F_dyn_rms'?"),
     ({"expect": {"F_dyn_rms": {"maximum": 1}}}, "expect.F_dyn_rms.maximum: unknown key 'maximum'"),

@@ -17,6 +17,9 @@ Registered by installing the project (``[project.entry-points.pytest11] suspensi
   after its last one); the ``better_than`` scenarios likewise;
 * the option ``--suspension-update-references``: the reference items write their CSV files
   (atomically) instead of comparing, and the run ends with a list of what was written;
+* the option ``--suspension-fmi 3``: every system of the session loads the bundle's FMI 3.0 FMUs
+  (``fmus/fmi3/``), as ``SUSPENSION_FMI=3`` does (``--suspension-fmi 2`` the FMI 2 ones whatever the
+  variable says); the header names the version, and the variable is as before once pytest is done;
 * the marker ``suspension`` on every item collected from a scenario file (``-m suspension``,
   ``-m "not suspension"``).
 
@@ -34,6 +37,7 @@ runs is :mod:`orchestrator.checks.runner`'s.
 from __future__ import annotations
 
 import copy
+import os
 import sys
 from collections.abc import Iterator
 from pathlib import Path
@@ -49,25 +53,46 @@ if TYPE_CHECKING:
     from orchestrator.cosim.scenarios import Scenario
 
 _WORKSPACE = pytest.StashKey[Workspace]()
+#: ``SUSPENSION_FMI`` as it was before ``--suspension-fmi`` set it (None: unset), restored at unconfigure
+_FMI_BEFORE = pytest.StashKey["str | None"]()
 #: user property of a reference item that wrote its file (read back in the terminal summary)
 _UPDATED = "suspension_reference_updated"
 _SUFFIX = ".scenario.json"
 
 
 def pytest_addoption(parser: pytest.Parser) -> None:
-    """Add ``--suspension-update-references``."""
+    """Add ``--suspension-update-references`` and ``--suspension-fmi``."""
     group = parser.getgroup("suspension", "co-simulation checks of the adaptive-suspension bundle")
     group.addoption("--suspension-update-references", action="store_true", default=False,
                     dest="suspension_update_references",
                     help="write the golden reference CSV of every collected *.scenario.json with a 'reference' "
                          "from this run instead of comparing with it")
+    group.addoption("--suspension-fmi", choices=("2", "3"), default=None, dest="suspension_fmi",
+                    help="FMI version of the bundle's FMUs the checks load: 2 (fmus/) or 3 (fmus/fmi3/); "
+                         "default $SUSPENSION_FMI, else 2")
 
 
 def pytest_configure(config: pytest.Config) -> None:
-    """Register the ``suspension`` marker (``--strict-markers`` knows it) and this process's workspace."""
+    """Register the ``suspension`` marker (``--strict-markers`` knows it) and this process's workspace;
+    with ``--suspension-fmi``, set ``SUSPENSION_FMI`` for the session (xdist workers get the option too)."""
+    from orchestrator.cosim.fmu_lookup import FMI_ENV
+
     config.addinivalue_line("markers", "suspension: a co-simulation check collected from a *.scenario.json file")
     config.stash[_WORKSPACE] = Workspace(worker_id(config))
+    fmi = config.getoption("suspension_fmi", None)
+    if fmi is not None:
+        config.stash[_FMI_BEFORE] = os.environ.get(FMI_ENV)
+        os.environ[FMI_ENV] = fmi
     _OPEN_CONFIGS[0] += 1
+
+
+def pytest_report_header(config: pytest.Config) -> str | None:
+    """``suspension: FMI 3.0 FMUs (fmus/fmi3/)`` when the session loads the FMI 3 ones."""
+    from orchestrator.cosim.fmu_lookup import FMI_ENV
+
+    if os.environ.get(FMI_ENV, "").strip() in ("3", "3.0"):
+        return "suspension: FMI 3.0 FMUs (fmus/fmi3/)"
+    return None
 
 
 _SESSION_STATUS: list[int] = []
@@ -87,6 +112,14 @@ def pytest_unconfigure(config: pytest.Config) -> None:
     ws = config.stash.get(_WORKSPACE, None)
     if ws is not None:
         ws.cleanup()
+    if _FMI_BEFORE in config.stash:
+        from orchestrator.cosim.fmu_lookup import FMI_ENV
+
+        before = config.stash[_FMI_BEFORE]
+        if before is None:
+            os.environ.pop(FMI_ENV, None)
+        else:
+            os.environ[FMI_ENV] = before
     _OPEN_CONFIGS[0] -= 1
     workarounds = sys.modules.get("orchestrator.cosim.workarounds")  # imported by every co-simulation
     if (_OPEN_CONFIGS[0] > 0 or workarounds is None or not _SESSION_STATUS
