@@ -128,6 +128,7 @@ static const char *const RENAMES[][2] = {
     {"fmi2SerializedFMUstateSize", "fmi3SerializedFMUStateSize"}, {"fmi2SerializeFMUstate", "fmi3SerializeFMUState"},
     {"fmi2DeSerializeFMUstate", "fmi3DeserializeFMUState"}, {"fmuGUID", "instantiationToken"},
     {"fmuResourceLocation", "resourcePath"}, {"fmi2Discard", "fmi3Discard"}, {"fmi2Error", "fmi3Error"},
+    {"this FMU's guid", "this FMU's instantiationToken"},
 };
 
 static void fmi3_words(const char *msg, char *out, size_t cap)

@@ -268,9 +268,13 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"fmi2SetupExperiment: called in the {self._phase} phase (only after instantiation)")
             return
         try:
-            self._port.t_next = float(start_time)  # where the first step must start
+            start = float(start_time)
         except (TypeError, ValueError):
-            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a number")
+            start = math.nan
+        if not math.isfinite(start):  # NaN would let any first step through
+            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} s is not a finite number")
+            return
+        self._port.t_next = start  # where the first step must start
 
     def enter_initialization_mode(self):
         if self._phase != "instantiated":
@@ -357,6 +361,8 @@ class RigSlave(Fmi2Slave):
             return self.refuse(self._problem)
         if not math.isfinite(current_time):
             return self.refuse(f"fmi2DoStep at t = {current_time!r} s: the time is not a finite number")
+        if not (math.isfinite(step_size) and step_size > 0):  # before the time: a NaN step has no tolerance
+            return self.refuse(f"communication step {step_size!r} s is not a positive number")
         expected = self._port.t_next
         if not (math.isnan(expected) or abs(current_time - expected) <= STEP_RTOL * abs(step_size)
                 + 1e-14 * abs(current_time)):
@@ -365,8 +371,6 @@ class RigSlave(Fmi2Slave):
                                f"previous step ended (or the start time); a step that {how} is refused "
                                "(FMI currentCommunicationPoint)")
         if self._step_size is None:
-            if not (math.isfinite(step_size) and step_size > 0):
-                return self.refuse(f"communication step {step_size!r} s is not a positive number")
             dt = float(self.dt)
             k = round(step_size / dt)
             if k < 1 or not abs(k * dt - step_size) <= STEP_RTOL * step_size:

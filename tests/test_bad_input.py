@@ -569,6 +569,33 @@ def test_a_refused_time_names_the_expected_time(cls_path):
         s.log_queue[-1].msg)
 
 
+def test_a_start_time_or_a_step_that_is_not_a_number_is_refused_as_what_it_is():
+    """A NaN start time would let any first step through, a NaN step matches no expected time: each is refused
+    for itself (not as a time that skips ahead); a right step after a refused one runs on. (A refused set-up is
+    the next doStep's Discard under pythonfmu's binary, as here: the FMI 3 face answers it at that call.)"""
+    from plant_fmu.slaves.quarter_car_plant import QuarterCarPlant
+
+    for bad in (float("nan"), float("inf"), "soon"):
+        s = QuarterCarPlant(instance_name="x")
+        s.setup_experiment(bad)
+        said = f"x: fmi2SetupExperiment: start time {bad!r} s is not a finite number"
+        assert s.log_queue[-1].msg == said
+        s.enter_initialization_mode()
+        s.exit_initialization_mode()
+        assert s.do_step(0.0, 1e-3) is False and s.log_queue[-1].msg == said
+    s = QuarterCarPlant(instance_name="x")
+    s.setup_experiment(0.5)
+    s.enter_initialization_mode()
+    s.exit_initialization_mode()
+    assert s.do_step(0.0, 1e-3) is False and "expected t = 0.5 s" in s.log_queue[-1].msg
+    for h in (float("nan"), 0.0, -1e-3, float("inf")):
+        assert s.do_step(0.5, h) is False
+        assert s.log_queue[-1].msg == f"x: communication step {h!r} s is not a positive number"
+    assert s.do_step(0.5, 1e-3) is True and s.do_step(0.501, float("nan")) is False
+    assert "communication step nan s is not a positive number" in s.log_queue[-1].msg
+    assert s.do_step(0.501, 1e-3) is True
+
+
 # --- 7. writing commands, sample times, reference files, sweep folders, SSP archives, signals ----
 
 @pytest.mark.parametrize(("args", "main_file"), [
@@ -1230,6 +1257,99 @@ def test_fmi3_a_step_that_is_not_a_whole_multiple_of_1_ms_is_refused_and_a_right
     t = lib.float64([0.0])
     assert lib.call("fmi3GetFloat64", lib.inst(inst), lib.vrs([vrs["time"]]), 1, t, 1) == 0 and t[0] == 1e-3
     lib.call("fmi3FreeInstance", lib.inst(inst))
+
+
+def test_fmi3_a_wrong_instantiation_token_is_refused_naming_both_and_the_right_one_still_serves(plant3):
+    """NULL, empty, another case, another FMU's token (the controller's), the token with a space: each is
+    fmi3InstantiateCoSimulation's NULL with both tokens named in FMI 3 words; the right one instantiates after."""
+    import xml.etree.ElementTree as ET
+
+    lib, token, _ = plant3
+    other = ET.fromstring(zipfile.ZipFile(FMUS / "fmi3" / "AdaptiveSuspensionController.fmu")
+                          .read("modelDescription.xml")).get("instantiationToken")
+    assert other != token
+    f = lib.lib.fmi3InstantiateCoSimulation
+    resources = (str(lib.folder / "resources") + "/").encode()
+    assert f(b"null", None, resources, False, False, False, False, None, 0, None, lib._log, None) is None
+    said = lib.errors()
+    assert f"instantiationToken '(NULL)' is not this FMU's instantiationToken {token}" in said and "guid" not in said
+    for wrong in ("", token.upper(), other, token + " ", "{" + token + "}"):
+        assert lib.instantiate(wrong) is None
+        said = lib.errors()
+        assert f"fmi3InstantiateCoSimulation: instantiationToken '{wrong}' is not this FMU's instantiationToken " \
+               f"{token} (a modelDescription.xml of another build?)" in said, said
+        assert "fmi2" not in said and "guid" not in said
+    inst = _started3(lib, token)
+    assert lib.do_step(inst, 0.0, 1e-3) == (0, False, False, False, 1e-3)
+    lib.call("fmi3FreeInstance", lib.inst(inst))
+
+
+@pytest.mark.parametrize(("first", "said"), [
+    (1.5e-3, "communication step 0.0015 s is not a whole multiple of the model step dt = 0.001 s"),
+    (0.5e-3, "communication step 0.0005 s is not a whole multiple of the model step dt = 0.001 s"),
+    (float("nan"), "communication step nan s is not a positive number"),
+    (0.0, "communication step 0.0 s is not a positive number"),
+    (-1e-3, "communication step -0.001 s is not a positive number"),
+    (float("inf"), "communication step inf s is not a positive number"),
+])
+def test_fmi3_do_step_refuses_a_step_it_cannot_take_with_terminate_and_the_last_time(plant3, first, said):
+    """The first step: fmi3Discard, terminateSimulation true, lastSuccessfulTime 0, the reason at that call; a
+    right step (2 ms: two model steps) goes on; later a step of another size, or not a number, is refused the
+    same way with lastSuccessfulTime where the last step ended, and the instance goes on at its own step."""
+    lib, token, _ = plant3
+    inst = _started3(lib, token)
+    assert lib.do_step(inst, 0.0, first) == (2, False, True, False, 0.0)
+    assert said in lib.errors()
+    assert lib.do_step(inst, 0.0, 2e-3) == (0, False, False, False, 2e-3)
+    for later, why in ((1e-3, "communication step changed from 0.002 s to 0.001 s at t = 0.002 s"),
+                       (float("nan"), "communication step nan s is not a positive number"),
+                       (2e-3 * (1 + 1e-6), "communication step changed from 0.002 s to 0.002000002 s")):
+        assert lib.do_step(inst, 2e-3, later) == (2, False, True, False, 2e-3)
+        assert why in lib.errors()
+    assert lib.do_step(inst, 0.0, 2e-3) == (2, False, True, False, 2e-3)  # back to 0: refused
+    assert "a step that goes back is refused" in lib.errors()
+    assert lib.do_step(inst, 2e-3, 2e-3) == (0, False, False, False, 4e-3)
+    lib.call("fmi3FreeInstance", lib.inst(inst))
+
+
+def test_fmi3_a_start_time_or_a_parameter_that_is_not_a_number_is_refused_and_a_right_one_runs(plant3):
+    """fmi3EnterInitializationMode with a NaN (or infinite) startTime: fmi3Error at that call, the instance stays
+    instantiated and takes a right start time after; a NaN start value of a parameter (m_c, set before
+    initialisation): fmi3Error at fmi3ExitInitializationMode naming it, every step refused, fmi3Reset then a
+    right value runs."""
+    lib, token, vrs = plant3
+    inst = lib.instantiate(token)
+    i = lib.inst(inst)
+    for bad in (float("nan"), float("inf")):
+        assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, bad, False, 0.0) == 3
+        assert f"fmi3EnterInitializationMode: start time {bad!r} s is not a finite number" in lib.errors()
+    assert lib.call("fmi3ExitInitializationMode", i) == 3  # still instantiated: nothing was entered
+    assert "called in the instantiated phase" in lib.errors()
+    assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, 0.25, False, 0.0) == 0
+    assert lib.call("fmi3ExitInitializationMode", i) == 0
+    assert lib.do_step(inst, 0.0, 1e-3) == (2, False, True, False, 0.25)
+    assert "expected t = 0.25 s" in lib.errors()
+    assert lib.do_step(inst, 0.25, 1e-3) == (0, False, False, False, 0.251)
+    lib.call("fmi3FreeInstance", i)
+
+    inst = lib.instantiate(token)
+    i = lib.inst(inst)
+    m_c = lib.vrs([vrs["m_c"]])
+    for bad in (float("nan"), float("inf")):
+        assert lib.call("fmi3SetFloat64", i, m_c, 1, lib.float64([bad]), 1) == 0  # a start value, checked at exit
+        assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, 0.0, False, 0.0) == 0
+        assert lib.call("fmi3ExitInitializationMode", i) == 3
+        assert f"invalid parameter: m_c = {bad!r} is not a finite number" in lib.errors()
+        assert lib.do_step(inst, 0.0, 1e-3) == (2, False, True, False, 0.0)
+        assert f"m_c = {bad!r} is not a finite number" in lib.errors()
+        assert lib.call("fmi3Reset", i) == 0
+    assert lib.call("fmi3SetFloat64", i, m_c, 1, lib.float64([400.0]), 1) == 0
+    assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, 0.0, False, 0.0) == 0
+    assert lib.call("fmi3ExitInitializationMode", i) == 0, lib.errors()
+    assert lib.do_step(inst, 0.0, 1e-3) == (0, False, False, False, 1e-3)
+    out = lib.float64([0.0])
+    assert lib.call("fmi3GetFloat64", i, m_c, 1, out, 1) == 0 and out[0] == 400.0
+    lib.call("fmi3FreeInstance", i)
 
 
 def test_fmi3_unsupported_calls_dependencies_and_fmu_state(plant3):
