@@ -251,7 +251,7 @@ def _fmt(value: Any) -> str:
 
 def _variables(xml) -> list[dict[str, str]]:
     """Every variable of a model description (an Element: pythonfmu's FMI 2 one, or the FMI 3 one of
-    :func:`orchestrator.fmubuild.fmi3.model_description`), in its order: FMI 2's ScalarVariables, FMI 3's
+    :func:`orchestrator.fmubuild.fmi3_description.model_description`), in its order: FMI 2's ScalarVariables, FMI 3's
     typed variables with their dimensions (``11`` for an array of 11, empty for a scalar)."""
     out = []
     if str(xml.get("fmiVersion", "")).startswith("3"):
@@ -484,8 +484,9 @@ def _fmi3_options(xml) -> dict[str, str]:
 
 def generate(module_name: str, class_name: str, sources: str, fmi: int = 2) -> dict[str, bytes]:
     """The documentation files of one FMU of FMI version ``fmi`` (2 or 3), by path inside the FMU (runs in the
-    generating interpreter). The FMI 3 page lists the FMI 3 variables (:func:`orchestrator.fmubuild.fmi3.
-    model_description`); the plot and the icon are the FMI 2 FMU's, and :data:`EXTERNAL_DEPENDENCIES` is added."""
+    generating interpreter). The FMI 3 page lists the FMI 3 variables
+    (:func:`orchestrator.fmubuild.fmi3_description.model_description`); the plot and the icon are the FMI 2
+    FMU's, and :data:`EXTERNAL_DEPENDENCIES` is added."""
     import importlib
     from xml.etree.ElementTree import fromstring
 
@@ -495,7 +496,7 @@ def generate(module_name: str, class_name: str, sources: str, fmi: int = 2) -> d
     module = importlib.import_module(module_name)
     cls = getattr(module, class_name)
     if fmi == 3:
-        from orchestrator.fmubuild.fmi3 import model_description
+        from orchestrator.fmubuild.fmi3_description import model_description
 
         xml = fromstring(model_description(cls, "", ""))
         options: Mapping[str, Any] = _fmi3_options(xml)
