@@ -1147,7 +1147,7 @@ def plant3(tmp_path_factory):
     with zipfile.ZipFile(FMUS / "fmi3" / "QuarterCarPlant.fmu") as z:
         z.extractall(folder)
     md = ET.parse(folder / "modelDescription.xml").getroot()
-    token = md.get("instantiationToken")
+    token = md.get("instantiationToken")  # the FMU as it comes: nothing in it rewritten
     vrs = {v.get("name"): int(v.get("valueReference")) for v in md.find("ModelVariables")}
     return Fmi3Library(folder, "QuarterCarPlant"), token, vrs
 

@@ -55,14 +55,16 @@ def _md(path: Path) -> ET.Element:
 
 @pytest.fixture(scope="module")
 def unzipped3(tmp_path_factory):
-    """Every FMI 3 FMU extracted once: model -> (folder, instantiationToken)."""
+    """Every FMI 3 FMU extracted once, as it comes (nothing in it rewritten): model -> (folder,
+    instantiationToken)."""
     base = tmp_path_factory.mktemp("fmi3")
     out = {}
     for model in MODELS:
         folder = base / model
         with zipfile.ZipFile(FMUS3 / f"{model}.fmu") as z:
             z.extractall(folder)
-        out[model] = (folder, _md(FMUS3 / f"{model}.fmu").get("instantiationToken"))
+        token = _md(FMUS3 / f"{model}.fmu").get("instantiationToken")
+        out[model] = (folder, token)
     return out
 
 
