@@ -234,7 +234,7 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a number")
             return
         if not math.isfinite(start):  # every step would be refused as not starting where expected
-            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a finite number; the call is "
+            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} s is not a finite number; the call is "
                          "ignored (the first step may start at any time)")
             return
         if stop_time is not None and not (isinstance(stop_time, (int, float)) and stop_time >= start):
@@ -339,8 +339,6 @@ class RigSlave(Fmi2Slave):
                                f"previous step ended (or the start time); a step that {how} is refused "
                                "(FMI currentCommunicationPoint)")
         if self._step_size is None:
-            if not (math.isfinite(step_size) and step_size > 0):
-                return self.refuse(f"communication step {step_size!r} s is not a positive number")
             dt = float(self.dt)
             k = round(step_size / dt)
             if k < 1 or not abs(k * dt - step_size) <= STEP_RTOL * step_size:

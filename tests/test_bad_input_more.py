@@ -305,7 +305,7 @@ def test_a_start_time_that_is_not_finite_is_refused(cls):
     for bad in (math.nan, math.inf, -math.inf):
         s = cls(instance_name="probe")
         s.setup_experiment(bad)
-        assert f"fmi2SetupExperiment: start time {bad!r} is not a finite number" in _last(s)
+        assert f"fmi2SetupExperiment: start time {bad!r} s is not a finite number" in _last(s)
         assert s._port.t_next != s._port.t_next  # not taken: the first step may start anywhere (NaN)
     s = cls(instance_name="probe")
     s.setup_experiment(0.0, stop_time=math.nan)
@@ -320,13 +320,13 @@ def test_every_fmu_answers_a_start_time_of_nan_with_an_error_in_fmi2_and_fmi3(tm
         assert dll.fmi2SetupExperiment(c, 0, 0.0, bad, 0, 0.0) == 3
     assert dll.fmi2SetupExperiment(c, 0, 0.0, 0.0, 0, 0.0) == 0  # then a good one is taken
     inst.freeInstance()
-    assert "fmi2SetupExperiment: start time nan is not a finite number" in capfd.readouterr().out
+    assert "fmi2SetupExperiment: start time nan s is not a finite number" in capfd.readouterr().out
     lib, token = _fmi3(model, tmp_path / "x3")
     i = lib.instantiate(token)
     assert i, lib.errors()
     for bad in (math.nan, math.inf):
         assert lib.call("fmi3EnterInitializationMode", lib.inst(i), False, 0.0, bad, False, 0.0) == 3
-        assert f"fmi3EnterInitializationMode: start time {bad!r} is not a finite number" in lib.errors()
+        assert f"fmi3EnterInitializationMode: start time {bad!r} s is not a finite number" in lib.errors()
     lib.call("fmi3FreeInstance", lib.inst(i))
 
 
