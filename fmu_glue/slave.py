@@ -234,8 +234,7 @@ class RigSlave(Fmi2Slave):
             self.invalid(f"fmi2SetupExperiment: start time {start_time!r} is not a number")
             return
         if not math.isfinite(start):  # every step would be refused as not starting where expected
-            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} s is not a finite number; the call is "
-                         "ignored (the first step may start at any time)")
+            self.invalid(f"fmi2SetupExperiment: start time {start_time!r} s is not a finite number")
             return
         if stop_time is not None and not (isinstance(stop_time, (int, float)) and stop_time >= start):
             self.invalid(f"fmi2SetupExperiment: stop time {stop_time!r} is not a number >= the start time "

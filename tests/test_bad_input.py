@@ -578,7 +578,8 @@ def test_a_start_time_or_a_step_that_is_not_a_number_is_refused_as_what_it_is():
     for bad in (float("nan"), float("inf"), "soon"):
         s = QuarterCarPlant(instance_name="x")
         s.setup_experiment(bad)
-        said = f"x: fmi2SetupExperiment: start time {bad!r} s is not a finite number"
+        said = (f"x: fmi2SetupExperiment: start time {bad!r} s is not a finite number" if isinstance(bad, float)
+                else f"x: fmi2SetupExperiment: start time {bad!r} is not a number")
         assert s.log_queue[-1].msg == said
         s.enter_initialization_mode()
         s.exit_initialization_mode()
@@ -1292,21 +1293,22 @@ def test_fmi3_a_wrong_instantiation_token_is_refused_naming_both_and_the_right_o
     (-1e-3, "communication step -0.001 s is not a positive number"),
     (float("inf"), "communication step inf s is not a positive number"),
 ])
-def test_fmi3_do_step_refuses_a_step_it_cannot_take_with_terminate_and_the_last_time(plant3, first, said):
-    """The first step: fmi3Discard, terminateSimulation true, lastSuccessfulTime 0, the reason at that call; a
-    right step (2 ms: two model steps) goes on; later a step of another size, or not a number, is refused the
-    same way with lastSuccessfulTime where the last step ended, and the instance goes on at its own step."""
+def test_fmi3_do_step_refuses_a_step_it_cannot_take_with_an_error_and_the_last_time(plant3, first, said):
+    """The first step: fmi3Error (a Discard is called again for ever by fmpy and fmusim), lastSuccessfulTime 0,
+    the reason at that call; a right step (2 ms: two model steps) goes on; later a step of another size, or
+    not a number, is refused the same way with lastSuccessfulTime where the last step ended, and the instance
+    goes on at its own step."""
     lib, token, _ = plant3
     inst = _started3(lib, token)
-    assert lib.do_step(inst, 0.0, first) == (2, False, True, False, 0.0)
+    assert lib.do_step(inst, 0.0, first) == (3, False, False, False, 0.0)
     assert said in lib.errors()
     assert lib.do_step(inst, 0.0, 2e-3) == (0, False, False, False, 2e-3)
     for later, why in ((1e-3, "communication step changed from 0.002 s to 0.001 s at t = 0.002 s"),
                        (float("nan"), "communication step nan s is not a positive number"),
                        (2e-3 * (1 + 1e-6), "communication step changed from 0.002 s to 0.002000002 s")):
-        assert lib.do_step(inst, 2e-3, later) == (2, False, True, False, 2e-3)
+        assert lib.do_step(inst, 2e-3, later) == (3, False, False, False, 2e-3)
         assert why in lib.errors()
-    assert lib.do_step(inst, 0.0, 2e-3) == (2, False, True, False, 2e-3)  # back to 0: refused
+    assert lib.do_step(inst, 0.0, 2e-3) == (3, False, False, False, 2e-3)  # back to 0: refused
     assert "a step that goes back is refused" in lib.errors()
     assert lib.do_step(inst, 2e-3, 2e-3) == (0, False, False, False, 4e-3)
     lib.call("fmi3FreeInstance", lib.inst(inst))
@@ -1327,7 +1329,7 @@ def test_fmi3_a_start_time_or_a_parameter_that_is_not_a_number_is_refused_and_a_
     assert "called in the instantiated phase" in lib.errors()
     assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, 0.25, False, 0.0) == 0
     assert lib.call("fmi3ExitInitializationMode", i) == 0
-    assert lib.do_step(inst, 0.0, 1e-3) == (2, False, True, False, 0.25)
+    assert lib.do_step(inst, 0.0, 1e-3) == (3, False, False, False, 0.25)
     assert "expected t = 0.25 s" in lib.errors()
     assert lib.do_step(inst, 0.25, 1e-3) == (0, False, False, False, 0.251)
     lib.call("fmi3FreeInstance", i)
@@ -1340,7 +1342,7 @@ def test_fmi3_a_start_time_or_a_parameter_that_is_not_a_number_is_refused_and_a_
         assert lib.call("fmi3EnterInitializationMode", i, False, 0.0, 0.0, False, 0.0) == 0
         assert lib.call("fmi3ExitInitializationMode", i) == 3
         assert f"invalid parameter: m_c = {bad!r} is not a finite number" in lib.errors()
-        assert lib.do_step(inst, 0.0, 1e-3) == (2, False, True, False, 0.0)
+        assert lib.do_step(inst, 0.0, 1e-3) == (3, False, False, False, 0.0)
         assert f"m_c = {bad!r} is not a finite number" in lib.errors()
         assert lib.call("fmi3Reset", i) == 0
     assert lib.call("fmi3SetFloat64", i, m_c, 1, lib.float64([400.0]), 1) == 0
