@@ -591,7 +591,7 @@ def test_a_start_time_or_a_step_that_is_not_a_number_is_refused_as_what_it_is():
     assert s.do_step(0.0, 1e-3) is False and "expected t = 0.5 s" in s.log_queue[-1].msg
     for h in (float("nan"), 0.0, -1e-3, float("inf")):
         assert s.do_step(0.5, h) is False
-        assert s.log_queue[-1].msg == f"x: communication step {h!r} s is not a positive number"
+        assert s.log_queue[-1].msg == f"x: fmi2DoStep at t = 0.5 s: communication step {h!r} s is not a positive number"
     assert s.do_step(0.5, 1e-3) is True and s.do_step(0.501, float("nan")) is False
     assert "communication step nan s is not a positive number" in s.log_queue[-1].msg
     assert s.do_step(0.501, 1e-3) is True
