@@ -652,7 +652,9 @@ FMI3_EXPORT fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     *eventHandlingNeeded = false;
     *earlyReturn = false;
     *terminateSimulation = st == fmi3Discard;
-    *lastSuccessfulTime = face_time(f);
+    /* a step done ends where the port now expects the next one, current + step as the slave adds them
+     * (the same double): asked of the port only after a refused step, where it is the last step's end */
+    *lastSuccessfulTime = st <= fmi3Warning ? currentCommunicationPoint + communicationStepSize : face_time(f);
     return st;
 }
 
