@@ -227,9 +227,9 @@ def _stdlib_only() -> bool:
     return all(not zipfile.ZipFile(FMUS / f"{m}.fmu").read(f"resources/{REQUIRES}").split() for m in MODELS)
 
 
-@pytest.fixture(scope="module")
-def self_contained(tmp_path_factory):
-    """``suspension fmus --copy DIR --self-contained``: the five FMUs, each carrying this interpreter."""
+def _copied_self_contained(tmp_path_factory, fmi: int) -> Path:
+    """``suspension fmus [--fmi 3] --copy DIR --self-contained``: the five FMUs of that FMI version, each
+    carrying this interpreter (skipped where this interpreter cannot be carried)."""
     from orchestrator.fmubuild.selfcontained import self_contained_problem
 
     problem = self_contained_problem()
@@ -237,13 +237,20 @@ def self_contained(tmp_path_factory):
         pytest.skip(problem)
     if not _stdlib_only():
         pytest.skip("the FMUs still import numpy: a self-contained FMU carries the standard library only")
-    out = tmp_path_factory.mktemp("self-contained")
-    env = {k: v for k, v in os.environ.items() if k != "SUSPENSION_FMU_DIR"}
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "--copy", str(out), "--self-contained"],
-                          capture_output=True, text=True, timeout=1800, env=env, cwd=ROOT)
+    out = tmp_path_factory.mktemp(f"self-contained{fmi}")
+    env = {k: v for k, v in os.environ.items() if k not in ("SUSPENSION_FMU_DIR", "SUSPENSION_FMI")}
+    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "--fmi", str(fmi), "--copy", str(out),
+                           "--self-contained"], capture_output=True, text=True, timeout=1800, env=env, cwd=ROOT)
     assert proc.returncode == 0, proc.stderr[-3000:]
     assert "copied 5 FMUs" in proc.stdout and "each carrying its Python" in proc.stdout
+    assert ("/fmi3/" in proc.stdout) == (fmi == 3)  # the FMUs of that version were listed and copied
     return out
+
+
+@pytest.fixture(scope="module")
+def self_contained(tmp_path_factory):
+    """The five FMI 2 FMUs, each carrying this interpreter."""
+    return _copied_self_contained(tmp_path_factory, 2)
 
 
 def test_a_self_contained_fmu_carries_its_interpreter_and_nothing_of_the_build_machine(self_contained):
@@ -417,22 +424,8 @@ def test_in_a_python_host_a_self_contained_fmu_runs_on_the_hosts_interpreter(sel
 
 @pytest.fixture(scope="module")
 def self_contained3(tmp_path_factory):
-    """``suspension fmus --fmi 3 --copy DIR --self-contained``: the five FMI 3 FMUs, each carrying this interpreter."""
-    from orchestrator.fmubuild.selfcontained import self_contained_problem
-
-    problem = self_contained_problem()
-    if problem:
-        pytest.skip(problem)
-    if not _stdlib_only():
-        pytest.skip("the FMUs still import numpy: a self-contained FMU carries the standard library only")
-    out = tmp_path_factory.mktemp("self-contained3")
-    env = {k: v for k, v in os.environ.items() if k not in ("SUSPENSION_FMU_DIR", "SUSPENSION_FMI")}
-    proc = subprocess.run([sys.executable, "-m", "orchestrator.cli", "fmus", "--fmi", "3", "--copy", str(out),
-                           "--self-contained"], capture_output=True, text=True, timeout=1800, env=env, cwd=ROOT)
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    assert "copied 5 FMUs" in proc.stdout and "each carrying its Python" in proc.stdout
-    assert "/fmi3/" in proc.stdout  # the FMI 3 build was listed and copied
-    return out
+    """The five FMI 3 FMUs, each carrying this interpreter."""
+    return _copied_self_contained(tmp_path_factory, 3)
 
 
 def test_a_self_contained_fmi3_fmu_carries_its_interpreter_and_says_it_needs_only_the_c_library(self_contained3):
