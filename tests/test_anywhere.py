@@ -227,6 +227,22 @@ def _stdlib_only() -> bool:
     return all(not zipfile.ZipFile(FMUS / f"{m}.fmu").read(f"resources/{REQUIRES}").split() for m in MODELS)
 
 
+def _hiding_env(tmp_path: Path) -> dict[str, str]:
+    """The environment of ``HIDE_AND_RUN``: every Python installation of this machine, files and folders, to
+    be covered by an empty file or folder in a mount namespace of its own (skipped without root and
+    ``unshare --mount``)."""
+    if os.geteuid() != 0 or shutil.which("unshare") is None or \
+            subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
+        pytest.skip("needs root and unshare --mount (a mount namespace) to hide the machine's Pythons")
+    files, folders = _pythons_of_this_machine()
+    assert files and folders
+    empty_file, empty_dir = tmp_path / "empty", tmp_path / "empty-dir"
+    empty_file.write_bytes(b"")
+    empty_dir.mkdir()
+    return {**BARE, "HIDE_FILES": " ".join(files), "HIDE_DIRS": " ".join(folders), "EMPTY_FILE": str(empty_file),
+            "EMPTY_DIR": str(empty_dir)}
+
+
 def _copied_self_contained(tmp_path_factory, fmi: int) -> Path:
     """``suspension fmus [--fmi 3] --copy DIR --self-contained``: the five FMUs of that FMI version, each
     carrying this interpreter (skipped where this interpreter cannot be carried)."""
@@ -321,18 +337,9 @@ def test_with_every_python_hidden_each_self_contained_fmu_runs_60_s_in_three_c_h
     machine (and a check shows that no python3 runs there), the C host, the FMI Compliance Checker
     and fmusim run the self-contained FMU for 60 s; its numbers are those of the ordinary FMU in
     fmpy (the C host's bit for bit, the other two's to their 16 printed digits)."""
-    if os.geteuid() != 0 or shutil.which("unshare") is None or \
-            subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
-        pytest.skip("needs root and unshare --mount (a mount namespace) to hide the machine's Pythons")
     checker, fmusim = _tool(CHECKER), _tool(FMUSIM)
     build, host = foreign
-    files, folders = _pythons_of_this_machine()
-    assert files and folders
-    empty_file, empty_dir = tmp_path / "empty", tmp_path / "empty-dir"
-    empty_file.write_bytes(b"")
-    empty_dir.mkdir()
-    env = {**BARE, "HIDE_FILES": " ".join(files), "HIDE_DIRS": " ".join(folders), "EMPTY_FILE": str(empty_file),
-           "EMPTY_DIR": str(empty_dir)}
+    env = _hiding_env(tmp_path)
     fmu = self_contained / f"{model}.fmu"
     folder, md = _extract(fmu, tmp_path / "sc")
     ordinary, _ = _extract(FMUS / f"{model}.fmu", tmp_path / "ordinary")
@@ -497,17 +504,8 @@ def test_with_every_python_hidden_fmusim_runs_each_self_contained_fmi3_fmu_as_fm
     """The namespace of the FMI 2 test, every Python of the machine hidden: fmusim (a C host, FMI 3) runs the
     self-contained FMI 3 FMU for 60 s at 1 ms; every output at every step is that of the ordinary FMI 3 FMU in
     fmpy, to the 16 digits fmusim prints."""
-    if os.geteuid() != 0 or shutil.which("unshare") is None or \
-            subprocess.run(["unshare", "--mount", "true"], capture_output=True).returncode != 0:
-        pytest.skip("needs root and unshare --mount (a mount namespace) to hide the machine's Pythons")
     fmusim = _tool(FMUSIM)
-    files, folders = _pythons_of_this_machine()
-    assert files and folders
-    empty_file, empty_dir = tmp_path / "empty", tmp_path / "empty-dir"
-    empty_file.write_bytes(b"")
-    empty_dir.mkdir()
-    env = {**BARE, "HIDE_FILES": " ".join(files), "HIDE_DIRS": " ".join(folders), "EMPTY_FILE": str(empty_file),
-           "EMPTY_DIR": str(empty_dir)}
+    env = _hiding_env(tmp_path)
     fmu = self_contained3 / f"{model}.fmu"
     proc = subprocess.run(["unshare", "--mount", "sh", "-c", HIDE_AND_RUN, "hide", str(fmusim), "--interface-type",
                            "cs", "--stop-time", "60", "--output-interval", "1e-3", "--output-file",
