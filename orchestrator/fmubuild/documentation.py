@@ -448,27 +448,10 @@ def plot_run(model: str, run: Mapping[str, Any]) -> bytes:
 
 def plot_icon(model: str, n_in: int, n_out: int) -> bytes:
     """``model.png``: a block with the model's name, its inputs left and its outputs right."""
-    import matplotlib
+    from orchestrator.report.icon import block_icon
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(1.6, 1.6), dpi=100)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.set_xlim(0, 1)
-    ax.set_ylim(0, 1)
-    ax.axis("off")
-    ax.add_patch(plt.Rectangle((0.18, 0.12), 0.64, 0.76, fc="#e8eef7", ec="#2b4c7e", lw=2))
-    for side, n in ((0.18, n_in), (0.82, n_out)):
-        for k in range(n):
-            y = 0.12 + 0.76 * (k + 1) / (n + 1)
-            x0 = side - 0.14 if side < 0.5 else side
-            ax.plot([x0, x0 + 0.14], [y, y], color="#2b4c7e", lw=1)
     words = "".join(f" {c}" if c.isupper() else c for c in model).split()
-    ax.text(0.5, 0.5, "\n".join(words), ha="center", va="center", fontsize=8, color="#1a2f4f")
-    data = _png(fig, _digest("icon", model, n_in, n_out))
-    plt.close(fig)
-    return data
+    return block_icon(words, n_in, n_out, fontsize=8, comment=_digest("icon", model, n_in, n_out))
 
 
 # --- build and check ---------------------------------------------------------------------

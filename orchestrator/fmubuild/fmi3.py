@@ -25,7 +25,6 @@ from __future__ import annotations
 import hashlib
 import importlib
 import shutil
-import subprocess
 import sys
 import tempfile
 import zipfile
@@ -34,7 +33,7 @@ from xml.etree.ElementTree import fromstring
 
 from .documentation import EXTERNAL_DEPENDENCIES, INDEX, ZIP_TIME, documentation_files, external_dependencies
 from .fmi3_description import model_description
-from .runtime import RECORD, RUNTIME_CFLAGS, RUNTIME_SOURCE, runtime_problem
+from .runtime import RECORD, RUNTIME_SOURCE, compile_runtime, runtime_problem
 
 ROOT = Path(__file__).resolve().parents[2]
 
@@ -77,17 +76,7 @@ def runtime3_binary() -> bytes | None:
 
 
 def _compile(version: str) -> bytes | None:
-    with tempfile.TemporaryDirectory(prefix="suspension-runtime3-") as tmp:
-        out = Path(tmp) / "runtime3.so"
-        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(RUNTIME3_SOURCE),
-               "-ldl", "-lpthread"]
-        proc = subprocess.run(cmd, capture_output=True, text=True)
-        if proc.returncode != 0 or not out.is_file():
-            last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
-            print(f"warning: compiling {RUNTIME3_SOURCE.name} failed ({last}): no FMI 3 FMUs are built",
-                  file=sys.stderr)
-            return None
-        return out.read_bytes()
+    return compile_runtime(RUNTIME3_SOURCE, version, "no FMI 3 FMUs are built")
 
 
 def carries_runtime3(fmu: Path) -> str | None:

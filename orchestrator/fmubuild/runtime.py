@@ -76,15 +76,21 @@ def runtime_binary() -> bytes | None:
 
 
 def _compile_runtime(version: str) -> bytes | None:
+    return compile_runtime(RUNTIME_SOURCE, version, "the FMUs keep pythonfmu's linux64 binary")
+
+
+def compile_runtime(source: Path, version: str, otherwise: str) -> bytes | None:
+    """``source`` (a runtime face: FMI 2, or FMI 3 on top of it) compiled into a shared library with the
+    runtime's flags and ``version``; None if the compiler fails, with a one-line warning that ends with
+    ``otherwise`` (what the build does without it)."""
     with tempfile.TemporaryDirectory(prefix="suspension-runtime-") as tmp:
         out = Path(tmp) / "runtime.so"
-        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(RUNTIME_SOURCE),
+        cmd = ["cc", *RUNTIME_CFLAGS, f'-DFMI2_RUNTIME_VERSION="{version}"', "-o", str(out), str(source),
                "-ldl", "-lpthread"]
         proc = subprocess.run(cmd, capture_output=True, text=True)
         if proc.returncode != 0 or not out.is_file():
             last = (proc.stderr.strip().splitlines() or ["no message"])[-1]
-            print(f"warning: compiling {RUNTIME_SOURCE.name} failed ({last}): the FMUs keep pythonfmu's linux64 "
-                  "binary", file=sys.stderr)
+            print(f"warning: compiling {source.name} failed ({last}): {otherwise}", file=sys.stderr)
             return None
         return out.read_bytes()
 

@@ -126,27 +126,9 @@ def system_svg(title: str, boxes: Sequence[tuple[str, str]], links: Mapping[tupl
 
 def icon_png(name: str, n_in: int, n_out: int) -> bytes:
     """``model.png``: a block with the container's name, its inputs left, its outputs right (at most 12 drawn)."""
-    import matplotlib
+    from orchestrator.report.icon import block_icon
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig = plt.figure(figsize=(1.6, 1.6), dpi=100)
-    ax = fig.add_axes((0, 0, 1, 1))
-    ax.set_xlim(0, 1)
-    ax.set_ylim(0, 1)
-    ax.axis("off")
-    ax.add_patch(plt.Rectangle((0.18, 0.12), 0.64, 0.76, fc="#e8eef7", ec="#2b4c7e", lw=2))
-    for side, n in ((0.18, min(n_in, 12)), (0.82, min(n_out, 12))):
-        for k in range(n):
-            y = 0.12 + 0.76 * (k + 1) / (n + 1)
-            x0 = side - 0.14 if side < 0.5 else side
-            ax.plot([x0, x0 + 0.14], [y, y], color="#2b4c7e", lw=1)
-    ax.text(0.5, 0.5, "\n".join([name, "(closed loop)"]), ha="center", va="center", fontsize=7, color="#1a2f4f")
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", metadata={"Software": None})
-    plt.close(fig)
-    return buf.getvalue()
+    return block_icon([name, "(closed loop)"], min(n_in, 12), min(n_out, 12), fontsize=7)
 
 
 def render_page(*, name: str, system, source_name: str, embedded: Sequence[Embedded], variables_: list[dict],
