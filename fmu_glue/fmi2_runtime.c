@@ -99,6 +99,15 @@ __attribute__((used)) static const char RUNTIME_MARK[] = "suspension-fmi2-runtim
 #define EXPORT __attribute__((visibility("default")))
 #endif
 
+/* Exported by both faces beside the FMI functions, for a host whose own Python is the one the
+ * runtime joins (case 1 above) and that holds its GIL while it calls: the calls of a step (set,
+ * doStep, get, in FMI 2 and FMI 3) take that GIL in the calling thread with PyGILState_Ensure (which
+ * only counts when the thread holds it already) and wait on no other thread, so they may be made
+ * with the GIL held. The
+ * master's compiled loop (orchestrator/cosim/cloop.py) looks for this symbol and keeps the GIL
+ * through its steps for the FMUs that have it. Returns 1. */
+__attribute__((visibility("default"))) int suspension_runtime_gil_reentrant(void) { return 1; }
+
 /* ---- FMI 2.0 types (fmi2TypesPlatform.h, fmi2FunctionTypes.h) ------------------------ */
 typedef void *fmi2Component;
 typedef void *fmi2ComponentEnvironment;
