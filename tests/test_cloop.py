@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import math
 from ctypes import CFUNCTYPE, POINTER, c_double, c_int, c_size_t, c_uint, c_void_p
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -190,3 +191,73 @@ def test_a_loop_binary_of_another_version_is_not_called(monkeypatch):
     assert not cloop.available()
     data, kind, _, _ = _run("passive-bump", 0.5, False, monkeypatch)
     assert kind == "python" and len(data) == 501
+
+
+# --- the GIL: held through the steps for the FMUs that say their calls take it in the calling thread ---
+
+GIL_PROBE = r"""
+#include <Python.h>
+static int seen[3] = {-1, -1, -1};
+/* a doStep that records whether the calling thread holds the GIL (the component is its slot) */
+int probe_step(void *c, double t, double h, int flag) { seen[(long)c] = PyGILState_Check(); return 0; }
+int probe_seen(long i) { return seen[i]; }
+"""
+
+
+@pytest.fixture(scope="module")
+def gil_probe(tmp_path_factory):
+    import ctypes
+    import subprocess
+    import sysconfig
+
+    d = tmp_path_factory.mktemp("gil-probe")
+    (d / "probe.c").write_text(GIL_PROBE)
+    subprocess.run(["cc", "-O2", "-shared", "-fPIC", "-I", sysconfig.get_paths()["include"], str(d / "probe.c"),
+                    "-o", str(d / "probe.so")], check=True)
+    lib = ctypes.CDLL(str(d / "probe.so"))
+    lib.probe_seen.argtypes, lib.probe_seen.restype = [ctypes.c_long], c_int
+    return lib
+
+
+def _probe_record(lib, slot: int, reentrant: bool) -> StepRecord:
+    none = (c_uint * 1)(), (c_double * 1)()
+    return StepRecord(f"fmu{slot}", c_void_p(slot), lib.probe_step, lib.probe_step, lib.probe_step, none[0], 0,
+                      none[1], none[0], 0, none[1], gil_reentrant=reentrant)
+
+
+@pytest.mark.parametrize("jacobi", [False, True], ids=["gauss-seidel", "jacobi"])
+@pytest.mark.parametrize("reentrant", [(True, False, True), (False, False, False), (True, True, True)],
+                         ids=["mixed", "foreign", "own"])
+def test_the_gil_is_held_for_the_fmus_that_say_so_and_let_go_for_the_others(gil_probe, reentrant, jacobi):
+    """A record's ``gil_reentrant`` (the bundle's runtime: :func:`orchestrator.cosim.slave.gil_reentrant`)
+    decides: its doStep is called with the calling thread holding the GIL; any other FMU's without
+    (one that waits on a thread of its own which logs through Python cannot deadlock)."""
+    records = [_probe_record(gil_probe, i, r) for i, r in enumerate(reentrant)]
+    rows = np.zeros((4, 0))
+    plan = cloop.compile_plan(records, rows, [], 1e-3, jacobi)
+    assert plan is not None and plan.holds_gil == any(reentrant)
+    assert plan.run(0, 3) == (3, None)
+    assert [gil_probe.probe_seen(i) for i in range(3)] == [int(r) for r in reentrant]
+
+
+def test_the_bundles_runtime_says_its_calls_take_the_gil_and_a_foreign_fmu_does_not(tmp_path, monkeypatch):
+    import ctypes
+    import zipfile
+
+    from foreign import build
+    from orchestrator.cosim.fmu_lookup import bundled_fmu_dir
+    from orchestrator.cosim.slave import gil_reentrant
+
+    def binary(fmu: Path, name: str) -> ctypes.CDLL:
+        with zipfile.ZipFile(fmu) as z:
+            member = next(m for m in z.namelist() if m.startswith(("binaries/linux64/", "binaries/x86_64-linux/"))
+                          and m.endswith(".so"))
+            out = tmp_path / name
+            out.write_bytes(z.read(member))
+        return ctypes.CDLL(str(out))
+
+    monkeypatch.delenv("SUSPENSION_FMI", raising=False)  # the FMI 2 folder, its fmi3/ beside
+    fmus = bundled_fmu_dir()
+    for fmi, folder in ((2, fmus), (3, fmus / "fmi3")):
+        assert gil_reentrant(binary(folder / "QuarterCarPlant.fmu", f"plant{fmi}.so"))
+    assert not gil_reentrant(binary(build.compile_gain_fmu(tmp_path / "gain"), "gain.so"))

@@ -28,7 +28,7 @@
 
 /* Raised whenever the signature of suspension_steps changes: cloop.py refuses a binary built
  * from another version of this file (an editable install not rebuilt) rather than call it wrongly. */
-EXPORT int suspension_cloop_version(void) { return 4; }
+EXPORT int suspension_cloop_version(void) { return 5; }
 
 typedef int (*set_real_t)(void *, const unsigned int *, size_t, const double *);
 typedef int (*do_step_t)(void *, double, double, int);
@@ -55,11 +55,28 @@ static int step(long long kind, void *f, void *c, double t, double h)
     return kind == 3 ? ((do_step3_t)f)(c, t, h, true, &event, &terminate, &early, &last) : ((do_step_t)f)(c, t, h, 1);
 }
 
+/* The GIL around the calls of FMU i: called with the GIL held (cloop.py calls through ctypes.PyDLL when
+ * some FMU may be called so), release[i] says to let it go for FMU i's calls (an FMU that does not say
+ * its calls take the GIL in the calling thread alone: one that may wait on a thread of its own that logs
+ * through the master's Python callback); called without it (ctypes.CDLL), every release[i] is 0. */
+#define RELEASED(i, call)                                      \
+    do {                                                       \
+        if (release[i]) {                                      \
+            PyThreadState *saved_ = PyEval_SaveThread();       \
+            call;                                              \
+            PyEval_RestoreThread(saved_);                      \
+        } else {                                               \
+            call;                                              \
+        }                                                      \
+    } while (0)
+
 /* Steps n0 .. n1-1; the row of tick m is rows + (m - row0) * n_cols (the recording block starts at
- * tick row0); kinds[i] is the FMI version of FMU i's functions (2 or 3). Returns the number of the step
- * that failed, or n1. On failure fail[0] = FMU index, fail[1] = call (0 set, 1 step, 2 get), fail[2] = status. */
-EXPORT long long suspension_steps(long long n0, long long n1, double h, int jacobi, long long nf,
-                                  void *const *comps, const long long *kinds, void *const *sets, void *const *steps, void *const *gets,
+ * tick row0); kinds[i] is the FMI version of FMU i's functions (2 or 3), release[i] as RELEASED says.
+ * Returns the number of the step that failed, or n1. On failure fail[0] = FMU index, fail[1] = call
+ * (0 set, 1 step, 2 get), fail[2] = status. */
+EXPORT long long suspension_steps(long long n0, long long n1, double h, int jacobi, int held, long long nf,
+                                  void *const *comps, const long long *kinds, const long long *release,
+                                  void *const *sets, void *const *steps, void *const *gets,
                                   const unsigned int *const *in_vr, const long long *n_in, double *const *in_val,
                                   const unsigned int *const *out_vr, const long long *n_out, double *const *out_val,
                                   const long long *cp_start, double *const *cp_dst, double *const *cp_src,
@@ -75,27 +92,32 @@ EXPORT long long suspension_steps(long long n0, long long n1, double h, int jaco
                 *cp_dst[c] = *cp_src[c];
             for (long long c = cv_start[i]; c < cv_start[i + 1]; c++)
                 *cv_dst[c] = cv_a[c] * *cv_src[c] + cv_b[c];
-            if (n_in[i] > 0) {
-                int st = set_in(kinds[i], sets[i], comps[i], in_vr[i], (size_t)n_in[i], in_val[i]);
-                if (st > 1) { fail[0] = i; fail[1] = 0; fail[2] = st; return n; }
-            }
-            if (!jacobi) {
-                int st = step(kinds[i], steps[i], comps[i], t, h);
-                if (st > 1) { fail[0] = i; fail[1] = 1; fail[2] = st; return n; }
-                if (n_out[i] > 0) {
-                    st = get_out(kinds[i], gets[i], comps[i], out_vr[i], (size_t)n_out[i], out_val[i]);
-                    if (st > 1) { fail[0] = i; fail[1] = 2; fail[2] = st; return n; }
+            int st = 0, call = 0;
+            /* Gauss-Seidel: set, step, get of one FMU in one hold (or release) of the GIL */
+            RELEASED(i, {
+                if (n_in[i] > 0)
+                    st = set_in(kinds[i], sets[i], comps[i], in_vr[i], (size_t)n_in[i], in_val[i]);
+                if (st <= 1 && !jacobi) {
+                    call = 1;
+                    st = step(kinds[i], steps[i], comps[i], t, h);
+                    if (st <= 1 && n_out[i] > 0) {
+                        call = 2;
+                        st = get_out(kinds[i], gets[i], comps[i], out_vr[i], (size_t)n_out[i], out_val[i]);
+                    }
                 }
-            }
+            });
+            if (st > 1) { fail[0] = i; fail[1] = call; fail[2] = st; return n; }
         }
         if (jacobi) {
             for (long long i = 0; i < nf; i++) {
-                int st = step(kinds[i], steps[i], comps[i], t, h);
+                int st;
+                RELEASED(i, st = step(kinds[i], steps[i], comps[i], t, h));
                 if (st > 1) { fail[0] = i; fail[1] = 1; fail[2] = st; return n; }
             }
             for (long long i = 0; i < nf; i++) {
                 if (n_out[i] > 0) {
-                    int st = get_out(kinds[i], gets[i], comps[i], out_vr[i], (size_t)n_out[i], out_val[i]);
+                    int st;
+                    RELEASED(i, st = get_out(kinds[i], gets[i], comps[i], out_vr[i], (size_t)n_out[i], out_val[i]));
                     if (st > 1) { fail[0] = i; fail[1] = 2; fail[2] = st; return n; }
                 }
             }
@@ -103,6 +125,10 @@ EXPORT long long suspension_steps(long long n0, long long n1, double h, int jaco
         double *row = rows + (n + 1 - row0) * n_cols;
         for (long long k = 0; k < n_cols; k++)
             row[k] = *col_src[k];
+        if (held) { /* once per macro step, as the interpreter's loop does: another thread may take the GIL */
+            PyThreadState *saved = PyEval_SaveThread();
+            PyEval_RestoreThread(saved);
+        }
     }
     return n1;
 }

@@ -12,10 +12,18 @@ a step. The Python loop runs instead
 * in the timing mode of the benchmarks (every FMI call wrapped in a clock), and
 * for FMI functions that are not C functions (wrappers).
 
-The loop runs with the GIL released (``ctypes.CDLL``), as the Python loop's ctypes calls do:
-pythonfmu's slaves take it for each call (measured: as fast as holding it throughout), and an
-FMU of another tool that waits on a thread of its own which logs through the master's Python
-callback cannot deadlock. Ctrl-C is taken between stretches, which end at every progress tick
+The GIL. The bundle's FMUs run their slaves in the master's own interpreter and take its GIL
+for each call; their runtime says (:func:`.slave.gil_reentrant`) that it takes it in the calling
+thread alone and waits on no other thread. When one FMU of a plan says so, the loop is called
+holding the GIL (``ctypes.PyDLL``) and keeps it through the stretch for those FMUs: their calls
+then only count the GIL, where taking and dropping it for every call (15 per est-P1 step), with
+the recorders' threads asking for it, cost a third of the step (measured, docs/speed.md). Every
+other FMU's calls (set, step, get of one FMU together) are made with the GIL released, as the
+Python loop's ctypes calls are: an FMU of another tool that waits on a thread of its own which
+logs through the master's Python callback cannot deadlock. A plan of such FMUs alone is called
+without the GIL (``ctypes.CDLL``). The recorders' threads take the GIL between stretches and
+whenever a slave's Python code hands it over (every ``sys.getswitchinterval()``), and do their
+work on a block without it. Ctrl-C is taken between stretches, which end at every progress tick
 (1 % of the run) and after at most :data:`STRETCH` steps.
 """
 
@@ -35,12 +43,12 @@ from .loop import StepRecord
 #: Environment variable that makes the master run its Python loop.
 PYTHON_LOOP_ENV = "SUSPENSION_PYTHON_LOOP"
 #: The version of ``_cloop.c`` this module calls (``suspension_cloop_version()``).
-VERSION = 4
+VERSION = 5
 #: Most macro steps the C loop runs before the master looks at Ctrl-C again (about 40 ms of est-P1).
 STRETCH = 1000
 
 _LIB: list = []  # [the compiled extension as a ctypes library, or None], loaded once per process
-_FN: list = []  # [the C loop or None], resolved once per process
+_FN: list = []  # [(the C loop called without the GIL, the same called holding it) or None], resolved once
 
 
 def _library():
@@ -61,20 +69,28 @@ def _library():
     return _LIB[0]
 
 
-def steps_function():
-    """The C loop (a ctypes function), or None when it is not built or is switched off."""
-    if os.environ.get(PYTHON_LOOP_ENV, "").strip() not in ("", "0"):
-        return None
+def _loop_functions():
+    """(the C loop called with the GIL released, the same called holding it), or None."""
     if not _FN:
         lib = _library()
-        fn = None
+        fns = None
         if lib is not None:
-            fn = lib.suspension_steps
-            fn.restype = c_longlong
-            fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_longlong] + [c_void_p] * 20
-                           + [c_longlong, c_longlong, c_void_p, c_void_p])
-        _FN.append(fn)
+            fns = (lib.suspension_steps, ctypes.PyDLL(lib._name).suspension_steps)
+            for fn in fns:
+                fn.restype = c_longlong
+                fn.argtypes = ([c_longlong, c_longlong, c_double, c_int, c_int, c_longlong] + [c_void_p] * 21
+                               + [c_longlong, c_longlong, c_void_p, c_void_p])
+        _FN.append(fns)
     return _FN[0]
+
+
+def steps_function():
+    """The C loop (a ctypes function, called with the GIL released), or None when it is not built or
+    is switched off."""
+    if os.environ.get(PYTHON_LOOP_ENV, "").strip() not in ("", "0"):
+        return None
+    fns = _loop_functions()
+    return fns[0] if fns else None
 
 
 def available() -> bool:
@@ -108,6 +124,11 @@ class CompiledPlan:
         self.calls = [r.calls for r in records]
         ptrs = lambda xs: np.array(xs, dtype=np.uintp)  # noqa: E731
         ints = lambda xs: np.array(xs, dtype=np.int64)  # noqa: E731
+        held = any(r.gil_reentrant for r in records)
+        if held:  # the GIL kept through the stretch, let go around the others' calls
+            self._fn = _loop_functions()[1]
+        release = [int(held and not r.gil_reentrant) for r in records]
+        self.holds_gil = held
         comps, sets, steps, gets, kinds = [], [], [], [], []
         in_vr, n_in, in_val, out_vr, n_out, out_val = [], [], [], [], [], []
         cp_start, cp_dst, cp_src = [0], [], []
@@ -144,13 +165,13 @@ class CompiledPlan:
         if not (rows.flags.c_contiguous and rows.dtype == np.float64):
             raise ValueError("the result table is not a C-contiguous float64 array")
         self._rows = rows
-        self._arrays = [ptrs(comps), ints(kinds), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in),
+        self._arrays = [ptrs(comps), ints(kinds), ints(release), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in),
                         ptrs(in_val), ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst),
                         ptrs(cp_src), ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
                         np.array(cv_b, dtype=np.float64)]
         self._cols = ptrs([addressof(buf) + 8 * j for buf, j in col_src])
         self._fail = np.zeros(3, dtype=np.int64)
-        self._args = (float(h), int(bool(jacobi)), len(records), *(a.ctypes.data for a in self._arrays),
+        self._args = (float(h), int(bool(jacobi)), int(held), len(records), *(a.ctypes.data for a in self._arrays),
                       rows.ctypes.data)
         self._tail = (rows.shape[1], self._cols.ctypes.data, self._fail.ctypes.data)
 
@@ -159,8 +180,7 @@ class CompiledPlan:
         fit in it, unless it has no columns): (steps done, None) or (the failed step, (instance, call, status))."""
         if self._rows.shape[1] and not (0 <= n0 + 1 - row0 and n1 - row0 < self._rows.shape[0]):
             raise ValueError(f"ticks {n0 + 1} .. {n1} do not fit in the table from tick {row0}")
-        h, jacobi, nf, *rest = self._args
-        done = self._fn(n0, n1, h, jacobi, nf, *rest, row0, *self._tail)
+        done = self._fn(n0, n1, *self._args, row0, *self._tail)
         if done < n1:
             i, call, status = (int(v) for v in self._fail)
             return int(done), (self.names[i], self.calls[i][call], status)

@@ -374,7 +374,7 @@ class Execution:
                 name, s.fmu.component, calls[0], calls[1], calls[2], s.in_vr, s.n_in, s.in_val, s.out_vr, s.n_out,
                 s.out_val, tuple(copies), tuple(conversions),
                 tuple((first + k, fn) for k, (_, fn) in enumerate(manip[name])), s.fmi,
-                raw if s.fmi == 3 else None, s.calls)
+                raw if s.fmi == 3 else None, s.calls, s.gil_reentrant)
 
     def _initialise(self, n_steps: int, recorders: Sequence[Recorder]) -> None:
         """The recording buffer (recorders opened); parameters and fixed inputs set in initialisation

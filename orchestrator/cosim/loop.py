@@ -45,6 +45,8 @@ class StepRecord:
     c_calls: tuple | None = None
     #: the names of the three calls, for messages
     calls: tuple[str, str, str] = ("fmi2SetReal", "fmi2DoStep", "fmi2GetReal")
+    #: its calls may be made with the GIL held (the bundle's runtime says so: :func:`.slave.gil_reentrant`)
+    gil_reentrant: bool = False
 
 
 class PythonLoop:

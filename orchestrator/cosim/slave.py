@@ -36,6 +36,21 @@ def refusal_names(instance: str):
         raise StepRefused(instance, exc.function, exc.status) from None
 
 
+#: The symbol by which the bundle's runtime (fmu_glue/fmi2_runtime.c) says that the calls of a step
+#: take the GIL in the calling thread alone and wait on no other thread.
+GIL_REENTRANT_SYMBOL = "suspension_runtime_gil_reentrant"
+
+
+def gil_reentrant(dll) -> bool:
+    """Whether the FMU's binary (a ctypes library) exports :data:`GIL_REENTRANT_SYMBOL`: the compiled
+    loop may then call it with the GIL held (:mod:`.cloop`). Any other FMU is called with it released."""
+    try:
+        getattr(dll, GIL_REENTRANT_SYMBOL)
+    except AttributeError:
+        return False
+    return True
+
+
 class Slave:
     """One instantiated FMU with preallocated value-reference arrays (raw fmi2 calls)."""
 
@@ -59,6 +74,7 @@ class Slave:
         # fmpy wraps every call in Python for logging; the loop calls the library directly
         dll = self.fmu.dll
         self.raw_set, self.raw_get, self.raw_step = dll.fmi2SetReal, dll.fmi2GetReal, dll.fmi2DoStep
+        self.gil_reentrant = gil_reentrant(dll)
 
     def prepare(self, inputs: Sequence[str], outputs: Sequence[str]) -> None:
         """The value-reference and value arrays of the Real ``inputs`` set and ``outputs`` read every step."""
@@ -120,6 +136,7 @@ class Slave3(Slave):
         self.in_vr = self.in_val = self.out_vr = self.out_val = None
         dll = self.fmu.dll
         self.raw_set, self.raw_get, self.raw_step = dll.fmi3SetFloat64, dll.fmi3GetFloat64, dll.fmi3DoStep
+        self.gil_reentrant = gil_reentrant(dll)
         self._flags = (c_bool * 3)()  # fmi3DoStep's eventHandlingNeeded, terminateSimulation, earlyReturn
         self._last = c_double()  # and lastSuccessfulTime
         self._out_args = (byref(self._flags, 0), byref(self._flags, 1), byref(self._flags, 2), byref(self._last))
