@@ -323,7 +323,9 @@ class ResultWriter:
         arrays = [np.ascontiguousarray(rows[:, k]) for k in self._picks]
         if self._has_time:
             arrays.insert(0, ticks * self.step)
-        table = pa.Table.from_arrays([pa.array(a, type=pa.float64()) for a in arrays], schema=self._arrow_schema())
+        # each column's bytes as they are (pa.array would import pandas, 0.3 s, to look for its types)
+        table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])
+                                      for a in arrays], schema=self._arrow_schema())
         if self.format == "csv":
             import pyarrow.csv as pcsv
 

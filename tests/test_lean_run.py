@@ -176,6 +176,28 @@ def test_a_csv_run_imports_no_scipy_pandas_pyarrow_or_numba(tmp_path):
     assert len(back) == side["ticks"] == 501 and set(side["kpis"]) == set(kpis.KPI_NAMES)
 
 
+@pytest.mark.fmu
+def test_a_parquet_run_imports_pyarrow_but_no_pandas_scipy_or_numba(tmp_path):
+    """Arrow's arrays are made from the blocks' bytes (``pa.array`` would import pandas, 0.3 s, inside
+    the run: the first block would hold the steps up)."""
+    code = ("import sys\nfrom orchestrator.cli import main\n"
+            "code = main(['run', 'est-P1', '--stop-time', '0.5', '--format', 'parquet', '--out', sys.argv[1]])\n"
+            "heavy = sorted(m for m in ('scipy', 'pandas', 'pyarrow', 'numba', 'matplotlib') if m in sys.modules)\n"
+            "print('HEAVY', ','.join(heavy)); sys.exit(code)")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True,
+                          timeout=600)
+    assert proc.returncode == 0, proc.stderr
+    heavy = next(x for x in proc.stdout.splitlines() if x.startswith("HEAVY")).split(" ", 1)[1]
+    assert heavy == ("pyarrow" if cblocks.library() is not None else "pyarrow,scipy")
+    back = pd.read_parquet(tmp_path / "out" / "est-P1.parquet")
+    csv = tmp_path / "csv"
+    assert subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "0.5", "--out",
+                           str(csv)], capture_output=True, timeout=600).returncode == 0
+    text = pd.read_csv(csv / "est-P1.csv", float_precision="round_trip")
+    assert list(back.columns) == list(text.columns)
+    assert np.array_equal(back.to_numpy(np.float64), text.to_numpy(np.float64))  # the same doubles
+
+
 class _Keeper(Recorder):
     """Keeps every block it is handed, as a recorder with a thread of its own would."""
 
