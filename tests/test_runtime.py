@@ -599,7 +599,10 @@ def test_the_runtime_compiles_without_a_warning(tmp_path):
     assert proc.returncode == 0, proc.stderr
     exported = subprocess.run(["nm", "-D", "--defined-only", str(out)], capture_output=True, text=True).stdout
     names = {line.split()[-1] for line in exported.splitlines() if " T " in line}
-    assert len(names) == 34 and all(n.startswith("fmi2") for n in names), names  # every FMI 2 CS function, only those
+    # every FMI 2 CS function and, beside them, only the mark that the compiled loop may keep the GIL
+    assert "suspension_runtime_gil_reentrant" in names, names
+    names.discard("suspension_runtime_gil_reentrant")
+    assert len(names) == 34 and all(n.startswith("fmi2") for n in names), names
 
 
 def test_instantiate_refuses_another_guid_or_model_exchange_and_null_components_are_errors(unzipped, capsys):
