@@ -307,25 +307,38 @@ static inline int decimal_length(uint64_t v) /* v < 10^17 */
     return 1;
 }
 
-/* The n decimal digits of v into d[0 .. n-1], two at a time, in 32-bit arithmetic below 10^8. */
+/* The n decimal digits of v into d[0 .. n-1]: eight at a time as two halves of four, each four as two
+ * pairs (short chains of 32-bit divisions by constants, which the compiler makes multiplications). */
+static inline void write4(uint32_t x, char *p) /* x < 10^4 as four digits at p */
+{
+    const uint32_t a = x / 100, b = x - 100 * a;
+    memcpy(p, DIGIT_PAIRS + 2 * a, 2);
+    memcpy(p + 2, DIGIT_PAIRS + 2 * b, 2);
+}
+
 static inline void write_digits(uint64_t v, int n, char *d)
 {
     char *p = d + n;
-    if (v >= 100000000) {
+    while (v >= 100000000) {
         const uint64_t q = v / 100000000;
-        uint32_t r = (uint32_t)(v - 100000000 * q);
+        const uint32_t r = (uint32_t)(v - 100000000 * q), hi = r / 10000;
+        write4(hi, p - 8);
+        write4(r - 10000 * hi, p - 4);
+        p -= 8;
         v = q;
-        for (int k = 0; k < 4; k++) {
-            memcpy(p - 2, DIGIT_PAIRS + 2 * (r % 100), 2);
-            r /= 100;
-            p -= 2;
-        }
     }
     uint32_t w = (uint32_t)v;
-    while (w >= 100) {
-        memcpy(p - 2, DIGIT_PAIRS + 2 * (w % 100), 2);
-        w /= 100;
+    if (w >= 10000) {
+        const uint32_t q = w / 10000;
+        write4(w - 10000 * q, p - 4);
+        p -= 4;
+        w = q;
+    }
+    if (w >= 100) {
+        const uint32_t q = w / 100;
+        memcpy(p - 2, DIGIT_PAIRS + 2 * (w - 100 * q), 2);
         p -= 2;
+        w = q;
     }
     if (w >= 10)
         memcpy(p - 2, DIGIT_PAIRS + 2 * w, 2);
