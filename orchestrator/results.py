@@ -268,6 +268,7 @@ class ResultWriter:
             head = io.StringIO()
             csv.writer(head, lineterminator="\n").writerow(self.columns)
             self._file.write(head.getvalue().encode("utf-8"))
+            self._file.flush()  # the blocks go to its descriptor (CsvFormatter.write)
         else:
             import pyarrow.parquet as pq
 
@@ -312,9 +313,9 @@ class ResultWriter:
         """The write thread: one block's ticks 0, N, 2N, ... of the run and recorded columns, formatted
         and written (CSV by the compiled formatter where it is built, else, and Parquet, through Arrow)."""
         skip = (-first) % self.every
-        if self._csv is not None:
-            self._file.write(self._csv.rows(np.ascontiguousarray(rows), self._picks, skip, self.every, first,
-                                            self.step, self._has_time))
+        if self._csv is not None:  # to the file's descriptor (its header flushed at open)
+            self._csv.write(self._file.fileno(), np.ascontiguousarray(rows), self._picks, skip, self.every, first,
+                            self.step, self._has_time)
             return
         import pyarrow as pa
 

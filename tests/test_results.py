@@ -4,6 +4,7 @@ KPIs accumulated block by block equal to those of the whole signals, partial res
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -144,18 +145,34 @@ def test_full_precision_csv_of_a_frame_reads_back_exactly(tmp_path):
 
 def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_nothing(tmp_path):
     """The blocks are written by the writer's own thread: a failure there (here the third block's
-    write, as a full disk would) is raised in the run's thread, and no result or sidecar appears."""
-    calls = []
+    write goes to /dev/full, which answers every write with ENOSPC as a full disk does) is raised in
+    the run's thread, and no result or sidecar appears. The compiled formatter writes each block to the
+    file's descriptor, Arrow's through the file object: both are made to fail at the third block."""
+    if not Path("/dev/full").exists():
+        pytest.skip("no /dev/full")
+    blocks = []
 
     class FullDisk:
         def __init__(self, f):
             self._f = f
+            self._full = open("/dev/full", "wb")  # noqa: SIM115 - closed with the writer's file
 
-        def write(self, data):
-            calls.append(bytes(data).count(b"\n"))
-            if len(calls) == 3:  # the third block (the header is written before this wraps the file)
-                raise OSError(28, "No space left on device")
-            return self._f.write(data)
+        def _target(self):
+            blocks.append(1)
+            return self._full if len(blocks) == 3 else self._f
+
+        def fileno(self):  # the compiled formatter: one descriptor per block
+            return self._target().fileno()
+
+        def write(self, data):  # Arrow's writer (without the extension)
+            out = self._target()
+            n = out.write(data)
+            out.flush()
+            return n
+
+        def close(self):
+            self._full.close()
+            self._f.close()
 
         def __getattr__(self, name):
             return getattr(self._f, name)
@@ -171,7 +188,7 @@ def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_no
         with Writer(target) as writer:
             res = Execution(sc.system, block_ticks=100).run(1.0, [writer])
             writer.commit(res.meta)
-    assert calls[:3] == [100, 100, 100]
+    assert len(blocks) == 3  # the blocks after the failed one were not written
     assert list(tmp_path.iterdir()) == []  # neither the result, nor its sidecar, nor the temporary file
 
 

@@ -19,6 +19,16 @@
 #include <stddef.h>
 #include <stdint.h>
 #include <string.h>
+#include <errno.h>
+#ifdef _WIN32
+#include <io.h>
+#define WRITE(fd, p, n) _write(fd, p, (unsigned int)(n))
+typedef int write_result;
+#else
+#include <unistd.h>
+#define WRITE(fd, p, n) write(fd, p, (size_t)(n))
+typedef ssize_t write_result;
+#endif
 
 #ifdef _WIN32
 #define EXPORT __declspec(dllexport)
@@ -449,22 +459,13 @@ EXPORT long long suspension_format_values(const double *v, long long n, char *ou
     return p - out;
 }
 
-/* Rows r0, r0 + every, ... of a block (n_rows x n_cols doubles, C order) as CSV lines: with_time: first
- * (tick0 + r) * step, then the columns pick[0 .. n_pick-1] of each row, separated by commas, each line
- * ended by '\n'. Returns the bytes written into out, -1 before the tables, -2 if out (cap bytes) is short. */
-EXPORT long long suspension_csv_rows(const double *rows, long long n_rows, long long n_cols, const long long *pick,
-                                     long long n_pick, long long r0, long long every, long long tick0, double step,
-                                     int with_time, char *out, long long cap)
+/* Rows r, r + every, ... (below n_rows) of a block as CSV lines into p, as many as fit before end
+ * (each line takes at most `line` bytes); *next is the first row not written. Returns the end of the text. */
+static char *csv_lines(const double *rows, long long n_rows, long long n_cols, const long long *pick,
+                       long long n_pick, long long r, long long every, long long tick0, double step, int with_time,
+                       char *p, const char *end, long long line, long long *next)
 {
-    if (!tables_ready)
-        return -1;
-    if (n_pick == 0 && !with_time)
-        return 0;
-    char *p = out;
-    const long long line = (n_pick + 1) * CSV_VALUE_BYTES + 1;
-    for (long long r = r0; r < n_rows; r += every) {
-        if (out + cap - p < line)
-            return -2;
+    for (; r < n_rows && end - p >= line; r += every) {
         const double *row = rows + r * n_cols;
         if (with_time) {
             p += format_double((double)(tick0 + r) * step, p);
@@ -478,7 +479,61 @@ EXPORT long long suspension_csv_rows(const double *rows, long long n_rows, long 
         if (!n_pick)
             *p++ = '\n';
     }
-    return p - out;
+    *next = r;
+    return p;
+}
+
+/* Rows r0, r0 + every, ... of a block (n_rows x n_cols doubles, C order) as CSV lines: with_time: first
+ * (tick0 + r) * step, then the columns pick[0 .. n_pick-1] of each row, separated by commas, each line
+ * ended by '\n'. Returns the bytes written into out, -1 before the tables, -2 if out (cap bytes) is short. */
+EXPORT long long suspension_csv_rows(const double *rows, long long n_rows, long long n_cols, const long long *pick,
+                                     long long n_pick, long long r0, long long every, long long tick0, double step,
+                                     int with_time, char *out, long long cap)
+{
+    if (!tables_ready)
+        return -1;
+    if (n_pick == 0 && !with_time)
+        return 0;
+    const long long line = (n_pick + 1) * CSV_VALUE_BYTES + 1;
+    long long next;
+    char *p = csv_lines(rows, n_rows, n_cols, pick, n_pick, r0, every, tick0, step, with_time, out, out + cap, line,
+                        &next);
+    return next < n_rows ? -2 : p - out;
+}
+
+/* The same lines written to the file descriptor fd, formatted piece by piece into buf (cap bytes, room for
+ * one line at least): the piece stays in the writing core's cache instead of a block's text streaming
+ * through the cache the stepping thread shares, and a block is one call with the GIL released, not two.
+ * Returns the bytes written, -1 before the tables, -2 if buf cannot hold a line, -3 if a write failed
+ * (*err its errno). */
+EXPORT long long suspension_csv_write(const double *rows, long long n_rows, long long n_cols, const long long *pick,
+                                      long long n_pick, long long r0, long long every, long long tick0, double step,
+                                      int with_time, int fd, char *buf, long long cap, long long *err)
+{
+    if (!tables_ready)
+        return -1;
+    if (n_pick == 0 && !with_time)
+        return 0;
+    const long long line = (n_pick + 1) * CSV_VALUE_BYTES + 1;
+    if (cap < line)
+        return -2;
+    long long total = 0, r = r0;
+    while (r < n_rows) {
+        char *end = csv_lines(rows, n_rows, n_cols, pick, n_pick, r, every, tick0, step, with_time, buf, buf + cap,
+                              line, &r);
+        for (const char *q = buf; q < end;) {
+            const write_result w = WRITE(fd, q, end - q);
+            if (w < 0) {
+                if (errno == EINTR)
+                    continue;
+                *err = errno;
+                return -3;
+            }
+            q += w;
+            total += w;
+        }
+    }
+    return total;
 }
 
 /* --- the KPIs of one block ------------------------------------------------------------------------------- */

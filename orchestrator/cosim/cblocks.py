@@ -24,6 +24,9 @@ from . import cloop
 
 #: Most bytes one value of a CSV line takes, its comma included (``CSV_VALUE_BYTES`` of ``_cloop.c``).
 VALUE_BYTES = 26
+#: The text :meth:`CsvFormatter.write` formats before each write (128 KiB: it stays in the writing core's
+#: cache; measured against the whole block's text in one buffer: docs/speed.md).
+PIECE_BYTES = 2**17
 #: Values per signal that ``suspension_kpi_block`` gives (``KPI_OUT``).
 KPI_OUT = 11
 
@@ -62,6 +65,9 @@ def library():
             lib.suspension_csv_rows.restype = c_longlong
             lib.suspension_csv_rows.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
                                                 + [c_double, c_int, c_void_p, c_longlong])
+            lib.suspension_csv_write.restype = c_longlong
+            lib.suspension_csv_write.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
+                                                 + [c_double, c_int, c_int, c_void_p, c_longlong, c_void_p])
             lib.suspension_format_values.restype = c_longlong
             lib.suspension_format_values.argtypes = [c_void_p, c_longlong, c_void_p, c_longlong]
             lib.suspension_kpi_block.restype = c_int
@@ -88,6 +94,7 @@ class CsvFormatter:
     def __init__(self, lib):
         self._lib = lib
         self._buf = np.empty(0, dtype=np.uint8)
+        self._piece = np.empty(0, dtype=np.uint8)
 
     def rows(self, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
              with_time: bool) -> memoryview:
@@ -104,6 +111,26 @@ class CsvFormatter:
         if n < 0:
             raise RuntimeError(f"the compiled CSV formatter failed ({n})")
         return memoryview(self._buf)[:n]
+
+
+    def write(self, fd: int, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
+              with_time: bool) -> int:
+        """The lines of :meth:`rows` written to the file descriptor ``fd``, formatted :data:`PIECE_BYTES` at a
+        time, in one call with the GIL released; returns the bytes written. A failed write raises OSError."""
+        if len(self._piece) == 0:
+            self._piece = np.empty(max(PIECE_BYTES, (len(pick) + 1) * VALUE_BYTES + 1), dtype=np.uint8)
+        err = np.zeros(1, dtype=np.int64)
+        n_rows, n_cols = rows.shape
+        n = self._lib.suspension_csv_write(rows.ctypes.data, n_rows, n_cols, pick.ctypes.data, len(pick), r0, every,
+                                           tick0, step, int(with_time), fd, self._piece.ctypes.data, len(self._piece),
+                                           err.ctypes.data)
+        if n == -3:
+            import os
+
+            raise OSError(int(err[0]), os.strerror(int(err[0])))
+        if n < 0:
+            raise RuntimeError(f"the compiled CSV formatter failed ({n})")
+        return int(n)
 
 
 def csv_formatter() -> CsvFormatter | None:
