@@ -211,8 +211,9 @@ class ResultWriter:
 
     The blocks are picked (columns, ticks), formatted and written by a thread of the writer's own
     (:class:`~orchestrator.cosim.recording.BlockThread`), while the run goes on: :meth:`block` only
-    hands the block over, and the formatter and the file writes let go of the GIL, so the stepping
-    thread is not held up by its file; at most two blocks wait for it. A failed write is raised at
+    hands the block over (for Arrow, CSV without the compiled formatter and Parquet, as a table made
+    in the run's thread: that part is Python work), and the formatter and the file writes let go of
+    the GIL, so the stepping thread is not held up by its file; at most two blocks wait for it. A failed write is raised at
     the next :meth:`block` or at :meth:`commit`; :meth:`commit`, :meth:`keep_partial` and
     :meth:`discard` wait for every block handed over before they touch the file.
     """
@@ -288,7 +289,9 @@ class ResultWriter:
         rows = np.asarray(rows, dtype=np.float64)
         skip = (-first) % self.every  # ticks 0, N, 2N, ... of the run
         if skip < len(rows):
-            self._worker.put(first, rows)
+            # Arrow's table is made here, in the run's thread (43 columns of a block: about 0.4 ms, Python
+            # work that would otherwise hand the GIL to and fro); its thread only writes it, without the GIL
+            self._worker.put(first, rows if self._csv is not None else self._arrow_table(first, rows))
             self.ticks += len(range(skip, len(rows), self.every))
         self.write_time_s += time.perf_counter() - t0
 
@@ -309,30 +312,33 @@ class ResultWriter:
             self._schema = pa.schema([(c, pa.float64()) for c in self.columns])
         return self._schema
 
-    def _write_block(self, first: int, rows: np.ndarray) -> None:
-        """The write thread: one block's ticks 0, N, 2N, ... of the run and recorded columns, formatted
-        and written (CSV by the compiled formatter where it is built, else, and Parquet, through Arrow)."""
-        skip = (-first) % self.every
-        if self._csv is not None:  # to the file's descriptor (its header flushed at open)
-            self._csv.write(self._file.fileno(), np.ascontiguousarray(rows), self._picks, skip, self.every, first,
-                            self.step, self._has_time)
-            return
+    def _arrow_table(self, first: int, rows: np.ndarray):
+        """One block's ticks 0, N, 2N, ... of the run and recorded columns as an Arrow table (its own copy)."""
         import pyarrow as pa
 
+        skip = (-first) % self.every
         ticks = np.arange(first, first + len(rows))[skip::self.every]
         rows = rows[skip::self.every]
         arrays = [np.ascontiguousarray(rows[:, k]) for k in self._picks]
         if self._has_time:
             arrays.insert(0, ticks * self.step)
         # each column's bytes as they are (pa.array would import pandas, 0.3 s, to look for its types)
-        table = pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])
-                                      for a in arrays], schema=self._arrow_schema())
-        if self.format == "csv":
+        return pa.Table.from_arrays([pa.Array.from_buffers(pa.float64(), len(a), [None, pa.py_buffer(a)])
+                                     for a in arrays], schema=self._arrow_schema())
+
+    def _write_block(self, first: int, block) -> None:
+        """The write thread: one block written. The compiled formatter gets the block's rows (it picks ticks
+        and columns itself) and writes CSV; otherwise ``block`` is :meth:`_arrow_table`'s table, written as
+        CSV or Parquet by Arrow."""
+        if self._csv is not None:  # to the file's descriptor (its header flushed at open)
+            self._csv.write(self._file.fileno(), np.ascontiguousarray(block), self._picks, (-first) % self.every,
+                            self.every, first, self.step, self._has_time)
+        elif self.format == "csv":
             import pyarrow.csv as pcsv
 
-            pcsv.write_csv(table, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
+            pcsv.write_csv(block, self._file, pcsv.WriteOptions(include_header=False, quoting_style="none"))
         else:
-            self._writer.write_table(table, row_group_size=max(table.num_rows, 1))
+            self._writer.write_table(block, row_group_size=max(block.num_rows, 1))
 
     def _raise_failed(self) -> None:
         if self._worker.error is not None:
