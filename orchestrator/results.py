@@ -270,6 +270,12 @@ class ResultWriter:
             csv.writer(head, lineterminator="\n").writerow(self.columns)
             self._file.write(head.getvalue().encode("utf-8"))
             self._file.flush()  # the blocks go to its descriptor (CsvFormatter.write)
+            if self._csv is not None:  # the blocks written by a thread in C, where it runs (not Windows)
+                from orchestrator.cosim.cblocks import csv_writer_thread
+
+                native = csv_writer_thread(self._file.fileno(), self._picks, self.every, self.step, self._has_time)
+                if native is not None:
+                    self._worker = native
         else:
             import pyarrow.parquet as pq
 

@@ -143,53 +143,82 @@ def test_full_precision_csv_of_a_frame_reads_back_exactly(tmp_path):
     assert json.loads(side.read_text())["note"] == "t"
 
 
-def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_nothing(tmp_path):
-    """The blocks are written by the writer's own thread: a failure there (here the third block's
-    write goes to /dev/full, which answers every write with ENOSPC as a full disk does) is raised in
-    the run's thread, and no result or sidecar appears. The compiled formatter writes each block to the
-    file's descriptor, Arrow's through the file object: both are made to fail at the third block."""
+@pytest.mark.parametrize("thread", ["C", "Python"])
+def test_a_write_that_fails_in_the_writers_thread_stops_the_run_and_publishes_nothing(tmp_path, monkeypatch, thread):
+    """The blocks are written by the writer's own thread (in C where it runs, else in Python): a failure
+    there is raised in the run's thread, and no result or sidecar appears. The write fails as a full
+    disk would, in the middle of the run: at the third block the file's descriptor becomes /dev/full's
+    (every write answers ENOSPC)."""
+    import os
+
+    from orchestrator.cosim import cblocks
+
     if not Path("/dev/full").exists():
         pytest.skip("no /dev/full")
-    blocks = []
+    if thread == "Python":
+        monkeypatch.setattr(cblocks, "csv_writer_thread", lambda *a, **k: None)
+    elif cblocks.csv_writer_thread(1, np.zeros(1, dtype=np.int64), 1, 1.0, False) is None:
+        pytest.skip("no C writer thread here (Windows, or the extension is not built)")
+    writer = ResultWriter(tmp_path / "r.csv")
 
-    class FullDisk:
-        def __init__(self, f):
-            self._f = f
-            self._full = open("/dev/full", "wb")  # noqa: SIM115 - closed with the writer's file
+    class FillsTheDisk:  # a recorder before the writer: its third block makes the disk full
+        seen = 0
 
-        def _target(self):
-            blocks.append(1)
-            return self._full if len(blocks) == 3 else self._f
+        def open(self, columns, step):
+            pass
 
-        def fileno(self):  # the compiled formatter: one descriptor per block
-            return self._target().fileno()
-
-        def write(self, data):  # Arrow's writer (without the extension)
-            out = self._target()
-            n = out.write(data)
-            out.flush()
-            return n
-
-        def close(self):
-            self._full.close()
-            self._f.close()
-
-        def __getattr__(self, name):
-            return getattr(self._f, name)
-
-    class Writer(ResultWriter):
-        def open(self, columns, step=None):
-            super().open(columns, step)
-            self._file = FullDisk(self._file)
+        def block(self, first, rows):
+            FillsTheDisk.seen += 1
+            if FillsTheDisk.seen == 3:
+                full = os.open("/dev/full", os.O_WRONLY)
+                os.dup2(full, writer._file.fileno())
+                os.close(full)
 
     sc = load_scenario("passive-bump")
-    target = tmp_path / "r.csv"
     with pytest.raises(OSError, match=r"r\.csv: writing the result failed: .*No space left on device"):
-        with Writer(target) as writer:
-            res = Execution(sc.system, block_ticks=100).run(1.0, [writer])
+        with writer:
+            res = Execution(sc.system, block_ticks=100).run(1.0, [FillsTheDisk(), writer])
             writer.commit(res.meta)
-    assert len(blocks) == 3  # the blocks after the failed one were not written
+    assert FillsTheDisk.seen >= 3
     assert list(tmp_path.iterdir()) == []  # neither the result, nor its sidecar, nor the temporary file
+
+
+def test_the_c_writer_thread_writes_the_python_threads_bytes_and_never_takes_the_gil(tmp_path, monkeypatch):
+    """The C thread's file is the Python thread's byte for byte. And it needs no GIL: here the run's thread
+    waits for it while holding the GIL (``suspension_writer_done`` called through ``ctypes.PyDLL``), which
+    a thread that takes the GIL could never satisfy (in a child process, with a deadline)."""
+    import subprocess
+    import sys
+
+    from orchestrator.cosim import cblocks
+
+    if cblocks.csv_writer_thread(1, np.zeros(1, dtype=np.int64), 1, 1.0, False) is None:
+        pytest.skip("no C writer thread here (Windows, or the extension is not built)")
+    sc = load_scenario("est-bump")
+    files = {}
+    for name in ("C", "Python"):
+        if name == "Python":
+            monkeypatch.setattr(cblocks, "csv_writer_thread", lambda *a, **k: None)
+        with ResultWriter(tmp_path / f"{name}.csv", every=3) as writer:
+            res = Execution(sc.system, block_ticks=250).run(2.0, [writer])
+            writer.commit(res.meta, say=False)
+        files[name] = (tmp_path / f"{name}.csv").read_bytes()
+    assert files["C"] == files["Python"] and files["C"].count(b"\n") == 1 + len(range(0, 2001, 3))
+    code = ("import ctypes, os, sys, numpy as np\n"
+            "from orchestrator.cosim import cblocks\n"
+            "fd = os.open(sys.argv[1], os.O_WRONLY | os.O_CREAT, 0o644)\n"
+            "w = cblocks.csv_writer_thread(fd, np.arange(3, dtype=np.int64), 1, 1e-3, True)\n"
+            "rows = np.arange(3000.0).reshape(1000, 3)\n"
+            "w.put(0, rows)\n"
+            "held = ctypes.PyDLL(w._lib._name).suspension_writer_done\n"
+            "held.restype, held.argtypes = ctypes.c_longlong, [ctypes.c_void_p, ctypes.c_int, ctypes.c_void_p]\n"
+            "print('DONE', held(w._handle, 1, w._state.ctypes.data))\n"
+            "w.drain()\n")
+    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "held.csv")], capture_output=True, text=True,
+                          timeout=120)
+    assert proc.returncode == 0 and "DONE 1" in proc.stdout, proc.stderr
+    lines = (tmp_path / "held.csv").read_text().splitlines()
+    assert len(lines) == 1000 and lines[1] == "0.001,3,4,5"
 
 
 def test_the_run_ends_when_its_file_is_written_whole(tmp_path):
@@ -198,7 +227,7 @@ def test_the_run_ends_when_its_file_is_written_whole(tmp_path):
     sc = load_scenario("passive-bump")
     writer = ResultWriter(tmp_path / "r.csv")
     res = Execution(sc.system, block_ticks=64).run(1.0, [writer])
-    assert writer._worker._thread is None  # flushed inside the run
+    assert not writer._worker.running  # flushed inside the run
     got = pd.read_csv(writer.tmp)
     assert len(got) == 1001 and np.array_equal(got["time"].to_numpy(), np.arange(1001) * 1e-3)
     writer.commit(res.meta)

@@ -18,6 +18,7 @@
 #include <stdbool.h>
 #include <stddef.h>
 #include <stdint.h>
+#include <stdlib.h>
 #include <string.h>
 #include <errno.h>
 #ifdef _WIN32
@@ -535,6 +536,172 @@ EXPORT long long suspension_csv_write(const double *rows, long long n_rows, long
     }
     return total;
 }
+
+/* --- a writer's own thread, in C: blocks written while the run goes on, without the GIL ----------------------
+ *
+ * A thread of Python that writes a block takes the GIL to get it and again after each call; while the
+ * stepping thread holds the GIL through its steps, each of those hand-overs waits for the writer to be
+ * scheduled, which on a machine whose other core is busy is a time slice of that core (measured: the
+ * stepping thread then waited about as long as the writer worked). This thread never touches Python:
+ * the run's thread queues blocks (suspension_writer_put, the block's memory kept alive by the caller
+ * until suspension_writer_done counts it) and waits only when `depth` blocks are queued already. */
+#ifndef _WIN32
+#include <pthread.h>
+#include <time.h>
+
+typedef struct WriteTask {
+    const double *rows;
+    long long n_rows, n_cols, r0, tick0;
+    struct WriteTask *next;
+} WriteTask;
+
+typedef struct {
+    pthread_t thread;
+    pthread_mutex_t mu;
+    pthread_cond_t more, less; /* a task queued; a task done (or the thread ended) */
+    WriteTask *head, *tail;
+    long long queued, done, failed, err; /* failed: the first failure's status (-3 a write, *err its errno) */
+    long long busy_ns;                   /* the time spent writing */
+    int stop;
+    /* what every block shares */
+    const long long *pick;
+    long long n_pick, every;
+    double step;
+    int with_time, fd;
+    char *buf;
+    long long cap;
+} Writer;
+
+static void *writer_main(void *arg)
+{
+    Writer *w = arg;
+    pthread_mutex_lock(&w->mu);
+    for (;;) {
+        while (!w->head && !w->stop)
+            pthread_cond_wait(&w->more, &w->mu);
+        if (!w->head)
+            break; /* stopped, nothing left */
+        WriteTask *t = w->head;
+        const int skip = w->failed != 0; /* after a failure the rest are dropped, not written */
+        pthread_mutex_unlock(&w->mu);
+        long long status = 0, err = 0;
+        struct timespec t0, t1;
+        clock_gettime(CLOCK_MONOTONIC, &t0);
+        if (!skip)
+            status = suspension_csv_write(t->rows, t->n_rows, t->n_cols, w->pick, w->n_pick, t->r0, w->every, t->tick0,
+                                          w->step, w->with_time, w->fd, w->buf, w->cap, &err);
+        clock_gettime(CLOCK_MONOTONIC, &t1);
+        pthread_mutex_lock(&w->mu);
+        w->busy_ns += (t1.tv_sec - t0.tv_sec) * 1000000000LL + (t1.tv_nsec - t0.tv_nsec);
+        w->head = t->next;
+        if (!w->head)
+            w->tail = NULL;
+        free(t);
+        if (status < 0 && !w->failed) {
+            w->failed = status;
+            w->err = err;
+        }
+        w->done++;
+        pthread_cond_broadcast(&w->less);
+    }
+    pthread_mutex_unlock(&w->mu);
+    return NULL;
+}
+
+/* A writer thread for the file descriptor fd: the columns pick of every block (and time first with
+ * with_time), every `every` tick, formatted in buf (cap bytes) piece by piece. NULL if it cannot start. */
+EXPORT void *suspension_writer_new(int fd, const long long *pick, long long n_pick, long long every, double step,
+                                   int with_time, char *buf, long long cap)
+{
+    Writer *w = calloc(1, sizeof *w);
+    if (!w)
+        return NULL;
+    pthread_mutex_init(&w->mu, NULL);
+    pthread_cond_init(&w->more, NULL);
+    pthread_cond_init(&w->less, NULL);
+    w->fd = fd;
+    w->pick = pick;
+    w->n_pick = n_pick;
+    w->every = every;
+    w->step = step;
+    w->with_time = with_time;
+    w->buf = buf;
+    w->cap = cap;
+    if (pthread_create(&w->thread, NULL, writer_main, w) != 0) {
+        free(w);
+        return NULL;
+    }
+    return w;
+}
+
+/* Queue a block (n_rows x n_cols doubles; its first row is tick tick0, its rows r0, r0 + every, ... are
+ * written), first waiting while `depth` blocks are queued. Returns the blocks queued so far, or -1 when
+ * out of memory. Called with the GIL released (ctypes.CDLL). */
+EXPORT long long suspension_writer_put(void *writer, const double *rows, long long n_rows, long long n_cols,
+                                       long long r0, long long tick0, long long depth)
+{
+    Writer *w = writer;
+    WriteTask *t = malloc(sizeof *t);
+    if (!t)
+        return -1;
+    t->rows = rows;
+    t->n_rows = n_rows;
+    t->n_cols = n_cols;
+    t->r0 = r0;
+    t->tick0 = tick0;
+    t->next = NULL;
+    pthread_mutex_lock(&w->mu);
+    while (w->queued - w->done >= depth)
+        pthread_cond_wait(&w->less, &w->mu);
+    if (w->tail)
+        w->tail->next = t;
+    else
+        w->head = t;
+    w->tail = t;
+    const long long queued = ++w->queued;
+    pthread_cond_signal(&w->more);
+    pthread_mutex_unlock(&w->mu);
+    return queued;
+}
+
+/* The blocks done with (written, or dropped after a failure); with wait, first waits until every block
+ * queued is. out[0] = the first failure's status (0: none), out[1] its errno, out[2] the ns spent writing. */
+EXPORT long long suspension_writer_done(void *writer, int wait, long long *out)
+{
+    Writer *w = writer;
+    pthread_mutex_lock(&w->mu);
+    while (wait && w->done < w->queued)
+        pthread_cond_wait(&w->less, &w->mu);
+    const long long done = w->done;
+    out[0] = w->failed;
+    out[1] = w->err;
+    out[2] = w->busy_ns;
+    pthread_mutex_unlock(&w->mu);
+    return done;
+}
+
+/* Stop the thread once every block queued is done with, and free it. */
+EXPORT void suspension_writer_free(void *writer)
+{
+    Writer *w = writer;
+    pthread_mutex_lock(&w->mu);
+    w->stop = 1;
+    pthread_cond_signal(&w->more);
+    pthread_mutex_unlock(&w->mu);
+    pthread_join(w->thread, NULL);
+    pthread_cond_destroy(&w->more);
+    pthread_cond_destroy(&w->less);
+    pthread_mutex_destroy(&w->mu);
+    free(w);
+}
+#else
+EXPORT void *suspension_writer_new(int fd, const long long *pick, long long n_pick, long long every, double step,
+                                   int with_time, char *buf, long long cap)
+{
+    (void)fd, (void)pick, (void)n_pick, (void)every, (void)step, (void)with_time, (void)buf, (void)cap;
+    return NULL; /* the writer's Python thread does the work */
+}
+#endif
 
 /* --- the KPIs of one block ------------------------------------------------------------------------------- */
 

@@ -68,6 +68,16 @@ def library():
             lib.suspension_csv_write.restype = c_longlong
             lib.suspension_csv_write.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
                                                  + [c_double, c_int, c_int, c_void_p, c_longlong, c_void_p])
+            lib.suspension_writer_new.restype = c_void_p
+            lib.suspension_writer_new.argtypes = [c_int, c_void_p, c_longlong, c_longlong, c_double, c_int, c_void_p,
+                                                  c_longlong]
+            if hasattr(lib, "suspension_writer_put"):  # not on Windows: the writer's Python thread
+                lib.suspension_writer_put.restype = c_longlong
+                lib.suspension_writer_put.argtypes = [c_void_p, c_void_p] + [c_longlong] * 5
+                lib.suspension_writer_done.restype = c_longlong
+                lib.suspension_writer_done.argtypes = [c_void_p, c_int, c_void_p]
+                lib.suspension_writer_free.restype = None
+                lib.suspension_writer_free.argtypes = [c_void_p]
             lib.suspension_format_values.restype = c_longlong
             lib.suspension_format_values.argtypes = [c_void_p, c_longlong, c_void_p, c_longlong]
             lib.suspension_kpi_block.restype = c_int
@@ -133,6 +143,87 @@ class CsvFormatter:
         return int(n)
 
 
+class CsvWriterThread:
+    """A CSV writer's thread in C (``suspension_writer_*``): blocks formatted and written to a file
+    descriptor while the run goes on, never taking the GIL, so the stepping thread, which holds it through
+    its steps, never waits to hand it over (docs/speed.md). The interface of
+    :class:`~orchestrator.cosim.recording.BlockThread` (``put``, ``drain``, ``raise_failed``, ``error``,
+    ``busy_s``); at most ``depth`` blocks wait for it. :func:`csv_writer_thread` gives None where it
+    cannot run (Windows, no extension): the writer then keeps its Python thread."""
+
+    def __init__(self, lib, fd: int, pick: np.ndarray, every: int, step: float, with_time: bool, depth: int = 2):
+        self._lib, self._fd, self._depth = lib, fd, depth
+        self._pick = np.ascontiguousarray(pick, dtype=np.int64)
+        self._every, self._step, self._with_time = int(every), float(step), bool(with_time)
+        self._piece = np.empty(max(PIECE_BYTES, (len(self._pick) + 1) * VALUE_BYTES + 1), dtype=np.uint8)
+        self._state = np.zeros(3, dtype=np.int64)
+        self._handle = None
+        self._held: list = []  # (blocks queued when it was put, its rows): alive until written
+        self.error: BaseException | None = None
+        self.busy_s = 0.0
+
+    def _start(self) -> None:
+        h = self._lib.suspension_writer_new(self._fd, self._pick.ctypes.data, len(self._pick), self._every,
+                                            self._step, int(self._with_time), self._piece.ctypes.data,
+                                            len(self._piece))
+        if not h:
+            raise OSError("cannot start the CSV writer's thread")
+        self._handle = h
+
+    def _poll(self, wait: bool) -> None:
+        done = self._lib.suspension_writer_done(self._handle, int(wait), self._state.ctypes.data)
+        self._held = [(n, rows) for n, rows in self._held if n > done]
+        status, err, busy_ns = (int(v) for v in self._state)
+        self.busy_s = busy_ns * 1e-9
+        if status and self.error is None:
+            import os
+
+            self.error = (OSError(err, os.strerror(err)) if status == -3
+                          else RuntimeError(f"the compiled CSV writer failed ({status})"))
+
+    def put(self, first: int, rows: np.ndarray) -> None:
+        """Queue one block (the thread is started with the first); waits while ``depth`` blocks wait."""
+        self.raise_failed()
+        if self._handle is None:
+            self._start()
+        rows = np.ascontiguousarray(rows, dtype=np.float64)
+        n = self._lib.suspension_writer_put(self._handle, rows.ctypes.data, rows.shape[0], rows.shape[1],
+                                            (-first) % self._every, first, self._depth)
+        if n < 0:
+            raise MemoryError("the CSV writer's queue")
+        self._held.append((n, rows))
+        self._poll(False)
+
+    @property
+    def running(self) -> bool:
+        """Whether its thread runs (from the first :meth:`put` to :meth:`drain`)."""
+        return self._handle is not None
+
+    def drain(self) -> None:
+        """Wait until every block queued is written (the thread then ends; a later :meth:`put` starts another)."""
+        if self._handle is not None:
+            self._poll(True)
+            self._lib.suspension_writer_free(self._handle)
+            self._handle = None
+            self._held.clear()
+
+    def raise_failed(self) -> None:
+        if self.error is not None:
+            raise self.error
+
+    def __del__(self):  # a writer dropped without drain: its thread stopped before its buffers go
+        if getattr(self, "_handle", None) is not None:
+            self.drain()
+
+
+def csv_writer_thread(fd: int, pick: np.ndarray, every: int, step: float, with_time: bool) -> CsvWriterThread | None:
+    """A :class:`CsvWriterThread` for ``fd``, or None where the extension or its thread is not there."""
+    lib = library()
+    if lib is None or not hasattr(lib, "suspension_writer_put"):
+        return None
+    return CsvWriterThread(lib, fd, pick, every, step, with_time)
+
+
 def csv_formatter() -> CsvFormatter | None:
     """A :class:`CsvFormatter`, or None without the extension."""
     lib = library()
@@ -161,4 +252,5 @@ def usable(arrays: list[np.ndarray]) -> bool:
     return all(a.dtype == np.float64 and all(s % 8 == 0 for s in a.strides) for a in arrays)
 
 
-__all__ = ["CsvFormatter", "csv_formatter", "format_values", "kpi_block", "library", "usable"]
+__all__ = ["CsvFormatter", "CsvWriterThread", "csv_formatter", "csv_writer_thread", "format_values", "kpi_block",
+           "library", "usable"]

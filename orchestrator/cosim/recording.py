@@ -135,6 +135,11 @@ class BlockThread:
                 self.error = exc
             self.busy_s += time.perf_counter() - t0
 
+    @property
+    def running(self) -> bool:
+        """Whether its thread runs (from the first :meth:`put` to :meth:`drain`)."""
+        return self._thread is not None
+
     def drain(self) -> None:
         """Wait until every block handed over is done with (the thread then ends; a later :meth:`put`
         starts another)."""
