@@ -29,6 +29,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from orchestrator.locks import _note, claim, writer_tag
+from orchestrator.recorded import check_every, select_columns
 from plant_fmu.errors import InputError
 
 if TYPE_CHECKING:  # pandas only where a table is read or written whole: a run does not import it
@@ -132,45 +133,6 @@ def check_space(path: Path, ticks: int, columns: int, fmt: str) -> None:
                          f"{' or write --format parquet' if fmt == 'csv' else ''}")
 
 
-def select_columns(columns: Sequence[str], patterns: Sequence[str] | str | None, where: str = "--record"
-                   ) -> list[str]:
-    """The ``columns`` (``instance.variable``) that the glob ``patterns`` match, in the columns' order.
-
-    ``patterns``: shell-style globs (``plant.*``, ``controller.u_v``, ``*.F_dyn*``; case-sensitive),
-    a list or one comma-separated text; None or empty: every column. ``time`` is not among the
-    columns: a result always has it. A pattern that matches no column is refused, naming it and
-    the columns it could have meant.
-    """
-    import difflib
-    import fnmatch
-
-    if patterns is None:
-        return list(columns)
-    if isinstance(patterns, str):
-        patterns = patterns.split(",")
-    pats = [p.strip() for p in patterns if p.strip()]
-    if not pats:
-        raise InputError(f"{where}: give glob patterns over instance.variable, e.g. 'plant.*,controller.u_v'")
-    pats = [p for p in pats if p != "time"]  # always written
-    hit = set()
-    for pat in pats:
-        found = [c for c in columns if fnmatch.fnmatchcase(c, pat)]
-        if not found:
-            close = difflib.get_close_matches(pat, list(columns), n=3, cutoff=0.5)
-            hint = f"; did you mean {', '.join(close)}?" if close else ""
-            raise InputError(f"{where} {pat!r}: matches no recorded signal{hint} (the signals: "
-                             f"{', '.join(list(columns)[:6])}{', ...' if len(columns) > 6 else ''})")
-        hit.update(found)
-    return [c for c in columns if c in hit]
-
-
-def check_every(every: int, where: str = "--every") -> int:
-    """``every`` (record every N-th tick) as a whole number of at least 1."""
-    if isinstance(every, bool) or not isinstance(every, (int, np.integer)) or every < 1:
-        raise InputError(f"{where} {every!r}: needs a whole number of ticks, at least 1 (1: every tick)")
-    return int(every)
-
-
 def _temp_beside(path: Path) -> Path:
     """A new empty temporary file beside ``path``, named for this process (:func:`writer_tag`; its
     mode as the umask makes it, like any new file)."""
@@ -213,7 +175,8 @@ class ResultWriter:
     (:class:`~orchestrator.cosim.recording.BlockThread`), while the run goes on: :meth:`block` only
     hands the block over (for Arrow, CSV without the compiled formatter and Parquet, as a table made
     in the run's thread: that part is Python work), and the formatter and the file writes let go of
-    the GIL, so the stepping thread is not held up by its file; at most two blocks wait for it. A failed write is raised at
+    the GIL (the compiled CSV writer's thread, in C, never takes it), so the stepping thread is not
+    held up by its file; at most two blocks wait for it. A failed write is raised at
     the next :meth:`block` or at :meth:`commit`; :meth:`commit`, :meth:`keep_partial` and
     :meth:`discard` wait for every block handed over before they touch the file.
     """
