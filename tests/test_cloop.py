@@ -245,6 +245,7 @@ def test_the_bundles_runtime_says_its_calls_take_the_gil_and_a_foreign_fmu_does_
     import zipfile
 
     from foreign import build
+
     from orchestrator.cosim.fmu_lookup import bundled_fmu_dir
     from orchestrator.cosim.slave import gil_reentrant
 

@@ -165,10 +165,10 @@ class CompiledPlan:
         if not (rows.flags.c_contiguous and rows.dtype == np.float64):
             raise ValueError("the result table is not a C-contiguous float64 array")
         self._rows = rows
-        self._arrays = [ptrs(comps), ints(kinds), ints(release), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr), ints(n_in),
-                        ptrs(in_val), ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start), ptrs(cp_dst),
-                        ptrs(cp_src), ints(cv_start), ptrs(cv_dst), ptrs(cv_src), np.array(cv_a, dtype=np.float64),
-                        np.array(cv_b, dtype=np.float64)]
+        self._arrays = [ptrs(comps), ints(kinds), ints(release), ptrs(sets), ptrs(steps), ptrs(gets), ptrs(in_vr),
+                        ints(n_in), ptrs(in_val), ptrs(out_vr), ints(n_out), ptrs(out_val), ints(cp_start),
+                        ptrs(cp_dst), ptrs(cp_src), ints(cv_start), ptrs(cv_dst), ptrs(cv_src),
+                        np.array(cv_a, dtype=np.float64), np.array(cv_b, dtype=np.float64)]
         self._cols = ptrs([addressof(buf) + 8 * j for buf, j in col_src])
         self._fail = np.zeros(3, dtype=np.int64)
         self._args = (float(h), int(bool(jacobi)), int(held), len(records), *(a.ctypes.data for a in self._arrays),
