@@ -11,6 +11,7 @@ import json
 import struct
 import subprocess
 import sys
+from pathlib import Path
 
 import numpy as np
 import pandas as pd
@@ -158,17 +159,22 @@ def test_a_named_roads_length_from_its_data_is_the_length_of_its_samples(dt):
     assert named_road_length("no such road", dt) is None
 
 
-@pytest.mark.fmu
-def test_a_csv_run_imports_no_scipy_pandas_pyarrow_or_numba(tmp_path):
+def _heavy_imports_of_a_run(out: Path, *args: str) -> str:
+    """``suspension run est-P1 --stop-time 0.5 --out OUT ARGS`` in a process of its own: the heavy
+    modules it imported, comma-separated and sorted."""
     code = ("import sys\nfrom orchestrator.cli import main\n"
-            "code = main(['run', 'est-P1', '--stop-time', '0.5', '--out', sys.argv[1]])\n"
+            "code = main(['run', 'est-P1', '--stop-time', '0.5', '--out', *sys.argv[1:]])\n"
             "heavy = sorted(m for m in ('scipy', 'pandas', 'pyarrow', 'numba', 'matplotlib', 'orchestrator.studies',"
             " 'orchestrator.reference') if m in sys.modules)\n"
             "print('HEAVY', ','.join(heavy)); sys.exit(code)")
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True,
-                          timeout=600)
+    proc = subprocess.run([sys.executable, "-c", code, str(out), *args], capture_output=True, text=True, timeout=600)
     assert proc.returncode == 0, proc.stderr
-    heavy = next(x for x in proc.stdout.splitlines() if x.startswith("HEAVY")).split(" ", 1)[1]
+    return next(x for x in proc.stdout.splitlines() if x.startswith("HEAVY")).split(" ", 1)[1]
+
+
+@pytest.mark.fmu
+def test_a_csv_run_imports_no_scipy_pandas_pyarrow_or_numba(tmp_path):
+    heavy = _heavy_imports_of_a_run(tmp_path / "out")
     expected = "" if cblocks.library() is not None else "pyarrow,scipy"  # Arrow formats, scipy filters
     assert heavy == expected
     side = json.loads((tmp_path / "out" / "est-P1.csv.json").read_text())
@@ -179,21 +185,12 @@ def test_a_csv_run_imports_no_scipy_pandas_pyarrow_or_numba(tmp_path):
 @pytest.mark.fmu
 def test_a_parquet_run_imports_pyarrow_but_no_pandas_scipy_or_numba(tmp_path):
     """Arrow's arrays are made from the blocks' bytes (``pa.array`` would import pandas, 0.3 s, inside
-    the run: the first block would hold the steps up)."""
-    code = ("import sys\nfrom orchestrator.cli import main\n"
-            "code = main(['run', 'est-P1', '--stop-time', '0.5', '--format', 'parquet', '--out', sys.argv[1]])\n"
-            "heavy = sorted(m for m in ('scipy', 'pandas', 'pyarrow', 'numba', 'matplotlib') if m in sys.modules)\n"
-            "print('HEAVY', ','.join(heavy)); sys.exit(code)")
-    proc = subprocess.run([sys.executable, "-c", code, str(tmp_path / "out")], capture_output=True, text=True,
-                          timeout=600)
-    assert proc.returncode == 0, proc.stderr
-    heavy = next(x for x in proc.stdout.splitlines() if x.startswith("HEAVY")).split(" ", 1)[1]
+    the run: the first block would hold the steps up); the file holds the CSV's doubles."""
+    heavy = _heavy_imports_of_a_run(tmp_path / "out", "--format", "parquet")
     assert heavy == ("pyarrow" if cblocks.library() is not None else "pyarrow,scipy")
+    _heavy_imports_of_a_run(tmp_path / "csv")
     back = pd.read_parquet(tmp_path / "out" / "est-P1.parquet")
-    csv = tmp_path / "csv"
-    assert subprocess.run([sys.executable, "-m", "orchestrator.cli", "run", "est-P1", "--stop-time", "0.5", "--out",
-                           str(csv)], capture_output=True, timeout=600).returncode == 0
-    text = pd.read_csv(csv / "est-P1.csv", float_precision="round_trip")
+    text = pd.read_csv(tmp_path / "csv" / "est-P1.csv", float_precision="round_trip")
     assert list(back.columns) == list(text.columns)
     assert np.array_equal(back.to_numpy(np.float64), text.to_numpy(np.float64))  # the same doubles
 
