@@ -232,3 +232,33 @@ def test_the_run_ends_when_its_file_is_written_whole(tmp_path):
     assert len(got) == 1001 and np.array_equal(got["time"].to_numpy(), np.arange(1001) * 1e-3)
     writer.commit(res.meta)
     assert read_result_meta(tmp_path / "r.csv")["ticks"] == 1001
+
+
+def test_a_forked_child_leaves_its_parents_c_writer_thread_alone(tmp_path):
+    """A process forked while a run writes (a worker pool started from a notebook) holds a copy of the
+    writer without its thread: dropping it there returns at once instead of waiting for that thread."""
+    import os
+    import time
+
+    from orchestrator.cosim import cblocks
+
+    fd = os.open(tmp_path / "f.csv", os.O_WRONLY | os.O_CREAT, 0o644)
+    w = cblocks.csv_writer_thread(fd, np.arange(2, dtype=np.int64), 1, 1e-3, True)
+    if w is None or not hasattr(os, "fork"):
+        os.close(fd)
+        pytest.skip("no C writer thread or no fork here")
+    w.put(0, np.zeros((10, 2)))
+    pid = os.fork()
+    if pid == 0:  # the child: the parent's thread is not here
+        w.drain()
+        os._exit(0 if not w.running else 1)
+    deadline = time.monotonic() + 120
+    while (done := os.waitpid(pid, os.WNOHANG))[0] == 0 and time.monotonic() < deadline:
+        time.sleep(0.05)
+    if done[0] == 0:
+        os.kill(pid, 9)
+        os.waitpid(pid, 0)
+    assert done[0] == pid and os.waitstatus_to_exitcode(done[1]) == 0
+    w.drain()
+    os.close(fd)
+    assert (tmp_path / "f.csv").read_text().count("\n") == 10

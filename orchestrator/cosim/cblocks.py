@@ -122,7 +122,6 @@ class CsvFormatter:
             raise RuntimeError(f"the compiled CSV formatter failed ({n})")
         return memoryview(self._buf)[:n]
 
-
     def write(self, fd: int, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
               with_time: bool) -> int:
         """The lines of :meth:`rows` written to the file descriptor ``fd``, formatted :data:`PIECE_BYTES` at a
@@ -158,6 +157,7 @@ class CsvWriterThread:
         self._piece = np.empty(max(PIECE_BYTES, (len(self._pick) + 1) * VALUE_BYTES + 1), dtype=np.uint8)
         self._state = np.zeros(3, dtype=np.int64)
         self._handle = None
+        self._pid = 0
         self._held: list = []  # (blocks queued when it was put, its rows): alive until written
         self.error: BaseException | None = None
         self.busy_s = 0.0
@@ -168,7 +168,9 @@ class CsvWriterThread:
                                             len(self._piece))
         if not h:
             raise OSError("cannot start the CSV writer's thread")
-        self._handle = h
+        import os
+
+        self._handle, self._pid = h, os.getpid()
 
     def _poll(self, wait: bool) -> None:
         done = self._lib.suspension_writer_done(self._handle, int(wait), self._state.ctypes.data)
@@ -201,6 +203,11 @@ class CsvWriterThread:
 
     def drain(self) -> None:
         """Wait until every block queued is written (the thread then ends; a later :meth:`put` starts another)."""
+        import os
+
+        if self._handle is not None and self._pid != os.getpid():  # a forked child: the thread is the parent's
+            self._handle = None
+            self._held.clear()
         if self._handle is not None:
             self._poll(True)
             self._lib.suspension_writer_free(self._handle)
