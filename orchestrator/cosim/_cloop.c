@@ -386,33 +386,33 @@ static int format_double(double v, char *p)
     int32_t exp10;
     shortest(mantissa, exponent, &digits, &exp10);
     const int n = decimal_length(digits);
-    char d[17];
-    write_digits(digits, n, d);
-    const int e = exp10 + n - 1; /* v = d.ddd x 10^e */
+    const int e = exp10 + n - 1; /* v = d.ddd x 10^e; the digits are written where they stay */
     if (e >= -6 && e < 10) {
         if (e < 0) { /* 0.000ddd */
-            memcpy(p, "0.000000", (size_t)(1 - e));
+            memcpy(p, "0.000000", 8); /* the 8 bytes lie inside the value's room; the digits overwrite the rest */
             p += 1 - e;
-            memcpy(p, d, (size_t)n);
+            write_digits(digits, n, p);
             p += n;
         } else if (n <= e + 1) { /* ddd000 */
-            memcpy(p, d, (size_t)n);
+            write_digits(digits, n, p);
             p += n;
             memset(p, '0', (size_t)(e + 1 - n));
             p += e + 1 - n;
-        } else { /* dd.ddd */
-            memcpy(p, d, (size_t)(e + 1));
-            p += e + 1;
-            *p++ = '.';
-            memcpy(p, d + e + 1, (size_t)(n - e - 1));
-            p += n - e - 1;
+        } else { /* dd.ddd: the digits one place on, the integer part moved back over the gap */
+            write_digits(digits, n, p + 1);
+            for (int k = 0; k <= e; k++)
+                p[k] = p[k + 1];
+            p[e + 1] = '.';
+            p += n + 1;
         }
     } else {
-        *p++ = d[0];
+        write_digits(digits, n, p + 1);
+        p[0] = p[1];
         if (n > 1) {
-            *p++ = '.';
-            memcpy(p, d + 1, (size_t)(n - 1));
-            p += n - 1;
+            p[1] = '.';
+            p += n + 1;
+        } else {
+            p += 1;
         }
         *p++ = 'e';
         *p++ = e < 0 ? '-' : '+';
