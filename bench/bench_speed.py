@@ -8,7 +8,9 @@
         && .venv/bin/pip install -q -e .
 
 Two measures, each for this install (the interpreter running the bench) and the baseline, in
-interleaved rounds (a slow spell of the machine hits both alike), the best of ``--rounds`` kept:
+interleaved rounds (a slow spell of the machine hits both alike), the best of ``--rounds`` kept (the
+step's medians are printed beside it: on a machine whose speed moves, the best alone can flatter either
+side):
 
 * **stepping**: µs per macro step of ``est-P1`` through ``suspension run --stop-time`` (every output
   recorded to CSV, the KPIs streamed): from the start of the master's macro steps
@@ -32,6 +34,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -168,8 +171,9 @@ def main(argv: list[str] | None = None) -> int:
               f"best of {rounds}):")
         for load in loads:
             a, b = min(stepping["this", load]), min(stepping["baseline", load])
+            ma, mb = statistics.median(stepping["this", load]), statistics.median(stepping["baseline", load])
             print(f"    second core {load:4s}: this {a:.2f} µs ({1e3 / a:.0f}x real time), baseline {b:.2f} µs "
-                  f"({1e3 / b:.0f}x): {b / a:.2f}x faster")
+                  f"({1e3 / b:.0f}x): {b / a:.2f}x faster; medians {ma:.2f} and {mb:.2f} µs: {mb / ma:.2f}x")
         a, b = min(whole["this"]), min(whole["baseline"])
         print(f"whole process suspension run est-P1 --stop-time 1 (best of {rounds}): this {a:.3f} s, baseline "
               f"{b:.3f} s: {b / a:.2f}x faster")
