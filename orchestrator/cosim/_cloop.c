@@ -484,25 +484,9 @@ static char *csv_lines(const double *rows, long long n_rows, long long n_cols, c
     return p;
 }
 
-/* Rows r0, r0 + every, ... of a block (n_rows x n_cols doubles, C order) as CSV lines: with_time: first
+/* Rows r0, r0 + every, ... of a block (n_rows x n_cols doubles, C order) as CSV lines (with_time: first
  * (tick0 + r) * step, then the columns pick[0 .. n_pick-1] of each row, separated by commas, each line
- * ended by '\n'. Returns the bytes written into out, -1 before the tables, -2 if out (cap bytes) is short. */
-EXPORT long long suspension_csv_rows(const double *rows, long long n_rows, long long n_cols, const long long *pick,
-                                     long long n_pick, long long r0, long long every, long long tick0, double step,
-                                     int with_time, char *out, long long cap)
-{
-    if (!tables_ready)
-        return -1;
-    if (n_pick == 0 && !with_time)
-        return 0;
-    const long long line = (n_pick + 1) * CSV_VALUE_BYTES + 1;
-    long long next;
-    char *p = csv_lines(rows, n_rows, n_cols, pick, n_pick, r0, every, tick0, step, with_time, out, out + cap, line,
-                        &next);
-    return next < n_rows ? -2 : p - out;
-}
-
-/* The same lines written to the file descriptor fd, formatted piece by piece into buf (cap bytes, room for
+ * ended by '\n') written to the file descriptor fd, formatted piece by piece into buf (cap bytes, room for
  * one line at least): the piece stays in the writing core's cache instead of a block's text streaming
  * through the cache the stepping thread shares, and a block is one call with the GIL released, not two.
  * Returns the bytes written, -1 before the tables, -2 if buf cannot hold a line, -3 if a write failed

@@ -1,15 +1,16 @@
 """What the recorders of a streamed run do to each block, compiled (``_cloop.c``, beside the master's loop).
 
-* :class:`CsvFormatter`: rows of a block as CSV lines, each double as the shortest decimal text that reads
-  back as the same double (Ryu's digits, the digits of Python's ``repr``), laid out as Arrow's CSV
-  writer lays them out, so the file is the same byte for byte whichever writes it
+* :class:`CsvWriterThread` (a thread in C, POSIX) and :class:`CsvFormatter` (called from the writer's Python
+  thread elsewhere): rows of a block as CSV lines written to the file, each double as the shortest decimal
+  text that reads back as the same double (Ryu's digits, the digits of Python's ``repr``), laid out as
+  Arrow's CSV writer lays them out, so the file is the same byte for byte whichever writes it
   (:class:`orchestrator.results.ResultWriter` falls back to Arrow without the extension);
 * :func:`kpi_block`: the sums and extremes of one block of the KPIs' signals, the comfort filter's
   recursion carried on (:class:`orchestrator.analysis.kpis.KpiStream`), as its numpy form computes them,
   bit for bit.
 
 Both are plain C called through ctypes, so they run with the GIL released: a recorder's thread formats
-and sums while the stepping thread takes the GIL for its FMU calls. Each returns None where the
+and sums while the stepping thread holds the GIL for its FMU calls. Each returns None where the
 extension is not built (or is of another version): the caller then does the same in Python.
 """
 
@@ -62,9 +63,6 @@ def library():
             if lib.suspension_format_tables(inv.ctypes.data, pos.ctypes.data) != 0:  # copied: the arrays may go
                 lib = None  # built without 128-bit integers (not GCC or Clang): Arrow formats, numpy sums
         if lib is not None:
-            lib.suspension_csv_rows.restype = c_longlong
-            lib.suspension_csv_rows.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
-                                                + [c_double, c_int, c_void_p, c_longlong])
             lib.suspension_csv_write.restype = c_longlong
             lib.suspension_csv_write.argtypes = ([c_void_p] + [c_longlong] * 2 + [c_void_p] + [c_longlong] * 4
                                                  + [c_double, c_int, c_int, c_void_p, c_longlong, c_void_p])
@@ -98,47 +96,44 @@ def format_values(values: Any) -> list[str] | None:
     return buf[:n].tobytes().decode("ascii").split("\n")[:-1]
 
 
+def _piece(n_pick: int) -> np.ndarray:
+    """The buffer a block's text is formatted in before each write: :data:`PIECE_BYTES`, or one line."""
+    return np.empty(max(PIECE_BYTES, (n_pick + 1) * VALUE_BYTES + 1), dtype=np.uint8)
+
+
+def _write_error(status: int, err: int) -> BaseException:
+    """What ``suspension_csv_write`` (or the writer thread running it) answered: -3 a failed write
+    (``err`` its errno), anything else below 0 the formatter's own failure."""
+    import os
+
+    if status == -3:
+        return OSError(err, os.strerror(err))
+    return RuntimeError(f"the compiled CSV formatter failed ({status})")
+
+
 class CsvFormatter:
-    """Blocks of rows as CSV lines into a buffer of its own (reused: one formatter per writing thread)."""
+    """Blocks of rows as CSV lines written to a file descriptor (one formatter per writing thread: its
+    buffer is reused)."""
 
     def __init__(self, lib):
         self._lib = lib
-        self._buf = np.empty(0, dtype=np.uint8)
-        self._piece = np.empty(0, dtype=np.uint8)
-
-    def rows(self, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
-             with_time: bool) -> memoryview:
-        """Rows ``r0, r0 + every, ...`` of ``rows`` (C-contiguous float64): ``(tick0 + r) * step`` first
-        (``with_time``), then the columns ``pick`` (int64 indices), as CSV lines; the text is valid until
-        the next call."""
-        n_rows, n_cols = rows.shape
-        lines = max(0, -(-(n_rows - r0) // every))
-        cap = lines * ((len(pick) + 1) * VALUE_BYTES + 1) + 1
-        if len(self._buf) < cap:
-            self._buf = np.empty(cap, dtype=np.uint8)
-        n = self._lib.suspension_csv_rows(rows.ctypes.data, n_rows, n_cols, pick.ctypes.data, len(pick), r0, every,
-                                          tick0, step, int(with_time), self._buf.ctypes.data, len(self._buf))
-        if n < 0:
-            raise RuntimeError(f"the compiled CSV formatter failed ({n})")
-        return memoryview(self._buf)[:n]
+        self._piece = np.empty(0, dtype=np.uint8)  # made at the first write (:func:`_piece`)
 
     def write(self, fd: int, rows: np.ndarray, pick: np.ndarray, r0: int, every: int, tick0: int, step: float,
               with_time: bool) -> int:
-        """The lines of :meth:`rows` written to the file descriptor ``fd``, formatted :data:`PIECE_BYTES` at a
-        time, in one call with the GIL released; returns the bytes written. A failed write raises OSError."""
-        if len(self._piece) == 0:
-            self._piece = np.empty(max(PIECE_BYTES, (len(pick) + 1) * VALUE_BYTES + 1), dtype=np.uint8)
+        """Rows ``r0, r0 + every, ...`` of ``rows`` (C-contiguous float64): ``(tick0 + r) * step`` first
+        (``with_time``), then the columns ``pick`` (int64 indices), as CSV lines written to the file
+        descriptor ``fd``, formatted :data:`PIECE_BYTES` at a time, in one call with the GIL released;
+        returns the bytes written. A failed write raises OSError."""
+        if len(self._piece) < (len(pick) + 1) * VALUE_BYTES + 1:
+            self._piece = _piece(len(pick))
         err = np.zeros(1, dtype=np.int64)
         n_rows, n_cols = rows.shape
         n = self._lib.suspension_csv_write(rows.ctypes.data, n_rows, n_cols, pick.ctypes.data, len(pick), r0, every,
                                            tick0, step, int(with_time), fd, self._piece.ctypes.data, len(self._piece),
                                            err.ctypes.data)
-        if n == -3:
-            import os
-
-            raise OSError(int(err[0]), os.strerror(int(err[0])))
         if n < 0:
-            raise RuntimeError(f"the compiled CSV formatter failed ({n})")
+            raise _write_error(int(n), int(err[0]))
         return int(n)
 
 
@@ -154,7 +149,7 @@ class CsvWriterThread:
         self._lib, self._fd, self._depth = lib, fd, depth
         self._pick = np.ascontiguousarray(pick, dtype=np.int64)
         self._every, self._step, self._with_time = int(every), float(step), bool(with_time)
-        self._piece = np.empty(max(PIECE_BYTES, (len(self._pick) + 1) * VALUE_BYTES + 1), dtype=np.uint8)
+        self._piece = _piece(len(self._pick))
         self._state = np.zeros(3, dtype=np.int64)
         self._handle = None
         self._pid = 0
@@ -178,10 +173,7 @@ class CsvWriterThread:
         status, err, busy_ns = (int(v) for v in self._state)
         self.busy_s = busy_ns * 1e-9
         if status and self.error is None:
-            import os
-
-            self.error = (OSError(err, os.strerror(err)) if status == -3
-                          else RuntimeError(f"the compiled CSV writer failed ({status})"))
+            self.error = _write_error(status, err)
 
     def put(self, first: int, rows: np.ndarray) -> None:
         """Queue one block (the thread is started with the first); waits while ``depth`` blocks wait."""

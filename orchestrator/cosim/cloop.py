@@ -16,15 +16,14 @@ The GIL. The bundle's FMUs run their slaves in the master's own interpreter and 
 for each call; their runtime says (:func:`.slave.gil_reentrant`) that it takes it in the calling
 thread alone and waits on no other thread. When one FMU of a plan says so, the loop is called
 holding the GIL (``ctypes.PyDLL``) and keeps it through the stretch for those FMUs: their calls
-then only count the GIL, where taking and dropping it for every call (15 per est-P1 step), with
-the recorders' threads asking for it, cost a third of the step (measured, docs/speed.md). Every
+then only count the GIL, where taking and dropping it for every call (15 per est-P1 step) was about
+7 % of the stepping thread's time in the GIL's mutex alone (measured, docs/speed.md). Every
 other FMU's calls (set, step, get of one FMU together) are made with the GIL released, as the
 Python loop's ctypes calls are: an FMU of another tool that waits on a thread of its own which
 logs through the master's Python callback cannot deadlock. A plan of such FMUs alone is called
-without the GIL (``ctypes.CDLL``). The recorders' threads take the GIL between stretches and
-whenever a slave's Python code hands it over (every ``sys.getswitchinterval()``), and do their
-work on a block without it. Ctrl-C is taken between stretches, which end at every progress tick
-(1 % of the run) and after at most :data:`STRETCH` steps.
+without the GIL (``ctypes.CDLL``). The loop lets the GIL go once per macro step, where a thread
+that asked for it takes it; the CSV writer's thread in C never needs it. Ctrl-C is taken between
+stretches, which end at every progress tick (1 % of the run) and after at most :data:`STRETCH` steps.
 """
 
 from __future__ import annotations
