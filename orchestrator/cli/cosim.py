@@ -332,6 +332,8 @@ def _other_files(entries: list, dest: Path) -> list[str]:
             what = "not a readable FMU"
         out.append(f"{target} is another file ({what}; this one is version {e.version}, GUID {e.guid})")
     return out
+
+
 #: Why an OSP system structure holds FMI 2 FMUs only: what libcosim answers an FMI 3 one (libcosimpy 0.0.6).
 OSP_FMI3 = ("--fmi 3: an OSP system structure is read by libcosim, which loads FMI 1.0 and 2.0 FMUs only "
             "(\"Unsupported FMI version\"): export the FMI 3 FMUs as --format ssp --fmi 3, or --format osp with the "
