@@ -1,5 +1,6 @@
 # Static types for compiling adaptation.py with Cython (pure-Python mode); see plant_fmu/model.pxd.
 import cython
+from libc cimport math  # math.sqrt and friends as C calls (the same libm functions Python calls)
 
 ctypedef (double, double, double) branch3
 

@@ -6,6 +6,8 @@ from libc cimport math  # math.isfinite as a C call
 from controller_fmu.adaptation cimport branch3, branch_step  # C calls into the compiled modules
 from plant_fmu.model cimport damper_force, demand_to_voltage, friction_forces
 
+cdef Py_ssize_t A_FMAX  # a C constant where compiled (imported from plant_fmu.parameters)
+
 ctypedef (double, double, double, double) vec4
 ctypedef (double, double, double, double, double, double, double, double, double, double) out10
 
@@ -14,7 +16,8 @@ cpdef vec4 adaptive_gain(vec4 k_comf, vec4 k_safe, vec4 k_susp, double q_fdyn, d
 
 
 cdef class SuspensionController:
-    cdef public object params, state
+    cdef public object params
+    cdef public branch3 _wl, _df  # the wheel-load and deflection branches' states (the state property)
     cdef public double h, _d_cp, _d_sky
     cdef public int _law
     cdef public bint _fc

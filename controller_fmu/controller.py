@@ -196,7 +196,26 @@ class SuspensionController:
         self.reset()
 
     def reset(self) -> None:
-        self.state = (BRANCH_REST, BRANCH_REST)
+        self._wl = BRANCH_REST
+        self._df = BRANCH_REST
+
+    # The two branches' states are fields of their own (compiled: C fields, no Python object per sample); this
+    # is them as one value, for the FMU state and for callers.
+    @property
+    def state(self) -> tuple:
+        """``(wheel-load branch, deflection branch)``, each ``(q_f, σ², q_s)``."""
+        return (self._wl, self._df)
+
+    @state.setter
+    def state(self, value) -> None:
+        try:
+            wl, df = (tuple(float(v) for v in branch) for branch in value)
+        except (TypeError, ValueError) as exc:
+            raise InputError(f"controller state {value!r} is not two branch states ({exc})") from None
+        if len(wl) != 3 or len(df) != 3:
+            raise InputError(f"controller state {value!r} is not two branch states of 3 values each")
+        self._wl = wl
+        self._df = df
 
     def step(self, x_hat, F_dyn_hat: float, v_d_hat: float, x_cw_meas: float) -> ControllerOutput:
         """One sample: update the scheduling, apply the law, saturate, convert to voltage."""
@@ -215,9 +234,10 @@ class SuspensionController:
                             ("x_cw_meas", x_cw_meas)):
                 if not math.isfinite(v):
                     raise InputError(f"controller input {name} is not finite ({v!r})")
-        wl, q_fdyn, e_s_f = branch_step(self.state[0], F_dyn_hat, self._dw)
-        df, q_susp, e_s_d = branch_step(self.state[1], x_cw_meas, self._dd)
-        self.state = (wl, df)
+        wl, q_fdyn, e_s_f = branch_step(self._wl, F_dyn_hat, self._dw)
+        df, q_susp, e_s_d = branch_step(self._df, x_cw_meas, self._dd)
+        self._wl = wl
+        self._df = df
         f = self._law_force(x_hat, v_d_hat, q_fdyn, q_susp)
         if self._fc and self._law != 0:
             f1, f2 = friction_forces(x_hat[1], x_hat[3], self._pv)

@@ -5,6 +5,8 @@ from libc cimport math  # math.isfinite as a C call
 
 from plant_fmu.model cimport damper_force, friction_forces  # C calls into the compiled model module
 
+cdef Py_ssize_t P_C_W, P_D_W  # C constants where compiled (imported from plant_fmu.parameters)
+
 ctypedef (double, double, double, double) vec4
 ctypedef (double, double, double) vec3
 ctypedef (double, double, double, double, double, double, double, double, double, double, double, double) mat12
@@ -24,7 +26,9 @@ cpdef (vec4, vec2, vec3) filter_step(vec4 x, vec2 u_prev, double y0, double y1, 
 
 
 cdef class SuspensionEstimator:
-    cdef public object params, state
+    cdef public object params
+    cdef public vec4 _xc, _xw  # the chassis and wheel filters' estimates (the state property)
+    cdef public vec2 _uc, _uw  # and their previous known-force inputs
     cdef public tuple _pv, _vt, _ft, _filters, _x0
     cdef public bint _two, _model0, _model1
     cdef public mat16 _phi0, _phi1
@@ -33,8 +37,8 @@ cdef class SuspensionEstimator:
     cdef public vec3 _D0, _Dc0, _D1, _Dc1
     cdef public double _force_per_current
 
-    @cython.locals(f_meas=double, pv=tuple, vt=tuple, ft=tuple, state=tuple, xc=vec4, uc=vec2, ec=vec3, xw=vec4,
-                   uw=vec2, ew=vec3, f_dyn=double)
+    @cython.locals(f_meas=double, pv=tuple, vt=tuple, ft=tuple, xc=vec4, uc=vec2, ec=vec3, xw=vec4,
+                   uw=vec2, ew=vec3, f_dyn=double, c_w=double, d_w=double)
     cpdef out9 step_values(self, double xdd_c, double xdd_w, double x_cw, double i_act) except *
 
 

@@ -210,6 +210,17 @@ _DEFAULTS = _load_defaults()
 DEFAULT_CHASSIS, DEFAULT_WHEEL, DEFAULT_SINGLE = _DEFAULTS["chassis"], _DEFAULTS["wheel"], _DEFAULTS["single"]
 
 
+def _filter_states(value, n: int) -> tuple:
+    """``value`` as ``n`` pairs (x̂ of 4 floats, u_prev of 2), or InputError saying what does not fit."""
+    try:
+        pairs = tuple((tuple(float(v) for v in x), tuple(float(v) for v in u)) for x, u in value)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"estimator state {value!r} is not a pair (x_hat, u_prev) per filter ({exc})") from None
+    if len(pairs) != n or any(len(x) != 4 or len(u) != 2 for x, u in pairs):
+        raise InputError(f"estimator state {value!r} is not {n} pair(s) of x_hat (4 values) and u_prev (2 values)")
+    return pairs
+
+
 class FilterDesignError(InputError):
     """A filter cannot be designed with its covariances (a singular or overflowing Riccati equation).
 
@@ -302,7 +313,25 @@ class SuspensionEstimator:
         self.reset()
 
     def reset(self) -> None:
-        self.state = tuple((self._x0, (0.0, 0.0)) for _ in self._filters)
+        self._xc = self._xw = self._x0
+        self._uc = self._uw = (0.0, 0.0)
+
+    # The filters' states are fields of their own (compiled: C fields, no Python object per sample); this is
+    # them as one value, for the FMU state and for callers.
+    @property
+    def state(self) -> tuple:
+        """``((x̂, u_prev), …)``: the estimate (4) and the previous known-force input (2) of each filter (the
+        chassis filter first)."""
+        if self._two:
+            return ((self._xc, self._uc), (self._xw, self._uw))
+        return ((self._xc, self._uc),)
+
+    @state.setter
+    def state(self, value) -> None:
+        pairs = _filter_states(value, 2 if self._two else 1)
+        self._xc, self._uc = pairs[0]
+        if self._two:
+            self._xw, self._uw = pairs[1]
 
     def step(self, xdd_c: float, xdd_w: float, x_cw: float, i_act: float) -> Estimate:
         """One sample; the estimate as an :class:`Estimate`."""
@@ -317,17 +346,20 @@ class SuspensionEstimator:
                     raise InputError(f"estimator measurement {name} is not finite ({v!r})")
         f_meas = self._force_per_current * i_act
         pv, vt, ft = self._pv, self._vt, self._ft
-        state = self.state
-        xc, uc, ec = filter_step(state[0][0], state[0][1], xdd_c, xdd_w, x_cw, f_meas, self._phi0, self._gam0,
+        xc, uc, ec = filter_step(self._xc, self._uc, xdd_c, xdd_w, x_cw, f_meas, self._phi0, self._gam0,
                                  self._gamc0, self._C0, self._D0, self._Dc0, self._K0, self._model0, pv, vt, ft)
         if not self._two:  # the single-filter baseline supplies every estimate
-            self.state = ((xc, uc),)
             xw, ew = xc, ec
         else:  # the chassis filter supplies x_cw and ẋ_c, the wheel filter x_w - x_g and ẋ_w
-            xw, uw, ew = filter_step(state[1][0], state[1][1], xdd_c, xdd_w, x_cw, f_meas, self._phi1, self._gam1,
+            xw, uw, ew = filter_step(self._xw, self._uw, xdd_c, xdd_w, x_cw, f_meas, self._phi1, self._gam1,
                                      self._gamc1, self._C1, self._D1, self._Dc1, self._K1, self._model1, pv, vt, ft)
-            self.state = ((xc, uc), (xw, uw))
-        f_dyn = -pv[P_C_W] * xw[2] - pv[P_D_W] * xw[3]  # ẋ_g unknown: taken as 0
+            self._xw = xw
+            self._uw = uw
+        self._xc = xc  # after both filters: a failing step leaves the state as it was
+        self._uc = uc
+        c_w = pv[P_C_W]
+        d_w = pv[P_D_W]
+        f_dyn = -c_w * xw[2] - d_w * xw[3]  # ẋ_g unknown: taken as 0
         return (xc[0], xc[1], xw[2], xw[3], f_dyn, xw[3] - xc[1], ec[0], ew[1], ec[2])
 
     def c_entry(self, name):

@@ -8,6 +8,7 @@ ctypedef unsigned long long u64
 
 cdef u64 MASK32, MASK52, MASK64, MULT_HI, MULT_LO, MULT_LO_0, MULT_LO_1
 cdef double TWO_M53, ZIGGURAT_NOR_R, ZIGGURAT_NOR_INV_R
+cdef Py_ssize_t NOISE_ROWS
 cdef u64 _KI[256]
 cdef double _WI[256]
 cdef double _FI[256]

@@ -238,6 +238,10 @@ class Generator:
         return out
 
 
+#: Rows of draws per block of :class:`NoiseStream`.
+NOISE_ROWS = 512
+
+
 class NoiseStream:
     """White measurement noise: ``next()`` gives ``width`` standard normal draws as a list.
 
@@ -247,7 +251,7 @@ class NoiseStream:
     JSON-safe, for FMU state.
     """
 
-    ROWS = 512
+    ROWS = NOISE_ROWS
 
     def __init__(self, seed: int, width: int):
         self._gen = Generator(seed)
@@ -260,12 +264,12 @@ class NoiseStream:
     def _fill(self):
         self._start = self._gen.state
         w = self._width
-        flat = self._gen.normals(self.ROWS * w)
-        self._block = [flat[k * w:(k + 1) * w] for k in range(self.ROWS)]
+        flat = self._gen.normals(NOISE_ROWS * w)
+        self._block = [flat[k * w:(k + 1) * w] for k in range(NOISE_ROWS)]
         self._i = 0
 
     def next(self):
-        if self._i == self.ROWS:
+        if self._i == NOISE_ROWS:  # a C constant where compiled: no attribute lookup per draw
             self._fill()
         row = self._block[self._i]
         self._i += 1
@@ -279,7 +283,7 @@ class NoiseStream:
         if not isinstance(state, dict) or set(state) != {"start", "index", "width"}:
             return "measurement noise state is not one of this FMU"
         if (state["width"] != self._width or isinstance(state["index"], bool) or not isinstance(state["index"], int)
-                or not 0 <= state["index"] <= self.ROWS):
+                or not 0 <= state["index"] <= NOISE_ROWS):
             return f"measurement noise state {state['width']!r}/{state['index']!r} does not fit this FMU"
         problem = state_problem(state["start"])
         return None if problem is None else f"measurement noise state refused ({problem})"

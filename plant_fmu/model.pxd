@@ -12,6 +12,7 @@ ctypedef (double, double, double, double, double, double, double, double, double
 ctypedef (double, double, double, double, double) out5
 
 cdef Py_ssize_t P_M_C, P_M_W, P_C_C, P_C_W, P_D_W, P_FF1, P_KF1, P_FF2, P_KF2, P_G, P_LIFT_OFF
+cdef int _MODE_COUPLED, _MODE_PLANT_ONLY
 cdef Py_ssize_t A_A11, A_A12, A_A21, A_A22, A_B1, A_B2, A_C1, A_C2, A_KF, A_FMAX, A_DCGAIN
 
 @cython.locals(lo=Py_ssize_t, hi=Py_ssize_t, mid=Py_ssize_t, v_mid=double, v0=double, v1=double, f0=double,
@@ -70,7 +71,8 @@ cdef class PlantStep:
     cdef public object noise
 
     @cython.locals(xdd_c=double, xdd_w=double, x_cw=double, f_dyn=double, v_d=double, f_d=double, v_act=double,
-                   x_c=double, x_w=double, m0=double, m1=double, m2=double, e=list, x=state6)
+                   x_c=double, x_w=double, m0=double, m1=double, m2=double, e=list, e0=double, e1=double,
+                   e2=double, x=state6)
     cpdef out15 outputs(self, double x_g, double xd_g, double F) except *
     cpdef out15 step(self, double x_g, double xd_g, double F) except *
 
@@ -80,7 +82,7 @@ cdef class ActuatorStep:
     cdef public tuple a, phi
     cdef public object noise
 
-    @cython.locals(z1=double, z2=double, i_act=double, i_meas=double)
+    @cython.locals(z1=double, z2=double, i_act=double, i_meas=double, e0=double)
     cpdef out5 outputs(self) except *
     cpdef out5 step(self, double u_v) except *
 

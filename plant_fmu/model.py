@@ -148,6 +148,9 @@ def demand_to_voltage(f_des, a):
 #: Integration modes of :func:`rig_step`.
 COUPLED = 0  # plant and actuator together: the plant feels the actuator's own force
 PLANT_ONLY = 1  # the four plant states with the held force f_held; actuator states kept
+# the same two, C ints where compiled (COUPLED and PLANT_ONLY stay Python names for callers)
+_MODE_COUPLED = COUPLED
+_MODE_PLANT_ONLY = PLANT_ONLY
 
 
 def rig_derivatives(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab):
@@ -158,7 +161,7 @@ def rig_derivatives(x, xd_g, u_v, f_held, mode, p, a, v_tab, f_tab):
     model of its own, is advanced by :func:`actuator_step`.
     """
     x_cw, xd_c, x_wg, xd_w, z1, z2 = x[0], x[1], x[2], x[3], x[4], x[5]
-    if mode == COUPLED:
+    if mode == _MODE_COUPLED:
         a11 = a[A_A11]
         a12 = a[A_A12]
         a21 = a[A_A21]
@@ -277,13 +280,16 @@ class PlantStep:
         m2 = x_cw
         if self.noise is not None:
             e = self.noise.next()
-            m0 += self.s0 * e[0]
-            m1 += self.s1 * e[1]
-            m2 += self.s2 * e[2]
+            e0 = e[0]  # C doubles where compiled: the sums below in C, not on Python floats
+            e1 = e[1]
+            e2 = e[2]
+            m0 += self.s0 * e0
+            m1 += self.s1 * e1
+            m2 += self.s2 * e2
         return (m0, m1, m2, x_cw, x[1], x[2], x[3], xdd_c, xdd_w, f_dyn, v_d, f_d, v_act, x_c, x_w)
 
     def step(self, x_g, xd_g, F):
-        self.x = rig_step(self.x, xd_g, 0.0, F, PLANT_ONLY, self.p, self.a, self.v_tab, self.f_tab, self.h,
+        self.x = rig_step(self.x, xd_g, 0.0, F, _MODE_PLANT_ONLY, self.p, self.a, self.v_tab, self.f_tab, self.h,
                           self.n_sub)
         return self.outputs(x_g, xd_g, F)
 
@@ -313,7 +319,8 @@ class ActuatorStep:
         i_act = actuator_current(z1, z2, self.a)
         i_meas = i_act
         if self.noise is not None:
-            i_meas += self.sigma * self.noise.next()[0]
+            e0 = self.noise.next()[0]  # a C double where compiled
+            i_meas += self.sigma * e0
         return (actuator_force(z1, z2, self.a), i_act, i_meas, z1, z2)
 
     def step(self, u_v):

@@ -197,3 +197,21 @@ def test_on_p1_plus_25_percent_the_scheduling_works():
     assert adaptive["F_dyn_rms"] < passive["F_dyn_rms"]
     assert adaptive["F_dyn_rms"] < comf["F_dyn_rms"]
     assert adaptive["F_dyn_rms"] <= F_STAT / 3  # measured 381.1 N against the 386.8 N bound
+
+
+def test_the_branch_states_handed_to_a_new_controller_go_on_bit_for_bit():
+    params = ControllerParameters.from_gain_set("redesigned")
+    rng = np.random.default_rng(9)
+    inputs = rng.normal(0.0, (0.01, 0.1, 0.002, 0.3, 300.0, 0.2, 0.01), size=(300, 7))
+    ctrl = SuspensionController(params)
+    for row in inputs[:150]:
+        ctrl.step_values(*row)
+    assert ctrl.state != (BRANCH_REST, BRANCH_REST)
+    fresh = SuspensionController(params)
+    fresh.state = ctrl.state
+    assert [fresh.step_values(*row) for row in inputs[150:]] == [ctrl.step_values(*row) for row in inputs[150:]]
+    with pytest.raises(InputError, match="controller state"):
+        fresh.state = ((0.0, 0.0, 0.0),)
+    with pytest.raises(InputError, match="controller state"):
+        fresh.state = ((0.0, 0.0), (0.0, 0.0, 0.0))
+    assert fresh.state == ctrl.state  # a refused state changes nothing

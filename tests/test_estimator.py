@@ -44,6 +44,34 @@ def test_nan_measurement_is_refused_by_name():
         est.step(0.0, float("nan"), 0.0, 0.0)
 
 
+@pytest.mark.parametrize("kind", ["two-filter", "single"])
+def test_the_state_handed_to_a_new_estimator_goes_on_bit_for_bit(kind):
+    params = EstimatorParameters(kind=kind)
+    rng = np.random.default_rng(5)
+    samples = rng.normal(0.0, (1.0, 10.0, 0.01, 0.5), size=(200, 4))
+    est = SuspensionEstimator(params)
+    for row in samples[:100]:
+        est.step_values(*row)
+    fresh = SuspensionEstimator(params)
+    assert fresh.state != est.state
+    fresh.state = est.state
+    assert len(fresh.state) == (2 if kind == "two-filter" else 1)
+    assert [fresh.step_values(*row) for row in samples[100:]] == [est.step_values(*row) for row in samples[100:]]
+
+
+@pytest.mark.parametrize("bad", [(((0.0,) * 4, (0.0, 0.0)),),  # one pair for two filters
+                                 (((0.0,) * 3, (0.0, 0.0)), ((0.0,) * 4, (0.0, 0.0))),  # x_hat of 3
+                                 (((0.0,) * 4, "ab"), ((0.0,) * 4, (0.0, 0.0))),  # not numbers
+                                 None])
+def test_a_state_that_does_not_fit_the_estimator_is_refused_and_changes_nothing(bad):
+    est = SuspensionEstimator()
+    est.step_values(0.1, 1.0, 0.001, 0.2)
+    before = est.state
+    with pytest.raises(InputError, match="estimator state"):
+        est.state = bad
+    assert est.state == before
+
+
 def test_filter_gain_is_the_steady_state_kalman_gain():
     from scipy.linalg import solve_discrete_are
 

@@ -343,6 +343,14 @@ for f in estimator._filters + single._filters:
     numbers += list(f.phi) + list(f.K) + list(f.gamma) + list(f.gamma_c)
 force = i_meas = 0.0
 for n in range(1000):
+    if n == 500:  # the filters' and the branches' states handed to new instances: the run goes on bit for bit
+        fresh = est_mod.SuspensionEstimator(est_mod.EstimatorParameters(plant=est_par.QuarterCarParameters()), 1e-3)
+        fresh.state = estimator.state
+        estimator = fresh
+        fresh = ctrl_mod.SuspensionController(ctrl_mod.ControllerParameters.from_gain_set("redesigned"), 1e-3)
+        fresh.state = ctrl.state
+        ctrl = fresh
+        numbers += [v for pair in estimator.state for part in pair for v in part] + [v for b in ctrl.state for v in b]
     y = plant_step.step(road.x_g[n], road.xd_g[n], force)
     e = estimator.step_values(y[0], y[1], y[2], i_meas)
     c = ctrl.step_values(*e[:6], y[2])
