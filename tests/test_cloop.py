@@ -184,13 +184,40 @@ def test_a_refused_step_stops_both_loops_alike(status, said):
     assert np.array_equal(a[0], b[0], equal_nan=True) and a[3] == b[3]
 
 
-def test_a_loop_binary_of_another_version_is_not_called(monkeypatch):
+def test_a_loop_binary_of_another_version_is_not_called_and_says_so(monkeypatch):
     monkeypatch.setattr(cloop, "VERSION", cloop.VERSION + 1)
     monkeypatch.setattr(cloop, "_FN", [])  # resolve anew
     monkeypatch.setattr(cloop, "_LIB", [])
-    assert not cloop.available()
+    with pytest.warns(RuntimeWarning, match=rf"_cloop.*version {cloop.VERSION - 1} of _cloop.c, this code calls "
+                                            rf"version {cloop.VERSION}\).*Python loop.*pip install"):
+        assert not cloop.available()
     data, kind, _, _ = _run("passive-bump", 0.5, False, monkeypatch)
     assert kind == "python" and len(data) == 501
+
+
+def test_a_loop_binary_that_does_not_load_is_named_in_a_warning(monkeypatch, tmp_path, recwarn):
+    import importlib.util
+
+    broken = tmp_path / "_cloop.cpython-311-x86_64-linux-gnu.so"
+    broken.write_bytes(b"not a shared object")
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: SimpleNamespace(origin=str(broken)))
+    monkeypatch.setattr(cloop, "_FN", [])
+    monkeypatch.setattr(cloop, "_LIB", [])
+    assert cloop.steps_function() is None
+    assert cloop.steps_function() is None  # resolved once: one warning per process
+    said = [str(w.message) for w in recwarn if issubclass(w.category, RuntimeWarning)]
+    assert len(said) == 1 and said[0].startswith(f"{broken}: the master's compiled loop cannot be used (")
+    assert "Python loop" in said[0]
+
+
+def test_no_extension_at_all_is_the_python_loop_without_a_word(monkeypatch, recwarn):
+    import importlib.util
+
+    monkeypatch.setattr(importlib.util, "find_spec", lambda name: None)  # not built: a supported install
+    monkeypatch.setattr(cloop, "_FN", [])
+    monkeypatch.setattr(cloop, "_LIB", [])
+    assert cloop.steps_function() is None
+    assert not [w for w in recwarn if issubclass(w.category, RuntimeWarning)]
 
 
 # --- the GIL: held through the steps for the FMUs that say their calls take it in the calling thread ---

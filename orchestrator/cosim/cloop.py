@@ -6,7 +6,7 @@ its Python loop, in the same order and with the same arithmetic (results equal b
 without the interpreter's and ctypes' cost per call, which is most of the master's share of
 a step. The Python loop runs instead
 
-* without the extension (no C compiler at install time),
+* without the extension (no C compiler at install time; one that is there and cannot be used says so),
 * with ``SUSPENSION_PYTHON_LOOP=1`` in the environment,
 * when an input is a function of time (it is evaluated in Python every step),
 * in the timing mode of the benchmarks (every FMI call wrapped in a clock), and
@@ -52,18 +52,31 @@ _FN: list = []  # [(the C loop called without the GIL, the same called holding i
 
 def _library():
     """The compiled extension (``_cloop.c``) as a ctypes library, or None: not built, or built from
-    another version of ``_cloop.c`` (an editable install not rebuilt), which is not to be called."""
+    another version of ``_cloop.c`` (an editable install not rebuilt), which is not to be called.
+
+    An extension that is there but cannot be used says so once per process (a RuntimeWarning naming
+    the file and why): the master then runs its Python loop, with the same results, several times
+    slower, which nobody should find out from the sidecar's ``master_loop`` alone."""
     if not _LIB:
-        lib = None
+        lib, origin, why = None, None, None
         try:
             spec = importlib.util.find_spec("orchestrator.cosim._cloop")
             if spec is not None and spec.origin and spec.origin.endswith((".so", ".pyd", ".dylib")):
-                lib = ctypes.CDLL(spec.origin)
+                origin = spec.origin
+                lib = ctypes.CDLL(origin)
                 lib.suspension_cloop_version.restype = c_int
-                if lib.suspension_cloop_version() != VERSION:
-                    lib = None
-        except (OSError, AttributeError, ImportError):
-            lib = None
+                built = lib.suspension_cloop_version()
+                if built != VERSION:
+                    lib, why = None, f"built from version {built} of _cloop.c, this code calls version {VERSION}"
+        except (OSError, AttributeError, ImportError) as exc:
+            lib, why = None, str(exc) or type(exc).__name__
+        if why is not None:
+            import warnings
+
+            warnings.warn(f"{origin or 'orchestrator.cosim._cloop'}: the master's compiled loop cannot be used ({why}); "
+                          "it runs its Python loop instead (the same results, several times slower). Rebuild "
+                          "the extension: pip install . again (pip install -e . for a checkout)",
+                          RuntimeWarning, stacklevel=2)
         _LIB.append(lib)
     return _LIB[0]
 
