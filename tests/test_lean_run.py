@@ -6,6 +6,7 @@ stepping thread on blocks that are theirs to keep."""
 
 from __future__ import annotations
 
+import csv
 import io
 import json
 import struct
@@ -190,9 +191,11 @@ def test_a_parquet_run_imports_pyarrow_but_no_pandas_scipy_or_numba(tmp_path):
     assert heavy == ("pyarrow" if cblocks.library() is not None else "pyarrow,scipy")
     _heavy_imports_of_a_run(tmp_path / "csv")
     back = pd.read_parquet(tmp_path / "out" / "est-P1.parquet")
-    text = pd.read_csv(tmp_path / "csv" / "est-P1.csv", float_precision="round_trip")
-    assert list(back.columns) == list(text.columns)
-    assert np.array_equal(back.to_numpy(np.float64), text.to_numpy(np.float64))  # the same doubles
+    with open(tmp_path / "csv" / "est-P1.csv", newline="") as f:  # Python's float(): the text's own doubles
+        header, *lines = list(csv.reader(f))
+    assert list(back.columns) == header
+    values = np.array([[float(v) for v in line] for line in lines])
+    assert np.array_equal(back.to_numpy(np.float64), values)  # the same doubles
 
 
 class _Keeper(Recorder):

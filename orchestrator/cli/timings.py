@@ -16,7 +16,7 @@ TIMINGS: dict[str, str] = {
     "simulator-compile": "about 90 s",
     "cloop-compile": "about 1 s",
     "container-compile": "about 9 s",
-    "suite": "about 8 min",
+    "suite": "about 16 min",
     "study-operating-map": "about 4 min",
     "study-passive-front": "about 12 min",
     "sweep-ordering": "about 3 min",
