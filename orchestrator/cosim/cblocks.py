@@ -16,6 +16,7 @@ extension is not built (or is of another version): the caller then does the same
 
 from __future__ import annotations
 
+import os
 from ctypes import c_double, c_int, c_longlong, c_void_p
 from typing import Any
 
@@ -104,8 +105,6 @@ def _piece(n_pick: int) -> np.ndarray:
 def _write_error(status: int, err: int) -> BaseException:
     """What ``suspension_csv_write`` (or the writer thread running it) answered: -3 a failed write
     (``err`` its errno), anything else below 0 the formatter's own failure."""
-    import os
-
     if status == -3:
         return OSError(err, os.strerror(err))
     return RuntimeError(f"the compiled CSV formatter failed ({status})")
@@ -163,8 +162,6 @@ class CsvWriterThread:
                                             len(self._piece))
         if not h:
             raise OSError("cannot start the CSV writer's thread")
-        import os
-
         self._handle, self._pid = h, os.getpid()
 
     def _poll(self, wait: bool) -> None:
@@ -195,8 +192,6 @@ class CsvWriterThread:
 
     def drain(self) -> None:
         """Wait until every block queued is written (the thread then ends; a later :meth:`put` starts another)."""
-        import os
-
         if self._handle is not None and self._pid != os.getpid():  # a forked child: the thread is the parent's
             self._handle = None
             self._held.clear()
